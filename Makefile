@@ -1,0 +1,41 @@
+# calibformer: the two entry points of the README, plus helpers.
+#   make demo  - set up, build, and run the main job on the embedded default data
+#   make test  - set up, build, and run the test suite (all labels but gpu)
+BUILD_DIR ?= build
+BUILD_TYPE ?= Release
+JOBS ?= $(shell nproc)
+SHARED_DIR ?= $(abspath $(CURDIR)/../shared)
+CMAKE_ARGS ?=
+GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
+BIN := $(BUILD_DIR)/bin/calibformer
+
+.PHONY: all setup configure build test demo bench clean
+
+all: build
+
+setup:
+	@bash scripts/setup.sh
+
+$(BUILD_DIR)/CMakeCache.txt:
+	@cmake -S . -B $(BUILD_DIR) $(GENERATOR) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) \
+	  -DCALIBFORMER_SHARED_DIR=$(SHARED_DIR) $(CMAKE_ARGS) >/dev/null
+
+configure: setup $(BUILD_DIR)/CMakeCache.txt
+
+build: configure
+	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS); \
+	  echo "build: $$(( $$(date +%s) - start )) s" >&2
+
+test: build
+	@cd $(BUILD_DIR) && ctest -j $(JOBS) -LE gpu --output-on-failure --timeout 600
+
+demo: build
+	@bash scripts/demo.sh $(BIN) $(SHARED_DIR)
+
+bench: setup
+	@cmake -S . -B $(BUILD_DIR) -DCALIBFORMER_BUILD_BENCHMARKS=ON >/dev/null
+	@cmake --build $(BUILD_DIR) -j $(JOBS)
+	@bash scripts/run_benchmarks.sh $(BUILD_DIR)
+
+clean:
+	rm -rf $(BUILD_DIR)

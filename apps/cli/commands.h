@@ -1,0 +1,24 @@
+#pragma once
+/// @file Subcommand registration. Each cmd_*.cpp parses its flags and wires library calls;
+/// no logic lives here. Only main.cpp catches exceptions.
+#include <optional>
+
+#include <CLI/CLI.hpp>
+
+namespace calibformer::cli {
+
+/// Flags every computing command shares.
+struct CommonOptions {
+  std::optional<int> threads;  ///< --threads N (default: the hardware's core count)
+};
+
+/// Adds --threads to a subcommand.
+void add_common_options(CLI::App* cmd, CommonOptions* options);
+/// Applies them (sets torch's thread count) and returns the thread count in effect.
+int apply_common_options(const CommonOptions& options);
+
+void register_project(CLI::App& app);
+void register_synth(CLI::App& app);
+void register_model_info(CLI::App& app);
+
+}  // namespace calibformer::cli

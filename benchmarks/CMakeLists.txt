@@ -1,0 +1,12 @@
+# Benchmark programs (CALIBFORMER_BUILD_BENCHMARKS). Each engineer adds a target here.
+
+# --- model benchmark ---
+add_executable(model_benchmark model_benchmark.cpp)
+target_link_libraries(model_benchmark PRIVATE calibformer::calibformer)
+target_precompile_headers(model_benchmark PRIVATE <torch/nn.h>)
+calibformer_set_warnings(model_benchmark)
+
+# --- projection benchmark ---
+add_executable(projection_benchmark projection_benchmark.cpp)
+target_link_libraries(projection_benchmark PRIVATE calibformer::data)
+calibformer_set_warnings(projection_benchmark)

@@ -1,0 +1,154 @@
+/// Forward latency of a CalibFormer config at batch 1, per stage, with FLOPs and GFLOP/s next to
+/// the sgemm peak measured in the same run; plus DCN vs plain conv of the same shape.
+/// Usage: model_benchmark [--config configs/paper.yaml] [--threads N] [--iters N] [--device cpu|cuda]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <torch/cuda.h>
+#include <torch/nn.h>
+
+#include "calibformer/config/config_io.h"
+#include "calibformer/model/calib_net.h"
+#include "calibformer/model/deform_conv.h"
+#include "calibformer/model/flops.h"
+
+namespace {
+using namespace calibformer;
+using Clock = std::chrono::steady_clock;
+
+void sync(const torch::Tensor& t) {
+  if (t.is_cuda()) t.sum().item<float>();  // blocks until the queued kernels are done
+}
+
+/// Median seconds of fn over iters runs after 2 warm-up runs.
+template <typename Fn>
+double time_median(int iters, Fn fn) {
+  for (int i = 0; i < 2; ++i) fn();
+  std::vector<double> t;
+  for (int i = 0; i < iters; ++i) {
+    const auto start = Clock::now();
+    fn();
+    t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+double sgemm_peak(const torch::Device& device, int iters) {
+  const int64_t n = 1024;
+  const auto a = torch::randn({n, n}, device), b = torch::randn({n, n}, device);
+  const double s = time_median(iters, [&] { sync(torch::matmul(a, b)); });
+  return 2.0 * n * n * n / s / 1e9;
+}
+
+/// Records the time at which each stage's last intermediate is ready.
+struct StageClock : model::ForwardObserver {
+  std::vector<std::pair<std::string, Clock::time_point>> marks;
+  void on_feature(const std::string& stage, const std::string&, const torch::Tensor& t) override {
+    sync(t);
+    if (!marks.empty() && marks.back().first == stage) {
+      marks.back().second = Clock::now();
+    } else {
+      marks.emplace_back(stage, Clock::now());
+    }
+  }
+};
+
+void bench_dcn(const torch::Device& device, int iters, double peak) {
+  torch::NoGradGuard no_grad;
+  const int64_t B = 1, C = 128, H = 32, W = 64;
+  const auto x = torch::randn({B, C, H, W}, device), w = torch::randn({C, C, 3, 3}, device);
+  const auto offset = torch::randn({B, 18, H, W}, device), mask = torch::rand({B, 9, H, W}, device);
+  const double flops = 2.0 * B * C * C * 9 * H * W;
+  namespace F = torch::nn::functional;
+  const double t_conv =
+      time_median(iters, [&] { sync(F::conv2d(x, w, F::Conv2dFuncOptions().padding(1))); });
+  const double t_dcn =
+      time_median(iters, [&] { sync(model::deform_conv2d(x, offset, w, {}, mask, 1, 1, 1)); });
+  std::printf("DCN B1_C128_H32_W64 3x3: conv %.2f ms (%.1f GFLOP/s), dcn %.2f ms (%.1f GFLOP/s, "
+              "%.0f%% of sgemm peak)\n",
+              t_conv * 1e3, flops / t_conv / 1e9, t_dcn * 1e3, flops / t_dcn / 1e9,
+              100.0 * flops / t_dcn / 1e9 / peak);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config_path = "configs/paper.yaml", device_name = "cpu";
+  int threads = 0, iters = 5;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string key = argv[i], value = argv[i + 1];
+    if (key == "--config") config_path = value;
+    else if (key == "--threads") threads = std::stoi(value);
+    else if (key == "--iters") iters = std::stoi(value);
+    else if (key == "--device") device_name = value;
+    else {
+      std::fprintf(stderr, "unknown option %s\n", key.c_str());
+      return 2;
+    }
+  }
+  if (threads > 0) torch::set_num_threads(threads);
+  if (device_name == "cuda" && !torch::cuda::is_available()) {
+    std::fprintf(stderr, "CUDA not available\n");
+    return 1;
+  }
+  const torch::Device device(device_name);
+  const auto cfg = config::load_config(config_path);
+  std::printf("device %s, %d threads, config %s (%lldx%lld)\n", device_name.c_str(),
+              torch::get_num_threads(), config_path.c_str(),
+              static_cast<long long>(cfg.input.net_width), static_cast<long long>(cfg.input.net_height));
+  const double peak = sgemm_peak(device, iters);
+  std::printf("sgemm 1024^3 peak: %.1f GFLOP/s\n", peak);
+  bench_dcn(device, iters, peak);
+
+  torch::manual_seed(0);
+  model::CalibNet net(cfg.model);
+  net->to(device);
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const auto cam = torch::randn({1, 3, cfg.input.net_height, cfg.input.net_width}, device);
+  const auto lidar = torch::randn({1, 2, cfg.input.net_height, cfg.input.net_width}, device);
+  std::map<std::string, int64_t> flops;
+  {
+    model::FlopCounter counter;
+    net(cam, lidar);
+    flops = counter.by_stage();
+  }
+  std::map<std::string, std::vector<double>> stage_ms;
+  std::vector<std::string> order;
+  std::vector<double> total_ms;
+  for (int i = 0; i < iters + 2; ++i) {
+    StageClock clock;
+    const auto start = Clock::now();
+    net->forward_observed(cam, lidar, &clock);
+    if (i < 2) continue;  // warm-up
+    auto prev = start;
+    order.clear();
+    for (const auto& m : clock.marks) {
+      stage_ms[m.first].push_back(std::chrono::duration<double, std::milli>(m.second - prev).count());
+      order.push_back(m.first);
+      prev = m.second;
+    }
+    total_ms.push_back(std::chrono::duration<double, std::milli>(prev - start).count());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  std::printf("%-12s %10s %10s %10s %8s\n", "stage", "ms", "GFLOP", "GFLOP/s", "% peak");
+  double total_flops = 0;
+  for (const auto& stage : order) {
+    const double ms = median(stage_ms[stage]), gf = static_cast<double>(flops[stage]) / 1e9;
+    total_flops += gf;
+    std::printf("%-12s %10.2f %10.3f %10.1f %7.0f%%\n", stage.c_str(), ms, gf, gf / ms * 1e3,
+                100.0 * gf / ms * 1e3 / peak);
+  }
+  const double ms = median(total_ms);
+  std::printf("%-12s %10.2f %10.3f %10.1f %7.0f%%\n", "total", ms, total_flops,
+              total_flops / ms * 1e3, 100.0 * total_flops / ms * 1e3 / peak);
+  return 0;
+}

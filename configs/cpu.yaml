@@ -1,0 +1,29 @@
+# Sized to train on a few CPU cores: half the paper's input in each direction (256x128, same
+# 1280x384 padding, so the pad/resize geometry matches) and narrower widths. Every module of the
+# paper is kept. At stride 8 the correlation window d = 4 spans +-160 px horizontally and
+# +-96 px vertically in the padded image (docs/model.md).
+base: paper.yaml
+input:
+  net_width: 256
+  net_height: 128
+model:
+  d_model: 128
+  backbone:
+    widths: [32, 64, 128, 256]
+  dla:
+    out_channels: 32
+  correlation:
+    num_heads: 4
+    head_dim: 16
+  dense:
+    num_layers: 3
+    growth_rate: 32
+  swin:
+    num_heads: 4
+  decoder:
+    num_layers: 3
+    num_heads: 4
+    ffn_dim: 512
+    pos_hidden: 64
+  head:
+    hidden_dim: 128

@@ -1,0 +1,79 @@
+# One STATIC target per module; target_link_libraries enforces the module DAG of STYLE.md.
+function(calibformer_add_module name)
+  cmake_parse_arguments(ARG "" "PCH" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(calibformer_${name} STATIC ${ARG_SOURCES})
+  add_library(calibformer::${name} ALIAS calibformer_${name})
+  target_include_directories(calibformer_${name} PUBLIC
+      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  target_link_libraries(calibformer_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  if(ARG_PCH)
+    target_precompile_headers(calibformer_${name} PRIVATE ${ARG_PCH})
+  endif()
+  calibformer_set_warnings(calibformer_${name})
+endfunction()
+
+calibformer_add_module(core
+    SOURCES src/core/device.cpp src/core/file_util.cpp src/core/keyed_rng.cpp src/core/progress.cpp
+    DEPS torch
+    PCH <torch/types.h>)
+
+calibformer_add_module(geometry
+    SOURCES src/geometry/pose.cpp src/geometry/se3.cpp src/geometry/perturbation.cpp
+            src/geometry/pose_error.cpp src/geometry/lidar_image.cpp
+            src/geometry/input_geometry.cpp
+    DEPS calibformer::core Eigen3::Eigen
+    PCH <torch/types.h> <Eigen/Dense>)
+
+calibformer_add_module(viz
+    SOURCES src/viz/overlay.cpp
+    DEPS calibformer::geometry calibformer_opencv)
+
+# --- data (KITTI input/output) ---
+calibformer_add_module(data
+    SOURCES src/data/velodyne_io.cpp src/data/image_io.cpp src/data/kitti_text.cpp
+            src/data/kitti_calib.cpp src/data/calib_writer.cpp src/data/kitti_sequence.cpp
+            src/data/network_input.cpp
+    DEPS calibformer::geometry calibformer_opencv nlohmann_json::nlohmann_json
+    PCH <torch/types.h> <Eigen/Dense>)
+
+# --- config ---
+calibformer_add_module(config
+    SOURCES src/config/model_config.cpp src/config/calib_config.cpp src/config/config_io.cpp
+    DEPS calibformer::core
+    PRIVATE_DEPS yaml-cpp)
+
+# --- synth (synthetic KITTI-layout sequences) ---
+calibformer_add_module(synth
+    SOURCES src/synth/primitives.cpp src/synth/bvh.cpp src/synth/material.cpp
+            src/synth/road_layout.cpp src/synth/scene.cpp src/synth/trajectory.cpp
+            src/synth/street_generator.cpp src/synth/street_buildings.cpp
+            src/synth/street_objects.cpp src/synth/street_vehicles.cpp
+            src/synth/camera_sim.cpp src/synth/lidar_sim.cpp src/synth/kitti_rig.cpp
+            src/synth/synth_config.cpp src/synth/synth_sequence.cpp src/synth/dataset_writer.cpp
+    DEPS calibformer::data calibformer::geometry calibformer::core Eigen3::Eigen
+    PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
+    PCH <Eigen/Dense>)
+
+# --- model ---
+calibformer_add_module(model
+    SOURCES src/model/flops.cpp src/model/resnet.cpp src/model/deform_conv.cpp
+            src/model/dla_up.cpp src/model/correlation.cpp src/model/dense_block.cpp
+            src/model/swin.cpp src/model/pose_decoder.cpp src/model/pose_head.cpp
+            src/model/calib_net.cpp src/model/model_info.cpp
+    DEPS calibformer::geometry calibformer::config
+    PCH <torch/nn.h>)
+
+calibformer_add_module(train
+    SOURCES src/train/losses.cpp
+    DEPS calibformer::model calibformer::geometry
+    PCH <torch/types.h>)
+
+# Umbrella target for apps, tests and benchmarks.
+add_library(calibformer_all INTERFACE)
+add_library(calibformer::calibformer ALIAS calibformer_all)
+get_property(_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
+foreach(_t IN LISTS _targets)
+  if(_t MATCHES "^calibformer_" AND NOT _t STREQUAL "calibformer_all")
+    target_link_libraries(calibformer_all INTERFACE ${_t})
+  endif()
+endforeach()

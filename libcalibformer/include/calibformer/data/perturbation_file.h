@@ -1,0 +1,29 @@
+#pragma once
+/// @file Test deviations fixed in a file, so every evaluation of every model sees the same dT.
+/// CSV with header `frame,tx_m,ty_m,tz_m,rx_rad,ry_rad,rz_rad`; each row is one dT with
+/// R = Rz(rz) Ry(ry) Rx(rx), and T_init = dT * T_cam_lidar for test frame `frame`.
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include "calibformer/geometry/perturbation.h"
+
+namespace calibformer::data {
+
+struct Deviation {
+  int64_t frame = 0;  ///< index into the test split, 0-based
+  geometry::Pose dT = geometry::Pose::Identity();
+};
+
+/// Draws one deviation per frame: dT_i = sample_perturbation(range, seed, i).
+std::vector<Deviation> generate_deviations(int64_t num_frames,
+                                           const geometry::PerturbationRange& range, uint64_t seed);
+
+/// Reads the CSV. @throws IoError (missing), FormatError (header, column count, non-number,
+/// non-finite, with the line number).
+std::vector<Deviation> read_deviations(const std::filesystem::path& path);
+
+/// Writes the CSV atomically (%.12e). @throws IoError.
+void write_deviations(const std::filesystem::path& path, const std::vector<Deviation>& deviations);
+
+}  // namespace calibformer::data

@@ -1,0 +1,238 @@
+#include "calibformer/config/config_io.h"
+
+#include <fstream>
+#include <functional>
+#include <map>
+#include <set>
+#include <sstream>
+#include <vector>
+
+#include <c10/util/StringUtil.h>
+#include <yaml-cpp/yaml.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer::config {
+namespace {
+
+/// One leaf field: a dotted key with a setter from YAML and a getter to YAML.
+struct Field {
+  std::string key;
+  std::function<void(const YAML::Node&)> set;
+  std::function<YAML::Node()> get;
+};
+
+template <typename T>
+Field bind_field(const std::string& key, T& ref) {
+  T* p = &ref;  // not [&ref]: that would capture this function's reference parameter
+  return {key, [p](const YAML::Node& n) { *p = n.as<T>(); }, [p]() { return YAML::Node(*p); }};
+}
+
+template <typename E>
+Field bind_enum(const std::string& key, E& ref, const std::map<std::string, E>& names) {
+  E* p = &ref;
+  return {key,
+          [p, names, key](const YAML::Node& n) {
+            const auto s = n.as<std::string>();
+            const auto it = names.find(s);
+            if (it == names.end()) {
+              std::string options;
+              for (const auto& kv : names) options += (options.empty() ? "" : " | ") + kv.first;
+              throw ConfigError(c10::str(key, " = ", s, ", expected ", options));
+            }
+            *p = it->second;
+          },
+          [p, names]() {
+            for (const auto& kv : names) {
+              if (kv.second == *p) return YAML::Node(kv.first);
+            }
+            return YAML::Node();
+          }};
+}
+
+/// Every field of CalibConfig, bound to `c`. Listing them once keeps load, save and --set in sync.
+std::vector<Field> fields_of(CalibConfig& c) {
+  auto& m = c.model;
+  return {
+      bind_field("input.pad_width", c.input.pad_width),
+      bind_field("input.pad_height", c.input.pad_height),
+      bind_field("input.net_width", c.input.net_width),
+      bind_field("input.net_height", c.input.net_height),
+      bind_field("input.max_depth_m", c.input.max_depth_m),
+      bind_field("model.d_model", m.d_model),
+      bind_enum("model.encoder", m.encoder,
+                {{"swin", EncoderType::kSwin}, {"none", EncoderType::kNone}}),
+      bind_enum("model.regressor", m.regressor,
+                {{"transformer", RegressorType::kTransformer}, {"mlp", RegressorType::kMlp}}),
+      bind_field("model.backbone.widths", m.backbone.widths),
+      bind_field("model.backbone.camera_channels", m.backbone.camera_channels),
+      bind_field("model.backbone.lidar_channels", m.backbone.lidar_channels),
+      bind_field("model.dla.upsampling_rate", m.dla.upsampling_rate),
+      bind_field("model.dla.out_channels", m.dla.out_channels),
+      bind_field("model.dla.deformable_groups", m.dla.deformable_groups),
+      bind_enum("model.correlation.mode", m.correlation.mode,
+                {{"multi_head", CorrelationMode::kMultiHead},
+                 {"dot_product", CorrelationMode::kDotProduct}}),
+      bind_field("model.correlation.num_heads", m.correlation.num_heads),
+      bind_field("model.correlation.head_dim", m.correlation.head_dim),
+      bind_field("model.correlation.max_displacement", m.correlation.max_displacement),
+      bind_field("model.dense.num_layers", m.dense.num_layers),
+      bind_field("model.dense.growth_rate", m.dense.growth_rate),
+      bind_field("model.swin.depth", m.swin.depth),
+      bind_field("model.swin.num_heads", m.swin.num_heads),
+      bind_field("model.swin.window_size", m.swin.window_size),
+      bind_field("model.swin.mlp_ratio", m.swin.mlp_ratio),
+      bind_field("model.decoder.num_layers", m.decoder.num_layers),
+      bind_field("model.decoder.num_heads", m.decoder.num_heads),
+      bind_field("model.decoder.ffn_dim", m.decoder.ffn_dim),
+      bind_field("model.decoder.num_queries", m.decoder.num_queries),
+      bind_field("model.decoder.pos_hidden", m.decoder.pos_hidden),
+      bind_field("model.head.hidden_dim", m.head.hidden_dim),
+      bind_field("loss.lambda_t", c.loss.lambda_t),
+      bind_field("loss.lambda_r", c.loss.lambda_r),
+      bind_field("loss.lambda_p", c.loss.lambda_p),
+      bind_field("loss.smooth_l1_beta", c.loss.smooth_l1_beta),
+      bind_field("loss.num_points", c.loss.num_points),
+  };
+}
+
+/// Sets one dotted key; errors name the key and the origin (file or "--set").
+void set_field(CalibConfig& cfg, const std::string& key, const YAML::Node& value,
+               const std::string& origin) {
+  for (auto& f : fields_of(cfg)) {
+    if (f.key != key) continue;
+    try {
+      f.set(value);
+    } catch (const ConfigError& e) {
+      throw ConfigError(c10::str(origin, ": ", e.what()));
+    } catch (const YAML::Exception& e) {
+      throw ConfigError(c10::str(origin, ": ", key, ": cannot parse value: ", e.msg));
+    }
+    return;
+  }
+  throw ConfigError(c10::str(origin, ": unknown key '", key, "'"));
+}
+
+/// Walks a YAML map and applies each leaf (scalar or sequence) as a dotted key.
+void apply_node(CalibConfig& cfg, const YAML::Node& node, const std::string& prefix,
+                const std::string& origin) {
+  if (!node.IsMap()) {
+    throw ConfigError(c10::str(origin, ": '", prefix.empty() ? "<root>" : prefix,
+                               "' must be a mapping"));
+  }
+  for (const auto& kv : node) {
+    const auto name = kv.first.as<std::string>();
+    const auto key = prefix.empty() ? name : prefix + "." + name;
+    if (prefix.empty() && name == "base") continue;
+    if (kv.second.IsMap()) {
+      apply_node(cfg, kv.second, key, origin);
+    } else {
+      set_field(cfg, key, kv.second, origin);
+    }
+  }
+}
+
+CalibConfig load_recursive(const std::filesystem::path& path, int depth) {
+  if (depth > 16) throw ConfigError(c10::str(path.string(), ": `base:` chain deeper than 16"));
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path.string());
+  } catch (const YAML::BadFile&) {
+    throw IoError(c10::str("cannot open config '", path.string(), "'"));
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(c10::str(path.string(), ":", e.mark.line + 1, ": ", e.msg));
+  }
+  CalibConfig cfg;
+  if (root.IsNull()) return cfg;
+  if (root.IsMap() && root["base"]) {
+    const auto base = path.parent_path() / root["base"].as<std::string>();
+    try {
+      cfg = load_recursive(base, depth + 1);
+    } catch (const IoError& e) {
+      throw IoError(c10::str(path.string(), ": base: ", e.what()));
+    }
+  }
+  apply_node(cfg, root, "", path.string());
+  return cfg;
+}
+
+std::vector<std::string> split_key(const std::string& key) {
+  std::vector<std::string> parts;
+  std::stringstream in(key);
+  for (std::string part; std::getline(in, part, '.');) parts.push_back(part);
+  return parts;
+}
+
+}  // namespace
+
+CalibConfig load_config(const std::filesystem::path& path) {
+  CalibConfig cfg = load_recursive(path, 0);
+  try {
+    cfg.validate();
+  } catch (const ConfigError& e) {
+    throw ConfigError(c10::str(path.string(), ": ", e.what()));
+  }
+  return cfg;
+}
+
+CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin) {
+  CalibConfig cfg;
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(c10::str(origin, ":", e.mark.line + 1, ": ", e.msg));
+  }
+  if (!root.IsNull()) apply_node(cfg, root, "", origin);
+  return cfg;
+}
+
+void apply_override(CalibConfig& cfg, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw ConfigError(c10::str("--set '", assignment, "': expected KEY=VALUE"));
+  }
+  YAML::Node value;
+  try {
+    value = YAML::Load(assignment.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(c10::str("--set '", assignment, "': ", e.msg));
+  }
+  set_field(cfg, assignment.substr(0, eq), value, "--set");
+}
+
+std::string config_to_yaml(const CalibConfig& cfg) {
+  CalibConfig copy = cfg;  // fields_of binds mutable references
+  // Fields are listed grouped by section, so one pass with a stack of open maps nests them.
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  std::vector<std::string> open;
+  for (const auto& f : fields_of(copy)) {
+    const auto parts = split_key(f.key);
+    size_t common = 0;
+    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common]) {
+      ++common;
+    }
+    for (; open.size() > common; open.pop_back()) out << YAML::EndMap;
+    for (size_t i = common; i + 1 < parts.size(); ++i) {
+      out << YAML::Key << parts[i] << YAML::Value << YAML::BeginMap;
+      open.push_back(parts[i]);
+    }
+    const auto value = f.get();
+    out << YAML::Key << parts.back() << YAML::Value;
+    if (value.IsSequence()) out << YAML::Flow;
+    out << value;
+  }
+  for (; !open.empty(); open.pop_back()) out << YAML::EndMap;
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+void save_config(const CalibConfig& cfg, const std::filesystem::path& path) {
+  std::ofstream out(path);
+  if (!out) throw IoError(c10::str("cannot write config '", path.string(), "'"));
+  out << config_to_yaml(cfg);
+  if (!out) throw IoError(c10::str(path.string(), ": write failed"));
+}
+
+}  // namespace calibformer::config

@@ -1,0 +1,97 @@
+#include "calibformer/config/model_config.h"
+
+#include "validate_util.h"
+
+namespace calibformer::config {
+
+using detail::require_at_least;
+
+void BackboneConfig::validate() const {
+  if (widths.size() != 4) {
+    throw ConfigError(c10::str("model.backbone.widths has ", widths.size(),
+                               " entries, expected 4 (layer1..layer4)"));
+  }
+  for (size_t i = 0; i < widths.size(); ++i) {
+    require_at_least(c10::str("model.backbone.widths[", i, "]"), widths[i], int64_t{1});
+  }
+  require_at_least("model.backbone.camera_channels", camera_channels, int64_t{1});
+  require_at_least("model.backbone.lidar_channels", lidar_channels, int64_t{1});
+}
+
+void DlaConfig::validate() const {
+  if (upsampling_rate != 1 && upsampling_rate != 2 && upsampling_rate != 4 &&
+      upsampling_rate != 8) {
+    throw ConfigError(
+        c10::str("model.dla.upsampling_rate = ", upsampling_rate, ", expected 1, 2, 4 or 8"));
+  }
+  require_at_least("model.dla.out_channels", out_channels, int64_t{1});
+  require_at_least("model.dla.deformable_groups", deformable_groups, int64_t{1});
+}
+
+void CorrelationConfig::validate() const {
+  require_at_least("model.correlation.num_heads", num_heads, int64_t{1});
+  require_at_least("model.correlation.head_dim", head_dim, int64_t{1});
+  require_at_least("model.correlation.max_displacement", max_displacement, int64_t{1});
+}
+
+void DenseConfig::validate() const {
+  require_at_least("model.dense.num_layers", num_layers, int64_t{0});
+  require_at_least("model.dense.growth_rate", growth_rate, int64_t{1});
+}
+
+void SwinConfig::validate() const {
+  require_at_least("model.swin.depth", depth, int64_t{1});
+  require_at_least("model.swin.num_heads", num_heads, int64_t{1});
+  require_at_least("model.swin.window_size", window_size, int64_t{1});
+  detail::require_positive("model.swin.mlp_ratio", mlp_ratio);
+}
+
+void DecoderConfig::validate() const {
+  require_at_least("model.decoder.num_layers", num_layers, int64_t{1});
+  require_at_least("model.decoder.num_heads", num_heads, int64_t{1});
+  require_at_least("model.decoder.ffn_dim", ffn_dim, int64_t{1});
+  require_at_least("model.decoder.num_queries", num_queries, int64_t{1});
+  require_at_least("model.decoder.pos_hidden", pos_hidden, int64_t{1});
+}
+
+void HeadConfig::validate() const {
+  require_at_least("model.head.hidden_dim", hidden_dim, int64_t{1});
+}
+
+int64_t ModelConfig::correlation_channels() const {
+  const int64_t side = 2 * correlation.max_displacement + 1;
+  const int64_t heads = correlation.mode == CorrelationMode::kMultiHead ? correlation.num_heads : 1;
+  return heads * side * side;
+}
+
+void ModelConfig::validate() const {
+  require_at_least("model.d_model", d_model, int64_t{1});
+  backbone.validate();
+  dla.validate();
+  correlation.validate();
+  dense.validate();
+  head.validate();
+  if (encoder == EncoderType::kSwin) {
+    swin.validate();
+    detail::require_divisible("model.d_model", d_model, swin.num_heads, "model.swin.num_heads");
+  }
+  if (regressor == RegressorType::kTransformer) {
+    decoder.validate();
+    detail::require_divisible("model.d_model", d_model, decoder.num_heads,
+                              "model.decoder.num_heads");
+  } else if (encoder != EncoderType::kNone) {
+    throw ConfigError(
+        "model.regressor = mlp requires model.encoder = none (\"w/o transformer\" removes "
+        "encoder and decoder), got model.encoder = swin");
+  }
+}
+
+std::string to_string(CorrelationMode mode) {
+  return mode == CorrelationMode::kMultiHead ? "multi_head" : "dot_product";
+}
+std::string to_string(EncoderType type) { return type == EncoderType::kSwin ? "swin" : "none"; }
+std::string to_string(RegressorType type) {
+  return type == RegressorType::kTransformer ? "transformer" : "mlp";
+}
+
+}  // namespace calibformer::config

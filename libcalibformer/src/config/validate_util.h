@@ -1,0 +1,29 @@
+#pragma once
+/// @file Helpers that throw ConfigError naming the dotted field (private to config).
+#include <cstdint>
+#include <string>
+
+#include <c10/util/StringUtil.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer::config::detail {
+
+template <typename T>
+void require_at_least(const std::string& field, T value, T min) {
+  if (!(value >= min)) throw ConfigError(c10::str(field, " = ", value, ", expected >= ", min));
+}
+
+inline void require_positive(const std::string& field, double value) {
+  if (!(value > 0)) throw ConfigError(c10::str(field, " = ", value, ", expected > 0"));
+}
+
+inline void require_divisible(const std::string& field, int64_t value, int64_t divisor,
+                              const std::string& what) {
+  if (divisor <= 0 || value % divisor != 0) {
+    throw ConfigError(c10::str(field, " = ", value, ", expected a multiple of ", what, " (",
+                               divisor, ")"));
+  }
+}
+
+}  // namespace calibformer::config::detail

@@ -1,0 +1,42 @@
+#include "calibformer/core/device.h"
+
+#include <thread>
+
+#include <ATen/Parallel.h>
+#include <torch/cuda.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer::core {
+
+torch::Device parse_device(const std::string& name) {
+  if (name == "cpu") return torch::Device(torch::kCPU);
+  if (name.rfind("cuda", 0) == 0) {
+    if (!torch::cuda::is_available()) {
+      throw ConfigError("--device " + name + ": CUDA is not available in this build or machine");
+    }
+    try {
+      return torch::Device(name);
+    } catch (const c10::Error&) {
+      throw ConfigError("--device " + name + ": expected cuda or cuda:N");
+    }
+  }
+  throw ConfigError("--device " + name + ": expected cpu, cuda or cuda:N");
+}
+
+int set_num_threads(std::optional<int> threads) {
+  int n = 0;
+  if (threads) {
+    if (*threads <= 0) {
+      throw ConfigError("--threads " + std::to_string(*threads) + ": expected > 0");
+    }
+    n = *threads;
+  } else {
+    n = static_cast<int>(std::thread::hardware_concurrency());
+    if (n <= 0) n = 1;
+  }
+  at::set_num_threads(n);
+  return n;
+}
+
+}  // namespace calibformer::core

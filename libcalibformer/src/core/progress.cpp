@@ -1,0 +1,62 @@
+#include "calibformer/core/progress.h"
+
+#include <cstdio>
+#include <utility>
+
+#include <unistd.h>
+
+namespace calibformer::core {
+namespace {
+std::string format_seconds(double s) {
+  if (s < 0 || s > 1e7) return "--:--";
+  const auto total = static_cast<int64_t>(s + 0.5);
+  char buf[32];
+  if (total >= 3600) {
+    std::snprintf(buf, sizeof(buf), "%ld:%02ld:%02ld", static_cast<long>(total / 3600),
+                  static_cast<long>(total / 60 % 60), static_cast<long>(total % 60));
+  } else {
+    std::snprintf(buf, sizeof(buf), "%02ld:%02ld", static_cast<long>(total / 60),
+                  static_cast<long>(total % 60));
+  }
+  return buf;
+}
+}  // namespace
+
+ProgressBar::ProgressBar(std::string label, int64_t total, std::string unit)
+    : label_(std::move(label)),
+      unit_(std::move(unit)),
+      total_(total),
+      tty_(::isatty(STDERR_FILENO) != 0),
+      start_(std::chrono::steady_clock::now()),
+      last_draw_(start_ - std::chrono::hours(1)) {}
+
+void ProgressBar::update(int64_t done, const std::string& status) {
+  if (first_done_ < 0) first_done_ = done;
+  done_ = done;
+  const auto now = std::chrono::steady_clock::now();
+  const double since = std::chrono::duration<double>(now - last_draw_).count();
+  if (since < (tty_ ? 0.2 : 5.0) && done_ < total_) return;
+  last_draw_ = now;
+  draw(status, false);
+}
+
+void ProgressBar::finish(const std::string& status) { draw(status, true); }
+
+void ProgressBar::draw(const std::string& status, bool final_line) {
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double rate = elapsed > 0 ? static_cast<double>(done_) / elapsed : 0.0;
+  const double eta = rate > 0 ? static_cast<double>(total_ - done_) / rate : -1.0;
+  const double frac = total_ > 0 ? static_cast<double>(done_) / static_cast<double>(total_) : 0;
+  constexpr int kWidth = 24;
+  std::string bar(kWidth, ' ');
+  for (int i = 0; i < static_cast<int>(frac * kWidth) && i < kWidth; ++i) bar[i] = '#';
+  std::fprintf(stderr, "%s%s [%s] %ld/%ld %.2f %s/s %s %s %s%s", tty_ ? "\r\033[K" : "",
+               label_.c_str(), bar.c_str(), static_cast<long>(done_), static_cast<long>(total_),
+               rate, unit_.c_str(), final_line ? "in" : "ETA",
+               format_seconds(final_line ? elapsed : eta).c_str(), status.c_str(),
+               (final_line || !tty_) ? "\n" : "");
+  std::fflush(stderr);
+}
+
+}  // namespace calibformer::core

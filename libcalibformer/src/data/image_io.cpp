@@ -1,0 +1,106 @@
+#include "calibformer/data/image_io.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <fstream>
+#include <limits>
+#include <vector>
+
+#include <c10/util/Exception.h>
+#include <c10/util/StringUtil.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
+
+namespace calibformer::data {
+namespace fs = std::filesystem;
+
+namespace {
+/// 8-byte signature, then the IHDR chunk: length (13), "IHDR", width, height (big-endian).
+constexpr std::size_t kPngHeaderBytes = 24;
+constexpr std::array<unsigned char, 8> kPngSignature = {0x89, 'P',  'N',  'G',
+                                                        '\r', '\n', 0x1a, '\n'};
+
+uint32_t big_endian_u32(const unsigned char* p) {
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | uint32_t{p[3]};
+}
+
+void check_exists(const fs::path& path) {
+  if (!fs::is_regular_file(path)) {
+    throw IoError(c10::str("cannot open image '", path.string(), "': no such file"));
+  }
+}
+}  // namespace
+
+cv::Mat read_image_rgb(const fs::path& path) {
+  check_exists(path);
+  const std::string bytes = core::read_file(path);
+  cv::Mat bgr;
+  if (!bytes.empty()) {
+    const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
+                         const_cast<char*>(bytes.data()));
+    try {
+      bgr = cv::imdecode(buffer, cv::IMREAD_COLOR);  // 8-bit, greyscale expanded to 3 channels
+    } catch (const cv::Exception& e) {
+      throw FormatError(c10::str(path.string(), ": cannot decode image: ", e.what()));
+    }
+  }
+  if (bgr.empty() || bgr.type() != CV_8UC3) {
+    throw FormatError(c10::str(path.string(), ": cannot decode image (", bytes.size(),
+                               " bytes), expected a PNG or JPEG file"));
+  }
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+void write_image_rgb(const fs::path& path, const cv::Mat& rgb) {
+  TORCH_CHECK(!rgb.empty() && rgb.type() == CV_8UC3,
+              "write_image_rgb: expected a non-empty CV_8UC3 RGB image, got type ", rgb.type(),
+              " of size ", rgb.cols, "x", rgb.rows);
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  std::vector<unsigned char> encoded;
+  bool ok = false;
+  try {
+    ok = cv::imencode(path.extension().string(), bgr, encoded);
+  } catch (const cv::Exception& e) {
+    throw IoError(c10::str("cannot encode image '", path.string(), "': ", e.what()));
+  }
+  if (!ok) throw IoError(c10::str("cannot encode image '", path.string(), "'"));
+  core::write_file_atomic(path, std::string(encoded.begin(), encoded.end()));
+}
+
+cv::Size read_png_size(const fs::path& path) {
+  check_exists(path);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(c10::str("cannot open image '", path.string(), "'"));
+  std::array<unsigned char, kPngHeaderBytes> header{};
+  in.read(reinterpret_cast<char*>(header.data()), kPngHeaderBytes);
+  const auto got = static_cast<std::size_t>(in.gcount());
+  if (got < kPngHeaderBytes) {
+    throw FormatError(c10::str(path.string(), ": truncated PNG header (", got,
+                               " bytes, expected at least ", kPngHeaderBytes, ")"));
+  }
+  if (!std::equal(kPngSignature.begin(), kPngSignature.end(), header.begin())) {
+    throw FormatError(c10::str(path.string(), ": not a PNG file (bad 8-byte signature)"));
+  }
+  if (big_endian_u32(&header[8]) != 13 || std::string(&header[12], &header[16]) != "IHDR") {
+    throw FormatError(c10::str(path.string(),
+                               ": bad PNG header (expected a 13-byte IHDR chunk "
+                               "after the signature)"));
+  }
+  const uint32_t width = big_endian_u32(&header[16]);
+  const uint32_t height = big_endian_u32(&header[20]);
+  constexpr uint32_t kMax = std::numeric_limits<int>::max();
+  if (width == 0 || height == 0 || width > kMax || height > kMax) {
+    throw FormatError(c10::str(path.string(), ": bad PNG size ", width, "x", height,
+                               ", expected 1 to 2^31 - 1 pixels per side"));
+  }
+  return {static_cast<int>(width), static_cast<int>(height)};
+}
+
+}  // namespace calibformer::data

@@ -1,0 +1,145 @@
+#include "calibformer/geometry/lidar_image.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace calibformer::geometry {
+namespace {
+
+/// Per-call constants: combined projection M = K [R | t] (row 2 is the depth row).
+struct Projector {
+  double m[3][4];
+  double valid_w, valid_h, max_depth;
+
+  Projector(const Pose& T, const LidarImageSpec& spec) {
+    Eigen::Matrix<double, 3, 4> rt = T.matrix().topRows<3>();
+    const Eigen::Matrix<double, 3, 4> km = spec.K * rt;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 4; ++j) m[i][j] = km(i, j);
+    valid_w = spec.valid_width > 0 ? spec.valid_width : static_cast<double>(spec.width);
+    valid_h = spec.valid_height > 0 ? spec.valid_height : static_cast<double>(spec.height);
+    valid_w = std::min(valid_w, static_cast<double>(spec.width));
+    valid_h = std::min(valid_h, static_cast<double>(spec.height));
+    max_depth = spec.max_depth_m;
+  }
+
+  /// Returns false for points to drop; else the pixel and depth. NaN/Inf fail the comparisons.
+  bool operator()(const float* p, int64_t* px, int64_t* py, double* depth) const {
+    const double x = p[0], y = p[1], z = p[2];
+    const double d = m[2][0] * x + m[2][1] * y + m[2][2] * z + m[2][3];
+    if (!(d > 0.0 && d <= max_depth)) return false;
+    const double u = (m[0][0] * x + m[0][1] * y + m[0][2] * z + m[0][3]) / d + 0.5;
+    const double v = (m[1][0] * x + m[1][1] * y + m[1][2] * z + m[1][3]) / d + 0.5;
+    if (!(u >= 0.0 && u < valid_w && v >= 0.0 && v < valid_h)) return false;
+    *px = static_cast<int64_t>(u);  // u >= 0, so truncation is floor
+    *py = static_cast<int64_t>(v);
+    *depth = d;
+    return true;
+  }
+};
+
+}  // namespace
+
+void project_lidar_image(const float* points, int64_t num_points, const Pose& T_cam_lidar,
+                         const LidarImageSpec& spec, float* out) {
+  const Projector proj(T_cam_lidar, spec);
+  const int64_t plane = spec.width * spec.height;
+  float* depth = out;
+  float* intensity = out + plane;
+  std::fill(depth, depth + plane, std::numeric_limits<float>::infinity());
+  std::fill(intensity, intensity + plane, 0.0f);
+  int64_t px = 0, py = 0;
+  double d = 0.0;
+  for (int64_t i = 0; i < num_points; ++i) {
+    const float* p = points + 4 * i;
+    if (!proj(p, &px, &py, &d)) continue;
+    const int64_t idx = py * spec.width + px;
+    const auto df = static_cast<float>(d);
+    if (df < depth[idx]) {  // strict: on equal depth the earlier point stays
+      depth[idx] = df;
+      intensity[idx] = p[3];
+    }
+  }
+  const auto inv = static_cast<float>(1.0 / spec.max_depth_m);
+  for (int64_t i = 0; i < plane; ++i) {
+    depth[i] = std::isinf(depth[i]) ? 0.0f : depth[i] * inv;
+  }
+}
+
+torch::Tensor project_lidar_image(const torch::Tensor& points, const Pose& T_cam_lidar,
+                                  const LidarImageSpec& spec) {
+  TORCH_CHECK(points.dim() == 2 && points.size(1) == 4,
+              "project_lidar_image: expected points [N, 4], got ", points.sizes());
+  TORCH_CHECK(spec.width > 0 && spec.height > 0, "project_lidar_image: bad target size ",
+              spec.width, "x", spec.height);
+  if (!points.device().is_cpu()) return project_lidar_image_tensor(points, T_cam_lidar, spec);
+  const auto p = points.to(torch::kFloat32).contiguous();
+  auto out = torch::empty({2, spec.height, spec.width}, torch::kFloat32);
+  project_lidar_image(p.data_ptr<float>(), p.size(0), T_cam_lidar, spec, out.data_ptr<float>());
+  return out;
+}
+
+torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose& T_cam_lidar,
+                                         const LidarImageSpec& spec) {
+  TORCH_CHECK(points.dim() == 2 && points.size(1) == 4,
+              "project_lidar_image_tensor: expected points [N, 4], got ", points.sizes());
+  const Projector proj(T_cam_lidar, spec);
+  const auto opts = points.options().dtype(torch::kFloat64);
+  const auto p32 = points.to(torch::kFloat32);
+  const auto p = p32.to(torch::kFloat64);
+  const auto m = torch::from_blob(const_cast<double*>(&proj.m[0][0]), {3, 4}, torch::kFloat64)
+                     .to(points.device());
+  const auto x = p.select(1, 0), y = p.select(1, 1), z = p.select(1, 2);
+  const auto row = [&](int i) {
+    return m[i][0] * x + m[i][1] * y + m[i][2] * z + m[i][3];
+  };
+  const auto d = row(2);
+  const auto u = row(0) / d + 0.5;
+  const auto v = row(1) / d + 0.5;
+  const auto valid = (d > 0) & (d <= proj.max_depth) & (u >= 0) & (u < proj.valid_w) & (v >= 0) &
+                     (v < proj.valid_h);
+  const auto keep = valid.nonzero().squeeze(1);
+  const auto idx = (v.index_select(0, keep).floor() * static_cast<double>(spec.width) +
+                    u.index_select(0, keep).floor()).to(torch::kLong);
+  const auto dsel = d.index_select(0, keep).to(torch::kFloat32);
+  const int64_t plane = spec.width * spec.height;
+  const auto f32 = opts.dtype(torch::kFloat32);
+  const auto inf = std::numeric_limits<float>::infinity();
+  const auto min_depth = torch::full({plane}, inf, f32).scatter_reduce(0, idx, dsel, "amin");
+  const auto winner = dsel == min_depth.index_select(0, idx);
+  const auto widx = idx.masked_select(winner);
+  const auto worder = keep.masked_select(winner);
+  const int64_t n = points.size(0);
+  const auto first = torch::full({plane}, n, opts.dtype(torch::kLong))
+                         .scatter_reduce(0, widx, worder, "amin");
+  const auto hit = first < n;
+  const auto refl = p32.select(1, 3);
+  auto intensity = torch::zeros({plane}, f32);
+  const auto hit_pix = hit.nonzero().squeeze(1);
+  intensity.index_put_({hit_pix}, refl.index_select(0, first.index_select(0, hit_pix)));
+  auto depth = torch::where(hit, min_depth * static_cast<float>(1.0 / spec.max_depth_m),
+                            torch::zeros_like(min_depth));
+  return torch::stack({depth, intensity}, 0).reshape({2, spec.height, spec.width});
+}
+
+int64_t count_points_in_image(const float* points, int64_t num_points, const Pose& T_cam_lidar,
+                              const LidarImageSpec& spec) {
+  const Projector proj(T_cam_lidar, spec);
+  int64_t count = 0, px = 0, py = 0;
+  double d = 0.0;
+  for (int64_t i = 0; i < num_points; ++i) count += proj(points + 4 * i, &px, &py, &d) ? 1 : 0;
+  return count;
+}
+
+int64_t count_points_in_rectangle(const float* points, int64_t num_points, const Pose& T_cam_lidar,
+                                  const LidarImageSpec& spec) {
+  // Shifting the principal point by -0.5 px turns the centre rule (u - 0.5) + 0.5 in [0, W) into
+  // the rectangle rule u in [0, W).
+  LidarImageSpec shifted = spec;
+  shifted.K(0, 2) -= 0.5;
+  shifted.K(1, 2) -= 0.5;
+  return count_points_in_image(points, num_points, T_cam_lidar, shifted);
+}
+
+}  // namespace calibformer::geometry

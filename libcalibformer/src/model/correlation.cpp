@@ -1,0 +1,66 @@
+#include "calibformer/model/correlation.h"
+
+#include <cmath>
+
+#include <torch/nn/functional/padding.h>
+
+#include "calibformer/model/flops.h"
+
+namespace calibformer::model {
+
+torch::Tensor windowed_correlation(const torch::Tensor& query, const torch::Tensor& key,
+                                   int64_t num_heads, int64_t max_displacement) {
+  TORCH_CHECK(query.dim() == 4 && key.sizes() == query.sizes(),
+              "windowed_correlation: query and key must be equal [B, C, H, W], got ",
+              query.sizes(), " and ", key.sizes());
+  TORCH_CHECK(num_heads >= 1 && query.size(1) % num_heads == 0,
+              "windowed_correlation: ", num_heads, " heads do not divide ", query.size(1),
+              " channels");
+  TORCH_CHECK(max_displacement >= 0, "windowed_correlation: max_displacement = ",
+              max_displacement, ", expected >= 0");
+  const int64_t B = query.size(0), C = query.size(1), H = query.size(2), W = query.size(3);
+  const int64_t d = max_displacement, D = 2 * d + 1, dh = C / num_heads;
+  // Channels-last, so that every product below reduces over the innermost, contiguous axis.
+  const auto q = (query.view({B, num_heads, dh, H, W}).permute({0, 1, 3, 4, 2}) /
+                  std::sqrt(static_cast<double>(dh)))
+                     .contiguous()
+                     .unsqueeze(-2);  // [B, n, H, W, 1, dh]
+  const auto kp = torch::constant_pad_nd(key, {d, d, d, d}, 0.0)
+                      .view({B, num_heads, dh, H + 2 * d, W + 2 * d})
+                      .permute({0, 1, 3, 4, 2})
+                      .contiguous();  // [B, n, H+2d, W+2d, dh]
+  std::vector<torch::Tensor> rows;
+  rows.reserve(static_cast<size_t>(D));
+  for (int64_t dy = 0; dy < D; ++dy) {
+    // [B, n, H, W, D, dh]: the key row shifted by dy - d, every dx of the window (a view).
+    const auto window = kp.narrow(2, dy, H).unfold(3, D, 1).transpose(-1, -2);
+    rows.push_back((q * window).sum(-1));  // [B, n, H, W, D]
+  }
+  count_flops(2 * B * C * H * W * D * D);
+  // [B, n, H, W, Dy, Dx] -> [B, n, Dy, Dx, H, W]
+  return torch::stack(rows, 4).permute({0, 1, 4, 5, 2, 3}).reshape({B, num_heads * D * D, H, W});
+}
+
+CorrelationImpl::CorrelationImpl(const config::CorrelationConfig& cfg, int64_t in_channels)
+    : cfg_(cfg) {
+  cfg.validate();
+  if (cfg.mode == config::CorrelationMode::kMultiHead) {
+    const auto opts = torch::nn::Conv2dOptions(in_channels, cfg.num_heads * cfg.head_dim, 1)
+                          .bias(false);
+    query_proj_ = register_module("query_proj", torch::nn::Conv2d(opts));
+    key_proj_ = register_module("key_proj", torch::nn::Conv2d(opts));
+  }
+}
+
+torch::Tensor CorrelationImpl::forward(const torch::Tensor& lidar, const torch::Tensor& camera) {
+  TORCH_CHECK(lidar.dim() == 4 && camera.sizes() == lidar.sizes(),
+              "Correlation: F_lidar and F_cam must be equal [B, C, H, W], got ", lidar.sizes(),
+              " and ", camera.sizes());
+  if (cfg_.mode == config::CorrelationMode::kDotProduct) {
+    return windowed_correlation(lidar, camera, 1, cfg_.max_displacement);
+  }
+  return windowed_correlation(counted_conv(query_proj_, lidar), counted_conv(key_proj_, camera),
+                              cfg_.num_heads, cfg_.max_displacement);
+}
+
+}  // namespace calibformer::model

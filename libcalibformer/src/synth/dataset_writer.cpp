@@ -1,0 +1,207 @@
+#include "calibformer/synth/dataset_writer.h"
+
+#include <chrono>
+#include <cstdio>
+#include <future>
+#include <vector>
+
+#include <c10/util/StringUtil.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <torch/types.h>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
+#include "calibformer/core/progress.h"
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/data/kitti_sequence.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/synth/kitti_rig.h"
+#include "calibformer/synth/synth_sequence.h"
+
+namespace calibformer::synth {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kFormatVersion = 1;
+
+nlohmann::ordered_json json_rows(const Eigen::MatrixXd& m) {
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+double deg(double rad) { return rad * 180.0 / M_PI; }
+
+nlohmann::ordered_json lidar_json(const LidarConfig& l) {
+  return {{"model", "HDL-64E-like spinning LiDAR"},
+          {"beams", l.beams},
+          {"max_elevation_deg", deg(l.max_elevation_rad)},
+          {"block_split_deg", deg(l.block_split_rad)},
+          {"min_elevation_deg", deg(l.min_elevation_rad)},
+          {"columns", l.columns},
+          {"min_range_m", l.min_range_m},
+          {"max_range_m", l.max_range_m},
+          {"range_noise_m", l.range_noise_m},
+          {"dropout", l.dropout},
+          {"detection_energy", l.detection_energy},
+          {"beam_divergence_rad", l.beam_divergence_rad}};
+}
+
+struct FramePaths {
+  fs::path image, velodyne;
+};
+
+FramePaths frame_paths(const fs::path& seq_dir, int64_t frame) {
+  return {seq_dir / "image_2" / (frame_name(frame) + ".png"),
+          seq_dir / "velodyne" / (frame_name(frame) + ".bin")};
+}
+
+/// calib.txt, times.txt and poses/NN.txt: cheap and deterministic, so rewritten on every run.
+void write_sequence_files(const SynthConfig& cfg, const SynthSequence& seq, const fs::path& out) {
+  const fs::path seq_dir = out / "sequences" / sequence_name(seq.index());
+  const data::KittiCalib calib =
+      make_synth_calib(cfg.camera.width, cfg.camera.height, seq.T_cam_lidar());
+  core::write_file_atomic(seq_dir / "calib.txt", data::format_kitti_odometry_calib(calib));
+  std::vector<double> times;
+  std::vector<geometry::Pose> poses;
+  for (int64_t f = 0; f < cfg.num_frames; ++f) {
+    times.push_back(seq.time(f));
+    poses.push_back(seq.kitti_pose(f));
+  }
+  data::write_kitti_times(seq_dir / "times.txt", times);
+  data::write_kitti_poses(out / "poses" / (sequence_name(seq.index()) + ".txt"), poses);
+}
+
+void write_frame(const SynthFrame& frame, const FramePaths& paths) {
+  const LidarScan& scan = frame.scan;
+  auto points = torch::from_blob(const_cast<float*>(scan.points.data()), {scan.num_points(), 4},
+                                 torch::kFloat32);
+  data::write_velodyne_bin(paths.velodyne, points);
+  const cv::Mat rgb(static_cast<int>(frame.image.height), static_cast<int>(frame.image.width),
+                    CV_8UC3, const_cast<uint8_t*>(frame.image.rgb.data()));
+  data::write_image_rgb(paths.image, rgb);
+}
+
+/// Removes temporaries that a killed run left next to its frame files (core::write_atomic_with
+/// names them "<file>.tmp.<pid>.<random>").
+void remove_stale_temporaries(const fs::path& seq_dir) {
+  for (const char* sub : {"image_2", "velodyne"}) {
+    const fs::path dir = seq_dir / sub;
+    if (!fs::is_directory(dir)) continue;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.path().filename().string().find(".tmp.") != std::string::npos) {
+        fs::remove(entry.path());
+      }
+    }
+  }
+}
+
+/// Refuses to mix two datasets in one folder.
+void check_or_write_manifest(const fs::path& out, const std::string& manifest) {
+  const fs::path path = out / "synth.json";
+  if (fs::exists(path)) {
+    if (core::read_file(path) != manifest) {
+      throw ConfigError(c10::str("synth --out ", out.string(), ": ", path.string(),
+                                 " describes a different dataset (other seed or parameters); "
+                                 "expected the same parameters to resume, or an empty folder"));
+    }
+    return;
+  }
+  core::write_file_atomic(path, manifest);
+}
+
+}  // namespace
+
+std::string sequence_name(int64_t sequence) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%02ld", static_cast<long>(sequence));
+  return buf;
+}
+
+std::string frame_name(int64_t frame) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%06ld", static_cast<long>(frame));
+  return buf;
+}
+
+std::string format_synth_json(const SynthConfig& config) {
+  config.validate();
+  nlohmann::ordered_json j;
+  j["generator"] = "calibformer synth";
+  j["format_version"] = kFormatVersion;
+  j["layout"] = "KITTI odometry: sequences/NN/{image_2,velodyne,calib.txt,times.txt}, poses/NN.txt";
+  j["seed"] = config.seed;
+  j["num_sequences"] = config.num_sequences;
+  j["num_frames"] = config.num_frames;
+  j["frame_rate_hz"] = config.frame_rate_hz;
+  const CameraConfig& c = config.camera;
+  j["camera"] = {{"image", "image_2 (rectified camera 2)"},
+                 {"width", c.width},
+                 {"height", c.height},
+                 {"K", json_rows(scaled_intrinsics(c.width, c.height))},
+                 {"read_noise_dn", c.read_noise_dn},
+                 {"shot_noise", c.shot_noise},
+                 {"vignetting", c.vignetting}};
+  j["lidar"] = lidar_json(config.lidar);
+  j["mount"] = {
+      {"convention", "T_cam_lidar: LiDAR -> rectified camera 2, p_cam = T_cam_lidar * p_lidar"},
+      {"explicit", config.mount.has_value()},
+      {"base_T_cam_lidar", json_rows(kitti_2011_09_26_T_cam_lidar().matrix())},
+      {"base_source", "KITTI raw 2011_09_26 calibration"},
+      {"sampler", "T = dT * T_base, dT = geometry::sample_perturbation (Euler uniform)"},
+      {"spread_t_cm", config.mount_spread_m * 100.0},
+      {"spread_r_deg", deg(config.mount_spread_rad)}};
+  nlohmann::ordered_json seqs = nlohmann::ordered_json::array();
+  for (int64_t s = 0; s < config.num_sequences; ++s) {
+    seqs.push_back({{"sequence", sequence_name(s)},
+                    {"T_cam_lidar", json_rows(sample_mount(config, s).matrix())}});
+  }
+  j["sequences"] = seqs;
+  return j.dump(2) + "\n";
+}
+
+SynthSummary write_synth_dataset(const SynthConfig& config, const fs::path& out_dir,
+                                 bool progress) {
+  const auto start = std::chrono::steady_clock::now();
+  config.validate();
+  check_or_write_manifest(out_dir, format_synth_json(config));
+  SynthSummary summary;
+  core::ProgressBar bar("synth", config.num_sequences * config.num_frames, "frames");
+  int64_t done = 0;
+  std::future<void> pending;  // the previous frame's files are written while this one renders
+  for (int64_t s = 0; s < config.num_sequences; ++s) {
+    const SynthSequence seq(config, s);
+    const fs::path seq_dir = out_dir / "sequences" / sequence_name(s);
+    remove_stale_temporaries(seq_dir);
+    write_sequence_files(config, seq, out_dir);
+    for (int64_t f = 0; f < config.num_frames; ++f) {
+      const FramePaths paths = frame_paths(seq_dir, f);
+      if (fs::exists(paths.image) && fs::exists(paths.velodyne)) {
+        ++summary.frames_skipped;
+      } else {
+        auto frame = std::make_shared<SynthFrame>(seq.render(f));
+        summary.points_written += frame->scan.num_points();
+        ++summary.frames_rendered;
+        if (pending.valid()) pending.get();
+        pending = std::async(std::launch::async, [frame, paths]() { write_frame(*frame, paths); });
+      }
+      ++done;
+      if (progress) bar.update(done, "sequence " + sequence_name(s));
+    }
+  }
+  if (pending.valid()) pending.get();
+  summary.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (progress) bar.finish(c10::str(summary.frames_rendered, " rendered, ", summary.frames_skipped,
+                                    " already there"));
+  return summary;
+}
+
+}  // namespace calibformer::synth

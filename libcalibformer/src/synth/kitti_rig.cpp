@@ -1,0 +1,65 @@
+#include "calibformer/synth/kitti_rig.h"
+
+namespace calibformer::synth {
+
+std::array<data::Matrix34d, 4> kitti_2011_09_26_projections() {
+  // P_rect_00 .. P_rect_03 from KITTI raw 2011_09_26 calib_cam_to_cam.txt (1242 x 375 images).
+  std::array<data::Matrix34d, 4> P;
+  P[0] << 7.215377e+02, 0.0, 6.095593e+02, 0.0,  //
+      0.0, 7.215377e+02, 1.728540e+02, 0.0,      //
+      0.0, 0.0, 1.0, 0.0;
+  P[1] << 7.215377e+02, 0.0, 6.095593e+02, -3.875744e+02,  //
+      0.0, 7.215377e+02, 1.728540e+02, 0.0,                //
+      0.0, 0.0, 1.0, 0.0;
+  P[2] << 7.215377e+02, 0.0, 6.095593e+02, 4.485728e+01,  //
+      0.0, 7.215377e+02, 1.728540e+02, 2.163791e-01,      //
+      0.0, 0.0, 1.0, 2.745884e-03;
+  P[3] << 7.215377e+02, 0.0, 6.095593e+02, -3.395242e+02,  //
+      0.0, 7.215377e+02, 1.728540e+02, 2.199936e+00,       //
+      0.0, 0.0, 1.0, 2.729905e-03;
+  return P;
+}
+
+geometry::Pose kitti_2011_09_26_T_cam_lidar() {
+  // Computed from shared/realdata/kitti_raw_2011_09_26_000000/{calib_cam_to_cam.txt,
+  // calib_velo_to_cam.txt} as [I | K^-1 P_rect_02[:, 3]] * R_rect_00 * [R | T], with R_rect_00
+  // and R re-orthonormalised (SVD) as data::read_kitti_raw_calib does; tests/synth/
+  // kitti_rig_test.cpp checks these numbers against that reader to 1e-9.
+  Eigen::Matrix4d m;
+  m << 0.00023477353029715056, -0.99994417735339214, -0.010563477573105492, 0.057052447946447093,
+      0.01044940662427447, 0.010565354242128193, -0.99988958549978912, -0.075466721553870422,
+      0.99994537589939914, 0.00012436553536736457, 0.010451303776255465, -0.26938692122605451,
+      0.0, 0.0, 0.0, 1.0;
+  return geometry::pose_from_matrix(m);
+}
+
+std::array<data::Matrix34d, 4> scaled_projections(int64_t width, int64_t height) {
+  std::array<data::Matrix34d, 4> P = kitti_2011_09_26_projections();
+  if (width == kKittiWidth && height == kKittiHeight) return P;
+  const double sx = static_cast<double>(width) / static_cast<double>(kKittiWidth);
+  const double sy = static_cast<double>(height) / static_cast<double>(kKittiHeight);
+  for (auto& p : P) {
+    p.row(0) *= sx;
+    p.row(1) *= sy;
+  }
+  return P;
+}
+
+Eigen::Matrix3d scaled_intrinsics(int64_t width, int64_t height) {
+  return scaled_projections(width, height)[2].leftCols<3>();
+}
+
+geometry::Pose T_cam2_cam0(int64_t width, int64_t height) {
+  const data::Matrix34d P2 = scaled_projections(width, height)[2];
+  geometry::Pose T = geometry::Pose::Identity();
+  T.translation() = P2.leftCols<3>().inverse() * P2.col(3);
+  return T;
+}
+
+data::KittiCalib make_synth_calib(int64_t width, int64_t height, const geometry::Pose& T_cam_lidar) {
+  const geometry::Pose Tr = T_cam2_cam0(width, height).inverse() * T_cam_lidar;
+  return data::make_kitti_calib(scaled_projections(width, height), Eigen::Matrix3d::Identity(), Tr,
+                                data::CalibFormat::kOdometry);
+}
+
+}  // namespace calibformer::synth

@@ -1,0 +1,73 @@
+#include "calibformer/synth/synth_config.h"
+
+#include <string>
+
+#include <c10/util/StringUtil.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer::synth {
+namespace {
+
+template <typename T>
+void require(bool ok, const std::string& field, T value, const std::string& constraint) {
+  if (!ok) throw ConfigError(c10::str(field, " = ", value, ", expected ", constraint));
+}
+
+}  // namespace
+
+void CameraConfig::validate() const {
+  require(width >= 16 && width <= 8192, "synth.camera.width", width, "in [16, 8192]");
+  require(height >= 16 && height <= 8192, "synth.camera.height", height, "in [16, 8192]");
+  require(std::isfinite(read_noise_dn) && read_noise_dn >= 0, "synth.camera.read_noise_dn",
+          read_noise_dn, ">= 0");
+  require(std::isfinite(shot_noise) && shot_noise >= 0, "synth.camera.shot_noise", shot_noise,
+          ">= 0");
+  require(vignetting >= 0 && vignetting < 1, "synth.camera.vignetting", vignetting, "in [0, 1)");
+}
+
+void LidarConfig::validate() const {
+  require(beams >= 2 && beams <= 1024 && beams % 2 == 0, "synth.lidar.beams", beams,
+          "an even number in [2, 1024]");
+  require(max_elevation_rad < M_PI / 2 && max_elevation_rad > block_split_rad,
+          "synth.lidar.max_elevation_rad", max_elevation_rad, "in (block_split_rad, pi/2)");
+  require(min_elevation_rad > -M_PI / 2 && min_elevation_rad < block_split_rad,
+          "synth.lidar.min_elevation_rad", min_elevation_rad, "in (-pi/2, block_split_rad)");
+  require(columns >= 8 && columns <= 100000, "synth.lidar.columns", columns, "in [8, 100000]");
+  require(min_range_m >= 0 && min_range_m < max_range_m, "synth.lidar.min_range_m", min_range_m,
+          "in [0, max_range_m)");
+  require(std::isfinite(max_range_m) && max_range_m <= 1000, "synth.lidar.max_range_m",
+          max_range_m, "in (min_range_m, 1000]");
+  require(range_noise_m >= 0 && range_noise_m < 1, "synth.lidar.range_noise_m", range_noise_m,
+          "in [0, 1)");
+  require(dropout >= 0 && dropout < 1, "synth.lidar.dropout", dropout, "in [0, 1)");
+  require(detection_energy >= 0 && std::isfinite(detection_energy), "synth.lidar.detection_energy",
+          detection_energy, ">= 0");
+  require(beam_divergence_rad >= 0 && beam_divergence_rad < 0.1, "synth.lidar.beam_divergence_rad",
+          beam_divergence_rad, "in [0, 0.1)");
+}
+
+void SynthConfig::validate() const {
+  require(num_sequences >= 1 && num_sequences <= 100, "synth.num_sequences", num_sequences,
+          "in [1, 100] (sequence folders are named 00..99)");
+  require(num_frames >= 1 && num_frames <= 1000000, "synth.num_frames", num_frames,
+          "in [1, 1000000] (frame files are named 000000..999999)");
+  require(std::isfinite(frame_rate_hz) && frame_rate_hz > 0 && frame_rate_hz <= 1000,
+          "synth.frame_rate_hz", frame_rate_hz, "in (0, 1000]");
+  require(std::isfinite(mount_spread_m) && mount_spread_m >= 0 && mount_spread_m <= 1,
+          "synth.mount_spread_m", mount_spread_m, "in [0, 1]");
+  require(std::isfinite(mount_spread_rad) && mount_spread_rad >= 0 && mount_spread_rad <= 0.5,
+          "synth.mount_spread_rad", mount_spread_rad, "in [0, 0.5] (about 28.6 deg)");
+  require(threads >= 1 && threads <= 1024, "synth.threads", threads, "in [1, 1024]");
+  if (mount) {
+    const Eigen::Matrix4d m = mount->matrix();
+    require(m.allFinite(), "synth.mount", "(non-finite)", "a finite rigid transform");
+    require(geometry::orthonormality_error(m.topLeftCorner<3, 3>()) < 1e-6 &&
+                m.topLeftCorner<3, 3>().determinant() > 0,
+            "synth.mount", "(not a rotation)", "a rotation with |R R^T - I| < 1e-6, det R = +1");
+  }
+  camera.validate();
+  lidar.validate();
+}
+
+}  // namespace calibformer::synth

@@ -1,0 +1,64 @@
+#include "calibformer/synth/synth_sequence.h"
+
+#include "calibformer/core/keyed_rng.h"
+#include "calibformer/geometry/perturbation.h"
+#include "calibformer/synth/kitti_rig.h"
+
+namespace calibformer::synth {
+namespace {
+constexpr uint64_t kMountTag = 0x4D4F554E54ULL;  // "MOUNT"
+}  // namespace
+
+geometry::Pose sample_mount(const SynthConfig& config, int64_t sequence) {
+  if (config.mount) return *config.mount;
+  geometry::PerturbationRange range;
+  range.max_translation_m = config.mount_spread_m;
+  range.max_rotation_rad = config.mount_spread_rad;
+  range.kind = geometry::PerturbationKind::kEulerUniform;
+  core::KeyedRng rng(config.seed, {kMountTag, static_cast<uint64_t>(sequence)});
+  return geometry::sample_perturbation(range, rng) * kitti_2011_09_26_T_cam_lidar();
+}
+
+SynthSequence::SynthSequence(const SynthConfig& config, int64_t sequence)
+    : config_(config), sequence_(sequence) {
+  config_.validate();
+  const double duration = static_cast<double>(config_.num_frames) / config_.frame_rate_hz;
+  world_ = generate_street(config_.seed, static_cast<uint64_t>(sequence), duration);
+  T_cam_lidar_ = sample_mount(config_, sequence);
+  T_cam2_cam0_ = T_cam2_cam0(config_.camera.width, config_.camera.height);
+  K_ = scaled_intrinsics(config_.camera.width, config_.camera.height);
+}
+
+double SynthSequence::time(int64_t frame) const {
+  return static_cast<double>(frame) / config_.frame_rate_hz;
+}
+
+geometry::Pose SynthSequence::T_world_lidar(int64_t frame) const {
+  return world_.ego.T_world_lidar(time(frame));
+}
+
+geometry::Pose SynthSequence::T_world_camera(int64_t frame) const {
+  return T_world_lidar(frame) * T_cam_lidar_.inverse();
+}
+
+geometry::Pose SynthSequence::kitti_pose(int64_t frame) const {
+  const geometry::Pose T_world_cam0_first = T_world_camera(0) * T_cam2_cam0_;
+  const geometry::Pose T_world_cam0 = T_world_camera(frame) * T_cam2_cam0_;
+  return T_world_cam0_first.inverse() * T_world_cam0;
+}
+
+FrameKey SynthSequence::key(int64_t frame) const {
+  return {config_.seed, static_cast<uint64_t>(sequence_), static_cast<uint64_t>(frame)};
+}
+
+SynthFrame SynthSequence::render(int64_t frame, bool colour) const {
+  const SceneSnapshot snapshot(world_.scene, time(frame));
+  SynthFrame out;
+  out.image = render_camera(snapshot, T_world_camera(frame), K_, config_.camera, key(frame), colour,
+                            config_.threads);
+  out.scan = simulate_lidar(snapshot, T_world_lidar(frame), config_.lidar, key(frame),
+                            config_.threads);
+  return out;
+}
+
+}  // namespace calibformer::synth

@@ -1,0 +1,61 @@
+# Test helpers shared by every test executable (namespace calibformer::testutil).
+add_library(calibformer_testutil STATIC testutil/temp_files.cpp)
+target_include_directories(calibformer_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calibformer_testutil PUBLIC calibformer::geometry GTest::gmock GTest::gtest)
+target_compile_definitions(calibformer_testutil PUBLIC
+    CALIBFORMER_SHARED_DIR="${CALIBFORMER_SHARED_DIR}"
+    CALIBFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_precompile_headers(calibformer_testutil PUBLIC
+    <torch/types.h> <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
+calibformer_set_warnings(calibformer_testutil)
+
+calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
+    LIBS calibformer::core)
+calibformer_add_test(geometry_tests
+    SOURCES geometry/pose_test.cpp geometry/se3_test.cpp geometry/perturbation_test.cpp
+            geometry/pose_error_test.cpp geometry/lidar_image_test.cpp
+    LIBS calibformer::geometry)
+
+# --- data tests ---
+calibformer_add_test(data_tests
+    SOURCES data/velodyne_io_test.cpp data/image_io_test.cpp data/kitti_calib_test.cpp
+            data/calib_writer_test.cpp data/kitti_sequence_test.cpp
+    LIBS calibformer::data)
+calibformer_add_test(data_integration_tests LABEL integration
+    SOURCES data/kitti_integration_test.cpp
+    LIBS calibformer::data)
+
+# --- synth tests ---
+calibformer_add_test(synth_tests
+    SOURCES synth/bvh_test.cpp synth/kitti_rig_test.cpp synth/synth_config_test.cpp
+            synth/sensor_sim_test.cpp
+    LIBS calibformer::synth)
+calibformer_add_test(synth_integration_tests LABEL integration
+    SOURCES synth/dataset_writer_test.cpp synth/consistency_test.cpp
+    LIBS calibformer::synth)
+
+# --- model tests ---
+calibformer_add_test(config_tests SOURCES config/config_test.cpp LIBS calibformer::config)
+calibformer_add_test(model_tests
+    SOURCES model/deform_conv_test.cpp model/correlation_test.cpp model/swin_test.cpp
+            model/resnet_test.cpp model/calib_net_test.cpp train/losses_test.cpp
+    LIBS calibformer::model calibformer::train)
+calibformer_add_test(model_slow_tests LABEL slow
+    SOURCES model/calib_net_slow_test.cpp
+    LIBS calibformer::model calibformer::train)
+
+calibformer_add_test(geometry_gpu_tests LABEL gpu
+    SOURCES geometry/lidar_image_gpu_test.cpp
+    LIBS calibformer::geometry)
+calibformer_add_test(geometry_integration_tests LABEL integration
+    SOURCES geometry/projection_integration_test.cpp
+    LIBS calibformer::data)
+
+# --- cli tests ---
+if(CALIBFORMER_BUILD_APPS)
+  calibformer_add_test(cli_tests LABEL integration
+      SOURCES cli/project_cli_test.cpp
+      LIBS nlohmann_json::nlohmann_json)
+  target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
+  add_dependencies(cli_tests calibformer)
+endif()

@@ -1,0 +1,46 @@
+#include "calibformer/core/file_util.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "calibformer/core/error.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer::core {
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+TEST(FileUtilTest, AtomicWriteCreatesFoldersAndReplaces) {
+  const fs::path p = testutil::temp_dir() / "a" / "b" / "out.txt";
+  write_file_atomic(p, "first");
+  EXPECT_EQ(read_file(p), "first");
+  write_file_atomic(p, "second");
+  EXPECT_EQ(read_file(p), "second");
+  for (const auto& e : fs::directory_iterator(p.parent_path())) {
+    EXPECT_EQ(e.path().filename(), "out.txt") << "temporary left behind: " << e.path();
+  }
+}
+
+TEST(FileUtilTest, FailingWriterLeavesOldFileIntact) {
+  const fs::path p = testutil::temp_dir() / "keep.txt";
+  write_file_atomic(p, "old");
+  EXPECT_THROW(write_atomic_with(p,
+                                 [](const fs::path& tmp) {
+                                   write_file_atomic(tmp, "half");
+                                   throw IoError("disk full");
+                                 }),
+               IoError);
+  EXPECT_EQ(read_file(p), "old");
+}
+
+TEST(FileUtilTest, MissingFileNamesPath) {
+  const fs::path p = testutil::temp_dir() / "nope.txt";
+  try {
+    read_file(p);
+    FAIL() << "expected IoError";
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(p.string()));
+  }
+}
+
+}  // namespace calibformer::core

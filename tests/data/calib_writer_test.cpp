@@ -1,0 +1,145 @@
+#include <cmath>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
+#include "calibformer/data/kitti_calib.h"
+#include "data/calib_samples.h"
+#include "data/thrown_message.h"
+#include "testutil/matchers.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer {
+namespace {
+using ::testing::HasSubstr;
+using testutil::IsNearPose;
+using testutil::IsNearQuaternion;
+using testutil::thrown_message;
+
+void expect_same_camera(const data::KittiCalib& read, const data::KittiCalib& expected) {
+  EXPECT_LT((read.K - expected.K).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_THAT(read.T_cam_lidar, IsNearPose(expected.T_cam_lidar, 1e-9));
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_LT((read.P[i] - expected.P[i]).cwiseAbs().maxCoeff(), 1e-9) << "P" << i;
+  }
+}
+
+TEST(CalibWriterTest, OdometryRoundTrip) {
+  const auto calib = testutil::sample_calib();
+  const auto path = testutil::temp_dir() / "out" / "calib.txt";
+  data::write_calib(path, calib, "odometry");
+  const auto read = data::read_kitti_calib(path);
+  EXPECT_EQ(read.format, data::CalibFormat::kOdometry);
+  expect_same_camera(read, calib);
+}
+
+TEST(CalibWriterTest, ObjectRoundTripFoldsRectification) {
+  const auto calib = testutil::sample_calib();
+  const auto path = testutil::temp_dir() / "object.txt";
+  data::write_calib(path, calib, "object");
+  const auto read = data::read_kitti_calib(path);
+  EXPECT_EQ(read.format, data::CalibFormat::kObject);
+  EXPECT_LT((read.R0_rect - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-15);
+  expect_same_camera(read, calib);
+}
+
+TEST(CalibWriterTest, TextFormatsPrintTwelveDigits) {
+  const std::string text = data::format_kitti_odometry_calib(testutil::sample_calib());
+  EXPECT_THAT(text, HasSubstr("P0: 7.000000000000e+02 0.000000000000e+00 6.000000000000e+02"));
+  EXPECT_THAT(text, HasSubstr("\nTr: "));
+  EXPECT_THAT(data::format_kitti_object_calib(testutil::sample_calib()),
+              HasSubstr("\nR0_rect: 1.000000000000e+00 0.000000000000e+00"));
+}
+
+TEST(CalibWriterTest, JsonRoundTripAndFields) {
+  const auto calib = testutil::sample_calib();
+  const auto path = testutil::temp_dir() / "calib.json";
+  data::write_calib(path, calib, "json");
+  EXPECT_THAT(data::read_pose_json(path), IsNearPose(calib.T_cam_lidar, 1e-12));
+
+  const auto j = nlohmann::json::parse(core::read_file(path));
+  EXPECT_EQ(j["frames"]["target"], "camera_2_rectified");
+  EXPECT_EQ(j["frames"]["source"], "lidar");
+  EXPECT_DOUBLE_EQ(j["K"][1][1].get<double>(), 710.0);
+  const auto& t = calib.T_cam_lidar;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(j["translation_m"][i].get<double>(), t.translation()[i]);
+  }
+  const Eigen::Vector4d q(j["quaternion_wxyz"][0], j["quaternion_wxyz"][1], j["quaternion_wxyz"][2],
+                          j["quaternion_wxyz"][3]);
+  EXPECT_THAT(q, IsNearQuaternion(geometry::quaternion_from_rotation(t.linear()), 1e-12));
+  const Eigen::Vector3d euler_rad =
+      Eigen::Vector3d(j["euler_deg"]["rx"], j["euler_deg"]["ry"], j["euler_deg"]["rz"]) *
+      (M_PI / 180.0);
+  EXPECT_LT((geometry::rotation_from_euler(euler_rad) - t.linear()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(j["euler_convention"], "R = Rz(rz) * Ry(ry) * Rx(rx)");
+}
+
+TEST(CalibWriterTest, RejectsUnknownFormat) {
+  const auto path = testutil::temp_dir() / "calib.yaml";
+  const auto msg = thrown_message<ConfigError>(
+      [&] { data::write_calib(path, testutil::sample_calib(), "yaml"); });
+  EXPECT_THAT(msg, HasSubstr("'yaml'"));
+  EXPECT_FALSE(std::filesystem::exists(path));
+}
+
+TEST(PoseJsonTest, RejectsMissingFile) {
+  const auto path = testutil::temp_dir() / "missing.json";
+  EXPECT_THAT(thrown_message<IoError>([&] { data::read_pose_json(path); }),
+              HasSubstr(path.string()));
+}
+
+TEST(PoseJsonTest, RejectsInvalidJson) {
+  const auto path = testutil::write_temp_file("broken.json", "{\"T_cam_lidar\": [[1, 0");
+  const auto msg = thrown_message<FormatError>([&] { data::read_pose_json(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string()));
+  EXPECT_THAT(msg, HasSubstr("invalid JSON"));
+}
+
+TEST(PoseJsonTest, RejectsMissingField) {
+  const auto path = testutil::write_temp_file("nofield.json", "{\"K\": []}");
+  const auto msg = thrown_message<FormatError>([&] { data::read_pose_json(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string()));
+  EXPECT_THAT(msg, HasSubstr("missing field 'T_cam_lidar'"));
+}
+
+TEST(PoseJsonTest, RejectsWrongShape) {
+  const auto path = testutil::write_temp_file(
+      "shape.json", R"({"T_cam_lidar": [[1, 0, 0, 0], [0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  const auto msg = thrown_message<FormatError>([&] { data::read_pose_json(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string() + ": field 'T_cam_lidar': row 1"));
+  EXPECT_THAT(msg, HasSubstr("expected 4 numbers"));
+}
+
+TEST(PoseJsonTest, RejectsNonNumber) {
+  const auto path = testutil::write_temp_file(
+      "string.json",
+      R"({"T_cam_lidar": [[1, 0, 0, "x"], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  const auto msg = thrown_message<FormatError>([&] { data::read_pose_json(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string() + ": field 'T_cam_lidar': row 0 column 3"));
+}
+
+TEST(PoseJsonTest, RejectsBadLastRow) {
+  const auto path = testutil::write_temp_file(
+      "lastrow.json",
+      R"({"T_cam_lidar": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]})");
+  const auto msg = thrown_message<FormatError>([&] { data::read_pose_json(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string() + ": field 'T_cam_lidar'"));
+  EXPECT_THAT(msg, HasSubstr("expected (0, 0, 0, 1)"));
+}
+
+TEST(PoseJsonTest, RejectsNonOrthonormalRotation) {
+  const auto path = testutil::write_temp_file(
+      "scaled.json",
+      R"({"T_cam_lidar": [[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  const auto msg = thrown_message<FormatError>([&] { data::read_pose_json(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string() + ": field 'T_cam_lidar'"));
+  EXPECT_THAT(msg, HasSubstr("not orthonormal"));
+}
+
+}  // namespace
+}  // namespace calibformer

@@ -1,0 +1,87 @@
+#include "calibformer/model/correlation.h"
+
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <torch/nn.h>
+
+#include "testutil/matchers.h"
+
+namespace calibformer::model {
+namespace {
+
+using testutil::IsCloseTensor;
+
+/// Every head, every displacement, every cell, with explicit bounds checks.
+torch::Tensor naive_correlation(const torch::Tensor& q, const torch::Tensor& k, int64_t heads,
+                                int64_t d) {
+  const auto qa64 = q.to(torch::kFloat64), ka64 = k.to(torch::kFloat64);
+  auto qa = qa64.accessor<double, 4>(), ka = ka64.accessor<double, 4>();
+  const int64_t B = q.size(0), C = q.size(1), H = q.size(2), W = q.size(3), D = 2 * d + 1;
+  const int64_t dh = C / heads;
+  auto out = torch::zeros({B, heads * D * D, H, W}, torch::kFloat64);
+  auto oa = out.accessor<double, 4>();
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t h = 0; h < heads; ++h)
+      for (int64_t dy = -d; dy <= d; ++dy)
+        for (int64_t dx = -d; dx <= d; ++dx)
+          for (int64_t y = 0; y < H; ++y)
+            for (int64_t x = 0; x < W; ++x) {
+              if (y + dy < 0 || y + dy >= H || x + dx < 0 || x + dx >= W) continue;
+              double acc = 0;
+              for (int64_t c = h * dh; c < (h + 1) * dh; ++c) acc += qa[b][c][y][x] * ka[b][c][y + dy][x + dx];
+              oa[b][h * D * D + (dy + d) * D + (dx + d)][y][x] = acc / std::sqrt(static_cast<double>(dh));
+            }
+  return out;
+}
+
+TEST(CorrelationTest, WindowedCorrelationMatchesNaiveReference) {
+  torch::manual_seed(0);
+  const auto q = torch::randn({2, 6, 5, 7});
+  const auto k = torch::randn({2, 6, 5, 7});
+  for (int64_t heads : {1, 3}) {
+    for (int64_t d : {1, 3}) {  // d = 3 reaches past the 5-row map: whole rows are zero
+      SCOPED_TRACE(testing::Message() << "heads " << heads << " d " << d);
+      EXPECT_THAT(windowed_correlation(q, k, heads, d),
+                  IsCloseTensor(naive_correlation(q, k, heads, d), 1e-5, 1e-5));
+    }
+  }
+}
+
+TEST(CorrelationTest, MultiHeadProjectsLidarAsQueriesAndCameraAsKeys) {
+  torch::manual_seed(1);
+  config::CorrelationConfig cfg;
+  cfg.num_heads = 2;
+  cfg.head_dim = 4;
+  cfg.max_displacement = 2;
+  Correlation corr(cfg, 5);
+  const auto lidar = torch::randn({1, 5, 6, 8}), camera = torch::randn({1, 5, 6, 8});
+  const auto params = corr->named_parameters();
+  const auto q = torch::nn::functional::conv2d(lidar, params["query_proj.weight"]);
+  const auto k = torch::nn::functional::conv2d(camera, params["key_proj.weight"]);
+  const auto y = corr(lidar, camera);
+  EXPECT_EQ(y.sizes(), (std::vector<int64_t>{1, 2 * 25, 6, 8}));
+  EXPECT_THAT(y, IsCloseTensor(naive_correlation(q, k, 2, 2), 1e-5, 1e-5));
+}
+
+TEST(CorrelationTest, DotProductModeHasNoParameters) {
+  config::CorrelationConfig cfg;
+  cfg.mode = config::CorrelationMode::kDotProduct;
+  cfg.max_displacement = 1;
+  Correlation corr(cfg, 4);
+  EXPECT_TRUE(corr->parameters().empty());
+  const auto lidar = torch::randn({1, 4, 3, 3}), camera = torch::randn({1, 4, 3, 3});
+  EXPECT_THAT(corr(lidar, camera), IsCloseTensor(naive_correlation(lidar, camera, 1, 1), 1e-5, 1e-5));
+}
+
+TEST(CorrelationTest, GradientsReachBothInputs) {
+  const auto q = torch::randn({1, 4, 4, 4}, torch::requires_grad());
+  const auto k = torch::randn({1, 4, 4, 4}, torch::requires_grad());
+  windowed_correlation(q, k, 2, 1).pow(2).sum().backward();
+  EXPECT_GT(q.grad().abs().sum().item<double>(), 0);
+  EXPECT_GT(k.grad().abs().sum().item<double>(), 0);
+}
+
+}  // namespace
+}  // namespace calibformer::model

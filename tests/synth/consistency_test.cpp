@@ -1,0 +1,120 @@
+/// Geometry consistency of the written dataset: LiDAR points read from velodyne/*.bin and
+/// projected with the calibration read back from calib.txt land where the camera's own depth
+/// buffer has the same depth.
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/synth/dataset_writer.h"
+#include "calibformer/synth/synth_sequence.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer::synth {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kTolerance_m = 0.03;
+
+struct Consistency {
+  int64_t in_image = 0;  ///< points that project into the image
+  int64_t occluded = 0;  ///< the camera's ray to the point hits something > 3 cm before it
+  int64_t on_edge = 0;   ///< the 2x2 pixels around the projection show different surfaces
+  int64_t checked = 0;
+  int64_t agree = 0;     ///< |interpolated depth - point depth| <= 3 cm
+};
+
+/// Depth at a continuous pixel position from the 2x2 pixel centres around it. Inverse depth is
+/// affine in the image on a plane, so interpolating it is exact on planar faces.
+double interpolated_depth(const CameraImage& img, double u, double v, bool* same_surface) {
+  const auto u0 = static_cast<int64_t>(std::floor(u)), v0 = static_cast<int64_t>(std::floor(v));
+  const double a = u - static_cast<double>(u0), b = v - static_cast<double>(v0);
+  const size_t i00 = static_cast<size_t>(v0 * img.width + u0);
+  const size_t idx[4] = {i00, i00 + 1, i00 + static_cast<size_t>(img.width),
+                         i00 + static_cast<size_t>(img.width) + 1};
+  const double w[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
+  *same_surface = true;
+  double inv = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    *same_surface = *same_surface && img.surface[idx[k]] == img.surface[idx[0]] &&
+                    img.surface[idx[k]] != CameraImage::kSkySurface;
+    inv += w[k] / std::max(1e-6, static_cast<double>(img.depth[idx[k]]));
+  }
+  return 1.0 / inv;
+}
+
+Consistency check_frame(const SynthSequence& seq, const SynthConfig& cfg, const fs::path& seq_dir,
+                        int64_t frame) {
+  const data::KittiCalib calib = data::read_kitti_calib(seq_dir / "calib.txt");
+  const auto points = data::read_velodyne_bin(seq_dir / "velodyne" / (frame_name(frame) + ".bin"));
+  const SceneSnapshot snap(seq.world().scene, seq.time(frame));
+  const geometry::Pose T_world_camera = seq.T_world_camera(frame);
+  const CameraImage img = render_camera(snap, T_world_camera, seq.K(), cfg.camera, seq.key(frame),
+                                        false, 2);
+  const geometry::Pose T_world_lidar = seq.T_world_lidar(frame);
+  const Eigen::Vector3d centre = T_world_camera.translation();
+  const auto acc = points.accessor<float, 2>();
+  Consistency c;
+  for (int64_t i = 0; i < points.size(0); ++i) {
+    const Eigen::Vector3d p_lidar(acc[i][0], acc[i][1], acc[i][2]);
+    const Eigen::Vector3d p_cam = calib.T_cam_lidar * p_lidar;
+    if (p_cam.z() < 1.0) continue;
+    const Eigen::Vector3d uvw = calib.K * p_cam;
+    const double u = uvw.x() / uvw.z(), v = uvw.y() / uvw.z();
+    if (u < 0 || v < 0 || u >= static_cast<double>(img.width - 1) ||
+        v >= static_cast<double>(img.height - 1)) {
+      continue;
+    }
+    ++c.in_image;
+    // Visible: the camera's ray to the point meets nothing until within 3 cm of it.
+    const Eigen::Vector3d to_point = T_world_lidar * p_lidar - centre;
+    const double dist = to_point.norm();
+    const Ray ray{centre.cast<float>(), to_point.normalized().cast<float>()};
+    Hit hit;
+    if (snap.intersect(ray, static_cast<float>(dist - kTolerance_m), &hit)) {
+      ++c.occluded;
+      continue;
+    }
+    bool same_surface = false;
+    const double depth = interpolated_depth(img, u, v, &same_surface);
+    if (!same_surface) {
+      ++c.on_edge;
+      continue;
+    }
+    ++c.checked;
+    c.agree += std::abs(depth - p_cam.z()) <= kTolerance_m;
+  }
+  return c;
+}
+
+TEST(ConsistencyTest, LidarLandsOnTheCameraDepthThroughTheWrittenCalibration) {
+  SynthConfig cfg;  // full KITTI size and scan, perturbed mounts
+  cfg.num_sequences = 2;
+  cfg.num_frames = 2;
+  cfg.seed = 5;
+  cfg.threads = 2;
+  const fs::path out = testutil::temp_dir() / "consistency";
+  write_synth_dataset(cfg, out, false);
+  for (int64_t s = 0; s < cfg.num_sequences; ++s) {
+    const SynthSequence seq(cfg, s);
+    for (int64_t f = 0; f < cfg.num_frames; ++f) {
+      const Consistency c = check_frame(seq, cfg, out / "sequences" / sequence_name(s), f);
+      const double visible = static_cast<double>(c.in_image - c.occluded);
+      const double fraction = static_cast<double>(c.agree) / static_cast<double>(c.checked);
+      std::printf("sequence %ld frame %ld: %ld in image, %ld occluded, %ld on edges, "
+                  "%ld checked, %.4f within 3 cm\n",
+                  static_cast<long>(s), static_cast<long>(f), static_cast<long>(c.in_image),
+                  static_cast<long>(c.occluded), static_cast<long>(c.on_edge),
+                  static_cast<long>(c.checked), fraction);
+      EXPECT_GT(c.checked, 10000);
+      EXPECT_GE(fraction, 0.95);
+      EXPECT_LT(static_cast<double>(c.on_edge) / visible, 0.15);  // the exclusion stays small
+    }
+  }
+}
+
+}  // namespace
+}  // namespace calibformer::synth

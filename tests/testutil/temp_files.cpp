@@ -1,0 +1,36 @@
+#include "testutil/temp_files.h"
+
+#include <fstream>
+#include <random>
+#include <stdexcept>
+
+#include <unistd.h>
+
+namespace calibformer::testutil {
+namespace fs = std::filesystem;
+
+fs::path temp_dir() {
+  static const fs::path dir = [] {
+    std::random_device rd;
+    fs::path d = fs::temp_directory_path() /
+                 ("calibformer_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+fs::path write_temp_file(const std::string& name, const std::string& contents) {
+  const fs::path p = temp_dir() / name;
+  fs::create_directories(p.parent_path());
+  std::ofstream out(p, std::ios::binary);
+  out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
+  if (!out) throw std::runtime_error("cannot write test file " + p.string());
+  return p;
+}
+
+fs::path shared_dir() { return fs::path(CALIBFORMER_SHARED_DIR); }
+fs::path realdata(const std::string& name) { return shared_dir() / "realdata" / name; }
+fs::path source_dir() { return fs::path(CALIBFORMER_SOURCE_DIR); }
+
+}  // namespace calibformer::testutil

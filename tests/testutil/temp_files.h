@@ -1,0 +1,19 @@
+#pragma once
+/// @file Temporary files and the shared test-data folder for tests.
+#include <filesystem>
+#include <string>
+
+namespace calibformer::testutil {
+
+/// A fresh folder under the system temp dir, unique per test process.
+std::filesystem::path temp_dir();
+/// Writes `contents` to temp_dir() / name and returns the path.
+std::filesystem::path write_temp_file(const std::string& name, const std::string& contents);
+/// ../shared (CMake setting CALIBFORMER_SHARED_DIR).
+std::filesystem::path shared_dir();
+/// shared_dir() / "realdata" / name
+std::filesystem::path realdata(const std::string& name);
+/// The repository root (for tests/fixtures and configs).
+std::filesystem::path source_dir();
+
+}  // namespace calibformer::testutil
