@@ -10,3 +10,8 @@ calibformer_set_warnings(model_benchmark)
 add_executable(projection_benchmark projection_benchmark.cpp)
 target_link_libraries(projection_benchmark PRIVATE calibformer::data)
 calibformer_set_warnings(projection_benchmark)
+
+# --- synth benchmark ---
+add_executable(synth_benchmark synth_benchmark.cpp)
+target_link_libraries(synth_benchmark PRIVATE calibformer::synth benchmark::benchmark)
+calibformer_set_warnings(synth_benchmark)

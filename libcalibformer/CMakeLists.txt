@@ -32,7 +32,8 @@ calibformer_add_module(viz
 calibformer_add_module(data
     SOURCES src/data/velodyne_io.cpp src/data/image_io.cpp src/data/kitti_text.cpp
             src/data/kitti_calib.cpp src/data/calib_writer.cpp src/data/kitti_sequence.cpp
-            src/data/network_input.cpp
+            src/data/network_input.cpp src/data/perturbation_file.cpp src/data/kitti_dataset.cpp
+            src/data/sample.cpp src/data/loader.cpp
     DEPS calibformer::geometry calibformer_opencv nlohmann_json::nlohmann_json
     PCH <torch/types.h> <Eigen/Dense>)
 

@@ -20,6 +20,7 @@ calibformer_add_test(geometry_tests
 calibformer_add_test(data_tests
     SOURCES data/velodyne_io_test.cpp data/image_io_test.cpp data/kitti_calib_test.cpp
             data/calib_writer_test.cpp data/kitti_sequence_test.cpp
+            data/dataset_test.cpp
     LIBS calibformer::data)
 calibformer_add_test(data_integration_tests LABEL integration
     SOURCES data/kitti_integration_test.cpp
@@ -38,7 +39,8 @@ calibformer_add_test(synth_integration_tests LABEL integration
 calibformer_add_test(config_tests SOURCES config/config_test.cpp LIBS calibformer::config)
 calibformer_add_test(model_tests
     SOURCES model/deform_conv_test.cpp model/correlation_test.cpp model/swin_test.cpp
-            model/resnet_test.cpp model/calib_net_test.cpp train/losses_test.cpp
+            model/resnet_test.cpp model/dla_up_test.cpp model/calib_net_test.cpp
+            train/losses_test.cpp
     LIBS calibformer::model calibformer::train)
 calibformer_add_test(model_slow_tests LABEL slow
     SOURCES model/calib_net_slow_test.cpp

@@ -31,14 +31,14 @@ void run_synth(SynthArgs& a) {
   cfg.validate();
   const synth::SynthSummary s = synth::write_synth_dataset(cfg, a.out, !a.quiet);
   const double rate = s.seconds > 0 ? static_cast<double>(s.frames_rendered) / s.seconds : 0.0;
-  std::printf("wrote %s: %ld sequences x %ld frames (%ld rendered, %ld already there), "
-              "%.2f frames/s, %.0f points/scan\n",
-              a.out.c_str(), static_cast<long>(cfg.num_sequences),
-              static_cast<long>(cfg.num_frames), static_cast<long>(s.frames_rendered),
-              static_cast<long>(s.frames_skipped), rate,
-              s.frames_rendered > 0 ? static_cast<double>(s.points_written) /
-                                          static_cast<double>(s.frames_rendered)
-                                    : 0.0);
+  std::printf(
+      "wrote %s: %ld sequences x %ld frames (%ld rendered, %ld already there), "
+      "%.2f frames/s, %.0f points/scan\n",
+      a.out.c_str(), static_cast<long>(cfg.num_sequences), static_cast<long>(cfg.num_frames),
+      static_cast<long>(s.frames_rendered), static_cast<long>(s.frames_skipped), rate,
+      s.frames_rendered > 0
+          ? static_cast<double>(s.points_written) / static_cast<double>(s.frames_rendered)
+          : 0.0);
 }
 
 }  // namespace

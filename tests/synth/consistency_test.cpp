@@ -1,10 +1,10 @@
 /// Geometry consistency of the written dataset: LiDAR points read from velodyne/*.bin and
 /// projected with the calibration read back from calib.txt land where the camera's own depth
 /// buffer has the same depth.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
-
-#include <gtest/gtest.h>
 
 #include "calibformer/data/kitti_calib.h"
 #include "calibformer/data/velodyne_io.h"
@@ -24,7 +24,7 @@ struct Consistency {
   int64_t occluded = 0;  ///< the camera's ray to the point hits something > 3 cm before it
   int64_t on_edge = 0;   ///< the 2x2 pixels around the projection show different surfaces
   int64_t checked = 0;
-  int64_t agree = 0;     ///< |interpolated depth - point depth| <= 3 cm
+  int64_t agree = 0;  ///< |interpolated depth - point depth| <= 3 cm
 };
 
 /// Depth at a continuous pixel position from the 2x2 pixel centres around it. Inverse depth is
@@ -46,14 +46,16 @@ double interpolated_depth(const CameraImage& img, double u, double v, bool* same
   return 1.0 / inv;
 }
 
-Consistency check_frame(const SynthSequence& seq, const SynthConfig& cfg, const fs::path& seq_dir,
+Consistency check_frame(const SynthSequence& seq,
+                        const SynthConfig& cfg,
+                        const fs::path& seq_dir,
                         int64_t frame) {
   const data::KittiCalib calib = data::read_kitti_calib(seq_dir / "calib.txt");
   const auto points = data::read_velodyne_bin(seq_dir / "velodyne" / (frame_name(frame) + ".bin"));
   const SceneSnapshot snap(seq.world().scene, seq.time(frame));
   const geometry::Pose T_world_camera = seq.T_world_camera(frame);
-  const CameraImage img = render_camera(snap, T_world_camera, seq.K(), cfg.camera, seq.key(frame),
-                                        false, 2);
+  const CameraImage img =
+      render_camera(snap, T_world_camera, seq.K(), cfg.camera, seq.key(frame), false, 2);
   const geometry::Pose T_world_lidar = seq.T_world_lidar(frame);
   const Eigen::Vector3d centre = T_world_camera.translation();
   const auto acc = points.accessor<float, 2>();
@@ -104,11 +106,12 @@ TEST(ConsistencyTest, LidarLandsOnTheCameraDepthThroughTheWrittenCalibration) {
       const Consistency c = check_frame(seq, cfg, out / "sequences" / sequence_name(s), f);
       const double visible = static_cast<double>(c.in_image - c.occluded);
       const double fraction = static_cast<double>(c.agree) / static_cast<double>(c.checked);
-      std::printf("sequence %ld frame %ld: %ld in image, %ld occluded, %ld on edges, "
-                  "%ld checked, %.4f within 3 cm\n",
-                  static_cast<long>(s), static_cast<long>(f), static_cast<long>(c.in_image),
-                  static_cast<long>(c.occluded), static_cast<long>(c.on_edge),
-                  static_cast<long>(c.checked), fraction);
+      std::printf(
+          "sequence %ld frame %ld: %ld in image, %ld occluded, %ld on edges, "
+          "%ld checked, %.4f within 3 cm\n",
+          static_cast<long>(s), static_cast<long>(f), static_cast<long>(c.in_image),
+          static_cast<long>(c.occluded), static_cast<long>(c.on_edge), static_cast<long>(c.checked),
+          fraction);
       EXPECT_GT(c.checked, 10000);
       EXPECT_GE(fraction, 0.95);
       EXPECT_LT(static_cast<double>(c.on_edge) / visible, 0.15);  // the exclusion stays small

@@ -1,9 +1,9 @@
 #include "calibformer/synth/dataset_writer.h"
 
-#include <filesystem>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
@@ -87,8 +87,10 @@ TEST(DatasetWriterTest, WritesTheKittiOdometryLayout) {
       EXPECT_GT(points.size(0), 64 * 256 / 2);
     }
   }
-  const geometry::Pose m0 = geometry::pose_from_matrix(json_matrix(manifest["sequences"][0]["T_cam_lidar"]));
-  const geometry::Pose m1 = geometry::pose_from_matrix(json_matrix(manifest["sequences"][1]["T_cam_lidar"]));
+  const geometry::Pose m0 =
+      geometry::pose_from_matrix(json_matrix(manifest["sequences"][0]["T_cam_lidar"]));
+  const geometry::Pose m1 =
+      geometry::pose_from_matrix(json_matrix(manifest["sequences"][1]["T_cam_lidar"]));
   EXPECT_GT((m0.matrix() - m1.matrix()).cwiseAbs().maxCoeff(), 1e-3);  // mounts differ
 }
 

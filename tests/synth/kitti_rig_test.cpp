@@ -36,13 +36,14 @@ TEST(KittiRigTest, ScaledIntrinsicsKeepTheBaseline) {
 
 TEST(KittiRigTest, CalibTxtRoundTripGivesTheMount) {
   geometry::Pose mount = kitti_2011_09_26_T_cam_lidar();
-  mount.linear() = geometry::rotation_from_euler(Eigen::Vector3d(0.03, -0.02, 0.01)) * mount.linear();
+  mount.linear() =
+      geometry::rotation_from_euler(Eigen::Vector3d(0.03, -0.02, 0.01)) * mount.linear();
   mount.translation() += Eigen::Vector3d(0.04, -0.03, 0.05);
   for (const auto& size : {std::pair<int64_t, int64_t>{1241, 376}, {416, 128}}) {
     const data::KittiCalib calib = make_synth_calib(size.first, size.second, mount);
     EXPECT_THAT(calib.T_cam_lidar, IsNearPose(mount, 1e-12));
-    const auto path = testutil::write_temp_file(
-        "calib_" + std::to_string(size.first) + ".txt", data::format_kitti_odometry_calib(calib));
+    const auto path = testutil::write_temp_file("calib_" + std::to_string(size.first) + ".txt",
+                                                data::format_kitti_odometry_calib(calib));
     const data::KittiCalib back = data::read_kitti_calib(path);
     EXPECT_THAT(back.T_cam_lidar, IsNearPose(mount, 1e-9));
     EXPECT_LT((back.K - scaled_intrinsics(size.first, size.second)).cwiseAbs().maxCoeff(), 1e-9);

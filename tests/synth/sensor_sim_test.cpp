@@ -1,9 +1,9 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <numeric>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "calibformer/synth/camera_sim.h"
 #include "calibformer/synth/kitti_rig.h"
@@ -83,8 +83,10 @@ TEST(CameraSimTest, ColourIsDeterministicAcrossThreads) {
   cfg.num_frames = 2;
   const SynthSequence seq(cfg, 0);
   const SceneSnapshot snap(seq.world().scene, seq.time(1));
-  const auto a = render_camera(snap, seq.T_world_camera(1), seq.K(), cfg.camera, seq.key(1), true, 1);
-  const auto b = render_camera(snap, seq.T_world_camera(1), seq.K(), cfg.camera, seq.key(1), true, 3);
+  const auto a =
+      render_camera(snap, seq.T_world_camera(1), seq.K(), cfg.camera, seq.key(1), true, 1);
+  const auto b =
+      render_camera(snap, seq.T_world_camera(1), seq.K(), cfg.camera, seq.key(1), true, 3);
   EXPECT_EQ(a.rgb, b.rgb);
   EXPECT_EQ(a.depth, b.depth);
   const double mean = std::accumulate(a.rgb.begin(), a.rgb.end(), 0.0) / a.rgb.size();

@@ -23,18 +23,22 @@ torch::Tensor windowed_correlation(const torch::Tensor& query, const torch::Tens
   // Channels-last, so that every product below reduces over the innermost, contiguous axis.
   const auto q = (query.view({B, num_heads, dh, H, W}).permute({0, 1, 3, 4, 2}) /
                   std::sqrt(static_cast<double>(dh)))
-                     .contiguous()
-                     .unsqueeze(-2);  // [B, n, H, W, 1, dh]
+                     .contiguous();  // [B, n, H, W, dh]
   const auto kp = torch::constant_pad_nd(key, {d, d, d, d}, 0.0)
                       .view({B, num_heads, dh, H + 2 * d, W + 2 * d})
                       .permute({0, 1, 3, 4, 2})
                       .contiguous();  // [B, n, H+2d, W+2d, dh]
+  // For each vertical displacement, one batched matmul of every query row against the padded key
+  // row, [W, dh] x [dh, W+2d], and the band M[x, x + dx], dx in [0, 2d], read as a strided view.
+  // The matmul computes W+2d instead of 2d+1 products per query, but in BLAS, which beats an
+  // elementwise multiply-and-reduce by far.
   std::vector<torch::Tensor> rows;
   rows.reserve(static_cast<size_t>(D));
+  const int64_t Wp = W + 2 * d;
   for (int64_t dy = 0; dy < D; ++dy) {
-    // [B, n, H, W, D, dh]: the key row shifted by dy - d, every dx of the window (a view).
-    const auto window = kp.narrow(2, dy, H).unfold(3, D, 1).transpose(-1, -2);
-    rows.push_back((q * window).sum(-1));  // [B, n, H, W, D]
+    const auto m = torch::matmul(q, kp.narrow(2, dy, H).transpose(-1, -2)).contiguous();
+    rows.push_back(m.as_strided({B, num_heads, H, W, D},
+                                {num_heads * H * W * Wp, H * W * Wp, W * Wp, Wp + 1, 1}));
   }
   count_flops(2 * B * C * H * W * D * D);
   // [B, n, H, W, Dy, Dx] -> [B, n, Dy, Dx, H, W]

@@ -49,8 +49,9 @@ torch::Tensor sample_columns_sparse(const torch::Tensor& table,
   const auto values = torch::stack(weights, -1).reshape({-1}).to(table.scalar_type());
   const int64_t n = cols.numel() / 4;
   const auto crow = torch::arange(0, 4 * n + 1, 4, cols.options());
-  const auto s = torch::sparse_csr_tensor(crow, cols, values, {n, table.size(0)},
-                                          values.options().layout(torch::kSparseCsr));
+  // Unchecked constructor: clamped border corners repeat a column (with weight 0).
+  const auto s = at::_sparse_csr_tensor_unsafe(crow, cols, values, {n, table.size(0)},
+                                               values.options().layout(torch::kSparseCsr));
   return s.matmul(table);
 }
 

@@ -31,6 +31,38 @@ void fill_up_weights(torch::nn::ConvTranspose2d& up) {
 
 }  // namespace
 
+torch::Tensor upsample_depthwise(const torch::Tensor& x, const torch::Tensor& weight, int64_t f) {
+  const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), h = f / 2;
+  TORCH_CHECK(f >= 2 && f % 2 == 0 && weight.sizes() == torch::IntArrayRef({C, 1, 2 * f, 2 * f}),
+              "upsample_depthwise: expected an even factor and weight [", C, ", 1, ", 2 * f, ", ",
+              2 * f, "], got f = ", f, " and ", weight.sizes());
+  // out[f m + a] = w[a + h] x[m] + w[a + h + f] x[m - 1]  (a < h)
+  //                           + w[a + h - f] x[m + 1]  (a >= h)       per axis, h = padding.
+  const auto xp = torch::constant_pad_nd(x, {1, 1, 1, 1}, 0.0);
+  const auto shifted = [&](int64_t dy, int64_t dx) {
+    return xp.narrow(2, 1 + dy, H).narrow(3, 1 + dx, W);
+  };
+  const auto halves = [&](const torch::Tensor& lo, const torch::Tensor& hi, int64_t dim) {
+    auto sizes = lo.sizes().vec();
+    sizes[static_cast<size_t>(dim)] = h;
+    return torch::cat({lo.expand(sizes), hi.expand(sizes)}, dim);
+  };
+  const auto v = [&](int64_t dy, int64_t dx) { return shifted(dy, dx).view({B, C, H, 1, W, 1}); };
+  const auto t_main = x.view({B, C, H, 1, W, 1});
+  const auto t_rows = halves(v(-1, 0), v(1, 0), 3);  // [B, C, H, f, W, 1]
+  const auto t_cols = halves(v(0, -1), v(0, 1), 5);  // [B, C, H, 1, W, f]
+  const auto t_diag = halves(halves(v(-1, -1), v(-1, 1), 5), halves(v(1, -1), v(1, 1), 5), 3);
+  const auto a = torch::arange(f, torch::TensorOptions().dtype(torch::kLong).device(x.device()));
+  const auto main_tap = a + h, side_tap = torch::where(a < h, a + h + f, a + h - f);
+  const auto w = [&](const torch::Tensor& ty, const torch::Tensor& tx) {
+    return weight.index_select(2, ty).index_select(3, tx).view({1, C, 1, f, 1, f});
+  };
+  const auto out = t_main * w(main_tap, main_tap) + t_rows * w(side_tap, main_tap) +
+                   t_cols * w(main_tap, side_tap) + t_diag * w(side_tap, side_tap);
+  count_flops(2 * x.numel() * 4 * f * f);  // as the transposed conv it replaces
+  return out.view({B, C, H * f, W * f});
+}
+
 DeformConvBlockImpl::DeformConvBlockImpl(int64_t in_channels, int64_t out_channels,
                                          int64_t deformable_groups) {
   conv_ = register_module(
@@ -52,6 +84,7 @@ IDAUpImpl::IDAUpImpl(int64_t o, const std::vector<int64_t>& channels,
   TORCH_CHECK(channels.size() == up_factors.size() && !channels.empty(),
               "IDAUp: channels and up_factors must have the same, nonzero length");
   if (channels[0] != o) proj0_ = register_module("proj_0", DeformConvBlock(channels[0], o, groups));
+  up_factors_ = up_factors;
   proj_.emplace_back(nullptr);
   node_.emplace_back(nullptr);
   up_.emplace_back(nullptr);
@@ -71,7 +104,7 @@ void IDAUpImpl::forward(std::vector<torch::Tensor>& layers, int64_t startp, int6
   if (proj0_) layers[startp] = proj0_(layers[startp]);
   for (int64_t i = startp + 1; i < endp; ++i) {
     const auto j = static_cast<size_t>(i - startp);
-    layers[i] = counted_conv_transpose(up_[j], proj_[j](layers[i]));
+    layers[i] = upsample_depthwise(proj_[j](layers[i]), up_[j]->weight, up_factors_[j]);
     layers[i] = node_[j](layers[i] + layers[i - 1]);
   }
 }

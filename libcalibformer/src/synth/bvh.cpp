@@ -24,12 +24,8 @@ struct SplitChoice {
 };
 
 /// Distance to where the ray enters a node's box, or INFINITY when it misses within [t0, t1].
-inline float enter_box(const float* lo,
-                       const float* hi,
-                       const Vec3& o,
-                       const Vec3& inv,
-                       float t0,
-                       float t1) {
+inline float enter_box(
+    const float* lo, const float* hi, const Vec3& o, const Vec3& inv, float t0, float t1) {
   for (int i = 0; i < 3; ++i) {
     float a = (lo[i] - o[i]) * inv[i], b = (hi[i] - o[i]) * inv[i];
     if (a > b) std::swap(a, b);
@@ -104,7 +100,8 @@ void Bvh::build(uint32_t node,
     for (int b = 0; b < kBins - 1; ++b) {
       acc.extend(bin_box[static_cast<size_t>(b)]);
       cnt += bin_count[static_cast<size_t>(b)];
-      const float cost = static_cast<float>(cnt) * half_area(acc) + right_cost[static_cast<size_t>(b)];
+      const float cost =
+          static_cast<float>(cnt) * half_area(acc) + right_cost[static_cast<size_t>(b)];
       if (cnt > 0 && cnt < n && cost < best.cost) best = {axis, b, cost};
     }
   }
@@ -112,11 +109,10 @@ void Bvh::build(uint32_t node,
   if (best.axis < 0 || (n <= kMaxLeafSize && best.cost >= leaf_cost)) return set_leaf();
   const int axis = best.axis;
   const float scale = kBins / extent[axis];
-  const auto mid_it = std::partition(
-      index_.begin() + begin, index_.begin() + end, [&](int32_t p) {
-        const float c = centroids[static_cast<size_t>(p)][axis];
-        return std::min(kBins - 1, static_cast<int>((c - cbounds.min()[axis]) * scale)) <= best.bin;
-      });
+  const auto mid_it = std::partition(index_.begin() + begin, index_.begin() + end, [&](int32_t p) {
+    const float c = centroids[static_cast<size_t>(p)][axis];
+    return std::min(kBins - 1, static_cast<int>((c - cbounds.min()[axis]) * scale)) <= best.bin;
+  });
   const auto mid = static_cast<uint32_t>(mid_it - index_.begin());
   const auto left = static_cast<uint32_t>(nodes_.size());
   nodes_.emplace_back();

@@ -12,9 +12,9 @@ namespace calibformer::synth {
 namespace {
 
 constexpr uint64_t kCameraNoiseTag = 0x43414D4E4F495345ULL;  // "CAMNOISE"
-constexpr float kSkyScale = 1.8f;      ///< sky radiance relative to a white sunlit wall
-constexpr float kToneScale = 0.9f;     ///< tone curve 1 - exp(-k x)
-constexpr float kShadowRange = 400.0f; ///< [m]
+constexpr float kSkyScale = 1.8f;        ///< sky radiance relative to a white sunlit wall
+constexpr float kToneScale = 0.9f;       ///< tone curve 1 - exp(-k x)
+constexpr float kShadowRange = 400.0f;   ///< [m]
 constexpr float kOcclusionRange = 2.5f;  ///< upward ray for ambient occlusion under cars [m]
 constexpr int64_t kRowChunk = 4;
 
@@ -75,10 +75,15 @@ float fast_normal(core::KeyedRng& rng) {
 }
 
 /// Mild blur (half a 3x3 binomial), vignetting, exposure, tone curve, gamma, noise -> 8 bit.
-void develop_row(const std::vector<Vec3>& radiance, int64_t v, const CameraConfig& cfg,
-                 const Lighting& L, const FrameKey& key, uint8_t* out) {
+void develop_row(const std::vector<Vec3>& radiance,
+                 int64_t v,
+                 const CameraConfig& cfg,
+                 const Lighting& L,
+                 const FrameKey& key,
+                 uint8_t* out) {
   const int64_t w = cfg.width, h = cfg.height;
-  core::KeyedRng rng(key.seed, {kCameraNoiseTag, key.sequence, key.frame, static_cast<uint64_t>(v)});
+  core::KeyedRng rng(key.seed,
+                     {kCameraNoiseTag, key.sequence, key.frame, static_cast<uint64_t>(v)});
   const float cx = 0.5f * static_cast<float>(w - 1), cy = 0.5f * static_cast<float>(h - 1);
   const float inv_r2 = 1.0f / (cx * cx + cy * cy);
   const float weights[3] = {0.25f, 0.5f, 0.25f};
@@ -149,7 +154,8 @@ CameraImage render_camera(const SceneSnapshot& snapshot,
   const Lighting& L = snapshot.scene().lighting;
   detail::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
     for (int64_t u = 0; u < cfg.width; ++u) {
-      const Eigen::Vector3d d = K_inv * Eigen::Vector3d(static_cast<double>(u), static_cast<double>(v), 1.0);
+      const Eigen::Vector3d d =
+          K_inv * Eigen::Vector3d(static_cast<double>(u), static_cast<double>(v), 1.0);
       const Vec3 d_cam = d.normalized().cast<float>();
       const Ray ray{origin, (R * d_cam).normalized()};
       const auto i = static_cast<size_t>(v * cfg.width + u);

@@ -1,14 +1,14 @@
 #include "calibformer/synth/dataset_writer.h"
 
+#include <c10/util/StringUtil.h>
+#include <torch/types.h>
+
 #include <chrono>
 #include <cstdio>
 #include <future>
-#include <vector>
-
-#include <c10/util/StringUtil.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <torch/types.h>
+#include <vector>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
@@ -167,7 +167,8 @@ std::string format_synth_json(const SynthConfig& config) {
   return j.dump(2) + "\n";
 }
 
-SynthSummary write_synth_dataset(const SynthConfig& config, const fs::path& out_dir,
+SynthSummary write_synth_dataset(const SynthConfig& config,
+                                 const fs::path& out_dir,
                                  bool progress) {
   const auto start = std::chrono::steady_clock::now();
   config.validate();
@@ -197,10 +198,10 @@ SynthSummary write_synth_dataset(const SynthConfig& config, const fs::path& out_
     }
   }
   if (pending.valid()) pending.get();
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (progress) bar.finish(c10::str(summary.frames_rendered, " rendered, ", summary.frames_skipped,
-                                    " already there"));
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (progress)
+    bar.finish(
+        c10::str(summary.frames_rendered, " rendered, ", summary.frames_skipped, " already there"));
   return summary;
 }
 

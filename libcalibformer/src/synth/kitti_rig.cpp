@@ -28,8 +28,8 @@ geometry::Pose kitti_2011_09_26_T_cam_lidar() {
   Eigen::Matrix4d m;
   m << 0.00023477353029715056, -0.99994417735339214, -0.010563477573105492, 0.057052447946447093,
       0.01044940662427447, 0.010565354242128193, -0.99988958549978912, -0.075466721553870422,
-      0.99994537589939914, 0.00012436553536736457, 0.010451303776255465, -0.26938692122605451,
-      0.0, 0.0, 0.0, 1.0;
+      0.99994537589939914, 0.00012436553536736457, 0.010451303776255465, -0.26938692122605451, 0.0,
+      0.0, 0.0, 1.0;
   return geometry::pose_from_matrix(m);
 }
 
@@ -56,7 +56,9 @@ geometry::Pose T_cam2_cam0(int64_t width, int64_t height) {
   return T;
 }
 
-data::KittiCalib make_synth_calib(int64_t width, int64_t height, const geometry::Pose& T_cam_lidar) {
+data::KittiCalib make_synth_calib(int64_t width,
+                                  int64_t height,
+                                  const geometry::Pose& T_cam_lidar) {
   const geometry::Pose Tr = T_cam2_cam0(width, height).inverse() * T_cam_lidar;
   return data::make_kitti_calib(scaled_projections(width, height), Eigen::Matrix3d::Identity(), Tr,
                                 data::CalibFormat::kOdometry);

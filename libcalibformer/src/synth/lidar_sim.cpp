@@ -13,16 +13,23 @@ constexpr uint64_t kLidarTag = 0x4C49444152ULL;  // "LIDAR"
 constexpr double kEnergyRange = 20.0;            ///< range normaliser of the return energy [m]
 
 /// One beam's sweep; appends returns to `out`.
-void sweep_beam(const SceneSnapshot& snapshot, const Eigen::Isometry3f& T_world_lidar,
-                double elevation, int64_t beam, const LidarConfig& cfg, const FrameKey& key,
+void sweep_beam(const SceneSnapshot& snapshot,
+                const Eigen::Isometry3f& T_world_lidar,
+                double elevation,
+                int64_t beam,
+                const LidarConfig& cfg,
+                const FrameKey& key,
                 std::vector<float>* out) {
   core::KeyedRng rng(key.seed, {kLidarTag, key.sequence, key.frame, static_cast<uint64_t>(beam)});
-  const auto ce = static_cast<float>(std::cos(elevation)), se = static_cast<float>(std::sin(elevation));
+  const auto ce = static_cast<float>(std::cos(elevation)),
+             se = static_cast<float>(std::sin(elevation));
   const Vec3 origin = T_world_lidar.translation();
   const Eigen::Matrix3f R = T_world_lidar.linear();
   for (int64_t j = 0; j < cfg.columns; ++j) {
-    const double az = M_PI - 2.0 * M_PI * (static_cast<double>(j) + 0.5) / static_cast<double>(cfg.columns);
-    const Vec3 d_lidar(ce * static_cast<float>(std::cos(az)), ce * static_cast<float>(std::sin(az)), se);
+    const double az =
+        M_PI - 2.0 * M_PI * (static_cast<double>(j) + 0.5) / static_cast<double>(cfg.columns);
+    const Vec3 d_lidar(ce * static_cast<float>(std::cos(az)), ce * static_cast<float>(std::sin(az)),
+                       se);
     // Fixed draws per ray (dropout, range noise, reflectance noise) keep the stream aligned.
     const double u_drop = rng.uniform();
     const double n_range = rng.normal();
@@ -35,7 +42,8 @@ void sweep_beam(const SceneSnapshot& snapshot, const Eigen::Isometry3f& T_world_
         snapshot.surface(ray, hit, static_cast<float>(cfg.beam_divergence_rad) * hit.t);
     const double cos_inc = std::min(1.0f, std::abs(ray.dir.dot(hit.normal)));
     const double energy = s.reflectance * cos_inc / std::pow(hit.t / kEnergyRange, 2.0);
-    const double p_detect = cfg.detection_energy > 0 ? 1.0 - std::exp(-energy / cfg.detection_energy) : 1.0;
+    const double p_detect =
+        cfg.detection_energy > 0 ? 1.0 - std::exp(-energy / cfg.detection_energy) : 1.0;
     const double p_keep = (1.0 - cfg.dropout) * (1.0 - s.dropout) * p_detect;
     if (u_drop >= p_keep) continue;
     const double range = hit.t + cfg.range_noise_m * n_range;
@@ -51,12 +59,16 @@ void sweep_beam(const SceneSnapshot& snapshot, const Eigen::Isometry3f& T_world_
 std::vector<double> lidar_elevations(const LidarConfig& cfg) {
   const int64_t half = cfg.beams / 2;
   std::vector<double> e(static_cast<size_t>(cfg.beams));
-  const double upper_step = (cfg.max_elevation_rad - cfg.block_split_rad) / static_cast<double>(half - 1 > 0 ? half - 1 : 1);
-  for (int64_t i = 0; i < half; ++i) e[static_cast<size_t>(i)] = cfg.max_elevation_rad - upper_step * static_cast<double>(i);
+  const double upper_step = (cfg.max_elevation_rad - cfg.block_split_rad) /
+                            static_cast<double>(half - 1 > 0 ? half - 1 : 1);
+  for (int64_t i = 0; i < half; ++i)
+    e[static_cast<size_t>(i)] = cfg.max_elevation_rad - upper_step * static_cast<double>(i);
   // The lower block starts one upper step below the split and spans to min_elevation.
   const double lower_top = cfg.block_split_rad - upper_step;
-  const double lower_step = (lower_top - cfg.min_elevation_rad) / static_cast<double>(half - 1 > 0 ? half - 1 : 1);
-  for (int64_t i = 0; i < half; ++i) e[static_cast<size_t>(half + i)] = lower_top - lower_step * static_cast<double>(i);
+  const double lower_step =
+      (lower_top - cfg.min_elevation_rad) / static_cast<double>(half - 1 > 0 ? half - 1 : 1);
+  for (int64_t i = 0; i < half; ++i)
+    e[static_cast<size_t>(half + i)] = lower_top - lower_step * static_cast<double>(i);
   return e;
 }
 

@@ -39,8 +39,8 @@ Vec3 wall_colour(const Material& m, float u, float h, float fp) {
     const auto col = static_cast<int32_t>(std::floor(col_f));
     const float tone = 0.8f + 0.4f * hash_unit(col, row, 7, seed);
     const float mortar_w = std::min(1.0f, 0.012f / std::max(fp, 1e-4f));
-    const bool mortar = (row_f - static_cast<float>(row)) < 0.16f ||
-                        (col_f - static_cast<float>(col)) < 0.05f;
+    const bool mortar =
+        (row_f - static_cast<float>(row)) < 0.16f || (col_f - static_cast<float>(col)) < 0.05f;
     const float detail = std::clamp((0.06f - fp) / 0.04f, 0.0f, 1.0f);  // fade when sub-pixel
     const Vec3 brick = m.albedo * (1.0f + (tone - 1.0f) * detail);
     const Vec3 mortar_rgb(0.55f, 0.53f, 0.5f);
@@ -49,8 +49,10 @@ Vec3 wall_colour(const Material& m, float u, float h, float fp) {
     return mix(mean, sharp, detail) * stains;
   }
   if (style == 2) {  // concrete panels with dark joints
-    const float pu = u / 1.5f - std::floor(u / 1.5f), ph = h / m.param[0] - std::floor(h / m.param[0]);
-    const float joint = std::max(band(pu * 1.5f, 0.0f, 0.025f, fp), band(ph * m.param[0], 0.0f, 0.025f, fp));
+    const float pu = u / 1.5f - std::floor(u / 1.5f),
+                ph = h / m.param[0] - std::floor(h / m.param[0]);
+    const float joint =
+        std::max(band(pu * 1.5f, 0.0f, 0.025f, fp), band(ph * m.param[0], 0.0f, 0.025f, fp));
     return mix(m.albedo, m.albedo * 0.55f, joint) * stains;
   }
   return m.albedo * stains;
@@ -92,11 +94,13 @@ SurfaceSample facade(const Material& m, const Primitive& prim, const Hit& hit, f
       blend(&s, {Vec3(0.09f, 0.05f, 0.03f) * (0.6f + lit), 0.15f, 0.1f, 0.0f}, door);
       return s;
     }
-    if (m.param[5] > 0.5f) sill = 0.45f, top = 2.7f, half_w = 0.5f * sp - 0.22f;  // shop front
-    else sill = 1.0f, top = std::min(floor_h - 0.3f, 1.0f + wh);
+    if (m.param[5] > 0.5f)
+      sill = 0.45f, top = 2.7f, half_w = 0.5f * sp - 0.22f;  // shop front
+    else
+      sill = 1.0f, top = std::min(floor_h - 0.3f, 1.0f + wh);
   }
-  const float outer = band(uc, -half_w - 0.07f, half_w + 0.07f, fp) *
-                      band(hv, sill - 0.07f, top + 0.07f, fp);
+  const float outer =
+      band(uc, -half_w - 0.07f, half_w + 0.07f, fp) * band(hv, sill - 0.07f, top + 0.07f, fp);
   const float inner = band(uc, -half_w, half_w, fp) * band(hv, sill, top, fp);
   blend(&s, {m.albedo2, 0.5f, 0.1f, 0.0f}, outer);
   SurfaceSample pane = glass(0.6f + 2.5f * lit * lit);
@@ -118,7 +122,8 @@ SurfaceSample car_body(const Material& m, const Primitive& prim, const Hit& hit,
   const bool front = hit.face == 1;
   const float ay = std::abs(l.y());
   const float plate = band(l.y(), -0.26f, 0.26f, fp) * band(l.z(), -hz + 0.2f, -hz + 0.31f, fp);
-  const float light = band(ay, hy - 0.34f, hy - 0.06f, fp) * band(l.z(), hz - 0.22f, hz - 0.06f, fp);
+  const float light =
+      band(ay, hy - 0.34f, hy - 0.06f, fp) * band(l.z(), hz - 0.22f, hz - 0.06f, fp);
   if (front) {
     blend(&s, {Vec3::Constant(0.03f), 0.1f, 0.1f, 0.0f},
           band(ay, 0.0f, hy - 0.42f, fp) * band(l.z(), hz - 0.24f, hz - 0.08f, fp));
@@ -140,8 +145,9 @@ SurfaceSample car_cabin(const Material& m, const Primitive& prim, const Hit& hit
   float pillar;
   if (axis == 1) {
     const float hx = prim.size.x();
-    pillar = std::max({1.0f - band(l.x(), -hx + 0.12f, hx - 0.1f, fp), band(l.x(), -0.06f, 0.06f, fp),
-                       1.0f - band(l.z(), -prim.size.z() + 0.06f, prim.size.z() - 0.04f, fp)});
+    pillar =
+        std::max({1.0f - band(l.x(), -hx + 0.12f, hx - 0.1f, fp), band(l.x(), -0.06f, 0.06f, fp),
+                  1.0f - band(l.z(), -prim.size.z() + 0.06f, prim.size.z() - 0.04f, fp)});
   } else {
     pillar = 1.0f - band(l.y(), -prim.size.y() + 0.09f, prim.size.y() - 0.09f, fp);
   }
@@ -149,8 +155,8 @@ SurfaceSample car_cabin(const Material& m, const Primitive& prim, const Hit& hit
   return s;
 }
 
-SurfaceSample sign_face(const Material& m, const Primitive& prim, const Hit& hit, const Vec3& p,
-                        float fp) {
+SurfaceSample sign_face(
+    const Material& m, const Primitive& prim, const Hit& hit, const Vec3& p, float fp) {
   const SurfaceSample back{Vec3::Constant(0.35f), 0.3f, 0.1f, 0.0f};
   const int style = static_cast<int>(m.param[0]);
   const Vec3 white(0.85f, 0.85f, 0.85f);
@@ -167,7 +173,8 @@ SurfaceSample sign_face(const Material& m, const Primitive& prim, const Hit& hit
                 (std::abs(dy) > 0.06f ? 1.0f : 0.0f));
     } else {  // blue disc with a white bar
       s = {Vec3(0.02f, 0.09f, 0.42f), 0.7f, 0.05f, 0.0f};
-      blend(&s, {white, 0.95f, 0.05f, 0.0f}, band(dy, -0.6f, 0.6f, fp / r) * band(dz, -0.12f, 0.12f, fp / r));
+      blend(&s, {white, 0.95f, 0.05f, 0.0f},
+            band(dy, -0.6f, 0.6f, fp / r) * band(dz, -0.12f, 0.12f, fp / r));
     }
     return s;
   }
@@ -178,8 +185,9 @@ SurfaceSample sign_face(const Material& m, const Primitive& prim, const Hit& hit
     s = {white, 0.95f, 0.05f, 0.0f};
     blend(&s, {Vec3(0.02f, 0.1f, 0.45f), 0.7f, 0.05f, 0.0f},
           band(u, -0.86f, 0.86f, fu) * band(v, -0.86f, 0.86f, fu));
-    blend(&s, {white, 0.95f, 0.05f, 0.0f}, band(u, -0.35f, 0.3f, fu) * band(v, -0.6f, 0.6f, fu) *
-                                            (u > -0.1f && v < 0.1f ? 0.0f : 1.0f));
+    blend(&s, {white, 0.95f, 0.05f, 0.0f},
+          band(u, -0.35f, 0.3f, fu) * band(v, -0.6f, 0.6f, fu) *
+              (u > -0.1f && v < 0.1f ? 0.0f : 1.0f));
   } else {  // white plate, yellow diamond
     const float d = std::abs(u) + std::abs(v);
     blend(&s, {Vec3(0.85f, 0.6f, 0.02f), 0.9f, 0.05f, 0.0f}, band(d, -1.0f, 0.62f, fu));
@@ -189,11 +197,8 @@ SurfaceSample sign_face(const Material& m, const Primitive& prim, const Hit& hit
 
 }  // namespace
 
-SurfaceSample sample_material(const Material& m,
-                              const Primitive& prim,
-                              const Hit& hit,
-                              const Vec3& p,
-                              float footprint) {
+SurfaceSample sample_material(
+    const Material& m, const Primitive& prim, const Hit& hit, const Vec3& p, float footprint) {
   const uint32_t seed = m.texture_seed;
   switch (m.kind) {
     case MaterialKind::kFacade:
@@ -213,9 +218,11 @@ SurfaceSample sample_material(const Material& m,
       const float fade = std::clamp((0.15f - footprint) / 0.1f, 0.0f, 1.0f);  // leaves < pixel
       const float leaves =
           fade > 0.0f
-              ? 0.5f + (value_noise3(p.x() * 9.0f, p.y() * 9.0f, p.z() * 9.0f, seed + 2u) - 0.5f) * fade
+              ? 0.5f + (value_noise3(p.x() * 9.0f, p.y() * 9.0f, p.z() * 9.0f, seed + 2u) - 0.5f) *
+                           fade
               : 0.5f;
-      const float clump = 0.65f * value_noise3(p.x() * 2.5f, p.y() * 2.5f, p.z() * 2.5f, seed) + 0.35f * leaves;
+      const float clump =
+          0.65f * value_noise3(p.x() * 2.5f, p.y() * 2.5f, p.z() * 2.5f, seed) + 0.35f * leaves;
       const float tint = value_noise3(p.x() * 0.4f, p.y() * 0.4f, p.z() * 0.4f, seed + 9u);
       const Vec3 c = mix(m.albedo, m.albedo2, tint) * (0.45f + 0.9f * clump);
       return {c, m.reflectance * (0.7f + 0.6f * clump), 0.0f, 0.12f};

@@ -121,11 +121,8 @@ Primitive make_box(const Vec3& center, const Vec3& half, float yaw, uint16_t mat
   return p;
 }
 
-Primitive make_cylinder(const Vec3& center,
-                        const Vec3& axis,
-                        float radius,
-                        float half_length,
-                        uint16_t material) {
+Primitive make_cylinder(
+    const Vec3& center, const Vec3& axis, float radius, float half_length, uint16_t material) {
   Primitive p;
   p.kind = PrimitiveKind::kCylinder;
   p.material = material;
@@ -168,11 +165,8 @@ Eigen::AlignedBox3f primitive_bounds(const Primitive& prim) {
   return Eigen::AlignedBox3f(prim.center - extent, prim.center + extent);
 }
 
-bool intersect_primitive(const Primitive& prim,
-                         const Ray& ray,
-                         float t_min,
-                         float t_max,
-                         Hit* hit) {
+bool intersect_primitive(
+    const Primitive& prim, const Ray& ray, float t_min, float t_max, Hit* hit) {
   switch (prim.kind) {
     case PrimitiveKind::kBox:
       return intersect_box(prim, ray, t_min, t_max, hit);

@@ -22,8 +22,8 @@ SurfaceSample asphalt(const RoadLayout& road, float x, float y, float fp) {
   const float n = fbm2(x * 0.4f, y * 0.4f, road.texture_seed, fp * 0.4f);
   const float patch = value_noise2(x * 0.04f, y * 0.15f, road.texture_seed + 3u);
   const float repair = patch > 0.72f ? 0.75f : 1.0f;
-  return {road.asphalt * ((0.75f + 0.5f * n) * repair), road.asphalt_reflectance * (0.8f + 0.4f * n),
-          0.0f, 0.0f};
+  return {road.asphalt * ((0.75f + 0.5f * n) * repair),
+          road.asphalt_reflectance * (0.8f + 0.4f * n), 0.0f, 0.0f};
 }
 
 /// Dashed line pattern along x.
@@ -52,8 +52,8 @@ float lane_paint(const RoadLayout& road, float x, float y, float fp) {
   const float el = road.parking_left > 0.0f ? edge : road.y_left() - 0.3f;
   w = std::max(w, band(y, er - 0.5f * lw, er + 0.5f * lw, fp));
   w = std::max(w, band(y, el - 0.5f * lw, el + 0.5f * lw, fp));
-  const bool in_parking = (road.parking_right > 0.0f && y < -edge) ||
-                          (road.parking_left > 0.0f && y > edge);
+  const bool in_parking =
+      (road.parking_right > 0.0f && y < -edge) || (road.parking_left > 0.0f && y > edge);
   if (in_parking) w = std::max(w, band(wrap(x, 5.6f), 0.0f, 0.1f, fp));
   return w;
 }
@@ -76,7 +76,8 @@ SurfaceSample sidewalk(const RoadLayout& road, float x, float y, float fp) {
   const float width = left ? road.sidewalk_left : road.sidewalk_right;
   if (from_kerb > width) {  // verge: grass or gravel
     const float n = fbm2(x * 1.3f, y * 1.3f, road.texture_seed + 11u, fp * 1.3f);
-    return {road.verge * (0.55f + 0.9f * n), road.verge_reflectance * (0.7f + 0.6f * n), 0.0f, 0.0f};
+    return {road.verge * (0.55f + 0.9f * n), road.verge_reflectance * (0.7f + 0.6f * n), 0.0f,
+            0.0f};
   }
   const float tu = x / 0.4f, tv = from_kerb / 0.4f;
   const auto iu = static_cast<int32_t>(std::floor(tu)), iv = static_cast<int32_t>(std::floor(tv));
@@ -99,15 +100,16 @@ const Crossing* RoadLayout::crossing_at(float x) const {
   return nullptr;
 }
 
-SurfaceSample sample_ground(const RoadLayout& road, float x, float y, bool raised, float footprint) {
+SurfaceSample sample_ground(
+    const RoadLayout& road, float x, float y, bool raised, float footprint) {
   if (raised) return sidewalk(road, x, y, footprint);
   SurfaceSample s = asphalt(road, x, y, footprint);
   const Crossing* c = road.crossing_at(x);
   if (c != nullptr) {  // the cross street's dashed centre line runs along y
     const float xm = 0.5f * (c->x0 + c->x1);
-    const float w = band(x, xm - 0.07f, xm + 0.07f, footprint) *
-                    band(wrap(y, road.dash_length + road.dash_gap), 0.0f, road.dash_length,
-                         footprint);
+    const float w =
+        band(x, xm - 0.07f, xm + 0.07f, footprint) *
+        band(wrap(y, road.dash_length + road.dash_gap), 0.0f, road.dash_length, footprint);
     s.albedo += (kPaint - s.albedo) * w;
     s.reflectance += (kPaintReflectance - s.reflectance) * w;
     return s;
@@ -120,8 +122,8 @@ SurfaceSample sample_ground(const RoadLayout& road, float x, float y, bool raise
   for (const Crossing& cr : road.crossings) {
     near_crossing = near_crossing || (x > cr.x0 - 6.5f && x < cr.x1 + 5.0f);
   }
-  if (near_crossing) w = std::max(crossing_paint(road, x, y, footprint),
-                                  w * (std::abs(y) < 0.3f ? 0.0f : 1.0f));
+  if (near_crossing)
+    w = std::max(crossing_paint(road, x, y, footprint), w * (std::abs(y) < 0.3f ? 0.0f : 1.0f));
   const float wear = 0.8f + 0.2f * value_noise2(x * 2.0f, y * 2.0f, road.texture_seed + 7u);
   s.albedo += (kPaint * wear - s.albedo) * w;
   s.reflectance += (kPaintReflectance * wear - s.reflectance) * w;

@@ -80,8 +80,9 @@ Lighting make_lighting(const detail::StreetBuilder& b) {
   Lighting l;
   const bool overcast = chance(rng, 0.3);
   const double el = rng.uniform(18.0, 60.0) * M_PI / 180.0, az = rng.uniform(0.0, 2.0 * M_PI);
-  l.sun_dir = Vec3(static_cast<float>(std::cos(el) * std::cos(az)),
-                   static_cast<float>(std::cos(el) * std::sin(az)), static_cast<float>(std::sin(el)));
+  l.sun_dir =
+      Vec3(static_cast<float>(std::cos(el) * std::cos(az)),
+           static_cast<float>(std::cos(el) * std::sin(az)), static_cast<float>(std::sin(el)));
   const float sun = uniform(rng, 0.85, 1.15) * (overcast ? 0.2f : 1.0f);
   l.sun_rgb = Vec3(3.2f, 3.0f, 2.7f) * sun;
   l.ambient_rgb = overcast ? Vec3(1.2f, 1.2f, 1.25f) : Vec3(0.55f, 0.65f, 0.85f);
@@ -122,8 +123,7 @@ SynthWorld generate_street(uint64_t seed, uint64_t sequence, double duration_s) 
   // speed from its own stream first, then lay out a street long enough for the LiDAR range.
   world.scene.road.lanes_per_direction = 1;
   const EgoTrajectory speed_only = make_ego(b);
-  const double max_speed =
-      speed_only.speed_mps + std::max(0.0, speed_only.accel_mps2) * duration_s;
+  const double max_speed = speed_only.speed_mps + std::max(0.0, speed_only.accel_mps2) * duration_s;
   const auto length = static_cast<float>(max_speed * duration_s);
   world.scene.road = make_layout(b, -160.0f, length + 160.0f);
   world.ego = make_ego(b);

@@ -14,10 +14,11 @@ Vec3 rotate_yaw(const Vec3& v, float yaw) {
 }
 
 Vec3 car_colour(core::KeyedRng& rng) {
-  return pick(rng, {Vec3(0.7f, 0.7f, 0.7f), Vec3(0.72f, 0.72f, 0.7f), Vec3(0.42f, 0.43f, 0.45f),
-                    Vec3(0.03f, 0.03f, 0.03f), Vec3(0.1f, 0.1f, 0.11f), Vec3(0.45f, 0.03f, 0.03f),
-                    Vec3(0.04f, 0.09f, 0.3f), Vec3(0.02f, 0.04f, 0.12f), Vec3(0.05f, 0.15f, 0.07f),
-                    Vec3(0.6f, 0.45f, 0.05f), Vec3(0.45f, 0.38f, 0.28f), Vec3(0.25f, 0.25f, 0.27f)});
+  return pick(rng,
+              {Vec3(0.7f, 0.7f, 0.7f), Vec3(0.72f, 0.72f, 0.7f), Vec3(0.42f, 0.43f, 0.45f),
+               Vec3(0.03f, 0.03f, 0.03f), Vec3(0.1f, 0.1f, 0.11f), Vec3(0.45f, 0.03f, 0.03f),
+               Vec3(0.04f, 0.09f, 0.3f), Vec3(0.02f, 0.04f, 0.12f), Vec3(0.05f, 0.15f, 0.07f),
+               Vec3(0.6f, 0.45f, 0.05f), Vec3(0.45f, 0.38f, 0.28f), Vec3(0.25f, 0.25f, 0.27f)});
 }
 
 /// Length of the car that make_car will draw next from an identical stream.
@@ -28,7 +29,8 @@ float car_length(core::KeyedRng rng) {
 
 }  // namespace
 
-std::vector<Primitive> make_car(StreetBuilder& b, core::KeyedRng& rng, float x, float y, float yaw) {
+std::vector<Primitive> make_car(
+    StreetBuilder& b, core::KeyedRng& rng, float x, float y, float yaw) {
   const Vec3 colour = car_colour(rng);
   const float len = uniform(rng, 3.6, 5.1), wid = uniform(rng, 1.65, 1.95);
   const bool van = chance(rng, 0.15);
@@ -46,8 +48,8 @@ std::vector<Primitive> make_car(StreetBuilder& b, core::KeyedRng& rng, float x, 
   const uint16_t body = b.add_material(paint);
   paint.kind = MaterialKind::kCarCabin;
   const uint16_t cabin = b.add_material(paint);
-  const uint16_t tire = b.add_material({MaterialKind::kTire, Vec3::Constant(0.03f),
-                                        Vec3::Constant(0.4f), 0.05f, 0.0f, 51u, {}});
+  const uint16_t tire = b.add_material(
+      {MaterialKind::kTire, Vec3::Constant(0.03f), Vec3::Constant(0.4f), 0.05f, 0.0f, 51u, {}});
   const Vec3 origin(x, y, 0.0f);
   std::vector<Primitive> parts;
   parts.push_back(make_box(origin + Vec3(0.0f, 0.0f, clearance + 0.5f * body_h),
@@ -59,8 +61,8 @@ std::vector<Primitive> make_car(StreetBuilder& b, core::KeyedRng& rng, float x, 
   const float wx = 0.5f * len - wheel_r - uniform(rng, 0.3, 0.5), wy = 0.5f * wid - 0.12f;
   for (const float sx : {-1.0f, 1.0f}) {
     for (const float sy : {-1.0f, 1.0f}) {
-      parts.push_back(make_cylinder(origin + rotate_yaw(Vec3(sx * wx, sy * wy, wheel_r), yaw), lateral,
-                                    wheel_r, 0.11f, tire));
+      parts.push_back(make_cylinder(origin + rotate_yaw(Vec3(sx * wx, sy * wy, wheel_r), yaw),
+                                    lateral, wheel_r, 0.11f, tire));
     }
   }
   return parts;
@@ -85,7 +87,8 @@ void add_vehicles(StreetBuilder& b, const EgoTrajectory& ego, double duration_s)
         continue;
       }
       const float yaw = (side > 0 ? static_cast<float>(M_PI) : 0.0f) + uniform(rng, -0.04, 0.04);
-      for (const Primitive& p : make_car(b, car_rng, x + 0.5f * len, y + uniform(rng, -0.15, 0.15), yaw)) {
+      for (const Primitive& p :
+           make_car(b, car_rng, x + 0.5f * len, y + uniform(rng, -0.15, 0.15), yaw)) {
         b.add(p);
       }
       x += len;
@@ -110,8 +113,10 @@ void add_vehicles(StreetBuilder& b, const EgoTrajectory& ego, double duration_s)
   }
   const auto oncoming = static_cast<int>(1 + rng.uniform_index(4));
   for (int k = 0; k < oncoming; ++k) {
-    const float lane_y = (static_cast<float>(rng.uniform_index(static_cast<uint64_t>(n))) + 0.5f) * lane;
-    moving(ego_x + uniform(rng, 10.0, 160.0), lane_y, static_cast<float>(M_PI), -uniform(rng, 6.0, 13.0));
+    const float lane_y =
+        (static_cast<float>(rng.uniform_index(static_cast<uint64_t>(n))) + 0.5f) * lane;
+    moving(ego_x + uniform(rng, 10.0, 160.0), lane_y, static_cast<float>(M_PI),
+           -uniform(rng, 6.0, 13.0));
   }
   if (n == 2) {  // the other lane of the ego direction
     const float other = ego.lane_y_m < -lane ? -0.5f * lane : -1.5f * lane;

@@ -1,8 +1,8 @@
 #include "calibformer/synth/synth_config.h"
 
-#include <string>
-
 #include <c10/util/StringUtil.h>
+
+#include <string>
 
 #include "calibformer/core/error.h"
 
@@ -36,8 +36,8 @@ void LidarConfig::validate() const {
   require(columns >= 8 && columns <= 100000, "synth.lidar.columns", columns, "in [8, 100000]");
   require(min_range_m >= 0 && min_range_m < max_range_m, "synth.lidar.min_range_m", min_range_m,
           "in [0, max_range_m)");
-  require(std::isfinite(max_range_m) && max_range_m <= 1000, "synth.lidar.max_range_m",
-          max_range_m, "in (min_range_m, 1000]");
+  require(std::isfinite(max_range_m) && max_range_m <= 1000, "synth.lidar.max_range_m", max_range_m,
+          "in (min_range_m, 1000]");
   require(range_noise_m >= 0 && range_noise_m < 1, "synth.lidar.range_noise_m", range_noise_m,
           "in [0, 1)");
   require(dropout >= 0 && dropout < 1, "synth.lidar.dropout", dropout, "in [0, 1)");

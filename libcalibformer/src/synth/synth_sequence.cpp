@@ -56,8 +56,8 @@ SynthFrame SynthSequence::render(int64_t frame, bool colour) const {
   SynthFrame out;
   out.image = render_camera(snapshot, T_world_camera(frame), K_, config_.camera, key(frame), colour,
                             config_.threads);
-  out.scan = simulate_lidar(snapshot, T_world_lidar(frame), config_.lidar, key(frame),
-                            config_.threads);
+  out.scan =
+      simulate_lidar(snapshot, T_world_lidar(frame), config_.lidar, key(frame), config_.threads);
   return out;
 }
 

@@ -4,9 +4,7 @@
 
 namespace calibformer::synth {
 
-double EgoTrajectory::distance(double t) const {
-  return speed_mps * t + 0.5 * accel_mps2 * t * t;
-}
+double EgoTrajectory::distance(double t) const { return speed_mps * t + 0.5 * accel_mps2 * t * t; }
 
 geometry::Pose EgoTrajectory::T_world_vehicle(double t) const {
   const double w_sway = 2.0 * M_PI / sway_period_s;

@@ -15,6 +15,11 @@
 
 namespace calibformer::model {
 
+/// Depthwise ConvTranspose2d(C, C, 2f, stride f, padding f/2, groups C, no bias) of x
+/// [B, C, H, W] -> [B, C, fH, fW], computed as 4 per-channel multiply-adds per output phase
+/// (LibTorch's CPU depthwise transposed conv loops over the channels). f even.
+torch::Tensor upsample_depthwise(const torch::Tensor& x, const torch::Tensor& weight, int64_t f);
+
 /// CenterTrack's `DeformConv`: 3x3 DCNv2 (`conv`), then BN + ReLU (`actf`).
 class DeformConvBlockImpl : public torch::nn::Module {
  public:
@@ -42,7 +47,8 @@ class IDAUpImpl : public torch::nn::Module {
 
  private:
   std::vector<DeformConvBlock> proj_, node_;
-  std::vector<torch::nn::ConvTranspose2d> up_;
+  std::vector<torch::nn::ConvTranspose2d> up_;  // holds the weights; run by upsample_depthwise
+  std::vector<int64_t> up_factors_;
   DeformConvBlock proj0_{nullptr};
 };
 TORCH_MODULE(IDAUp);

@@ -15,9 +15,9 @@ namespace calibformer::synth {
 /// What a run did.
 struct SynthSummary {
   int64_t frames_rendered = 0;
-  int64_t frames_skipped = 0;   ///< already complete from an earlier run
-  int64_t points_written = 0;   ///< LiDAR points in the rendered frames
-  double seconds = 0.0;         ///< wall time of the run
+  int64_t frames_skipped = 0;  ///< already complete from an earlier run
+  int64_t points_written = 0;  ///< LiDAR points in the rendered frames
+  double seconds = 0.0;        ///< wall time of the run
 };
 
 /// The synth.json text of a configuration (parameters, seed, every sequence's true mount).

@@ -9,7 +9,7 @@
 
 namespace calibformer::synth {
 
-constexpr int64_t kKittiWidth = 1241;   ///< KITTI odometry image size the default K belongs to
+constexpr int64_t kKittiWidth = 1241;  ///< KITTI odometry image size the default K belongs to
 constexpr int64_t kKittiHeight = 376;
 
 /// P_rect_00 .. P_rect_03 of KITTI raw 2011_09_26 (calib_cam_to_cam.txt), 3x4 [px].

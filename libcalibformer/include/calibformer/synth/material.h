@@ -51,10 +51,7 @@ struct SurfaceSample {
 /// @param hit  the hit, with local coordinates and face
 /// @param p    the world hit point [m]
 /// @param footprint size of a pixel at the hit [m], to fade textures finer than a pixel
-SurfaceSample sample_material(const Material& m,
-                              const Primitive& prim,
-                              const Hit& hit,
-                              const Vec3& p,
-                              float footprint);
+SurfaceSample sample_material(
+    const Material& m, const Primitive& prim, const Hit& hit, const Vec3& p, float footprint);
 
 }  // namespace calibformer::synth

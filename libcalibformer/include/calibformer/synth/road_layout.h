@@ -18,22 +18,22 @@ struct Crossing {
 /// lanes (oncoming) | parking | kerb y_left | left sidewalk.
 struct RoadLayout {
   int lanes_per_direction = 1;
-  float lane_width = 3.3f;        ///< [m]
-  float parking_right = 0.0f;     ///< width of the right parking lane [m], 0 if none
-  float parking_left = 0.0f;      ///< [m]
-  float sidewalk_right = 3.0f;    ///< [m]
-  float sidewalk_left = 3.0f;     ///< [m]
-  float kerb_height = 0.14f;      ///< sidewalk height above the road [m]
-  float line_width = 0.13f;       ///< lane paint width [m]
-  float dash_length = 3.0f;       ///< [m]
-  float dash_gap = 6.0f;          ///< [m]
-  float x_begin = -100.0f;        ///< extent of the modelled street [m]
+  float lane_width = 3.3f;      ///< [m]
+  float parking_right = 0.0f;   ///< width of the right parking lane [m], 0 if none
+  float parking_left = 0.0f;    ///< [m]
+  float sidewalk_right = 3.0f;  ///< [m]
+  float sidewalk_left = 3.0f;   ///< [m]
+  float kerb_height = 0.14f;    ///< sidewalk height above the road [m]
+  float line_width = 0.13f;     ///< lane paint width [m]
+  float dash_length = 3.0f;     ///< [m]
+  float dash_gap = 6.0f;        ///< [m]
+  float x_begin = -100.0f;      ///< extent of the modelled street [m]
   float x_end = 300.0f;
   std::vector<Crossing> crossings;
-  Vec3 asphalt{0.1f, 0.1f, 0.1f};   ///< linear RGB
+  Vec3 asphalt{0.1f, 0.1f, 0.1f};  ///< linear RGB
   float asphalt_reflectance = 0.1f;
   Vec3 paving{0.38f, 0.37f, 0.35f};
-  Vec3 verge{0.12f, 0.2f, 0.06f};   ///< beyond the sidewalk: grass or gravel
+  Vec3 verge{0.12f, 0.2f, 0.06f};  ///< beyond the sidewalk: grass or gravel
   float verge_reflectance = 0.45f;
   uint32_t texture_seed = 0;
 

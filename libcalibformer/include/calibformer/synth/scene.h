@@ -11,14 +11,14 @@ namespace calibformer::synth {
 
 /// Sun, sky and haze; also the camera exposure of the sequence.
 struct Lighting {
-  Vec3 sun_dir{0.3f, 0.4f, 0.8f};     ///< unit vector towards the sun (world)
-  Vec3 sun_rgb{3.0f, 2.9f, 2.7f};     ///< direct irradiance (linear)
-  Vec3 ambient_rgb{0.7f, 0.8f, 1.0f}; ///< sky irradiance on an upward-facing surface
+  Vec3 sun_dir{0.3f, 0.4f, 0.8f};      ///< unit vector towards the sun (world)
+  Vec3 sun_rgb{3.0f, 2.9f, 2.7f};      ///< direct irradiance (linear)
+  Vec3 ambient_rgb{0.7f, 0.8f, 1.0f};  ///< sky irradiance on an upward-facing surface
   Vec3 sky_zenith{0.25f, 0.45f, 0.85f};
   Vec3 sky_horizon{0.75f, 0.82f, 0.9f};
-  float clouds = 0.3f;                ///< cloud cover in [0, 1]
-  float haze_m = 600.0f;              ///< distance at which haze hides 63 % of a surface [m]
-  float exposure = 1.0f;              ///< camera exposure multiplier of the sequence
+  float clouds = 0.3f;    ///< cloud cover in [0, 1]
+  float haze_m = 600.0f;  ///< distance at which haze hides 63 % of a surface [m]
+  float exposure = 1.0f;  ///< camera exposure multiplier of the sequence
   Vec3 white_balance{1.0f, 1.0f, 1.0f};
   uint32_t sky_seed = 0;
 };

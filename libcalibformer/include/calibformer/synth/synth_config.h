@@ -16,11 +16,11 @@ namespace calibformer::synth {
 /// Pinhole camera 2 (image_2). Intrinsics are KITTI 2011_09_26's P_rect_02, scaled by
 /// width / 1241 and height / 376 when the size differs from the default.
 struct CameraConfig {
-  int64_t width = 1241;          ///< [px]
-  int64_t height = 376;          ///< [px]
-  double read_noise_dn = 1.8;    ///< sensor read noise, standard deviation [8-bit DN]
-  double shot_noise = 0.12;      ///< shot noise: sigma = shot_noise * sqrt(DN)
-  double vignetting = 0.22;      ///< brightness loss in the image corners, in [0, 1)
+  int64_t width = 1241;        ///< [px]
+  int64_t height = 376;        ///< [px]
+  double read_noise_dn = 1.8;  ///< sensor read noise, standard deviation [8-bit DN]
+  double shot_noise = 0.12;    ///< shot noise: sigma = shot_noise * sqrt(DN)
+  double vignetting = 0.22;    ///< brightness loss in the image corners, in [0, 1)
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -31,9 +31,9 @@ struct CameraConfig {
 struct LidarConfig {
   int64_t beams = 64;
   double max_elevation_rad = 2.0 * M_PI / 180.0;
-  double block_split_rad = -8.33 * M_PI / 180.0;   ///< lowest beam of the upper block
+  double block_split_rad = -8.33 * M_PI / 180.0;  ///< lowest beam of the upper block
   double min_elevation_rad = -24.9 * M_PI / 180.0;
-  int64_t columns = 2083;          ///< azimuth steps per revolution (0.1728 deg, HDL-64E at 10 Hz)
+  int64_t columns = 2083;  ///< azimuth steps per revolution (0.1728 deg, HDL-64E at 10 Hz)
   double min_range_m = 0.9;
   double max_range_m = 120.0;
   double range_noise_m = 0.01;     ///< standard deviation of the range error [m]
@@ -50,15 +50,15 @@ struct LidarConfig {
 /// `mount` fixes it for every sequence.
 struct SynthConfig {
   int64_t num_sequences = 2;
-  int64_t num_frames = 20;          ///< frames per sequence
+  int64_t num_frames = 20;  ///< frames per sequence
   uint64_t seed = 0;
   double frame_rate_hz = 10.0;
   CameraConfig camera;
   LidarConfig lidar;
-  double mount_spread_m = 0.05;     ///< per-axis translation bound of the mount deviation [m]
+  double mount_spread_m = 0.05;  ///< per-axis translation bound of the mount deviation [m]
   double mount_spread_rad = 2.0 * M_PI / 180.0;  ///< per-axis Euler bound [rad]
   std::optional<geometry::Pose> mount;  ///< explicit T_cam_lidar (LiDAR -> rectified camera 2)
-  int threads = 1;                  ///< worker threads; never changes the output bytes
+  int threads = 1;                      ///< worker threads; never changes the output bytes
   /// @throws ConfigError e.g. "synth.num_frames = 0, expected >= 1".
   void validate() const;
 };

@@ -1,0 +1,147 @@
+#include "calibformer/data/sample.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <c10/util/StringUtil.h>
+#include <opencv2/imgproc.hpp>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/keyed_rng.h"
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/network_input.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/geometry/lidar_image.h"
+#include "calibformer/geometry/se3.h"
+
+namespace calibformer::data {
+namespace {
+// Sub-stream keys of one sample's KeyedRng(seed, {epoch, index, kind}).
+constexpr uint64_t kKeyDeviation = 1, kKeyPhotometric = 2, kKeyPoints = 3;
+
+void photometric_jitter(cv::Mat& rgb, const PhotometricOptions& o, core::KeyedRng& rng) {
+  const double b = rng.uniform(1 - o.brightness, 1 + o.brightness);
+  const double c = rng.uniform(1 - o.contrast, 1 + o.contrast);
+  const double s = rng.uniform(1 - o.saturation, 1 + o.saturation);
+  cv::Mat f;
+  rgb.convertTo(f, CV_32FC3);
+  cv::Mat grey;
+  cv::cvtColor(f, grey, cv::COLOR_RGB2GRAY);
+  const double mean_grey = cv::mean(grey)[0];
+  cv::Mat grey3;
+  cv::cvtColor(grey, grey3, cv::COLOR_GRAY2RGB);
+  f = grey3 + (f - grey3) * s;                              // saturation
+  f = (f - mean_grey) * c + mean_grey;                      // contrast
+  f = f * b;                                                // brightness
+  f.convertTo(rgb, CV_8UC3);                                // saturates to [0, 255]
+}
+
+torch::Tensor subsample_points(const torch::Tensor& scan, const geometry::Pose& T, int64_t count,
+                               core::KeyedRng& rng) {
+  auto out = torch::empty({count, 3}, torch::kFloat32);
+  const auto a = scan.accessor<float, 2>();
+  auto o = out.accessor<float, 2>();
+  const auto n = static_cast<uint64_t>(scan.size(0));
+  const Eigen::Matrix3d r = T.linear();
+  const Eigen::Vector3d t = T.translation();
+  for (int64_t i = 0; i < count; ++i) {
+    const auto j = static_cast<int64_t>(rng.uniform_index(n));
+    const Eigen::Vector3d p = r * Eigen::Vector3d(a[j][0], a[j][1], a[j][2]) + t;
+    for (int k = 0; k < 3; ++k) o[i][k] = static_cast<float>(p[k]);
+  }
+  return out;
+}
+}  // namespace
+
+void SampleOptions::validate() const {
+  input.validate();
+  deviation.validate();
+  if (num_loss_points <= 0) {
+    throw ConfigError(c10::str("data.num_loss_points = ", num_loss_points, ", expected > 0"));
+  }
+  for (const auto& [name, v] : {std::pair<const char*, double>{"brightness", photometric.brightness},
+                                {"contrast", photometric.contrast},
+                                {"saturation", photometric.saturation}}) {
+    if (!(v >= 0 && v < 1)) {
+      throw ConfigError(c10::str("data.photometric.", name, " = ", v, ", expected in [0, 1)"));
+    }
+  }
+}
+
+SampleMaker::SampleMaker(const KittiDataset* dataset, SampleOptions options)
+    : dataset_(dataset), options_(std::move(options)) {
+  options_.validate();
+  for (const auto& s : dataset_->sequences()) {
+    if (s.width > options_.input.pad_width || s.height > options_.input.pad_height) {
+      throw ConfigError(c10::str("sequence ", s.name, ": images of ", s.width, "x", s.height,
+                                 " px exceed input.pad_width x pad_height = ",
+                                 options_.input.pad_width, "x", options_.input.pad_height));
+    }
+  }
+}
+
+Sample SampleMaker::make(size_t index, uint64_t epoch,
+                         const std::optional<geometry::Pose>& fixed_dT) const {
+  const auto& seq = dataset_->sequence_of(index);
+  try {
+    const uint64_t seed = options_.seed;
+    core::KeyedRng dev_rng(seed, {epoch, index, kKeyDeviation});
+    const geometry::Pose dT =
+        fixed_dT ? *fixed_dT : geometry::sample_perturbation(options_.deviation, dev_rng);
+    const geometry::Pose T_init = dT * seq.calib.T_cam_lidar;
+
+    cv::Mat rgb = read_image_rgb(dataset_->image_path(index));
+    if (rgb.cols != seq.width || rgb.rows != seq.height) {
+      throw FormatError(c10::str(dataset_->image_path(index).string(), ": decoded size ", rgb.cols,
+                                 "x", rgb.rows, " differs from the PNG header's"));
+    }
+    cv::Mat net = pad_and_resize(rgb, options_.input);
+    if (options_.photometric.enabled) {
+      core::KeyedRng rng(seed, {epoch, index, kKeyPhotometric});
+      photometric_jitter(net, options_.photometric, rng);
+    }
+    Sample s;
+    s.index = static_cast<int64_t>(index);
+    s.camera = image_to_tensor(net);
+    const auto scan = read_velodyne_bin(dataset_->scan_path(index));
+    const auto spec = geometry::network_lidar_spec(options_.input, seq.calib.K, seq.width, seq.height);
+    s.lidar = geometry::project_lidar_image(scan, T_init, spec);
+    s.target = geometry::pose_to_tensor(dT, torch::kFloat32);
+    s.T_init = geometry::pose_to_tensor(T_init);
+    s.T_cam_lidar = geometry::pose_to_tensor(seq.calib.T_cam_lidar);
+    core::KeyedRng point_rng(seed, {epoch, index, kKeyPoints});
+    s.points = subsample_points(scan, seq.calib.T_cam_lidar, options_.num_loss_points, point_rng);
+    return s;
+  } catch (const Error& e) {
+    throw FormatError(c10::str("frame ", dataset_->frame_name(index), ": ", e.what()));
+  }
+}
+
+Batch collate(const std::vector<Sample>& samples) {
+  TORCH_CHECK(!samples.empty(), "collate: empty batch");
+  const auto stack = [&](torch::Tensor Sample::*field) {
+    std::vector<torch::Tensor> ts;
+    ts.reserve(samples.size());
+    for (const auto& s : samples) ts.push_back(s.*field);
+    return torch::stack(ts);
+  };
+  Batch b;
+  b.camera = stack(&Sample::camera);
+  b.lidar = stack(&Sample::lidar);
+  b.target = stack(&Sample::target);
+  b.T_init = stack(&Sample::T_init);
+  b.T_cam_lidar = stack(&Sample::T_cam_lidar);
+  b.points = stack(&Sample::points);
+  for (const auto& s : samples) b.indices.push_back(s.index);
+  return b;
+}
+
+Batch Batch::to(const torch::Device& device) const {
+  Batch b = *this;
+  for (torch::Tensor* t : {&b.camera, &b.lidar, &b.target, &b.T_init, &b.T_cam_lidar, &b.points}) {
+    *t = t->to(device, /*non_blocking=*/t->is_pinned());
+  }
+  return b;
+}
+
+}  // namespace calibformer::data
