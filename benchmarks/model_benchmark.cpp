@@ -15,6 +15,7 @@
 #include "calibformer/model/calib_net.h"
 #include "calibformer/model/deform_conv.h"
 #include "calibformer/model/flops.h"
+#include "calibformer/model/model_info.h"
 
 namespace {
 using namespace calibformer;
@@ -109,6 +110,7 @@ int main(int argc, char** argv) {
   model::CalibNet net(cfg.model);
   net->to(device);
   net->eval();
+  std::printf("parameters: %lld\n", static_cast<long long>(model::count_parameters(*net)));
   torch::NoGradGuard no_grad;
   const auto cam = torch::randn({1, 3, cfg.input.net_height, cfg.input.net_width}, device);
   const auto lidar = torch::randn({1, 2, cfg.input.net_height, cfg.input.net_width}, device);

@@ -25,7 +25,7 @@ calibformer_add_module(geometry
     PCH <torch/types.h> <Eigen/Dense>)
 
 calibformer_add_module(viz
-    SOURCES src/viz/overlay.cpp
+    SOURCES src/viz/overlay.cpp src/viz/plot.cpp
     DEPS calibformer::geometry calibformer_opencv)
 
 # --- data (KITTI input/output) ---
@@ -33,13 +33,14 @@ calibformer_add_module(data
     SOURCES src/data/velodyne_io.cpp src/data/image_io.cpp src/data/kitti_text.cpp
             src/data/kitti_calib.cpp src/data/calib_writer.cpp src/data/kitti_sequence.cpp
             src/data/network_input.cpp src/data/perturbation_file.cpp src/data/kitti_dataset.cpp
-            src/data/sample.cpp src/data/loader.cpp
+            src/data/sample.cpp src/data/loader.cpp src/data/raw_drives.cpp
     DEPS calibformer::geometry calibformer_opencv nlohmann_json::nlohmann_json
     PCH <torch/types.h> <Eigen/Dense>)
 
 # --- config ---
 calibformer_add_module(config
     SOURCES src/config/model_config.cpp src/config/calib_config.cpp src/config/config_io.cpp
+            src/config/train_config.cpp
     DEPS calibformer::core
     PRIVATE_DEPS yaml-cpp)
 
@@ -65,9 +66,17 @@ calibformer_add_module(model
     PCH <torch/nn.h>)
 
 calibformer_add_module(train
-    SOURCES src/train/losses.cpp
-    DEPS calibformer::model calibformer::geometry
+    SOURCES src/train/losses.cpp src/train/checkpoint.cpp src/train/schedule.cpp
+            src/train/training_log.cpp src/train/trainer.cpp
+    DEPS calibformer::model calibformer::geometry calibformer::data calibformer::viz
     PCH <torch/types.h>)
+
+# --- eval (Evaluator, metrics, reports) ---
+calibformer_add_module(eval
+    SOURCES src/eval/evaluator.cpp src/eval/report.cpp src/eval/table.cpp src/eval/figures.cpp
+    DEPS calibformer::data calibformer::model calibformer::geometry calibformer::viz
+    PRIVATE_DEPS nlohmann_json::nlohmann_json calibformer_opencv
+    PCH <torch/types.h> <Eigen/Dense>)
 
 # Umbrella target for apps, tests and benchmarks.
 add_library(calibformer_all INTERFACE)

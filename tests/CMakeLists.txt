@@ -1,7 +1,7 @@
 # Test helpers shared by every test executable (namespace calibformer::testutil).
-add_library(calibformer_testutil STATIC testutil/temp_files.cpp)
+add_library(calibformer_testutil STATIC testutil/temp_files.cpp testutil/kitti_tree.cpp)
 target_include_directories(calibformer_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(calibformer_testutil PUBLIC calibformer::geometry GTest::gmock GTest::gtest)
+target_link_libraries(calibformer_testutil PUBLIC calibformer::data GTest::gmock GTest::gtest)
 target_compile_definitions(calibformer_testutil PUBLIC
     CALIBFORMER_SHARED_DIR="${CALIBFORMER_SHARED_DIR}"
     CALIBFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -52,6 +52,14 @@ calibformer_add_test(geometry_gpu_tests LABEL gpu
 calibformer_add_test(geometry_integration_tests LABEL integration
     SOURCES geometry/projection_integration_test.cpp
     LIBS calibformer::data)
+
+# --- train tests ---
+calibformer_add_test(trainer_tests SOURCES train/trainer_test.cpp LIBS calibformer::train)
+
+# --- eval tests ---
+calibformer_add_test(eval_tests
+    SOURCES eval/report_test.cpp eval/evaluator_test.cpp
+    LIBS calibformer::eval calibformer::train nlohmann_json::nlohmann_json)
 
 # --- cli tests ---
 if(CALIBFORMER_BUILD_APPS)

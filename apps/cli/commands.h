@@ -20,5 +20,8 @@ int apply_common_options(const CommonOptions& options);
 void register_project(CLI::App& app);
 void register_synth(CLI::App& app);
 void register_model_info(CLI::App& app);
+void register_train(CLI::App& app);
+void register_eval(CLI::App& app);
+void register_perturbations(CLI::App& app);
 
 }  // namespace calibformer::cli

@@ -28,6 +28,9 @@ int main(int argc, char** argv) {
   cli::register_project(app);
   cli::register_synth(app);
   cli::register_model_info(app);
+  cli::register_train(app);
+  cli::register_eval(app);
+  cli::register_perturbations(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -28,6 +28,8 @@ void CalibConfig::validate() const {
   input.validate();
   model.validate();
   loss.validate();
+  data.validate();
+  train.validate();
   // Cross-section constraints: the Swin windows must tile the feature map exactly.
   if (model.encoder == EncoderType::kSwin) {
     const int64_t stride = model.feature_stride();

@@ -25,15 +25,13 @@ void photometric_jitter(cv::Mat& rgb, const PhotometricOptions& o, core::KeyedRn
   const double s = rng.uniform(1 - o.saturation, 1 + o.saturation);
   cv::Mat f;
   rgb.convertTo(f, CV_32FC3);
-  cv::Mat grey;
+  cv::Mat grey, grey3;
   cv::cvtColor(f, grey, cv::COLOR_RGB2GRAY);
   const double mean_grey = cv::mean(grey)[0];
-  cv::Mat grey3;
   cv::cvtColor(grey, grey3, cv::COLOR_GRAY2RGB);
-  f = grey3 + (f - grey3) * s;                              // saturation
-  f = (f - mean_grey) * c + mean_grey;                      // contrast
-  f = f * b;                                                // brightness
-  f.convertTo(rgb, CV_8UC3);                                // saturates to [0, 255]
+  cv::addWeighted(f, s, grey3, 1.0 - s, 0.0, f);                    // saturation
+  // contrast about the mean grey, then brightness; convertTo saturates to [0, 255]
+  f.convertTo(rgb, CV_8UC3, c * b, (1.0 - c) * mean_grey * b);
 }
 
 torch::Tensor subsample_points(const torch::Tensor& scan, const geometry::Pose& T, int64_t count,

@@ -93,8 +93,10 @@ torch::Tensor deform_conv2d(const torch::Tensor& input, const torch::Tensor& off
 
   // Offsets [B, G, K, 2, L] -> [B, L, K, G, 2].
   const auto off = offset.view({B, G, K, 2, L}).permute({0, 4, 2, 1, 3});
-  const auto py = base_y.view({1, L, K, 1}) + off.select(4, 0);
-  const auto px = base_x.view({1, L, K, 1}) + off.select(4, 1);
+  // NaN offsets (a diverged model) would turn into garbage indices: map them outside the map,
+  // where the corner weights are zero. Infinite ones are clamped by add_corner already.
+  const auto py = torch::nan_to_num(base_y.view({1, L, K, 1}) + off.select(4, 0), -2.0);
+  const auto px = torch::nan_to_num(base_x.view({1, L, K, 1}) + off.select(4, 1), -2.0);
   const auto y0 = py.floor(), x0 = px.floor();
   const auto ly = py - y0, lx = px - x0, hy = 1 - ly, hx = 1 - lx;
 
@@ -121,7 +123,7 @@ torch::Tensor deform_conv2d(const torch::Tensor& input, const torch::Tensor& off
   auto out = torch::matmul(cols.reshape({B, L, K * C}), wmat);  // [B, L, Co]
   count_flops(2 * B * L * K * C * Co);
   if (bias.defined()) out = out + bias;
-  return out.permute({0, 2, 1}).reshape({B, Co, Ho, Wo});
+  return out.permute({0, 2, 1}).contiguous().view({B, Co, Ho, Wo});
 }
 
 DeformConv2dImpl::DeformConv2dImpl(const DeformConv2dOptions& o) : options_(o) {

@@ -47,8 +47,8 @@ torch::Tensor upsample_depthwise(const torch::Tensor& x, const torch::Tensor& we
     sizes[static_cast<size_t>(dim)] = h;
     return torch::cat({lo.expand(sizes), hi.expand(sizes)}, dim);
   };
-  const auto v = [&](int64_t dy, int64_t dx) { return shifted(dy, dx).view({B, C, H, 1, W, 1}); };
-  const auto t_main = x.view({B, C, H, 1, W, 1});
+  const auto v = [&](int64_t dy, int64_t dx) { return shifted(dy, dx).reshape({B, C, H, 1, W, 1}); };
+  const auto t_main = x.reshape({B, C, H, 1, W, 1});
   const auto t_rows = halves(v(-1, 0), v(1, 0), 3);  // [B, C, H, f, W, 1]
   const auto t_cols = halves(v(0, -1), v(0, 1), 5);  // [B, C, H, 1, W, f]
   const auto t_diag = halves(halves(v(-1, -1), v(-1, 1), 5), halves(v(1, -1), v(1, 1), 5), 3);

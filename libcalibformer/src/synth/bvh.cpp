@@ -4,12 +4,15 @@
 #include <array>
 #include <cmath>
 
+#include "intersect_impl.h"
+
 namespace calibformer::synth {
 namespace {
 
 constexpr int kBins = 12;
 constexpr uint32_t kMaxLeafSize = 6;
 constexpr int kStackSize = 64;
+constexpr float kBoundsPad = 1e-4f;  ///< [m]
 
 float half_area(const Eigen::AlignedBox3f& b) {
   if (b.isEmpty()) return 0.0f;
@@ -23,17 +26,67 @@ struct SplitChoice {
   float cost = INFINITY;
 };
 
-/// Distance to where the ray enters a node's box, or INFINITY when it misses within [t0, t1].
-inline float enter_box(
-    const float* lo, const float* hi, const Vec3& o, const Vec3& inv, float t0, float t1) {
-  for (int i = 0; i < 3; ++i) {
-    float a = (lo[i] - o[i]) * inv[i], b = (hi[i] - o[i]) * inv[i];
-    if (a > b) std::swap(a, b);
-    t0 = a > t0 ? a : t0;
-    t1 = b < t1 ? b : t1;
-  }
-  return t0 <= t1 ? t0 : INFINITY;
+int bin_of(float c, float lo, float scale) {
+  return std::min(kBins - 1, static_cast<int>((c - lo) * scale));
 }
+
+/// Binned surface-area heuristic over the primitives idx[0, n): the cheapest split plane.
+SplitChoice best_split(const int32_t* idx,
+                       uint32_t n,
+                       const std::vector<Eigen::AlignedBox3f>& boxes,
+                       const std::vector<Vec3>& centroids,
+                       const Eigen::AlignedBox3f& cbounds) {
+  SplitChoice best;
+  for (int axis = 0; axis < 3; ++axis) {
+    const float extent = cbounds.sizes()[axis];
+    if (extent <= 1e-6f) continue;
+    const float lo = cbounds.min()[axis], scale = kBins / extent;
+    std::array<Eigen::AlignedBox3f, kBins> bin_box;
+    std::array<uint32_t, kBins> bin_count{};
+    for (uint32_t i = 0; i < n; ++i) {
+      const auto p = static_cast<size_t>(idx[i]);
+      const auto b = static_cast<size_t>(bin_of(centroids[p][axis], lo, scale));
+      bin_box[b].extend(boxes[p]);
+      ++bin_count[b];
+    }
+    std::array<float, kBins> right_cost{};
+    Eigen::AlignedBox3f acc;
+    uint32_t cnt = 0;
+    for (size_t b = kBins - 1; b > 0; --b) {
+      acc.extend(bin_box[b]);
+      cnt += bin_count[b];
+      right_cost[b - 1] = static_cast<float>(cnt) * half_area(acc);
+    }
+    acc.setEmpty();
+    cnt = 0;
+    for (size_t b = 0; b + 1 < kBins; ++b) {
+      acc.extend(bin_box[b]);
+      cnt += bin_count[b];
+      const float cost = static_cast<float>(cnt) * half_area(acc) + right_cost[b];
+      if (cnt > 0 && cnt < n && cost < best.cost) best = {axis, static_cast<int>(b), cost};
+    }
+  }
+  return best;
+}
+
+/// Per-ray constants of the slab test: t = bound * inv - origin * inv, with the near bound
+/// chosen by the direction's sign (no min/max per axis).
+struct RaySlabs {
+  float inv[3];
+  float o_inv[3];
+  bool negative[3];
+
+  explicit RaySlabs(const Ray& ray) {
+    for (int i = 0; i < 3; ++i) {
+      const float d = ray.dir[i];
+      // A zero component would give 0 * inf = NaN; a tiny one gives huge but finite t.
+      const float safe = std::abs(d) < 1e-20f ? std::copysign(1e-20f, d) : d;
+      inv[i] = 1.0f / safe;
+      o_inv[i] = ray.origin[i] * inv[i];
+      negative[i] = inv[i] < 0.0f;
+    }
+  }
+};
 
 }  // namespace
 
@@ -65,64 +118,33 @@ void Bvh::build(uint32_t node,
     bounds.extend(boxes[static_cast<size_t>(index_[i])]);
     cbounds.extend(centroids[static_cast<size_t>(index_[i])]);
   }
-  auto set_leaf = [&]() {
-    Node& nd = nodes_[node];
-    for (int k = 0; k < 3; ++k) nd.lo[k] = bounds.min()[k], nd.hi[k] = bounds.max()[k];
-    nd.first = begin;
-    nd.count = end - begin;
-  };
   const uint32_t n = end - begin;
-  if (n <= 2 || cbounds.isEmpty() || depth + 1 >= kStackSize) return set_leaf();
-  const Vec3 extent = cbounds.sizes();
   SplitChoice best;
-  for (int axis = 0; axis < 3; ++axis) {
-    if (extent[axis] <= 1e-6f) continue;
-    const float scale = kBins / extent[axis];
-    std::array<Eigen::AlignedBox3f, kBins> bin_box;
-    std::array<uint32_t, kBins> bin_count{};
-    for (uint32_t i = begin; i < end; ++i) {
-      const auto p = static_cast<size_t>(index_[i]);
-      const int b =
-          std::min(kBins - 1, static_cast<int>((centroids[p][axis] - cbounds.min()[axis]) * scale));
-      bin_box[static_cast<size_t>(b)].extend(boxes[p]);
-      ++bin_count[static_cast<size_t>(b)];
-    }
-    std::array<float, kBins> right_cost{};
-    Eigen::AlignedBox3f acc;
-    uint32_t cnt = 0;
-    for (int b = kBins - 1; b > 0; --b) {
-      acc.extend(bin_box[static_cast<size_t>(b)]);
-      cnt += bin_count[static_cast<size_t>(b)];
-      right_cost[static_cast<size_t>(b - 1)] = static_cast<float>(cnt) * half_area(acc);
-    }
-    acc.setEmpty();
-    cnt = 0;
-    for (int b = 0; b < kBins - 1; ++b) {
-      acc.extend(bin_box[static_cast<size_t>(b)]);
-      cnt += bin_count[static_cast<size_t>(b)];
-      const float cost =
-          static_cast<float>(cnt) * half_area(acc) + right_cost[static_cast<size_t>(b)];
-      if (cnt > 0 && cnt < n && cost < best.cost) best = {axis, b, cost};
-    }
+  if (n > 2 && !cbounds.isEmpty() && depth + 1 < kStackSize) {
+    best = best_split(&index_[begin], n, boxes, centroids, cbounds);
   }
-  const float leaf_cost = static_cast<float>(n) * half_area(bounds);
-  if (best.axis < 0 || (n <= kMaxLeafSize && best.cost >= leaf_cost)) return set_leaf();
+  const bool leaf = best.axis < 0 || (n <= kMaxLeafSize && best.cost >= n * half_area(bounds));
+  Node& nd = nodes_[node];
+  for (int k = 0; k < 3; ++k) {  // padded so that rounding in the slab test never loses a hit
+    nd.lo[k] = bounds.min()[k] - kBoundsPad;
+    nd.hi[k] = bounds.max()[k] + kBoundsPad;
+  }
+  if (leaf) {
+    nd.first = begin;
+    nd.count = n;
+    return;
+  }
   const int axis = best.axis;
-  const float scale = kBins / extent[axis];
+  const float lo = cbounds.min()[axis], scale = kBins / cbounds.sizes()[axis];
   const auto mid_it = std::partition(index_.begin() + begin, index_.begin() + end, [&](int32_t p) {
-    const float c = centroids[static_cast<size_t>(p)][axis];
-    return std::min(kBins - 1, static_cast<int>((c - cbounds.min()[axis]) * scale)) <= best.bin;
+    return bin_of(centroids[static_cast<size_t>(p)][axis], lo, scale) <= best.bin;
   });
   const auto mid = static_cast<uint32_t>(mid_it - index_.begin());
   const auto left = static_cast<uint32_t>(nodes_.size());
+  nd.first = left;
+  nd.count = 0;
+  nodes_.emplace_back();  // invalidates nd
   nodes_.emplace_back();
-  nodes_.emplace_back();
-  {
-    Node& nd = nodes_[node];
-    for (int k = 0; k < 3; ++k) nd.lo[k] = bounds.min()[k], nd.hi[k] = bounds.max()[k];
-    nd.first = left;
-    nd.count = 0;
-  }
   build(left, begin, mid, boxes, centroids, depth + 1);
   build(left + 1, mid, end, boxes, centroids, depth + 1);
 }
@@ -130,20 +152,33 @@ void Bvh::build(uint32_t node,
 template <bool kAnyHit>
 bool Bvh::traverse(const Ray& ray, float t_min, float t_max, Hit* hit) const {
   if (nodes_.empty() || leaf_prims_.empty()) return false;
-  const Vec3 inv = ray.dir.cwiseInverse();
-  uint32_t stack[kStackSize];
+  const RaySlabs r(ray);
+  // Distance to where the ray enters a node's box, or INFINITY if it misses within [t_min, t_max].
+  const auto enter = [&](const Node& n) {
+    float t0 = t_min, t1 = t_max;
+    for (int i = 0; i < 3; ++i) {
+      const float near = (r.negative[i] ? n.hi[i] : n.lo[i]) * r.inv[i] - r.o_inv[i];
+      const float far = (r.negative[i] ? n.lo[i] : n.hi[i]) * r.inv[i] - r.o_inv[i];
+      t0 = near > t0 ? near : t0;
+      t1 = far < t1 ? far : t1;
+    }
+    return t0 <= t1 ? t0 : INFINITY;
+  };
+  struct Entry {
+    uint32_t node;
+    float t;  ///< where the ray enters it
+  };
+  Entry stack[kStackSize];
   int sp = 0;
   uint32_t node = 0;
   bool found = false;
   Hit tmp;
-  if (enter_box(nodes_[0].lo, nodes_[0].hi, ray.origin, inv, t_min, t_max) == INFINITY) {
-    return false;
-  }
+  if (enter(nodes_[0]) == INFINITY) return false;
   for (;;) {
     const Node& nd = nodes_[node];
     if (nd.count > 0) {
       for (uint32_t i = nd.first; i < nd.first + nd.count; ++i) {
-        if (intersect_primitive(leaf_prims_[i], ray, t_min, t_max, &tmp)) {
+        if (detail::intersect_any_kind(leaf_prims_[i], ray, t_min, t_max, &tmp)) {
           if (kAnyHit) return true;
           t_max = tmp.t;
           tmp.primitive = index_[i];
@@ -152,32 +187,21 @@ bool Bvh::traverse(const Ray& ray, float t_min, float t_max, Hit* hit) const {
         }
       }
     } else {
-      const uint32_t l = nd.first, r = nd.first + 1;
-      const float tl = enter_box(nodes_[l].lo, nodes_[l].hi, ray.origin, inv, t_min, t_max);
-      const float tr = enter_box(nodes_[r].lo, nodes_[r].hi, ray.origin, inv, t_min, t_max);
-      if (tl != INFINITY && tr != INFINITY) {
+      const float tl = enter(nodes_[nd.first]), tr = enter(nodes_[nd.first + 1]);
+      if (tl != INFINITY || tr != INFINITY) {
         const bool left_first = tl <= tr;
-        stack[sp++] = left_first ? r : l;
-        node = left_first ? l : r;
-        continue;
-      }
-      if (tl != INFINITY) {
-        node = l;
-        continue;
-      }
-      if (tr != INFINITY) {
-        node = r;
+        const float t_second = left_first ? tr : tl;
+        node = left_first ? nd.first : nd.first + 1;
+        if (t_second != INFINITY) stack[sp++] = {left_first ? nd.first + 1 : nd.first, t_second};
         continue;
       }
     }
-    // Pop, skipping nodes that now lie beyond the nearest hit.
-    for (;;) {
+    // Pop, skipping nodes that begin beyond the nearest hit found since they were pushed.
+    do {
       if (sp == 0) return found;
-      node = stack[--sp];
-      if (enter_box(nodes_[node].lo, nodes_[node].hi, ray.origin, inv, t_min, t_max) != INFINITY) {
-        break;
-      }
-    }
+      --sp;
+    } while (stack[sp].t > t_max);
+    node = stack[sp].node;
   }
 }
 

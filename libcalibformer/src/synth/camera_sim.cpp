@@ -40,29 +40,31 @@ Vec3 shade(const SceneSnapshot& snap, const Ray& ray, const Hit& hit, float foot
     c = c * (1.0f - fresnel) + env * fresnel;
   }
   const float keep = std::exp(-hit.t / L.haze_m);
-  const Vec3 horizon = sky_radiance(L, Vec3(ray.dir.x(), ray.dir.y(), 0.0f).normalized());
-  return c * keep + horizon * (1.0f - keep);
+  return c * keep + L.sky_horizon * (kSkyScale * (1.0f - keep));
 }
 
-/// Gamma curve t -> 255 t^(1/2.2) on [0, 1], tabulated (pow per channel is the develop step's
-/// main cost); linear interpolation between 4096 steps is far below one DN.
-class GammaTable {
+/// Tone curve and gamma, exposure e -> 255 (1 - exp(-k e))^(1/2.2) DN, tabulated on [0, 8]
+/// (exp and pow per channel were the develop step's main cost); linear interpolation between
+/// 8192 steps stays far below one DN, and the curve is flat (> 254.9 DN) beyond e = 8.
+class ToneTable {
  public:
-  GammaTable() {
+  ToneTable() {
     for (int i = 0; i <= kSteps; ++i) {
+      const float e = kMaxExposure * static_cast<float>(i) / static_cast<float>(kSteps);
       table_[static_cast<size_t>(i)] =
-          255.0f * std::pow(static_cast<float>(i) / static_cast<float>(kSteps), 1.0f / 2.2f);
+          255.0f * std::pow(1.0f - std::exp(-kToneScale * e), 1.0f / 2.2f);
     }
   }
-  float operator()(float t) const {
-    const float x = std::clamp(t, 0.0f, 1.0f) * static_cast<float>(kSteps);
+  float operator()(float e) const {
+    const float x = std::clamp(e * (kSteps / kMaxExposure), 0.0f, static_cast<float>(kSteps));
     const auto i = std::min(static_cast<int>(x), kSteps - 1);
     const float f = x - static_cast<float>(i);
     return table_[static_cast<size_t>(i)] * (1.0f - f) + table_[static_cast<size_t>(i) + 1] * f;
   }
 
  private:
-  static constexpr int kSteps = 4096;
+  static constexpr int kSteps = 8192;
+  static constexpr float kMaxExposure = 8.0f;
   std::array<float, kSteps + 1> table_;
 };
 
@@ -87,7 +89,7 @@ void develop_row(const std::vector<Vec3>& radiance,
   const float cx = 0.5f * static_cast<float>(w - 1), cy = 0.5f * static_cast<float>(h - 1);
   const float inv_r2 = 1.0f / (cx * cx + cy * cy);
   const float weights[3] = {0.25f, 0.5f, 0.25f};
-  static const GammaTable gamma;
+  static const ToneTable tone;
   for (int64_t u = 0; u < w; ++u) {
     Vec3 blur = Vec3::Zero();
     for (int dv = -1; dv <= 1; ++dv) {
@@ -102,10 +104,43 @@ void develop_row(const std::vector<Vec3>& radiance,
     const float vig = 1.0f - static_cast<float>(cfg.vignetting) * (du * du + dv * dv) * inv_r2;
     for (int c = 0; c < 3; ++c) {
       const float e = x[c] * L.exposure * L.white_balance[c] * vig;
-      const float dn = gamma(1.0f - std::exp(-kToneScale * e));
+      const float dn = tone(e);
       const float sigma = static_cast<float>(cfg.read_noise_dn + cfg.shot_noise * std::sqrt(dn));
       const float noisy = dn + sigma * fast_normal(rng);
       out[3 * u + c] = static_cast<uint8_t>(std::clamp(std::lround(noisy), 0L, 255L));
+    }
+  }
+}
+
+/// The camera's rays: pixel (u, v) looks along R * normalise(K^-1 (u, v, 1)).
+struct PixelRays {
+  Eigen::Matrix3d K_inv;
+  Eigen::Matrix3f R;  ///< camera -> world rotation
+  Vec3 origin;        ///< camera centre in the world [m]
+  float fx;           ///< [px], for the pixel footprint
+};
+
+/// First hits of one image row: depth, surface ids and (when `radiance` is set) shaded colour.
+void trace_row(const SceneSnapshot& snapshot,
+               const PixelRays& rays,
+               int64_t v,
+               bool colour,
+               CameraImage* img,
+               Vec3* radiance) {
+  const Lighting& L = snapshot.scene().lighting;
+  for (int64_t u = 0; u < img->width; ++u) {
+    const Eigen::Vector3d d =
+        rays.K_inv * Eigen::Vector3d(static_cast<double>(u), static_cast<double>(v), 1.0);
+    const Vec3 d_cam = d.normalized().cast<float>();
+    const Ray ray{rays.origin, (rays.R * d_cam).normalized()};
+    const auto i = static_cast<size_t>(v * img->width + u);
+    Hit hit;
+    if (snapshot.intersect(ray, 1e4f, &hit)) {
+      img->depth[i] = hit.t * d_cam.z();
+      img->surface[i] = surface_id(hit);
+      if (colour) radiance[i] = shade(snapshot, ray, hit, hit.t / rays.fx);
+    } else if (colour) {
+      radiance[i] = sky_radiance(L, ray.dir);
     }
   }
 }
@@ -147,30 +182,14 @@ CameraImage render_camera(const SceneSnapshot& snapshot,
   img.depth.assign(n, 0.0f);
   img.surface.assign(n, CameraImage::kSkySurface);
   std::vector<Vec3> radiance(colour ? n : 0);
-  const Eigen::Matrix3d K_inv = K.inverse();
-  const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
-  const Vec3 origin = T_world_camera.translation().cast<float>();
-  const auto fx = static_cast<float>(K(0, 0));
-  const Lighting& L = snapshot.scene().lighting;
+  const PixelRays rays{K.inverse(), T_world_camera.linear().cast<float>(),
+                       T_world_camera.translation().cast<float>(), static_cast<float>(K(0, 0))};
   detail::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
-    for (int64_t u = 0; u < cfg.width; ++u) {
-      const Eigen::Vector3d d =
-          K_inv * Eigen::Vector3d(static_cast<double>(u), static_cast<double>(v), 1.0);
-      const Vec3 d_cam = d.normalized().cast<float>();
-      const Ray ray{origin, (R * d_cam).normalized()};
-      const auto i = static_cast<size_t>(v * cfg.width + u);
-      Hit hit;
-      if (snapshot.intersect(ray, 1e4f, &hit)) {
-        img.depth[i] = hit.t * d_cam.z();
-        img.surface[i] = surface_id(hit);
-        if (colour) radiance[i] = shade(snapshot, ray, hit, hit.t / fx);
-      } else if (colour) {
-        radiance[i] = sky_radiance(L, ray.dir);
-      }
-    }
+    trace_row(snapshot, rays, v, colour, &img, colour ? radiance.data() : nullptr);
   });
   if (colour) {
     img.rgb.assign(3 * n, 0);
+    const Lighting& L = snapshot.scene().lighting;
     detail::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
       develop_row(radiance, v, cfg, L, key, img.rgb.data() + 3 * v * cfg.width);
     });

@@ -33,7 +33,7 @@ void sweep_beam(const SceneSnapshot& snapshot,
     // Fixed draws per ray (dropout, range noise, reflectance noise) keep the stream aligned.
     const double u_drop = rng.uniform();
     const double n_range = rng.normal();
-    const double n_refl = rng.normal();
+    const double u_refl = rng.uniform();
     const Ray ray{origin, R * d_lidar};
     Hit hit;
     if (!snapshot.intersect(ray, static_cast<float>(cfg.max_range_m), &hit)) continue;
@@ -41,14 +41,15 @@ void sweep_beam(const SceneSnapshot& snapshot,
     const SurfaceSample s =
         snapshot.surface(ray, hit, static_cast<float>(cfg.beam_divergence_rad) * hit.t);
     const double cos_inc = std::min(1.0f, std::abs(ray.dir.dot(hit.normal)));
-    const double energy = s.reflectance * cos_inc / std::pow(hit.t / kEnergyRange, 2.0);
+    const double rel = hit.t / kEnergyRange;
+    const double energy = s.reflectance * cos_inc / (rel * rel);
     const double p_detect =
         cfg.detection_energy > 0 ? 1.0 - std::exp(-energy / cfg.detection_energy) : 1.0;
     const double p_keep = (1.0 - cfg.dropout) * (1.0 - s.dropout) * p_detect;
     if (u_drop >= p_keep) continue;
     const double range = hit.t + cfg.range_noise_m * n_range;
-    const double falloff = 1.0 / (1.0 + std::pow(hit.t / 100.0, 2.0));
-    const double refl = s.reflectance * (0.35 + 0.65 * cos_inc) * falloff * (1.0 + 0.05 * n_refl);
+    const double falloff = 1.0 / (1.0 + hit.t * hit.t * 1e-4);  // 1 / (1 + (t / 100 m)^2)
+    const double refl = s.reflectance * (0.35 + 0.65 * cos_inc) * falloff * (0.92 + 0.16 * u_refl);
     const Vec3 p = d_lidar * static_cast<float>(range);
     out->insert(out->end(), {p.x(), p.y(), p.z(), static_cast<float>(std::clamp(refl, 0.0, 1.0))});
   }

@@ -58,56 +58,78 @@ Vec3 wall_colour(const Material& m, float u, float h, float fp) {
   return m.albedo * stains;
 }
 
+/// Where a facade point lies in the window grid.
+struct FacadeCell {
+  int col = 0;
+  int n_cols = 1;
+  int level = 0;     ///< floor index, 0 = ground floor
+  float uc = 0.0f;   ///< offset from the column centre [m]
+  float hv = 0.0f;   ///< height above the floor line [m]
+  float lit = 0.0f;  ///< per-window random interior brightness in [0, 1)
+  int32_t wall_id = 0;
+};
+
+bool locate_cell(
+    const Material& m, const Primitive& prim, float u, float width, float h, FacadeCell* c) {
+  const float floor_h = m.param[0], sp = m.param[3];
+  c->n_cols = std::max(1, static_cast<int>((width - 0.8f) / sp));
+  const float cu = (u - 0.5f * (width - static_cast<float>(c->n_cols) * sp)) / sp;
+  c->col = static_cast<int>(std::floor(cu));
+  if (cu < 0.0f || c->col >= c->n_cols) return false;
+  c->uc = (cu - static_cast<float>(c->col)) * sp - 0.5f * sp;
+  c->level = static_cast<int>(std::floor(h / floor_h));
+  c->hv = h - static_cast<float>(c->level) * floor_h;
+  c->wall_id = static_cast<int32_t>(std::lround(prim.center.x() * 7.0f + prim.center.y()));
+  c->lit = hash_unit(c->col, c->level, c->wall_id, m.texture_seed);
+  return true;
+}
+
+/// Window (frame, pane, mullion), shop front or door of one cell, blended over the wall.
+void draw_opening(SurfaceSample* s, const Material& m, const FacadeCell& c, float fp) {
+  const float floor_h = m.param[0], ww = m.param[1], wh = m.param[2], sp = m.param[3];
+  const bool shop = c.level == 0 && m.param[5] > 0.5f;
+  float sill = 0.6f * (floor_h - wh), top = sill + wh, half_w = 0.5f * ww;
+  if (c.level == 0) {
+    const auto door_col = static_cast<int>(hash_unit(c.wall_id, 3, 1, m.texture_seed) * c.n_cols);
+    if (c.col == door_col) {  // door: dark wood, with a pale frame
+      const float frame = band(c.uc, -0.62f, 0.62f, fp) * band(c.hv, 0.0f, 2.32f, fp);
+      const float door = band(c.uc, -0.52f, 0.52f, fp) * band(c.hv, 0.0f, 2.2f, fp);
+      blend(s, {m.albedo2 * 0.8f, 0.4f, 0.0f, 0.0f}, frame);
+      blend(s, {Vec3(0.09f, 0.05f, 0.03f) * (0.6f + c.lit), 0.15f, 0.1f, 0.0f}, door);
+      return;
+    }
+    sill = shop ? 0.45f : 1.0f;
+    top = shop ? 2.7f : std::min(floor_h - 0.3f, 1.0f + wh);
+    half_w = shop ? 0.5f * sp - 0.22f : half_w;
+  }
+  const float outer =
+      band(c.uc, -half_w - 0.07f, half_w + 0.07f, fp) * band(c.hv, sill - 0.07f, top + 0.07f, fp);
+  const float inner = band(c.uc, -half_w, half_w, fp) * band(c.hv, sill, top, fp);
+  blend(s, {m.albedo2, 0.5f, 0.1f, 0.0f}, outer);
+  SurfaceSample pane = glass(0.6f + 2.5f * c.lit * c.lit);
+  if (shop) pane.albedo += Vec3(0.05f, 0.045f, 0.03f) * c.lit;
+  blend(s, pane, inner);
+  const float mullion = band(c.uc, -0.03f, 0.03f, fp) * inner * (ww > 1.2f ? 1.0f : 0.0f);
+  blend(s, {m.albedo2, 0.5f, 0.1f, 0.0f}, mullion);
+}
+
 SurfaceSample facade(const Material& m, const Primitive& prim, const Hit& hit, float fp) {
   const int axis = hit.face / 2;
   if (axis == 2) {  // flat roof: tar paper and gravel
     const float n = value_noise2(hit.local.x() * 0.8f, hit.local.y() * 0.8f, m.texture_seed + 5u);
     return {Vec3(0.09f, 0.085f, 0.08f) * (0.8f + 0.4f * n), 0.12f, 0.0f, 0.0f};
   }
+  // Facade coordinates: u along the wall from its left edge, h up from the bottom [m].
   const float u = axis == 0 ? hit.local.y() + prim.size.y() : hit.local.x() + prim.size.x();
   const float width = 2.0f * (axis == 0 ? prim.size.y() : prim.size.x());
   const float h = hit.local.z() + prim.size.z();
-  const float height = 2.0f * prim.size.z();
   SurfaceSample s{wall_colour(m, u, h, fp), m.reflectance, 0.0f, 0.0f};
-  if (h > height - 0.45f) {  // cornice
+  if (h > 2.0f * prim.size.z() - 0.45f) {  // cornice
     blend(&s, {m.albedo2 * 0.9f, m.reflectance + 0.1f, 0.0f, 0.0f}, 1.0f);
     return s;
   }
-  const float floor_h = m.param[0], ww = m.param[1], wh = m.param[2], sp = m.param[3];
-  const int n_cols = std::max(1, static_cast<int>((width - 0.8f) / sp));
-  const float margin = 0.5f * (width - static_cast<float>(n_cols) * sp);
-  const float cu = (u - margin) / sp;
-  const auto col = static_cast<int>(std::floor(cu));
-  if (cu < 0.0f || col >= n_cols) return s;
-  const float uc = (cu - static_cast<float>(col)) * sp - 0.5f * sp;
-  const auto level = static_cast<int>(std::floor(h / floor_h));
-  const float hv = h - static_cast<float>(level) * floor_h;
-  const auto wall_id = static_cast<int32_t>(std::lround(prim.center.x() * 7.0f + prim.center.y()));
-  const float lit = hash_unit(col, level, wall_id, m.texture_seed);
-  float sill = 0.6f * (floor_h - wh), top = sill + wh, half_w = 0.5f * ww;
-  if (level == 0) {
-    const auto door_col = static_cast<int>(hash_unit(wall_id, 3, 1, m.texture_seed) * n_cols);
-    if (col == door_col) {  // door: dark wood or glass, with a pale frame
-      const float frame = band(uc, -0.62f, 0.62f, fp) * band(h, 0.0f, 2.32f, fp);
-      const float door = band(uc, -0.52f, 0.52f, fp) * band(h, 0.0f, 2.2f, fp);
-      blend(&s, {m.albedo2 * 0.8f, 0.4f, 0.0f, 0.0f}, frame);
-      blend(&s, {Vec3(0.09f, 0.05f, 0.03f) * (0.6f + lit), 0.15f, 0.1f, 0.0f}, door);
-      return s;
-    }
-    if (m.param[5] > 0.5f)
-      sill = 0.45f, top = 2.7f, half_w = 0.5f * sp - 0.22f;  // shop front
-    else
-      sill = 1.0f, top = std::min(floor_h - 0.3f, 1.0f + wh);
-  }
-  const float outer =
-      band(uc, -half_w - 0.07f, half_w + 0.07f, fp) * band(hv, sill - 0.07f, top + 0.07f, fp);
-  const float inner = band(uc, -half_w, half_w, fp) * band(hv, sill, top, fp);
-  blend(&s, {m.albedo2, 0.5f, 0.1f, 0.0f}, outer);
-  SurfaceSample pane = glass(0.6f + 2.5f * lit * lit);
-  if (level == 0 && m.param[5] > 0.5f) pane.albedo += Vec3(0.05f, 0.045f, 0.03f) * lit;
-  blend(&s, pane, inner);
-  const float mullion = band(uc, -0.03f, 0.03f, fp) * inner * (ww > 1.2f ? 1.0f : 0.0f);
-  blend(&s, {m.albedo2, 0.5f, 0.1f, 0.0f}, mullion);
+  FacadeCell cell;
+  if (locate_cell(m, prim, u, width, h, &cell)) draw_opening(&s, m, cell, fp);
   return s;
 }
 

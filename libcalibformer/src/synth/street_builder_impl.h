@@ -60,6 +60,23 @@ inline float uniform(core::KeyedRng& rng, double lo, double hi) {
   return static_cast<float>(rng.uniform(lo, hi));
 }
 inline bool chance(core::KeyedRng& rng, double p) { return rng.uniform() < p; }
+/// A material with the common fields set; `param` stays zero.
+inline Material material(MaterialKind kind,
+                         const Vec3& albedo,
+                         const Vec3& albedo2,
+                         float reflectance,
+                         float specular,
+                         uint32_t texture_seed) {
+  Material m;
+  m.kind = kind;
+  m.albedo = albedo;
+  m.albedo2 = albedo2;
+  m.reflectance = reflectance;
+  m.specular = specular;
+  m.texture_seed = texture_seed;
+  return m;
+}
+
 /// Picks one of the colours.
 Vec3 pick(core::KeyedRng& rng, std::initializer_list<Vec3> colours);
 

@@ -42,22 +42,17 @@ void add_facade_relief(
   const float front = house.center.y() - static_cast<float>(side) * house.size.y();
   const auto floors = static_cast<int>(2.0f * house.size.z() / floor_h);
   if (chance(rng, 0.35)) {
-    const uint16_t trim = b.add_material({MaterialKind::kPlain,
-                                          m.albedo2 * 0.9f,
-                                          m.albedo2,
-                                          m.reflectance + 0.1f,
-                                          0.0f,
-                                          m.texture_seed + 1u,
-                                          {}});
+    const uint16_t trim = b.add_material(material(MaterialKind::kPlain, m.albedo2 * 0.9f, m.albedo2,
+                                                  m.reflectance + 0.1f, 0.0f, m.texture_seed + 1u));
     for (int f = 1; f < floors; ++f) {
       b.add(make_box(Vec3(house.center.x(), front - side * 0.1f, base + f * floor_h - 0.05f),
                      Vec3(house.size.x(), 0.1f, 0.07f), 0.0f, trim));
     }
   } else if (chance(rng, 0.35) && floors >= 2) {
-    const uint16_t slab = b.add_material(
-        {MaterialKind::kPlain, Vec3::Constant(0.45f), Vec3::Constant(0.45f), 0.35f, 0.0f, 3u, {}});
+    const uint16_t slab = b.add_material(material(MaterialKind::kPlain, Vec3::Constant(0.45f),
+                                                  Vec3::Constant(0.45f), 0.35f, 0.0f, 3u));
     const uint16_t rail =
-        b.add_material({MaterialKind::kMetal, m.albedo2 * 0.8f, m.albedo2, 0.3f, 0.2f, 4u, {}});
+        b.add_material(material(MaterialKind::kMetal, m.albedo2 * 0.8f, m.albedo2, 0.3f, 0.2f, 4u));
     const float width = 2.0f * house.size.x(), sp = m.param[3];
     const int n_cols = std::max(1, static_cast<int>((width - 0.8f) / sp));
     const float x_start = house.center.x() - house.size.x() + 0.5f * (width - n_cols * sp);
@@ -80,26 +75,18 @@ void add_frontage(StreetBuilder& b, core::KeyedRng& rng, float x0, float x1, int
   const float z0 = b.road().kerb_height, len = x1 - x0;
   const double kind = rng.uniform();
   if (kind < 0.4) {  // hedge
-    const uint16_t mat = b.add_material({MaterialKind::kFoliage,
-                                         Vec3(0.05f, 0.14f, 0.04f),
-                                         Vec3(0.09f, 0.16f, 0.05f),
-                                         0.5f,
-                                         0.0f,
-                                         static_cast<uint32_t>(rng.next_u64()),
-                                         {}});
+    const uint16_t mat = b.add_material(material(MaterialKind::kFoliage, Vec3(0.05f, 0.14f, 0.04f),
+                                                 Vec3(0.09f, 0.16f, 0.05f), 0.5f, 0.0f,
+                                                 static_cast<uint32_t>(rng.next_u64())));
     const float h = uniform(rng, 0.7, 1.7);
     b.add(make_box(Vec3(0.5f * (x0 + x1), y, z0 + 0.5f * h), Vec3(0.5f * len, 0.35f, 0.5f * h),
                    0.0f, mat));
   } else if (kind < 0.75) {  // posts and two rails
     const uint16_t mat =
-        b.add_material({MaterialKind::kMetal,
-                        pick(rng, {Vec3(0.05f, 0.05f, 0.05f), Vec3(0.15f, 0.2f, 0.12f),
-                                   Vec3(0.45f, 0.45f, 0.45f), Vec3(0.3f, 0.18f, 0.1f)}),
-                        Vec3::Constant(0.3f),
-                        0.25f,
-                        0.1f,
-                        5u,
-                        {}});
+        b.add_material(material(MaterialKind::kMetal,
+                                pick(rng, {Vec3(0.05f, 0.05f, 0.05f), Vec3(0.15f, 0.2f, 0.12f),
+                                           Vec3(0.45f, 0.45f, 0.45f), Vec3(0.3f, 0.18f, 0.1f)}),
+                                Vec3::Constant(0.3f), 0.25f, 0.1f, 5u));
     const float h = uniform(rng, 0.9, 1.5);
     for (float x = x0 + 0.1f; x < x1; x += 2.2f) {
       b.add(make_box(Vec3(x, y, z0 + 0.5f * h), Vec3(0.04f, 0.04f, 0.5f * h), 0.0f, mat));
@@ -110,13 +97,9 @@ void add_frontage(StreetBuilder& b, core::KeyedRng& rng, float x0, float x1, int
     }
   } else {  // low wall
     const float g = uniform(rng, 0.3, 0.6);
-    const uint16_t mat = b.add_material({MaterialKind::kPlain,
-                                         Vec3(g, g * 0.97f, g * 0.92f),
-                                         Vec3::Constant(g),
-                                         0.25f + 0.3f * g,
-                                         0.0f,
-                                         6u,
-                                         {}});
+    const uint16_t mat =
+        b.add_material(material(MaterialKind::kPlain, Vec3(g, g * 0.97f, g * 0.92f),
+                                Vec3::Constant(g), 0.25f + 0.3f * g, 0.0f, 6u));
     const float h = uniform(rng, 0.4, 0.9);
     b.add(make_box(Vec3(0.5f * (x0 + x1), y, z0 + 0.5f * h), Vec3(0.5f * len, 0.12f, 0.5f * h),
                    0.0f, mat));
@@ -146,7 +129,7 @@ void add_sidewalk_slabs(StreetBuilder& b) {
   auto rng = b.rng(Stage::kSlabs, 0);
   const float g = uniform(rng, 0.38, 0.55);
   const uint16_t mat = b.add_material(
-      {MaterialKind::kKerbSlab, Vec3(g, g, g * 0.96f), Vec3::Constant(g), 0.35f, 0.0f, 8u, {}});
+      material(MaterialKind::kKerbSlab, Vec3(g, g, g * 0.96f), Vec3::Constant(g), 0.35f, 0.0f, 8u));
   for (const int side : {-1, 1}) {
     const float y0 = b.kerb(side);
     for (float x = r.x_begin; x < r.x_end; x += kSlabChunk) {

@@ -49,7 +49,7 @@ std::vector<Primitive> make_car(
   paint.kind = MaterialKind::kCarCabin;
   const uint16_t cabin = b.add_material(paint);
   const uint16_t tire = b.add_material(
-      {MaterialKind::kTire, Vec3::Constant(0.03f), Vec3::Constant(0.4f), 0.05f, 0.0f, 51u, {}});
+      material(MaterialKind::kTire, Vec3::Constant(0.03f), Vec3::Constant(0.4f), 0.05f, 0.0f, 51u));
   const Vec3 origin(x, y, 0.0f);
   std::vector<Primitive> parts;
   parts.push_back(make_box(origin + Vec3(0.0f, 0.0f, clearance + 0.5f * body_h),
@@ -68,35 +68,38 @@ std::vector<Primitive> make_car(
   return parts;
 }
 
-void add_vehicles(StreetBuilder& b, const EgoTrajectory& ego, double duration_s) {
+namespace {
+
+/// Rows of cars in the parking lanes, with random gaps; they face the lane's direction.
+void add_parked_cars(StreetBuilder& b) {
   const RoadLayout& r = b.road();
   uint64_t id = 0;
-  for (const int side : {-1, 1}) {  // parked cars
+  for (const int side : {-1, 1}) {
     const float width = side > 0 ? r.parking_left : r.parking_right;
     if (width <= 0.0f) continue;
     const float y = side > 0 ? r.y_left() - 0.5f * width : r.y_right() + 0.5f * width;
-    float x = r.x_begin;
-    while (x < r.x_end) {
-      auto rng = b.rng(Stage::kParked, id++);
-      const float gap = chance(rng, 0.25) ? uniform(rng, 6.0, 25.0) : uniform(rng, 0.7, 3.0);
-      auto car_rng = b.rng(Stage::kParked, (uint64_t{1} << 32) + id);
+    for (float x = r.x_begin; x < r.x_end; ++id) {
+      auto rng = b.rng(Stage::kParked, 2 * id);
+      auto car_rng = b.rng(Stage::kParked, 2 * id + 1);
+      x += chance(rng, 0.25) ? uniform(rng, 6.0, 25.0) : uniform(rng, 0.7, 3.0);
       const float len = car_length(car_rng);
-      x += gap;
-      if (b.near_crossing(x, x + len, 3.0f)) {
-        x += len;
-        continue;
-      }
-      const float yaw = (side > 0 ? static_cast<float>(M_PI) : 0.0f) + uniform(rng, -0.04, 0.04);
-      for (const Primitive& p :
-           make_car(b, car_rng, x + 0.5f * len, y + uniform(rng, -0.15, 0.15), yaw)) {
-        b.add(p);
+      if (!b.near_crossing(x, x + len, 3.0f)) {
+        const float yaw = (side > 0 ? static_cast<float>(M_PI) : 0.0f) + uniform(rng, -0.04, 0.04);
+        const float y_car = y + uniform(rng, -0.15, 0.15);
+        for (const Primitive& p : make_car(b, car_rng, x + 0.5f * len, y_car, yaw)) b.add(p);
       }
       x += len;
     }
   }
+}
+
+/// Traffic: a car ahead in the ego lane pulling away, oncoming cars, and on four-lane roads
+/// cars in the other lane of the ego direction.
+void add_moving_cars(StreetBuilder& b, const EgoTrajectory& ego, double duration_s) {
+  const float lane = b.road().lane_width;
+  const int n = b.road().lanes_per_direction;
   auto rng = b.rng(Stage::kMoving, 0);
-  const float lane = r.lane_width;
-  const int n = r.lanes_per_direction;
+  uint64_t id = 0;
   const auto moving = [&](float x, float y, float yaw, float speed) {
     auto car_rng = b.rng(Stage::kMoving, ++id);
     MovingObject mover;
@@ -104,27 +107,33 @@ void add_vehicles(StreetBuilder& b, const EgoTrajectory& ego, double duration_s)
     mover.velocity = Vec3(speed, 0.0f, 0.0f);
     b.scene().movers.push_back(std::move(mover));
   };
-  const auto ego_speed = static_cast<float>(ego.speed_mps);
   const auto ego_x = static_cast<float>(ego.x0_m);
-  if (chance(rng, 0.6)) {  // a car ahead in the ego lane, pulling away
+  const auto ego_top_speed =
+      static_cast<float>(ego.speed_mps + std::max(0.0, ego.accel_mps2 * duration_s));
+  if (chance(rng, 0.6)) {
     moving(ego_x + uniform(rng, 14.0, 35.0), static_cast<float>(ego.lane_y_m), 0.0f,
-           ego_speed + std::max(0.0f, static_cast<float>(ego.accel_mps2 * duration_s)) +
-               uniform(rng, 0.5, 2.5));
+           ego_top_speed + uniform(rng, 0.5, 2.5));
   }
   const auto oncoming = static_cast<int>(1 + rng.uniform_index(4));
   for (int k = 0; k < oncoming; ++k) {
-    const float lane_y =
-        (static_cast<float>(rng.uniform_index(static_cast<uint64_t>(n))) + 0.5f) * lane;
-    moving(ego_x + uniform(rng, 10.0, 160.0), lane_y, static_cast<float>(M_PI),
+    const auto lane_index = static_cast<float>(rng.uniform_index(static_cast<uint64_t>(n)));
+    moving(ego_x + uniform(rng, 10.0, 160.0), (lane_index + 0.5f) * lane, static_cast<float>(M_PI),
            -uniform(rng, 6.0, 13.0));
   }
-  if (n == 2) {  // the other lane of the ego direction
+  if (n == 2) {
     const float other = ego.lane_y_m < -lane ? -0.5f * lane : -1.5f * lane;
     const auto count = static_cast<int>(rng.uniform_index(3));
     for (int k = 0; k < count; ++k) {
       moving(ego_x + uniform(rng, -40.0, 60.0), other, 0.0f, uniform(rng, 4.0, 14.0));
     }
   }
+}
+
+}  // namespace
+
+void add_vehicles(StreetBuilder& b, const EgoTrajectory& ego, double duration_s) {
+  add_parked_cars(b);
+  add_moving_cars(b, ego, duration_s);
 }
 
 }  // namespace calibformer::synth::detail

@@ -3,6 +3,7 @@
 #include <cstdint>
 
 #include "calibformer/config/model_config.h"
+#include "calibformer/config/train_config.h"
 
 namespace calibformer::config {
 
@@ -31,6 +32,8 @@ struct CalibConfig {
   InputConfig input;
   ModelConfig model;
   LossConfig loss;
+  DataConfig data;
+  TrainConfig train;
   /// Validates every section and the constraints between them.
   /// @throws ConfigError
   void validate() const;

@@ -1,0 +1,161 @@
+/// `calibformer eval`: evaluate a checkpoint on a test split with fixed deviations and write
+/// metrics.json, per_frame.csv, table.md, histograms and overlays (docs/evaluation.md).
+#include <c10/util/StringUtil.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calibformer/config/config_io.h"
+#include "calibformer/core/device.h"
+#include "calibformer/core/error.h"
+#include "calibformer/data/kitti_dataset.h"
+#include "calibformer/data/perturbation_file.h"
+#include "calibformer/data/raw_drives.h"
+#include "calibformer/eval/evaluator.h"
+#include "calibformer/eval/report.h"
+#include "calibformer/train/checkpoint.h"
+#include "commands.h"
+
+namespace calibformer::cli {
+namespace {
+namespace fs = std::filesystem;
+
+struct EvalArgs {
+  CommonOptions common;
+  std::string checkpoint, data, preset = "paper", split = "test", perturbations, out;
+  std::string device = "cpu";
+  std::optional<double> max_t_cm, max_r_deg;  ///< default: the checkpoint's training range
+  uint64_t seed = 0;
+  int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3;
+};
+
+std::string join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+/// The test (or validation) dataset of a preset, and a description for the report.
+data::KittiDataset open_split(const EvalArgs& a, std::string* description) {
+  if (a.split != "test" && a.split != "val") {
+    throw ConfigError(c10::str("--split = ", a.split, ", expected test or val"));
+  }
+  if (a.preset == "raw") {
+    if (a.split != "test") throw ConfigError("--preset raw has only a test split");
+    const auto drives = data::raw_generalisation_drives(a.data);
+    if (drives.empty())
+      throw IoError(c10::str(a.data, "/2011_09_26: no *_drive_XXXX_sync folders"));
+    *description = c10::str("KITTI raw 2011_09_26 (", drives.size(), " drives, without 0067)");
+    return data::KittiDataset::raw(a.data, drives);
+  }
+  const auto split = data::split_preset(a.preset, a.data);
+  const bool val = a.split == "val";
+  const auto& names = val && split.val_is_slice ? split.train : (val ? split.val : split.test);
+  auto ds = data::KittiDataset::odometry(a.data, names);
+  *description = c10::str("KITTI-layout sequences ", join(names), " of ", a.data);
+  if (val && split.val_is_slice) {
+    *description += " (last 10% of each)";
+    return ds.slice_fraction(0.9, 1.0);
+  }
+  return ds;
+}
+
+std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
+                                            size_t frames,
+                                            const eval::RunInfo& run,
+                                            std::string* source) {
+  if (!a.perturbations.empty()) {
+    *source = a.perturbations;
+    return eval::deviations_for_frames(data::read_deviations(a.perturbations), frames,
+                                       a.perturbations);
+  }
+  geometry::PerturbationRange range;
+  range.max_translation_m = run.max_translation_m;
+  range.max_rotation_rad = run.max_rotation_deg * M_PI / 180.0;
+  const auto rows = data::generate_deviations(static_cast<int64_t>(frames), range, a.seed);
+  const fs::path path = fs::path(a.out) / "perturbations.csv";
+  data::write_deviations(path, rows);
+  *source = c10::str(path.string(), " (generated, seed ", a.seed, ")");
+  return eval::deviations_for_frames(rows, frames, path.string());
+}
+
+void run_eval(const EvalArgs& a) {
+  apply_common_options(a.common);
+  const torch::Device device = core::parse_device(a.device);
+  auto loaded = train::load_model(a.checkpoint, device);
+  eval::RunInfo run;
+  auto dataset = open_split(a, &run.dataset_description);
+  size_t frames = dataset.size();
+  if (a.frames > 0) frames = std::min(frames, static_cast<size_t>(a.frames));
+  if (frames == 0) throw IoError(c10::str(a.data, ": the ", a.split, " split has no frames"));
+  run.max_translation_m = a.max_t_cm ? *a.max_t_cm / 100.0 : loaded.config.data.max_translation_m;
+  run.max_rotation_deg = a.max_r_deg.value_or(loaded.config.data.max_rotation_deg);
+  const auto dT = test_deviations(a, frames, run, &run.perturbations);
+
+  eval::EvalOptions o;
+  o.input = eval::input_geometry(loaded.config.input);
+  o.batch_size = a.batch_size;
+  o.iterations = a.iterations;
+  o.max_frames = static_cast<int64_t>(frames);
+  o.device = device;
+  o.progress = true;
+  eval::Evaluator evaluator(loaded.net, o);
+  const auto results = evaluator.run(dataset, dT);
+
+  run.checkpoint = a.checkpoint;
+  run.data = a.data;
+  run.preset = a.preset;
+  run.split = a.split;
+  run.device = device.str();
+  run.config_yaml = config::config_to_yaml(loaded.config);
+  run.iterations = a.iterations;
+  run.batch_size = a.batch_size;
+  eval::ReportOptions report;
+  report.num_overlays = a.overlays;
+  eval::write_report(a.out, results, run, dataset, report);
+  const auto m = eval::compute_metrics(results, false);
+  std::printf(
+      "%zu frames: translation mean %.4f cm, rotation mean %.4f deg, network %.2f ms/frame;"
+      " report in %s\n",
+      results.size(), m.summary.translation_mean_cm, m.summary.rotation_mean_deg, m.network_ms,
+      a.out.c_str());
+}
+
+}  // namespace
+
+void register_eval(CLI::App& app) {
+  auto a = std::make_shared<EvalArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval", "Evaluate a checkpoint with fixed test deviations; writes metrics and the table");
+  cmd->add_option("--checkpoint", a->checkpoint, "Checkpoint (.pt) from calibformer train")
+      ->required();
+  cmd->add_option("--data", a->data, "KITTI odometry-layout root (or KITTI raw root for raw)")
+      ->required();
+  cmd->add_option("--preset", a->preset, "Split preset: paper | by-day | synthetic | raw");
+  cmd->add_option("--split", a->split, "test | val");
+  cmd->add_option("--perturbations", a->perturbations,
+                  "Deviation CSV (configs/perturbations/); row i is test frame i");
+  cmd->add_option(
+      "--max-t-cm", a->max_t_cm,
+      "Deviation range per axis [cm]: draws deviations without --perturbations and "
+      "picks the paper's rows in table.md (default: the checkpoint's data.max_translation_m)");
+  cmd->add_option(
+      "--max-r-deg", a->max_r_deg,
+      "Deviation range per axis [deg] (default: the checkpoint's data.max_rotation_deg)");
+  cmd->add_option("--seed", a->seed, "Seed of the drawn deviations (without --perturbations)");
+  cmd->add_option("--frames", a->frames, "Evaluate only the first N frames");
+  cmd->add_option("--iterations", a->iterations, "Refinement passes (T_est fed back), default 1");
+  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
+  cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)");
+  cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
+  cmd->add_option("--out", a->out, "Report folder")->required();
+  add_common_options(cmd, &a->common);
+  cmd->callback([a] { run_eval(*a); });
+}
+
+}  // namespace calibformer::cli

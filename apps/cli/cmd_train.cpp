@@ -1,0 +1,70 @@
+/// `calibformer train`: train (or resume) a CalibFormer model on a KITTI-layout dataset.
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "calibformer/config/config_io.h"
+#include "calibformer/core/device.h"
+#include "calibformer/train/trainer.h"
+#include "commands.h"
+
+namespace calibformer::cli {
+namespace {
+
+struct TrainArgs {
+  CommonOptions common;
+  std::string config, data, out, device = "cpu", preset = "synthetic";
+  std::vector<std::string> overrides;
+  bool resume = false;
+  double max_minutes = 0.0;
+  int64_t max_steps = 0;
+};
+
+void run_train(const TrainArgs& a) {
+  apply_common_options(a.common);
+  config::CalibConfig cfg = config::load_config(a.config);
+  for (const auto& s : a.overrides) config::apply_override(cfg, s);
+  cfg.validate();
+  train::TrainRunOptions o;
+  o.data_root = a.data;
+  o.out_dir = a.out;
+  o.preset = a.preset;
+  o.resume = a.resume;
+  o.max_minutes = a.max_minutes;
+  if (a.max_steps > 0) o.max_steps = a.max_steps;
+  o.device = core::parse_device(a.device);
+  const auto s = train::run_training(cfg, o);
+  nlohmann::json j;
+  j["steps"] = s.steps;
+  j["epochs_done"] = s.epochs_done;
+  j["samples_per_s"] = s.samples_per_s;
+  j["last_loss"] = s.last_loss;
+  j["val_translation_l2_cm"] = s.val_translation_cm;
+  j["val_geodesic_deg"] = s.val_rotation_deg;
+  j["stopped_by_time"] = s.stopped_by_time;
+  j["last_checkpoint"] = (o.out_dir / "last.pt").string();
+  std::printf("%s\n", j.dump(2).c_str());
+}
+
+}  // namespace
+
+void register_train(CLI::App& app) {
+  auto a = std::make_shared<TrainArgs>();
+  CLI::App* cmd = app.add_subcommand("train", "Train a CalibFormer model (resumable)");
+  cmd->add_option("--config", a->config, "YAML config (configs/*.yaml)")->required();
+  cmd->add_option("--data", a->data, "KITTI odometry-layout root (sequences/NN/...)")->required();
+  cmd->add_option("--out", a->out, "Run folder: checkpoints, log.csv, curves.png")->required();
+  cmd->add_option("--preset", a->preset, "Split preset: synthetic | paper | by-day");
+  cmd->add_flag("--resume", a->resume, "Continue from OUT/last.pt when it exists");
+  cmd->add_option("--max-minutes", a->max_minutes, "Stop (with a checkpoint) after M minutes");
+  cmd->add_option("--max-steps", a->max_steps, "Stop (with a checkpoint) after N steps");
+  cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
+  cmd->add_option("--set", a->overrides, "Config override key=value (repeatable)");
+  add_common_options(cmd, &a->common);
+  cmd->callback([a] { run_train(*a); });
+}
+
+}  // namespace calibformer::cli

@@ -1,0 +1,78 @@
+#pragma once
+/// @file Evaluation of a trained CalibNet on a test split with fixed deviations (paper Sec. IV-C):
+/// per frame the initial error (T_init vs T_gt), the model's error (T_est = T_pred^-1 * T_init vs
+/// T_gt) and the latency of the projection, the network and the whole frame.
+#include <torch/types.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "calibformer/config/calib_config.h"
+#include "calibformer/data/kitti_dataset.h"
+#include "calibformer/data/perturbation_file.h"
+#include "calibformer/geometry/input_geometry.h"
+#include "calibformer/geometry/pose_error.h"
+#include "calibformer/model/calib_net.h"
+
+namespace calibformer::eval {
+
+struct EvalOptions {
+  geometry::InputGeometry input;  ///< must match the checkpoint's input config
+  int64_t batch_size = 8;         ///< frames per forward pass
+  int64_t iterations = 1;         ///< refinement passes: T_est is fed back as the next T_init
+  int64_t max_frames = 0;         ///< evaluate only the first N frames; 0 = all
+  torch::Device device = torch::kCPU;
+  bool progress = false;  ///< draw a progress bar on stderr
+  /// @throws ConfigError naming the field.
+  void validate() const;
+};
+
+/// One test frame. Errors follow docs/frames.md: E = T_est * T_gt^-1.
+struct FrameResult {
+  int64_t index = 0;                                   ///< dataset index
+  std::string name;                                    ///< "00/000123"
+  geometry::Pose T_gt = geometry::Pose::Identity();    ///< ground-truth T_cam_lidar
+  geometry::Pose T_init = geometry::Pose::Identity();  ///< dT * T_gt
+  geometry::Pose T_est = geometry::Pose::Identity();   ///< after the last iteration
+  geometry::PoseError initial;                         ///< pose_error(T_init, T_gt)
+  geometry::PoseError model;                           ///< pose_error(T_est, T_gt)
+  double projection_ms = 0.0;                          ///< LiDAR-image creation, all iterations
+  double network_ms = 0.0;  ///< forward pass (batch time / batch size), all iterations
+  double total_ms = 0.0;    ///< whole frame incl. image and scan loading (batch time / B)
+};
+
+/// InputGeometry of a checkpoint's input config.
+geometry::InputGeometry input_geometry(const config::InputConfig& input);
+
+/// The deviation of every test frame 0..num_frames-1, looked up by the rows' `frame` column.
+/// Rows for frames >= num_frames are ignored.
+/// @throws FormatError naming `source` and both counts when a frame has no row.
+std::vector<geometry::Pose> deviations_for_frames(const std::vector<data::Deviation>& deviations,
+                                                  size_t num_frames,
+                                                  const std::string& source);
+
+class Evaluator {
+ public:
+  /// `net` is switched to eval mode and moved to options.device. @throws ConfigError.
+  Evaluator(model::CalibNet net, EvalOptions options);
+
+  /// Runs the model over the dataset (photometric augmentation off). `dT` holds one deviation
+  /// per evaluated frame (see deviations_for_frames); T_init = dT * T_gt.
+  /// @throws IoError / FormatError with the frame's name.
+  std::vector<FrameResult> run(const data::KittiDataset& dataset,
+                               const std::vector<geometry::Pose>& dT);
+
+  const EvalOptions& options() const { return options_; }
+
+ private:
+  void run_batch(const data::KittiDataset& dataset,
+                 const std::vector<geometry::Pose>& dT,
+                 size_t begin,
+                 size_t end,
+                 std::vector<FrameResult>& results);
+  model::CalibNet net_;
+  EvalOptions options_;
+};
+
+}  // namespace calibformer::eval

@@ -1,0 +1,171 @@
+#include "calibformer/eval/evaluator.h"
+
+#include <c10/util/StringUtil.h>
+#include <torch/cuda.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/progress.h"
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/network_input.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/geometry/lidar_image.h"
+#include "calibformer/geometry/se3.h"
+
+namespace calibformer::eval {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+/// Waits for queued CUDA work so that wall-clock timings measure it (no-op on CPU).
+void sync_device(const torch::Device& device) {
+  if (device.is_cuda()) torch::cuda::synchronize(device.index());
+}
+
+/// Inputs of one frame that stay fixed across refinement iterations.
+struct FrameInput {
+  torch::Tensor camera;  ///< [3, H, W] on the device
+  torch::Tensor scan;    ///< [N, 4] on the device
+  geometry::LidarImageSpec spec;
+};
+
+FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions& o) {
+  const auto& seq = ds.sequence_of(i);
+  try {
+    const cv::Mat rgb = data::read_image_rgb(ds.image_path(i));
+    FrameInput in;
+    in.camera = data::image_to_tensor(data::pad_and_resize(rgb, o.input)).to(o.device);
+    in.scan = data::read_velodyne_bin(ds.scan_path(i)).to(o.device);
+    in.spec = geometry::network_lidar_spec(o.input, seq.calib.K, rgb.cols, rgb.rows);
+    return in;
+  } catch (const Error& e) {
+    throw FormatError(c10::str("frame ", ds.frame_name(i), ": ", e.what()));
+  }
+}
+}  // namespace
+
+void EvalOptions::validate() const {
+  input.validate();
+  if (batch_size <= 0)
+    throw ConfigError(c10::str("eval.batch_size = ", batch_size, ", expected > 0"));
+  if (iterations <= 0)
+    throw ConfigError(c10::str("eval.iterations = ", iterations, ", expected > 0"));
+  if (max_frames < 0)
+    throw ConfigError(c10::str("eval.max_frames = ", max_frames, ", expected >= 0"));
+}
+
+geometry::InputGeometry input_geometry(const config::InputConfig& input) {
+  geometry::InputGeometry g;
+  g.pad_width = input.pad_width;
+  g.pad_height = input.pad_height;
+  g.net_width = input.net_width;
+  g.net_height = input.net_height;
+  g.max_depth_m = input.max_depth_m;
+  return g;
+}
+
+std::vector<geometry::Pose> deviations_for_frames(const std::vector<data::Deviation>& deviations,
+                                                  size_t num_frames,
+                                                  const std::string& source) {
+  std::vector<geometry::Pose> out(num_frames, geometry::Pose::Identity());
+  std::vector<bool> seen(num_frames, false);
+  for (const auto& d : deviations) {
+    if (d.frame < 0 || static_cast<size_t>(d.frame) >= num_frames) continue;  // extra rows
+    out[static_cast<size_t>(d.frame)] = d.dT;
+    seen[static_cast<size_t>(d.frame)] = true;
+  }
+  const auto missing = std::find(seen.begin(), seen.end(), false);
+  if (missing != seen.end()) {
+    throw FormatError(c10::str(source, ": has ", deviations.size(),
+                               " deviation rows but the test "
+                               "split has ",
+                               num_frames, " frames (no row for frame ", missing - seen.begin(),
+                               ")"));
+  }
+  return out;
+}
+
+Evaluator::Evaluator(model::CalibNet net, EvalOptions options)
+    : net_(std::move(net)), options_(std::move(options)) {
+  options_.validate();
+  net_->to(options_.device);
+  net_->eval();
+}
+
+std::vector<FrameResult> Evaluator::run(const data::KittiDataset& dataset,
+                                        const std::vector<geometry::Pose>& dT) {
+  size_t n = dataset.size();
+  if (options_.max_frames > 0) n = std::min(n, static_cast<size_t>(options_.max_frames));
+  TORCH_CHECK(dT.size() >= n, "Evaluator::run: ", dT.size(), " deviations for ", n, " frames");
+  torch::NoGradGuard no_grad;
+  std::vector<FrameResult> results(n);
+  std::unique_ptr<core::ProgressBar> bar;
+  if (options_.progress) {
+    bar = std::make_unique<core::ProgressBar>("eval", static_cast<int64_t>(n), "frame");
+  }
+  for (size_t begin = 0; begin < n; begin += static_cast<size_t>(options_.batch_size)) {
+    const size_t end = std::min(n, begin + static_cast<size_t>(options_.batch_size));
+    run_batch(dataset, dT, begin, end, results);
+    if (bar) bar->update(static_cast<int64_t>(end));
+  }
+  if (bar) bar->finish();
+  return results;
+}
+
+void Evaluator::run_batch(const data::KittiDataset& dataset,
+                          const std::vector<geometry::Pose>& dT,
+                          size_t begin,
+                          size_t end,
+                          std::vector<FrameResult>& results) {
+  const auto& o = options_;
+  const auto batch_start = Clock::now();
+  std::vector<FrameInput> inputs;
+  std::vector<torch::Tensor> cameras;
+  for (size_t i = begin; i < end; ++i) {
+    FrameResult& r = results[i];
+    r.index = static_cast<int64_t>(i);
+    r.name = dataset.frame_name(i);
+    r.T_gt = dataset.sequence_of(i).calib.T_cam_lidar;
+    r.T_init = dT[i] * r.T_gt;
+    r.T_est = r.T_init;
+    inputs.push_back(load_frame(dataset, i, o));
+    cameras.push_back(inputs.back().camera);
+  }
+  const auto camera = torch::stack(cameras);
+  const auto batch = static_cast<double>(end - begin);
+  for (int64_t it = 0; it < o.iterations; ++it) {
+    std::vector<torch::Tensor> lidars, inits;
+    for (size_t i = begin; i < end; ++i) {
+      sync_device(o.device);
+      const auto start = Clock::now();
+      const auto& in = inputs[i - begin];
+      lidars.push_back(geometry::project_lidar_image(in.scan, results[i].T_est, in.spec));
+      sync_device(o.device);
+      results[i].projection_ms += ms_since(start);
+      inits.push_back(geometry::pose_to_tensor(results[i].T_est, torch::kFloat64));
+    }
+    const auto start = Clock::now();
+    const auto T_pred = model::prediction_to_pose(net_->forward(camera, torch::stack(lidars)))
+                            .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
+    const double network_ms = ms_since(start) / batch;
+    const auto T_est = model::correct_extrinsic(T_pred, torch::stack(inits));  // Eq. (10)
+    for (size_t i = begin; i < end; ++i) {
+      results[i].network_ms += network_ms;
+      results[i].T_est = geometry::pose_from_tensor(T_est[static_cast<int64_t>(i - begin)]);
+    }
+  }
+  const double total_ms = ms_since(batch_start) / batch;
+  for (size_t i = begin; i < end; ++i) {
+    results[i].total_ms = total_ms;
+    results[i].initial = geometry::pose_error(results[i].T_init, results[i].T_gt);
+    results[i].model = geometry::pose_error(results[i].T_est, results[i].T_gt);
+  }
+}
+
+}  // namespace calibformer::eval

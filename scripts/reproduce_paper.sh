@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# Reproduces the paper's Tables I-IV: trains every model and evaluates it with the fixed test
+# deviations of configs/perturbations/, then collects the table.md files into runs/paper/tables.md.
+#
+# Needs a KITTI odometry root (sequences/00..21 with image_2, velodyne, calib.txt), a KITTI raw
+# root with the 2011_09_26 *_sync drives (Table IV) and a CUDA GPU. Training is resumable: rerun
+# the script after an interruption and every finished model is skipped.
+#
+# Usage: scripts/reproduce_paper.sh KITTI_ODOMETRY_ROOT KITTI_RAW_ROOT [BUILD_DIR]
+#   env: DEVICE (cuda), RUNS (runs/paper), MAX_MINUTES (0 = no limit per training), THREADS (8)
+set -euo pipefail
+
+KITTI=${1:?usage: $0 KITTI_ODOMETRY_ROOT KITTI_RAW_ROOT [BUILD_DIR]}
+RAW=${2:?usage: $0 KITTI_ODOMETRY_ROOT KITTI_RAW_ROOT [BUILD_DIR]}
+BUILD=${3:-build}
+CLI="$BUILD/bin/calibformer"
+DEVICE=${DEVICE:-cuda}
+RUNS=${RUNS:-runs/paper}
+MAX_MINUTES=${MAX_MINUTES:-0}
+THREADS=${THREADS:-8}
+P=configs/perturbations
+
+[[ -x "$CLI" ]] || { echo "build calibformer first: $CLI not found" >&2; exit 1; }
+mkdir -p "$RUNS"
+
+# train NAME CONFIG [--set key=value ...]: trains (or resumes) into RUNS/NAME.
+train() {
+  local name=$1 config=$2
+  shift 2
+  local limit=()
+  [[ "$MAX_MINUTES" != 0 ]] && limit=(--max-minutes "$MAX_MINUTES")
+  "$CLI" train --config "$config" --data "$KITTI" --preset paper --out "$RUNS/$name" \
+    --device "$DEVICE" --threads "$THREADS" --resume "${limit[@]}" "$@"
+}
+
+# evaluate NAME OUT PERTURBATIONS T_CM R_DEG [extra eval flags...]
+evaluate() {
+  local name=$1 out=$2 csv=$3 t=$4 r=$5
+  shift 5
+  "$CLI" eval --checkpoint "$RUNS/$name/best.pt" --data "$KITTI" --preset paper --split test \
+    --perturbations "$csv" --max-t-cm "$t" --max-r-deg "$r" --device "$DEVICE" \
+    --threads "$THREADS" --batch-size 1 --out "$RUNS/$out" "$@"
+}
+
+checkpoint_of() {  # best.pt when validation ran, else last.pt
+  [[ -f "$RUNS/$1/best.pt" ]] || cp "$RUNS/$1/last.pt" "$RUNS/$1/best.pt"
+}
+
+# --- Table I: both deviation settings on KITTI odometry sequence 00 ---
+train dev05 configs/paper.yaml
+train dev025 configs/paper.yaml --set data.max_translation_m=0.25 --set data.max_rotation_deg=10
+checkpoint_of dev05
+checkpoint_of dev025
+evaluate dev05 eval/table1_dev05 "$P/kitti00_t50cm_r5deg.csv" 50 5
+evaluate dev025 eval/table1_dev025 "$P/kitti00_t25cm_r10deg.csv" 25 10
+
+# --- Table II (ablation) and Table III (upsampling rates), (+-0.5 m, +-5 deg), with latency ---
+# all_modules and rate4 are the paper config itself: reuse dev05.
+for cfg in wo_multi_head wo_swin wo_transformer rate1 rate2 rate8; do
+  train "$cfg" "configs/ablation/$cfg.yaml"
+  checkpoint_of "$cfg"
+  evaluate "$cfg" "eval/ablation_$cfg" "$P/kitti00_t50cm_r5deg.csv" 50 5
+done
+
+# --- Table IV: generalisation to KITTI raw 2011_09_26 (all drives but 0067), model of dev05 ---
+"$CLI" eval --checkpoint "$RUNS/dev05/best.pt" --data "$RAW" --preset raw --split test \
+  --perturbations "$P/kitti_raw_2011_09_26_t50cm_r5deg.csv" --max-t-cm 50 --max-r-deg 5 \
+  --device "$DEVICE" --threads "$THREADS" --batch-size 1 --out "$RUNS/eval/table4_raw"
+
+# --- Collect the tables ---
+{
+  echo "# Reproduced tables ($(date -u +%Y-%m-%dT%H:%MZ), device $DEVICE)"
+  for d in table1_dev05 table1_dev025 ablation_wo_multi_head ablation_wo_swin \
+           ablation_wo_transformer ablation_rate1 ablation_rate2 ablation_rate8 table4_raw; do
+    echo
+    echo "## $d"
+    echo
+    cat "$RUNS/eval/$d/table.md"
+    python3 - "$RUNS/eval/$d/metrics.json" <<'PY' || true
+import json, sys
+m = json.load(open(sys.argv[1]))["latency_ms"]
+print(f"\nLatency per frame: network {m['network']:.2f} ms, projection {m['projection']:.2f} ms, "
+      f"total {m['total']:.2f} ms")
+PY
+  done
+} > "$RUNS/tables.md"
+echo "tables collected in $RUNS/tables.md"

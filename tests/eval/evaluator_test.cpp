@@ -1,0 +1,114 @@
+// End-to-end: a tiny CalibNet checkpoint evaluated on a tiny KITTI tree, writing every report file.
+#include "calibformer/eval/evaluator.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "calibformer/config/config_io.h"
+#include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/kitti_dataset.h"
+#include "calibformer/data/perturbation_file.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/eval/report.h"
+#include "calibformer/train/checkpoint.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer::eval {
+namespace {
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+/// One odometry sequence "00" of `frames` 128x64 images and scans in front of the camera, with
+/// the real 2011_09_26 calib.txt fixture.
+fs::path make_tree(const std::string& name, int frames) {
+  const fs::path dir = testutil::temp_dir() / name / "sequences" / "00";
+  core::write_file_atomic(dir / "calib.txt",
+                          core::read_file(testutil::source_dir() / "tests/fixtures" /
+                                          "kitti_odometry_2011_09_26" / "calib.txt"));
+  for (int f = 0; f < frames; ++f) {
+    char stem[16];
+    std::snprintf(stem, sizeof(stem), "%06d", f);
+    cv::Mat img(64, 128, CV_8UC3, cv::Scalar(20 * f, 100, 200));
+    data::write_image_rgb(dir / "image_2" / (std::string(stem) + ".png"), img);
+    auto pts = torch::rand({500, 4});
+    pts.select(1, 0).mul_(30).add_(5);
+    pts.select(1, 1).mul_(10).add_(-5);
+    data::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), pts);
+  }
+  return testutil::temp_dir() / name;
+}
+
+fs::path make_checkpoint() {
+  auto cfg = config::load_config(testutil::source_dir() / "configs/tiny.yaml");
+  cfg.input.pad_width = 128;  // the tiny tree's images are 128x64
+  cfg.input.pad_height = 64;
+  cfg.validate();
+  torch::manual_seed(0);
+  model::CalibNet net(cfg.model);
+  const fs::path path = testutil::temp_dir() / "tiny.ckpt";
+  train::save_checkpoint(path, net, nullptr, train::TrainState{}, cfg);
+  return path;
+}
+}  // namespace
+
+TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
+  const auto root = make_tree("kitti", 3);
+  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
+
+  geometry::PerturbationRange range;                         // (+-0.5 m, +-5 deg)
+  const auto rows = data::generate_deviations(5, range, 1);  // extra rows are ignored
+  EvalOptions options;
+  options.input = input_geometry(loaded.config.input);
+  options.batch_size = 2;  // 3 frames: one full and one partial batch
+  options.iterations = 2;
+  Evaluator evaluator(loaded.net, options);
+  const auto frames = evaluator.run(dataset, deviations_for_frames(rows, dataset.size(), "rows"));
+  ASSERT_EQ(frames.size(), 3u);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(frames[i].index, static_cast<int64_t>(i));
+    EXPECT_TRUE(frames[i].T_init.isApprox(rows[i].dT * frames[i].T_gt, 1e-12));
+    EXPECT_GT(frames[i].initial.translation_l2_cm, 0.0);
+    EXPECT_GT(frames[i].network_ms, 0.0);
+    EXPECT_GE(frames[i].total_ms, frames[i].network_ms);
+  }
+
+  RunInfo run;
+  run.checkpoint = "tiny.ckpt";
+  run.preset = "paper";
+  run.split = "test";
+  run.dataset_description = "a tiny synthetic tree";
+  run.config_yaml = config::config_to_yaml(loaded.config);
+  const fs::path out = testutil::temp_dir() / "report";
+  ReportOptions report;
+  report.num_overlays = 2;
+  write_report(out, frames, run, dataset, report);
+  for (const char* f :
+       {"metrics.json", "per_frame.csv", "table.md", "histogram_translation.png",
+        "histogram_rotation.png", "overlays/00_000000.png", "overlays/00_000002.png"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  const auto j = nlohmann::json::parse(core::read_file(out / "metrics.json"));
+  EXPECT_EQ(j["frames"].get<int>(), 3);
+  EXPECT_GT(j["initial"]["translation_cm"]["mean"].get<double>(), 0.0);
+  EXPECT_THAT(core::read_file(out / "table.md"), HasSubstr("CalibFormer (paper)"));
+  const cv::Mat strip = data::read_image_rgb(out / "overlays/00_000000.png");
+  EXPECT_EQ(strip.cols, 3 * 128);
+}
+
+TEST(EvaluatorTest, RejectsBadOptions) {
+  EvalOptions options;
+  options.batch_size = 0;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.batch_size = 1;
+  options.iterations = 0;
+  EXPECT_THROW(options.validate(), ConfigError);
+}
+
+}  // namespace calibformer::eval

@@ -1,0 +1,129 @@
+// The training loop: exact resume mid-epoch with a non-constant lr, NaN stop, outputs.
+#include <filesystem>
+
+#include <ATen/Parallel.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <torch/nn/module.h>
+
+#include "calibformer/config/config_io.h"
+#include "calibformer/core/error.h"
+#include "calibformer/train/checkpoint.h"
+#include "calibformer/train/schedule.h"
+#include "calibformer/train/trainer.h"
+#include "testutil/kitti_tree.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer::train {
+namespace {
+namespace fs = std::filesystem;
+
+config::CalibConfig tiny_config() {
+  auto cfg = config::load_config(testutil::source_dir() / "configs" / "tiny.yaml");
+  for (const char* s : {"input.pad_width=128", "input.pad_height=64", "train.batch_size=2",
+                        "train.epochs=2", "train.num_workers=1", "train.checkpoint_every_steps=0",
+                        "train.schedule=cosine", "train.lr=1e-3", "loss.num_points=64",
+                        "data.max_val_frames=2"}) {
+    config::apply_override(cfg, s);
+  }
+  return cfg;
+}
+
+TrainRunOptions options(const fs::path& root, const std::string& out) {
+  TrainRunOptions o;
+  o.data_root = root;
+  o.out_dir = testutil::temp_dir() / out;
+  o.progress = false;
+  return o;
+}
+
+std::vector<torch::Tensor> weights(const fs::path& checkpoint) {
+  auto loaded = load_model(checkpoint, torch::kCPU);
+  std::vector<torch::Tensor> out;
+  for (const auto& p : loaded.net->parameters()) out.push_back(p.detach().clone());
+  for (const auto& b : loaded.net->buffers()) out.push_back(b.detach().clone());
+  return out;
+}
+}  // namespace
+
+TEST(ScheduleTest, WarmupCosineAndStep) {
+  config::TrainConfig c;
+  c.lr = 1.0;
+  c.warmup_steps = 10;
+  c.min_lr_ratio = 0.1;
+  EXPECT_DOUBLE_EQ(learning_rate_at(c, 0, 110, 10), 0.1);
+  EXPECT_DOUBLE_EQ(learning_rate_at(c, 10, 110, 10), 1.0);
+  EXPECT_NEAR(learning_rate_at(c, 60, 110, 10), 0.55, 1e-12);
+  EXPECT_NEAR(learning_rate_at(c, 110, 110, 10), 0.1, 1e-12);
+  c.schedule = config::LrSchedule::kStep;
+  c.warmup_steps = 0;
+  c.step_epochs = 2;
+  c.step_gamma = 0.5;
+  EXPECT_DOUBLE_EQ(learning_rate_at(c, 39, 1000, 10), 0.5);
+  EXPECT_DOUBLE_EQ(learning_rate_at(c, 40, 1000, 10), 0.25);
+}
+
+TEST(LossScalerTest, SkipsInfiniteStepsAndGrows) {
+  LossScaler s(8.0, 2);
+  auto p = torch::ones({2}, torch::requires_grad());
+  (p * 8.0).sum().backward();
+  EXPECT_TRUE(s.unscale_and_check({p}));
+  EXPECT_TRUE(torch::allclose(p.grad(), torch::ones({2})));
+  s.update(true);
+  s.update(true);
+  EXPECT_DOUBLE_EQ(s.scale(), 16.0);
+  p.grad().fill_(std::numeric_limits<float>::infinity());
+  EXPECT_FALSE(s.unscale_and_check({p}));
+  s.update(false);
+  EXPECT_DOUBLE_EQ(s.scale(), 8.0);
+}
+
+TEST(TrainerTest, ResumeMidEpochEqualsUninterruptedRun) {
+  at::set_num_threads(1);
+  const auto root = testutil::make_kitti_tree("resume", 3, 4, 128, 64);
+  const auto cfg = tiny_config();
+  // Uninterrupted: 2 epochs x 2 batches = 4 steps.
+  auto full = options(root, "full");
+  const auto a = run_training(cfg, full);
+  EXPECT_EQ(a.steps, 4);
+  // Interrupted after step 3 (mid-epoch 1), then resumed.
+  auto part = options(root, "part");
+  part.max_steps = 3;
+  const auto b = run_training(cfg, part);
+  EXPECT_EQ(b.steps, 3);
+  const auto state = load_model(part.out_dir / "last.pt", torch::kCPU).state;
+  EXPECT_EQ(state.epoch, 1);
+  EXPECT_EQ(state.batch_in_epoch, 1);
+  part.max_steps.reset();
+  part.resume = true;
+  const auto c = run_training(cfg, part);
+  EXPECT_EQ(c.steps, 4);
+  const auto wa = weights(full.out_dir / "last.pt"), wc = weights(part.out_dir / "last.pt");
+  ASSERT_EQ(wa.size(), wc.size());
+  for (size_t i = 0; i < wa.size(); ++i) EXPECT_TRUE(torch::equal(wa[i], wc[i])) << "tensor " << i;
+  // The run folder has its outputs, and the log has one row per step plus validations.
+  for (const char* f : {"last.pt", "best.pt", "log.csv", "curves.png", "config.yaml"}) {
+    EXPECT_TRUE(fs::exists(part.out_dir / f)) << f;
+  }
+}
+
+TEST(TrainerTest, NanLossStopsWithClearMessageAndKeepsCheckpoint) {
+  at::set_num_threads(1);
+  const auto root = testutil::make_kitti_tree("nan", 2, 4, 128, 64);
+  auto cfg = tiny_config();
+  config::apply_override(cfg, "train.lr=1e30");
+  config::apply_override(cfg, "train.grad_clip_norm=0");
+  config::apply_override(cfg, "train.checkpoint_every_steps=1");
+  config::apply_override(cfg, "train.epochs=50");
+  auto o = options(root, "nan");
+  try {
+    run_training(cfg, o);
+    FAIL() << "expected the loss to diverge";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("the loss is"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("last.pt"));
+  }
+  EXPECT_NO_THROW(load_model(o.out_dir / "last.pt", torch::kCPU));
+}
+
+}  // namespace calibformer::train
