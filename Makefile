@@ -30,7 +30,8 @@ test: build
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) -LE gpu --output-on-failure --timeout 600
 
 demo: build
-	@bash scripts/demo.sh $(BIN) $(SHARED_DIR)
+	@bash scripts/demo.sh $(BIN)
+	@bash scripts/demo_real_overlay.sh $(BIN) $(SHARED_DIR)
 
 bench: setup
 	@cmake -S . -B $(BUILD_DIR) -DCALIBFORMER_BUILD_BENCHMARKS=ON >/dev/null

@@ -42,8 +42,13 @@ void run_train(const TrainArgs& a) {
   j["epochs_done"] = s.epochs_done;
   j["samples_per_s"] = s.samples_per_s;
   j["last_loss"] = s.last_loss;
-  j["val_translation_l2_cm"] = s.val_translation_cm;
-  j["val_geodesic_deg"] = s.val_rotation_deg;
+  if (s.val_translation_cm >= 0) {  // null when no validation ran in this invocation
+    j["val_translation_l2_cm"] = s.val_translation_cm;
+    j["val_geodesic_deg"] = s.val_rotation_deg;
+  } else {
+    j["val_translation_l2_cm"] = nullptr;
+    j["val_geodesic_deg"] = nullptr;
+  }
   j["stopped_by_time"] = s.stopped_by_time;
   j["last_checkpoint"] = (o.out_dir / "last.pt").string();
   std::printf("%s\n", j.dump(2).c_str());

@@ -74,7 +74,7 @@ SplitChoice best_split(const int32_t* idx,
 struct RaySlabs {
   float inv[3];
   float o_inv[3];
-  bool negative[3];
+  int near[3];  ///< which corner of a box the ray meets first along each axis (0 min, 1 max)
 
   explicit RaySlabs(const Ray& ray) {
     for (int i = 0; i < 3; ++i) {
@@ -83,7 +83,7 @@ struct RaySlabs {
       const float safe = std::abs(d) < 1e-20f ? std::copysign(1e-20f, d) : d;
       inv[i] = 1.0f / safe;
       o_inv[i] = ray.origin[i] * inv[i];
-      negative[i] = inv[i] < 0.0f;
+      near[i] = inv[i] < 0.0f ? 1 : 0;
     }
   }
 };
@@ -126,8 +126,8 @@ void Bvh::build(uint32_t node,
   const bool leaf = best.axis < 0 || (n <= kMaxLeafSize && best.cost >= n * half_area(bounds));
   Node& nd = nodes_[node];
   for (int k = 0; k < 3; ++k) {  // padded so that rounding in the slab test never loses a hit
-    nd.lo[k] = bounds.min()[k] - kBoundsPad;
-    nd.hi[k] = bounds.max()[k] + kBoundsPad;
+    nd.bounds[0][k] = bounds.min()[k] - kBoundsPad;
+    nd.bounds[1][k] = bounds.max()[k] + kBoundsPad;
   }
   if (leaf) {
     nd.first = begin;
@@ -157,10 +157,10 @@ bool Bvh::traverse(const Ray& ray, float t_min, float t_max, Hit* hit) const {
   const auto enter = [&](const Node& n) {
     float t0 = t_min, t1 = t_max;
     for (int i = 0; i < 3; ++i) {
-      const float near = (r.negative[i] ? n.hi[i] : n.lo[i]) * r.inv[i] - r.o_inv[i];
-      const float far = (r.negative[i] ? n.lo[i] : n.hi[i]) * r.inv[i] - r.o_inv[i];
-      t0 = near > t0 ? near : t0;
-      t1 = far < t1 ? far : t1;
+      const float t_near = n.bounds[r.near[i]][i] * r.inv[i] - r.o_inv[i];
+      const float t_far = n.bounds[1 - r.near[i]][i] * r.inv[i] - r.o_inv[i];
+      t0 = t_near > t0 ? t_near : t0;
+      t1 = t_far < t1 ? t_far : t1;
     }
     return t0 <= t1 ? t0 : INFINITY;
   };

@@ -24,10 +24,9 @@ class Bvh {
 
  private:
   struct Node {
-    float lo[3];
-    uint32_t first;  ///< leaf: first primitive in order_; interior: left child (right = +1)
-    float hi[3];
-    uint32_t count;  ///< primitives in the leaf; 0 for an interior node
+    float bounds[2][3];  ///< [0] = min corner, [1] = max corner
+    uint32_t first;      ///< leaf: first primitive in leaf order; interior: left child (right = +1)
+    uint32_t count;      ///< primitives in the leaf; 0 for an interior node
   };
   void build(uint32_t node,
              uint32_t begin,

@@ -29,8 +29,8 @@ struct TrainSummary {
   double samples_per_s = 0.0;
   double last_loss = 0.0;
   double best_score = 0.0;            ///< validation score of best.pt (see docs/training.md)
-  double val_translation_cm = 0.0;    ///< last validation: mean translation L2 [cm]
-  double val_rotation_deg = 0.0;      ///< last validation: mean geodesic angle [deg]
+  double val_translation_cm = -1.0;   ///< last validation: mean translation L2 [cm]; -1 = none
+  double val_rotation_deg = -1.0;     ///< last validation: mean geodesic angle [deg]; -1 = none
   bool stopped_by_time = false;
 };
 
