@@ -41,7 +41,7 @@ std::string join(const std::vector<std::string>& names) {
 }
 
 /// The test (or validation) dataset of a preset, and a description for the report.
-data::KittiDataset open_split(const EvalArgs& a, std::string* description) {
+data::KittiDataset open_split(const EvalArgs& a, double val_fraction, std::string* description) {
   if (a.split != "test" && a.split != "val") {
     throw ConfigError(c10::str("--split = ", a.split, ", expected test or val"));
   }
@@ -59,8 +59,8 @@ data::KittiDataset open_split(const EvalArgs& a, std::string* description) {
   auto ds = data::KittiDataset::odometry(a.data, names);
   *description = c10::str("KITTI-layout sequences ", join(names), " of ", a.data);
   if (val && split.val_is_slice) {
-    *description += " (last 10% of each)";
-    return ds.slice_fraction(0.9, 1.0);
+    *description += c10::str(" (last ", val_fraction * 100, "% of each)");
+    return ds.slice_fraction(1.0 - val_fraction, 1.0);
   }
   return ds;
 }
@@ -89,7 +89,7 @@ void run_eval(const EvalArgs& a) {
   const torch::Device device = core::parse_device(a.device);
   auto loaded = train::load_model(a.checkpoint, device);
   eval::RunInfo run;
-  auto dataset = open_split(a, &run.dataset_description);
+  auto dataset = open_split(a, loaded.config.data.val_fraction, &run.dataset_description);
   size_t frames = dataset.size();
   if (a.frames > 0) frames = std::min(frames, static_cast<size_t>(a.frames));
   if (frames == 0) throw IoError(c10::str(a.data, ": the ", a.split, " split has no frames"));

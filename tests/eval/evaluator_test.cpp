@@ -91,14 +91,14 @@ TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   write_report(out, frames, run, dataset, report);
   for (const char* f :
        {"metrics.json", "per_frame.csv", "table.md", "histogram_translation.png",
-        "histogram_rotation.png", "overlays/00_000000.png", "overlays/00_000002.png"}) {
+        "histogram_rotation.png", "overlay_00_000000.png", "overlay_00_000002.png"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
   const auto j = nlohmann::json::parse(core::read_file(out / "metrics.json"));
   EXPECT_EQ(j["frames"].get<int>(), 3);
   EXPECT_GT(j["initial"]["translation_cm"]["mean"].get<double>(), 0.0);
   EXPECT_THAT(core::read_file(out / "table.md"), HasSubstr("CalibFormer (paper)"));
-  const cv::Mat strip = data::read_image_rgb(out / "overlays/00_000000.png");
+  const cv::Mat strip = data::read_image_rgb(out / "overlay_00_000000.png");
   EXPECT_EQ(strip.cols, 3 * 128);
 }
 

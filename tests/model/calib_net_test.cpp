@@ -11,6 +11,7 @@
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/model/flops.h"
+#include "calibformer/model/model_info.h"
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
 
@@ -166,6 +167,19 @@ TEST(CalibNetTest, FlopsAreCountedPerStage) {
     EXPECT_GT(counter.by_stage().count(stage), 0u) << stage;
   }
   EXPECT_EQ(counter.by_stage().count("other"), 0u);
+}
+
+TEST(CalibNetTest, SummaryReportsParametersFlopsAndShapes) {
+  const auto cfg = tiny();
+  CalibNet net(cfg.model);
+  const auto summary = summarize_model(net, cfg, 1);
+  EXPECT_EQ(summary.parameters, count_parameters(*net));
+  EXPECT_GT(summary.flops, 0);
+  const auto json = summary_to_json(summary);
+  EXPECT_THAT(json, ::testing::HasSubstr("\"parameters\": " + std::to_string(summary.parameters)));
+  EXPECT_THAT(json, ::testing::HasSubstr("\"F_corr\": [1, 50, 8, 16]"));
+  EXPECT_THAT(summary.tree, ::testing::HasSubstr("camera_dla"));
+  EXPECT_TRUE(net->is_training());  // restored after the eval pass
 }
 
 TEST(CalibNetTest, RejectsMismatchedInputs) {

@@ -117,6 +117,7 @@ TEST(ConsistencyTest, LidarLandsOnTheCameraDepthThroughTheWrittenCalibration) {
       EXPECT_LT(static_cast<double>(c.on_edge) / visible, 0.15);  // the exclusion stays small
     }
   }
+  fs::remove_all(out);  // 4 full-size frames, about 10 MB
 }
 
 }  // namespace

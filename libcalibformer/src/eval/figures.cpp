@@ -45,7 +45,7 @@ std::string error_label(const char* what, const geometry::PoseError& e) {
 
 cv::Mat draw_histogram(const std::vector<double>& values, const HistogramStyle& style) {
   cv::Mat img(style.height, style.width, CV_8UC3, cv::Scalar(255, 255, 255));
-  const int left = 60, right = 20, top = 30, bottom = 50;
+  const int left = 60, right = 36, top = 30, bottom = 50;
   const cv::Rect plot(left, top, style.width - left - right, style.height - top - bottom);
   const int bins = std::max(1, style.bins);
   double hi = 0.0;
@@ -67,13 +67,16 @@ cv::Mat draw_histogram(const std::vector<double>& values, const HistogramStyle& 
   }
   cv::line(img, {plot.x, plot.br().y}, {plot.br().x, plot.br().y}, kInk);  // x axis
   cv::line(img, {plot.x, plot.y}, {plot.x, plot.br().y}, kInk);            // y axis
-  for (int k = 0; k <= 5; ++k) {
+  for (int k = 0; k <= 5; ++k) {  // x ticks
     const int x = plot.x + plot.width * k / 5;
     cv::line(img, {x, plot.br().y}, {x, plot.br().y + 4}, kInk);
     put_text(img, format_tick(hi * k / 5.0), {x - 12, plot.br().y + 18});
-    const int y = plot.br().y - plot.height * k / 5;
+  }
+  const int y_ticks = std::min(5, max_count);  // integer counts only
+  for (int k = 0; k <= y_ticks; ++k) {
+    const int y = plot.br().y - plot.height * k / y_ticks;
     cv::line(img, {plot.x - 4, y}, {plot.x, y}, kInk);
-    put_text(img, std::to_string(max_count * k / 5), {4, y + 4});
+    put_text(img, std::to_string(max_count * k / y_ticks), {4, y + 4});
   }
   put_text(img, style.x_label, {plot.x, style.height - 10}, 0.45);
   put_text(img, style.title + ", frames per bin", {plot.x, 20}, 0.5);

@@ -99,7 +99,7 @@ void write_overlays(const std::filesystem::path& out_dir,
     for (char& c : name) {
       if (c == '/') c = '_';
     }
-    data::write_image_rgb(out_dir / "overlays" / (name + ".png"),
+    data::write_image_rgb(out_dir / ("overlay_" + name + ".png"),
                           draw_qualitative(dataset, frames[i]));
   }
 }

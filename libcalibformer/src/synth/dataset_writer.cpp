@@ -63,6 +63,12 @@ FramePaths frame_paths(const fs::path& seq_dir, int64_t frame) {
           seq_dir / "velodyne" / (frame_name(frame) + ".bin")};
 }
 
+/// Both files of a frame exist (each was renamed into place only once complete).
+bool frame_complete(const fs::path& seq_dir, int64_t frame) {
+  const FramePaths paths = frame_paths(seq_dir, frame);
+  return fs::exists(paths.image) && fs::exists(paths.velodyne);
+}
+
 /// calib.txt, times.txt and poses/NN.txt: cheap and deterministic, so rewritten on every run.
 void write_sequence_files(const SynthConfig& cfg, const SynthSequence& seq, const fs::path& out) {
   const fs::path seq_dir = out / "sequences" / sequence_name(seq.index());
@@ -174,8 +180,13 @@ SynthSummary write_synth_dataset(const SynthConfig& config,
   config.validate();
   check_or_write_manifest(out_dir, format_synth_json(config));
   SynthSummary summary;
-  core::ProgressBar bar("synth", config.num_sequences * config.num_frames, "frames");
-  int64_t done = 0;
+  int64_t to_render = 0;  // the bar counts only frames still missing, so rate and ETA are real
+  for (int64_t s = 0; s < config.num_sequences; ++s) {
+    for (int64_t f = 0; f < config.num_frames; ++f) {
+      to_render += frame_complete(out_dir / "sequences" / sequence_name(s), f) ? 0 : 1;
+    }
+  }
+  core::ProgressBar bar("synth", to_render, "frames");
   std::future<void> pending;  // the previous frame's files are written while this one renders
   for (int64_t s = 0; s < config.num_sequences; ++s) {
     const SynthSequence seq(config, s);
@@ -183,25 +194,26 @@ SynthSummary write_synth_dataset(const SynthConfig& config,
     remove_stale_temporaries(seq_dir);
     write_sequence_files(config, seq, out_dir);
     for (int64_t f = 0; f < config.num_frames; ++f) {
-      const FramePaths paths = frame_paths(seq_dir, f);
-      if (fs::exists(paths.image) && fs::exists(paths.velodyne)) {
+      if (frame_complete(seq_dir, f)) {
         ++summary.frames_skipped;
-      } else {
-        auto frame = std::make_shared<SynthFrame>(seq.render(f));
-        summary.points_written += frame->scan.num_points();
-        ++summary.frames_rendered;
-        if (pending.valid()) pending.get();
-        pending = std::async(std::launch::async, [frame, paths]() { write_frame(*frame, paths); });
+        continue;
       }
-      ++done;
-      if (progress) bar.update(done, "sequence " + sequence_name(s));
+      auto frame = std::make_shared<SynthFrame>(seq.render(f));
+      summary.points_written += frame->scan.num_points();
+      ++summary.frames_rendered;
+      if (pending.valid()) pending.get();
+      pending = std::async(std::launch::async, [frame, paths = frame_paths(seq_dir, f)]() {
+        write_frame(*frame, paths);
+      });
+      if (progress) bar.update(summary.frames_rendered, "sequence " + sequence_name(s));
     }
   }
   if (pending.valid()) pending.get();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (progress)
+  if (progress) {
     bar.finish(
         c10::str(summary.frames_rendered, " rendered, ", summary.frames_skipped, " already there"));
+  }
   return summary;
 }
 

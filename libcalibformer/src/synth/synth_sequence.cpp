@@ -42,6 +42,7 @@ geometry::Pose SynthSequence::T_world_camera(int64_t frame) const {
 }
 
 geometry::Pose SynthSequence::kitti_pose(int64_t frame) const {
+  if (frame == 0) return geometry::Pose::Identity();  // by definition, without rounding noise
   const geometry::Pose T_world_cam0_first = T_world_camera(0) * T_cam2_cam0_;
   const geometry::Pose T_world_cam0 = T_world_camera(frame) * T_cam2_cam0_;
   return T_world_cam0_first.inverse() * T_world_cam0;

@@ -55,7 +55,7 @@ struct ReportOptions {
 };
 
 /// Writes metrics.json, per_frame.csv, table.md, histogram_translation.png,
-/// histogram_rotation.png and overlays/<frame>.png into `out_dir`.
+/// histogram_rotation.png and overlay_<seq>_<frame>.png into `out_dir`.
 /// @throws IoError when a file cannot be written.
 void write_report(const std::filesystem::path& out_dir,
                   const std::vector<FrameResult>& frames,
