@@ -36,7 +36,8 @@ calibformer_add_test(synth_integration_tests LABEL integration
     LIBS calibformer::synth)
 
 # --- model tests ---
-calibformer_add_test(config_tests SOURCES config/config_test.cpp LIBS calibformer::config)
+calibformer_add_test(config_tests SOURCES config/config_test.cpp config/coverage_test.cpp
+    LIBS calibformer::config)
 calibformer_add_test(model_tests
     SOURCES model/deform_conv_test.cpp model/correlation_test.cpp model/swin_test.cpp
             model/resnet_test.cpp model/dla_up_test.cpp model/calib_net_test.cpp
