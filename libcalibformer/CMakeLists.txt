@@ -34,7 +34,7 @@ calibformer_add_module(data
             src/data/kitti_calib.cpp src/data/calib_writer.cpp src/data/kitti_sequence.cpp
             src/data/network_input.cpp src/data/perturbation_file.cpp src/data/kitti_dataset.cpp
             src/data/sample.cpp src/data/loader.cpp src/data/raw_drives.cpp
-    DEPS calibformer::geometry calibformer_opencv nlohmann_json::nlohmann_json
+    DEPS calibformer::geometry calibformer::config calibformer_opencv nlohmann_json::nlohmann_json
     PCH <torch/types.h> <Eigen/Dense>)
 
 # --- config ---

@@ -16,6 +16,7 @@
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/data/perturbation_file.h"
 #include "calibformer/data/raw_drives.h"
+#include "calibformer/data/sample.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/report.h"
 #include "calibformer/train/checkpoint.h"
@@ -98,7 +99,7 @@ void run_eval(const EvalArgs& a) {
   const auto dT = test_deviations(a, frames, run, &run.perturbations);
 
   eval::EvalOptions o;
-  o.input = eval::input_geometry(loaded.config.input);
+  o.input = data::input_geometry(loaded.config.input);
   o.batch_size = a.batch_size;
   o.iterations = a.iterations;
   o.max_frames = static_cast<int64_t>(frames);

@@ -13,6 +13,7 @@
 #include "calibformer/data/perturbation_file.h"
 #include "calibformer/data/sample.h"
 #include "calibformer/data/velodyne_io.h"
+#include "testutil/kitti_tree.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer::data {
@@ -20,29 +21,9 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-/// A tiny odometry tree: `sequences` x `frames` of 64x32 images and 500-point scans in front of
-/// the camera, with the real 2011_09_26 calib.txt fixture.
+/// A tiny odometry tree: 64x32 images and 2000-point scans (testutil::make_kitti_tree).
 fs::path make_tree(const std::string& name, int sequences, int frames) {
-  const fs::path root = testutil::temp_dir() / name;
-  const std::string calib = core::read_file(testutil::source_dir() / "tests/fixtures" /
-                                            "kitti_odometry_2011_09_26" / "calib.txt");
-  for (int s = 0; s < sequences; ++s) {
-    char seq[8];
-    std::snprintf(seq, sizeof(seq), "%02d", s);
-    const fs::path dir = root / "sequences" / seq;
-    core::write_file_atomic(dir / "calib.txt", calib);
-    for (int f = 0; f < frames; ++f) {
-      char stem[16];
-      std::snprintf(stem, sizeof(stem), "%06d", f);
-      cv::Mat img(32, 64, CV_8UC3, cv::Scalar(10 * f, 100, 200));
-      write_image_rgb(dir / "image_2" / (std::string(stem) + ".png"), img);
-      auto pts = torch::rand({500, 4});
-      pts.select(1, 0).mul_(30).add_(5);
-      pts.select(1, 1).mul_(10).add_(-5);
-      write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), pts);
-    }
-  }
-  return root;
+  return testutil::make_kitti_tree(name, sequences, frames, 64, 32);
 }
 
 SampleOptions tiny_options() {

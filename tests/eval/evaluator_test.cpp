@@ -14,6 +14,7 @@
 #include "calibformer/data/image_io.h"
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/data/perturbation_file.h"
+#include "calibformer/data/sample.h"
 #include "calibformer/data/velodyne_io.h"
 #include "calibformer/eval/report.h"
 #include "calibformer/train/checkpoint.h"
@@ -65,7 +66,7 @@ TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   geometry::PerturbationRange range;                         // (+-0.5 m, +-5 deg)
   const auto rows = data::generate_deviations(5, range, 1);  // extra rows are ignored
   EvalOptions options;
-  options.input = input_geometry(loaded.config.input);
+  options.input = data::input_geometry(loaded.config.input);
   options.batch_size = 2;  // 3 frames: one full and one partial batch
   options.iterations = 2;
   Evaluator evaluator(loaded.net, options);

@@ -8,6 +8,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/data/json_rows.h"
 #include "kitti_text_impl.h"
 
 namespace calibformer::data {
@@ -35,15 +36,6 @@ Matrix34d lidar_to_rectified_cam0(const KittiCalib& calib) {
   return (rect * calib.Tr_velo_to_cam).matrix().topRows<3>();
 }
 
-nlohmann::ordered_json json_rows(const Eigen::MatrixXd& m) {
-  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    nlohmann::ordered_json row = nlohmann::ordered_json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 /// The 4x4 "T_cam_lidar" field; `where` names the file and field in errors.
 Eigen::Matrix4d json_matrix4(const nlohmann::json& field, const std::string& where) {
@@ -131,6 +123,16 @@ geometry::Pose read_pose_json(const fs::path& path) {
   }
   const Eigen::Matrix3d r = detail::checked_rotation(m.topLeftCorner<3, 3>(), where);
   return geometry::pose_from_rt(r, m.topRightCorner<3, 1>());
+}
+
+nlohmann::ordered_json json_rows(const Eigen::MatrixXd& m) {
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
 }
 
 }  // namespace calibformer::data

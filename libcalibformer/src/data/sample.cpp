@@ -51,6 +51,16 @@ torch::Tensor subsample_points(const torch::Tensor& scan, const geometry::Pose& 
 }
 }  // namespace
 
+geometry::InputGeometry input_geometry(const config::InputConfig& input) {
+  geometry::InputGeometry g;
+  g.pad_width = input.pad_width;
+  g.pad_height = input.pad_height;
+  g.net_width = input.net_width;
+  g.net_height = input.net_height;
+  g.max_depth_m = input.max_depth_m;
+  return g;
+}
+
 void SampleOptions::validate() const {
   input.validate();
   deviation.validate();

@@ -60,15 +60,6 @@ void EvalOptions::validate() const {
     throw ConfigError(c10::str("eval.max_frames = ", max_frames, ", expected >= 0"));
 }
 
-geometry::InputGeometry input_geometry(const config::InputConfig& input) {
-  geometry::InputGeometry g;
-  g.pad_width = input.pad_width;
-  g.pad_height = input.pad_height;
-  g.net_width = input.net_width;
-  g.net_height = input.net_height;
-  g.max_depth_m = input.max_depth_m;
-  return g;
-}
 
 std::vector<geometry::Pose> deviations_for_frames(const std::vector<data::Deviation>& deviations,
                                                   size_t num_frames,

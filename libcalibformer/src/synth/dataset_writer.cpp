@@ -14,6 +14,7 @@
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
 #include "calibformer/data/image_io.h"
+#include "calibformer/data/json_rows.h"
 #include "calibformer/data/kitti_calib.h"
 #include "calibformer/data/kitti_sequence.h"
 #include "calibformer/data/velodyne_io.h"
@@ -22,20 +23,12 @@
 
 namespace calibformer::synth {
 namespace fs = std::filesystem;
+using data::json_rows;
 
 namespace {
 
 constexpr int kFormatVersion = 1;
 
-nlohmann::ordered_json json_rows(const Eigen::MatrixXd& m) {
-  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    nlohmann::ordered_json row = nlohmann::ordered_json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 double deg(double rad) { return rad * 180.0 / M_PI; }
 

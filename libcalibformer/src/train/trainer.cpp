@@ -29,11 +29,7 @@ constexpr uint64_t kValidationEpochKey = 0xFA11DA7Eull;  // fixed: same val devi
 
 data::SampleOptions sample_options(const config::CalibConfig& cfg, bool training) {
   data::SampleOptions o;
-  o.input.pad_width = cfg.input.pad_width;
-  o.input.pad_height = cfg.input.pad_height;
-  o.input.net_width = cfg.input.net_width;
-  o.input.net_height = cfg.input.net_height;
-  o.input.max_depth_m = cfg.input.max_depth_m;
+  o.input = data::input_geometry(cfg.input);
   o.deviation.max_translation_m = cfg.data.max_translation_m;
   o.deviation.max_rotation_rad = cfg.data.max_rotation_deg * M_PI / 180.0;
   o.deviation.kind = cfg.data.sampler == "axis_angle" ? geometry::PerturbationKind::kAxisAngle

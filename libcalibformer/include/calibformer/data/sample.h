@@ -7,6 +7,7 @@
 
 #include <torch/types.h>
 
+#include "calibformer/config/calib_config.h"
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/perturbation.h"
@@ -50,6 +51,9 @@ struct Batch {
 
 /// Stacks samples into a batch.
 Batch collate(const std::vector<Sample>& samples);
+
+/// The geometry of a config's input section.
+geometry::InputGeometry input_geometry(const config::InputConfig& input);
 
 class SampleMaker {
  public:

@@ -42,9 +42,6 @@ struct FrameResult {
   double total_ms = 0.0;    ///< whole frame incl. image and scan loading (batch time / B)
 };
 
-/// InputGeometry of a checkpoint's input config.
-geometry::InputGeometry input_geometry(const config::InputConfig& input);
-
 /// The deviation of every test frame 0..num_frames-1, looked up by the rows' `frame` column.
 /// Rows for frames >= num_frames are ignored.
 /// @throws FormatError naming `source` and both counts when a frame has no row.
