@@ -15,3 +15,9 @@ calibformer_set_warnings(projection_benchmark)
 add_executable(synth_benchmark synth_benchmark.cpp)
 target_link_libraries(synth_benchmark PRIVATE calibformer::synth benchmark::benchmark)
 calibformer_set_warnings(synth_benchmark)
+
+# --- loader benchmark ---
+add_executable(loader_benchmark loader_benchmark.cpp)
+target_link_libraries(loader_benchmark PRIVATE calibformer::train)
+target_precompile_headers(loader_benchmark PRIVATE <torch/nn.h>)
+calibformer_set_warnings(loader_benchmark)

@@ -1,0 +1,70 @@
+// Loader samples/s next to training samples/s of a config, measured in the same run.
+// Target (issue 5): the loader at least 3x faster than training.
+// Usage: loader_benchmark DATA_ROOT [CONFIG=configs/cpu.yaml] [BATCHES=6]
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+#include <ATen/Parallel.h>
+#include <torch/nn/utils/clip_grad.h>
+#include <torch/optim/adam.h>
+
+#include "calibformer/config/config_io.h"
+#include "calibformer/data/loader.h"
+#include "calibformer/geometry/se3.h"
+#include "calibformer/model/calib_net.h"
+#include "calibformer/train/losses.h"
+
+int main(int argc, char** argv) {
+  using namespace calibformer;
+  using Clock = std::chrono::steady_clock;
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: loader_benchmark DATA_ROOT [CONFIG] [BATCHES]\n");
+    return 2;
+  }
+  const std::string config_path = argc > 2 ? argv[2] : "configs/cpu.yaml";
+  const int batches = argc > 3 ? std::stoi(argv[3]) : 6;
+  auto cfg = config::load_config(config_path);
+  config::apply_override(cfg, "train.batch_size=4");
+  const auto split = data::split_preset("synthetic", argv[1]);
+  const auto ds = data::KittiDataset::odometry(argv[1], split.train);
+  data::SampleOptions so;
+  so.input = data::input_geometry(cfg.input);
+  so.num_loss_points = cfg.loss.num_points;
+  const data::SampleMaker maker(&ds, so);
+  data::LoaderOptions lo;
+  lo.batch_size = cfg.train.batch_size;
+  lo.num_workers = static_cast<int>(cfg.train.num_workers);
+  data::BatchLoader loader(&maker, lo);
+  const int n = static_cast<int>(std::min<int64_t>(batches, loader.batches_per_epoch()));
+
+  at::set_num_threads(static_cast<int>(std::thread::hardware_concurrency()));
+  loader.start_epoch(0);
+  data::Batch b;
+  auto t0 = Clock::now();
+  for (int i = 0; i < n && loader.next(&b); ++i) {}
+  const double load_s = std::chrono::duration<double>(Clock::now() - t0).count();
+
+  model::CalibNet net(cfg.model);
+  net->train();
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.train.lr));
+  const auto t_gt = b.target.narrow(1, 0, 3).select(2, 3);
+  const auto q_gt = geometry::matrix_to_quaternion(b.target.narrow(1, 0, 3).narrow(2, 0, 3));
+  const auto step = [&] {
+    opt.zero_grad();
+    const auto out = net->forward(b.camera, b.lidar);
+    train::calib_loss(cfg.loss, out.translation, out.rotation, t_gt, q_gt, b.points).total.backward();
+    opt.step();
+  };
+  step();  // warm-up
+  t0 = Clock::now();
+  for (int i = 0; i < n; ++i) step();
+  const double train_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double samples = static_cast<double>(n * lo.batch_size);
+  std::printf("device: cpu, %d threads, config %s, batch %ld, %d batches\n",
+              at::get_num_threads(), config_path.c_str(), static_cast<long>(lo.batch_size), n);
+  std::printf("Loader (%d workers): %.2f samples/s\n", lo.num_workers, samples / load_s);
+  std::printf("Training step (forward + backward + Adam): %.2f samples/s\n", samples / train_s);
+  std::printf("Ratio loader / training = %.1f (target >= 3)\n", train_s / load_s);
+  return 0;
+}
