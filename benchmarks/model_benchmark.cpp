@@ -12,6 +12,7 @@
 #include <torch/nn.h>
 
 #include "calibformer/config/config_io.h"
+#include "calibformer/core/device.h"
 #include "calibformer/model/calib_net.h"
 #include "calibformer/model/deform_conv.h"
 #include "calibformer/model/flops.h"
@@ -60,20 +61,36 @@ struct StageClock : model::ForwardObserver {
 };
 
 void bench_dcn(const torch::Device& device, int iters, double peak) {
-  torch::NoGradGuard no_grad;
   const int64_t B = 1, C = 128, H = 32, W = 64;
   const auto x = torch::randn({B, C, H, W}, device), w = torch::randn({C, C, 3, 3}, device);
   const auto offset = torch::randn({B, 18, H, W}, device), mask = torch::rand({B, 9, H, W}, device);
   const double flops = 2.0 * B * C * C * 9 * H * W;
   namespace F = torch::nn::functional;
-  const double t_conv =
-      time_median(iters, [&] { sync(F::conv2d(x, w, F::Conv2dFuncOptions().padding(1))); });
-  const double t_dcn =
-      time_median(iters, [&] { sync(model::deform_conv2d(x, offset, w, {}, mask, 1, 1, 1)); });
-  std::printf("DCN B1_C128_H32_W64 3x3: conv %.2f ms (%.1f GFLOP/s), dcn %.2f ms (%.1f GFLOP/s, "
-              "%.0f%% of sgemm peak)\n",
+  const auto conv = [&] { return F::conv2d(x, w, F::Conv2dFuncOptions().padding(1)); };
+  const auto dcn = [&] { return model::deform_conv2d(x, offset, w, {}, mask, 1, 1, 1); };
+  double t_conv = 0, t_dcn = 0;
+  {
+    torch::NoGradGuard no_grad;
+    t_conv = time_median(iters, [&] { sync(conv()); });
+    t_dcn = time_median(iters, [&] { sync(dcn()); });
+  }
+  std::printf("DCN B1_C128_H32_W64 3x3 forward: conv %.2f ms (%.1f GFLOP/s), dcn %.2f ms "
+              "(%.1f GFLOP/s, %.0f%% of sgemm peak), dcn/conv %.2f\n",
               t_conv * 1e3, flops / t_conv / 1e9, t_dcn * 1e3, flops / t_dcn / 1e9,
-              100.0 * flops / t_dcn / 1e9 / peak);
+              100.0 * flops / t_dcn / 1e9 / peak, t_dcn / t_conv);
+  // Training: forward + backward with gradients for input, weight, offsets and mask.
+  const auto xg = x.clone().requires_grad_(), wg = w.clone().requires_grad_();
+  const auto og = offset.clone().requires_grad_(), mg = mask.clone().requires_grad_();
+  const double tb_conv = time_median(iters, [&] {
+    F::conv2d(xg, wg, F::Conv2dFuncOptions().padding(1)).sum().backward();
+    sync(wg.grad());
+  });
+  const double tb_dcn = time_median(iters, [&] {
+    model::deform_conv2d(xg, og, wg, {}, mg, 1, 1, 1).sum().backward();
+    sync(wg.grad());
+  });
+  std::printf("DCN B1_C128_H32_W64 3x3 forward+backward: conv %.2f ms, dcn %.2f ms, dcn/conv %.2f\n",
+              tb_conv * 1e3, tb_dcn * 1e3, tb_dcn / tb_conv);
 }
 
 }  // namespace
@@ -92,7 +109,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (threads > 0) torch::set_num_threads(threads);
+  core::set_num_threads(threads > 0 ? std::optional<int>(threads) : std::nullopt);
   if (device_name == "cuda" && !torch::cuda::is_available()) {
     std::fprintf(stderr, "CUDA not available\n");
     return 1;

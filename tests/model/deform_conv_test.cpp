@@ -103,6 +103,36 @@ TEST_P(DeformConvGeometryTest, RandomFractionalOffsetsAndMasksMatchNaiveReferenc
   EXPECT_THAT(y, IsCloseTensor(naive_deform_conv(x, offset, w, b, mask, g), 1e-4, 1e-4));
 }
 
+// The CPU kernel (a hand-written backward) against the ATen path (autograd of index ops), with
+// several threads so the per-thread scatter buffers are summed.
+TEST_P(DeformConvGeometryTest, CpuKernelMatchesAtenPathInValueAndEveryGradient) {
+  torch::manual_seed(5);
+  const int threads = torch::get_num_threads();
+  torch::set_num_threads(2);
+  const auto g = GetParam();
+  const int64_t G = 2;
+  const auto opts = torch::TensorOptions().dtype(torch::kFloat64);
+  const int64_t Ho = out_size(7, 3, g), Wo = out_size(9, 3, g);
+  const auto x0 = torch::randn({2, 4, 7, 9}, opts), w0 = torch::randn({3, 4, 3, 3}, opts);
+  const auto off0 = (torch::rand({2, 2 * G * 9, Ho, Wo}, opts) - 0.5) * 6.0;
+  const auto m0 = torch::rand({2, G * 9, Ho, Wo}, opts);
+  const auto proj = torch::randn({2, 3, Ho, Wo}, opts);
+  std::vector<std::vector<torch::Tensor>> results;
+  for (const auto backend : {DeformBackend::kAten, DeformBackend::kCpuKernel}) {
+    auto x = x0.clone().requires_grad_(), w = w0.clone().requires_grad_();
+    auto off = off0.clone().requires_grad_(), m = m0.clone().requires_grad_();
+    const auto y = deform_conv2d(x, off, w, {}, m, g.stride, g.padding, g.dilation, backend);
+    (y * proj).sum().backward();
+    results.push_back({y.detach(), x.grad(), w.grad(), off.grad(), m.grad()});
+  }
+  torch::set_num_threads(threads);
+  const char* names[] = {"output", "grad input", "grad weight", "grad offset", "grad mask"};
+  for (size_t i = 0; i < results[0].size(); ++i) {
+    EXPECT_GT(results[1][i].abs().sum().item<double>(), 0.0) << names[i];
+    EXPECT_THAT(results[1][i], IsCloseTensor(results[0][i], 1e-9, 1e-9)) << names[i];
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Geometries, DeformConvGeometryTest,
                          ::testing::Values(Geometry{1, 1, 1}, Geometry{2, 1, 1}, Geometry{1, 0, 1},
                                            Geometry{1, 2, 2}));
@@ -137,8 +167,11 @@ TEST(DeformConvTest, SamplesExactlyOnAndBeyondBordersAreZeroPadded) {
   EXPECT_NEAR(y[0][0][0][0].item<double>(), 0.0, 1e-7);  // x = 4 is outside
 }
 
-TEST(DeformConvTest, Float64GradientsMatchFiniteDifferences) {
+class DeformConvBackendTest : public ::testing::TestWithParam<DeformBackend> {};
+
+TEST_P(DeformConvBackendTest, Float64GradientsMatchFiniteDifferences) {
   torch::manual_seed(3);
+  const auto backend = GetParam();
   const auto opts = torch::TensorOptions().dtype(torch::kFloat64);
   auto x = torch::randn({1, 2, 5, 5}, opts).requires_grad_();
   auto w = torch::randn({2, 2, 3, 3}, opts).requires_grad_();
@@ -147,7 +180,7 @@ TEST(DeformConvTest, Float64GradientsMatchFiniteDifferences) {
                  0.4 * torch::rand({1, 18, 5, 5}, opts)).requires_grad_();
   auto mask = torch::rand({1, 9, 5, 5}, opts).requires_grad_();
   const auto proj = torch::randn({1, 2, 5, 5}, opts);
-  const auto f = [&] { return (deform_conv2d(x, offset, w, {}, mask, 1, 1, 1) * proj).sum(); };
+  const auto f = [&] { return (deform_conv2d(x, offset, w, {}, mask, 1, 1, 1, backend) * proj).sum(); };
   f().backward();
   const double eps = 1e-6;
   for (auto* t : {&x, &w, &offset, &mask}) {
@@ -166,6 +199,9 @@ TEST(DeformConvTest, Float64GradientsMatchFiniteDifferences) {
   }
 }
 
+INSTANTIATE_TEST_SUITE_P(Backends, DeformConvBackendTest,
+                         ::testing::Values(DeformBackend::kAten, DeformBackend::kCpuKernel));
+
 TEST(DeformConvTest, ModuleStartsAsHalfMaskedConvAndHasDcnNames) {
   torch::manual_seed(4);
   DeformConv2d dcn(DeformConv2dOptions(3, 4, 3).padding(1));
@@ -181,6 +217,18 @@ TEST(DeformConvTest, ModuleStartsAsHalfMaskedConvAndHasDcnNames) {
   EXPECT_THAT(y, IsCloseTensor(ref, 1e-4, 1e-5));
   y.pow(2).sum().backward();
   EXPECT_GT(dcn->named_parameters()["conv_offset_mask.weight"].grad().abs().sum().item<double>(), 0);
+}
+
+TEST(DeformConvTest, NanOffsetsSampleNothingOnEitherPath) {
+  const auto x = torch::ones({1, 1, 4, 4}), w = torch::ones({1, 1, 1, 1});
+  auto offset = torch::zeros({1, 2, 4, 4});
+  offset[0][0][1][2] = std::nan("");
+  for (const auto backend : {DeformBackend::kAten, DeformBackend::kCpuKernel}) {
+    const auto y = deform_conv2d(x, offset, w, {}, {}, 1, 0, 1, backend);
+    EXPECT_TRUE(torch::isfinite(y).all().item<bool>());
+    EXPECT_EQ(y[0][0][1][2].item<float>(), 0.0f);
+    EXPECT_EQ(y[0][0][1][1].item<float>(), 1.0f);
+  }
 }
 
 TEST(DeformConvTest, RejectsBadOffsetShape) {

@@ -1,6 +1,7 @@
 #pragma once
-/// @file Modulated deformable convolution (DCNv2, Zhu et al. 2019) built from ATen ops, so autograd
-/// and every device work. Tensor contract of torchvision.ops.deform_conv2d.
+/// @file Modulated deformable convolution (DCNv2, Zhu et al. 2019), tensor contract of
+/// torchvision.ops.deform_conv2d. On CPU the bilinear sampling is a hand-written kernel with its
+/// own backward (an autograd Function); on other devices it is built from ATen ops.
 #include <cstdint>
 
 #include <torch/expanding_array.h>
@@ -9,6 +10,10 @@
 #include <torch/nn/pimpl.h>
 
 namespace calibformer::model {
+
+/// How the column matrix is built. kAuto: the CPU kernel for float/double CPU tensors, else ATen.
+/// kAten / kCpuKernel force one (tests compare them).
+enum class DeformBackend { kAuto, kAten, kCpuKernel };
 
 /// out[b, o, y, x] = bias[o] + sum_{c, k} weight[o, c, k] * mask[b, g(c), k, y, x] *
 ///   bilinear(input[b, c], p_k(y, x) + offset[b, g(c), k]), zero outside the input.
@@ -27,7 +32,8 @@ torch::Tensor deform_conv2d(const torch::Tensor& input,
                             const torch::Tensor& mask,
                             torch::ExpandingArray<2> stride = 1,
                             torch::ExpandingArray<2> padding = 0,
-                            torch::ExpandingArray<2> dilation = 1);
+                            torch::ExpandingArray<2> dilation = 1,
+                            DeformBackend backend = DeformBackend::kAuto);
 
 /// Example: DeformConv2d dcn(DeformConv2dOptions(64, 64, 3).padding(1));
 struct DeformConv2dOptions {
