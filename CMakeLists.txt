@@ -15,6 +15,7 @@ option(CALIBFORMER_BUILD_APPS "Build the calibformer command" ON)
 option(CALIBFORMER_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(CALIBFORMER_WERROR "Treat warnings as errors" OFF)
 option(CALIBFORMER_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(CALIBFORMER_USE_NCCL "Data-parallel training on CUDA through NCCL (needs nccl.h)" OFF)
 option(CALIBFORMER_USE_CCACHE "Compile through ccache when it is installed" ON)
 set(CALIBFORMER_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with paper/ and realdata/ (read-only test data)")

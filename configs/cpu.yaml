@@ -27,3 +27,15 @@ model:
     pos_hidden: 64
   head:
     hidden_dim: 128
+# Training sized for a few CPU cores (the paper's batch 256 x 500 epochs is GPU work): batch 4 and
+# a cosine schedule over 60 epochs, which is about 60 minutes on 2 cores for a 240-frame training
+# split (6 synthetic sequences x 60 frames; docs/training.md). Scale epochs to your data and time.
+train:
+  batch_size: 4
+  lr: 3.0e-4
+  warmup_steps: 100
+  epochs: 60
+  num_workers: 2
+  checkpoint_every_steps: 200
+data:
+  max_val_frames: 64

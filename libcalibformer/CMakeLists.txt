@@ -67,9 +67,19 @@ calibformer_add_module(model
 
 calibformer_add_module(train
     SOURCES src/train/losses.cpp src/train/checkpoint.cpp src/train/schedule.cpp
-            src/train/training_log.cpp src/train/trainer.cpp
+            src/train/training_log.cpp src/train/trainer.cpp src/train/distributed.cpp
     DEPS calibformer::model calibformer::geometry calibformer::data calibformer::viz
     PCH <torch/types.h>)
+# Data parallel on CUDA through NCCL (src/train/distributed.cpp); off by default because official
+# LibTorch does not ship nccl.h. Without it, CUDA runs communicate with Gloo via host memory.
+if(CALIBFORMER_USE_NCCL)
+  find_path(CALIBFORMER_NCCL_INCLUDE nccl.h)
+  if(NOT CALIBFORMER_NCCL_INCLUDE)
+    message(FATAL_ERROR "CALIBFORMER_USE_NCCL=ON but nccl.h was not found; set CALIBFORMER_NCCL_INCLUDE")
+  endif()
+  target_include_directories(calibformer_train SYSTEM PRIVATE ${CALIBFORMER_NCCL_INCLUDE})
+  target_compile_definitions(calibformer_train PRIVATE CALIBFORMER_USE_NCCL)
+endif()
 
 # --- eval (Evaluator, metrics, reports) ---
 calibformer_add_module(eval

@@ -1,5 +1,6 @@
 # Test helpers shared by every test executable (namespace calibformer::testutil).
-add_library(calibformer_testutil STATIC testutil/temp_files.cpp testutil/kitti_tree.cpp)
+add_library(calibformer_testutil STATIC testutil/temp_files.cpp testutil/kitti_tree.cpp
+    testutil/processes.cpp)
 target_include_directories(calibformer_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calibformer_testutil PUBLIC calibformer::data GTest::gmock GTest::gtest)
 target_compile_definitions(calibformer_testutil PUBLIC
@@ -56,6 +57,21 @@ calibformer_add_test(geometry_integration_tests LABEL integration
 
 # --- train tests ---
 calibformer_add_test(trainer_tests SOURCES train/trainer_test.cpp LIBS calibformer::train)
+# Data parallel: the gtest launches ranks of distributed_worker (a test-only program) over loopback.
+add_executable(distributed_worker train/distributed_worker.cpp)
+target_link_libraries(distributed_worker PRIVATE calibformer::train)
+calibformer_set_warnings(distributed_worker)
+calibformer_add_test(distributed_tests LABEL integration
+    SOURCES train/distributed_test.cpp
+    LIBS calibformer::train)
+target_compile_definitions(distributed_tests PRIVATE
+    CALIBFORMER_DISTRIBUTED_WORKER="$<TARGET_FILE:distributed_worker>")
+add_dependencies(distributed_tests distributed_worker)
+
+# Tiny synthetic set -> training -> checkpoint -> evaluator (issue 5's end-to-end check).
+calibformer_add_test(train_end_to_end_tests LABEL integration
+    SOURCES train/end_to_end_test.cpp
+    LIBS calibformer::synth calibformer::train calibformer::eval)
 
 # --- eval tests ---
 calibformer_add_test(eval_tests
@@ -65,7 +81,7 @@ calibformer_add_test(eval_tests
 # --- cli tests ---
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_tests LABEL integration
-      SOURCES cli/project_cli_test.cpp
+      SOURCES cli/project_cli_test.cpp cli/train_distributed_cli_test.cpp
       LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)

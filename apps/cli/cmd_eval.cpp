@@ -72,7 +72,7 @@ std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
                                             std::string* source) {
   if (!a.perturbations.empty()) {
     *source = a.perturbations;
-    return eval::deviations_for_frames(data::read_deviations(a.perturbations), frames,
+    return data::deviations_for_frames(data::read_deviations(a.perturbations), frames,
                                        a.perturbations);
   }
   geometry::PerturbationRange range;
@@ -82,7 +82,7 @@ std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
   const fs::path path = fs::path(a.out) / "perturbations.csv";
   data::write_deviations(path, rows);
   *source = c10::str(path.string(), " (generated, seed ", a.seed, ")");
-  return eval::deviations_for_frames(rows, frames, path.string());
+  return data::deviations_for_frames(rows, frames, path.string());
 }
 
 void run_eval(const EvalArgs& a) {

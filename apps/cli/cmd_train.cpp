@@ -18,9 +18,11 @@ struct TrainArgs {
   CommonOptions common;
   std::string config, data, out, device = "cpu", preset = "synthetic";
   std::vector<std::string> overrides;
+  std::string perturbations;
   bool resume = false;
   double max_minutes = 0.0;
   int64_t max_steps = 0;
+  train::DistributedOptions distributed;
 };
 
 void run_train(const TrainArgs& a) {
@@ -36,6 +38,8 @@ void run_train(const TrainArgs& a) {
   o.max_minutes = a.max_minutes;
   if (a.max_steps > 0) o.max_steps = a.max_steps;
   o.device = core::parse_device(a.device);
+  o.distributed = a.distributed;
+  o.train_perturbations = a.perturbations;
   const auto s = train::run_training(cfg, o);
   nlohmann::json j;
   j["steps"] = s.steps;
@@ -51,6 +55,10 @@ void run_train(const TrainArgs& a) {
   }
   j["stopped_by_time"] = s.stopped_by_time;
   j["last_checkpoint"] = (o.out_dir / "last.pt").string();
+  if (o.distributed.world_size > 1) {  // only rank 0 writes the run folder
+    j["rank"] = o.distributed.rank;
+    j["world_size"] = o.distributed.world_size;
+  }
   std::printf("%s\n", j.dump(2).c_str());
 }
 
@@ -68,6 +76,15 @@ void register_train(CLI::App& app) {
   cmd->add_option("--max-steps", a->max_steps, "Stop (with a checkpoint) after N steps");
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
   cmd->add_option("--set", a->overrides, "Config override key=value (repeatable)");
+  cmd->add_option("--perturbations", a->perturbations,
+                  "Train on the fixed deviations of this CSV (row frame = training index) instead "
+                  "of fresh ones; for memorisation checks");
+  cmd->add_option("--world-size", a->distributed.world_size,
+                  "Data parallel: number of processes (default 1; docs/training.md)");
+  cmd->add_option("--rank", a->distributed.rank, "Data parallel: this process, 0..N-1");
+  cmd->add_option("--master", a->distributed.master,
+                  "Data parallel rendezvous: ADDR:PORT of rank 0, or file:PATH (default " +
+                      a->distributed.master + ")");
   add_common_options(cmd, &a->common);
   cmd->callback([a] { run_train(*a); });
 }

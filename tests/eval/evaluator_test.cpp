@@ -70,7 +70,7 @@ TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   options.batch_size = 2;  // 3 frames: one full and one partial batch
   options.iterations = 2;
   Evaluator evaluator(loaded.net, options);
-  const auto frames = evaluator.run(dataset, deviations_for_frames(rows, dataset.size(), "rows"));
+  const auto frames = evaluator.run(dataset, data::deviations_for_frames(rows, dataset.size(), "rows"));
   ASSERT_EQ(frames.size(), 3u);
   for (size_t i = 0; i < frames.size(); ++i) {
     EXPECT_EQ(frames[i].index, static_cast<int64_t>(i));

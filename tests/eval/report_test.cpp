@@ -136,7 +136,7 @@ TEST(DeviationLookupTest, RejectsTooFewRowsNamingFileAndCounts) {
   std::vector<data::Deviation> rows(3);
   for (int i = 0; i < 3; ++i) rows[static_cast<size_t>(i)].frame = i;
   try {
-    deviations_for_frames(rows, 5, "configs/perturbations/x.csv");
+    data::deviations_for_frames(rows, 5, "configs/perturbations/x.csv");
     FAIL() << "expected FormatError";
   } catch (const FormatError& e) {
     EXPECT_THAT(e.what(), HasSubstr("configs/perturbations/x.csv"));
@@ -144,9 +144,9 @@ TEST(DeviationLookupTest, RejectsTooFewRowsNamingFileAndCounts) {
     EXPECT_THAT(e.what(), HasSubstr("5 frames"));
   }
   rows[2].dT.translation() = Eigen::Vector3d(0.1, 0, 0);
-  const auto dT = deviations_for_frames(rows, 3, "x.csv");  // exact count is fine
+  const auto dT = data::deviations_for_frames(rows, 3, "x.csv");  // exact count is fine
   EXPECT_DOUBLE_EQ(dT[2].translation().x(), 0.1);
-  EXPECT_EQ(deviations_for_frames(rows, 2, "x.csv").size(), 2u);  // extra rows are ignored
+  EXPECT_EQ(data::deviations_for_frames(rows, 2, "x.csv").size(), 2u);  // extra rows are ignored
 }
 
 TEST(FiguresTest, EvenlySpacedAndHistogram) {

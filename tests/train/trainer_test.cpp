@@ -126,4 +126,21 @@ TEST(TrainerTest, NanLossStopsWithClearMessageAndKeepsCheckpoint) {
   EXPECT_NO_THROW(load_model(o.out_dir / "last.pt", torch::kCPU));
 }
 
+TEST(TrainerTest, DistributedFlagsAreCheckedBeforeAnyWork) {
+  auto cfg = tiny_config();
+  config::apply_override(cfg, "train.batch_size=3");
+  auto o = options(testutil::temp_dir() / "no_data", "dist_bad");
+  o.distributed.world_size = 2;
+  try {
+    run_training(cfg, o);
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("train.batch_size = 3"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("--world-size 2"));
+  }
+  o.distributed.rank = 2;
+  EXPECT_THROW(run_training(cfg, o), ConfigError);
+  EXPECT_FALSE(fs::exists(o.out_dir));
+}
+
 }  // namespace calibformer::train

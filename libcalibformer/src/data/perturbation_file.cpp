@@ -1,5 +1,6 @@
 #include "calibformer/data/perturbation_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -96,6 +97,26 @@ void write_deviations(const std::filesystem::path& path, const std::vector<Devia
     text += buf;
   }
   core::write_file_atomic(path, text);
+}
+
+std::vector<geometry::Pose> deviations_for_frames(const std::vector<data::Deviation>& deviations,
+                                                  size_t num_frames,
+                                                  const std::string& source) {
+  std::vector<geometry::Pose> out(num_frames, geometry::Pose::Identity());
+  std::vector<bool> seen(num_frames, false);
+  for (const auto& d : deviations) {
+    if (d.frame < 0 || static_cast<size_t>(d.frame) >= num_frames) continue;  // extra rows
+    out[static_cast<size_t>(d.frame)] = d.dT;
+    seen[static_cast<size_t>(d.frame)] = true;
+  }
+  const auto missing = std::find(seen.begin(), seen.end(), false);
+  if (missing != seen.end()) {
+    throw FormatError(c10::str(source, ": has ", deviations.size(),
+                               " deviation rows but the split has ",
+                               num_frames, " frames (no row for frame ", missing - seen.begin(),
+                               ")"));
+  }
+  return out;
 }
 
 }  // namespace calibformer::data

@@ -79,6 +79,10 @@ void SampleOptions::validate() const {
 SampleMaker::SampleMaker(const KittiDataset* dataset, SampleOptions options)
     : dataset_(dataset), options_(std::move(options)) {
   options_.validate();
+  if (options_.fixed_deviations && options_.fixed_deviations->size() < dataset_->size()) {
+    throw ConfigError(c10::str("fixed training deviations: ", options_.fixed_deviations->size(),
+                               " given for a dataset of ", dataset_->size(), " frames"));
+  }
   for (const auto& s : dataset_->sequences()) {
     if (s.width > options_.input.pad_width || s.height > options_.input.pad_height) {
       throw ConfigError(c10::str("sequence ", s.name, ": images of ", s.width, "x", s.height,
@@ -95,7 +99,9 @@ Sample SampleMaker::make(size_t index, uint64_t epoch,
     const uint64_t seed = options_.seed;
     core::KeyedRng dev_rng(seed, {epoch, index, kKeyDeviation});
     const geometry::Pose dT =
-        fixed_dT ? *fixed_dT : geometry::sample_perturbation(options_.deviation, dev_rng);
+        fixed_dT ? *fixed_dT
+                 : (options_.fixed_deviations ? (*options_.fixed_deviations)[index]
+                                              : geometry::sample_perturbation(options_.deviation, dev_rng));
     const geometry::Pose T_init = dT * seq.calib.T_cam_lidar;
 
     cv::Mat rgb = read_image_rgb(dataset_->image_path(index));

@@ -61,27 +61,6 @@ void EvalOptions::validate() const {
 }
 
 
-std::vector<geometry::Pose> deviations_for_frames(const std::vector<data::Deviation>& deviations,
-                                                  size_t num_frames,
-                                                  const std::string& source) {
-  std::vector<geometry::Pose> out(num_frames, geometry::Pose::Identity());
-  std::vector<bool> seen(num_frames, false);
-  for (const auto& d : deviations) {
-    if (d.frame < 0 || static_cast<size_t>(d.frame) >= num_frames) continue;  // extra rows
-    out[static_cast<size_t>(d.frame)] = d.dT;
-    seen[static_cast<size_t>(d.frame)] = true;
-  }
-  const auto missing = std::find(seen.begin(), seen.end(), false);
-  if (missing != seen.end()) {
-    throw FormatError(c10::str(source, ": has ", deviations.size(),
-                               " deviation rows but the test "
-                               "split has ",
-                               num_frames, " frames (no row for frame ", missing - seen.begin(),
-                               ")"));
-  }
-  return out;
-}
-
 Evaluator::Evaluator(model::CalibNet net, EvalOptions options)
     : net_(std::move(net)), options_(std::move(options)) {
   options_.validate();

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include <c10/util/StringUtil.h>
 #include <torch/nn/utils/clip_grad.h>
@@ -13,10 +14,12 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/progress.h"
 #include "calibformer/data/loader.h"
+#include "calibformer/data/perturbation_file.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/geometry/se3.h"
 #include "calibformer/model/calib_net.h"
 #include "calibformer/train/checkpoint.h"
+#include "calibformer/train/distributed.h"
 #include "calibformer/train/losses.h"
 #include "calibformer/train/schedule.h"
 #include "training_log.h"
@@ -98,6 +101,49 @@ void set_lr(torch::optim::Adam& optimizer, double lr) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
   }
 }
+
+/// The loss terms of a step, averaged over ranks (one small all-reduce), so every rank logs the
+/// global mean and all stop together on a non-finite loss.
+struct StepLoss {
+  double total = 0, translation = 0, rotation = 0, points = 0;
+  bool finite = true;
+};
+
+StepLoss global_loss(const LossTerms& loss, Communicator& comm) {
+  const auto local = torch::stack({loss.total.detach(), loss.translation.detach(),
+                                   loss.rotation.detach(), loss.points.detach()})
+                         .to(torch::kCPU, torch::kFloat64);
+  const bool finite = std::isfinite(local[0].item<double>());
+  const auto nonfinite = torch::full({1}, finite ? 0.0 : 1.0, local.options());
+  std::vector<torch::Tensor> t{torch::cat({local, nonfinite})};
+  comm.all_reduce_sum_(t);
+  const auto v = t[0].contiguous();
+  const double* p = v.data_ptr<double>();
+  const double w = comm.world_size();
+  return {p[0] / w, p[1] / w, p[2] / w, p[3] / w, p[4] == 0.0};
+}
+
+/// True on every rank when `flag` is true on any rank.
+bool any_rank(bool flag, Communicator& comm) {
+  std::vector<torch::Tensor> t{torch::full({1}, flag ? 1.0 : 0.0, torch::kFloat64)};
+  comm.all_reduce_sum_(t);
+  return t[0].item<double>() > 0.0;
+}
+
+/// Every rank must start from the same step: each reads out_dir/last.pt on resume, so the run
+/// folder must be on storage all ranks see.
+void check_same_start(const TrainState& s, Communicator& comm, const fs::path& last) {
+  if (comm.world_size() == 1) return;
+  const auto mine = torch::tensor({s.step, s.epoch, s.batch_in_epoch}, torch::kInt64);
+  std::vector<torch::Tensor> root{mine.clone()};
+  comm.broadcast_(root, 0);
+  if (any_rank(!torch::equal(mine, root[0]), comm)) {
+    throw Error(c10::str("the ranks start from different checkpoints (rank ", comm.rank(),
+                         " at step ", s.step, ", rank 0 at step ", root[0][0].item<int64_t>(),
+                         "): every rank resumes from '", last.string(),
+                         "', so --out must be the same folder on storage that all ranks see"));
+  }
+}
 }  // namespace
 
 double validation_score(double translation_l2_cm, double geodesic_deg) {
@@ -107,16 +153,30 @@ double validation_score(double translation_l2_cm, double geodesic_deg) {
 TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptions& o) {
   config::CalibConfig cfg = cfg_in;
   cfg.validate();
+  o.distributed.validate();
   if (cfg.train.amp && !o.device.is_cuda()) {
     throw ConfigError("train.amp = true needs --device cuda (mixed precision is CUDA only)");
   }
+  const int world = o.distributed.world_size;
+  if (cfg.train.batch_size % world != 0) {
+    throw ConfigError(c10::str("train.batch_size = ", cfg.train.batch_size,
+                               " (the global batch) is not divisible by --world-size ", world));
+  }
   const Datasets ds = build_datasets(cfg, o);
-  const data::SampleMaker train_maker(&ds.train, sample_options(cfg, true));
+  auto train_options = sample_options(cfg, true);
+  if (!o.train_perturbations.empty()) {
+    train_options.fixed_deviations = std::make_shared<const std::vector<geometry::Pose>>(
+        data::deviations_for_frames(data::read_deviations(o.train_perturbations), ds.train.size(),
+                                    o.train_perturbations.string()));
+  }
+  const data::SampleMaker train_maker(&ds.train, train_options);
   const data::SampleMaker val_maker(&ds.val, sample_options(cfg, false));
   data::LoaderOptions lo;
-  lo.batch_size = cfg.train.batch_size;
+  lo.batch_size = cfg.train.batch_size / world;  // the ranks' batches of a step = one global batch
   lo.num_workers = static_cast<int>(cfg.train.num_workers);
   lo.prefetch = cfg.train.prefetch;
+  lo.rank = o.distributed.rank;
+  lo.world_size = world;
   data::BatchLoader loader(&train_maker, lo);
   const int64_t per_epoch = loader.batches_per_epoch();
   if (per_epoch == 0) {
@@ -124,6 +184,8 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
                                ds.train.size(), " training frames"));
   }
   const int64_t total_steps = per_epoch * cfg.train.epochs;
+  const auto comm = Communicator::create(o.distributed, o.device);
+  const bool writer = comm->rank() == 0;  // rank 0 writes every output file
 
   torch::manual_seed(static_cast<uint64_t>(cfg.train.seed));
   model::CalibNet net(cfg.model);
@@ -134,13 +196,19 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   TrainState state;
   state.lr = learning_rate_at(cfg.train, 0, total_steps, per_epoch);
   const fs::path last = o.out_dir / "last.pt", best = o.out_dir / "best.pt";
-  fs::create_directories(o.out_dir);
+  if (writer) fs::create_directories(o.out_dir);
   if (o.resume && fs::exists(last)) {
     load_training_state(last, net, optimizer, &state);
     net->to(o.device);
   }
-  config::save_config(cfg, o.out_dir / "config.yaml");
-  detail::TrainingLog log(o.out_dir, state.step, o.resume);
+  check_same_start(state, *comm, last);
+  broadcast_module_(*net, *comm);
+  if (world > 1) {  // per-rank randomness (dropout); one process keeps the resumed RNG state
+    torch::manual_seed(static_cast<uint64_t>(cfg.train.seed + comm->rank() + world * state.step));
+  }
+  if (writer) config::save_config(cfg, o.out_dir / "config.yaml");
+  std::optional<detail::TrainingLog> log;
+  if (writer) log.emplace(o.out_dir, state.step, o.resume);
   LossScaler scaler(state.loss_scale);
 
   TrainSummary summary;
@@ -150,8 +218,9 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   const auto save = [&](const fs::path& path) {
     state.loss_scale = scaler.scale();
     state.elapsed_s = elapsed();
-    save_checkpoint(path, net, &optimizer, state, cfg);
+    if (writer) save_checkpoint(path, net, &optimizer, state, cfg);
   };
+  const bool show_progress = o.progress && writer;
   core::ProgressBar bar("train", total_steps, "step");
   const auto params = net->parameters();
   int64_t samples_done = 0;
@@ -174,19 +243,24 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
         loss = calib_loss(cfg.loss, out.translation.to(torch::kFloat32),
                           out.rotation.to(torch::kFloat32), t_gt, q_gt, batch.points);
       }
-      const double loss_value = loss.total.item<double>();
-      if (!std::isfinite(loss_value)) {
-        throw Error(c10::str("training stopped: the loss is ", loss_value, " at step ", state.step,
-                             " (epoch ", state.epoch, "); the last good checkpoint is '",
-                             last.string(), "'. Lower train.lr or enable gradient clipping."));
+      const StepLoss step_loss = global_loss(loss, *comm);
+      if (!step_loss.finite) {
+        throw Error(c10::str("training stopped: the loss is ", step_loss.total, " at step ",
+                             state.step, " (epoch ", state.epoch,
+                             "); the last good checkpoint is '", last.string(),
+                             "'. Lower train.lr or enable gradient clipping."));
       }
       bool step_ok = true;
       if (cfg.train.amp) {
         (loss.total * scaler.scale()).backward();
         step_ok = scaler.unscale_and_check(params);
-        scaler.update(step_ok);
       } else {
         loss.total.backward();
+      }
+      average_gradients_(params, *comm);
+      if (cfg.train.amp) {
+        step_ok = !any_rank(!step_ok, *comm);  // skip the step on every rank or on none
+        scaler.update(step_ok);
       }
       if (step_ok) {
         if (cfg.train.grad_clip_norm > 0) torch::nn::utils::clip_grad_norm_(params, cfg.train.grad_clip_norm);
@@ -194,47 +268,55 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
       }
       ++state.step;
       ++state.batch_in_epoch;
-      samples_done += batch.camera.size(0);
+      samples_done += batch.camera.size(0) * world;
       summary.samples_per_s = static_cast<double>(samples_done) /
                               std::max(1e-9, std::chrono::duration<double>(Clock::now() - t_rate).count());
-      summary.last_loss = loss_value;
-      log.add({state.step, state.epoch, state.lr, loss_value, loss.translation.item<double>(),
-               loss.rotation.item<double>(), loss.points.item<double>(), summary.samples_per_s});
-      if (o.progress) {
-        bar.update(state.step, c10::str("epoch ", state.epoch, " loss ", loss_value, " ",
+      summary.last_loss = step_loss.total;
+      if (log) {
+        log->add({state.step, state.epoch, state.lr, step_loss.total, step_loss.translation,
+                  step_loss.rotation, step_loss.points, summary.samples_per_s});
+      }
+      if (show_progress) {
+        bar.update(state.step, c10::str("epoch ", state.epoch, " loss ", step_loss.total, " ",
                                         static_cast<int>(summary.samples_per_s * 10) / 10.0, " samples/s"));
       }
-      const bool out_of_time = o.max_minutes > 0 && elapsed() > 60.0 * o.max_minutes;
+      // Rank 0's clock decides, so every rank stops at the same step.
+      const bool out_of_time =
+          any_rank(writer && o.max_minutes > 0 && elapsed() > 60.0 * o.max_minutes, *comm);
       const bool out_of_steps = o.max_steps && state.step >= *o.max_steps;
       stop = out_of_time || out_of_steps;
       summary.stopped_by_time = out_of_time;
       if (stop || (cfg.train.checkpoint_every_steps > 0 &&
                    state.step % cfg.train.checkpoint_every_steps == 0)) {
+        average_buffers_(*net, *comm);
         save(last);
-        log.flush();
+        if (log) log->flush();
       }
     }
     if (stop) break;
     ++state.epoch;
     state.batch_in_epoch = 0;
+    average_buffers_(*net, *comm);  // validation and checkpoints see the reconciled statistics
     if (state.epoch % cfg.train.val_every_epochs == 0 || state.epoch == cfg.train.epochs) {
-      const auto [t_cm, r_deg] = validate(net, val_maker, cfg.data.max_val_frames,
-                                          cfg.train.batch_size, o.device);
-      summary.val_translation_cm = t_cm;
-      summary.val_rotation_deg = r_deg;
-      detail::LogRow row{state.step, state.epoch, state.lr, summary.last_loss, 0, 0, 0,
-                         summary.samples_per_s, t_cm, r_deg};
-      log.add(row);
-      const double score = validation_score(t_cm, r_deg);
-      if (t_cm >= 0 && score < state.best_score) {
-        state.best_score = score;
-        save(best);
+      if (writer) {  // rank 0 validates; the others wait at the barrier
+        const auto [t_cm, r_deg] = validate(net, val_maker, cfg.data.max_val_frames,
+                                            cfg.train.batch_size, o.device);
+        summary.val_translation_cm = t_cm;
+        summary.val_rotation_deg = r_deg;
+        log->add({state.step, state.epoch, state.lr, summary.last_loss, 0, 0, 0,
+                  summary.samples_per_s, t_cm, r_deg});
+        const double score = validation_score(t_cm, r_deg);
+        if (t_cm >= 0 && score < state.best_score) {
+          state.best_score = score;
+          save(best);
+        }
       }
+      comm->barrier();
     }
     save(last);
-    log.flush();
+    if (log) log->flush();
   }
-  if (o.progress) bar.finish(c10::str("loss ", summary.last_loss));
+  if (show_progress) bar.finish(c10::str("loss ", summary.last_loss));
   summary.steps = state.step;
   summary.epochs_done = state.epoch;
   summary.best_score = state.best_score;

@@ -4,6 +4,7 @@
 /// R = Rz(rz) Ry(ry) Rx(rx), and T_init = dT * T_cam_lidar for test frame `frame`.
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "calibformer/geometry/perturbation.h"
@@ -25,5 +26,12 @@ std::vector<Deviation> read_deviations(const std::filesystem::path& path);
 
 /// Writes the CSV atomically (%.12e). @throws IoError.
 void write_deviations(const std::filesystem::path& path, const std::vector<Deviation>& deviations);
+
+/// The deviation of every frame 0..num_frames-1, looked up by the rows' `frame` column.
+/// Rows for frames >= num_frames are ignored.
+/// @throws FormatError naming `source` and both counts when a frame has no row.
+std::vector<geometry::Pose> deviations_for_frames(const std::vector<data::Deviation>& deviations,
+                                                  size_t num_frames,
+                                                  const std::string& source);
 
 }  // namespace calibformer::data

@@ -3,7 +3,9 @@
 /// LiDAR image projected with T_init, and the target dT. Random numbers are keyed on
 /// (seed, epoch, index), so a sample never depends on thread timing or on other samples.
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <vector>
 
 #include <torch/types.h>
 
@@ -27,6 +29,9 @@ struct SampleOptions {
   PhotometricOptions photometric;
   int64_t num_loss_points = 2048;          ///< points per sample for the point-distance loss
   uint64_t seed = 0;
+  /// When set, sample i always gets (*fixed_deviations)[i] instead of a fresh deviation: a fixed,
+  /// finite training set (memorisation checks, e.g. the tiny end-to-end test). One per frame.
+  std::shared_ptr<const std::vector<geometry::Pose>> fixed_deviations;
   /// @throws ConfigError naming the field.
   void validate() const;
 };

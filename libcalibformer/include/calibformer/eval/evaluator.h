@@ -42,20 +42,13 @@ struct FrameResult {
   double total_ms = 0.0;    ///< whole frame incl. image and scan loading (batch time / B)
 };
 
-/// The deviation of every test frame 0..num_frames-1, looked up by the rows' `frame` column.
-/// Rows for frames >= num_frames are ignored.
-/// @throws FormatError naming `source` and both counts when a frame has no row.
-std::vector<geometry::Pose> deviations_for_frames(const std::vector<data::Deviation>& deviations,
-                                                  size_t num_frames,
-                                                  const std::string& source);
-
 class Evaluator {
  public:
   /// `net` is switched to eval mode and moved to options.device. @throws ConfigError.
   Evaluator(model::CalibNet net, EvalOptions options);
 
   /// Runs the model over the dataset (photometric augmentation off). `dT` holds one deviation
-  /// per evaluated frame (see deviations_for_frames); T_init = dT * T_gt.
+  /// per evaluated frame (see data::deviations_for_frames); T_init = dT * T_gt.
   /// @throws IoError / FormatError with the frame's name.
   std::vector<FrameResult> run(const data::KittiDataset& dataset,
                                const std::vector<geometry::Pose>& dT);

@@ -1,6 +1,7 @@
 #pragma once
 /// @file The training loop: Adam, lr schedule, gradient clipping, optional mixed precision,
-/// validation, CSV log + PNG curves, atomic checkpoints (last.pt, best.pt) and exact resume.
+/// validation, CSV log + PNG curves, atomic checkpoints (last.pt, best.pt) and exact resume;
+/// optionally data parallel over processes (distributed.h, docs/training.md).
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -9,6 +10,7 @@
 
 #include "calibformer/config/calib_config.h"
 #include "calibformer/data/kitti_dataset.h"
+#include "calibformer/train/distributed.h"
 
 namespace calibformer::train {
 
@@ -20,7 +22,13 @@ struct TrainRunOptions {
   double max_minutes = 0.0;          ///< stop (with a checkpoint) after this wall time; 0 = no limit
   std::optional<int64_t> max_steps;  ///< stop after this many optimiser steps (tests, benchmarks)
   torch::Device device = torch::kCPU;
-  bool progress = true;              ///< progress bar on stderr
+  bool progress = true;              ///< progress bar on stderr (rank 0 only)
+  /// Optional perturbation CSV (frame = training-split index): train on these fixed deviations
+  /// instead of fresh ones each epoch. For memorisation checks only (docs/training.md).
+  std::filesystem::path train_perturbations;
+  /// Data parallel: train.batch_size is the global batch, each rank takes batch_size /
+  /// world_size of it; only rank 0 writes into out_dir. world_size 1 = one process.
+  DistributedOptions distributed;
 };
 
 struct TrainSummary {
@@ -37,8 +45,11 @@ struct TrainSummary {
 /// Validation score: translation L2 mean [cm] + 10 * geodesic mean [deg] (1 cm ~ 0.1 deg).
 double validation_score(double translation_l2_cm, double geodesic_deg);
 
-/// Runs (or resumes) training. @throws ConfigError, IoError, FormatError; Error when the loss
-/// becomes NaN/Inf (the last good checkpoint is kept).
+/// Runs (or resumes) training. With world_size > 1 every rank calls this with the same config
+/// and options except distributed.rank; the summary of rank 0 holds the validation results.
+/// @throws ConfigError, IoError, FormatError; Error when the loss becomes NaN/Inf (the last good
+/// checkpoint is kept) or, data parallel, when the ranks cannot communicate or start from
+/// different checkpoints.
 TrainSummary run_training(const config::CalibConfig& cfg, const TrainRunOptions& options);
 
 }  // namespace calibformer::train

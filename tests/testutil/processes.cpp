@@ -1,0 +1,113 @@
+#include "testutil/processes.h"
+
+#include <chrono>
+#include <csignal>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "testutil/temp_files.h"
+
+extern char** environ;
+
+namespace calibformer::testutil {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+pid_t spawn(const std::vector<std::string>& argv, const std::string& log) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return rc == 0 ? pid : -1;
+}
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+std::vector<ProcessResult> run_processes(const std::vector<std::vector<std::string>>& commands,
+                                         double timeout_s,
+                                         double grace_s) {
+  static int batch = 0;
+  ++batch;
+  std::vector<ProcessResult> results(commands.size());
+  std::vector<pid_t> pids;
+  std::vector<std::string> logs;
+  for (size_t i = 0; i < commands.size(); ++i) {
+    logs.push_back(
+        (temp_dir() / ("process_" + std::to_string(batch) + "_" + std::to_string(i) + ".log"))
+            .string());
+    pids.push_back(spawn(commands[i], logs.back()));
+  }
+  const auto start = Clock::now();
+  std::optional<Clock::time_point> first_failure;
+  size_t running = 0;
+  for (pid_t p : pids) running += p > 0 ? 1 : 0;
+  while (running > 0) {
+    for (size_t i = 0; i < pids.size(); ++i) {
+      if (pids[i] <= 0) continue;
+      int status = 0;
+      if (::waitpid(pids[i], &status, WNOHANG) != pids[i]) continue;
+      results[i].exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      if (results[i].exit_code != 0 && !first_failure) first_failure = Clock::now();
+      pids[i] = -1;
+      --running;
+    }
+    const auto now = Clock::now();
+    const bool late =
+        std::chrono::duration<double>(now - start).count() > timeout_s ||
+        (first_failure && std::chrono::duration<double>(now - *first_failure).count() > grace_s);
+    if (late) {
+      for (size_t i = 0; i < pids.size(); ++i) {
+        if (pids[i] <= 0) continue;
+        ::kill(pids[i], SIGKILL);
+        ::waitpid(pids[i], nullptr, 0);
+        results[i].timed_out = true;
+        pids[i] = -1;
+      }
+      running = 0;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  for (size_t i = 0; i < commands.size(); ++i) results[i].output = read_all(logs[i]);
+  return results;
+}
+
+int free_tcp_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) throw std::runtime_error("free_tcp_port: socket() failed");
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  socklen_t len = sizeof(addr);
+  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0 &&
+                  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) == 0;
+  ::close(fd);
+  if (!ok) throw std::runtime_error("free_tcp_port: bind/getsockname on 127.0.0.1 failed");
+  return ntohs(addr.sin_port);
+}
+
+}  // namespace calibformer::testutil
