@@ -10,6 +10,7 @@
 #include <torch/optim/adam.h>
 
 #include "calibformer/config/config_io.h"
+#include "calibformer/core/device.h"
 #include "calibformer/data/loader.h"
 #include "calibformer/geometry/se3.h"
 #include "calibformer/model/calib_net.h"
@@ -38,7 +39,8 @@ int main(int argc, char** argv) {
   data::BatchLoader loader(&maker, lo);
   const int n = static_cast<int>(std::min<int64_t>(batches, loader.batches_per_epoch()));
 
-  at::set_num_threads(static_cast<int>(std::thread::hardware_concurrency()));
+  core::tune_allocator();
+  core::set_num_threads(std::nullopt);
   loader.start_epoch(0);
   data::Batch b;
   auto t0 = Clock::now();

@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  core::tune_allocator();
   core::set_num_threads(threads > 0 ? std::optional<int>(threads) : std::nullopt);
   if (device_name == "cuda" && !torch::cuda::is_available()) {
     std::fprintf(stderr, "CUDA not available\n");

@@ -16,6 +16,7 @@ void add_common_options(CLI::App* cmd, CommonOptions* options) {
 }
 
 int apply_common_options(const CommonOptions& options) {
+  core::tune_allocator();
   return core::set_num_threads(options.threads);
 }
 

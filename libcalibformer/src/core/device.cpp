@@ -2,6 +2,10 @@
 
 #include <thread>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <ATen/Parallel.h>
 #include <torch/cuda.h>
 
@@ -37,6 +41,14 @@ int set_num_threads(std::optional<int> threads) {
   }
   at::set_num_threads(n);
   return n;
+}
+
+void tune_allocator() {
+#if defined(__GLIBC__)
+  // A fixed threshold also stops glibc's dynamic threshold from sending big blocks back to mmap.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
 }
 
 }  // namespace calibformer::core

@@ -1,5 +1,5 @@
 #pragma once
-/// @file Run-time device selection and thread count.
+/// @file Run-time device selection, thread count and allocator settings.
 #include <optional>
 #include <string>
 
@@ -15,5 +15,12 @@ torch::Device parse_device(const std::string& name);
 /// @throws ConfigError when threads <= 0.
 /// @return the thread count in effect.
 int set_num_threads(std::optional<int> threads);
+
+/// Keeps freed CPU memory in the process for reuse (glibc: allocations up to 32 MiB come from the
+/// heap instead of fresh mmap pages, and up to 1 GiB of free heap is kept), so tensors of a forward
+/// pass reuse the pages of the last one instead of page-faulting every allocation. Measured on
+/// the paper's network at batch 1, 2 threads: 464 ms -> 312 ms. Call once at program start; a
+/// no-op on other C libraries.
+void tune_allocator();
 
 }  // namespace calibformer::core
