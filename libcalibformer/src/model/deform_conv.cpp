@@ -288,9 +288,9 @@ torch::Tensor deform_conv2d(const torch::Tensor& input, const torch::Tensor& off
               "deform_conv2d: input, offset and mask must share a dtype");
   const SampleGeometry s{B, C, H, W, Ho, Wo, kh, kw, G, (*stride)[0], (*stride)[1],
                          (*padding)[0], (*padding)[1], (*dilation)[0], (*dilation)[1]};
+  // The kernel is dispatched with AT_DISPATCH_FLOATING_TYPES: float and double.
   const bool kernel = input.device().is_cpu() && offset.device().is_cpu() &&
-                      at::isFloatingType(input.scalar_type()) &&
-                      input.scalar_type() != torch::kHalf && input.scalar_type() != torch::kBFloat16;
+                      (input.scalar_type() == torch::kFloat || input.scalar_type() == torch::kDouble);
   const bool use_kernel = backend == DeformBackend::kCpuKernel ||
                           (backend == DeformBackend::kAuto && kernel);
   TORCH_CHECK(!(backend == DeformBackend::kCpuKernel && !kernel),
