@@ -263,14 +263,14 @@ void average_gradients_(const std::vector<torch::Tensor>& parameters, Communicat
   if (params.empty()) return;
   // grads[i] (zeros where undefined here) plus a mask: on how many ranks grad i is defined.
   std::vector<torch::Tensor> grads;
-  auto defined = torch::zeros({static_cast<int64_t>(params.size())},
-                              params[0]->options().dtype(torch::kFloat32));
+  std::vector<float> defined(params.size(), 0.0f);
   for (size_t i = 0; i < params.size(); ++i) {
     const auto& g = params[i]->grad();
     grads.push_back(g.defined() ? g : torch::zeros_like(*params[i]));
-    if (g.defined()) defined[static_cast<int64_t>(i)].fill_(1.0);
+    defined[i] = g.defined() ? 1.0f : 0.0f;
   }
-  grads.push_back(defined);
+  // One tensor built from the host vector, not one fill op per parameter on every step.
+  grads.push_back(torch::tensor(defined, torch::kFloat32).to(params[0]->device()));
   comm.all_reduce_sum_(grads);  // one all-reduce per dtype: the mask rides with float32 grads
   const auto count = grads.back().cpu();
   const auto* mask = count.data_ptr<float>();
