@@ -39,3 +39,8 @@ train:
   checkpoint_every_steps: 200
 data:
   max_val_frames: 64
+# Not in the paper: cross-entropy of the correlation windows against the calibration flow. The
+# camera branch starts from scratch here (no ImageNet weights), and without this term the model
+# learns only what the LiDAR image alone tells (docs/training.md "Auxiliary matching loss").
+loss:
+  lambda_match: 1.0

@@ -46,3 +46,4 @@ loss:
   lambda_p: 0.5
   smooth_l1_beta: 1.0
   num_points: 2048
+  lambda_match: 0.0  # the auxiliary matching loss is ours, not the paper's (docs/training.md)

@@ -36,6 +36,9 @@ TEST(ConfigTest, RejectsValueBelowMinimum) {
   CalibConfig cfg;
   cfg.model.correlation.max_displacement = 0;
   expect_invalid(cfg, "model.correlation.max_displacement = 0, expected >= 1");
+  cfg = CalibConfig{};
+  cfg.loss.lambda_match = -0.5;
+  expect_invalid(cfg, "loss.lambda_match = -0.5");
 }
 
 TEST(ConfigTest, RejectsUpsamplingRateOutsideSet) {

@@ -118,6 +118,47 @@ TEST(LidarImageTest, TensorPathEqualsCpuLoopOnRandomCloudWithCollisions) {
   EXPECT_GT((cpu[0] > 0).sum().item<int64_t>(), 1000);
 }
 
+TEST(CalibrationFlowTest, HandComputedFlowOfAPureTranslation) {
+  // K f = 100, c = (31.5, 23.5), 64x48, stride 8 -> an 8x6 grid. T_init = dT * T_gt with
+  // dT = +0.5 m along camera x: under T_init a point at depth z sits 100 * 0.5 / z px further
+  // right, so its flow (T_gt minus T_init) is -50 / z px = -6.25 / z cells in x and 0 in y.
+  const Pose T_gt = lidar_to_camera();
+  const Pose dT = pose_from_rt(Eigen::Matrix3d::Identity(), {0.5, 0.0, 0.0});
+  const Pose T_init = dT * T_gt;
+  // LiDAR (x, y, z) -> camera (-y, -z, x); shifted pixel = projection + 0.5, cell = floor(/ 8).
+  const std::vector<float> pts = {
+      10.0f, 0.0f, 0.0f, 0.1f,     // init u + 0.5 = 37, v + 0.5 = 24: cell (4, 3); flow (32 - 37) / 8
+      10.0f, -0.05f, 0.0f, 0.1f,   // init 37.5, true 32.5: same cell, same flow -0.625
+      5.0f, 0.0f, 0.0f, 0.1f,      // init 42: cell (5, 3); flow (32 - 42) / 8 = -1.25
+      -5.0f, 0.0f, 0.0f, 0.1f,     // behind the camera: dropped
+      NAN, 0.0f, 0.0f, 0.1f,       // NaN: dropped
+      10.0f, -30.0f, 0.0f, 0.1f};  // outside the image under T_init: dropped
+  const auto t = torch::from_blob(const_cast<float*>(pts.data()), {6, 4}, torch::kFloat32).clone();
+  const auto flow = calibration_flow(t, T_init, T_gt, small_spec(), 8);
+  ASSERT_EQ(flow.sizes(), torch::IntArrayRef({3, 6, 8}));
+  EXPECT_FLOAT_EQ(flow[2][3][4].item<float>(), 2.0f);
+  EXPECT_NEAR(flow[0][3][4].item<float>(), -0.625f, 1e-6);
+  EXPECT_NEAR(flow[1][3][4].item<float>(), 0.0f, 1e-6);
+  EXPECT_FLOAT_EQ(flow[2][3][5].item<float>(), 1.0f);
+  EXPECT_NEAR(flow[0][3][5].item<float>(), -1.25f, 1e-6);
+  EXPECT_FLOAT_EQ(flow[2].sum().item<float>(), 3.0f);  // nothing else counted
+  EXPECT_FLOAT_EQ(flow[0].abs().sum().item<float>(), 0.625f + 1.25f);
+}
+
+TEST(CalibrationFlowTest, ZeroDeviationGivesZeroFlowWhereverPointsLand) {
+  torch::manual_seed(3);
+  auto pts = torch::rand({500, 4}, torch::kFloat32);
+  pts.select(1, 0).mul_(20).add_(2);   // depth 2..22 m
+  pts.select(1, 1).sub_(0.5).mul_(8);
+  pts.select(1, 2).sub_(0.5).mul_(6);
+  const auto flow = calibration_flow(pts, lidar_to_camera(), lidar_to_camera(), small_spec(), 4);
+  EXPECT_GT(flow[2].sum().item<float>(), 100.0f);
+  EXPECT_EQ(flow[2].sum().item<float>(),
+            static_cast<float>(count_points_in_image(pts.data_ptr<float>(), 500, lidar_to_camera(),
+                                                     small_spec())));
+  EXPECT_LT(flow.narrow(0, 0, 2).abs().max().item<float>(), 1e-6f);
+}
+
 TEST(InputGeometryTest, ScaleIntrinsicsUsesPixelCentres) {
   Eigen::Matrix3d K;
   K << 721.5377, 0, 609.5593, 0, 721.5377, 172.854, 0, 0, 1;

@@ -88,5 +88,75 @@ TEST(LossTest, TotalIsWeightedSumOfTerms) {
   EXPECT_THROW(calib_loss(cfg, t_pred, q_pred.narrow(1, 0, 3), t_gt, q_gt, points), c10::Error);
 }
 
+/// A flow map [1, 3, H, W] with one flow (fx, fy) in cell (y, x) and nothing elsewhere.
+torch::Tensor one_flow(int64_t H, int64_t W, int64_t y, int64_t x, double fx, double fy) {
+  auto flow = torch::zeros({1, 3, H, W});
+  flow[0][0][y][x] = fx;
+  flow[0][1][y][x] = fy;
+  flow[0][2][y][x] = 3;  // three points
+  return flow;
+}
+
+TEST(MatchLossTest, BilinearCrossEntropyByHand) {
+  const int64_t d = 2, D = 5, heads = 2, H = 3, W = 4;
+  torch::manual_seed(5);
+  const auto corr = torch::randn({1, heads * D * D, H, W});
+  // flow (0.5, -0.25) in cell (1, 2): bins bx = 2.5, by = 1.75 -> corners (1, 2), (1, 3), (2, 2),
+  // (2, 3) (row by, column bx) with weights 0.25*0.5, 0.25*0.5, 0.75*0.5, 0.75*0.5.
+  const auto flow = one_flow(H, W, 1, 2, 0.5, -0.25);
+  const auto logp = torch::log_softmax(corr.view({heads, D * D, H, W}), 1);
+  double expected = 0;
+  for (int64_t h = 0; h < heads; ++h) {
+    const auto lp = [&](int64_t by, int64_t bx) { return logp[h][by * D + bx][1][2].item<double>(); };
+    expected -= (0.125 * lp(1, 2) + 0.125 * lp(1, 3) + 0.375 * lp(2, 2) + 0.375 * lp(2, 3)) / heads;
+  }
+  EXPECT_NEAR(correlation_match_loss(corr, heads, d, flow).item<double>(), expected, 1e-5);
+  // A flow on the window's edge (+2 = bin 4) puts all its weight on the last bin.
+  const auto edge = one_flow(H, W, 0, 0, 2.0, -2.0);
+  double expected_edge = 0;
+  for (int64_t h = 0; h < heads; ++h) expected_edge -= logp[h][0 * D + 4][0][0].item<double>() / heads;
+  EXPECT_NEAR(correlation_match_loss(corr, heads, d, edge).item<double>(), expected_edge, 1e-5);
+}
+
+TEST(MatchLossTest, IgnoresCellsWithoutFlowOrOutsideTheWindow) {
+  const int64_t d = 2, D = 5, H = 3, W = 4;
+  torch::manual_seed(6);
+  const auto corr = torch::randn({1, D * D, H, W}, torch::requires_grad());
+  auto flow = one_flow(H, W, 1, 1, 1.0, 0.0);
+  const double alone = correlation_match_loss(corr, 1, d, flow).item<double>();
+  flow[0][0][2][3] = 2.5;  // outside the window: ignored
+  flow[0][2][2][3] = 1;
+  EXPECT_NEAR(correlation_match_loss(corr, 1, d, flow).item<double>(), alone, 1e-6);
+  // Uniform logits: the cross-entropy of any distribution is log(D^2).
+  EXPECT_NEAR(correlation_match_loss(torch::zeros({1, D * D, H, W}), 1, d, flow).item<double>(),
+              std::log(25.0), 1e-5);
+  // No flow at all: 0 with a zero gradient, never NaN.
+  const auto none = correlation_match_loss(corr, 1, d, torch::zeros({1, 3, H, W}));
+  none.backward();
+  EXPECT_EQ(none.item<double>(), 0.0);
+  EXPECT_EQ(corr.grad().abs().sum().item<double>(), 0.0);
+  EXPECT_THROW(correlation_match_loss(corr, 2, d, flow), c10::Error);  // 25 channels != 2 heads
+}
+
+TEST(MatchLossTest, RewardsTheDisplacementTheCorrelationMeasures) {
+  // The sign convention shared by the correlation and the flow: LiDAR cell (y, x) whose feature
+  // equals the camera's at (y + 1, x - 2) has flow (-2, +1) and a low loss; the opposite sign a
+  // high one.
+  const int64_t d = 3, H = 12, W = 14;
+  torch::manual_seed(7);
+  const auto cam = torch::randn({1, 64, H, W}) * 2;
+  const auto lidar = torch::roll(cam, {-1, 2}, {2, 3});  // lidar(y, x) = cam(y + 1, x - 2)
+  const auto corr = model::windowed_correlation(lidar, cam, 1, d);
+  auto flow = torch::zeros({1, 3, H, W});
+  flow.narrow(2, 1, H - 2).narrow(3, 2, W - 4)[0][0].fill_(-2.0);
+  flow.narrow(2, 1, H - 2).narrow(3, 2, W - 4)[0][1].fill_(1.0);
+  flow.narrow(2, 1, H - 2).narrow(3, 2, W - 4)[0][2].fill_(1.0);
+  auto wrong = flow.clone();
+  wrong.narrow(1, 0, 2).neg_();
+  const double right_loss = correlation_match_loss(corr, 1, d, flow).item<double>();
+  EXPECT_LT(right_loss, 0.05);
+  EXPECT_GT(correlation_match_loss(corr, 1, d, wrong).item<double>(), 10 * right_loss + 1.0);
+}
+
 }  // namespace
 }  // namespace calibformer::train

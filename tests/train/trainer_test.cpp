@@ -1,5 +1,7 @@
 // The training loop: exact resume mid-epoch with a non-constant lr, NaN stop, outputs.
+#include <cstdio>
 #include <filesystem>
+#include <sstream>
 
 #include <ATen/Parallel.h>
 #include <gmock/gmock.h>
@@ -8,6 +10,7 @@
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/schedule.h"
 #include "calibformer/train/trainer.h"
@@ -105,6 +108,40 @@ TEST(TrainerTest, ResumeMidEpochEqualsUninterruptedRun) {
   for (const char* f : {"last.pt", "best.pt", "log.csv", "curves.png", "config.yaml"}) {
     EXPECT_TRUE(fs::exists(part.out_dir / f)) << f;
   }
+}
+
+TEST(TrainerTest, MatchLossIsAddedWithItsWeightAndLogged) {
+  at::set_num_threads(1);
+  const auto root = testutil::make_kitti_tree("match", 2, 4, 128, 64);
+  auto cfg = tiny_config();
+  config::apply_override(cfg, "loss.lambda_match=0.5");
+  // The fixture's KITTI intrinsics (f = 721 px) on 128x64 images: deviations this small keep the
+  // flow inside the tiny model's +-2-cell window (stride 4).
+  config::apply_override(cfg, "data.max_translation_m=0.02");
+  config::apply_override(cfg, "data.max_rotation_deg=0.2");
+  auto o = options(root, "match");
+  o.max_steps = 2;
+  run_training(cfg, o);
+  std::istringstream log(core::read_file(o.out_dir / "log.csv"));
+  std::string line;
+  std::getline(log, line);
+  EXPECT_THAT(line, ::testing::EndsWith(",loss_m"));
+  int training_rows = 0;
+  while (std::getline(log, line)) {
+    double v[11];
+    long step = 0, epoch = 0;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%ld,%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &step,
+                          &epoch, &v[2], &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9], &v[10]),
+              11)
+        << line;
+    if (v[8] >= 0) continue;  // a validation row
+    ++training_rows;
+    // A fresh correlation is nearly uniform over its D x D = 25 displacements: ~log(25) nats.
+    EXPECT_GT(v[10], 1.0) << line;
+    EXPECT_LT(v[10], 6.0) << line;
+    EXPECT_NEAR(v[3], 2.0 * v[4] + 1.0 * v[5] + 0.5 * v[6] + 0.5 * v[10], 1e-4 * v[3]) << line;
+  }
+  EXPECT_EQ(training_rows, 2);
 }
 
 TEST(TrainerTest, NanLossStopsWithClearMessageAndKeepsCheckpoint) {

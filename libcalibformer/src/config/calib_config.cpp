@@ -22,6 +22,7 @@ void LossConfig::validate() const {
   require_at_least("loss.lambda_p", lambda_p, 0.0);
   detail::require_positive("loss.smooth_l1_beta", smooth_l1_beta);
   require_at_least("loss.num_points", num_points, int64_t{1});
+  require_at_least("loss.lambda_match", lambda_match, 0.0);
 }
 
 void CalibConfig::validate() const {

@@ -93,6 +93,7 @@ std::vector<Field> fields_of(CalibConfig& c) {
       bind_field("loss.lambda_p", c.loss.lambda_p),
       bind_field("loss.smooth_l1_beta", c.loss.smooth_l1_beta),
       bind_field("loss.num_points", c.loss.num_points),
+      bind_field("loss.lambda_match", c.loss.lambda_match),
       bind_field("data.max_translation_m", c.data.max_translation_m),
       bind_field("data.max_rotation_deg", c.data.max_rotation_deg),
       bind_field("data.sampler", c.data.sampler),

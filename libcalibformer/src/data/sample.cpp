@@ -67,6 +67,9 @@ void SampleOptions::validate() const {
   if (num_loss_points <= 0) {
     throw ConfigError(c10::str("data.num_loss_points = ", num_loss_points, ", expected > 0"));
   }
+  if (match_stride < 0) {
+    throw ConfigError(c10::str("match_stride = ", match_stride, ", expected >= 0"));
+  }
   for (const auto& [name, v] : {std::pair<const char*, double>{"brightness", photometric.brightness},
                                 {"contrast", photometric.contrast},
                                 {"saturation", photometric.saturation}}) {
@@ -120,6 +123,10 @@ Sample SampleMaker::make(size_t index, uint64_t epoch,
     const auto scan = read_velodyne_bin(dataset_->scan_path(index));
     const auto spec = geometry::network_lidar_spec(options_.input, seq.calib.K, seq.width, seq.height);
     s.lidar = geometry::project_lidar_image(scan, T_init, spec);
+    if (options_.match_stride > 0) {
+      s.flow = geometry::calibration_flow(scan, T_init, seq.calib.T_cam_lidar, spec,
+                                          options_.match_stride);
+    }
     s.target = geometry::pose_to_tensor(dT, torch::kFloat32);
     s.T_init = geometry::pose_to_tensor(T_init);
     s.T_cam_lidar = geometry::pose_to_tensor(seq.calib.T_cam_lidar);
@@ -146,14 +153,16 @@ Batch collate(const std::vector<Sample>& samples) {
   b.T_init = stack(&Sample::T_init);
   b.T_cam_lidar = stack(&Sample::T_cam_lidar);
   b.points = stack(&Sample::points);
+  if (samples.front().flow.defined()) b.flow = stack(&Sample::flow);
   for (const auto& s : samples) b.indices.push_back(s.index);
   return b;
 }
 
 Batch Batch::to(const torch::Device& device) const {
   Batch b = *this;
-  for (torch::Tensor* t : {&b.camera, &b.lidar, &b.target, &b.T_init, &b.T_cam_lidar, &b.points}) {
-    *t = t->to(device, /*non_blocking=*/t->is_pinned());
+  for (torch::Tensor* t :
+       {&b.camera, &b.lidar, &b.target, &b.T_init, &b.T_cam_lidar, &b.points, &b.flow}) {
+    if (t->defined()) *t = t->to(device, /*non_blocking=*/t->is_pinned());
   }
   return b;
 }

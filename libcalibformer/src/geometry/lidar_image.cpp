@@ -24,17 +24,28 @@ struct Projector {
     max_depth = spec.max_depth_m;
   }
 
-  /// Returns false for points to drop; else the pixel and depth. NaN/Inf fail the comparisons.
-  bool operator()(const float* p, int64_t* px, int64_t* py, double* depth) const {
+  /// The continuous projection shifted by half a pixel (pixel i covers [i, i + 1)) and the depth.
+  void project(const float* p, double* u, double* v, double* d) const {
     const double x = p[0], y = p[1], z = p[2];
-    const double d = m[2][0] * x + m[2][1] * y + m[2][2] * z + m[2][3];
-    if (!(d > 0.0 && d <= max_depth)) return false;
-    const double u = (m[0][0] * x + m[0][1] * y + m[0][2] * z + m[0][3]) / d + 0.5;
-    const double v = (m[1][0] * x + m[1][1] * y + m[1][2] * z + m[1][3]) / d + 0.5;
-    if (!(u >= 0.0 && u < valid_w && v >= 0.0 && v < valid_h)) return false;
+    *d = m[2][0] * x + m[2][1] * y + m[2][2] * z + m[2][3];
+    *u = (m[0][0] * x + m[0][1] * y + m[0][2] * z + m[0][3]) / *d + 0.5;
+    *v = (m[1][0] * x + m[1][1] * y + m[1][2] * z + m[1][3]) / *d + 0.5;
+  }
+
+  /// Returns false for points to drop; else the shifted continuous pixel and depth.
+  /// NaN/Inf fail the comparisons.
+  bool keep(const float* p, double* u, double* v, double* depth) const {
+    project(p, u, v, depth);
+    return *depth > 0.0 && *depth <= max_depth && *u >= 0.0 && *u < valid_w && *v >= 0.0 &&
+           *v < valid_h;
+  }
+
+  /// Returns false for points to drop; else the pixel and depth.
+  bool operator()(const float* p, int64_t* px, int64_t* py, double* depth) const {
+    double u = 0, v = 0;
+    if (!keep(p, &u, &v, depth)) return false;
     *px = static_cast<int64_t>(u);  // u >= 0, so truncation is floor
     *py = static_cast<int64_t>(v);
-    *depth = d;
     return true;
   }
 };
@@ -140,6 +151,42 @@ int64_t count_points_in_rectangle(const float* points, int64_t num_points, const
   shifted.K(0, 2) -= 0.5;
   shifted.K(1, 2) -= 0.5;
   return count_points_in_image(points, num_points, T_cam_lidar, shifted);
+}
+
+torch::Tensor calibration_flow(const torch::Tensor& points, const Pose& T_init,
+                               const Pose& T_cam_lidar, const LidarImageSpec& spec,
+                               int64_t stride) {
+  TORCH_CHECK(points.dim() == 2 && points.size(1) == 4 && points.device().is_cpu(),
+              "calibration_flow: expected CPU points [N, 4], got ", points.sizes(), " on ",
+              points.device());
+  TORCH_CHECK(stride >= 1 && spec.width > 0 && spec.height > 0,
+              "calibration_flow: bad stride ", stride, " or size ", spec.width, "x", spec.height);
+  const Projector init(T_init, spec), truth(T_cam_lidar, spec);
+  const int64_t gw = (spec.width + stride - 1) / stride, gh = (spec.height + stride - 1) / stride;
+  auto out = torch::zeros({3, gh, gw}, torch::kFloat32);
+  float* fx = out.data_ptr<float>();
+  float* fy = fx + gh * gw;
+  float* count = fy + gh * gw;
+  const auto p = points.to(torch::kFloat32).contiguous();
+  const float* data = p.data_ptr<float>();
+  const double s = static_cast<double>(stride);
+  for (int64_t i = 0; i < p.size(0); ++i) {
+    double u0 = 0, v0 = 0, d0 = 0, u1 = 0, v1 = 0, d1 = 0;
+    if (!init.keep(data + 4 * i, &u0, &v0, &d0)) continue;
+    truth.project(data + 4 * i, &u1, &v1, &d1);
+    if (!(d1 > 0.0) || !std::isfinite(u1) || !std::isfinite(v1)) continue;
+    const int64_t cell = static_cast<int64_t>(v0 / s) * gw + static_cast<int64_t>(u0 / s);
+    fx[cell] += static_cast<float>((u1 - u0) / s);
+    fy[cell] += static_cast<float>((v1 - v0) / s);
+    count[cell] += 1.0f;
+  }
+  for (int64_t c = 0; c < gh * gw; ++c) {
+    if (count[c] > 0) {
+      fx[c] /= count[c];
+      fy[c] /= count[c];
+    }
+  }
+  return out;
 }
 
 }  // namespace calibformer::geometry

@@ -100,6 +100,7 @@ PoseOutput CalibNetImpl::forward_observed(const torch::Tensor& camera, const tor
     FlopStage stage("head");
     out = head_(features);
   }
+  out.correlation = f_corr;
   report(observer, "head", "translation", out.translation);
   report(observer, "head", "rotation", out.rotation);
   return out;

@@ -42,6 +42,7 @@ data::SampleOptions sample_options(const config::CalibConfig& cfg, bool training
   o.photometric.contrast = cfg.data.contrast;
   o.photometric.saturation = cfg.data.saturation;
   o.num_loss_points = cfg.loss.num_points;
+  o.match_stride = training && cfg.loss.lambda_match > 0 ? cfg.model.feature_stride() : 0;
   o.seed = static_cast<uint64_t>(cfg.train.seed);
   return o;
 }
@@ -105,13 +106,14 @@ void set_lr(torch::optim::Adam& optimizer, double lr) {
 /// The loss terms of a step, averaged over ranks (one small all-reduce), so every rank logs the
 /// global mean and all stop together on a non-finite loss.
 struct StepLoss {
-  double total = 0, translation = 0, rotation = 0, points = 0;
+  double total = 0, translation = 0, rotation = 0, points = 0, match = 0;
   bool finite = true;
 };
 
 StepLoss global_loss(const LossTerms& loss, Communicator& comm) {
   const auto local = torch::stack({loss.total.detach(), loss.translation.detach(),
-                                   loss.rotation.detach(), loss.points.detach()})
+                                   loss.rotation.detach(), loss.points.detach(),
+                                   loss.match.detach()})
                          .to(torch::kCPU, torch::kFloat64);
   const bool finite = std::isfinite(local[0].item<double>());
   const auto nonfinite = torch::full({1}, finite ? 0.0 : 1.0, local.options());
@@ -120,7 +122,7 @@ StepLoss global_loss(const LossTerms& loss, Communicator& comm) {
   const auto v = t[0].contiguous();
   const double* p = v.data_ptr<double>();
   const double w = comm.world_size();
-  return {p[0] / w, p[1] / w, p[2] / w, p[3] / w, p[4] == 0.0};
+  return {p[0] / w, p[1] / w, p[2] / w, p[3] / w, p[4] / w, p[5] == 0.0};
 }
 
 /// True on every rank when `flag` is true on any rank.
@@ -242,6 +244,13 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
         const auto out = net->forward(batch.camera, batch.lidar);
         loss = calib_loss(cfg.loss, out.translation.to(torch::kFloat32),
                           out.rotation.to(torch::kFloat32), t_gt, q_gt, batch.points);
+        if (cfg.loss.lambda_match > 0) {
+          const auto& c = cfg.model.correlation;
+          const int64_t heads = c.mode == config::CorrelationMode::kDotProduct ? 1 : c.num_heads;
+          loss.match = correlation_match_loss(out.correlation, heads, c.max_displacement,
+                                              batch.flow);
+          loss.total = loss.total + cfg.loss.lambda_match * loss.match;
+        }
       }
       const StepLoss step_loss = global_loss(loss, *comm);
       if (!step_loss.finite) {
@@ -274,7 +283,8 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
       summary.last_loss = step_loss.total;
       if (log) {
         log->add({state.step, state.epoch, state.lr, step_loss.total, step_loss.translation,
-                  step_loss.rotation, step_loss.points, summary.samples_per_s});
+                  step_loss.rotation, step_loss.points, summary.samples_per_s, -1, -1,
+                  step_loss.match});
       }
       if (show_progress) {
         bar.update(state.step, c10::str("epoch ", state.epoch, " loss ", step_loss.total, " ",

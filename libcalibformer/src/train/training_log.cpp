@@ -11,7 +11,8 @@ namespace calibformer::train::detail {
 namespace fs = std::filesystem;
 namespace {
 constexpr const char* kHeader =
-    "step,epoch,lr,loss,loss_t,loss_r,loss_p,samples_per_s,val_translation_cm,val_rotation_deg";
+    "step,epoch,lr,loss,loss_t,loss_r,loss_p,samples_per_s,val_translation_cm,val_rotation_deg,"
+    "loss_m";
 }
 
 TrainingLog::TrainingLog(fs::path dir, int64_t resume_step, bool resume) : dir_(std::move(dir)) {
@@ -23,9 +24,9 @@ TrainingLog::TrainingLog(fs::path dir, int64_t resume_step, bool resume) : dir_(
   while (std::getline(in, line)) {
     LogRow r;
     long step = 0, epoch = 0;
-    if (std::sscanf(line.c_str(), "%ld,%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &step, &epoch, &r.lr,
-                    &r.loss, &r.loss_t, &r.loss_r, &r.loss_p, &r.samples_per_s, &r.val_t_cm,
-                    &r.val_r_deg) != 10) {
+    if (std::sscanf(line.c_str(), "%ld,%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &step, &epoch,
+                    &r.lr, &r.loss, &r.loss_t, &r.loss_r, &r.loss_p, &r.samples_per_s, &r.val_t_cm,
+                    &r.val_r_deg, &r.loss_m) < 10) {
       continue;
     }
     r.step = step;
@@ -43,9 +44,9 @@ void TrainingLog::flush() const {
   viz::Series val_t{"val translation [cm]", {}, {}, {214, 39, 40}};
   viz::Series val_r{"val rotation x10 [deg]", {}, {}, {44, 160, 44}};
   for (const auto& r : rows_) {
-    std::snprintf(buf, sizeof(buf), "%ld,%ld,%.6e,%.6e,%.6e,%.6e,%.6e,%.3f,%.6f,%.6f\n",
+    std::snprintf(buf, sizeof(buf), "%ld,%ld,%.6e,%.6e,%.6e,%.6e,%.6e,%.3f,%.6f,%.6f,%.6e\n",
                   static_cast<long>(r.step), static_cast<long>(r.epoch), r.lr, r.loss, r.loss_t,
-                  r.loss_r, r.loss_p, r.samples_per_s, r.val_t_cm, r.val_r_deg);
+                  r.loss_r, r.loss_p, r.samples_per_s, r.val_t_cm, r.val_r_deg, r.loss_m);
     text += buf;
     loss.x.push_back(static_cast<double>(r.step));
     loss.y.push_back(r.loss);

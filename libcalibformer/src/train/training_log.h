@@ -11,6 +11,7 @@ struct LogRow {
   int64_t epoch = 0;
   double lr = 0, loss = 0, loss_t = 0, loss_r = 0, loss_p = 0, samples_per_s = 0;
   double val_t_cm = -1, val_r_deg = -1;  ///< -1 when no validation ran at this row
+  double loss_m = 0;  ///< auxiliary matching loss (0 when off); last column, so older logs parse
 };
 
 /// log.csv with one row per logged step. On resume, rows after the checkpoint's step are dropped,

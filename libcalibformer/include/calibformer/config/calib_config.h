@@ -17,13 +17,17 @@ struct InputConfig {
   void validate() const;
 };
 
-/// L = lambda_t L_t + lambda_r L_r + lambda_p L_p (paper Eq. 5).
+/// L = lambda_t L_t + lambda_r L_r + lambda_p L_p (paper Eq. 5) + lambda_match L_match (ours,
+/// off in the paper's config; docs/training.md "Auxiliary matching loss").
 struct LossConfig {
   double lambda_t = 2.0;      ///< SmoothL1 translation weight
   double lambda_r = 1.0;      ///< geodesic quaternion distance weight
   double lambda_p = 0.5;      ///< point-distance weight
   double smooth_l1_beta = 1.0;  ///< SmoothL1 transition [m]
   int64_t num_points = 2048;  ///< points per sample for L_p
+  /// Weight of the cross-entropy of the correlation windows against the calibration flow
+  /// (not in the paper: 0 keeps the paper's loss).
+  double lambda_match = 0.0;
   void validate() const;
 };
 

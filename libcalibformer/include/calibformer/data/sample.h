@@ -29,6 +29,9 @@ struct SampleOptions {
   PhotometricOptions photometric;
   int64_t num_loss_points = 2048;          ///< points per sample for the point-distance loss
   uint64_t seed = 0;
+  /// > 0: each sample also carries the calibration flow on the grid of this stride (the feature
+  /// stride of the correlation), the target of the auxiliary matching loss; 0: none.
+  int64_t match_stride = 0;
   /// When set, sample i always gets (*fixed_deviations)[i] instead of a fresh deviation: a fixed,
   /// finite training set (memorisation checks, e.g. the tiny end-to-end test). One per frame.
   std::shared_ptr<const std::vector<geometry::Pose>> fixed_deviations;
@@ -43,12 +46,14 @@ struct Sample {
   torch::Tensor T_init;       ///< [4, 4] float64
   torch::Tensor T_cam_lidar;  ///< [4, 4] float64, ground truth
   torch::Tensor points;       ///< [P, 3] float32, LiDAR points in the true camera frame
+  torch::Tensor flow;         ///< [3, H / s, W / s] geometry::calibration_flow; undefined if s = 0
   int64_t index = 0;          ///< dataset index
 };
 
 /// A batch: the same fields stacked along a new first dimension B.
 struct Batch {
   torch::Tensor camera, lidar, target, T_init, T_cam_lidar, points;
+  torch::Tensor flow;  ///< undefined when the samples carry none
   std::vector<int64_t> indices;
   /// Moves every tensor to `device` (non_blocking when pinned).
   Batch to(const torch::Device& device) const;

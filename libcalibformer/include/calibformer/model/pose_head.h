@@ -14,6 +14,9 @@ namespace calibformer::model {
 struct PoseOutput {
   torch::Tensor translation;  ///< [B, 3] t_pred [m]
   torch::Tensor rotation;     ///< [B, 4] q_pred (w, x, y, z), unit norm, w >= 0
+  /// [B, heads * D * D, H, W] the correlation volume F_corr (CalibNet fills it; the auxiliary
+  /// matching loss reads it).
+  torch::Tensor correlation;
 };
 
 /// fc_t: Linear-ReLU-Linear -> t (3); fc_q: Linear-ReLU-Linear -> q (4), normalised, sign w >= 0.

@@ -12,6 +12,7 @@ struct LossTerms {
   torch::Tensor translation;  ///< L_t, SmoothL1 [m], mean over batch and x, y, z
   torch::Tensor rotation;     ///< L_r, mean D_a [rad]
   torch::Tensor points;       ///< L_p, mean point displacement [m]
+  torch::Tensor match;        ///< L_match (correlation_match_loss), 0 when lambda_match = 0
 };
 
 /// Eq. (7) geodesic distance D_a = 2 atan2(||Im(q_gt q_pred*)||, |Re(q_gt q_pred*)|) [rad], in
@@ -35,5 +36,16 @@ LossTerms calib_loss(const config::LossConfig& cfg,
                      const torch::Tensor& t_gt,
                      const torch::Tensor& q_gt,
                      const torch::Tensor& points);
+
+/// Auxiliary matching loss (not in the paper; docs/training.md): every correlation window is read
+/// as a distribution over its D x D displacements (softmax per head), and the cross-entropy is
+/// taken against the calibration flow, spread bilinearly over the four nearest displacements.
+/// Mean over heads and over the cells that have a flow inside the window.
+/// @param correlation [B, heads * D * D, H, W], D = 2 d + 1, channel (head, dy + d, dx + d)
+///        comparing LiDAR cell (y, x) with camera cell (y + dy, x + dx)
+/// @param flow [B, 3, H, W] geometry::calibration_flow (x, y in cells, point count)
+/// @return scalar (0 when no cell has a flow in the window)
+torch::Tensor correlation_match_loss(const torch::Tensor& correlation, int64_t num_heads,
+                                     int64_t max_displacement, const torch::Tensor& flow);
 
 }  // namespace calibformer::train
