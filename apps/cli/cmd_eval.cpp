@@ -32,7 +32,7 @@ struct EvalArgs {
   std::string device = "cpu";
   std::optional<double> max_t_cm, max_r_deg;  ///< default: the checkpoint's training range
   uint64_t seed = 0;
-  int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3;
+  int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3, image_offset = 0;
 };
 
 std::string join(const std::vector<std::string>& names) {
@@ -102,6 +102,7 @@ void run_eval(const EvalArgs& a) {
   o.input = data::input_geometry(loaded.config.input);
   o.batch_size = a.batch_size;
   o.iterations = a.iterations;
+  o.image_offset = a.image_offset;
   o.max_frames = static_cast<int64_t>(frames);
   o.device = device;
   o.progress = true;
@@ -115,6 +116,7 @@ void run_eval(const EvalArgs& a) {
   run.device = device.str();
   run.config_yaml = config::config_to_yaml(loaded.config);
   run.iterations = a.iterations;
+  run.image_offset = a.image_offset;
   run.batch_size = a.batch_size;
   eval::ReportOptions report;
   report.num_overlays = a.overlays;
@@ -151,6 +153,8 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--seed", a->seed, "Seed of the drawn deviations (without --perturbations)");
   cmd->add_option("--frames", a->frames, "Evaluate only the first N frames");
   cmd->add_option("--iterations", a->iterations, "Refinement passes (T_est fed back), default 1");
+  cmd->add_option("--image-offset", a->image_offset,
+                  "Camera-use check: pair each scan with the image K frames later (default 0)");
   cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
   cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)");
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");

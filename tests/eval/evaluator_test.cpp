@@ -103,12 +103,37 @@ TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   EXPECT_EQ(strip.cols, 3 * 128);
 }
 
+TEST(EvaluatorTest, ImageOffsetPairsEachScanWithALaterImage) {
+  const auto root = make_tree("offset", 3);  // frame f's image has colour (20 f, 100, 200)
+  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
+  const auto rows = data::generate_deviations(3, geometry::PerturbationRange{}, 2);
+  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const auto run_with = [&](int64_t offset) {
+    EvalOptions options;
+    options.input = data::input_geometry(loaded.config.input);
+    options.image_offset = offset;
+    return Evaluator(loaded.net, options).run(dataset, dT);
+  };
+  const auto same = run_with(0), wrapped = run_with(3), shifted = run_with(1);
+  double moved = 0;
+  for (size_t i = 0; i < same.size(); ++i) {
+    EXPECT_TRUE(wrapped[i].T_est.isApprox(same[i].T_est, 1e-12)) << i;  // 3 frames: wraps home
+    EXPECT_TRUE(shifted[i].T_init.isApprox(same[i].T_init, 1e-12)) << i;
+    moved += (shifted[i].T_est.matrix() - same[i].T_est.matrix()).norm();
+  }
+  EXPECT_GT(moved, 1e-7);  // the camera input changed, and the model reads it
+}
+
 TEST(EvaluatorTest, RejectsBadOptions) {
   EvalOptions options;
   options.batch_size = 0;
   EXPECT_THROW(options.validate(), ConfigError);
   options.batch_size = 1;
   options.iterations = 0;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.iterations = 1;
+  options.image_offset = -1;
   EXPECT_THROW(options.validate(), ConfigError);
 }
 

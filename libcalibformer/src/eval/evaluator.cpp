@@ -38,7 +38,13 @@ struct FrameInput {
 FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions& o) {
   const auto& seq = ds.sequence_of(i);
   try {
-    const cv::Mat rgb = data::read_image_rgb(ds.image_path(i));
+    std::filesystem::path image = ds.image_path(i);
+    if (o.image_offset > 0) {
+      const auto frame = static_cast<size_t>(ds.frame(i).frame);
+      image = seq.image_dir /
+              (seq.frames[(frame + static_cast<size_t>(o.image_offset)) % seq.frames.size()] + ".png");
+    }
+    const cv::Mat rgb = data::read_image_rgb(image);
     FrameInput in;
     in.camera = data::image_to_tensor(data::pad_and_resize(rgb, o.input)).to(o.device);
     in.scan = data::read_velodyne_bin(ds.scan_path(i)).to(o.device);
@@ -58,6 +64,8 @@ void EvalOptions::validate() const {
     throw ConfigError(c10::str("eval.iterations = ", iterations, ", expected > 0"));
   if (max_frames < 0)
     throw ConfigError(c10::str("eval.max_frames = ", max_frames, ", expected >= 0"));
+  if (image_offset < 0)
+    throw ConfigError(c10::str("eval.image_offset = ", image_offset, ", expected >= 0"));
 }
 
 

@@ -140,6 +140,7 @@ std::string metrics_json(const std::vector<FrameResult>& frames, const RunInfo& 
               {"max_rotation_deg", run.max_rotation_deg},
               {"iterations", run.iterations},
               {"batch_size", run.batch_size},
+              {"image_offset", run.image_offset},
               {"config_yaml", run.config_yaml}};
   return j.dump(2) + "\n";
 }

@@ -85,6 +85,10 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
                     " frames, preset " + run.preset + ", split " + run.split + ", " +
                     std::to_string(run.iterations) + " iteration(s), checkpoint " + run.checkpoint +
                     "). ";
+  if (run.image_offset > 0) {
+    out += "Camera-use check: each scan was paired with the image " +
+           std::to_string(run.image_offset) + " frames later, so these rows are not accuracy. ";
+  }
   out += rows ? "Rows marked (paper) are copied from " + paper_source +
                     " and were not measured here.\n\n"
               : "The paper reports no results for this deviation setting.\n\n";

@@ -22,6 +22,10 @@ struct EvalOptions {
   int64_t batch_size = 8;         ///< frames per forward pass
   int64_t iterations = 1;         ///< refinement passes: T_est is fed back as the next T_init
   int64_t max_frames = 0;         ///< evaluate only the first N frames; 0 = all
+  /// > 0: pair each scan with the image this many frames later in its sequence (wrapping), the
+  /// check that a model uses the camera: a model that calibrates must get much worse (a model
+  /// that reads the deviation from the LiDAR image alone does not). 0: the true pairs.
+  int64_t image_offset = 0;
   torch::Device device = torch::kCPU;
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.

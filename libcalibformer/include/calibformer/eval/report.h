@@ -33,6 +33,7 @@ struct RunInfo {
   std::string config_yaml;          ///< effective config of the checkpoint
   std::string dataset_description;  ///< e.g. "KITTI odometry sequence 00 (4541 frames)"
   int64_t iterations = 1, batch_size = 1;
+  int64_t image_offset = 0;  ///< EvalOptions::image_offset (0: the true image-scan pairs)
   double max_translation_m = 0.5;  ///< deviation range the test deviations were drawn from
   double max_rotation_deg = 5.0;
 };
