@@ -245,10 +245,9 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
         loss = calib_loss(cfg.loss, out.translation.to(torch::kFloat32),
                           out.rotation.to(torch::kFloat32), t_gt, q_gt, batch.points);
         if (cfg.loss.lambda_match > 0) {
-          const auto& c = cfg.model.correlation;
-          const int64_t heads = c.mode == config::CorrelationMode::kDotProduct ? 1 : c.num_heads;
-          loss.match = correlation_match_loss(out.correlation, heads, c.max_displacement,
-                                              batch.flow);
+          const int64_t d = cfg.model.correlation.max_displacement;
+          const int64_t heads = cfg.model.correlation_channels() / ((2 * d + 1) * (2 * d + 1));
+          loss.match = correlation_match_loss(out.correlation, heads, d, batch.flow);
           loss.total = loss.total + cfg.loss.lambda_match * loss.match;
         }
       }
