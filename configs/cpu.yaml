@@ -15,6 +15,9 @@ model:
   correlation:
     num_heads: 4
     head_dim: 16
+    # Not in the paper: the dense block also sees each head's expected displacement and the
+    # LiDAR depth per cell, so it can turn pixels into metres (docs/model.md "Geometry features").
+    geometry_features: true
   dense:
     num_layers: 3
     growth_rate: 32

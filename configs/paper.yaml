@@ -24,6 +24,7 @@ model:
     num_heads: 4
     head_dim: 32
     max_displacement: 4
+    geometry_features: false  # ours, not the paper's (docs/model.md "Geometry features")
   dense:
     num_layers: 4
     growth_rate: 64

@@ -56,7 +56,10 @@ INSTANTIATE_TEST_SUITE_P(
                       Variant{"rate1", {"model.dla.upsampling_rate=1", "model.swin.window_size=2"}},
                       Variant{"rate2", {"model.dla.upsampling_rate=2"}},
                       Variant{"rate8", {"model.dla.upsampling_rate=8"}},
-                      Variant{"queries3", {"model.decoder.num_queries=3"}}),
+                      Variant{"queries3", {"model.decoder.num_queries=3"}},
+                      Variant{"geometry", {"model.correlation.geometry_features=true"}},
+                      Variant{"geometry_dot", {"model.correlation.geometry_features=true",
+                                               "model.correlation.mode=dot_product"}}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(CalibNetTest, SwitchedOffModulesAreNotBuilt) {
@@ -91,6 +94,33 @@ TEST(CalibNetTest, ObserverSeesEveryStageWithExpectedShapes) {
   EXPECT_EQ(rec.shapes["memory"], (std::vector<int64_t>{1, 128, 32}));
   EXPECT_EQ(rec.shapes["pose_query"], (std::vector<int64_t>{1, 1, 32}));
   EXPECT_EQ(rec.shapes["translation"], (std::vector<int64_t>{1, 3}));
+}
+
+TEST(CalibNetTest, GeometryFeaturesWidenTheDenseInput) {
+  struct Recorder : ForwardObserver {
+    std::map<std::string, torch::Tensor> features;
+    void on_feature(const std::string&, const std::string& name, const torch::Tensor& t) override {
+      features[name] = t;
+    }
+  } rec;
+  auto cfg = tiny();
+  config::apply_override(cfg, "model.correlation.geometry_features=true");
+  // tiny: 2 heads, d = 2 -> 50 correlation channels, + 3 per head + 3 LiDAR cell channels
+  ASSERT_EQ(cfg.model.dense_input_channels(), 50 + 6 + 3);
+  CalibNet net(cfg.model);
+  auto lidar = torch::zeros({1, 2, 64, 128});
+  lidar.select(1, 0).narrow(1, 0, 8).narrow(2, 0, 8).fill_(0.25);  // one full cell at depth 20 m
+  net->forward_observed(torch::randn({1, 3, 64, 128}), lidar, &rec);
+  const auto& geometry = rec.features.at("F_geometry");
+  ASSERT_EQ(geometry.sizes().vec(), (std::vector<int64_t>{1, 9, 8, 16}));
+  EXPECT_NEAR(geometry[0][6][0][0].item<double>(), 1.0, 1e-6);   // occupancy
+  EXPECT_NEAR(geometry[0][7][0][0].item<double>(), 0.25, 1e-6);  // mean depth / max_depth
+  EXPECT_EQ(geometry[0][6][0][1].item<double>(), 0.0);
+  bool widened = false;
+  for (const auto& p : net->named_parameters()) {
+    if (p.key().rfind("dense.", 0) == 0 && p.value().dim() == 4 && p.value().size(1) == 59) widened = true;
+  }
+  EXPECT_TRUE(widened);
 }
 
 TEST(CalibNetTest, StartsNearIdentity) {

@@ -83,5 +83,39 @@ TEST(CorrelationTest, GradientsReachBothInputs) {
   EXPECT_GT(k.grad().abs().sum().item<double>(), 0);
 }
 
+TEST(CorrelationTest, FlowFeaturesAreEachHeadsExpectedDisplacementAndPeak) {
+  const int64_t heads = 2, d = 1, D = 3;
+  auto f_corr = torch::zeros({1, heads * D * D, 1, 2});
+  f_corr[0][0 * D * D + (1 + d) * D + (-1 + d)][0][0] = 50.0;  // head 0, cell 0: dy = +1, dx = -1
+  f_corr[0][0 * D * D + (0 + d) * D + (1 + d)][0][1] = 50.0;   // head 0, cell 1: dy = 0, dx = +1
+  // head 1, cell 1: two equal peaks at dx = +1 (dy = -1 and dy = +1)
+  f_corr[0][1 * D * D + (-1 + d) * D + (1 + d)][0][1] = 50.0;
+  f_corr[0][1 * D * D + (1 + d) * D + (1 + d)][0][1] = 50.0;
+  const auto g = correlation_flow_features(f_corr, heads, d);
+  ASSERT_EQ(g.sizes().vec(), (std::vector<int64_t>{1, 3 * heads, 1, 2}));
+  // channels per head: E[dx] / d, E[dy] / d, peak
+  EXPECT_THAT(g.select(3, 0).flatten(),
+              IsCloseTensor(torch::tensor({-1.0f, 1.0f, 1.0f, 0.0f, 0.0f, 1.0f / 9}), 1e-5, 1e-5));
+  EXPECT_THAT(g.select(3, 1).flatten(),
+              IsCloseTensor(torch::tensor({1.0f, 0.0f, 1.0f, 1.0f, 0.0f, 0.5f}), 1e-5, 1e-5));
+  EXPECT_THROW(correlation_flow_features(f_corr, 3, d), c10::Error);
+}
+
+TEST(CorrelationTest, LidarCellDepthAveragesOverPixelsWithPoints) {
+  auto lidar = torch::zeros({1, 2, 2, 6});
+  lidar[0][0][0][0] = 0.1;  // cell 0: two points
+  lidar[0][0][1][1] = 0.3;
+  lidar[0][0][1][2] = 0.01;  // cell 1: one near point, inverse depth clipped at 1
+  lidar[0][1].fill_(0.7);    // intensity everywhere: ignored
+  const auto c = lidar_cell_depth(lidar, 2);
+  ASSERT_EQ(c.sizes().vec(), (std::vector<int64_t>{1, 3, 1, 3}));
+  const float inv0 = (1.0f / 6.4f + 1.0f / 19.2f) / 2;
+  EXPECT_THAT(c.flatten(), IsCloseTensor(torch::tensor({0.5f, 0.25f, 0.0f,      // occupancy
+                                                        0.2f, 0.01f, 0.0f,      // mean depth
+                                                        inv0, 1.0f, 0.0f}),   // mean inverse
+                                         1e-5, 1e-6));
+  EXPECT_THROW(lidar_cell_depth(lidar, 4), c10::Error);
+}
+
 }  // namespace
 }  // namespace calibformer::model

@@ -76,6 +76,7 @@ std::vector<Field> fields_of(CalibConfig& c) {
       bind_field("model.correlation.num_heads", m.correlation.num_heads),
       bind_field("model.correlation.head_dim", m.correlation.head_dim),
       bind_field("model.correlation.max_displacement", m.correlation.max_displacement),
+      bind_field("model.correlation.geometry_features", m.correlation.geometry_features),
       bind_field("model.dense.num_layers", m.dense.num_layers),
       bind_field("model.dense.growth_rate", m.dense.growth_rate),
       bind_field("model.swin.depth", m.swin.depth),

@@ -58,10 +58,18 @@ void HeadConfig::validate() const {
   require_at_least("model.head.hidden_dim", hidden_dim, int64_t{1});
 }
 
+int64_t ModelConfig::correlation_heads() const {
+  return correlation.mode == CorrelationMode::kMultiHead ? correlation.num_heads : 1;
+}
+
 int64_t ModelConfig::correlation_channels() const {
   const int64_t side = 2 * correlation.max_displacement + 1;
-  const int64_t heads = correlation.mode == CorrelationMode::kMultiHead ? correlation.num_heads : 1;
-  return heads * side * side;
+  return correlation_heads() * side * side;
+}
+
+int64_t ModelConfig::dense_input_channels() const {
+  if (!correlation.geometry_features) return correlation_channels();
+  return correlation_channels() + 3 * correlation_heads() + kLidarCellChannels;
 }
 
 void ModelConfig::validate() const {

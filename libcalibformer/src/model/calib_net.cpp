@@ -38,7 +38,7 @@ CalibNetImpl::CalibNetImpl(const config::ModelConfig& cfg) : cfg_(cfg) {
   lidar_dla_ = register_module("lidar_dla", DlaNeck(cfg.dla, b.widths));
   correlation_ = register_module("correlation", Correlation(cfg.correlation, cfg.dla.out_channels));
   dense_ = register_module("dense",
-                           DenseBlock(cfg.dense, cfg.correlation_channels(), cfg.d_model));
+                           DenseBlock(cfg.dense, cfg.dense_input_channels(), cfg.d_model));
   if (cfg.encoder == config::EncoderType::kSwin) {
     encoder_ = register_module("encoder", SwinEncoder(cfg.swin, cfg.d_model));
   }
@@ -89,9 +89,20 @@ PoseOutput CalibNetImpl::forward_observed(const torch::Tensor& camera, const tor
     f_corr = correlation_(f_lidar, f_cam);
   }
   report(observer, "correlation", "F_corr", f_corr);
+  torch::Tensor dense_in = f_corr;
+  if (cfg_.correlation.geometry_features) {
+    FlopStage stage("correlation");
+    const auto geometry = torch::cat(
+        {correlation_flow_features(f_corr, cfg_.correlation_heads(),
+                                   cfg_.correlation.max_displacement),
+         lidar_cell_depth(lidar, cfg_.feature_stride()).to(f_corr.dtype())},
+        1);
+    report(observer, "correlation", "F_geometry", geometry);
+    dense_in = torch::cat({f_corr, geometry}, 1);
+  }
   {
     FlopStage stage("dense");
-    tokens_map = dense_(f_corr);
+    tokens_map = dense_(dense_in);
   }
   report(observer, "dense", "dense", tokens_map);
   const auto features = regress_features(camera, tokens_map, query.stages, observer);

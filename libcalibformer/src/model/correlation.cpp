@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <torch/nn/functional/padding.h>
+#include <torch/nn/functional/pooling.h>
 
 #include "calibformer/model/flops.h"
 
@@ -43,6 +44,39 @@ torch::Tensor windowed_correlation(const torch::Tensor& query, const torch::Tens
   count_flops(2 * B * C * H * W * D * D);
   // [B, n, H, W, Dy, Dx] -> [B, n, Dy, Dx, H, W]
   return torch::stack(rows, 4).permute({0, 1, 4, 5, 2, 3}).reshape({B, num_heads * D * D, H, W});
+}
+
+torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num_heads,
+                                        int64_t max_displacement) {
+  const int64_t d = max_displacement, D = 2 * d + 1;
+  TORCH_CHECK(d >= 1 && num_heads >= 1 && f_corr.dim() == 4 && f_corr.size(1) == num_heads * D * D,
+              "correlation_flow_features: expected F_corr [B, ", num_heads * D * D,
+              ", H, W] (", num_heads, " heads, d = ", d, " >= 1), got ", f_corr.sizes());
+  const int64_t B = f_corr.size(0), H = f_corr.size(2), W = f_corr.size(3);
+  const auto p = torch::softmax(f_corr.view({B, num_heads, D, D, H, W}).flatten(2, 3), 2)
+                     .view({B, num_heads, D, D, H, W});
+  const auto offsets = torch::arange(-d, d + 1, f_corr.options()) / static_cast<double>(d);
+  const auto ex = (p.sum(2) * offsets.view({1, 1, D, 1, 1})).sum(2);  // [B, n, H, W]
+  const auto ey = (p.sum(3) * offsets.view({1, 1, D, 1, 1})).sum(2);
+  const auto peak = std::get<0>(p.flatten(2, 3).max(2));
+  return torch::stack({ex, ey, peak}, 2).view({B, 3 * num_heads, H, W});
+}
+
+torch::Tensor lidar_cell_depth(const torch::Tensor& lidar, int64_t stride) {
+  TORCH_CHECK(lidar.dim() == 4 && lidar.size(1) >= 1 && stride >= 1 && lidar.size(2) % stride == 0 &&
+                  lidar.size(3) % stride == 0,
+              "lidar_cell_depth: expected a LiDAR image [B, C, H, W] with H, W divisible by ",
+              stride, ", got ", lidar.sizes());
+  namespace F = torch::nn::functional;
+  const auto depth = lidar.select(1, 0).unsqueeze(1);
+  const auto hit = (depth > 0).to(depth.dtype());
+  const auto inverse = torch::clamp_max(1.0 / (64.0 * depth.clamp_min(1e-6)), 1.0) * hit;
+  const auto pool = [stride](const torch::Tensor& x) {
+    return F::avg_pool2d(x, F::AvgPool2dFuncOptions(stride).stride(stride));
+  };
+  const auto occupancy = pool(hit);
+  const auto count = occupancy.clamp_min(0.5 / static_cast<double>(stride * stride));
+  return torch::cat({occupancy, pool(depth * hit) / count, pool(inverse) / count}, 1);
 }
 
 CorrelationImpl::CorrelationImpl(const config::CorrelationConfig& cfg, int64_t in_channels)

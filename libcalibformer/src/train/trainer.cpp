@@ -245,9 +245,8 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
         loss = calib_loss(cfg.loss, out.translation.to(torch::kFloat32),
                           out.rotation.to(torch::kFloat32), t_gt, q_gt, batch.points);
         if (cfg.loss.lambda_match > 0) {
-          const int64_t d = cfg.model.correlation.max_displacement;
-          const int64_t heads = cfg.model.correlation_channels() / ((2 * d + 1) * (2 * d + 1));
-          loss.match = correlation_match_loss(out.correlation, heads, d, batch.flow);
+          loss.match = correlation_match_loss(out.correlation, cfg.model.correlation_heads(),
+                                              cfg.model.correlation.max_displacement, batch.flow);
           loss.total = loss.total + cfg.loss.lambda_match * loss.match;
         }
       }

@@ -32,6 +32,9 @@ struct CorrelationConfig {
   int64_t num_heads = 4;         ///< n, sets of linear projections
   int64_t head_dim = 32;         ///< d_head of each projection
   int64_t max_displacement = 4;  ///< d [feature-map cells]; window (2d+1)^2
+  /// Ours, not the paper's (docs/model.md "Geometry features"): the dense block also sees each
+  /// head's expected displacement and peak probability and the LiDAR depth per cell.
+  bool geometry_features = false;
   void validate() const;
 };
 
@@ -71,6 +74,9 @@ struct HeadConfig {
   void validate() const;
 };
 
+/// Channels of model::lidar_cell_depth: occupancy, mean depth, mean inverse depth.
+inline constexpr int64_t kLidarCellChannels = 3;
+
 struct ModelConfig {
   int64_t d_model = 256;  ///< token width of encoder and decoder
   EncoderType encoder = EncoderType::kSwin;                 ///< kNone: "w/o swin"
@@ -84,8 +90,13 @@ struct ModelConfig {
   HeadConfig head;
   /// Output stride of F_cam / F_lidar: 32 / dla.upsampling_rate.
   int64_t feature_stride() const { return 32 / dla.upsampling_rate; }
-  /// Channels of F_corr: heads * (2d+1)^2 (1 head for kDotProduct).
+  /// Heads of the correlation: correlation.num_heads, 1 for kDotProduct.
+  int64_t correlation_heads() const;
+  /// Channels of F_corr: correlation_heads() * (2d+1)^2.
   int64_t correlation_channels() const;
+  /// Input channels of the dense block: correlation_channels(), plus 3 per head and
+  /// kLidarCellChannels with correlation.geometry_features.
+  int64_t dense_input_channels() const;
   /// @throws ConfigError naming the dotted field, e.g. "model.swin.depth = 0, expected >= 1"
   void validate() const;
 };

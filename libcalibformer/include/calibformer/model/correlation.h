@@ -21,6 +21,25 @@ torch::Tensor windowed_correlation(const torch::Tensor& query,
                                    int64_t num_heads,
                                    int64_t max_displacement);
 
+/// Geometry features, part 1 (ours, not the paper's; docs/model.md "Geometry features"): each
+/// head's window as a distribution (softmax over its D^2 displacements, the distribution the
+/// matching loss trains) summarised per cell by its expected displacement and its peak.
+/// @param f_corr [B, num_heads * D^2, H, W] as windowed_correlation returns it
+/// @return [B, 3 * num_heads, H, W]: per head E[dx] / d, E[dy] / d (in [-1, 1]) and max p
+torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num_heads,
+                                        int64_t max_displacement);
+
+/// Geometry features, part 2: the LiDAR image's depth per stride x stride cell, so that the
+/// regressor can turn a displacement in pixels into a translation in metres (a translation t
+/// moves a point at depth z by f * t / z pixels).
+/// @param lidar [B, 2, H, W] network LiDAR image (channel 0: depth / max_depth, 0 = no point);
+///        H and W divisible by stride
+/// @return [B, kLidarCellChannels, H / stride, W / stride]: the fraction of pixels with a point,
+///         the mean of depth / max_depth over them, and the mean of min(1, 1 / (64 * depth /
+///         max_depth)) over them (the inverse depth in units of 64 / max_depth, 1.25 m at 80 m);
+///         0 in cells without points
+torch::Tensor lidar_cell_depth(const torch::Tensor& lidar, int64_t stride);
+
 /// kMultiHead: per-head linear projections (1x1 convs `query_proj`, `key_proj`, no bias) of
 /// F_lidar (queries) and F_cam (keys) to num_heads * head_dim. kDotProduct: the plain inner
 /// product of the features, one head, no parameters.
