@@ -45,6 +45,10 @@ TEST(KittiDatasetTest, IndexesFramesAndSizes) {
   EXPECT_EQ(ds.sequences()[1].width, 64);
   EXPECT_EQ(ds.frame_name(4), "01/000001");
   EXPECT_EQ(ds.scan_path(4), root / "sequences/01/velodyne/000001.bin");
+  EXPECT_EQ(ds.image_path(4), root / "sequences/01/image_2/000001.png");
+  // A later frame of the same sequence, wrapping at its end (eval --image-offset).
+  EXPECT_EQ(ds.image_path(4, 1), root / "sequences/01/image_2/000002.png");
+  EXPECT_EQ(ds.image_path(4, 2), root / "sequences/01/image_2/000000.png");
   EXPECT_EQ(ds.slice_fraction(0.6, 1.0).size(), 2u);  // the last frame of each sequence
 }
 

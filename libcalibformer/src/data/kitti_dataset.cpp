@@ -97,9 +97,10 @@ const SequenceInfo& KittiDataset::sequence_of(size_t i) const {
   return sequences_.at(static_cast<size_t>(frame(i).sequence));
 }
 
-fs::path KittiDataset::image_path(size_t i) const {
+fs::path KittiDataset::image_path(size_t i, size_t frame_offset) const {
   const auto& s = sequence_of(i);
-  return s.image_dir / (s.frames.at(static_cast<size_t>(frame(i).frame)) + ".png");
+  const size_t pos = (static_cast<size_t>(frame(i).frame) + frame_offset) % s.frames.size();
+  return s.image_dir / (s.frames.at(pos) + ".png");
 }
 
 fs::path KittiDataset::scan_path(size_t i) const {

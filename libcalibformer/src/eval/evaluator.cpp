@@ -38,13 +38,8 @@ struct FrameInput {
 FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions& o) {
   const auto& seq = ds.sequence_of(i);
   try {
-    std::filesystem::path image = ds.image_path(i);
-    if (o.image_offset > 0) {
-      const auto frame = static_cast<size_t>(ds.frame(i).frame);
-      image = seq.image_dir /
-              (seq.frames[(frame + static_cast<size_t>(o.image_offset)) % seq.frames.size()] + ".png");
-    }
-    const cv::Mat rgb = data::read_image_rgb(image);
+    const cv::Mat rgb =
+        data::read_image_rgb(ds.image_path(i, static_cast<size_t>(o.image_offset)));
     FrameInput in;
     in.camera = data::image_to_tensor(data::pad_and_resize(rgb, o.input)).to(o.device);
     in.scan = data::read_velodyne_bin(ds.scan_path(i)).to(o.device);

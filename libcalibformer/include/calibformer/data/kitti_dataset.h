@@ -39,7 +39,9 @@ class KittiDataset {
   const FrameRef& frame(size_t i) const { return frames_.at(i); }
   const std::vector<SequenceInfo>& sequences() const { return sequences_; }
   const SequenceInfo& sequence_of(size_t i) const;
-  std::filesystem::path image_path(size_t i) const;
+  /// The image of frame i, or with `frame_offset` > 0 the image that many frames later in the
+  /// same sequence, wrapping at its end (eval --image-offset).
+  std::filesystem::path image_path(size_t i, size_t frame_offset = 0) const;
   std::filesystem::path scan_path(size_t i) const;
   /// "05/000123"
   std::string frame_name(size_t i) const;
