@@ -15,9 +15,10 @@ model:
   correlation:
     num_heads: 4
     head_dim: 16
-    # Not in the paper: the dense block also sees each head's expected displacement and the
-    # LiDAR depth per cell, so it can turn pixels into metres (docs/model.md "Geometry features").
-    geometry_features: true
+    # Not in the paper, off: the dense block would also see each head's expected displacement
+    # and the LiDAR depth per cell. Measured at 60 minutes it did not change the error
+    # (docs/model.md "Geometry features"); --set model.correlation.geometry_features=true.
+    geometry_features: false
   dense:
     num_layers: 3
     growth_rate: 32
