@@ -11,6 +11,7 @@ target_precompile_headers(calibformer_testutil PUBLIC
 calibformer_set_warnings(calibformer_testutil)
 
 calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
+    core/progress_test.cpp
     LIBS calibformer::core)
 calibformer_add_test(geometry_tests
     SOURCES geometry/pose_test.cpp geometry/se3_test.cpp geometry/perturbation_test.cpp

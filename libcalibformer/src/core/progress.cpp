@@ -22,16 +22,24 @@ std::string format_seconds(double s) {
 }
 }  // namespace
 
-ProgressBar::ProgressBar(std::string label, int64_t total, std::string unit)
+ProgressRate progress_rate(int64_t done, int64_t done_before, int64_t total, double elapsed_s) {
+  const auto done_here = static_cast<double>(done - done_before);
+  const double per_s = elapsed_s > 0 && done_here > 0 ? done_here / elapsed_s : 0.0;
+  const double eta_s = per_s > 0 ? static_cast<double>(total - done) / per_s : -1.0;
+  return {per_s, eta_s};
+}
+
+ProgressBar::ProgressBar(std::string label, int64_t total, std::string unit, int64_t done_before)
     : label_(std::move(label)),
       unit_(std::move(unit)),
       total_(total),
+      done_before_(done_before),
+      done_(done_before),
       tty_(::isatty(STDERR_FILENO) != 0),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_ - std::chrono::hours(1)) {}
 
 void ProgressBar::update(int64_t done, const std::string& status) {
-  if (first_done_ < 0) first_done_ = done;
   done_ = done;
   const auto now = std::chrono::steady_clock::now();
   const double since = std::chrono::duration<double>(now - last_draw_).count();
@@ -45,8 +53,7 @@ void ProgressBar::finish(const std::string& status) { draw(status, true); }
 void ProgressBar::draw(const std::string& status, bool final_line) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = elapsed > 0 ? static_cast<double>(done_) / elapsed : 0.0;
-  const double eta = rate > 0 ? static_cast<double>(total_ - done_) / rate : -1.0;
+  const auto [rate, eta] = progress_rate(done_, done_before_, total_, elapsed);
   const double frac = total_ > 0 ? static_cast<double>(done_) / static_cast<double>(total_) : 0;
   constexpr int kWidth = 24;
   std::string bar(kWidth, ' ');

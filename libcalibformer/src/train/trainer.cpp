@@ -223,7 +223,7 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
     if (writer) save_checkpoint(path, net, &optimizer, state, cfg);
   };
   const bool show_progress = o.progress && writer;
-  core::ProgressBar bar("train", total_steps, "step");
+  core::ProgressBar bar("train", total_steps, "step", state.step);
   const auto params = net->parameters();
   int64_t samples_done = 0;
   const auto t_rate = Clock::now();

@@ -6,10 +6,20 @@
 
 namespace calibformer::core {
 
+/// Rate and time left of a bar that started at done_before items (a resumed run starts at the
+/// saved step, and those items were not done in elapsed_s).
+struct ProgressRate {
+  double per_s;  ///< items per second since the bar started; 0 before any
+  double eta_s;  ///< seconds left at that rate; -1 while the rate is unknown
+};
+ProgressRate progress_rate(int64_t done, int64_t done_before, int64_t total, double elapsed_s);
+
 /// Redraws at most every 0.2 s; when stderr is not a terminal it prints a line every 5 s.
 class ProgressBar {
  public:
-  ProgressBar(std::string label, int64_t total, std::string unit = "it");
+  /// done_before: items finished before this bar started (resumed work); they count towards
+  /// done/total but not towards the rate.
+  ProgressBar(std::string label, int64_t total, std::string unit = "it", int64_t done_before = 0);
   /// Sets the count of finished items and an optional status text (e.g. "loss 0.12").
   void update(int64_t done, const std::string& status = "");
   /// Prints the final line with the total time.
@@ -20,8 +30,8 @@ class ProgressBar {
   std::string label_;
   std::string unit_;
   int64_t total_;
-  int64_t done_ = 0;
-  int64_t first_done_ = -1;
+  int64_t done_before_;
+  int64_t done_;
   bool tty_;
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_draw_;
