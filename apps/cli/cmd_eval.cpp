@@ -32,7 +32,8 @@ struct EvalArgs {
   std::string device = "cpu";
   std::optional<double> max_t_cm, max_r_deg;  ///< default: the checkpoint's training range
   uint64_t seed = 0;
-  int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3, image_offset = 0;
+  int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3, image_offset = 0,
+          image_sequence_offset = 0;
 };
 
 std::string join(const std::vector<std::string>& names) {
@@ -96,16 +97,18 @@ void run_eval(const EvalArgs& a) {
   if (frames == 0) throw IoError(c10::str(a.data, ": the ", a.split, " split has no frames"));
   run.max_translation_m = a.max_t_cm ? *a.max_t_cm / 100.0 : loaded.config.data.max_translation_m;
   run.max_rotation_deg = a.max_r_deg.value_or(loaded.config.data.max_rotation_deg);
-  const auto dT = test_deviations(a, frames, run, &run.perturbations);
 
   eval::EvalOptions o;
   o.input = data::input_geometry(loaded.config.input);
   o.batch_size = a.batch_size;
   o.iterations = a.iterations;
   o.image_offset = a.image_offset;
+  o.image_sequence_offset = a.image_sequence_offset;
   o.max_frames = static_cast<int64_t>(frames);
   o.device = device;
   o.progress = true;
+  o.validate_for(dataset);  // before anything is written to --out
+  const auto dT = test_deviations(a, frames, run, &run.perturbations);
   eval::Evaluator evaluator(loaded.net, o);
   const auto results = evaluator.run(dataset, dT);
 
@@ -117,6 +120,7 @@ void run_eval(const EvalArgs& a) {
   run.config_yaml = config::config_to_yaml(loaded.config);
   run.iterations = a.iterations;
   run.image_offset = a.image_offset;
+  run.image_sequence_offset = a.image_sequence_offset;
   run.batch_size = a.batch_size;
   eval::ReportOptions report;
   report.num_overlays = a.overlays;
@@ -155,6 +159,9 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--iterations", a->iterations, "Refinement passes (T_est fed back), default 1");
   cmd->add_option("--image-offset", a->image_offset,
                   "Camera-use check: pair each scan with the image K frames later (default 0)");
+  cmd->add_option("--image-sequence-offset", a->image_sequence_offset,
+                  "Camera-use check across rigs: pair each scan with an image of the sequence K "
+                  "places later in the split (default 0)");
   cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
   cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)");
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");

@@ -25,17 +25,18 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-/// One odometry sequence "00" of `frames` 128x64 images and scans in front of the camera, with
-/// the real 2011_09_26 calib.txt fixture.
-fs::path make_tree(const std::string& name, int frames) {
-  const fs::path dir = testutil::temp_dir() / name / "sequences" / "00";
+/// One odometry sequence `seq` of `frames` 128x64 images (frame f: colour (20 f + red, 100, 200))
+/// and random scans in front of the camera, with the real 2011_09_26 calib.txt fixture.
+fs::path make_tree(const std::string& name, int frames, const std::string& seq = "00",
+                   int red = 0) {
+  const fs::path dir = testutil::temp_dir() / name / "sequences" / seq;
   core::write_file_atomic(dir / "calib.txt",
                           core::read_file(testutil::source_dir() / "tests/fixtures" /
                                           "kitti_odometry_2011_09_26" / "calib.txt"));
   for (int f = 0; f < frames; ++f) {
     char stem[16];
     std::snprintf(stem, sizeof(stem), "%06d", f);
-    cv::Mat img(64, 128, CV_8UC3, cv::Scalar(20 * f, 100, 200));
+    cv::Mat img(64, 128, CV_8UC3, cv::Scalar(20 * f + red, 100, 200));
     data::write_image_rgb(dir / "image_2" / (std::string(stem) + ".png"), img);
     auto pts = torch::rand({500, 4});
     pts.select(1, 0).mul_(30).add_(5);
@@ -125,6 +126,42 @@ TEST(EvaluatorTest, ImageOffsetPairsEachScanWithALaterImage) {
   EXPECT_GT(moved, 1e-7);  // the camera input changed, and the model reads it
 }
 
+TEST(EvaluatorTest, ImageSequenceOffsetPairsEachScanWithAnotherSequencesImage) {
+  // "00" and "01" have the same images, "02" others; every sequence has its own scans.
+  for (const auto& [seq, red] : {std::pair{"00", 0}, {"01", 0}, {"02", 7}}) {
+    make_tree("seq_offset", 2, seq, red);
+  }
+  const auto root = testutil::temp_dir() / "seq_offset";
+  auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
+  const auto rows = data::generate_deviations(4, geometry::PerturbationRange{}, 3);
+  const auto run_with = [&](const std::vector<std::string>& seqs, int64_t seq_offset) {
+    const auto dataset = data::KittiDataset::odometry(root, seqs);
+    EvalOptions options;
+    options.input = data::input_geometry(loaded.config.input);
+    options.image_sequence_offset = seq_offset;
+    return Evaluator(loaded.net, options)
+        .run(dataset, data::deviations_for_frames(rows, dataset.size(), "rows"));
+  };
+  // 00 <-> 01 swap identical images: nothing may change.
+  const auto same = run_with({"00", "01"}, 0), swapped = run_with({"00", "01"}, 1);
+  ASSERT_EQ(swapped.size(), 4u);
+  for (size_t i = 0; i < same.size(); ++i) {
+    EXPECT_TRUE(swapped[i].T_init.isApprox(same[i].T_init, 1e-12)) << i;
+    EXPECT_TRUE(swapped[i].T_est.isApprox(same[i].T_est, 1e-12)) << i;
+  }
+  // 00 <-> 02 swap different images: the scans keep T_init, the estimates move.
+  const auto own = run_with({"00", "02"}, 0), other = run_with({"00", "02"}, 3);
+  double moved = 0;
+  for (size_t i = 0; i < own.size(); ++i) {
+    EXPECT_TRUE(other[i].T_init.isApprox(own[i].T_init, 1e-12)) << i;
+    moved += (other[i].T_est.matrix() - own[i].T_est.matrix()).norm();
+  }
+  EXPECT_GT(moved, 1e-7);
+  // An offset that returns every scan to its own sequence is a mistake, not a check.
+  EXPECT_THROW(run_with({"00", "02"}, 2), ConfigError);
+  EXPECT_THROW(run_with({"00"}, 1), ConfigError);
+}
+
 TEST(EvaluatorTest, RejectsBadOptions) {
   EvalOptions options;
   options.batch_size = 0;
@@ -134,6 +171,9 @@ TEST(EvaluatorTest, RejectsBadOptions) {
   EXPECT_THROW(options.validate(), ConfigError);
   options.iterations = 1;
   options.image_offset = -1;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.image_offset = 0;
+  options.image_sequence_offset = -1;
   EXPECT_THROW(options.validate(), ConfigError);
 }
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <memory>
 
 #include "calibformer/core/error.h"
@@ -35,15 +36,31 @@ struct FrameInput {
   geometry::LidarImageSpec spec;
 };
 
+/// The camera image paired with frame i's scan: its own, or for the camera-use checks the image
+/// `image_offset` frames later (wrapping) in the sequence `image_sequence_offset` places later in
+/// the dataset's list (wrapping), at the same position modulo that sequence's length.
+std::filesystem::path paired_image_path(const data::KittiDataset& ds, size_t i,
+                                        const EvalOptions& o) {
+  if (o.image_sequence_offset == 0) return ds.image_path(i, static_cast<size_t>(o.image_offset));
+  const auto& seqs = ds.sequences();
+  const auto& ref = ds.frame(i);
+  const auto& other = seqs.at((static_cast<size_t>(ref.sequence) +
+                               static_cast<size_t>(o.image_sequence_offset)) % seqs.size());
+  const size_t pos =
+      (static_cast<size_t>(ref.frame) + static_cast<size_t>(o.image_offset)) % other.frames.size();
+  return other.image_dir / (other.frames.at(pos) + ".png");
+}
+
 FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions& o) {
   const auto& seq = ds.sequence_of(i);
   try {
-    const cv::Mat rgb =
-        data::read_image_rgb(ds.image_path(i, static_cast<size_t>(o.image_offset)));
+    const cv::Mat rgb = data::read_image_rgb(paired_image_path(ds, i, o));
     FrameInput in;
     in.camera = data::image_to_tensor(data::pad_and_resize(rgb, o.input)).to(o.device);
     in.scan = data::read_velodyne_bin(ds.scan_path(i)).to(o.device);
-    in.spec = geometry::network_lidar_spec(o.input, seq.calib.K, rgb.cols, rgb.rows);
+    // The scan is projected as its own sequence's camera sees it, whatever image it is paired
+    // with (the sizes are equal but for a swapped image of another size).
+    in.spec = geometry::network_lidar_spec(o.input, seq.calib.K, seq.width, seq.height);
     return in;
   } catch (const Error& e) {
     throw FormatError(c10::str("frame ", ds.frame_name(i), ": ", e.what()));
@@ -61,8 +78,24 @@ void EvalOptions::validate() const {
     throw ConfigError(c10::str("eval.max_frames = ", max_frames, ", expected >= 0"));
   if (image_offset < 0)
     throw ConfigError(c10::str("eval.image_offset = ", image_offset, ", expected >= 0"));
+  if (image_sequence_offset < 0) {
+    throw ConfigError(c10::str("eval.image_sequence_offset = ", image_sequence_offset,
+                               ", expected >= 0"));
+  }
 }
 
+void EvalOptions::validate_for(const data::KittiDataset& dataset) const {
+  validate();
+  const auto num_sequences = static_cast<int64_t>(dataset.sequences().size());
+  if (image_sequence_offset > 0 &&
+      (num_sequences < 2 || image_sequence_offset % num_sequences == 0)) {
+    throw ConfigError(c10::str("eval.image_sequence_offset = ", image_sequence_offset,
+                               " is a multiple of the split's ", num_sequences,
+                               " sequence(s): every scan would keep its own sequence's images; "
+                               "expected a split of >= 2 sequences and an offset that is not a "
+                               "multiple of their number"));
+  }
+}
 
 Evaluator::Evaluator(model::CalibNet net, EvalOptions options)
     : net_(std::move(net)), options_(std::move(options)) {
@@ -76,6 +109,7 @@ std::vector<FrameResult> Evaluator::run(const data::KittiDataset& dataset,
   size_t n = dataset.size();
   if (options_.max_frames > 0) n = std::min(n, static_cast<size_t>(options_.max_frames));
   TORCH_CHECK(dT.size() >= n, "Evaluator::run: ", dT.size(), " deviations for ", n, " frames");
+  options_.validate_for(dataset);
   torch::NoGradGuard no_grad;
   std::vector<FrameResult> results(n);
   std::unique_ptr<core::ProgressBar> bar;

@@ -141,6 +141,7 @@ std::string metrics_json(const std::vector<FrameResult>& frames, const RunInfo& 
               {"iterations", run.iterations},
               {"batch_size", run.batch_size},
               {"image_offset", run.image_offset},
+              {"image_sequence_offset", run.image_sequence_offset},
               {"config_yaml", run.config_yaml}};
   return j.dump(2) + "\n";
 }

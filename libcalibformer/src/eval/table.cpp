@@ -85,7 +85,12 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
                     " frames, preset " + run.preset + ", split " + run.split + ", " +
                     std::to_string(run.iterations) + " iteration(s), checkpoint " + run.checkpoint +
                     "). ";
-  if (run.image_offset > 0) {
+  if (run.image_sequence_offset > 0) {
+    out += "Camera-use check: each scan was paired with an image of the sequence " +
+           std::to_string(run.image_sequence_offset) + " place(s) later in the split (" +
+           std::to_string(run.image_offset) +
+           " frames on), so these rows are not accuracy. ";
+  } else if (run.image_offset > 0) {
     out += "Camera-use check: each scan was paired with the image " +
            std::to_string(run.image_offset) + " frames later, so these rows are not accuracy. ";
   }

@@ -26,10 +26,19 @@ struct EvalOptions {
   /// check that a model uses the camera: a model that calibrates must get much worse (a model
   /// that reads the deviation from the LiDAR image alone does not). 0: the true pairs.
   int64_t image_offset = 0;
+  /// > 0: pair each scan with an image of the sequence this many places later in the dataset's
+  /// list (wrapping; same frame position, plus image_offset), i.e. of another rig where the
+  /// sequences' mounts differ. A model that reads the camera's pose from the road scene
+  /// (horizon, road plane) survives image_offset but not this (docs/evaluation.md).
+  int64_t image_sequence_offset = 0;
   torch::Device device = torch::kCPU;
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.
   void validate() const;
+  /// validate(), and image_sequence_offset against the dataset (run() calls it too).
+  /// @throws ConfigError when the offset is > 0 and the dataset has < 2 sequences or the offset
+  /// is a multiple of their number (every scan would keep its own sequence's images).
+  void validate_for(const data::KittiDataset& dataset) const;
 };
 
 /// One test frame. Errors follow docs/frames.md: E = T_est * T_gt^-1.

@@ -34,6 +34,7 @@ struct RunInfo {
   std::string dataset_description;  ///< e.g. "KITTI odometry sequence 00 (4541 frames)"
   int64_t iterations = 1, batch_size = 1;
   int64_t image_offset = 0;  ///< EvalOptions::image_offset (0: the true image-scan pairs)
+  int64_t image_sequence_offset = 0;  ///< EvalOptions::image_sequence_offset
   double max_translation_m = 0.5;  ///< deviation range the test deviations were drawn from
   double max_rotation_deg = 5.0;
 };
