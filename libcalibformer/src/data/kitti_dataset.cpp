@@ -97,9 +97,11 @@ const SequenceInfo& KittiDataset::sequence_of(size_t i) const {
   return sequences_.at(static_cast<size_t>(frame(i).sequence));
 }
 
-fs::path KittiDataset::image_path(size_t i, size_t frame_offset) const {
-  const auto& s = sequence_of(i);
-  const size_t pos = (static_cast<size_t>(frame(i).frame) + frame_offset) % s.frames.size();
+fs::path KittiDataset::image_path(size_t i, size_t frame_offset, size_t sequence_offset) const {
+  const auto& ref = frame(i);
+  const auto& s =
+      sequences_.at((static_cast<size_t>(ref.sequence) + sequence_offset) % sequences_.size());
+  const size_t pos = (static_cast<size_t>(ref.frame) + frame_offset) % s.frames.size();
   return s.image_dir / (s.frames.at(pos) + ".png");
 }
 

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <filesystem>
 #include <memory>
 
 #include "calibformer/core/error.h"
@@ -36,25 +35,11 @@ struct FrameInput {
   geometry::LidarImageSpec spec;
 };
 
-/// The camera image paired with frame i's scan: its own, or for the camera-use checks the image
-/// `image_offset` frames later (wrapping) in the sequence `image_sequence_offset` places later in
-/// the dataset's list (wrapping), at the same position modulo that sequence's length.
-std::filesystem::path paired_image_path(const data::KittiDataset& ds, size_t i,
-                                        const EvalOptions& o) {
-  if (o.image_sequence_offset == 0) return ds.image_path(i, static_cast<size_t>(o.image_offset));
-  const auto& seqs = ds.sequences();
-  const auto& ref = ds.frame(i);
-  const auto& other = seqs.at((static_cast<size_t>(ref.sequence) +
-                               static_cast<size_t>(o.image_sequence_offset)) % seqs.size());
-  const size_t pos =
-      (static_cast<size_t>(ref.frame) + static_cast<size_t>(o.image_offset)) % other.frames.size();
-  return other.image_dir / (other.frames.at(pos) + ".png");
-}
-
 FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions& o) {
   const auto& seq = ds.sequence_of(i);
   try {
-    const cv::Mat rgb = data::read_image_rgb(paired_image_path(ds, i, o));
+    const cv::Mat rgb = data::read_image_rgb(ds.image_path(
+        i, static_cast<size_t>(o.image_offset), static_cast<size_t>(o.image_sequence_offset)));
     FrameInput in;
     in.camera = data::image_to_tensor(data::pad_and_resize(rgb, o.input)).to(o.device);
     in.scan = data::read_velodyne_bin(ds.scan_path(i)).to(o.device);

@@ -39,9 +39,12 @@ class KittiDataset {
   const FrameRef& frame(size_t i) const { return frames_.at(i); }
   const std::vector<SequenceInfo>& sequences() const { return sequences_; }
   const SequenceInfo& sequence_of(size_t i) const;
-  /// The image of frame i, or with `frame_offset` > 0 the image that many frames later in the
-  /// same sequence, wrapping at its end (eval --image-offset).
-  std::filesystem::path image_path(size_t i, size_t frame_offset = 0) const;
+  /// The image of frame i, or with `frame_offset` > 0 the image that many frames later, wrapping
+  /// at the sequence's end (eval --image-offset); with `sequence_offset` > 0 taken from the
+  /// sequence that many places later in sequences(), wrapping, at the same position modulo its
+  /// length (eval --image-sequence-offset).
+  std::filesystem::path image_path(size_t i, size_t frame_offset = 0,
+                                   size_t sequence_offset = 0) const;
   std::filesystem::path scan_path(size_t i) const;
   /// "05/000123"
   std::string frame_name(size_t i) const;
