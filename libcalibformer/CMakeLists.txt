@@ -20,7 +20,7 @@ calibformer_add_module(core
 calibformer_add_module(geometry
     SOURCES src/geometry/pose.cpp src/geometry/se3.cpp src/geometry/perturbation.cpp
             src/geometry/pose_error.cpp src/geometry/lidar_image.cpp
-            src/geometry/input_geometry.cpp
+            src/geometry/input_geometry.cpp src/geometry/flow_solve.cpp
     DEPS calibformer::core Eigen3::Eigen
     PCH <torch/types.h> <Eigen/Dense>)
 

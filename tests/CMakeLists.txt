@@ -15,7 +15,7 @@ calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_t
     LIBS calibformer::core)
 calibformer_add_test(geometry_tests
     SOURCES geometry/pose_test.cpp geometry/se3_test.cpp geometry/perturbation_test.cpp
-            geometry/pose_error_test.cpp geometry/lidar_image_test.cpp
+            geometry/pose_error_test.cpp geometry/lidar_image_test.cpp geometry/flow_solve_test.cpp
     LIBS calibformer::geometry)
 
 # --- data tests ---

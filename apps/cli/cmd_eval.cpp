@@ -29,7 +29,7 @@ namespace fs = std::filesystem;
 struct EvalArgs {
   CommonOptions common;
   std::string checkpoint, data, preset = "paper", split = "test", perturbations, out;
-  std::string device = "cpu";
+  std::string device = "cpu", flow_solve = "off";
   std::optional<double> max_t_cm, max_r_deg;  ///< default: the checkpoint's training range
   uint64_t seed = 0;
   int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3, image_offset = 0,
@@ -104,6 +104,7 @@ void run_eval(const EvalArgs& a) {
   o.iterations = a.iterations;
   o.image_offset = a.image_offset;
   o.image_sequence_offset = a.image_sequence_offset;
+  o.flow_solve = eval::parse_flow_solve(a.flow_solve);
   o.max_frames = static_cast<int64_t>(frames);
   o.device = device;
   o.progress = true;
@@ -121,6 +122,12 @@ void run_eval(const EvalArgs& a) {
   run.iterations = a.iterations;
   run.image_offset = a.image_offset;
   run.image_sequence_offset = a.image_sequence_offset;
+  run.flow_solve = eval::to_string(o.flow_solve);
+  run.feature_stride = loaded.config.model.feature_stride();
+  run.cell_width_px = static_cast<double>(run.feature_stride * o.input.pad_width) /
+                      static_cast<double>(o.input.net_width);
+  run.cell_height_px = static_cast<double>(run.feature_stride * o.input.pad_height) /
+                       static_cast<double>(o.input.net_height);
   run.batch_size = a.batch_size;
   eval::ReportOptions report;
   report.num_overlays = a.overlays;
@@ -128,9 +135,9 @@ void run_eval(const EvalArgs& a) {
   const auto m = eval::compute_metrics(results, false);
   std::printf(
       "%zu frames: translation mean %.4f cm, rotation mean %.4f deg, network %.2f ms/frame;"
-      " report in %s\n",
+      " correlation flow error %.3f cells (true flow %.3f); report in %s\n",
       results.size(), m.summary.translation_mean_cm, m.summary.rotation_mean_deg, m.network_ms,
-      a.out.c_str());
+      m.match_error_rms_cells, m.match_truth_rms_cells, a.out.c_str());
 }
 
 }  // namespace
@@ -162,6 +169,9 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--image-sequence-offset", a->image_sequence_offset,
                   "Camera-use check across rigs: pair each scan with an image of the sequence K "
                   "places later in the split (default 0)");
+  cmd->add_option("--flow-solve", a->flow_solve,
+                  "off | pose | translation: correct the network's estimate by a Gauss-Newton "
+                  "fit to the correlation's flow (6-DoF, or translation only; default off)");
   cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
   cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)");
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");

@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
@@ -44,6 +45,34 @@ fs::path make_tree(const std::string& name, int frames, const std::string& seq =
     data::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), pts);
   }
   return testutil::temp_dir() / name;
+}
+
+/// Replaces the scans of `root`'s sequence `seq` with points that the camera sees: pixels all
+/// over the 128x64 image at depths of 4-30 m (the real calibration's K has its principal point
+/// far outside such a small image, so make_tree's scans mostly miss it).
+void put_scans_in_view(const fs::path& root, const std::string& seq, int frames) {
+  const auto ds = data::KittiDataset::odometry(root, {seq});
+  const auto& calib = ds.sequence_of(0).calib;
+  const geometry::Pose lidar_from_camera = calib.T_cam_lidar.inverse();
+  const Eigen::Matrix3d K_inv = calib.K.inverse();
+  torch::manual_seed(3);
+  for (int f = 0; f < frames; ++f) {
+    const auto uvz = torch::rand({3000, 3}, torch::kFloat64);
+    auto pts = torch::empty({3000, 4}, torch::kFloat32);
+    for (int64_t i = 0; i < 3000; ++i) {
+      const double z = 4.0 + 26.0 * uvz[i][2].item<double>();
+      const Eigen::Vector3d ray =
+          K_inv * Eigen::Vector3d(128.0 * uvz[i][0].item<double>() - 0.5,
+                                  64.0 * uvz[i][1].item<double>() - 0.5, 1.0);
+      const Eigen::Vector3d p = lidar_from_camera * (z * ray);
+      for (int c = 0; c < 3; ++c) pts[i][c] = static_cast<float>(p[c]);
+      pts[i][3] = static_cast<float>(i % 7) / 7.0f;
+    }
+    char stem[16];
+    std::snprintf(stem, sizeof(stem), "%06d", f);
+    data::write_velodyne_bin(root / "sequences" / seq / "velodyne" / (std::string(stem) + ".bin"),
+                             pts);
+  }
 }
 
 fs::path make_checkpoint() {
@@ -162,6 +191,64 @@ TEST(EvaluatorTest, ImageSequenceOffsetPairsEachScanWithAnotherSequencesImage) {
   EXPECT_THROW(run_with({"00"}, 1), ConfigError);
 }
 
+TEST(EvaluatorTest, FlowSolveCorrectsTheNetworksEstimateAndIsTimed) {
+  const auto root = make_tree("flow_solve", 2);
+  put_scans_in_view(root, "00", 2);
+  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
+  // Small deviations: the tiny model's window (d = 2 cells of 8 px) must hold the true flow.
+  geometry::PerturbationRange range;
+  range.max_translation_m = 0.05;
+  range.max_rotation_rad = 0.5 * M_PI / 180.0;
+  const auto rows = data::generate_deviations(2, range, 4);
+  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const auto run_with = [&](FlowSolve mode) {
+    EvalOptions options;
+    options.input = data::input_geometry(loaded.config.input);
+    options.flow_solve = mode;
+    return Evaluator(loaded.net, options).run(dataset, dT);
+  };
+  const auto off = run_with(FlowSolve::kOff), pose = run_with(FlowSolve::kPose),
+             translation = run_with(FlowSolve::kTranslation);
+  for (size_t i = 0; i < off.size(); ++i) {
+    EXPECT_EQ(off[i].solve_ms, 0.0);
+    EXPECT_GT(pose[i].solve_ms, 0.0);
+    // The untrained model's correlation says something, so the solve moves the estimate...
+    EXPECT_GT((pose[i].T_est.matrix() - off[i].T_est.matrix()).norm(), 1e-6) << i;
+    // ...and the translation-only solve keeps the network's rotation.
+    EXPECT_TRUE(translation[i].T_est.linear().isApprox(off[i].T_est.linear(), 1e-9)) << i;
+    EXPECT_GT((translation[i].T_est.translation() - off[i].T_est.translation()).norm(), 1e-9);
+    // The matching diagnostic does not depend on the solve (it reads the first pass).
+    EXPECT_GT(off[i].match.cells, 0);
+    EXPECT_GT(off[i].match.truth_rms_cells, 0.0);
+    EXPECT_EQ(pose[i].match.error_rms_cells, off[i].match.error_rms_cells);
+  }
+  EXPECT_EQ(parse_flow_solve("translation"), FlowSolve::kTranslation);
+  EXPECT_EQ(to_string(parse_flow_solve("pose")), "pose");
+  EXPECT_THROW(parse_flow_solve("icp"), ConfigError);
+}
+
+TEST(EvaluatorTest, CompareFlowScoresTheCellsTheMatchingLossTrains) {
+  auto truth = torch::zeros({3, 1, 4});
+  auto measured = torch::zeros({3, 1, 4});
+  // Cells: 0 = (3, 4) measured (0, 4); 1 = (1, 0) measured exactly; 2 = outside the window
+  // (d = 4); 3 = no points.
+  truth[0][0][0] = 3.0;
+  truth[1][0][0] = 4.0;
+  measured[1][0][0] = 4.0;
+  truth[0][0][1] = 1.0;
+  measured[0][0][1] = 1.0;
+  truth[0][0][2] = 5.0;
+  truth[2][0][0] = truth[2][0][1] = truth[2][0][2] = 7.0;
+  truth[0][0][3] = 2.0;
+  const auto m = compare_flow(measured, truth, 4);
+  EXPECT_EQ(m.cells, 2);
+  EXPECT_NEAR(m.error_rms_cells, std::sqrt(9.0 / 2), 1e-12);
+  EXPECT_NEAR(m.truth_rms_cells, std::sqrt(26.0 / 2), 1e-12);
+  EXPECT_EQ(compare_flow(measured, torch::zeros({3, 1, 4}), 4).cells, 0);
+  EXPECT_THROW(compare_flow(measured, torch::zeros({3, 2, 4}), 4), c10::Error);
+}
+
 TEST(EvaluatorTest, RejectsBadOptions) {
   EvalOptions options;
   options.batch_size = 0;
@@ -174,6 +261,9 @@ TEST(EvaluatorTest, RejectsBadOptions) {
   EXPECT_THROW(options.validate(), ConfigError);
   options.image_offset = 0;
   options.image_sequence_offset = -1;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.image_sequence_offset = 0;
+  options.flow_solve_options.iterations = 0;
   EXPECT_THROW(options.validate(), ConfigError);
 }
 

@@ -48,7 +48,9 @@ std::vector<FrameResult> known_frames() {
     f.model = geometry::pose_error(f.T_est, f.T_gt);
     f.projection_ms = 1.0 + i;
     f.network_ms = 10.0 * (1 + i);
+    f.solve_ms = 3.0;
     f.total_ms = 100.0;
+    if (i < 2) f.match = {10, 0.5 * (i + 1), 2.0};  // frame 3 has no matched cells
   }
   return frames;
 }
@@ -93,7 +95,15 @@ TEST(ReportTest, MetricsJsonMatchesHandComputedValues) {
   EXPECT_NEAR(j["success_rate"]["5cm_0.5deg"].get<double>(), 2.0 / 3, tol);
   EXPECT_NEAR(j["latency_ms"]["projection"].get<double>(), 2.0, tol);
   EXPECT_NEAR(j["latency_ms"]["network"].get<double>(), 20.0, tol);
+  EXPECT_NEAR(j["latency_ms"]["flow_solve"].get<double>(), 3.0, tol);
   EXPECT_NEAR(j["latency_ms"]["total"].get<double>(), 100.0, tol);
+  // Matching: frames 1-2 (0.5 and 1.0 cells against 2.0).
+  EXPECT_EQ(j["matching"]["frames"].get<int>(), 2);
+  EXPECT_NEAR(j["matching"]["flow_error_rms_cells"].get<double>(), 0.75, tol);
+  EXPECT_NEAR(j["matching"]["true_flow_rms_cells"].get<double>(), 2.0, tol);
+  EXPECT_NEAR(j["matching"]["error_ratio"].get<double>(), 0.375, tol);
+  EXPECT_FALSE(j["initial"].contains("matching"));
+  EXPECT_EQ(j["run"]["flow_solve"].get<std::string>(), "off");
   EXPECT_EQ(j["frames"].get<int>(), 3);
   // Initial: pitch 10 deg, x 50 cm in every frame.
   EXPECT_NEAR(j["initial"]["translation_cm"]["x"].get<double>(), 50.0, 1e-7);

@@ -101,6 +101,23 @@ TEST(CorrelationTest, FlowFeaturesAreEachHeadsExpectedDisplacementAndPeak) {
   EXPECT_THROW(correlation_flow_features(f_corr, 3, d), c10::Error);
 }
 
+TEST(CorrelationTest, CellFlowIsThePeakWeightedMeanOfTheHeadsDisplacements) {
+  const int64_t heads = 2, d = 1, D = 3;
+  auto f_corr = torch::zeros({1, heads * D * D, 1, 2});
+  // Cell 0: both heads sharp at (dx, dy) = (+1, -1).
+  f_corr[0][0 * D * D + (-1 + d) * D + (1 + d)][0][0] = 50.0;
+  f_corr[0][1 * D * D + (-1 + d) * D + (1 + d)][0][0] = 50.0;
+  // Cell 1: head 0 sharp at dx = -1 (peak 1), head 1 flat (peak 1/9, E = 0).
+  f_corr[0][0 * D * D + (0 + d) * D + (-1 + d)][0][1] = 50.0;
+  const auto f = correlation_cell_flow(f_corr, heads, d);
+  ASSERT_EQ(f.sizes().vec(), (std::vector<int64_t>{1, 3, 1, 2}));
+  EXPECT_THAT(f.select(3, 0).flatten(), IsCloseTensor(torch::tensor({1.0f, -1.0f, 1.0f}),
+                                                      1e-5, 1e-5));
+  // (1 * -1 + 1/9 * 0) / (1 + 1/9) = -0.9; confidence (1 + 1/9) / 2
+  EXPECT_THAT(f.select(3, 1).flatten(),
+              IsCloseTensor(torch::tensor({-0.9f, 0.0f, 5.0f / 9}), 1e-5, 1e-5));
+}
+
 TEST(CorrelationTest, LidarCellDepthAveragesOverPixelsWithPoints) {
   auto lidar = torch::zeros({1, 2, 2, 6});
   lidar[0][0][0][0] = 0.1;  // cell 0: two points

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <memory>
 
 #include "calibformer/core/error.h"
@@ -14,6 +15,7 @@
 #include "calibformer/data/velodyne_io.h"
 #include "calibformer/geometry/lidar_image.h"
 #include "calibformer/geometry/se3.h"
+#include "calibformer/model/correlation.h"
 
 namespace calibformer::eval {
 namespace {
@@ -35,6 +37,16 @@ struct FrameInput {
   geometry::LidarImageSpec spec;
 };
 
+/// Keeps the correlation volume of a forward pass (for the flow solve).
+class CorrelationGrabber : public model::ForwardObserver {
+ public:
+  void on_feature(const std::string& stage, const std::string& name,
+                  const torch::Tensor& value) override {
+    if (stage == "correlation" && name == "F_corr") f_corr = value;
+  }
+  torch::Tensor f_corr;
+};
+
 FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions& o) {
   const auto& seq = ds.sequence_of(i);
   try {
@@ -53,6 +65,42 @@ FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions&
 }
 }  // namespace
 
+FlowMatch compare_flow(const torch::Tensor& measured, const torch::Tensor& truth,
+                       int64_t max_displacement) {
+  TORCH_CHECK(measured.dim() == 3 && measured.size(0) == 3 && measured.sizes() == truth.sizes(),
+              "compare_flow: expected measured and truth [3, h, w] of one size, got ",
+              measured.sizes(), " and ", truth.sizes());
+  const auto m = measured.to(torch::kCPU, torch::kFloat64);
+  const auto t = truth.to(torch::kCPU, torch::kFloat64);
+  const auto d = static_cast<double>(max_displacement);
+  const auto cells = (t[2] > 0) & (t[0].abs() <= d) & (t[1].abs() <= d);
+  FlowMatch out;
+  out.cells = cells.sum().item<int64_t>();
+  if (out.cells == 0) return out;
+  const auto err2 = (m[0] - t[0]).pow(2) + (m[1] - t[1]).pow(2);
+  const auto true2 = t[0].pow(2) + t[1].pow(2);
+  out.error_rms_cells = std::sqrt(err2.masked_select(cells).mean().item<double>());
+  out.truth_rms_cells = std::sqrt(true2.masked_select(cells).mean().item<double>());
+  return out;
+}
+
+FlowSolve parse_flow_solve(const std::string& name) {
+  if (name == "off") return FlowSolve::kOff;
+  if (name == "pose") return FlowSolve::kPose;
+  if (name == "translation") return FlowSolve::kTranslation;
+  throw ConfigError(c10::str("eval.flow_solve = '", name,
+                             "', expected one of: off, pose, translation"));
+}
+
+std::string to_string(FlowSolve mode) {
+  switch (mode) {
+    case FlowSolve::kPose: return "pose";
+    case FlowSolve::kTranslation: return "translation";
+    case FlowSolve::kOff: break;
+  }
+  return "off";
+}
+
 void EvalOptions::validate() const {
   input.validate();
   if (batch_size <= 0)
@@ -67,6 +115,7 @@ void EvalOptions::validate() const {
     throw ConfigError(c10::str("eval.image_sequence_offset = ", image_sequence_offset,
                                ", expected >= 0"));
   }
+  flow_solve_options.validate();
 }
 
 void EvalOptions::validate_for(const data::KittiDataset& dataset) const {
@@ -131,6 +180,14 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
   }
   const auto camera = torch::stack(cameras);
   const auto batch = static_cast<double>(end - begin);
+  const auto& mc = net_->config();
+  const int64_t d = mc.correlation.max_displacement, stride = mc.feature_stride();
+  const auto cell_flow_of = [&](const torch::Tensor& f_corr) {
+    return model::correlation_cell_flow(f_corr, mc.correlation_heads(), d)
+        .to(torch::kCPU, torch::kFloat64);
+  };
+  torch::Tensor first_f_corr;
+  std::vector<geometry::Pose> first_T_init;
   for (int64_t it = 0; it < o.iterations; ++it) {
     std::vector<torch::Tensor> lidars, inits;
     for (size_t i = begin; i < end; ++i) {
@@ -141,22 +198,52 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
       sync_device(o.device);
       results[i].projection_ms += ms_since(start);
       inits.push_back(geometry::pose_to_tensor(results[i].T_est, torch::kFloat64));
+      if (it == 0) first_T_init.push_back(results[i].T_est);
     }
     const auto start = Clock::now();
-    const auto T_pred = model::prediction_to_pose(net_->forward(camera, torch::stack(lidars)))
-                            .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
+    CorrelationGrabber grab;
+    const auto T_pred =
+        model::prediction_to_pose(net_->forward_observed(camera, torch::stack(lidars), &grab))
+            .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
     const double network_ms = ms_since(start) / batch;
+    TORCH_CHECK(grab.f_corr.defined(), "Evaluator: the model reported no correlation volume");
+    if (it == 0) first_f_corr = grab.f_corr;
     const auto T_est = model::correct_extrinsic(T_pred, torch::stack(inits));  // Eq. (10)
     for (size_t i = begin; i < end; ++i) {
       results[i].network_ms += network_ms;
       results[i].T_est = geometry::pose_from_tensor(T_est[static_cast<int64_t>(i - begin)]);
     }
+    if (o.flow_solve == FlowSolve::kOff) continue;
+    const auto solve_start = Clock::now();
+    const auto cell_flow = cell_flow_of(grab.f_corr);
+    auto so = o.flow_solve_options;
+    so.solve_rotation = o.flow_solve == FlowSolve::kPose;
+    for (size_t i = begin; i < end; ++i) {
+      const auto b = static_cast<int64_t>(i - begin);
+      const auto f = cell_flow[b];
+      const auto inside = (f[0].abs() < d) & (f[1].abs() < d);
+      const auto weight = torch::where(inside, f[2], torch::zeros_like(f[2]));
+      const geometry::Pose T_init = geometry::pose_from_tensor(inits[static_cast<size_t>(b)]);
+      // Gauss-Newton starts from the network's correction T_pred^-1 = T_est * T_init^-1.
+      const auto r = geometry::solve_correction_from_flow(
+          inputs[i - begin].scan.to(torch::kCPU), T_init, inputs[i - begin].spec, stride,
+          f.slice(0, 0, 2), weight, results[i].T_est * T_init.inverse(), so);
+      results[i].T_est = r.T_corr * T_init;
+    }
+    const double solve_ms = ms_since(solve_start) / batch;
+    for (size_t i = begin; i < end; ++i) results[i].solve_ms += solve_ms;
   }
   const double total_ms = ms_since(batch_start) / batch;
+  const auto first_flow = cell_flow_of(first_f_corr);
   for (size_t i = begin; i < end; ++i) {
-    results[i].total_ms = total_ms;
-    results[i].initial = geometry::pose_error(results[i].T_init, results[i].T_gt);
-    results[i].model = geometry::pose_error(results[i].T_est, results[i].T_gt);
+    FrameResult& r = results[i];
+    r.total_ms = total_ms;
+    r.initial = geometry::pose_error(r.T_init, r.T_gt);
+    r.model = geometry::pose_error(r.T_est, r.T_gt);
+    const auto& in = inputs[i - begin];
+    const auto truth = geometry::calibration_flow(in.scan.to(torch::kCPU),
+                                                  first_T_init[i - begin], r.T_gt, in.spec, stride);
+    r.match = compare_flow(first_flow[static_cast<int64_t>(i - begin)], truth, d);
   }
 }
 

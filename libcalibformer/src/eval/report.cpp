@@ -20,7 +20,7 @@ std::vector<geometry::PoseError> errors_of(const std::vector<FrameResult>& frame
   return out;
 }
 
-ordered_json metrics_block(const Metrics& m) {
+ordered_json metrics_block(const Metrics& m, const RunInfo* run) {
   const auto& s = m.summary;
   ordered_json j;
   j["translation_cm"] = {{"mean", s.translation_mean_cm},
@@ -37,9 +37,21 @@ ordered_json metrics_block(const Metrics& m) {
   j["success_rate"] = {{"1cm_0.1deg", m.success_1cm_01deg},
                        {"2cm_0.2deg", m.success_2cm_02deg},
                        {"5cm_0.5deg", m.success_5cm_05deg}};
-  j["latency_ms"] = {
-      {"projection", m.projection_ms}, {"network", m.network_ms}, {"total", m.total_ms}};
+  j["latency_ms"] = {{"projection", m.projection_ms},
+                     {"network", m.network_ms},
+                     {"flow_solve", m.solve_ms},
+                     {"total", m.total_ms}};
   j["frames"] = s.frames;
+  if (run != nullptr) {
+    const double ratio =
+        m.match_truth_rms_cells > 0 ? m.match_error_rms_cells / m.match_truth_rms_cells : 0.0;
+    j["matching"] = {{"frames", m.match_frames},
+                     {"flow_error_rms_cells", m.match_error_rms_cells},
+                     {"true_flow_rms_cells", m.match_truth_rms_cells},
+                     {"error_ratio", ratio},
+                     {"stride", run->feature_stride},
+                     {"cell_px", {run->cell_width_px, run->cell_height_px}}};
+  }
   return j;
 }
 
@@ -116,19 +128,30 @@ Metrics compute_metrics(const std::vector<FrameResult>& frames, bool initial) {
     for (const auto& f : frames) {
       m.projection_ms += f.projection_ms;
       m.network_ms += f.network_ms;
+      m.solve_ms += f.solve_ms;
       m.total_ms += f.total_ms;
+      if (f.match.cells > 0) {
+        ++m.match_frames;
+        m.match_error_rms_cells += f.match.error_rms_cells;
+        m.match_truth_rms_cells += f.match.truth_rms_cells;
+      }
     }
     const auto count = static_cast<double>(frames.size());
     m.projection_ms /= count;
     m.network_ms /= count;
+    m.solve_ms /= count;
     m.total_ms /= count;
+    if (m.match_frames > 0) {
+      m.match_error_rms_cells /= static_cast<double>(m.match_frames);
+      m.match_truth_rms_cells /= static_cast<double>(m.match_frames);
+    }
   }
   return m;
 }
 
 std::string metrics_json(const std::vector<FrameResult>& frames, const RunInfo& run) {
-  ordered_json j = metrics_block(compute_metrics(frames, false));
-  j["initial"] = metrics_block(compute_metrics(frames, true));
+  ordered_json j = metrics_block(compute_metrics(frames, false), &run);
+  j["initial"] = metrics_block(compute_metrics(frames, true), nullptr);
   j["run"] = {{"checkpoint", run.checkpoint},
               {"data", run.data},
               {"preset", run.preset},
@@ -142,19 +165,24 @@ std::string metrics_json(const std::vector<FrameResult>& frames, const RunInfo& 
               {"batch_size", run.batch_size},
               {"image_offset", run.image_offset},
               {"image_sequence_offset", run.image_sequence_offset},
+              {"flow_solve", run.flow_solve},
               {"config_yaml", run.config_yaml}};
   return j.dump(2) + "\n";
 }
 
 std::string per_frame_csv(const std::vector<FrameResult>& frames) {
   std::string out = "frame," + error_header("init_") + "," + error_header("") +
-                    ",tx_m,ty_m,tz_m,qw,qx,qy,qz,projection_ms,network_ms,total_ms\n";
+                    ",tx_m,ty_m,tz_m,qw,qx,qy,qz,projection_ms,network_ms,total_ms,flow_solve_ms,"
+                    "match_cells,flow_error_rms_cells,true_flow_rms_cells\n";
   for (const auto& f : frames) {
     const Eigen::Vector3d t = f.T_est.translation();
     const Eigen::Vector4d q = geometry::quaternion_from_rotation(f.T_est.linear());
-    char buf[320];
-    std::snprintf(buf, sizeof(buf), ",%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f\n", t.x(),
-                  t.y(), t.z(), q[0], q[1], q[2], q[3], f.projection_ms, f.network_ms, f.total_ms);
+    char buf[400];
+    std::snprintf(buf, sizeof(buf),
+                  ",%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f,%.4f,%lld,%.6f,%.6f\n", t.x(),
+                  t.y(), t.z(), q[0], q[1], q[2], q[3], f.projection_ms, f.network_ms, f.total_ms,
+                  f.solve_ms, static_cast<long long>(f.match.cells), f.match.error_rms_cells,
+                  f.match.truth_rms_cells);
     out += f.name + "," + error_cells(f.initial) + "," + error_cells(f.model) + buf;
   }
   return out;

@@ -85,6 +85,10 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
                     " frames, preset " + run.preset + ", split " + run.split + ", " +
                     std::to_string(run.iterations) + " iteration(s), checkpoint " + run.checkpoint +
                     "). ";
+  if (run.flow_solve != "off") {
+    out += "The network's estimates were corrected by the flow solve (" + run.flow_solve +
+           ", docs/evaluation.md). ";
+  }
   if (run.image_sequence_offset > 0) {
     out += "Camera-use check: each scan was paired with an image of the sequence " +
            std::to_string(run.image_sequence_offset) + " place(s) later in the split (" +

@@ -62,6 +62,19 @@ torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num
   return torch::stack({ex, ey, peak}, 2).view({B, 3 * num_heads, H, W});
 }
 
+torch::Tensor correlation_cell_flow(const torch::Tensor& f_corr, int64_t num_heads,
+                                    int64_t max_displacement) {
+  const auto g = correlation_flow_features(f_corr, num_heads, max_displacement);
+  const int64_t B = g.size(0), H = g.size(2), W = g.size(3);
+  const auto per_head = g.view({B, num_heads, 3, H, W});
+  const auto peak = per_head.select(2, 2);
+  const auto norm = peak.sum(1);  // > 0: every softmax has a positive maximum
+  const auto d = static_cast<double>(max_displacement);
+  const auto fx = (per_head.select(2, 0) * peak).sum(1) / norm * d;
+  const auto fy = (per_head.select(2, 1) * peak).sum(1) / norm * d;
+  return torch::stack({fx, fy, norm / static_cast<double>(num_heads)}, 1);
+}
+
 torch::Tensor lidar_cell_depth(const torch::Tensor& lidar, int64_t stride) {
   TORCH_CHECK(lidar.dim() == 4 && lidar.size(1) >= 1 && stride >= 1 && lidar.size(2) % stride == 0 &&
                   lidar.size(3) % stride == 0,

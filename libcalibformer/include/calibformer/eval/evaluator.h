@@ -11,11 +11,23 @@
 #include "calibformer/config/calib_config.h"
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/data/perturbation_file.h"
+#include "calibformer/geometry/flow_solve.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/model/calib_net.h"
 
 namespace calibformer::eval {
+
+/// What the correlation's flow adds to the network's estimate (docs/evaluation.md "Flow solve").
+enum class FlowSolve {
+  kOff,          ///< the network's T_pred only (the paper)
+  kPose,         ///< 6-DoF Gauss-Newton on the correlation's flow, from the network's estimate
+  kTranslation,  ///< rotation from the network, translation from the correlation's flow
+};
+
+/// "off" | "pose" | "translation". @throws ConfigError naming the field and the value.
+FlowSolve parse_flow_solve(const std::string& name);
+std::string to_string(FlowSolve mode);
 
 struct EvalOptions {
   geometry::InputGeometry input;  ///< must match the checkpoint's input config
@@ -31,6 +43,8 @@ struct EvalOptions {
   /// sequences' mounts differ. A model that reads the camera's pose from the road scene
   /// (horizon, road plane) survives image_offset but not this (docs/evaluation.md).
   int64_t image_sequence_offset = 0;
+  FlowSolve flow_solve = FlowSolve::kOff;
+  geometry::FlowSolveOptions flow_solve_options;
   torch::Device device = torch::kCPU;
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.
@@ -40,6 +54,22 @@ struct EvalOptions {
   /// is a multiple of their number (every scan would keep its own sequence's images).
   void validate_for(const data::KittiDataset& dataset) const;
 };
+
+/// How well the correlation matches (docs/evaluation.md "Matching quality"): its flow per cell
+/// (model::correlation_cell_flow) against the true calibration flow (geometry::calibration_flow
+/// from T_init to T_gt), over the cells that hold points and whose true flow lies inside the
+/// window (the cells the matching loss trains). A correlation that matches nothing scores
+/// error ~ truth; a perfect one error 0.
+struct FlowMatch {
+  int64_t cells = 0;
+  double error_rms_cells = 0.0;  ///< rms over cells of |measured - true flow| [cells]
+  double truth_rms_cells = 0.0;  ///< rms over the same cells of |true flow| (= a zero flow's error)
+};
+
+/// @param measured [3, h, w] flow x, flow y [cells], confidence (model::correlation_cell_flow)
+/// @param truth [3, h, w] flow x, flow y [cells], point count (geometry::calibration_flow)
+FlowMatch compare_flow(const torch::Tensor& measured, const torch::Tensor& truth,
+                       int64_t max_displacement);
 
 /// One test frame. Errors follow docs/frames.md: E = T_est * T_gt^-1.
 struct FrameResult {
@@ -52,7 +82,9 @@ struct FrameResult {
   geometry::PoseError model;                           ///< pose_error(T_est, T_gt)
   double projection_ms = 0.0;                          ///< LiDAR-image creation, all iterations
   double network_ms = 0.0;  ///< forward pass (batch time / batch size), all iterations
+  double solve_ms = 0.0;    ///< flow solve, all iterations (0 with FlowSolve::kOff)
   double total_ms = 0.0;    ///< whole frame incl. image and scan loading (batch time / B)
+  FlowMatch match;          ///< the first pass's correlation against the truth (not timed)
 };
 
 class Evaluator {

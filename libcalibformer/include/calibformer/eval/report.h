@@ -20,7 +20,12 @@ struct Metrics {
   double success_5cm_05deg = 0.0;
   double projection_ms = 0.0;  ///< mean latency per frame [ms]
   double network_ms = 0.0;
+  double solve_ms = 0.0;
   double total_ms = 0.0;
+  /// Means over the frames with matched cells of FrameResult::match (model block only).
+  int64_t match_frames = 0;
+  double match_error_rms_cells = 0.0;
+  double match_truth_rms_cells = 0.0;
 };
 
 /// Metrics of the model's errors (`initial == false`) or of the initial deviation (`true`, whose
@@ -35,6 +40,9 @@ struct RunInfo {
   int64_t iterations = 1, batch_size = 1;
   int64_t image_offset = 0;  ///< EvalOptions::image_offset (0: the true image-scan pairs)
   int64_t image_sequence_offset = 0;  ///< EvalOptions::image_sequence_offset
+  std::string flow_solve = "off";     ///< to_string(EvalOptions::flow_solve)
+  int64_t feature_stride = 8;         ///< stride of the correlation's cells [network px]
+  double cell_width_px = 0.0, cell_height_px = 0.0;  ///< one cell in original image pixels
   double max_translation_m = 0.5;  ///< deviation range the test deviations were drawn from
   double max_rotation_deg = 5.0;
 };

@@ -29,6 +29,13 @@ torch::Tensor windowed_correlation(const torch::Tensor& query,
 torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num_heads,
                                         int64_t max_displacement);
 
+/// The correlation read as a measured calibration flow (for geometry::solve_correction_from_flow):
+/// per cell the heads' expected displacements (correlation_flow_features) averaged with their
+/// peaks as weights, in cells, and the mean peak as the cell's confidence.
+/// @return [B, 3, H, W]: flow x, flow y [cells], confidence in (0, 1]
+torch::Tensor correlation_cell_flow(const torch::Tensor& f_corr, int64_t num_heads,
+                                    int64_t max_displacement);
+
 /// Geometry features, part 2: the LiDAR image's depth per stride x stride cell, so that the
 /// regressor can turn a displacement in pixels into a translation in metres (a translation t
 /// moves a point at depth z by f * t / z pixels).
