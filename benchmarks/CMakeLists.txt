@@ -21,3 +21,8 @@ add_executable(loader_benchmark loader_benchmark.cpp)
 target_link_libraries(loader_benchmark PRIVATE calibformer::train)
 target_precompile_headers(loader_benchmark PRIVATE <torch/nn.h>)
 calibformer_set_warnings(loader_benchmark)
+
+# --- flow-solve noise study (docs/evaluation.md "Flow solve") ---
+add_executable(flow_noise_study flow_noise_study.cpp)
+target_link_libraries(flow_noise_study PRIVATE calibformer::data)
+calibformer_set_warnings(flow_noise_study)
