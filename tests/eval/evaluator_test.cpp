@@ -75,6 +75,17 @@ void put_scans_in_view(const fs::path& root, const std::string& seq, int frames)
   }
 }
 
+/// Evaluates `loaded` on `dataset` with the default options, changed by `set(options)`.
+template <typename Set>
+std::vector<FrameResult> evaluate(const train::LoadedModel& loaded,
+                                  const data::KittiDataset& dataset,
+                                  const std::vector<geometry::Pose>& dT, const Set& set) {
+  EvalOptions options;
+  options.input = data::input_geometry(loaded.config.input);
+  set(options);
+  return Evaluator(loaded.net, options).run(dataset, dT);
+}
+
 fs::path make_checkpoint() {
   auto cfg = config::load_config(testutil::source_dir() / "configs/tiny.yaml");
   cfg.input.pad_width = 128;  // the tiny tree's images are 128x64
@@ -140,10 +151,7 @@ TEST(EvaluatorTest, ImageOffsetPairsEachScanWithALaterImage) {
   const auto rows = data::generate_deviations(3, geometry::PerturbationRange{}, 2);
   const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
   const auto run_with = [&](int64_t offset) {
-    EvalOptions options;
-    options.input = data::input_geometry(loaded.config.input);
-    options.image_offset = offset;
-    return Evaluator(loaded.net, options).run(dataset, dT);
+    return evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.image_offset = offset; });
   };
   const auto same = run_with(0), wrapped = run_with(3), shifted = run_with(1);
   double moved = 0;
@@ -165,11 +173,8 @@ TEST(EvaluatorTest, ImageSequenceOffsetPairsEachScanWithAnotherSequencesImage) {
   const auto rows = data::generate_deviations(4, geometry::PerturbationRange{}, 3);
   const auto run_with = [&](const std::vector<std::string>& seqs, int64_t seq_offset) {
     const auto dataset = data::KittiDataset::odometry(root, seqs);
-    EvalOptions options;
-    options.input = data::input_geometry(loaded.config.input);
-    options.image_sequence_offset = seq_offset;
-    return Evaluator(loaded.net, options)
-        .run(dataset, data::deviations_for_frames(rows, dataset.size(), "rows"));
+    return evaluate(loaded, dataset, data::deviations_for_frames(rows, dataset.size(), "rows"),
+                    [&](EvalOptions& o) { o.image_sequence_offset = seq_offset; });
   };
   // 00 <-> 01 swap identical images: nothing may change.
   const auto same = run_with({"00", "01"}, 0), swapped = run_with({"00", "01"}, 1);
@@ -203,10 +208,7 @@ TEST(EvaluatorTest, FlowSolveCorrectsTheNetworksEstimateAndIsTimed) {
   const auto rows = data::generate_deviations(2, range, 4);
   const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
   const auto run_with = [&](FlowSolve mode) {
-    EvalOptions options;
-    options.input = data::input_geometry(loaded.config.input);
-    options.flow_solve = mode;
-    return Evaluator(loaded.net, options).run(dataset, dT);
+    return evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.flow_solve = mode; });
   };
   const auto off = run_with(FlowSolve::kOff), pose = run_with(FlowSolve::kPose),
              translation = run_with(FlowSolve::kTranslation);
