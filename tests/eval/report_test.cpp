@@ -128,6 +128,8 @@ TEST(ReportTest, TableHasThePaperRowsOfTheMatchingDeviation) {
   EXPECT_THAT(t05, HasSubstr("| LCCNet (paper) | 1.6737 | 1.6695 | 1.3192 | 2.0325 | 0.1576"));
   EXPECT_THAT(t05, HasSubstr("| CalibDepth (paper) | 0.9188"));
   EXPECT_THAT(t05, HasSubstr("| CalibFormer (paper) | 0.8751 | 0.7594 | 0.6027 | 1.2633 | 0.0562"));
+  EXPECT_THAT(t05, HasSubstr("flow error 0.750 cells rms against a true flow of 2.000 (ratio "
+                             "0.38"));
   EXPECT_THAT(t05, HasSubstr("| This model | 2.5556 | 1.0000 | 1.3333 | 5.3333 | 1.5556"));
   EXPECT_THAT(t05, HasSubstr("KITTI odometry sequence 00"));
   EXPECT_THAT(t05, Not(HasSubstr("CalibRCNN")));

@@ -85,6 +85,18 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
                     " frames, preset " + run.preset + ", split " + run.split + ", " +
                     std::to_string(run.iterations) + " iteration(s), checkpoint " + run.checkpoint +
                     "). ";
+  const Metrics model = compute_metrics(frames, false);
+  if (model.match_frames > 0) {
+    char match[200];
+    std::snprintf(match, sizeof(match),
+                  "Correlation matching (first pass): flow error %.3f cells rms against a true "
+                  "flow of %.3f (ratio %.2f; docs/evaluation.md). ",
+                  model.match_error_rms_cells, model.match_truth_rms_cells,
+                  model.match_truth_rms_cells > 0
+                      ? model.match_error_rms_cells / model.match_truth_rms_cells
+                      : 0.0);
+    out += match;
+  }
   if (run.flow_solve != "off") {
     out += "The network's estimates were corrected by the flow solve (" + run.flow_solve +
            ", docs/evaluation.md). ";
@@ -108,7 +120,7 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
   if (rows) {
     for (const auto& r : *rows) out += paper_row(r);
   }
-  out += our_row(model_name, compute_metrics(frames, false).summary);
+  out += our_row(model_name, model.summary);
   return out;
 }
 
