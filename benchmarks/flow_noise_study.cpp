@@ -1,8 +1,8 @@
 // How precise must the correlation's flow be for the flow solve to calibrate? (docs/evaluation.md
-// "Flow solve"). On real test frames (scans, calibrations, the fixed deviations), the true
-// calibration flow of every frame gets i.i.d. Gaussian noise of sigma cells per axis and cell,
-// and geometry::solve_correction_from_flow fits the correction from the identity. Prints, per
-// sigma, the paper-format translation and rotation means and their ratio to the initial
+// "Flow solve"). On the test frames of DATA (their scans, calibrations, the fixed deviations),
+// the true calibration flow of every frame gets i.i.d. Gaussian noise of sigma cells per axis and
+// cell, and geometry::solve_correction_from_flow fits the correction from the identity. Prints,
+// per sigma, the paper-format translation and rotation means and their ratio to the initial
 // deviation's (the identity prediction), measured in the same run.
 //
 //   flow_noise_study DATA PERTURBATIONS_CSV [FRAMES=40] [STRIDE=8] [NET_W=256 NET_H=128]

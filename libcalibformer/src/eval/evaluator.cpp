@@ -34,10 +34,11 @@ void sync_device(const torch::Device& device) {
 struct FrameInput {
   torch::Tensor camera;  ///< [3, H, W] on the device
   torch::Tensor scan;    ///< [N, 4] on the device
+  torch::Tensor scan_cpu;  ///< the same on the CPU (flow solve, matching diagnostic)
   geometry::LidarImageSpec spec;
 };
 
-/// Keeps the correlation volume of a forward pass (for the flow solve).
+/// Keeps the correlation volume of a forward pass (flow solve, matching diagnostic).
 class CorrelationGrabber : public model::ForwardObserver {
  public:
   void on_feature(const std::string& stage, const std::string& name,
@@ -54,7 +55,8 @@ FrameInput load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions&
         i, static_cast<size_t>(o.image_offset), static_cast<size_t>(o.image_sequence_offset)));
     FrameInput in;
     in.camera = data::image_to_tensor(data::pad_and_resize(rgb, o.input)).to(o.device);
-    in.scan = data::read_velodyne_bin(ds.scan_path(i)).to(o.device);
+    in.scan_cpu = data::read_velodyne_bin(ds.scan_path(i));
+    in.scan = in.scan_cpu.to(o.device);  // no copy on the CPU
     // The scan is projected as its own sequence's camera sees it, whatever image it is paired
     // with (the sizes are equal but for a swapped image of another size).
     in.spec = geometry::network_lidar_spec(o.input, seq.calib.K, seq.width, seq.height);
@@ -186,10 +188,10 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
     return model::correlation_cell_flow(f_corr, mc.correlation_heads(), d)
         .to(torch::kCPU, torch::kFloat64);
   };
-  torch::Tensor first_f_corr;
-  std::vector<geometry::Pose> first_T_init;
+  torch::Tensor first_f_corr;  // the diagnostic reads the first pass, whose T_init is r.T_init
   for (int64_t it = 0; it < o.iterations; ++it) {
     std::vector<torch::Tensor> lidars, inits;
+    std::vector<geometry::Pose> pass_init;  // this pass's T_init per frame
     for (size_t i = begin; i < end; ++i) {
       sync_device(o.device);
       const auto start = Clock::now();
@@ -197,8 +199,8 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
       lidars.push_back(geometry::project_lidar_image(in.scan, results[i].T_est, in.spec));
       sync_device(o.device);
       results[i].projection_ms += ms_since(start);
+      pass_init.push_back(results[i].T_est);
       inits.push_back(geometry::pose_to_tensor(results[i].T_est, torch::kFloat64));
-      if (it == 0) first_T_init.push_back(results[i].T_est);
     }
     const auto start = Clock::now();
     CorrelationGrabber grab;
@@ -223,11 +225,11 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
       const auto f = cell_flow[b];
       const auto inside = (f[0].abs() < d) & (f[1].abs() < d);
       const auto weight = torch::where(inside, f[2], torch::zeros_like(f[2]));
-      const geometry::Pose T_init = geometry::pose_from_tensor(inits[static_cast<size_t>(b)]);
+      const geometry::Pose& T_init = pass_init[i - begin];
       // Gauss-Newton starts from the network's correction T_pred^-1 = T_est * T_init^-1.
       const auto r = geometry::solve_correction_from_flow(
-          inputs[i - begin].scan.to(torch::kCPU), T_init, inputs[i - begin].spec, stride,
-          f.slice(0, 0, 2), weight, results[i].T_est * T_init.inverse(), so);
+          inputs[i - begin].scan_cpu, T_init, inputs[i - begin].spec, stride, f.slice(0, 0, 2),
+          weight, results[i].T_est * T_init.inverse(), so);
       results[i].T_est = r.T_corr * T_init;
     }
     const double solve_ms = ms_since(solve_start) / batch;
@@ -241,8 +243,7 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
     r.initial = geometry::pose_error(r.T_init, r.T_gt);
     r.model = geometry::pose_error(r.T_est, r.T_gt);
     const auto& in = inputs[i - begin];
-    const auto truth = geometry::calibration_flow(in.scan.to(torch::kCPU),
-                                                  first_T_init[i - begin], r.T_gt, in.spec, stride);
+    const auto truth = geometry::calibration_flow(in.scan_cpu, r.T_init, r.T_gt, in.spec, stride);
     r.match = compare_flow(first_flow[static_cast<int64_t>(i - begin)], truth, d);
   }
 }

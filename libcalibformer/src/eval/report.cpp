@@ -43,12 +43,10 @@ ordered_json metrics_block(const Metrics& m, const RunInfo* run) {
                      {"total", m.total_ms}};
   j["frames"] = s.frames;
   if (run != nullptr) {
-    const double ratio =
-        m.match_truth_rms_cells > 0 ? m.match_error_rms_cells / m.match_truth_rms_cells : 0.0;
     j["matching"] = {{"frames", m.match_frames},
                      {"flow_error_rms_cells", m.match_error_rms_cells},
                      {"true_flow_rms_cells", m.match_truth_rms_cells},
-                     {"error_ratio", ratio},
+                     {"error_ratio", m.match_error_ratio()},
                      {"stride", run->feature_stride},
                      {"cell_px", {run->cell_width_px, run->cell_height_px}}};
   }

@@ -92,9 +92,7 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
                   "Correlation matching (first pass): flow error %.3f cells rms against a true "
                   "flow of %.3f (ratio %.2f; docs/evaluation.md). ",
                   model.match_error_rms_cells, model.match_truth_rms_cells,
-                  model.match_truth_rms_cells > 0
-                      ? model.match_error_rms_cells / model.match_truth_rms_cells
-                      : 0.0);
+                  model.match_error_ratio());
     out += match;
   }
   if (run.flow_solve != "off") {

@@ -26,6 +26,10 @@ struct Metrics {
   int64_t match_frames = 0;
   double match_error_rms_cells = 0.0;
   double match_truth_rms_cells = 0.0;
+  /// match_error_rms_cells / match_truth_rms_cells (0 without matched cells).
+  double match_error_ratio() const {
+    return match_truth_rms_cells > 0 ? match_error_rms_cells / match_truth_rms_cells : 0.0;
+  }
 };
 
 /// Metrics of the model's errors (`initial == false`) or of the initial deviation (`true`, whose
