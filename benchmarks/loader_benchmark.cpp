@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
 
   core::tune_allocator();
   core::set_num_threads(std::nullopt);
+  core::set_onednn(core::OneDnn::kAuto);  // as `calibformer train` does
   loader.start_epoch(0);
   data::Batch b;
   auto t0 = Clock::now();

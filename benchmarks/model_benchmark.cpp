@@ -1,6 +1,7 @@
 /// Forward latency of a CalibFormer config at batch 1, per stage, with FLOPs and GFLOP/s next to
 /// the sgemm peak measured in the same run; plus DCN vs plain conv of the same shape.
 /// Usage: model_benchmark [--config configs/paper.yaml] [--threads N] [--iters N] [--device cpu|cuda]
+///                        [--onednn auto|on|off]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -96,7 +97,7 @@ void bench_dcn(const torch::Device& device, int iters, double peak) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string config_path = "configs/paper.yaml", device_name = "cpu";
+  std::string config_path = "configs/paper.yaml", device_name = "cpu", onednn = "auto";
   int threads = 0, iters = 5;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = argv[i], value = argv[i + 1];
@@ -104,12 +105,14 @@ int main(int argc, char** argv) {
     else if (key == "--threads") threads = std::stoi(value);
     else if (key == "--iters") iters = std::stoi(value);
     else if (key == "--device") device_name = value;
+    else if (key == "--onednn") onednn = value;
     else {
       std::fprintf(stderr, "unknown option %s\n", key.c_str());
       return 2;
     }
   }
   core::tune_allocator();
+  const bool onednn_on = core::set_onednn(core::parse_onednn(onednn));
   core::set_num_threads(threads > 0 ? std::optional<int>(threads) : std::nullopt);
   if (device_name == "cuda" && !torch::cuda::is_available()) {
     std::fprintf(stderr, "CUDA not available\n");
@@ -117,8 +120,8 @@ int main(int argc, char** argv) {
   }
   const torch::Device device(device_name);
   const auto cfg = config::load_config(config_path);
-  std::printf("device %s, %d threads, config %s (%lldx%lld)\n", device_name.c_str(),
-              torch::get_num_threads(), config_path.c_str(),
+  std::printf("device %s, %d threads, oneDNN %s, config %s (%lldx%lld)\n", device_name.c_str(),
+              torch::get_num_threads(), onednn_on ? "on" : "off", config_path.c_str(),
               static_cast<long long>(cfg.input.net_width), static_cast<long long>(cfg.input.net_height));
   const double peak = sgemm_peak(device, iters);
   std::printf("sgemm 1024^3 peak: %.1f GFLOP/s\n", peak);

@@ -7,7 +7,7 @@ function(calibformer_add_test name)
     set(ARG_LABEL unit)
   endif()
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} calibformer_testutil GTest::gmock GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} calibformer_testutil calibformer_test_main GTest::gmock)
   target_precompile_headers(${name} REUSE_FROM calibformer_testutil)
   calibformer_set_warnings(${name})
   gtest_discover_tests(${name}

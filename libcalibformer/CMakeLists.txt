@@ -84,6 +84,7 @@ endif()
 # --- eval (Evaluator, metrics, reports) ---
 calibformer_add_module(eval
     SOURCES src/eval/evaluator.cpp src/eval/report.cpp src/eval/table.cpp src/eval/figures.cpp
+            src/eval/paper_tables.cpp
     DEPS calibformer::data calibformer::model calibformer::geometry calibformer::viz
     PRIVATE_DEPS nlohmann_json::nlohmann_json calibformer_opencv
     PCH <torch/types.h> <Eigen/Dense>)

@@ -7,7 +7,12 @@
 # the script after an interruption and every finished model is skipped.
 #
 # Usage: scripts/reproduce_paper.sh KITTI_ODOMETRY_ROOT KITTI_RAW_ROOT [BUILD_DIR]
-#   env: DEVICE (cuda), RUNS (runs/paper), MAX_MINUTES (0 = no limit per training), THREADS (8)
+#   env: DEVICE (cuda), RUNS (runs/paper), MAX_MINUTES (0 = no limit per training), THREADS (8),
+#        TRAIN_FLAGS / EVAL_FLAGS (extra flags for every `calibformer train` / `eval`, split on
+#        spaces: e.g. TRAIN_FLAGS="--set train.batch_size=64" for a smaller GPU). The test
+#        ReproducePaperScript runs it end to end this way on tiny KITTI-layout data.
+# Output: RUNS/<model>/ (checkpoints, logs), RUNS/eval/<table row>/ (eval reports) and
+# RUNS/tables.md (`calibformer tables`: Tables I-IV, the paper's rows next to ours).
 set -euo pipefail
 
 KITTI=${1:?usage: $0 KITTI_ODOMETRY_ROOT KITTI_RAW_ROOT [BUILD_DIR]}
@@ -18,6 +23,8 @@ DEVICE=${DEVICE:-cuda}
 RUNS=${RUNS:-runs/paper}
 MAX_MINUTES=${MAX_MINUTES:-0}
 THREADS=${THREADS:-8}
+read -r -a TRAIN_EXTRA <<< "${TRAIN_FLAGS:-}"
+read -r -a EVAL_EXTRA <<< "${EVAL_FLAGS:-}"
 P=configs/perturbations
 
 [[ -x "$CLI" ]] || { echo "build calibformer first: $CLI not found" >&2; exit 1; }
@@ -30,7 +37,7 @@ train() {
   local limit=()
   [[ "$MAX_MINUTES" != 0 ]] && limit=(--max-minutes "$MAX_MINUTES")
   "$CLI" train --config "$config" --data "$KITTI" --preset paper --out "$RUNS/$name" \
-    --device "$DEVICE" --threads "$THREADS" --resume "${limit[@]}" "$@"
+    --device "$DEVICE" --threads "$THREADS" --resume "${limit[@]}" "$@" "${TRAIN_EXTRA[@]}"
 }
 
 # evaluate NAME OUT PERTURBATIONS T_CM R_DEG [extra eval flags...]
@@ -39,7 +46,7 @@ evaluate() {
   shift 5
   "$CLI" eval --checkpoint "$RUNS/$name/best.pt" --data "$KITTI" --preset paper --split test \
     --perturbations "$csv" --max-t-cm "$t" --max-r-deg "$r" --device "$DEVICE" \
-    --threads "$THREADS" --batch-size 1 --out "$RUNS/$out" "$@"
+    --threads "$THREADS" --batch-size 1 --out "$RUNS/$out" "$@" "${EVAL_EXTRA[@]}"
 }
 
 checkpoint_of() {  # best.pt when validation ran, else last.pt
@@ -65,23 +72,9 @@ done
 # --- Table IV: generalisation to KITTI raw 2011_09_26 (all drives but 0067), model of dev05 ---
 "$CLI" eval --checkpoint "$RUNS/dev05/best.pt" --data "$RAW" --preset raw --split test \
   --perturbations "$P/kitti_raw_2011_09_26_t50cm_r5deg.csv" --max-t-cm 50 --max-r-deg 5 \
-  --device "$DEVICE" --threads "$THREADS" --batch-size 1 --out "$RUNS/eval/table4_raw"
+  --device "$DEVICE" --threads "$THREADS" --batch-size 1 --out "$RUNS/eval/table4_raw" \
+  "${EVAL_EXTRA[@]}"
 
-# --- Collect the tables ---
-{
-  echo "# Reproduced tables ($(date -u +%Y-%m-%dT%H:%MZ), device $DEVICE)"
-  for d in table1_dev05 table1_dev025 ablation_wo_multi_head ablation_wo_swin \
-           ablation_wo_transformer ablation_rate1 ablation_rate2 ablation_rate8 table4_raw; do
-    echo
-    echo "## $d"
-    echo
-    cat "$RUNS/eval/$d/table.md"
-    python3 - "$RUNS/eval/$d/metrics.json" <<'PY' || true
-import json, sys
-m = json.load(open(sys.argv[1]))["latency_ms"]
-print(f"\nLatency per frame: network {m['network']:.2f} ms, projection {m['projection']:.2f} ms, "
-      f"total {m['total']:.2f} ms")
-PY
-  done
-} > "$RUNS/tables.md"
+# --- Collect the tables (the paper's layout, its rows next to ours) ---
+"$CLI" tables --eval-dir "$RUNS/eval" --out "$RUNS/tables.md"
 echo "tables collected in $RUNS/tables.md"

@@ -9,9 +9,14 @@ target_compile_definitions(calibformer_testutil PUBLIC
 target_precompile_headers(calibformer_testutil PUBLIC
     <torch/types.h> <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
 calibformer_set_warnings(calibformer_testutil)
+# main() of every test executable (testutil/test_main.cpp: the command's process settings).
+add_library(calibformer_test_main OBJECT testutil/test_main.cpp)
+target_link_libraries(calibformer_test_main PUBLIC calibformer_testutil)
+target_precompile_headers(calibformer_test_main REUSE_FROM calibformer_testutil)
+calibformer_set_warnings(calibformer_test_main)
 
 calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
-    core/progress_test.cpp
+    core/progress_test.cpp core/device_test.cpp
     LIBS calibformer::core)
 calibformer_add_test(geometry_tests
     SOURCES geometry/pose_test.cpp geometry/se3_test.cpp geometry/perturbation_test.cpp
@@ -86,4 +91,9 @@ if(CALIBFORMER_BUILD_APPS)
       LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)
+  # scripts/reproduce_paper.sh end to end on tiny KITTI-layout data (tests/scripts/).
+  add_test(NAME ReproducePaperScript
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/reproduce_paper_test.sh
+              $<TARGET_FILE:calibformer> ${PROJECT_SOURCE_DIR} ${CALIBFORMER_SHARED_DIR})
+  set_tests_properties(ReproducePaperScript PROPERTIES LABELS integration TIMEOUT 900)
 endif()

@@ -73,7 +73,7 @@ void register_train(CLI::App& app) {
   cmd->add_option("--preset", a->preset, "Split preset: synthetic | paper | by-day");
   cmd->add_flag("--resume", a->resume, "Continue from OUT/last.pt when it exists");
   cmd->add_option("--max-minutes", a->max_minutes, "Stop (with a checkpoint) after M minutes");
-  cmd->add_option("--max-steps", a->max_steps, "Stop (with a checkpoint) after N steps");
+  cmd->add_option("--max-steps", a->max_steps, "Stop (with a checkpoint) once the run has made N steps in all, resumes included (a run resumed at N trains nothing)");
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
   cmd->add_option("--set", a->overrides, "Config override key=value (repeatable)");
   cmd->add_option("--perturbations", a->perturbations,

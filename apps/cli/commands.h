@@ -10,11 +10,13 @@ namespace calibformer::cli {
 /// Flags every computing command shares.
 struct CommonOptions {
   std::optional<int> threads;  ///< --threads N (default: the hardware's core count)
+  std::string onednn = "auto";  ///< --onednn auto|on|off (core::set_onednn)
 };
 
-/// Adds --threads to a subcommand.
+/// Adds --threads and --onednn to a subcommand.
 void add_common_options(CLI::App* cmd, CommonOptions* options);
-/// Applies them (sets torch's thread count) and returns the thread count in effect.
+/// Applies them (torch's thread count, oneDNN) and returns the thread count in effect.
+/// @throws ConfigError for a bad value.
 int apply_common_options(const CommonOptions& options);
 
 void register_project(CLI::App& app);
@@ -23,5 +25,6 @@ void register_model_info(CLI::App& app);
 void register_train(CLI::App& app);
 void register_eval(CLI::App& app);
 void register_perturbations(CLI::App& app);
+void register_tables(CLI::App& app);
 
 }  // namespace calibformer::cli

@@ -13,10 +13,14 @@ namespace calibformer::cli {
 void add_common_options(CLI::App* cmd, CommonOptions* options) {
   cmd->add_option("--threads", options->threads,
                   "CPU threads for LibTorch (default: all hardware threads)");
+  cmd->add_option("--onednn", options->onednn,
+                  "CPU convolutions through oneDNN: auto (on with LibTorch 1.x, off with 2.x, "
+                  "where Debian's 2.6 gives NaN; docs/architecture.md), on, off");
 }
 
 int apply_common_options(const CommonOptions& options) {
   core::tune_allocator();
+  core::set_onednn(core::parse_onednn(options.onednn));
   return core::set_num_threads(options.threads);
 }
 
@@ -32,6 +36,7 @@ int main(int argc, char** argv) {
   cli::register_train(app);
   cli::register_eval(app);
   cli::register_perturbations(app);
+  cli::register_tables(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,4 +1,5 @@
-// Report aggregation against hand-computed values, table.md rows, and the deviation lookup.
+// Report aggregation against hand-computed values, table.md rows, tables.md (the paper's Tables
+// I-IV from metrics.json files), and the deviation lookup.
 #include "calibformer/eval/report.h"
 
 #include <gmock/gmock.h>
@@ -8,12 +9,15 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/data/raw_drives.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/figures.h"
+#include "calibformer/eval/paper_tables.h"
+#include "data/thrown_message.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer::eval {
@@ -181,6 +185,145 @@ TEST(RawDrivesTest, ListsDrivesOfTheDayWithoutExcluded) {
   EXPECT_EQ(data::raw_generalisation_drives(root),
             (std::vector<std::string>{"2011_09_26_drive_0001", "2011_09_26_drive_0005"}));
   EXPECT_THROW(data::list_raw_drives(root, "2011_10_03"), IoError);
+}
+
+namespace {
+namespace fs = std::filesystem;
+
+/// Writes NAME/metrics.json under `dir` from known_frames(), its network latency set to
+/// `network_ms` so that each table row can be traced to its file.
+void write_eval(const fs::path& dir, const std::string& name, const RunInfo& run,
+                double network_ms) {
+  auto j = nlohmann::json::parse(metrics_json(known_frames(), run));
+  j["latency_ms"]["network"] = network_ms;
+  core::write_file_atomic(dir / name / "metrics.json", j.dump(2));
+}
+
+/// A fresh eval folder with every evaluation of the reproduction; names[i] has latency 100 + i.
+fs::path full_eval_dir(const std::string& leaf) {
+  const fs::path dir = testutil::temp_dir() / leaf;
+  const auto& names = paper_table_eval_names();
+  for (size_t i = 0; i < names.size(); ++i) {
+    const RunInfo run = names[i] == "table1_dev025" ? run_info(0.25, 10)
+                        : names[i] == "table4_raw"  ? run_info(0.5, 5, "raw")
+                                                    : run_info(0.5, 5);
+    write_eval(dir, names[i], run, 100.0 + static_cast<double>(i));
+  }
+  return dir;
+}
+
+/// Every markdown table in `md` has the same number of cells in each of its lines.
+void expect_rectangular_tables(const std::string& md) {
+  std::istringstream in(md);
+  std::string line;
+  long expected = -1;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '|') {
+      expected = -1;
+      continue;
+    }
+    const long pipes = std::count(line.begin(), line.end(), '|');
+    if (expected < 0) expected = pipes;
+    EXPECT_EQ(pipes, expected) << line;
+  }
+}
+}  // namespace
+
+TEST(PaperTablesTest, EveryRowComesFromItsEvaluationBesideThePapersRow) {
+  const fs::path dir = full_eval_dir("tables_full");
+  const PaperTables t = paper_tables_markdown(dir);
+  EXPECT_EQ(t.measured.size(), 9u);
+  EXPECT_TRUE(t.missing.empty());
+  const std::string& md = t.markdown;
+  expect_rectangular_tables(md);
+  // Table I: hand values of known_frames() (model Mean 23/9 cm, 14/9 deg; initial x 50 cm,
+  // pitch 10 deg) in both halves, next to the paper's rows of each half.
+  EXPECT_THAT(md, HasSubstr("| (+-0.5 m, +-5 deg) | This reproduction | 2.5556 | 1.0000 | 1.3333 | "
+                            "5.3333 | 1.5556 | 2.0000 | 0.0000 | 2.6667 |"));
+  EXPECT_THAT(md, HasSubstr("| (+-0.5 m, +-5 deg) | Initial deviation | 16.6667 | 50.0000 | "
+                            "0.0000 | 0.0000 | 3.3333 | 0.0000 | 10.0000 | 0.0000 |"));
+  EXPECT_THAT(md, HasSubstr("| (+-0.25 m, +-10 deg) | This reproduction | 2.5556 |"));
+  EXPECT_THAT(md, HasSubstr("| (+-0.25 m, +-10 deg) | PSNet (paper) | 3.1 | 3.8 |"));
+  EXPECT_THAT(md, HasSubstr("| (+-0.5 m, +-5 deg) | LCCNet (paper) | 1.6737 |"));
+  // Tables II and III: latencies trace each row to its file (names[i] has 100 + i ms).
+  EXPECT_THAT(md, HasSubstr("| w/ all modules (paper) | 0.8751 | 0.7594 | 0.6027 | 1.2633 | "
+                            "0.0562 | 0.0249 | 0.1041 | 0.0395 | 27.79 |"));
+  EXPECT_THAT(md, HasSubstr("| w/ all modules, this reproduction | 2.5556 | 1.0000 | 1.3333 | "
+                            "5.3333 | 1.5556 | 2.0000 | 0.0000 | 2.6667 | 101.00 |"));
+  EXPECT_THAT(md, HasSubstr("| w/o multi-head correlation, this reproduction | 2.5556 |"));
+  EXPECT_THAT(md, HasSubstr("| 2.6667 | 102.00 |\n| w/o swin transformer encoder (paper)"));
+  EXPECT_THAT(md, HasSubstr("| w/o swin transformer encoder (paper) | 1.0809 |"));
+  EXPECT_THAT(md, HasSubstr("| 2.6667 | 103.00 |\n| w/o transformer architecture (paper)"));
+  EXPECT_THAT(md, HasSubstr("| 2.6667 | 104.00 |\n| w/o upsampling (paper)"));
+  EXPECT_THAT(md, HasSubstr("| w/o upsampling, this reproduction |"));
+  EXPECT_THAT(md, HasSubstr("| 1x, this reproduction | 2.5556 | 1.0000 | 1.3333 | 5.3333 | "
+                            "1.5556 | 2.0000 | 0.0000 | 2.6667 | 105.00 |"));
+  EXPECT_THAT(md, HasSubstr("| 2.6667 | 106.00 |\n| 4x (paper)"));
+  EXPECT_THAT(md, HasSubstr("| 4x, this reproduction | 2.5556 | 1.0000 | 1.3333 | 5.3333 | "
+                            "1.5556 | 2.0000 | 0.0000 | 2.6667 | 101.00 |"));
+  EXPECT_THAT(md, HasSubstr("| 8x (paper) | 0.8409 |"));
+  EXPECT_THAT(md, HasSubstr("| 2.6667 | 107.00 |\n\nMeasured rows:"));
+  // Table IV and the sources.
+  EXPECT_THAT(md, HasSubstr("| CalibFormer (paper) | 1.1037 |"));
+  EXPECT_THAT(md, HasSubstr("| CalibFormer (paper) | 1.1037 | 1.0382 | 0.7043 | 1.5685 | 0.0805 | "
+                            "0.0380 | 0.1556 | 0.0479 |\n| This reproduction | 2.5556 |"));
+  EXPECT_THAT(md, HasSubstr("- w/o swin transformer encoder: ablation_wo_swin/metrics.json (3 "
+                            "frames of KITTI odometry sequence 00, preset paper, split test"));
+  EXPECT_THAT(md, HasSubstr("- KITTI raw 2011_09_26: table4_raw/metrics.json (3 frames"));
+  EXPECT_THAT(md, HasSubstr("## Table IV."));
+  EXPECT_THAT(md, Not(HasSubstr("not measured")));
+}
+
+TEST(PaperTablesTest, AMissingEvaluationGivesNotMeasuredRowsAndIsListed) {
+  const fs::path dir = testutil::temp_dir() / "tables_partial";
+  write_eval(dir, "table1_dev05", run_info(0.5, 5), 27.0);
+  const PaperTables t = paper_tables_markdown(dir);
+  EXPECT_EQ(t.measured, (std::vector<std::string>{"table1_dev05"}));
+  EXPECT_EQ(t.missing.size(), 8u);
+  EXPECT_THAT(t.missing, ::testing::Contains("ablation_wo_swin"));
+  expect_rectangular_tables(t.markdown);
+  EXPECT_THAT(t.markdown, HasSubstr("| w/ all modules, this reproduction | 2.5556 |"));
+  EXPECT_THAT(t.markdown, HasSubstr("| w/o swin transformer encoder, this reproduction | not "
+                                    "measured |"));
+  EXPECT_THAT(t.markdown, HasSubstr("| (+-0.25 m, +-10 deg) | This reproduction | not measured |"));
+  EXPECT_THAT(t.markdown, HasSubstr("- KITTI raw 2011_09_26: not measured (no "
+                                    "table4_raw/metrics.json)"));
+}
+
+TEST(PaperTablesTest, RejectsAnEvaluationOfTheWrongSettingOrFormNamingFileAndField) {
+  using testutil::thrown_message;
+  {  // Table I's upper half measured at the lower half's deviations.
+    const fs::path dir = testutil::temp_dir() / "tables_wrong_dev";
+    write_eval(dir, "table1_dev025", run_info(0.5, 5), 1.0);
+    const auto msg = thrown_message<FormatError>([&] { paper_tables_markdown(dir); });
+    EXPECT_THAT(msg, HasSubstr("table1_dev025/metrics.json"));
+    EXPECT_THAT(msg, HasSubstr("are 0.5 / 5, expected 0.25 / 10"));
+  }
+  {  // Table IV from an odometry evaluation.
+    const fs::path dir = testutil::temp_dir() / "tables_wrong_preset";
+    write_eval(dir, "table4_raw", run_info(0.5, 5, "paper"), 1.0);
+    const auto msg = thrown_message<FormatError>([&] { paper_tables_markdown(dir); });
+    EXPECT_THAT(msg, HasSubstr("table4_raw/metrics.json: run.preset is 'paper', expected 'raw'"));
+  }
+  {  // A field the tables need is missing, or not a number.
+    const fs::path dir = testutil::temp_dir() / "tables_missing_field";
+    auto j = nlohmann::json::parse(metrics_json(known_frames(), run_info(0.5, 5)));
+    j["latency_ms"].erase("network");
+    core::write_file_atomic(dir / "ablation_rate2" / "metrics.json", j.dump());
+    auto msg = thrown_message<FormatError>([&] { paper_tables_markdown(dir); });
+    EXPECT_THAT(msg, HasSubstr("ablation_rate2/metrics.json: field 'latency_ms.network' is missing"));
+    j["latency_ms"]["network"] = 1.0;
+    j["initial"]["rotation_deg"]["yaw"] = "n/a";
+    core::write_file_atomic(dir / "ablation_rate2" / "metrics.json", j.dump());
+    msg = thrown_message<FormatError>([&] { paper_tables_markdown(dir); });
+    EXPECT_THAT(msg, HasSubstr("field 'initial.rotation_deg.yaw' is \"n/a\", expected a number"));
+  }
+  {  // Not JSON at all (a truncated file).
+    const fs::path dir = testutil::temp_dir() / "tables_truncated";
+    core::write_file_atomic(dir / "ablation_wo_swin" / "metrics.json", "{\"translation_cm\": {");
+    const auto msg = thrown_message<FormatError>([&] { paper_tables_markdown(dir); });
+    EXPECT_THAT(msg, HasSubstr("ablation_wo_swin/metrics.json: not valid JSON"));
+  }
 }
 
 }  // namespace calibformer::eval

@@ -31,7 +31,9 @@ TEST(SwinTest, ShiftedWindowMaskBlocksExactlyTheCrossRegionPairs) {
         const bool ok = allowed(H, W, w, s, ids[win][i].item<int64_t>(), ids[win][j].item<int64_t>());
         const double m = mask[win][i][j].item<double>();
         EXPECT_EQ(ok, m == 0.0) << "window " << win << " pair " << i << "," << j;
-        if (!ok) EXPECT_TRUE(std::isinf(m) && m < 0);
+        if (!ok) {
+          EXPECT_TRUE(std::isinf(m) && m < 0);
+        }
         blocked += ok ? 0 : 1;
       }
   EXPECT_GT(blocked, 0);

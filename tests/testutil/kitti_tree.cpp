@@ -20,7 +20,7 @@ fs::path make_kitti_tree(const std::string& name, int sequences, int frames, int
                                             "kitti_odometry_2011_09_26" / "calib.txt");
   torch::manual_seed(seed);
   for (int s = 0; s < sequences; ++s) {
-    char seq[8];
+    char seq[16];
     std::snprintf(seq, sizeof(seq), "%02d", s);
     const fs::path dir = root / "sequences" / seq;
     core::write_file_atomic(dir / "calib.txt", calib);

@@ -97,8 +97,12 @@ TEST(TrainerTest, ResumeMidEpochEqualsUninterruptedRun) {
   const auto state = load_model(part.out_dir / "last.pt", torch::kCPU).state;
   EXPECT_EQ(state.epoch, 1);
   EXPECT_EQ(state.batch_in_epoch, 1);
-  part.max_steps.reset();
+  // Resumed at its step budget, a run trains nothing and leaves its checkpoint as it was.
+  const std::string saved = core::read_file(part.out_dir / "last.pt");
   part.resume = true;
+  EXPECT_EQ(run_training(cfg, part).steps, 3);
+  EXPECT_EQ(core::read_file(part.out_dir / "last.pt"), saved);
+  part.max_steps.reset();
   const auto c = run_training(cfg, part);
   EXPECT_EQ(c.steps, 4);
   const auto wa = weights(full.out_dir / "last.pt"), wc = weights(part.out_dir / "last.pt");

@@ -6,8 +6,10 @@
 #include <malloc.h>
 #endif
 
+#include <ATen/Context.h>
 #include <ATen/Parallel.h>
 #include <torch/cuda.h>
+#include <torch/version.h>
 
 #include "calibformer/core/error.h"
 
@@ -49,6 +51,20 @@ void tune_allocator() {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 #endif
+}
+
+OneDnn parse_onednn(const std::string& value) {
+  if (value == "auto") return OneDnn::kAuto;
+  if (value == "on") return OneDnn::kOn;
+  if (value == "off") return OneDnn::kOff;
+  throw ConfigError("--onednn " + value + ": expected auto, on or off");
+}
+
+bool set_onednn(OneDnn choice) {
+  bool on = choice == OneDnn::kOn;
+  if (choice == OneDnn::kAuto) on = TORCH_VERSION_MAJOR < 2;
+  at::globalContext().setUserEnabledMkldnn(on);
+  return on;
 }
 
 }  // namespace calibformer::core

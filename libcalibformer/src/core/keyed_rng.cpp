@@ -37,7 +37,8 @@ double KeyedRng::uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.
 
 uint64_t KeyedRng::uniform_index(uint64_t n) {
   // Lemire's multiply-shift; the tiny bias (< n / 2^64) does not matter here.
-  return static_cast<uint64_t>((static_cast<unsigned __int128>(next_u64()) * n) >> 64);
+  __extension__ using u128 = unsigned __int128;  // GCC/Clang extension, not ISO C++
+  return static_cast<uint64_t>((static_cast<u128>(next_u64()) * n) >> 64);
 }
 
 double KeyedRng::normal() {

@@ -93,6 +93,12 @@ c10::intrusive_ptr<c10d::Store> make_store(const Endpoint& e, const DistributedO
   so.numWorkers = static_cast<std::size_t>(o.world_size);
   so.waitWorkers = true;
   so.timeout = timeout_of(o);
+#if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 1)
+  // useLibUV exists since 2.1, and 2.4 made libuv the default: a build without libuv (Debian's
+  // 2.6) then refuses every store ("use_libuv was requested but PyTorch was build without libuv
+  // support"). The classic backend is in every build and serves a few ranks as well.
+  so.useLibUV = false;
+#endif
   return c10::make_intrusive<c10d::TCPStore>(e.host, so);
 }
 

@@ -227,7 +227,8 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   const auto params = net->parameters();
   int64_t samples_done = 0;
   const auto t_rate = Clock::now();
-  bool stop = false;
+  // A run resumed at (or past) its step budget trains nothing and rewrites nothing.
+  bool stop = o.max_steps && state.step >= *o.max_steps;
   while (state.epoch < cfg.train.epochs && !stop) {
     loader.start_epoch(static_cast<uint64_t>(state.epoch), state.batch_in_epoch);
     data::Batch cpu_batch;
