@@ -37,7 +37,7 @@ bind /proc "$CHROOT/proc"
 bind /dev "$CHROOT/dev"
 bind "$SHARED" "$CHROOT/src/shared"
 
-# shellcheck disable=SC2086
+PACKAGES=$(echo $PACKAGES)  # one line, for the command string below
 chroot "$CHROOT" env DEBIAN_FRONTEND=noninteractive bash -c \
   "apt-get update -qq && apt-get install -y -qq --no-install-recommends $PACKAGES >/dev/null"
 echo "check_libtorch2: $(chroot "$CHROOT" dpkg-query -W -f='libtorch-dev ${Version}' libtorch-dev)" >&2
