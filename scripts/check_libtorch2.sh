@@ -61,7 +61,7 @@ if [[ -f "$CUDA_DIR/include/nccl.h" && -f "$CUDA_DIR/include/cuda_runtime_api.h"
   printf '#pragma once\n#define C10_CUDA_BUILD_SHARED_LIBS\n' \
     > "$CHROOT/tmp/cuda_stub/c10/cuda/impl/cuda_cmake_macros.h"
   chroot "$CHROOT" bash -c "cd /src/calibformer && g++ -std=c++17 -fsyntax-only -Wall -Wextra \
-    -DCALIBFORMER_USE_NCCL -Ilibcalibformer/include -I/usr/include/torch/csrc/api/include \
+    -DCALIBFORMER_USE_NCCL -Ilibcalibformer/include -isystem /usr/include/torch/csrc/api/include \
     -isystem /tmp/cuda_stub -isystem /opt/cuda/include libcalibformer/src/train/distributed.cpp"
   echo "check_libtorch2: the NCCL path of train/distributed.cpp compiles against LibTorch 2.6" >&2
 else
