@@ -238,8 +238,8 @@ TEST(PaperTablesTest, EveryRowComesFromItsEvaluationBesideThePapersRow) {
   expect_rectangular_tables(md);
   // Table I: hand values of known_frames() (model Mean 23/9 cm, 14/9 deg; initial x 50 cm,
   // pitch 10 deg) in both halves, next to the paper's rows of each half.
-  EXPECT_THAT(md, HasSubstr("| (+-0.5 m, +-5 deg) | This reproduction | 2.5556 | 1.0000 | 1.3333 | "
-                            "5.3333 | 1.5556 | 2.0000 | 0.0000 | 2.6667 |"));
+  const std::string model = "2.5556 | 1.0000 | 1.3333 | 5.3333 | 1.5556 | 2.0000 | 0.0000 | 2.6667";
+  EXPECT_THAT(md, HasSubstr("| (+-0.5 m, +-5 deg) | This reproduction | " + model + " |"));
   EXPECT_THAT(md, HasSubstr("| (+-0.5 m, +-5 deg) | Initial deviation | 16.6667 | 50.0000 | "
                             "0.0000 | 0.0000 | 3.3333 | 0.0000 | 10.0000 | 0.0000 |"));
   EXPECT_THAT(md, HasSubstr("| (+-0.25 m, +-10 deg) | This reproduction | 2.5556 |"));
@@ -248,19 +248,16 @@ TEST(PaperTablesTest, EveryRowComesFromItsEvaluationBesideThePapersRow) {
   // Tables II and III: latencies trace each row to its file (names[i] has 100 + i ms).
   EXPECT_THAT(md, HasSubstr("| w/ all modules (paper) | 0.8751 | 0.7594 | 0.6027 | 1.2633 | "
                             "0.0562 | 0.0249 | 0.1041 | 0.0395 | 27.79 |"));
-  EXPECT_THAT(md, HasSubstr("| w/ all modules, this reproduction | 2.5556 | 1.0000 | 1.3333 | "
-                            "5.3333 | 1.5556 | 2.0000 | 0.0000 | 2.6667 | 101.00 |"));
+  EXPECT_THAT(md, HasSubstr("| w/ all modules, this reproduction | " + model + " | 101.00 |"));
   EXPECT_THAT(md, HasSubstr("| w/o multi-head correlation, this reproduction | 2.5556 |"));
   EXPECT_THAT(md, HasSubstr("| 2.6667 | 102.00 |\n| w/o swin transformer encoder (paper)"));
   EXPECT_THAT(md, HasSubstr("| w/o swin transformer encoder (paper) | 1.0809 |"));
   EXPECT_THAT(md, HasSubstr("| 2.6667 | 103.00 |\n| w/o transformer architecture (paper)"));
   EXPECT_THAT(md, HasSubstr("| 2.6667 | 104.00 |\n| w/o upsampling (paper)"));
   EXPECT_THAT(md, HasSubstr("| w/o upsampling, this reproduction |"));
-  EXPECT_THAT(md, HasSubstr("| 1x, this reproduction | 2.5556 | 1.0000 | 1.3333 | 5.3333 | "
-                            "1.5556 | 2.0000 | 0.0000 | 2.6667 | 105.00 |"));
+  EXPECT_THAT(md, HasSubstr("| 1x, this reproduction | " + model + " | 105.00 |"));
   EXPECT_THAT(md, HasSubstr("| 2.6667 | 106.00 |\n| 4x (paper)"));
-  EXPECT_THAT(md, HasSubstr("| 4x, this reproduction | 2.5556 | 1.0000 | 1.3333 | 5.3333 | "
-                            "1.5556 | 2.0000 | 0.0000 | 2.6667 | 101.00 |"));
+  EXPECT_THAT(md, HasSubstr("| 4x, this reproduction | " + model + " | 101.00 |"));
   EXPECT_THAT(md, HasSubstr("| 8x (paper) | 0.8409 |"));
   EXPECT_THAT(md, HasSubstr("| 2.6667 | 107.00 |\n\nMeasured rows:"));
   // Table IV and the sources.

@@ -119,12 +119,6 @@ std::string cells(const double v[8]) {
   return out;
 }
 
-std::string paper_cells(const paper::Row& r) {
-  std::string out;
-  for (const char* c : r.cells) out += std::string(" | ") + c;
-  return out;
-}
-
 std::string latency_cell(double ms) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), " | %.2f", ms);
@@ -167,6 +161,14 @@ class Collector {
   PaperTables result_;
 };
 
+/// Tables I and IV: the initial deviation, the paper's rows, then ours, each line after `lead`.
+std::string deviation_rows(const std::string& lead, const Measured* m,
+                           const std::vector<paper::Row>& rows) {
+  std::string out = lead + "Initial deviation" + (m ? cells(m->initial) : kNotMeasured) + " |\n";
+  for (const auto& r : rows) out += lead + r.method + paper::cells_markdown(r) + " |\n";
+  return out + lead + "This reproduction" + (m ? cells(m->model) : kNotMeasured) + " |\n";
+}
+
 std::string table1(Collector& c) {
   std::string out =
       "## Table I. KITTI odometry\n\n"
@@ -183,11 +185,7 @@ std::string table1(Collector& c) {
                          {"(+-0.5 m, +-5 deg)", "table1_dev05", kDev05, &paper::kTable1Dev05}};
   std::string sources;
   for (const auto& h : halves) {
-    const Measured* m = c.get(h.name, h.expect);
-    const std::string lead = std::string("| ") + h.label + " | ";
-    out += lead + "Initial deviation" + (m ? cells(m->initial) : kNotMeasured) + " |\n";
-    for (const auto& r : *h.rows) out += lead + r.method + paper_cells(r) + " |\n";
-    out += lead + "This reproduction" + (m ? cells(m->model) : kNotMeasured) + " |\n";
+    out += deviation_rows(std::string("| ") + h.label + " | ", c.get(h.name, h.expect), *h.rows);
     sources += c.source(h.label, h.name);
   }
   return out + "\nMeasured rows:\n" + sources;
@@ -203,8 +201,8 @@ std::string latency_table(Collector& c, const std::string& title, const std::str
   std::string sources;
   for (size_t i = 0; i < rows.size(); ++i) {
     const Measured* m = c.get(names[i], kDev05);
-    out += std::string("| ") + rows[i].method + " (paper)" + paper_cells(rows[i]) + " | " +
-           rows[i].latency_ms + " |\n";
+    out += std::string("| ") + rows[i].method + " (paper)" + paper::cells_markdown(rows[i]) +
+           " | " + rows[i].latency_ms + " |\n";
     out += std::string("| ") + rows[i].method + ", this reproduction" +
            (m ? cells(m->model) + latency_cell(m->network_ms) : std::string(kNotMeasured) + " |") +
            " |\n";
@@ -219,10 +217,7 @@ std::string table4(Collector& c) {
       "2011_09_26 drives (+-0.5 m, +-5 deg)\n\n";
   out += std::string("| Method | ") + kErrorHeader + " |\n";
   out += "|---|---|---|---|---|---|---|---|---|\n";
-  const Measured* m = c.get("table4_raw", kRaw);
-  out += std::string("| Initial deviation") + (m ? cells(m->initial) : kNotMeasured) + " |\n";
-  for (const auto& r : paper::kTable4Raw) out += std::string("| ") + r.method + paper_cells(r) + " |\n";
-  out += std::string("| This reproduction") + (m ? cells(m->model) : kNotMeasured) + " |\n";
+  out += deviation_rows("| ", c.get("table4_raw", kRaw), paper::kTable4Raw);
   return out + "\nMeasured rows:\n" + c.source("KITTI raw 2011_09_26", "table4_raw");
 }
 

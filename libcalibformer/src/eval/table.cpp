@@ -23,9 +23,7 @@ std::string our_row(const std::string& method, const geometry::ErrorSummary& s) 
 }
 
 std::string paper_row(const paper::Row& r) {
-  std::string out = std::string("| ") + r.method;
-  for (const char* c : r.cells) out += std::string(" | ") + c;
-  return out + " |\n";
+  return std::string("| ") + r.method + paper::cells_markdown(r) + " |\n";
 }
 }  // namespace
 
