@@ -32,6 +32,8 @@ struct EvalArgs {
   std::string device = "cpu", flow_solve = "off";
   std::optional<double> max_t_cm, max_r_deg;  ///< default: the checkpoint's training range
   uint64_t seed = 0;
+  double hypothesis_t_cm = 10.0, hypothesis_r_deg = 1.0;
+  int64_t hypotheses = 1;
   int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3, image_offset = 0,
           image_sequence_offset = 0;
 };
@@ -105,6 +107,9 @@ void run_eval(const EvalArgs& a) {
   o.image_offset = a.image_offset;
   o.image_sequence_offset = a.image_sequence_offset;
   o.flow_solve = eval::parse_flow_solve(a.flow_solve);
+  o.hypotheses = a.hypotheses;
+  o.hypothesis_range.max_translation_m = a.hypothesis_t_cm / 100.0;
+  o.hypothesis_range.max_rotation_rad = a.hypothesis_r_deg * M_PI / 180.0;
   o.max_frames = static_cast<int64_t>(frames);
   o.device = device;
   o.progress = true;
@@ -123,6 +128,11 @@ void run_eval(const EvalArgs& a) {
   run.image_offset = a.image_offset;
   run.image_sequence_offset = a.image_sequence_offset;
   run.flow_solve = eval::to_string(o.flow_solve);
+  run.hypotheses = a.hypotheses;
+  if (a.hypotheses > 1) {
+    run.hypothesis_t_cm = a.hypothesis_t_cm;
+    run.hypothesis_r_deg = a.hypothesis_r_deg;
+  }
   run.feature_stride = loaded.config.model.feature_stride();
   run.cell_width_px = static_cast<double>(run.feature_stride * o.input.pad_width) /
                       static_cast<double>(o.input.net_width);
@@ -172,6 +182,14 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--flow-solve", a->flow_solve,
                   "off | pose | translation: correct the network's estimate by a Gauss-Newton "
                   "fit to the correlation's flow (6-DoF, or translation only; default off)");
+  cmd->add_option("--hypotheses", a->hypotheses,
+                  "Starting points per frame and pass whose estimates are averaged: the "
+                  "estimate and K - 1 deviations of it (ours, not the paper's; K forward "
+                  "passes; default 1)");
+  cmd->add_option("--hypothesis-t-cm", a->hypothesis_t_cm,
+                  "Range of the other starting points per axis [cm] (default 10)");
+  cmd->add_option("--hypothesis-r-deg", a->hypothesis_r_deg,
+                  "Range of the other starting points per axis [deg] (default 1)");
   cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
   cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)");
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");

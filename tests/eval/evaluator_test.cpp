@@ -18,6 +18,8 @@
 #include "calibformer/data/sample.h"
 #include "calibformer/data/velodyne_io.h"
 #include "calibformer/eval/report.h"
+#include "calibformer/geometry/perturbation.h"
+#include "calibformer/geometry/pose.h"
 #include "calibformer/train/checkpoint.h"
 #include "testutil/temp_files.h"
 
@@ -230,6 +232,46 @@ TEST(EvaluatorTest, FlowSolveCorrectsTheNetworksEstimateAndIsTimed) {
   EXPECT_THROW(parse_flow_solve("icp"), ConfigError);
 }
 
+TEST(EvaluatorTest, HypothesesAverageTheEstimatesFromDeviatedStartingPoints) {
+  const auto root = make_tree("hypotheses", 2);
+  put_scans_in_view(root, "00", 2);
+  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
+  const auto rows = data::generate_deviations(2, geometry::PerturbationRange{}, 5);
+  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const int64_t K = 3;
+  const auto several = evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.hypotheses = K; });
+  // By hand: hypothesis k of frame i starts from delta_ik * T_init = (delta_ik * dT_i) * T_gt, so
+  // a single-estimate run with the deviations delta_ik * dT_i gives its estimate.
+  std::vector<std::vector<geometry::Pose>> estimates(dT.size());
+  for (int64_t k = 0; k < K; ++k) {
+    std::vector<geometry::Pose> dT_k = dT;
+    for (size_t i = 0; i < dT.size(); ++i) {
+      if (k > 0) {
+        dT_k[i] = geometry::sample_perturbation(default_hypothesis_range(), 0, i,
+                                                static_cast<uint64_t>(k)) *
+                  dT[i];
+      }
+    }
+    const auto single = evaluate(loaded, dataset, dT_k, [](EvalOptions&) {});
+    for (size_t i = 0; i < dT.size(); ++i) estimates[i].push_back(single[i].T_est);
+    if (k == 0) {
+      for (size_t i = 0; i < dT.size(); ++i) {
+        // The matching diagnostic reads hypothesis 0, i.e. the frame's own T_init.
+        EXPECT_NEAR(several[i].match.error_rms_cells, single[i].match.error_rms_cells, 1e-5);
+        EXPECT_GT((several[i].T_est.matrix() - single[i].T_est.matrix()).norm(), 1e-7) << i;
+      }
+    }
+  }
+  for (size_t i = 0; i < dT.size(); ++i) {
+    const geometry::Pose mean = geometry::average_poses(estimates[i]);
+    EXPECT_LT((several[i].T_est.translation() - mean.translation()).norm(), 1e-5) << i;
+    EXPECT_LT(geometry::geodesic_distance(several[i].T_est.linear(), mean.linear()), 1e-5) << i;
+    EXPECT_TRUE(several[i].T_init.isApprox(dT[i] * several[i].T_gt, 1e-12)) << i;
+    EXPECT_GT(several[i].projection_ms, 0.0);
+  }
+}
+
 TEST(EvaluatorTest, CompareFlowScoresTheCellsTheMatchingLossTrains) {
   auto truth = torch::zeros({3, 1, 4});
   auto measured = torch::zeros({3, 1, 4});
@@ -266,6 +308,16 @@ TEST(EvaluatorTest, RejectsBadOptions) {
   EXPECT_THROW(options.validate(), ConfigError);
   options.image_sequence_offset = 0;
   options.flow_solve_options.iterations = 0;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.flow_solve_options.iterations = 1;
+  options.hypotheses = 0;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.hypotheses = 2;
+  options.hypothesis_range.max_translation_m = -0.1;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.hypothesis_range = default_hypothesis_range();
+  options.validate();
+  options.flow_solve = FlowSolve::kPose;  // the solve refines one estimate
   EXPECT_THROW(options.validate(), ConfigError);
 }
 

@@ -89,4 +89,37 @@ TEST(PoseTest, OrthonormalizeFixesSmallErrors) {
   EXPECT_LT((fixed - r).cwiseAbs().maxCoeff(), 2e-6);
 }
 
+
+TEST(PoseTest, AveragePosesIsTheCentreOfSymmetricPairs) {
+  // Pairs placed symmetrically about a centre pose (on the right, per axis) average to it.
+  const Pose centre = pose_from_rt(rotation_from_euler({4 * kDeg, -3 * kDeg, 2 * kDeg}),
+                                   Eigen::Vector3d(0.3, -0.1, 0.2));
+  std::vector<Pose> poses;
+  for (const Eigen::Vector3d& axis :
+       {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()}) {
+    for (const double sign : {1.0, -1.0}) {
+      poses.push_back(centre * pose_from_rt(rotation_from_axis_angle(sign * 2 * kDeg * axis),
+                                            sign * 0.05 * axis));
+    }
+  }
+  const Pose mean = average_poses(poses);
+  EXPECT_LT(geodesic_distance(mean.linear(), centre.linear()), 1e-9);
+  EXPECT_LT((mean.translation() - centre.translation()).norm(), 1e-12);
+  EXPECT_TRUE(average_poses({}).isApprox(Pose::Identity()));
+}
+
+TEST(PoseTest, AveragePosesHandlesTheQuaternionSignFlipNear180Degrees) {
+  // 179 and 181 deg about z: their canonical quaternions (w >= 0) point in opposite directions,
+  // so a plain mean of the quaternions would cancel; the rotations' mean is 180 deg about z.
+  const Pose a = pose_from_rt(rotation_from_axis_angle({0, 0, 179 * kDeg}), {1, 0, 0});
+  const Pose b = pose_from_rt(rotation_from_axis_angle({0, 0, -179 * kDeg}), {0, 1, 0});
+  const Pose mean = average_poses({a, b});
+  EXPECT_LT(geodesic_distance(mean.linear(), rotation_from_axis_angle({0, 0, M_PI})), 1e-9);
+  EXPECT_LT((mean.translation() - Eigen::Vector3d(0.5, 0.5, 0)).norm(), 1e-15);
+  // Unequal weights through repetition: two of a, one of b lie 2/3 of the way towards a.
+  const Pose m2 = average_poses({a, a, b});
+  EXPECT_LT(geodesic_distance(m2.linear(), rotation_from_axis_angle({0, 0, 179.6667 * kDeg})),
+            0.002 * kDeg);
+}
+
 }  // namespace calibformer::geometry

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/progress.h"
@@ -86,6 +87,13 @@ FlowMatch compare_flow(const torch::Tensor& measured, const torch::Tensor& truth
   return out;
 }
 
+geometry::PerturbationRange default_hypothesis_range() {
+  geometry::PerturbationRange r;
+  r.max_translation_m = 0.10;
+  r.max_rotation_rad = 1.0 * M_PI / 180.0;
+  return r;
+}
+
 FlowSolve parse_flow_solve(const std::string& name) {
   if (name == "off") return FlowSolve::kOff;
   if (name == "pose") return FlowSolve::kPose;
@@ -118,6 +126,19 @@ void EvalOptions::validate() const {
                                ", expected >= 0"));
   }
   flow_solve_options.validate();
+  if (hypotheses <= 0)
+    throw ConfigError(c10::str("eval.hypotheses = ", hypotheses, ", expected > 0"));
+  try {
+    hypothesis_range.validate();
+  } catch (const ConfigError& e) {
+    throw ConfigError(c10::str("eval.hypothesis_range (--hypothesis-t-cm, --hypothesis-r-deg): ",
+                               e.what()));
+  }
+  if (hypotheses > 1 && flow_solve != FlowSolve::kOff) {
+    throw ConfigError(c10::str("eval.hypotheses = ", hypotheses, " with flow_solve = ",
+                               to_string(flow_solve), ": the flow solve refines one estimate, "
+                               "expected hypotheses = 1 or flow_solve = off"));
+  }
 }
 
 void EvalOptions::validate_for(const data::KittiDataset& dataset) const {
@@ -180,7 +201,16 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
     inputs.push_back(load_frame(dataset, i, o));
     cameras.push_back(inputs.back().camera);
   }
-  const auto camera = torch::stack(cameras);
+  const int64_t K = o.hypotheses;
+  const auto camera = [&] {
+    const auto c = torch::stack(cameras);  // [B, 3, H, W] -> each frame K times, frame-major
+    if (K == 1) return c;
+    auto sizes = c.sizes().vec();
+    sizes.insert(sizes.begin() + 1, K);
+    auto merged = c.sizes().vec();
+    merged[0] *= K;
+    return c.unsqueeze(1).expand(sizes).reshape(merged);
+  }();
   const auto batch = static_cast<double>(end - begin);
   const auto& mc = net_->config();
   const int64_t d = mc.correlation.max_displacement, stride = mc.feature_stride();
@@ -196,11 +226,19 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
       sync_device(o.device);
       const auto start = Clock::now();
       const auto& in = inputs[i - begin];
-      lidars.push_back(geometry::project_lidar_image(in.scan, results[i].T_est, in.spec));
+      for (int64_t k = 0; k < K; ++k) {
+        // Hypothesis 0 is the estimate itself; the others start from delta_k * T_est.
+        const geometry::Pose T_start =
+            k == 0 ? results[i].T_est
+                   : geometry::sample_perturbation(o.hypothesis_range, o.hypothesis_seed, i,
+                                                   static_cast<uint64_t>(it * K + k)) *
+                         results[i].T_est;
+        lidars.push_back(geometry::project_lidar_image(in.scan, T_start, in.spec));
+        inits.push_back(geometry::pose_to_tensor(T_start, torch::kFloat64));
+      }
       sync_device(o.device);
       results[i].projection_ms += ms_since(start);
       pass_init.push_back(results[i].T_est);
-      inits.push_back(geometry::pose_to_tensor(results[i].T_est, torch::kFloat64));
     }
     const auto start = Clock::now();
     CorrelationGrabber grab;
@@ -209,11 +247,21 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
             .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
     const double network_ms = ms_since(start) / batch;
     TORCH_CHECK(grab.f_corr.defined(), "Evaluator: the model reported no correlation volume");
-    if (it == 0) first_f_corr = grab.f_corr;
+    // The diagnostic reads hypothesis 0 of every frame, whose T_init is the frame's T_est.
+    if (it == 0) first_f_corr = grab.f_corr.slice(0, 0, grab.f_corr.size(0), K);
     const auto T_est = model::correct_extrinsic(T_pred, torch::stack(inits));  // Eq. (10)
     for (size_t i = begin; i < end; ++i) {
       results[i].network_ms += network_ms;
-      results[i].T_est = geometry::pose_from_tensor(T_est[static_cast<int64_t>(i - begin)]);
+      const auto row = static_cast<int64_t>(i - begin) * K;
+      if (K == 1) {
+        results[i].T_est = geometry::pose_from_tensor(T_est[row]);
+        continue;
+      }
+      std::vector<geometry::Pose> estimates;
+      for (int64_t k = 0; k < K; ++k) {
+        estimates.push_back(geometry::pose_from_tensor(T_est[row + k]));
+      }
+      results[i].T_est = geometry::average_poses(estimates);
     }
     if (o.flow_solve == FlowSolve::kOff) continue;
     const auto solve_start = Clock::now();

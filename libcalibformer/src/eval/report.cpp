@@ -164,6 +164,9 @@ std::string metrics_json(const std::vector<FrameResult>& frames, const RunInfo& 
               {"image_offset", run.image_offset},
               {"image_sequence_offset", run.image_sequence_offset},
               {"flow_solve", run.flow_solve},
+              {"hypotheses", run.hypotheses},
+              {"hypothesis_t_cm", run.hypothesis_t_cm},
+              {"hypothesis_r_deg", run.hypothesis_r_deg},
               {"config_yaml", run.config_yaml}};
   return j.dump(2) + "\n";
 }

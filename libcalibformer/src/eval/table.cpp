@@ -66,6 +66,16 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
     out += "The network's estimates were corrected by the flow solve (" + run.flow_solve +
            ", docs/evaluation.md). ";
   }
+  if (run.hypotheses > 1) {
+    char hyp[200];
+    std::snprintf(hyp, sizeof(hyp),
+                  "Each estimate is the mean of %lld hypotheses (starting points within +-%g cm, "
+                  "+-%g deg of it; docs/evaluation.md \"Hypotheses\"), so the latency is %lld "
+                  "forward passes. ",
+                  static_cast<long long>(run.hypotheses), run.hypothesis_t_cm,
+                  run.hypothesis_r_deg, static_cast<long long>(run.hypotheses));
+    out += hyp;
+  }
   if (run.image_sequence_offset > 0) {
     out += "Camera-use check: each scan was paired with an image of the sequence " +
            std::to_string(run.image_sequence_offset) + " place(s) later in the split (" +

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 namespace calibformer::geometry {
@@ -93,6 +94,21 @@ Eigen::Matrix3d orthonormalize(const Eigen::Matrix3d& r) {
   Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
   d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
   return svd.matrixU() * d * svd.matrixV().transpose();
+}
+
+Pose average_poses(const std::vector<Pose>& poses) {
+  if (poses.empty()) return Pose::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
+  for (const Pose& p : poses) {
+    t += p.translation();
+    const Eigen::Vector4d q = quaternion_from_rotation(p.linear());
+    m += q * q.transpose();
+  }
+  // Eigenvalues in increasing order: the last column belongs to the largest.
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(m);
+  return pose_from_tq(t / static_cast<double>(poses.size()),
+                      canonical_quaternion(eig.eigenvectors().col(3)));
 }
 
 }  // namespace calibformer::geometry

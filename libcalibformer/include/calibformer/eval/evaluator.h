@@ -13,6 +13,7 @@
 #include "calibformer/data/perturbation_file.h"
 #include "calibformer/geometry/flow_solve.h"
 #include "calibformer/geometry/input_geometry.h"
+#include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/model/calib_net.h"
 
@@ -28,6 +29,9 @@ enum class FlowSolve {
 /// "off" | "pose" | "translation". @throws ConfigError naming the field and the value.
 FlowSolve parse_flow_solve(const std::string& name);
 std::string to_string(FlowSolve mode);
+
+/// +-10 cm / +-1 deg per axis: a fifth of the paper's +-0.5 m / +-5 deg training range.
+geometry::PerturbationRange default_hypothesis_range();
 
 struct EvalOptions {
   geometry::InputGeometry input;  ///< must match the checkpoint's input config
@@ -45,6 +49,14 @@ struct EvalOptions {
   int64_t image_sequence_offset = 0;
   FlowSolve flow_solve = FlowSolve::kOff;
   geometry::FlowSolveOptions flow_solve_options;
+  /// Starting points per frame and pass (ours, not the paper's; docs/evaluation.md
+  /// "Hypotheses"). K > 1 runs the network from T_est and from K - 1 others, delta_k * T_est with
+  /// delta_k drawn in hypothesis_range (keyed on hypothesis_seed, the frame, the pass and k, so
+  /// every run draws the same), and averages the K estimates T_pred_k^-1 * delta_k * T_est
+  /// (geometry::average_poses). 1: the paper's single estimate. Costs K forward passes.
+  int64_t hypotheses = 1;
+  geometry::PerturbationRange hypothesis_range = default_hypothesis_range();
+  uint64_t hypothesis_seed = 0;
   torch::Device device = torch::kCPU;
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.

@@ -4,6 +4,8 @@
 /// (w, x, y, z); Euler angles (rx, ry, rz) mean R = Rz(rz) * Ry(ry) * Rx(rx); radians, metres.
 #include <Eigen/Geometry>
 
+#include <vector>
+
 namespace calibformer::geometry {
 
 using Pose = Eigen::Isometry3d;  ///< rigid transform T_a_b, float64
@@ -44,5 +46,12 @@ double geodesic_distance(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);
 double orthonormality_error(const Eigen::Matrix3d& r);
 /// Closest rotation matrix (SVD, det = +1).
 Eigen::Matrix3d orthonormalize(const Eigen::Matrix3d& r);
+
+/// Mean of rigid transforms: the arithmetic mean of the translations and the chordal L2 mean of
+/// the rotations, i.e. the unit quaternion q maximising sum_i (q_i . q)^2, the principal
+/// eigenvector of sum_i q_i q_i^T (Markley et al. 2007; q and -q count alike). For rotations a
+/// few degrees apart it equals the geodesic mean to second order. An empty list gives the
+/// identity.
+Pose average_poses(const std::vector<Pose>& poses);
 
 }  // namespace calibformer::geometry
