@@ -248,7 +248,7 @@ TEST(EvaluatorTest, HypothesesAverageTheEstimatesFromDeviatedStartingPoints) {
     std::vector<geometry::Pose> dT_k = dT;
     for (size_t i = 0; i < dT.size(); ++i) {
       if (k > 0) {
-        dT_k[i] = geometry::sample_perturbation(default_hypothesis_range(), 0, i,
+        dT_k[i] = geometry::sample_perturbation(default_hypothesis_range(), kHypothesisSeed, i,
                                                 static_cast<uint64_t>(k)) *
                   dT[i];
       }

@@ -89,7 +89,6 @@ TEST(PoseTest, OrthonormalizeFixesSmallErrors) {
   EXPECT_LT((fixed - r).cwiseAbs().maxCoeff(), 2e-6);
 }
 
-
 TEST(PoseTest, AveragePosesIsTheCentreOfSymmetricPairs) {
   // Pairs placed symmetrically about a centre pose (on the right, per axis) average to it.
   const Pose centre = pose_from_rt(rotation_from_euler({4 * kDeg, -3 * kDeg, 2 * kDeg}),

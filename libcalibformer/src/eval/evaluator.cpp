@@ -202,15 +202,9 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
     cameras.push_back(inputs.back().camera);
   }
   const int64_t K = o.hypotheses;
-  const auto camera = [&] {
-    const auto c = torch::stack(cameras);  // [B, 3, H, W] -> each frame K times, frame-major
-    if (K == 1) return c;
-    auto sizes = c.sizes().vec();
-    sizes.insert(sizes.begin() + 1, K);
-    auto merged = c.sizes().vec();
-    merged[0] *= K;
-    return c.unsqueeze(1).expand(sizes).reshape(merged);
-  }();
+  // [B, 3, H, W], each frame K times in a row (frame-major, as the hypotheses below).
+  const auto camera =
+      K == 1 ? torch::stack(cameras) : torch::stack(cameras).repeat_interleave(K, 0);
   const auto batch = static_cast<double>(end - begin);
   const auto& mc = net_->config();
   const int64_t d = mc.correlation.max_displacement, stride = mc.feature_stride();
@@ -230,7 +224,7 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
         // Hypothesis 0 is the estimate itself; the others start from delta_k * T_est.
         const geometry::Pose T_start =
             k == 0 ? results[i].T_est
-                   : geometry::sample_perturbation(o.hypothesis_range, o.hypothesis_seed, i,
+                   : geometry::sample_perturbation(o.hypothesis_range, kHypothesisSeed, i,
                                                    static_cast<uint64_t>(it * K + k)) *
                          results[i].T_est;
         lidars.push_back(geometry::project_lidar_image(in.scan, T_start, in.spec));

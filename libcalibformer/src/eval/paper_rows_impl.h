@@ -17,6 +17,19 @@ struct Row {
   const char* latency_ms = nullptr;
 };
 
+/// The error columns of every table, after its first column(s).
+inline constexpr const char* kErrorHeader =
+    "Translation (cm) Mean | X | Y | Z | Rotation (deg) Mean | Roll | Pitch | Yaw";
+
+/// `columns` ("| A | B |") and the markdown separator below it, one "---" per column.
+inline std::string table_head(const std::string& columns) {
+  std::string out = columns + "\n|";
+  for (size_t i = 1; i + 1 < columns.size(); ++i) {
+    if (columns[i] == '|') out += "---|";
+  }
+  return out + "---|\n";
+}
+
 /// " | c0 | c1 | ... | c7": the cells of a row after its first column.
 inline std::string cells_markdown(const Row& r) {
   std::string out;

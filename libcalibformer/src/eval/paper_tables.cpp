@@ -127,9 +127,6 @@ std::string latency_cell(double ms) {
 
 constexpr const char* kNotMeasured = " | not measured | | | | | | |";
 
-constexpr const char* kErrorHeader =
-    "Translation (cm) Mean | X | Y | Z | Rotation (deg) Mean | Roll | Pitch | Yaw";
-
 /// Reads the eval folders and keeps track of which were found.
 class Collector {
  public:
@@ -173,8 +170,7 @@ std::string table1(Collector& c) {
   std::string out =
       "## Table I. KITTI odometry\n\n"
       "Upper half (+-0.25 m, +-10 deg), lower half (+-0.5 m, +-5 deg).\n\n";
-  out += std::string("| Deviation | Method | ") + kErrorHeader + " |\n";
-  out += "|---|---|---|---|---|---|---|---|---|---|\n";
+  out += paper::table_head(std::string("| Deviation | Method | ") + paper::kErrorHeader + " |");
   struct Half {
     const char* label;
     const char* name;
@@ -196,8 +192,7 @@ std::string latency_table(Collector& c, const std::string& title, const std::str
                           const std::vector<paper::Row>& rows,
                           const std::vector<std::string>& names) {
   std::string out = "## " + title + "\n\n";
-  out += "| " + first_column + " | " + kErrorHeader + " | Latency (ms) |\n";
-  out += "|---|---|---|---|---|---|---|---|---|---|\n";
+  out += paper::table_head("| " + first_column + " | " + paper::kErrorHeader + " | Latency (ms) |");
   std::string sources;
   for (size_t i = 0; i < rows.size(); ++i) {
     const Measured* m = c.get(names[i], kDev05);
@@ -215,8 +210,7 @@ std::string table4(Collector& c) {
   std::string out =
       "## Table IV. Generalisation: trained on KITTI odometry, tested on the KITTI raw "
       "2011_09_26 drives (+-0.5 m, +-5 deg)\n\n";
-  out += std::string("| Method | ") + kErrorHeader + " |\n";
-  out += "|---|---|---|---|---|---|---|---|---|\n";
+  out += paper::table_head(std::string("| Method | ") + paper::kErrorHeader + " |");
   out += deviation_rows("| ", c.get("table4_raw", kRaw), paper::kTable4Raw);
   return out + "\nMeasured rows:\n" + c.source("KITTI raw 2011_09_26", "table4_raw");
 }

@@ -88,9 +88,7 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
   out += rows ? "Rows marked (paper) are copied from " + paper_source +
                     " and were not measured here.\n\n"
               : "The paper reports no results for this deviation setting.\n\n";
-  out +=
-      "| Method | Translation (cm) Mean | X | Y | Z | Rotation (deg) Mean | Roll | Pitch | Yaw |\n";
-  out += "|---|---|---|---|---|---|---|---|---|\n";
+  out += paper::table_head(std::string("| Method | ") + paper::kErrorHeader + " |");
   out += our_row("Initial deviation", compute_metrics(frames, true).summary);
   if (rows) {
     for (const auto& r : *rows) out += paper_row(r);

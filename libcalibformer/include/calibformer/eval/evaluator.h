@@ -32,6 +32,8 @@ std::string to_string(FlowSolve mode);
 
 /// +-10 cm / +-1 deg per axis: a fifth of the paper's +-0.5 m / +-5 deg training range.
 geometry::PerturbationRange default_hypothesis_range();
+/// Seed of the hypotheses' deviations (EvalOptions::hypotheses), keyed on (frame, pass * K + k).
+inline constexpr uint64_t kHypothesisSeed = 0;
 
 struct EvalOptions {
   geometry::InputGeometry input;  ///< must match the checkpoint's input config
@@ -51,12 +53,11 @@ struct EvalOptions {
   geometry::FlowSolveOptions flow_solve_options;
   /// Starting points per frame and pass (ours, not the paper's; docs/evaluation.md
   /// "Hypotheses"). K > 1 runs the network from T_est and from K - 1 others, delta_k * T_est with
-  /// delta_k drawn in hypothesis_range (keyed on hypothesis_seed, the frame, the pass and k, so
+  /// delta_k drawn in hypothesis_range (keyed on kHypothesisSeed, the frame, the pass and k, so
   /// every run draws the same), and averages the K estimates T_pred_k^-1 * delta_k * T_est
   /// (geometry::average_poses). 1: the paper's single estimate. Costs K forward passes.
   int64_t hypotheses = 1;
   geometry::PerturbationRange hypothesis_range = default_hypothesis_range();
-  uint64_t hypothesis_seed = 0;
   torch::Device device = torch::kCPU;
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.
