@@ -37,10 +37,17 @@ int main(int argc, char** argv) {
   cli::register_eval(app);
   cli::register_perturbations(app);
   cli::register_tables(app);
+  cli::register_refine(app);
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // Bad flags are configuration errors (exit 2), as a bad flag value is.
+    app.exit(e);
+    return 2;
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "calibformer: configuration error: %s\n", e.what());
     return 2;

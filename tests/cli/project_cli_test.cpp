@@ -1,6 +1,4 @@
 // End-to-end tests of `calibformer project`: output, JSON counts, exit codes and messages.
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -8,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer {
@@ -21,13 +20,8 @@ struct Result {
 };
 
 Result run(const std::string& args) {
-  const std::string cmd = std::string(CALIBFORMER_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (pipe && std::fgets(buf.data(), buf.size(), pipe)) out += buf.data();
-  const int status = pipe ? ::pclose(pipe) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  const auto r = testutil::run_shell(std::string(CALIBFORMER_BINARY) + " " + args);
+  return {r.exit_code, r.output};
 }
 
 std::string frame_args(const std::string& calib = "") {

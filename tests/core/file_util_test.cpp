@@ -33,6 +33,44 @@ TEST(FileUtilTest, FailingWriterLeavesOldFileIntact) {
   EXPECT_EQ(read_file(p), "old");
 }
 
+TEST(OutputFolderTest, PublishesOnlyOnCommit) {
+  const fs::path out = testutil::temp_dir() / "outputs" / "run";
+  {
+    OutputFolder folder(out, false);
+    write_file_atomic(folder.staging() / "a.txt", "abandoned");
+  }
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& e : fs::directory_iterator(out.parent_path())) {
+    ADD_FAILURE() << "staging folder left behind: " << e.path();
+  }
+  OutputFolder folder(out, false);
+  write_file_atomic(folder.staging() / "a.txt", "first");
+  folder.commit();
+  EXPECT_EQ(read_file(out / "a.txt"), "first");
+}
+
+TEST(OutputFolderTest, ReplacesAnExistingFolderOnlyWhenAllowed) {
+  const fs::path out = testutil::temp_dir() / "replace";
+  write_file_atomic(out / "old.txt", "old");
+  try {
+    OutputFolder refused(out, false);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(out.string()));
+    EXPECT_THAT(e.what(), HasSubstr("--force"));
+  }
+  OutputFolder folder(out, true);
+  write_file_atomic(folder.staging() / "new.txt", "new");
+  EXPECT_TRUE(fs::exists(out / "old.txt"));  // untouched until the commit
+  folder.commit();
+  EXPECT_FALSE(fs::exists(out / "old.txt"));
+  EXPECT_EQ(read_file(out / "new.txt"), "new");
+}
+
+TEST(FileUtilTest, PeakResidentMemoryIsReported) {
+  EXPECT_GT(peak_rss_mb(), 1.0);
+}
+
 TEST(FileUtilTest, MissingFileNamesPath) {
   const fs::path p = testutil::temp_dir() / "nope.txt";
   try {

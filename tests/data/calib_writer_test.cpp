@@ -47,6 +47,21 @@ TEST(CalibWriterTest, ObjectRoundTripFoldsRectification) {
   expect_same_camera(read, calib);
 }
 
+TEST(CalibWriterTest, WithExtrinsicIsWhatEveryWriterEmits) {
+  const auto calib = testutil::sample_calib();  // non-trivial R0_rect and baseline
+  const geometry::Pose T = geometry::pose_from_rt(
+      geometry::rotation_from_euler({-1.6, 0.01, -1.55}), {0.3, -0.1, -0.2});
+  const auto moved = data::with_extrinsic(calib, T);
+  EXPECT_THAT(moved.T_cam_lidar, IsNearPose(T, 1e-12));
+  for (const char* format : {"odometry", "object"}) {
+    const auto path = testutil::temp_dir() / (std::string(format) + "_moved.txt");
+    data::write_calib(path, moved, format);
+    const auto read = data::read_kitti_calib(path);
+    EXPECT_THAT(read.T_cam_lidar, IsNearPose(T, 1e-9)) << format;
+    EXPECT_LT((read.K - calib.K).cwiseAbs().maxCoeff(), 1e-9) << format;
+  }
+}
+
 TEST(CalibWriterTest, TextFormatsPrintTwelveDigits) {
   const std::string text = data::format_kitti_odometry_calib(testutil::sample_calib());
   EXPECT_THAT(text, HasSubstr("P0: 7.000000000000e+02 0.000000000000e+00 6.000000000000e+02"));

@@ -1,6 +1,7 @@
 #include "testutil/processes.h"
 
 #include <chrono>
+#include <cstdio>
 #include <csignal>
 #include <fstream>
 #include <optional>
@@ -108,6 +109,17 @@ int free_tcp_port() {
   ::close(fd);
   if (!ok) throw std::runtime_error("free_tcp_port: bind/getsockname on 127.0.0.1 failed");
   return ntohs(addr.sin_port);
+}
+
+ProcessResult run_shell(const std::string& command) {
+  ProcessResult result;
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return result;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe) != nullptr) result.output += buf;
+  const int status = ::pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
 }
 
 }  // namespace calibformer::testutil

@@ -19,6 +19,10 @@ std::vector<ProcessResult> run_processes(const std::vector<std::vector<std::stri
                                          double timeout_s,
                                          double grace_s = 10.0);
 
+/// Runs `command` through the shell and waits: its exit code (-1 when killed) and its stdout
+/// and stderr together.
+ProcessResult run_shell(const std::string& command);
+
 /// A TCP port on 127.0.0.1 that was free a moment ago (bound to port 0, then released).
 int free_tcp_port();
 

@@ -125,6 +125,22 @@ geometry::Pose read_pose_json(const fs::path& path) {
   return geometry::pose_from_rt(r, m.topRightCorner<3, 1>());
 }
 
+nlohmann::ordered_json error_summary_json(const geometry::ErrorSummary& s) {
+  nlohmann::ordered_json j;
+  j["translation_cm"] = {{"mean", s.translation_mean_cm},
+                         {"x", s.translation_cm.x()},
+                         {"y", s.translation_cm.y()},
+                         {"z", s.translation_cm.z()},
+                         {"median", s.translation_l2_median_cm},
+                         {"p95", s.translation_l2_p95_cm},
+                         {"l2_mean", s.translation_l2_mean_cm}};
+  j["rotation_deg"] = {{"mean", s.rotation_mean_deg},         {"roll", s.rotation_deg.x()},
+                       {"pitch", s.rotation_deg.y()},         {"yaw", s.rotation_deg.z()},
+                       {"median", s.geodesic_median_deg},     {"p95", s.geodesic_p95_deg},
+                       {"geodesic_mean", s.geodesic_mean_deg}};
+  return j;
+}
+
 nlohmann::ordered_json json_rows(const Eigen::MatrixXd& m) {
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
   for (Eigen::Index r = 0; r < m.rows(); ++r) {

@@ -104,6 +104,16 @@ KittiCalib make_kitti_calib(const std::array<Matrix34d, 4>& P,
   return calib;
 }
 
+KittiCalib with_extrinsic(const KittiCalib& calib, const geometry::Pose& T_cam_lidar) {
+  const Eigen::Vector3d baseline = calib.K.triangularView<Eigen::Upper>().solve(calib.P[2].col(3));
+  geometry::Pose rect_inverse = geometry::Pose::Identity();
+  rect_inverse.linear() = calib.R0_rect.transpose();
+  KittiCalib out = calib;
+  out.Tr_velo_to_cam = rect_inverse * Eigen::Translation3d(-baseline) * T_cam_lidar;
+  out.T_cam_lidar = T_cam_lidar;
+  return out;
+}
+
 KittiCalib read_kitti_odometry_calib(const fs::path& path) {
   return odometry_calib(KeyValueText::read(path));
 }

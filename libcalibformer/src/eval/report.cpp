@@ -7,6 +7,7 @@
 
 #include "calibformer/core/file_util.h"
 #include "calibformer/data/image_io.h"
+#include "calibformer/data/json_rows.h"
 #include "calibformer/eval/figures.h"
 
 namespace calibformer::eval {
@@ -22,18 +23,7 @@ std::vector<geometry::PoseError> errors_of(const std::vector<FrameResult>& frame
 
 ordered_json metrics_block(const Metrics& m, const RunInfo* run) {
   const auto& s = m.summary;
-  ordered_json j;
-  j["translation_cm"] = {{"mean", s.translation_mean_cm},
-                         {"x", s.translation_cm.x()},
-                         {"y", s.translation_cm.y()},
-                         {"z", s.translation_cm.z()},
-                         {"median", s.translation_l2_median_cm},
-                         {"p95", s.translation_l2_p95_cm},
-                         {"l2_mean", s.translation_l2_mean_cm}};
-  j["rotation_deg"] = {{"mean", s.rotation_mean_deg},         {"roll", s.rotation_deg.x()},
-                       {"pitch", s.rotation_deg.y()},         {"yaw", s.rotation_deg.z()},
-                       {"median", s.geodesic_median_deg},     {"p95", s.geodesic_p95_deg},
-                       {"geodesic_mean", s.geodesic_mean_deg}};
+  ordered_json j = data::error_summary_json(s);
   j["success_rate"] = {{"1cm_0.1deg", m.success_1cm_01deg},
                        {"2cm_0.2deg", m.success_2cm_02deg},
                        {"5cm_0.5deg", m.success_5cm_05deg}};

@@ -44,6 +44,10 @@ KittiCalib read_kitti_calib(const std::filesystem::path& path);
 KittiCalib make_kitti_calib(const std::array<Matrix34d, 4>& P, const Eigen::Matrix3d& R0_rect,
                             const geometry::Pose& Tr_velo_to_cam, CalibFormat format);
 
+/// The same calibration with another extrinsic: Tr_velo_to_cam is solved from T_cam_lidar
+/// (Tr = R0_rect^-1 * [I | -b] * T_cam_lidar, b the baseline), so every writer emits it.
+KittiCalib with_extrinsic(const KittiCalib& calib, const geometry::Pose& T_cam_lidar);
+
 /// KITTI odometry `calib.txt` text (P0..P3, Tr with Tr = R0_rect * Tr_velo_to_cam), %.12e.
 std::string format_kitti_odometry_calib(const KittiCalib& calib);
 /// KITTI object text with R0_rect = I and everything folded into Tr_velo_to_cam, %.12e.
