@@ -30,6 +30,7 @@ include(CalibformerOpenCV)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Ceres 2 REQUIRED)
 
 add_subdirectory(libcalibformer)
 if(CALIBFORMER_BUILD_APPS)

@@ -81,6 +81,16 @@ if(CALIBFORMER_USE_NCCL)
   target_compile_definitions(calibformer_train PRIVATE CALIBFORMER_USE_NCCL)
 endif()
 
+# --- refine (geometric refinement; needs no network) ---
+calibformer_add_module(refine
+    SOURCES src/refine/update.cpp src/refine/image_features.cpp src/refine/scan.cpp
+            src/refine/lidar_features.cpp src/refine/visibility.cpp src/refine/motion.cpp
+            src/refine/objectives.cpp src/refine/refiner.cpp src/refine/frames.cpp
+            src/refine/report.cpp src/refine/covariance.cpp
+    DEPS calibformer::data calibformer::geometry calibformer::core calibformer::viz Ceres::ceres
+    PRIVATE_DEPS nlohmann_json::nlohmann_json
+    PCH <Eigen/Dense> <ceres/ceres.h>)
+
 # --- eval (Evaluator, metrics, reports) ---
 calibformer_add_module(eval
     SOURCES src/eval/evaluator.cpp src/eval/report.cpp src/eval/table.cpp src/eval/figures.cpp

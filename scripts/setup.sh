@@ -4,7 +4,7 @@ set -euo pipefail
 PACKAGES=(
   cmake g++ make ninja-build ccache pkg-config
   libtorch-dev libopenblas0-openmp libgloo-dev
-  libeigen3-dev
+  libeigen3-dev libceres-dev libnanoflann-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev

@@ -87,7 +87,7 @@ calibformer_add_test(eval_tests
 # --- cli tests ---
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_tests LABEL integration
-      SOURCES cli/project_cli_test.cpp cli/train_distributed_cli_test.cpp
+      SOURCES cli/project_cli_test.cpp cli/train_distributed_cli_test.cpp cli/refine_cli_test.cpp
       LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)
@@ -97,3 +97,12 @@ if(CALIBFORMER_BUILD_APPS)
               $<TARGET_FILE:calibformer> ${PROJECT_SOURCE_DIR} ${CALIBFORMER_SHARED_DIR})
   set_tests_properties(ReproducePaperScript PROPERTIES LABELS integration TIMEOUT 900)
 endif()
+
+# --- refine tests ---
+calibformer_add_test(refine_tests
+    SOURCES refine/motion_test.cpp refine/image_features_test.cpp refine/lidar_features_test.cpp
+            refine/objectives_test.cpp refine/refiner_test.cpp
+    LIBS calibformer::refine)
+calibformer_add_test(refine_integration_tests LABEL integration
+    SOURCES refine/refine_integration_test.cpp
+    LIBS calibformer::refine calibformer::synth)

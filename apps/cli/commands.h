@@ -26,5 +26,6 @@ void register_train(CLI::App& app);
 void register_eval(CLI::App& app);
 void register_perturbations(CLI::App& app);
 void register_tables(CLI::App& app);
+void register_refine(CLI::App& app);
 
 }  // namespace calibformer::cli

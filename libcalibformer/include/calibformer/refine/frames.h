@@ -1,0 +1,83 @@
+#pragma once
+/// @file The frames a refinement reads: a KITTI odometry sequence folder or one image and scan,
+/// checked and turned into RefineFrames. A frame that cannot be used is rejected with its
+/// reason, and the others go on.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "calibformer/geometry/pose.h"
+#include "calibformer/refine/motion.h"
+#include "calibformer/refine/refiner.h"
+
+namespace calibformer::refine {
+
+struct FrameSource {
+  std::string name;                         ///< e.g. "000012"
+  std::filesystem::path image;              ///< rectified pinhole image (PNG/JPEG)
+  std::filesystem::path cloud;              ///< KITTI .bin scan
+  std::filesystem::path neighbour_cloud;    ///< a consecutive scan for the ego-motion; empty: none
+  double neighbour_dt_s = 0.0;              ///< its time minus this scan's [s]
+};
+
+struct RejectedFrame {
+  std::string name;
+  std::string reason;
+};
+
+struct SequenceSelection {
+  std::optional<std::pair<int64_t, int64_t>> range;  ///< --frames A:B, 0-based, half-open
+  int64_t max_frames = 40;                           ///< evenly spaced within the range
+};
+
+/// Parses "A:B" (0-based, half-open, A < B). @throws ConfigError naming --frames.
+std::pair<int64_t, int64_t> parse_frame_range(const std::string& text);
+
+/// The frames of a sequence folder (image_2/, velodyne/, optional times.txt): the sorted union of
+/// the image and scan names; a name with only one of the two is rejected. `period_s` gives the
+/// time between frames when times.txt is missing.
+/// @throws IoError when the folder or its image_2/ or velodyne/ is missing; ConfigError when
+///         the range lies outside the sequence.
+std::vector<FrameSource> list_sequence_frames(const std::filesystem::path& sequence,
+                                              const SequenceSelection& selection,
+                                              double period_s,
+                                              std::vector<RejectedFrame>* rejected);
+
+struct PrepareOptions {
+  ImageFeatureOptions image;
+  LidarFeatureOptions lidar;
+  IcpOptions icp;
+  ScanTiming timing;
+  bool deskew = true;         ///< de-skew scans that have a neighbour
+  int64_t min_points_in_view = 100;  ///< fewer returns in the image at T_start: rejected
+  int max_image_side = 8192;  ///< larger images are refused [px]
+  int threads = 1;            ///< frames prepared at once
+};
+
+struct FrameMotion {
+  std::string name;
+  bool deskewed = false;
+  double speed_m_s = 0.0;      ///< |v| of the estimated velocity
+  double yaw_rate_deg_s = 0.0;
+  double icp_rms_m = 0.0;
+  std::string note;            ///< why it was not de-skewed
+};
+
+struct PreparedFrames {
+  std::vector<RefineFrame> frames;
+  std::vector<RejectedFrame> rejected;
+  std::vector<FrameMotion> motion;
+  double features_s = 0.0;  ///< reading and feature extraction, summed over frames (CPU time)
+  double motion_s = 0.0;    ///< ICP and de-skewing, summed over frames
+};
+
+/// Reads, checks and prepares every frame; rejected frames are listed with their reason.
+PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
+                              const geometry::Pose& T_start, const PrepareOptions& options,
+                              const std::function<void(int64_t done)>& progress = {});
+
+}  // namespace calibformer::refine

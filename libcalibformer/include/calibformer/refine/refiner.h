@@ -1,0 +1,102 @@
+#pragma once
+/// @file Multi-frame geometric refinement of T_cam_lidar (docs/refine.md).
+///
+/// The frames share one extrinsic T = exp(xi) * T_start (update.h) and their objective terms add
+/// up. Stages go coarse to fine, one per edge width of ImageFeatureOptions; each stage decides
+/// which returns the camera sees at the current estimate (visibility.h), then Ceres'
+/// Levenberg-Marquardt minimises
+///   edge_weight * sum_f sum_i w_fi (1 - F_f(u_fi))^2 / sum_fi w_fi  +  nid_weight * mean_f NID_f
+/// over xi within per-axis bounds. The edge-alignment stages run from several starting points
+/// (the start, and the start turned by +-restart_rad about each axis) and the result with the best
+/// alignment score wins; for `both` and `nid` the stages then run once more with the full
+/// objective from that result. The 1-sigma uncertainty is the Gauss-Newton covariance of xi
+/// at the solution (ceres::Covariance), scaled by the residual variance sum r^2 / (m - 6).
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "calibformer/geometry/pose.h"
+#include "calibformer/refine/image_features.h"
+#include "calibformer/refine/lidar_features.h"
+#include "calibformer/refine/objectives.h"
+#include "calibformer/refine/visibility.h"
+
+namespace calibformer::refine {
+
+struct SolveOptions {
+  Objective objective = Objective::kBoth;
+  double bound_translation_m = 0.3;                  ///< per-axis bound on rho [m]
+  double bound_rotation_rad = 3.0 * M_PI / 180.0;    ///< per-axis bound on phi [rad]
+  int max_iterations_per_stage = 15;
+  double edge_weight = 1.0;   ///< weight of the mean edge misalignment
+  double nid_weight = 1.0;    ///< weight of the mean NID
+  int nid_bins = 16;          ///< histogram bins per axis
+  int nid_max_points = 6000;  ///< visible returns per frame used for NID (evenly subsampled)
+  int threads = 1;            ///< Ceres evaluation threads
+  /// false: the translation stays at the start's and only the rotation is refined (a single
+  /// frame determines translation poorly: a few centimetres are a fraction of a pixel at 10 m).
+  bool estimate_translation = true;
+  /// The edge search also starts from the start turned by +-restart_rad about each camera axis
+  /// and keeps the result that scores best (0: one start).
+  double restart_rad = 1.5 * M_PI / 180.0;
+  /// @throws ConfigError naming the field.
+  void validate() const;
+};
+
+/// One frame, ready to refine: its camera features and LiDAR features.
+struct RefineFrame {
+  std::string name;
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  ImageFeatures image;
+  LidarFeatures lidar;
+};
+
+struct StageReport {
+  double edge_width_px = 0.0;
+  int iterations = 0;
+  double seconds = 0.0;
+  double cost_start = 0.0;  ///< Ceres cost (1/2 sum r^2) at the stage's start and end
+  double cost_end = 0.0;
+  int64_t edge_samples = 0;  ///< visible edge samples over all frames
+  int64_t nid_points = 0;
+};
+
+struct Score {
+  double value = 0.0;           ///< the alignment score, in [0, 1], higher is better
+  double edge_alignment = 0.0;  ///< mean over frames of edge_alignment() at the finest level
+  double nid = 1.0;             ///< mean over frames of NID at the finest level
+};
+
+struct RefineResult {
+  geometry::Pose T_start = geometry::Pose::Identity();
+  geometry::Pose T_refined = geometry::Pose::Identity();  ///< the optimiser's estimate
+  geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< the result (start if kept)
+  bool kept_start = false;  ///< the refined score was worse than the start's
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();  ///< 1-sigma, camera axes
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Zero();
+  Score score_before;   ///< of T_start
+  Score score_refined;  ///< of T_refined
+  Score score_after;    ///< of the result (T_cam_lidar)
+  std::vector<StageReport> stages;
+  bool at_bound = false;  ///< some component of xi ended on its bound
+  int restarts = 0;       ///< edge searches run (one per starting point)
+  double search_seconds = 0.0;  ///< time of the edge searches from all starting points
+};
+
+/// The alignment score of T over the frames (no ground truth): for `both` the mean of the edge
+/// alignment and 1 - NID, for `edges` the edge alignment, for `nid` 1 - NID, each a mean over
+/// frames at the finest level with visibility decided at T.
+Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
+                      const SolveOptions& options, const VisibilityOptions& visibility);
+
+/// Called after every Ceres iteration with (stage, iteration) for progress display.
+using RefineProgress = std::function<void(int stage, int iteration)>;
+
+/// Refines T_start over the frames. @throws ConfigError for bad options; c10::Error when no
+/// frame has a usable term.
+RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
+                              const geometry::Pose& T_start, const SolveOptions& options,
+                              const VisibilityOptions& visibility,
+                              const RefineProgress& progress = {});
+
+}  // namespace calibformer::refine

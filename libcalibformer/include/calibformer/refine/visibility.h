@@ -1,0 +1,52 @@
+#pragma once
+/// @file Which LiDAR returns the camera sees: a coarse z-buffer in the camera image.
+///
+/// The LiDAR sees surfaces that the camera, a few decimetres away, sees hidden behind nearer
+/// objects. Every return is projected with the current extrinsic; a grid of `cell_px` cells keeps
+/// the nearest depth per cell, and a point is visible when its depth is at most
+/// (1 + relative_tolerance) * d + absolute_tolerance_m, d the nearest depth in the
+/// (2 * window_cells + 1)^2 cells around it. The window bridges the gaps between the sparse
+/// returns of a nearer surface (HDL-64E: ~0.4 deg between beams, 4-5 px at f = 550-720 px).
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calibformer/geometry/pose.h"
+
+namespace calibformer::refine {
+
+struct VisibilityOptions {
+  double cell_px = 4.0;               ///< z-buffer cell size [px]
+  int window_cells = 1;               ///< neighbourhood radius of the occlusion test [cells]
+  double relative_tolerance = 0.1;    ///< depth margin, fraction of the occluder's depth
+  double absolute_tolerance_m = 0.3;  ///< depth margin [m]
+  double min_depth_m = 1.0;           ///< nearer points are not used [m]
+  double max_depth_m = 80.0;          ///< farther points are not used [m]
+  /// @throws ConfigError naming the field.
+  void validate() const;
+};
+
+/// Projection of camera-frame points with K into a width x height image (pixel centres at
+/// integer coordinates): false when behind the camera or outside [-0.5, size - 0.5).
+bool project_point(const Eigen::Matrix3d& K, int width, int height, const Eigen::Vector3d& p,
+                   double* u, double* v);
+
+class DepthBuffer {
+ public:
+  /// Projects every point (LiDAR frame) with T_cam_lidar and K.
+  DepthBuffer(const std::vector<Eigen::Vector3f>& points, const geometry::Pose& T_cam_lidar,
+              const Eigen::Matrix3d& K, int width, int height, const VisibilityOptions& options);
+
+  /// Whether a camera-frame point lies in the image, within the depth range, and in front of
+  /// (or on) the nearest surface around its pixel.
+  bool visible(const Eigen::Vector3d& p_cam) const;
+
+ private:
+  Eigen::Matrix3d K_;
+  int width_, height_, cols_, rows_;
+  VisibilityOptions options_;
+  std::vector<float> nearest_;  ///< min depth over each cell's window, rows_ x cols_
+};
+
+}  // namespace calibformer::refine

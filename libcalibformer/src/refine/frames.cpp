@@ -1,0 +1,331 @@
+#include "calibformer/refine/frames.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <atomic>
+#include <exception>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <c10/util/Exception.h>
+#include <c10/util/StringUtil.h>
+#include <opencv2/imgproc.hpp>
+
+#include "calibformer/core/error.h"
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/kitti_sequence.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/refine/visibility.h"
+
+namespace calibformer::refine {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+bool is_image(const fs::path& p) {
+  const std::string e = p.extension().string();
+  return e == ".png" || e == ".jpg" || e == ".jpeg";
+}
+
+/// Stem -> path of the regular files in `dir` accepted by `keep`.
+std::map<std::string, fs::path> files_by_stem(const fs::path& dir, bool (*keep)(const fs::path&)) {
+  std::map<std::string, fs::path> out;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.is_regular_file() && keep(entry.path())) out[entry.path().stem().string()] = entry.path();
+  }
+  return out;
+}
+
+/// Reads and checks the image; an empty Mat and the reason when it cannot be used.
+cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reason) {
+  try {
+    if (path.extension() == ".png") {
+      const cv::Size size = data::read_png_size(path);
+      if (size.width > max_side || size.height > max_side) {
+        *reason = c10::str(path.string(), ": image is ", size.width, "x", size.height,
+                           " px, larger than the ", max_side, "x", max_side, " px accepted");
+        return {};
+      }
+    }
+    cv::Mat rgb = data::read_image_rgb(path);
+    if (rgb.cols > max_side || rgb.rows > max_side) {
+      *reason = c10::str(path.string(), ": image is ", rgb.cols, "x", rgb.rows,
+                         " px, larger than the ", max_side, "x", max_side, " px accepted");
+      return {};
+    }
+    double max_value = 0.0;
+    cv::minMaxLoc(rgb.reshape(1), nullptr, &max_value);
+    if (max_value < 8.0) {
+      *reason = c10::str(path.string(), ": all-black image (brightest value ", max_value, ")");
+      return {};
+    }
+    return rgb;
+  } catch (const Error& e) {
+    *reason = e.what();
+    return {};
+  }
+}
+
+/// Reads a scan into a Scan; false and the reason when it cannot be read.
+bool read_scan(const fs::path& path, double min_range_m, Scan* scan, std::string* reason) {
+  try {
+    const auto rows = data::read_velodyne_bin(path);
+    *scan = make_scan(rows.data_ptr<float>(), rows.size(0), min_range_m);
+    return true;
+  } catch (const Error& e) {
+    *reason = e.what();
+    return false;
+  }
+}
+
+/// The returns that can come into view: those in front of the camera that project into the
+/// image at T_start widened by 20 % of its size on every side (the refinement's bounds move
+/// points by less).
+std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
+                               int width, int height) {
+  const double margin_u = 0.2 * width, margin_v = 0.2 * height;
+  std::vector<uint8_t> mask(scan.points.size(), 0);
+  for (size_t i = 0; i < scan.points.size(); ++i) {
+    const Eigen::Vector3d p = T * scan.points[i].cast<double>();
+    if (p.z() < 0.3) continue;
+    const double u = (K(0, 0) * p.x() + K(0, 1) * p.y()) / p.z() + K(0, 2);
+    const double v = K(1, 1) * p.y() / p.z() + K(1, 2);
+    mask[i] = u > -margin_u && u < width + margin_u && v > -margin_v && v < height + margin_v;
+  }
+  return mask;
+}
+
+int64_t points_in_view(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
+                       int width, int height) {
+  int64_t n = 0;
+  for (const auto& p : scan.points) {
+    double u = 0.0, v = 0.0;
+    if (project_point(K, width, height, T * p.cast<double>(), &u, &v)) ++n;
+  }
+  return n;
+}
+
+/// De-skews `scan` with the velocity from ICP against its neighbour (two rounds: the second on
+/// de-skewed scans). Returns what was done.
+FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
+                                  const PrepareOptions& options) {
+  FrameMotion m;
+  m.name = source.name;
+  if (source.neighbour_cloud.empty()) {
+    m.note = "no consecutive scan";
+    return m;
+  }
+  Scan neighbour;
+  std::string reason;
+  if (!read_scan(source.neighbour_cloud, options.lidar.min_range_m, &neighbour, &reason)) {
+    m.note = "consecutive scan unreadable: " + reason;
+    return m;
+  }
+  const ScanTiming& timing = options.timing;
+  const Scan raw = scan, raw_neighbour = neighbour;
+  geometry::Pose T = geometry::Pose::Identity();  // neighbour's frame in this scan's frame
+  IcpResult icp;
+  Vector6d velocity = Vector6d::Zero();
+  for (int round = 0; round < 2; ++round) {
+    try {
+      icp = icp_point_to_plane(neighbour.points, scan.points, T, options.icp);
+    } catch (const c10::Error& e) {
+      m.note = std::string("ICP failed: ") + e.what_without_backtrace();
+      scan = raw;
+      return m;
+    }
+    T = icp.T_target_source;
+    // The motion from this scan to the neighbour, as a velocity of this scan's sensor.
+    velocity = source.neighbour_dt_s > 0 ? velocity_from_motion(T, source.neighbour_dt_s)
+                                         : velocity_from_motion(T.inverse(), -source.neighbour_dt_s);
+    scan = raw;
+    deskew_scan(scan, velocity, timing);
+    neighbour = raw_neighbour;
+    deskew_scan(neighbour, velocity, timing);
+  }
+  m.deskewed = true;
+  m.speed_m_s = velocity.head<3>().norm();
+  m.yaw_rate_deg_s = velocity[5] * 180.0 / M_PI;
+  m.icp_rms_m = icp.rms_m;
+  return m;
+}
+
+}  // namespace
+
+std::pair<int64_t, int64_t> parse_frame_range(const std::string& text) {
+  const auto colon = text.find(':');
+  long long a = -1, b = -1;
+  size_t used_a = 0, used_b = 0;
+  try {
+    if (colon != std::string::npos) {
+      a = std::stoll(text.substr(0, colon), &used_a);
+      b = std::stoll(text.substr(colon + 1), &used_b);
+    }
+  } catch (const std::exception&) {
+    a = b = -1;
+  }
+  if (colon == std::string::npos || used_a != colon || used_b != text.size() - colon - 1 ||
+      a < 0 || b <= a) {
+    throw ConfigError(c10::str("--frames ", text, ": expected A:B with 0 <= A < B (0-based, B "
+                               "excluded)"));
+  }
+  return {a, b};
+}
+
+std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
+                                              const SequenceSelection& selection,
+                                              double period_s,
+                                              std::vector<RejectedFrame>* rejected) {
+  const fs::path image_dir = sequence / "image_2", cloud_dir = sequence / "velodyne";
+  for (const auto& d : {sequence, image_dir, cloud_dir}) {
+    if (!fs::is_directory(d)) {
+      throw IoError(c10::str("--sequence: '", d.string(),
+                             "' is not a folder (expected a KITTI odometry sequence with "
+                             "image_2/ and velodyne/)"));
+    }
+  }
+  const auto images = files_by_stem(image_dir, is_image);
+  const auto clouds = files_by_stem(cloud_dir, [](const fs::path& p) { return p.extension() == ".bin"; });
+  std::vector<std::string> names;
+  for (const auto& [n, p] : images) names.push_back(n);
+  for (const auto& [n, p] : clouds) {
+    if (!images.count(n)) names.push_back(n);
+  }
+  std::sort(names.begin(), names.end());
+  std::vector<double> times;
+  if (fs::exists(sequence / "times.txt")) times = data::read_kitti_times(sequence / "times.txt");
+  const auto n = static_cast<int64_t>(names.size());
+  const auto [begin, end] = selection.range.value_or(std::make_pair(int64_t{0}, n));
+  if (n == 0 || end > n) {
+    throw ConfigError(c10::str("--frames ", begin, ":", end, ": the sequence '", sequence.string(),
+                               "' has ", n, " frames"));
+  }
+  const int64_t count = std::min(end - begin, selection.max_frames);
+  auto time_of = [&](int64_t i) {
+    const bool timed = times.size() == names.size();
+    return timed ? times[static_cast<size_t>(i)] : static_cast<double>(i) * period_s;
+  };
+  std::vector<FrameSource> out;
+  for (int64_t k = 0; k < count; ++k) {
+    const int64_t i = begin + (k * (end - begin)) / count;
+    const std::string& name = names[static_cast<size_t>(i)];
+    if (!images.count(name) || !clouds.count(name)) {
+      const fs::path missing = images.count(name) ? cloud_dir / (name + ".bin")
+                                                  : image_dir / (name + ".png");
+      rejected->push_back({name, c10::str("missing ", missing.string())});
+      continue;
+    }
+    FrameSource s{name, images.at(name), clouds.at(name), {}, 0.0};
+    for (const int64_t j : {i + 1, i - 1}) {
+      if (j < 0 || j >= n || !clouds.count(names[static_cast<size_t>(j)])) continue;
+      const double dt = time_of(j) - time_of(i);
+      if (!(std::fabs(dt) > 1e-4 && std::fabs(dt) < 1.0)) continue;
+      s.neighbour_cloud = clouds.at(names[static_cast<size_t>(j)]);
+      s.neighbour_dt_s = dt;
+      break;
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+namespace {
+
+/// One frame's outcome: the frame, or why it was rejected, and what the de-skewing did.
+struct FrameOutcome {
+  std::optional<RefineFrame> frame;
+  std::optional<RejectedFrame> rejected;
+  std::optional<FrameMotion> motion;
+  double features_s = 0.0, motion_s = 0.0;
+};
+
+FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
+                           const geometry::Pose& T_start, const PrepareOptions& options) {
+  FrameOutcome out;
+  auto t0 = Clock::now();
+  std::string reason;
+  const cv::Mat rgb = read_checked_image(source.image, options.max_image_side, &reason);
+  Scan scan;
+  if (!rgb.empty()) read_scan(source.cloud, options.lidar.min_range_m, &scan, &reason);
+  if (reason.empty()) {
+    const int64_t seen = points_in_view(scan, T_start, K, rgb.cols, rgb.rows);
+    if (seen < options.min_points_in_view) {
+      reason = c10::str(source.cloud.string(), ": ", seen, " LiDAR points in view of ",
+                        source.image.string(), " (expected at least ", options.min_points_in_view,
+                        ")");
+    }
+  }
+  out.features_s += seconds_since(t0);
+  if (!reason.empty()) {
+    out.rejected = RejectedFrame{source.name, reason};
+    return out;
+  }
+  if (options.deskew) {
+    t0 = Clock::now();
+    out.motion = deskew_with_neighbour(source, scan, options);
+    out.motion_s = seconds_since(t0);
+  }
+  t0 = Clock::now();
+  RefineFrame frame;
+  frame.name = source.name;
+  frame.K = K;
+  frame.image = compute_image_features(rgb, options.image);
+  frame.lidar = extract_lidar_features(scan, view_mask(scan, T_start, K, rgb.cols, rgb.rows),
+                                       options.lidar);
+  out.features_s += seconds_since(t0);
+  out.frame = std::move(frame);
+  return out;
+}
+
+}  // namespace
+
+PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
+                              const geometry::Pose& T_start, const PrepareOptions& options,
+                              const std::function<void(int64_t)>& progress) {
+  options.image.validate();
+  options.lidar.validate();
+  TORCH_CHECK(options.threads >= 1, "prepare_frames: threads = ", options.threads);
+  std::vector<FrameOutcome> outcomes(sources.size());
+  std::atomic<size_t> next{0};
+  std::atomic<int64_t> done{0};
+  std::mutex progress_mutex;
+  std::exception_ptr failure;
+  auto work = [&] {
+    try {
+      for (size_t i = next++; i < sources.size(); i = next++) {
+        outcomes[i] = prepare_frame(sources[i], K, T_start, options);
+        const int64_t n = ++done;
+        const std::lock_guard<std::mutex> lock(progress_mutex);
+        if (progress) progress(n);
+      }
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(progress_mutex);
+      if (!failure) failure = std::current_exception();
+      next = sources.size();
+    }
+  };
+  std::vector<std::thread> workers;
+  const size_t n_workers = std::min<size_t>(static_cast<size_t>(options.threads), sources.size());
+  for (size_t w = 1; w < n_workers; ++w) workers.emplace_back(work);
+  work();
+  for (auto& t : workers) t.join();
+  if (failure) std::rethrow_exception(failure);
+  PreparedFrames out;
+  for (auto& o : outcomes) {
+    if (o.frame) out.frames.push_back(std::move(*o.frame));
+    if (o.rejected) out.rejected.push_back(*o.rejected);
+    if (o.motion) out.motion.push_back(*o.motion);
+    out.features_s += o.features_s;
+    out.motion_s += o.motion_s;
+  }
+  return out;
+}
+
+}  // namespace calibformer::refine

@@ -1,0 +1,70 @@
+#include "calibformer/refine/objectives.h"
+
+#include <ceres/autodiff_cost_function.h>
+#include <c10/util/Exception.h>
+#include <c10/util/StringUtil.h>
+
+#include "calibformer/core/error.h"
+#include "objectives_impl.h"
+
+namespace calibformer::refine {
+
+Objective parse_objective(const std::string& name) {
+  if (name == "edges") return Objective::kEdges;
+  if (name == "nid") return Objective::kNid;
+  if (name == "both") return Objective::kBoth;
+  throw ConfigError(c10::str("--objective ", name, ": expected edges, nid or both"));
+}
+
+std::string objective_name(Objective objective) {
+  switch (objective) {
+    case Objective::kEdges: return "edges";
+    case Objective::kNid: return "nid";
+    case Objective::kBoth: return "both";
+  }
+  return "both";
+}
+
+std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale) {
+  TORCH_CHECK(terms.level != nullptr && !terms.edge_points.empty(),
+              "make_edge_cost: a frame needs its level and at least one edge sample");
+  return std::make_unique<ceres::AutoDiffCostFunction<detail::EdgeFunctor, ceres::DYNAMIC, 6>>(
+      new detail::EdgeFunctor(terms, scale), static_cast<int>(terms.edge_points.size()));
+}
+
+std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms, int bins,
+                                                   double scale) {
+  TORCH_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
+              "make_nid_cost: a frame needs its level and one intensity per point");
+  TORCH_CHECK(bins >= 2, "make_nid_cost: bins = ", bins, ", expected >= 2");
+  return std::make_unique<ceres::AutoDiffCostFunction<detail::NidFunctor, 1, 6>>(
+      new detail::NidFunctor(terms, bins, scale));
+}
+
+double edge_alignment(const FrameTerms& terms) {
+  const detail::Grid grids[2] = {detail::grid_of(terms.level->edge_field[0]),
+                                 detail::grid_of(terms.level->edge_field[1])};
+  const detail::Interpolator fields[2] = {detail::Interpolator(grids[0]),
+                                          detail::Interpolator(grids[1])};
+  const double xi[6] = {0, 0, 0, 0, 0, 0};
+  double sum = 0.0, weight = 0.0;
+  for (size_t i = 0; i < terms.edge_points.size(); ++i) {
+    const Eigen::Vector3d p = detail::update_point(xi, terms.edge_points[i]);
+    double u = 0.0, v = 0.0, f = 0.0;
+    if (!detail::project(terms.K, terms.level->grey.cols, terms.level->grey.rows, p, &u, &v)) {
+      continue;
+    }
+    fields[terms.edge_orientation[i]].Evaluate(v, u, &f);
+    sum += terms.edge_weights[i] * f;
+    weight += terms.edge_weights[i];
+  }
+  return weight > 0.0 ? sum / weight : 0.0;
+}
+
+double nid(const FrameTerms& terms, int bins) {
+  const detail::NidFunctor functor(terms, bins, 1.0);
+  const double xi[6] = {0, 0, 0, 0, 0, 0};
+  return functor.nid_of(xi);
+}
+
+}  // namespace calibformer::refine

@@ -1,0 +1,284 @@
+#include "calibformer/refine/refiner.h"
+
+#include <chrono>
+#include <cmath>
+
+#include <c10/util/Exception.h>
+#include <c10/util/StringUtil.h>
+#include <ceres/manifold.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include "calibformer/core/error.h"
+#include "calibformer/refine/covariance.h"
+#include "calibformer/refine/update.h"
+
+namespace calibformer::refine {
+namespace {
+
+bool uses_edges(Objective o) { return o != Objective::kNid; }
+bool uses_nid(Objective o) { return o != Objective::kEdges; }
+
+/// One frame's terms at one level: the returns visible at T_current, in the camera frame of
+/// T_start (the optimiser's points).
+FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
+                       const geometry::Pose& T_start, const geometry::Pose& T_current,
+                       const SolveOptions& options, const VisibilityOptions& visibility,
+                       bool with_edges, bool with_nid) {
+  const DepthBuffer depth(frame.lidar.points, T_current, frame.K, frame.image.width,
+                          frame.image.height, visibility);
+  FrameTerms terms;
+  terms.level = &level;
+  terms.K = frame.K;
+  if (with_edges) {
+    for (const EdgeSample& e : frame.lidar.edges) {
+      const Eigen::Vector3d p = e.point.cast<double>();
+      if (!depth.visible(T_current * p)) continue;
+      terms.edge_points.push_back(T_start * p);
+      terms.edge_weights.push_back(e.weight);
+      terms.edge_orientation.push_back(static_cast<uint8_t>(e.orientation));
+    }
+  }
+  if (with_nid) {
+    std::vector<size_t> seen;
+    const auto& points = frame.lidar.points;
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (depth.visible(T_current * points[i].cast<double>())) seen.push_back(i);
+    }
+    const size_t stride = seen.size() / static_cast<size_t>(options.nid_max_points) + 1;
+    for (size_t k = 0; k < seen.size(); k += stride) {
+      terms.nid_points.push_back(T_start * points[seen[k]].cast<double>());
+      terms.nid_intensity.push_back(frame.lidar.intensity[seen[k]]);
+    }
+  }
+  return terms;
+}
+
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const RefineProgress& progress, int stage) : progress_(progress), stage_(stage) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    if (progress_) progress_(stage_, summary.iteration);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const RefineProgress& progress_;
+  int stage_;
+};
+
+struct StageOutcome {
+  StageReport report;
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
+};
+
+/// Minimises the stage's objective over xi (in place) within the bounds.
+StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
+                         const SolveOptions& options, int stage, bool with_covariance,
+                         const RefineProgress& progress) {
+  StageOutcome out;
+  ceres::Problem problem;
+  problem.AddParameterBlock(xi, 6);
+  double total_weight = 0.0;
+  int nid_frames = 0;
+  for (const auto& t : terms) {
+    for (const double w : t.edge_weights) total_weight += w;
+    if (t.nid_points.size() >= 2) ++nid_frames;
+  }
+  int64_t residuals = 0;
+  for (const auto& t : terms) {
+    if (!t.edge_points.empty() && total_weight > 0.0) {
+      problem.AddResidualBlock(make_edge_cost(t, options.edge_weight / total_weight).release(),
+                               nullptr, xi);
+      residuals += static_cast<int64_t>(t.edge_points.size());
+      out.report.edge_samples += static_cast<int64_t>(t.edge_points.size());
+    }
+    if (t.nid_points.size() >= 2) {
+      problem.AddResidualBlock(
+          make_nid_cost(t, options.nid_bins, options.nid_weight / nid_frames).release(), nullptr,
+          xi);
+      residuals += 1;
+      out.report.nid_points += static_cast<int64_t>(t.nid_points.size());
+    }
+  }
+  TORCH_CHECK(residuals > 0, "refine: no frame has a visible edge sample or return to align");
+  for (int i = 0; i < 6; ++i) {
+    const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
+    problem.SetParameterLowerBound(xi, i, -bound);
+    problem.SetParameterUpperBound(xi, i, bound);
+  }
+  if (!options.estimate_translation) {
+    problem.SetManifold(xi, new ceres::SubsetManifold(6, {0, 1, 2}));
+  }
+  ceres::Solver::Options solver;
+  solver.minimizer_type = ceres::TRUST_REGION;
+  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // J is tall (m x 6)
+  solver.max_num_iterations = options.max_iterations_per_stage;
+  solver.num_threads = options.threads;
+  solver.logging_type = ceres::SILENT;
+  solver.function_tolerance = 1e-8;
+  solver.parameter_tolerance = 1e-9;
+  ProgressCallback callback(progress, stage);
+  solver.callbacks.push_back(&callback);
+  ceres::Solver::Summary summary;
+  const auto start = std::chrono::steady_clock::now();
+  ceres::Solve(solver, &problem, &summary);
+  out.report.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  out.report.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  out.report.cost_start = summary.initial_cost;
+  out.report.cost_end = summary.final_cost;
+  if (with_covariance) {
+    out.covariance = scaled_covariance(problem, xi, 6, summary.final_cost, options.threads);
+  }
+  return out;
+}
+
+}  // namespace
+
+void SolveOptions::validate() const {
+  auto check = [](bool ok, const std::string& field, double value, const char* expected) {
+    if (!ok) throw ConfigError(c10::str("refine.", field, " = ", value, ", expected ", expected));
+  };
+  check(bound_translation_m > 0.0 && bound_translation_m <= 5.0, "bound_translation_m",
+        bound_translation_m, "in (0, 5] m");
+  check(bound_rotation_rad > 0.0 && bound_rotation_rad <= M_PI / 4, "bound_rotation_rad",
+        bound_rotation_rad, "in (0, pi/4]");
+  check(max_iterations_per_stage >= 1 && max_iterations_per_stage <= 1000,
+        "max_iterations_per_stage", max_iterations_per_stage, "in [1, 1000]");
+  check(edge_weight >= 0.0 && std::isfinite(edge_weight), "edge_weight", edge_weight, ">= 0");
+  check(nid_weight >= 0.0 && std::isfinite(nid_weight), "nid_weight", nid_weight, ">= 0");
+  check(nid_bins >= 4 && nid_bins <= 256, "nid_bins", nid_bins, "in [4, 256]");
+  check(nid_max_points >= 100, "nid_max_points", nid_max_points, ">= 100");
+  check(threads >= 1, "threads", threads, ">= 1");
+  check(restart_rad >= 0.0 && restart_rad <= M_PI / 4, "restart_rad", restart_rad, "in [0, pi/4]");
+}
+
+Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
+                      const SolveOptions& options, const VisibilityOptions& visibility) {
+  Score score;
+  if (frames.empty()) return score;
+  double edges = 0.0, nids = 0.0;
+  for (const auto& f : frames) {
+    const FrameTerms terms =
+        build_terms(f, f.image.levels.back(), T, T, options, visibility, true, true);
+    edges += edge_alignment(terms);
+    nids += nid(terms, options.nid_bins);
+  }
+  score.edge_alignment = edges / static_cast<double>(frames.size());
+  score.nid = nids / static_cast<double>(frames.size());
+  switch (options.objective) {
+    case Objective::kEdges: score.value = score.edge_alignment; break;
+    case Objective::kNid: score.value = 1.0 - score.nid; break;
+    case Objective::kBoth: score.value = 0.5 * (score.edge_alignment + 1.0 - score.nid); break;
+  }
+  return score;
+}
+
+namespace {
+
+/// The coarse-to-fine stages from xi (in place) with one objective; the last stage's
+/// covariance when asked for.
+std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
+                                    const geometry::Pose& T_start, SolveOptions options,
+                                    Objective objective, const VisibilityOptions& visibility,
+                                    double* xi, bool with_covariance,
+                                    const RefineProgress& progress,
+                                    Eigen::Matrix<double, 6, 6>* covariance) {
+  options.objective = objective;
+  std::vector<StageReport> reports;
+  const size_t levels = frames.front().image.levels.size();
+  for (size_t s = 0; s < levels; ++s) {
+    const geometry::Pose T_current = apply_update(Eigen::Map<const Vector6d>(xi), T_start);
+    std::vector<FrameTerms> terms;
+    terms.reserve(frames.size());
+    for (const auto& f : frames) {
+      terms.push_back(build_terms(f, f.image.levels[s], T_start, T_current, options, visibility,
+                                  uses_edges(objective), uses_nid(objective)));
+    }
+    const bool last = s + 1 == levels;
+    StageOutcome stage =
+        solve_stage(terms, xi, options, static_cast<int>(s), with_covariance && last, progress);
+    stage.report.edge_width_px = frames.front().image.levels[s].edge_width_px;
+    reports.push_back(stage.report);
+    if (with_covariance && last) *covariance = stage.covariance;
+  }
+  return reports;
+}
+
+/// The starting points of the edge search: the start, and the start turned by +-restart_rad
+/// about each camera axis.
+std::vector<Vector6d> restart_points(const SolveOptions& options) {
+  std::vector<Vector6d> starts(1, Vector6d::Zero());
+  if (options.restart_rad <= 0.0) return starts;
+  for (int axis = 3; axis < 6; ++axis) {
+    for (const double sign : {-1.0, 1.0}) {
+      Vector6d xi = Vector6d::Zero();
+      xi[axis] = sign * std::min(options.restart_rad, options.bound_rotation_rad);
+      starts.push_back(xi);
+    }
+  }
+  return starts;
+}
+
+}  // namespace
+
+RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
+                              const geometry::Pose& T_start, const SolveOptions& options,
+                              const VisibilityOptions& visibility,
+                              const RefineProgress& progress) {
+  options.validate();
+  visibility.validate();
+  TORCH_CHECK(!frames.empty(), "refine_extrinsic: no frames");
+  RefineResult result;
+  result.T_start = T_start;
+  result.score_before = alignment_score(frames, T_start, options, visibility);
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
+  Vector6d best = Vector6d::Zero();
+  if (uses_edges(options.objective)) {
+    // The edge alignment is cheap: search it from several starts and keep the one whose result
+    // scores best, which escapes the local optima a single descent can fall into.
+    double best_score = -1.0;
+    const auto search_start = std::chrono::steady_clock::now();
+    for (const Vector6d& start : restart_points(options)) {
+      Vector6d xi = start;
+      const bool last_pass = options.objective == Objective::kEdges;
+      Eigen::Matrix<double, 6, 6> candidate_covariance = covariance;
+      auto reports = run_stages(frames, T_start, options, Objective::kEdges, visibility, xi.data(),
+                                last_pass, progress, &candidate_covariance);
+      const double score =
+          alignment_score(frames, apply_update(xi, T_start), options, visibility).value;
+      ++result.restarts;
+      if (score > best_score) {
+        best_score = score;
+        best = xi;
+        result.stages = std::move(reports);
+        covariance = candidate_covariance;
+      }
+    }
+    result.search_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - search_start).count();
+  }
+  if (options.objective != Objective::kEdges) {
+    // The chosen objective from the best edge result (or from the start for `nid`), with the
+    // covariance of its last stage.
+    result.stages = run_stages(frames, T_start, options, options.objective, visibility,
+                               best.data(), true, progress, &covariance);
+  }
+  const Vector6d& update = best;
+  result.T_refined = apply_update(update, T_start);
+  for (int i = 0; i < 6; ++i) {
+    const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
+    if (std::fabs(update[i]) >= bound * (1.0 - 1e-6)) result.at_bound = true;
+  }
+  result.sigma_translation_m = covariance.diagonal().head<3>().cwiseSqrt();
+  result.sigma_rotation_rad = covariance.diagonal().tail<3>().cwiseSqrt();
+  result.score_refined = alignment_score(frames, result.T_refined, options, visibility);
+  result.kept_start = result.score_refined.value < result.score_before.value;
+  result.T_cam_lidar = result.kept_start ? T_start : result.T_refined;
+  result.score_after = result.kept_start ? result.score_before : result.score_refined;
+  return result;
+}
+
+}  // namespace calibformer::refine

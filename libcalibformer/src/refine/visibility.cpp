@@ -1,0 +1,94 @@
+#include "calibformer/refine/visibility.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <c10/util/StringUtil.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer::refine {
+
+void VisibilityOptions::validate() const {
+  auto check = [](bool ok, const char* field, double value, const char* expected) {
+    if (!ok) throw ConfigError(c10::str("refine.", field, " = ", value, ", expected ", expected));
+  };
+  check(cell_px >= 1.0 && cell_px <= 64.0, "occlusion_cell_px", cell_px, "in [1, 64]");
+  check(window_cells >= 0 && window_cells <= 8, "occlusion_window_cells", window_cells,
+        "in [0, 8]");
+  check(relative_tolerance >= 0.0 && std::isfinite(relative_tolerance),
+        "occlusion_relative_tolerance", relative_tolerance, ">= 0");
+  check(absolute_tolerance_m >= 0.0 && std::isfinite(absolute_tolerance_m),
+        "occlusion_absolute_tolerance_m", absolute_tolerance_m, ">= 0");
+  check(min_depth_m > 0.0 && max_depth_m > min_depth_m && std::isfinite(max_depth_m),
+        "max_depth_m", max_depth_m, "> min_depth_m > 0");
+}
+
+bool project_point(const Eigen::Matrix3d& K, int width, int height, const Eigen::Vector3d& p,
+                   double* u, double* v) {
+  if (!(p.z() > 0.0)) return false;
+  *u = (K(0, 0) * p.x() + K(0, 1) * p.y()) / p.z() + K(0, 2);
+  *v = K(1, 1) * p.y() / p.z() + K(1, 2);
+  return *u >= -0.5 && *u < width - 0.5 && *v >= -0.5 && *v < height - 0.5;
+}
+
+DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
+                         const geometry::Pose& T_cam_lidar, const Eigen::Matrix3d& K, int width,
+                         int height, const VisibilityOptions& options)
+    : K_(K),
+      width_(width),
+      height_(height),
+      cols_(static_cast<int>(std::ceil(width / options.cell_px))),
+      rows_(static_cast<int>(std::ceil(height / options.cell_px))),
+      options_(options) {
+  constexpr float kEmpty = std::numeric_limits<float>::infinity();
+  std::vector<float> cells(static_cast<size_t>(rows_) * static_cast<size_t>(cols_), kEmpty);
+  const Eigen::Matrix3d R = T_cam_lidar.linear();
+  const Eigen::Vector3d t = T_cam_lidar.translation();
+  for (const auto& p : points) {
+    const Eigen::Vector3d q = R * p.cast<double>() + t;
+    double u = 0.0, v = 0.0;
+    if (q.z() < options.min_depth_m || q.z() > options.max_depth_m) continue;
+    if (!project_point(K, width, height, q, &u, &v)) continue;
+    const int c = std::min(cols_ - 1, static_cast<int>((u + 0.5) / options.cell_px));
+    const int r = std::min(rows_ - 1, static_cast<int>((v + 0.5) / options.cell_px));
+    float& cell = cells[static_cast<size_t>(r) * static_cast<size_t>(cols_) + static_cast<size_t>(c)];
+    cell = std::min(cell, static_cast<float>(q.z()));
+  }
+  // Separable min filter over the window: rows, then columns.
+  const int k = options.window_cells;
+  std::vector<float> horizontal(cells.size(), kEmpty);
+  for (int r = 0; r < rows_; ++r) {
+    for (int c = 0; c < cols_; ++c) {
+      float m = kEmpty;
+      for (int d = std::max(0, c - k); d <= std::min(cols_ - 1, c + k); ++d) {
+        m = std::min(m, cells[static_cast<size_t>(r * cols_ + d)]);
+      }
+      horizontal[static_cast<size_t>(r * cols_ + c)] = m;
+    }
+  }
+  nearest_.assign(cells.size(), kEmpty);
+  for (int r = 0; r < rows_; ++r) {
+    for (int c = 0; c < cols_; ++c) {
+      float m = kEmpty;
+      for (int d = std::max(0, r - k); d <= std::min(rows_ - 1, r + k); ++d) {
+        m = std::min(m, horizontal[static_cast<size_t>(d * cols_ + c)]);
+      }
+      nearest_[static_cast<size_t>(r * cols_ + c)] = m;
+    }
+  }
+}
+
+bool DepthBuffer::visible(const Eigen::Vector3d& p) const {
+  double u = 0.0, v = 0.0;
+  if (p.z() < options_.min_depth_m || p.z() > options_.max_depth_m) return false;
+  if (!project_point(K_, width_, height_, p, &u, &v)) return false;
+  const int c = std::min(cols_ - 1, static_cast<int>((u + 0.5) / options_.cell_px));
+  const int r = std::min(rows_ - 1, static_cast<int>((v + 0.5) / options_.cell_px));
+  const double nearest = nearest_[static_cast<size_t>(r * cols_ + c)];
+  if (!std::isfinite(nearest)) return true;
+  return p.z() <= (1.0 + options_.relative_tolerance) * nearest + options_.absolute_tolerance_m;
+}
+
+}  // namespace calibformer::refine

@@ -1,0 +1,137 @@
+// End-to-end tests of `calibformer refine`: outputs, bad frames, exit codes and messages.
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/data/velodyne_io.h"
+#include "testutil/processes.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer {
+namespace {
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+fs::path kitti360() {
+  return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
+}
+
+testutil::ProcessResult refine(const std::string& args) {
+  return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " refine " + args);
+}
+
+/// A sequence folder with frames 0-2 of KITTI-360 and four bad frames after them.
+fs::path sequence_with_bad_frames() {
+  const fs::path seq = testutil::temp_dir() / "bad_frames" / "sequences" / "00";
+  fs::create_directories(seq / "image_2");
+  fs::create_directories(seq / "velodyne");
+  fs::copy_file(kitti360() / "calib.txt", seq / "calib.txt");
+  for (const char* n : {"000000", "000001", "000002"}) {
+    fs::copy_file(kitti360() / "image_2" / (std::string(n) + ".png"), seq / "image_2" / (std::string(n) + ".png"));
+    fs::copy_file(kitti360() / "velodyne" / (std::string(n) + ".bin"), seq / "velodyne" / (std::string(n) + ".bin"));
+  }
+  const fs::path image = kitti360() / "image_2" / "000003.png";
+  const fs::path cloud = kitti360() / "velodyne" / "000003.bin";
+  // 000003: truncated scan; 000004: no image; 000005: all-black image; 000006: no return in view.
+  fs::copy_file(image, seq / "image_2" / "000003.png");
+  std::ofstream(seq / "velodyne" / "000003.bin", std::ios::binary) << std::string(100, '\1');
+  fs::copy_file(cloud, seq / "velodyne" / "000004.bin");
+  data::write_image_rgb(seq / "image_2" / "000005.png", cv::Mat::zeros(376, 1408, CV_8UC3));
+  fs::copy_file(cloud, seq / "velodyne" / "000005.bin");
+  fs::copy_file(image, seq / "image_2" / "000006.png");
+  auto behind = data::read_velodyne_bin(cloud);
+  behind.select(1, 0).abs_().neg_();  // every return behind the car
+  data::write_velodyne_bin(seq / "velodyne" / "000006.bin", behind);
+  return seq;
+}
+
+TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
+  const fs::path seq = sequence_with_bad_frames();
+  const fs::path out = testutil::temp_dir() / "refined";
+  const auto r = refine("--sequence " + seq.string() + " --perturb-t-cm 5 --perturb-r-deg 0.5 "
+                        "--seed 2 --objective edges --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("000003.bin"));
+  EXPECT_THAT(r.output, HasSubstr("multiple of 16"));
+  EXPECT_THAT(r.output, HasSubstr("missing " + (seq / "image_2" / "000004.png").string()));
+  EXPECT_THAT(r.output, HasSubstr("all-black image"));
+  EXPECT_THAT(r.output, HasSubstr("0 LiDAR points in view"));
+  for (const char* f : {"calib.txt", "result.json", "report.md", "overlay_start.png",
+                        "overlay_result.png", "overlay_truth.png"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  // calib.txt reads back in the input's (odometry) format with the result's extrinsic.
+  const auto calib = data::read_kitti_calib(out / "calib.txt");
+  EXPECT_EQ(calib.format, data::CalibFormat::kOdometry);
+  const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
+  for (const char* key : {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg",
+                          "score_before", "score_after", "kept_start", "frames_used",
+                          "frames_rejected", "timings_s", "peak_rss_mb", "errors_before",
+                          "errors_after", "translation_refined", "at_bound"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  const geometry::Pose T = data::read_pose_json(out / "result.json");  // valid as --init
+  EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
+  EXPECT_EQ(j["frames_used"].size(), 3u);
+  EXPECT_EQ(j["frames_rejected"].size(), 4u);
+  EXPECT_TRUE(j["errors_after"]["translation_cm"].contains("mean"));
+  EXPECT_TRUE(j["errors_after"]["rotation_deg"].contains("geodesic_mean"));
+  EXPECT_GE(j["score_after"].get<double>(), j["score_before"].get<double>());
+  // The output folder is not replaced without --force.
+  const auto again = refine("--sequence " + seq.string() + " --out " + out.string());
+  EXPECT_EQ(again.exit_code, 2) << again.output;
+  EXPECT_THAT(again.output, HasSubstr("--force"));
+  EXPECT_TRUE(fs::exists(out / "result.json"));
+}
+
+TEST(RefineCliTest, NoUsableFrameExitsOneAndWritesNothing) {
+  const fs::path black = testutil::temp_dir() / "black.png";
+  data::write_image_rgb(black, cv::Mat::zeros(376, 1408, CV_8UC3));
+  const fs::path out = testutil::temp_dir() / "never";
+  const auto r = refine("--image " + black.string() + " --cloud " +
+                        (kitti360() / "velodyne" / "000000.bin").string() + " --calib " +
+                        (kitti360() / "calib.txt").string() + " --out " + out.string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(black.string()));
+  EXPECT_THAT(r.output, HasSubstr("no usable frame"));
+  EXPECT_FALSE(fs::exists(out));
+  const auto missing = refine("--image /nonexistent/a.png --cloud /nonexistent/a.bin --calib " +
+                              (kitti360() / "calib.txt").string() + " --out " + out.string());
+  EXPECT_EQ(missing.exit_code, 1) << missing.output;
+  EXPECT_THAT(missing.output, HasSubstr("/nonexistent/a.png"));
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
+  const fs::path out = testutil::temp_dir() / "never2";
+  const std::string seq = "--sequence " + kitti360().string() + " --out " + out.string();
+  auto expect_exit_two = [&](const std::string& args, const std::string& message) {
+    const auto r = refine(args);
+    EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr(message)) << args;
+    EXPECT_FALSE(fs::exists(out)) << args;
+  };
+  expect_exit_two(seq + " --objective mi", "--objective mi");
+  expect_exit_two(seq + " --frames 5:2", "--frames 5:2");
+  expect_exit_two(seq + " --frames 0:99", "has 20 frames");
+  expect_exit_two(seq + " --deskew maybe", "--deskew maybe");
+  expect_exit_two(seq + " --bound-t-cm 0", "bound_translation_m = 0");
+  expect_exit_two(seq + " --no-such-flag", "no-such-flag");
+  expect_exit_two("--out " + out.string(), "--sequence");
+  const fs::path skew = testutil::write_temp_file(
+      "skew.json", R"({"T_cam_lidar": [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  expect_exit_two(seq + " --init " + skew.string(), "--init");
+  const fs::path nan = testutil::write_temp_file(
+      "nan.json", R"({"T_cam_lidar": [[1, 0, 0, NaN], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  expect_exit_two(seq + " --init " + nan.string(), nan.string());
+  expect_exit_two(seq + " --init /nonexistent/init.json", "/nonexistent/init.json");
+}
+
+}  // namespace
+}  // namespace calibformer

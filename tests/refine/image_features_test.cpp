@@ -1,0 +1,83 @@
+// Camera features: the inverse distance transform against brute force, edge orientation.
+#include "calibformer/refine/image_features.h"
+
+#include <cmath>
+#include <random>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer {
+namespace {
+
+TEST(ImageFeaturesTest, InverseDistanceTransformEqualsBruteForce) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.0F, 1.0F);
+  cv::Mat edge = cv::Mat::zeros(23, 31, CV_32F);
+  for (int k = 0; k < 25; ++k) {
+    edge.at<float>(static_cast<int>(rng() % 23), static_cast<int>(rng() % 31)) = u(rng);
+  }
+  const double gamma = 0.8;
+  const cv::Mat fast = refine::inverse_distance_transform(edge, gamma);
+  for (int r = 0; r < edge.rows; ++r) {
+    for (int c = 0; c < edge.cols; ++c) {
+      double best = 0.0;
+      for (int rr = 0; rr < edge.rows; ++rr) {
+        for (int cc = 0; cc < edge.cols; ++cc) {
+          best = std::max(best, edge.at<float>(rr, cc) *
+                                    std::pow(gamma, std::abs(r - rr) + std::abs(c - cc)));
+        }
+      }
+      ASSERT_NEAR(fast.at<float>(r, c), best, 1e-5) << "at row " << r << ", column " << c;
+    }
+  }
+}
+
+TEST(ImageFeaturesTest, EdgeStrengthSeparatesTheTwoOrientations) {
+  cv::Mat grey = cv::Mat::zeros(40, 40, CV_32F);
+  grey(cv::Rect(20, 0, 20, 40)) = 1.0F;  // a vertical edge between columns 19 and 20
+  cv::Mat strength[2];
+  refine::edge_strength(grey, 1.0, 0.98, strength);
+  // Gradient across x: full strength (to the quantile's histogram resolution).
+  EXPECT_NEAR(strength[0].at<float>(20, 19), 1.0F, 1e-3);
+  EXPECT_NEAR(strength[1].at<float>(20, 19), 0.0F, 1e-6);  // none across y
+  EXPECT_LT(strength[0].at<float>(20, 5), 1e-6);
+}
+
+TEST(ImageFeaturesTest, LevelsAreCoarseToFineAndBounded) {
+  cv::Mat rgb(60, 80, CV_8UC3, cv::Scalar(20, 20, 20));
+  rgb(cv::Rect(30, 10, 20, 40)) = cv::Scalar(220, 200, 180);
+  refine::ImageFeatureOptions options;
+  const auto f = refine::compute_image_features(rgb, options);
+  ASSERT_EQ(f.levels.size(), options.edge_widths_px.size());
+  for (const auto& level : f.levels) {
+    for (const auto& field : level.edge_field) {
+      double lo = 0, hi = 0;
+      cv::minMaxLoc(field, &lo, &hi);
+      EXPECT_GE(lo, 0.0);
+      EXPECT_LE(hi, 1.0 + 1e-6);
+    }
+  }
+  // A pixel 10 px from the edge keeps more of it in the coarse field than in the fine one.
+  EXPECT_GT(f.levels.front().edge_field[0].at<float>(30, 19),
+            f.levels.back().edge_field[0].at<float>(30, 19));
+}
+
+TEST(ImageFeaturesTest, RejectsBadOptions) {
+  refine::ImageFeatureOptions options;
+  options.edge_widths_px = {8, 0};
+  try {
+    options.validate();
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("edge_widths_px[1] = 0"));
+  }
+  options = {};
+  options.edge_percentile = 1.0;
+  EXPECT_THROW(options.validate(), ConfigError);
+}
+
+}  // namespace
+}  // namespace calibformer

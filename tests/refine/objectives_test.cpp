@@ -1,0 +1,134 @@
+// The objectives' automatic derivatives against central differences, and their values.
+#include "calibformer/refine/objectives.h"
+
+#include <cmath>
+#include <random>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer {
+namespace {
+
+/// A smooth 160x120 level: blobs in the edge fields and the grey image.
+refine::ImageLevel smooth_level() {
+  refine::ImageLevel level;
+  level.edge_width_px = 6;
+  for (auto* m : {&level.edge_field[0], &level.edge_field[1], &level.grey}) {
+    *m = cv::Mat(120, 160, CV_32F);
+  }
+  for (int r = 0; r < 120; ++r) {
+    for (int c = 0; c < 160; ++c) {
+      level.edge_field[0].at<float>(r, c) = static_cast<float>(0.5 + 0.5 * std::sin(c / 7.0) * std::cos(r / 11.0));
+      level.edge_field[1].at<float>(r, c) = static_cast<float>(0.5 + 0.4 * std::cos(c / 9.0 + r / 13.0));
+      level.grey.at<float>(r, c) = static_cast<float>(0.5 + 0.45 * std::sin(c / 10.0 + 0.3) * std::sin(r / 8.0));
+    }
+  }
+  return level;
+}
+
+refine::FrameTerms random_terms(const refine::ImageLevel& level, int n) {
+  refine::FrameTerms t;
+  t.level = &level;
+  t.K << 100, 0, 80, 0, 100, 60, 0, 0, 1;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < n; ++i) {
+    const double z = 6.0 + 3.0 * u(rng);
+    const Eigen::Vector3d p(0.6 * z * u(rng), 0.45 * z * u(rng), z);
+    t.edge_points.push_back(p);
+    t.edge_weights.push_back(0.5 + 0.5 * std::fabs(u(rng)));
+    t.edge_orientation.push_back(static_cast<uint8_t>(i % 2));
+    t.nid_points.push_back(p);
+    // Intensity tied to the grey level at the point (plus noise): NID well below 1.
+    const double uu = 100 * p.x() / p.z() + 80, vv = 100 * p.y() / p.z() + 60;
+    const double g = 0.5 + 0.45 * std::sin(uu / 10.0 + 0.3) * std::sin(vv / 8.0);
+    t.nid_intensity.push_back(static_cast<float>(std::clamp(g + 0.05 * u(rng), 0.0, 1.0)));
+  }
+  return t;
+}
+
+/// Compares a cost function's Jacobian at xi with central differences of its residuals.
+void expect_jacobian_matches(const ceres::CostFunction& cost, const double* xi, double step,
+                             double tolerance) {
+  const int m = cost.num_residuals();
+  std::vector<double> r(static_cast<size_t>(m)), jac(static_cast<size_t>(m) * 6);
+  const double* params[] = {xi};
+  double* jacobians[] = {jac.data()};
+  ASSERT_TRUE(cost.Evaluate(params, r.data(), jacobians));
+  double max_abs = 0.0;
+  for (double j : jac) max_abs = std::max(max_abs, std::fabs(j));
+  ASSERT_GT(max_abs, 1e-6);  // the test is not vacuous
+  for (int k = 0; k < 6; ++k) {
+    double plus[6], minus[6];
+    std::copy(xi, xi + 6, plus);
+    std::copy(xi, xi + 6, minus);
+    plus[k] += step;
+    minus[k] -= step;
+    std::vector<double> rp(static_cast<size_t>(m)), rm(static_cast<size_t>(m));
+    const double* pp[] = {plus};
+    const double* pm[] = {minus};
+    ASSERT_TRUE(cost.Evaluate(pp, rp.data(), nullptr));
+    ASSERT_TRUE(cost.Evaluate(pm, rm.data(), nullptr));
+    for (int i = 0; i < m; ++i) {
+      const double numeric = (rp[static_cast<size_t>(i)] - rm[static_cast<size_t>(i)]) / (2 * step);
+      EXPECT_NEAR(jac[static_cast<size_t>(i) * 6 + static_cast<size_t>(k)], numeric,
+                  tolerance * std::max(1.0, std::fabs(numeric)))
+          << "residual " << i << ", parameter " << k;
+    }
+  }
+}
+
+TEST(ObjectivesTest, EdgeGradientMatchesCentralDifferences) {
+  const auto level = smooth_level();
+  const auto terms = random_terms(level, 40);
+  const auto cost = refine::make_edge_cost(terms, 0.7);
+  const double xi[6] = {0.01, -0.02, 0.03, 0.002, -0.001, 0.003};
+  expect_jacobian_matches(*cost, xi, 1e-6, 1e-4);
+}
+
+TEST(ObjectivesTest, NidGradientMatchesCentralDifferences) {
+  const auto level = smooth_level();
+  const auto terms = random_terms(level, 400);
+  const auto cost = refine::make_nid_cost(terms, 16, 1.0);
+  const double xi[6] = {0.01, -0.02, 0.03, 0.002, -0.001, 0.003};
+  expect_jacobian_matches(*cost, xi, 1e-6, 1e-3);
+}
+
+TEST(ObjectivesTest, NidIsLowForDependentAndHighForIndependentValues) {
+  const auto level = smooth_level();
+  auto terms = random_terms(level, 2000);
+  const double dependent = refine::nid(terms, 16);
+  std::mt19937 rng(1);
+  std::shuffle(terms.nid_intensity.begin(), terms.nid_intensity.end(), rng);
+  const double independent = refine::nid(terms, 16);
+  EXPECT_LT(dependent, 0.8);
+  EXPECT_GT(independent, 0.95);
+  EXPECT_LE(independent, 1.0);
+}
+
+TEST(ObjectivesTest, EdgeAlignmentIsTheWeightedMeanField) {
+  refine::ImageLevel level;
+  for (auto* m : {&level.edge_field[0], &level.edge_field[1], &level.grey}) {
+    *m = cv::Mat(10, 10, CV_32F, cv::Scalar(0.25));
+  }
+  level.edge_field[1] = cv::Mat(10, 10, CV_32F, cv::Scalar(0.75));
+  refine::FrameTerms t;
+  t.level = &level;
+  t.K << 10, 0, 5, 0, 10, 5, 0, 0, 1;
+  t.edge_points = {{0, 0, 5}, {0.1, 0.1, 5}, {100, 0, 1}};  // the last leaves the image
+  t.edge_weights = {1.0, 3.0, 5.0};
+  t.edge_orientation = {0, 1, 0};
+  EXPECT_NEAR(refine::edge_alignment(t), (0.25 * 1 + 0.75 * 3) / 4.0, 1e-6);
+}
+
+TEST(ObjectivesTest, ParsesObjectiveNames) {
+  EXPECT_EQ(refine::parse_objective("nid"), refine::Objective::kNid);
+  EXPECT_EQ(refine::objective_name(refine::parse_objective("both")), "both");
+  EXPECT_THROW(refine::parse_objective("mi"), ConfigError);
+}
+
+}  // namespace
+}  // namespace calibformer

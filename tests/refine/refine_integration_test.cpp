@@ -1,0 +1,158 @@
+// The refinement end to end: a synthetic drive rendered here, real KITTI-360 frames, real scans.
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/geometry/perturbation.h"
+#include "calibformer/geometry/pose_error.h"
+#include "calibformer/refine/frames.h"
+#include "calibformer/refine/update.h"
+#include "calibformer/synth/dataset_writer.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer {
+namespace {
+namespace fs = std::filesystem;
+
+struct Loaded {
+  data::KittiCalib calib;
+  refine::PreparedFrames prepared;
+};
+
+Loaded load(const fs::path& sequence, std::optional<std::pair<int64_t, int64_t>> range,
+            bool deskew) {
+  Loaded l;
+  l.calib = data::read_kitti_calib(sequence / "calib.txt");
+  refine::SequenceSelection selection;
+  selection.range = range;
+  std::vector<refine::RejectedFrame> rejected;
+  const auto sources = refine::list_sequence_frames(sequence, selection, 0.1, &rejected);
+  EXPECT_TRUE(rejected.empty());
+  refine::PrepareOptions prepare;
+  prepare.deskew = deskew;
+  prepare.threads = 2;
+  l.prepared = refine::prepare_frames(sources, l.calib.K, l.calib.T_cam_lidar, prepare);
+  EXPECT_TRUE(l.prepared.rejected.empty());
+  return l;
+}
+
+geometry::Pose deviation(double t_cm, double r_deg, uint64_t seed) {
+  geometry::PerturbationRange range;
+  range.max_translation_m = t_cm / 100.0;
+  range.max_rotation_rad = r_deg * M_PI / 180.0;
+  return geometry::sample_perturbation(range, seed, 0);
+}
+
+/// A small synthetic drive (instantaneous scans: no de-skewing), rendered once per process.
+const Loaded& synthetic_drive() {
+  static const Loaded drive = [] {
+    synth::SynthConfig config;
+    config.num_sequences = 1;
+    config.num_frames = 8;
+    config.seed = 41;
+    config.threads = 2;
+    const fs::path root = testutil::temp_dir() / "synthetic_drive";
+    synth::write_synth_dataset(config, root, false);
+    return load(root / "sequences" / "00", std::nullopt, false);
+  }();
+  return drive;
+}
+
+TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentimetre) {
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
+  const geometry::Pose T_start = deviation(5, 0.5, 3) * T_gt;
+  refine::SolveOptions options;
+  options.threads = 2;
+  const auto r = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  const auto before = geometry::pose_error(T_start, T_gt);
+  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
+  EXPECT_GT(before.translation_l2_cm, 2.0);
+  EXPECT_LT(after.translation_l2_cm, 1.0);
+  EXPECT_LT(after.geodesic_deg, 0.1);
+  EXPECT_FALSE(r.kept_start);
+  EXPECT_GT(r.score_after.value, r.score_before.value);
+  // The 1-sigma is finite and of the order of the error, not metres.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(r.sigma_translation_m[i], 0.0);
+    EXPECT_LT(r.sigma_translation_m[i], 0.05);
+    EXPECT_LT(r.sigma_rotation_rad[i], 0.2 * M_PI / 180.0);
+  }
+}
+
+TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
+  refine::Vector6d offset;
+  offset << 0.05, 0, 0, 0, 0, 0.01;  // 5 cm and 0.57 deg from the truth
+  const geometry::Pose T_start = refine::apply_update(offset, T_gt);
+  refine::SolveOptions options;
+  options.objective = refine::Objective::kEdges;
+  options.bound_translation_m = 0.02;
+  options.bound_rotation_rad = 0.002;
+  options.threads = 2;
+  const auto r = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  const refine::Vector6d xi = refine::update_between(r.T_refined, T_start);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_LE(std::fabs(xi[i]), (i < 3 ? 0.02 : 0.002) + 1e-9) << "component " << i;
+  }
+  EXPECT_TRUE(r.at_bound);
+  EXPECT_NEAR(xi[0], -0.02, 1e-6);  // pulled towards the truth, stopped at the bound
+}
+
+TEST(RefineIntegrationTest, TheTruthOutscoresSmallMovesOnASyntheticDrive) {
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
+  refine::SolveOptions options;
+  const double truth =
+      refine::alignment_score(drive.prepared.frames, T_gt, options, {}).value;
+  for (int axis = 0; axis < 6; ++axis) {
+    for (const double sign : {-1.0, 1.0}) {
+      refine::Vector6d xi = refine::Vector6d::Zero();
+      xi[axis] = sign * (axis < 3 ? 0.02 : 0.2 * M_PI / 180.0);
+      const double moved = refine::alignment_score(drive.prepared.frames,
+                                                   refine::apply_update(xi, T_gt), options, {})
+                               .value;
+      EXPECT_GT(truth, moved) << "axis " << axis << ", sign " << sign;
+    }
+  }
+}
+
+TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
+  // The 20 real frames, de-skewed, from 10 cm and 1 deg off (fixed directions): the rotation ends
+  // at least 2x closer and the translation closer. (Three frames, as the issue asks, do not:
+  // docs/experiments/refine_targets.md.)
+  const Loaded real =
+      load(testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::nullopt, true);
+  ASSERT_EQ(real.prepared.frames.size(), 20u);
+  const geometry::Pose T_gt = real.calib.T_cam_lidar;
+  refine::Vector6d offset;
+  offset << 0.06, -0.05, 0.06, 0.01, -0.01, 0.01;  // 9.8 cm, 1.0 deg
+  const geometry::Pose T_start = refine::apply_update(offset, T_gt);
+  refine::SolveOptions options;
+  options.threads = 2;
+  const auto r = refine::refine_extrinsic(real.prepared.frames, T_start, options, {});
+  const auto before = geometry::pose_error(T_start, T_gt);
+  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
+  EXPECT_LE(after.geodesic_deg, 0.5 * before.geodesic_deg);
+  EXPECT_LT(after.translation_l2_cm, before.translation_l2_cm);
+  EXPECT_FALSE(r.kept_start);
+}
+
+TEST(RefineIntegrationTest, RealScansSplitIntoTheirSixtyFourRings) {
+  for (const auto& path :
+       {testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00" / "velodyne" / "000000.bin",
+        testutil::realdata("kitti_object_000001") / "000001.bin",
+        testutil::realdata("kitti_object_000004") / "000004.bin"}) {
+    const auto rows = data::read_velodyne_bin(path);
+    const auto scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 1.5);
+    EXPECT_EQ(scan.num_rings(), 64) << path;
+    EXPECT_EQ(scan.direction, 1) << path;  // stored in increasing azimuth
+  }
+}
+
+}  // namespace
+}  // namespace calibformer

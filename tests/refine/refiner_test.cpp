@@ -1,0 +1,92 @@
+// The refinement's parametrisation and uncertainty on problems whose answers are known.
+#include "calibformer/refine/refiner.h"
+
+#include <cmath>
+#include <random>
+
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/solver.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "calibformer/core/error.h"
+#include "calibformer/refine/covariance.h"
+#include "calibformer/refine/update.h"
+
+namespace calibformer {
+namespace {
+
+TEST(UpdateTest, UpdateIsTheDeviationOnTheCameraSide) {
+  const geometry::Pose T_start = geometry::pose_from_rt(
+      geometry::rotation_from_euler({0.3, -0.2, 1.1}), {0.27, -0.08, -0.06});
+  refine::Vector6d xi;
+  xi << 0.05, -0.02, 0.1, 0.01, -0.02, 0.03;
+  const geometry::Pose T = refine::apply_update(xi, T_start);
+  const geometry::Pose delta = T * T_start.inverse();
+  EXPECT_TRUE(delta.translation().isApprox(xi.head<3>(), 1e-12));  // rho is the translation
+  EXPECT_TRUE(geometry::axis_angle_from_rotation(delta.linear()).isApprox(xi.tail<3>(), 1e-12));
+  EXPECT_TRUE(refine::update_between(T, T_start).isApprox(xi, 1e-12));
+  EXPECT_TRUE(refine::apply_update(refine::Vector6d::Zero(), T_start).isApprox(T_start));
+}
+
+/// r = a . x - b, a linear model in six unknowns.
+struct LinearResidual {
+  Eigen::Matrix<double, 6, 1> a;
+  double b;
+  template <typename T>
+  bool operator()(const T* x, T* r) const {
+    T s(0.0);
+    for (int k = 0; k < 6; ++k) s += a[k] * x[k];
+    *r = s - b;
+    return true;
+  }
+};
+
+TEST(CovarianceTest, EqualsTheClosedFormOfALinearProblem) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.03);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Eigen::Matrix<double, 6, 1> truth = (Eigen::Matrix<double, 6, 1>() << 1, -2, 0.5, 3, 0, -1).finished();
+  ceres::Problem problem;
+  double x[6] = {0, 0, 0, 0, 0, 0};
+  const int m = 200;
+  Eigen::MatrixXd A(m, 6);
+  Eigen::VectorXd b(m);
+  for (int i = 0; i < m; ++i) {
+    Eigen::Matrix<double, 6, 1> a;
+    for (int k = 0; k < 6; ++k) a[k] = u(rng) * (k + 1);
+    A.row(i) = a.transpose();
+    b[i] = a.dot(truth) + noise(rng);
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LinearResidual, 1, 6>(
+                                 new LinearResidual{a, b[i]}),
+                             nullptr, x);
+  }
+  ceres::Solver::Options options;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  const Eigen::Matrix<double, 6, 1> solution = A.colPivHouseholderQr().solve(b);
+  const double rss = (A * solution - b).squaredNorm();
+  const Eigen::MatrixXd expected = (A.transpose() * A).inverse() * (rss / (m - 6));
+  const Eigen::MatrixXd covariance = refine::scaled_covariance(problem, x, 6, summary.final_cost, 1);
+  EXPECT_TRUE(covariance.isApprox(expected, 1e-6)) << covariance << "\nexpected\n" << expected;
+  // The sigma of the first unknown is about noise / sqrt(m * E[a^2]) = 0.03 / sqrt(200 / 3).
+  EXPECT_NEAR(std::sqrt(covariance(0, 0)), 0.03 / std::sqrt(200.0 / 3.0), 0.002);
+}
+
+TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {
+  refine::SolveOptions o;
+  o.bound_translation_m = 0.0;
+  try {
+    o.validate();
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("refine.bound_translation_m = 0"));
+  }
+  o = {};
+  o.nid_bins = 2;
+  EXPECT_THROW(o.validate(), ConfigError);
+}
+
+}  // namespace
+}  // namespace calibformer
