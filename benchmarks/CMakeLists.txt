@@ -26,3 +26,8 @@ calibformer_set_warnings(loader_benchmark)
 add_executable(flow_noise_study flow_noise_study.cpp)
 target_link_libraries(flow_noise_study PRIVATE calibformer::data)
 calibformer_set_warnings(flow_noise_study)
+
+# --- refinement targets (docs/refine.md) ---
+add_executable(refine_study refine_study.cpp)
+target_link_libraries(refine_study PRIVATE calibformer::refine)
+calibformer_set_warnings(refine_study)

@@ -1,0 +1,577 @@
+// The targets of the geometric refinement (docs/refine.md, docs/experiments/refine_targets.md).
+//
+//   refine_study synthetic ROOT [DRIVES=20] [OUT=refine_study]   synthetic drives (seeded trials)
+//   refine_study kitti360 SEQUENCE [OUT]                         the real KITTI-360 sequence
+//   refine_study object FRAME_DIR...                             KITTI object frames, one at a time
+//   refine_study basin-plot OUT.png NAME=CSV...                  the basin curves in one plot
+//
+// A trial gives one drive one fixed deviation (per-axis uniform, LCCNet's sampling) and refines
+// all its frames together. Mean is the paper-format Mean (mean of the per-axis absolute
+// errors) over trials; success is an L2 translation error under 2 cm and a geodesic angle under
+// 0.1 deg. Every table also gives the start's figures, measured in the same run, as reference.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <c10/util/StringUtil.h>
+#include <opencv2/imgproc.hpp>
+
+#include "calibformer/core/file_util.h"
+#include "calibformer/core/keyed_rng.h"
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/geometry/perturbation.h"
+#include "calibformer/geometry/pose_error.h"
+#include "calibformer/refine/frames.h"
+#include "calibformer/refine/update.h"
+#include "calibformer/viz/plot.h"
+
+using namespace calibformer;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+struct Range {
+  double t_cm, r_deg;
+};
+
+struct Drive {
+  std::string name;
+  data::KittiCalib calib;
+  std::vector<refine::RefineFrame> frames;
+  double features_s = 0.0, motion_s = 0.0;
+};
+
+/// Study knobs: REFINE_SET="widths=24/12/6/3,neighbours=2,reflectance=0.35,nid_weight=1"
+/// overrides option defaults (the experiments in docs/experiments/ name the settings they ran).
+std::string knob(const std::string& key) {
+  const char* set = std::getenv("REFINE_SET");
+  if (set == nullptr) return "";
+  const std::string text = set;
+  size_t pos = 0;
+  while (pos < text.size()) {
+    const size_t end = std::min(text.find(',', pos), text.size());
+    const std::string item = text.substr(pos, end - pos);
+    const size_t eq = item.find('=');
+    if (eq != std::string::npos && item.substr(0, eq) == key) return item.substr(eq + 1);
+    pos = end + 1;
+  }
+  return "";
+}
+
+void apply_knobs(refine::PrepareOptions* p) {
+  if (const auto w = knob("widths"); !w.empty()) {
+    p->image.edge_widths_px.clear();
+    size_t pos = 0;
+    while (pos < w.size()) {
+      const size_t end = std::min(w.find('/', pos), w.size());
+      p->image.edge_widths_px.push_back(std::atof(w.substr(pos, end - pos).c_str()));
+      pos = end + 1;
+    }
+  }
+  if (const auto v = knob("neighbours"); !v.empty()) p->lidar.min_neighbours = std::atoi(v.c_str());
+  if (const auto v = knob("reflectance"); !v.empty()) p->lidar.reflectance_contrast = std::atof(v.c_str());
+  if (const auto v = knob("min_jump"); !v.empty()) p->lidar.min_jump_m = std::atof(v.c_str());
+  if (const auto v = knob("grey_blur"); !v.empty()) p->image.grey_blur_ratio = std::atof(v.c_str());
+  if (const auto v = knob("smoothing"); !v.empty()) p->image.field_smoothing_px = std::atof(v.c_str());
+  if (const auto v = knob("pre_blur"); !v.empty()) p->image.pre_blur_sigma_px = std::atof(v.c_str());
+  if (const auto v = knob("percentile"); !v.empty()) p->image.edge_percentile = std::atof(v.c_str());
+}
+
+Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
+  Drive d;
+  d.name = sequence.string();
+  d.calib = data::read_kitti_calib(sequence / "calib.txt");
+  std::vector<refine::RejectedFrame> rejected;
+  refine::SequenceSelection selection;
+  selection.max_frames = max_frames;
+  const auto sources = refine::list_sequence_frames(sequence, selection, 0.1, &rejected);
+  refine::PrepareOptions prepare;
+  prepare.deskew = deskew;
+  prepare.threads = 2;
+  apply_knobs(&prepare);
+  auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
+  d.frames = std::move(prepared.frames);
+  d.features_s = prepared.features_s;
+  d.motion_s = prepared.motion_s;
+  return d;
+}
+
+Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path& calib) {
+  Drive d;
+  d.name = cloud.stem().string();
+  d.calib = data::read_kitti_calib(calib);
+  refine::PrepareOptions prepare;
+  prepare.deskew = false;
+  apply_knobs(&prepare);
+  auto prepared = refine::prepare_frames({{d.name, image, cloud, {}, 0.0}}, d.calib.K,
+                                         d.calib.T_cam_lidar, prepare);
+  d.frames = std::move(prepared.frames);
+  d.features_s = prepared.features_s;
+  return d;
+}
+
+struct Trial {
+  geometry::PoseError start, result;
+  bool kept = false;
+  double seconds = 0.0;
+};
+
+Trial run_trial(const std::vector<refine::RefineFrame>& frames, const geometry::Pose& T_gt,
+                const geometry::Pose& dT, refine::SolveOptions options) {
+  Trial t;
+  // As the command's --translation auto: rotation only below three frames.
+  options.estimate_translation = frames.size() >= 3;
+  const geometry::Pose T_start = dT * T_gt;
+  const auto start = Clock::now();
+  const auto r = refine::refine_extrinsic(frames, T_start, options, refine::VisibilityOptions{});
+  t.seconds = since(start);
+  t.start = geometry::pose_error(T_start, T_gt);
+  t.result = geometry::pose_error(r.T_cam_lidar, T_gt);
+  t.kept = r.kept_start;
+  if (std::getenv("REFINE_VERBOSE")) {
+    std::printf("    trial: %zu frames, start %.2f cm %.3f deg -> %.2f cm %.3f deg (x %.2f y %.2f z %.2f, "
+                "%.3f %.3f %.3f deg) score %.4f -> %.4f\n", frames.size(), t.start.translation_l2_cm,
+                t.start.geodesic_deg, t.result.translation_l2_cm, t.result.geodesic_deg,
+                t.result.translation_cm.x(), t.result.translation_cm.y(), t.result.translation_cm.z(),
+                t.result.rotation_deg.x(), t.result.rotation_deg.y(), t.result.rotation_deg.z(),
+                r.score_before.value, r.score_refined.value);
+  }
+  return t;
+}
+
+geometry::Pose deviation(const Range& range, uint64_t seed, uint64_t drive, uint64_t trial) {
+  geometry::PerturbationRange p;
+  p.max_translation_m = range.t_cm / 100.0;
+  p.max_rotation_rad = range.r_deg * kDegToRad;
+  return geometry::sample_perturbation(p, seed, drive, trial);
+}
+
+/// A move of exactly t_m and r_rad in random directions (score validity).
+geometry::Pose random_move(double t_m, double r_rad, uint64_t seed, uint64_t k) {
+  core::KeyedRng rng(seed, {k});
+  const Eigen::Vector3d a(rng.normal(), rng.normal(), rng.normal());
+  const Eigen::Vector3d b(rng.normal(), rng.normal(), rng.normal());
+  refine::Vector6d xi;
+  xi.head<3>() = a.normalized() * t_m;
+  xi.tail<3>() = b.normalized() * r_rad;
+  return refine::apply_update(xi, geometry::Pose::Identity());
+}
+
+struct Summary {
+  double mean_cm = 0, mean_deg = 0, success = 0, median_cm = 0, median_deg = 0, spread_cm = 0,
+         spread_deg = 0, start_mean_cm = 0, start_mean_deg = 0, seconds = 0;
+  int kept = 0;
+  size_t trials = 0;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+double stddev(const std::vector<double>& v) {
+  if (v.size() < 2) return 0.0;
+  double m = 0, s = 0;
+  for (double x : v) m += x;
+  m /= static_cast<double>(v.size());
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / static_cast<double>(v.size() - 1));
+}
+
+Summary summarize(const std::vector<Trial>& trials) {
+  Summary s;
+  s.trials = trials.size();
+  std::vector<geometry::PoseError> start, result;
+  std::vector<double> l2, geo;
+  for (const auto& t : trials) {
+    start.push_back(t.start);
+    result.push_back(t.result);
+    l2.push_back(t.result.translation_l2_cm);
+    geo.push_back(t.result.geodesic_deg);
+    s.kept += t.kept;
+    s.seconds += t.seconds / static_cast<double>(trials.size());
+  }
+  const auto r = geometry::summarize_errors(result), b = geometry::summarize_errors(start);
+  s.mean_cm = r.translation_mean_cm;
+  s.mean_deg = r.rotation_mean_deg;
+  s.start_mean_cm = b.translation_mean_cm;
+  s.start_mean_deg = b.rotation_mean_deg;
+  s.success = geometry::success_rate(result, 2.0, 0.1);
+  s.median_cm = median(l2);
+  s.median_deg = median(geo);
+  s.spread_cm = stddev(l2);
+  s.spread_deg = stddev(geo);
+  return s;
+}
+
+void print_header(const char* what) {
+  std::printf("\n| %s | trials | start Mean cm / deg | Mean cm / deg | ratio t / r | success | "
+              "median L2 cm / geodesic deg | spread (std) cm / deg | kept start | s per trial |\n"
+              "|---|---|---|---|---|---|---|---|---|---|\n",
+              what);
+}
+
+void print_row(const std::string& label, const Summary& s) {
+  std::printf("| %s | %zu | %.2f / %.3f | %.3f / %.4f | %.3f / %.3f | %.0f %% | %.2f / %.3f | "
+              "%.2f / %.3f | %d | %.1f |\n",
+              label.c_str(), s.trials, s.start_mean_cm, s.start_mean_deg, s.mean_cm, s.mean_deg,
+              s.mean_cm / s.start_mean_cm, s.mean_deg / s.start_mean_deg, 100.0 * s.success,
+              s.median_cm, s.median_deg, s.spread_cm, s.spread_deg, s.kept, s.seconds);
+  std::fflush(stdout);
+}
+
+/// The naive edge score the issue names as the floor: image gradient magnitude, blurred,
+/// sampled at LiDAR returns whose range jumps by more than 1 m to their ring neighbour.
+double naive_score(const std::vector<refine::RefineFrame>& frames,
+                   const std::vector<cv::Mat>& blurred, const geometry::Pose& T) {
+  double sum = 0.0;
+  int64_t n = 0;
+  const double cos_gap = std::cos(1.0 * kDegToRad);
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const auto& points = frames[f].lidar.points;  // in storage order: ring neighbours
+    for (size_t i = 1; i < points.size(); ++i) {
+      const auto& a = points[i - 1];
+      const auto& b = points[i];
+      if (a.dot(b) < cos_gap * a.norm() * b.norm()) continue;
+      if (std::fabs(a.norm() - b.norm()) < 1.0F) continue;
+      const auto& p = a.norm() < b.norm() ? a : b;
+      double u = 0, v = 0;
+      if (!refine::project_point(frames[f].K, frames[f].image.width, frames[f].image.height,
+                                 T * p.cast<double>(), &u, &v)) {
+        continue;
+      }
+      sum += blurred[f].at<float>(static_cast<int>(std::lround(v)), static_cast<int>(std::lround(u)));
+      ++n;
+    }
+  }
+  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+}
+
+std::vector<cv::Mat> naive_maps(const std::vector<refine::RefineFrame>& frames) {
+  std::vector<cv::Mat> maps;
+  for (const auto& f : frames) {
+    cv::Mat m;
+    cv::magnitude(f.image.edge_strength[0], f.image.edge_strength[1], m);
+    cv::GaussianBlur(m, m, cv::Size(0, 0), 2.0);
+    maps.push_back(m);
+  }
+  return maps;
+}
+
+/// Fraction of `trials` random moves of the truth that score lower than the truth (ours and
+/// the naive floor, measured on the same moves).
+std::pair<double, double> validity(const std::vector<refine::RefineFrame>& frames,
+                                   const geometry::Pose& T_gt, double t_m, double r_rad,
+                                   int trials, const refine::SolveOptions& options,
+                                   uint64_t seed) {
+  const refine::VisibilityOptions visibility;
+  const double truth = refine::alignment_score(frames, T_gt, options, visibility).value;
+  const auto maps = naive_maps(frames);
+  const double naive_truth = naive_score(frames, maps, T_gt);
+  int ours = 0, naive = 0;
+  for (int k = 0; k < trials; ++k) {
+    const geometry::Pose moved = random_move(t_m, r_rad, seed, static_cast<uint64_t>(k)) * T_gt;
+    ours += truth > refine::alignment_score(frames, moved, options, visibility).value;
+    naive += naive_truth > naive_score(frames, maps, moved);
+  }
+  return {static_cast<double>(ours) / trials, static_cast<double>(naive) / trials};
+}
+
+void print_validity(const std::string& label, std::pair<double, double> v, int trials) {
+  std::printf("| %s | %d | %.0f %% | %.0f %% |\n", label.c_str(), trials, 100.0 * v.first,
+              100.0 * v.second);
+  std::fflush(stdout);
+}
+
+const std::vector<Range> kBasin = {{5, 0.5}, {10, 1.0}, {25, 2.5}, {50, 5.0}};
+
+void write_basin_plot(const std::string& path, const std::vector<std::pair<std::string, std::vector<double>>>& curves) {
+  std::vector<viz::Series> series;
+  const cv::Scalar colours[] = {{31, 119, 180}, {214, 39, 40}, {44, 160, 44}, {148, 103, 189}};
+  for (size_t c = 0; c < curves.size(); ++c) {
+    viz::Series s;
+    s.name = curves[c].first;
+    for (size_t i = 0; i < kBasin.size(); ++i) {
+      s.x.push_back(kBasin[i].t_cm);
+      s.y.push_back(100.0 * curves[c].second[i]);
+    }
+    s.colour_rgb = colours[c % 4];
+    series.push_back(s);
+  }
+  data::write_image_rgb(path, viz::plot_series("success [%] vs initial deviation",
+                                               "per-axis bound t [cm], r = t / 10 [deg]", series,
+                                               false, cv::Size(900, 420)));
+}
+
+refine::SolveOptions default_options() {
+  refine::SolveOptions o;
+  o.threads = 2;
+  if (const char* obj = std::getenv("REFINE_OBJECTIVE")) o.objective = refine::parse_objective(obj);
+  if (const auto v = knob("nid_weight"); !v.empty()) o.nid_weight = std::atof(v.c_str());
+  if (const auto v = knob("nid_points"); !v.empty()) o.nid_max_points = std::atoi(v.c_str());
+  if (const auto v = knob("iterations"); !v.empty()) o.max_iterations_per_stage = std::atoi(v.c_str());
+  return o;
+}
+
+/// One range on the drives, printing every trial (for studies of single settings).
+int synthetic_range(const fs::path& root, int drives, double t_cm, double r_deg) {
+  const auto options = default_options();
+  std::vector<Trial> trials;
+  for (int d = 0; d < drives; ++d) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%02d", d);
+    const Drive drive = load_drive(root / "sequences" / name, false, 20);
+    std::printf("drive %s:", name);
+    trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar,
+                               deviation({t_cm, r_deg}, 2026, static_cast<uint64_t>(d), 0), options));
+  }
+  print_header("synthetic");
+  print_row(c10::str("+-", t_cm, " cm / +-", r_deg, " deg"), summarize(trials));
+  return 0;
+}
+
+int synthetic(const fs::path& root, int drives, const std::string& out) {
+  const auto options = default_options();
+  std::printf("# Synthetic drives: %s, %d drives, objective %s\n", root.c_str(), drives,
+              refine::objective_name(options.objective).c_str());
+  std::vector<Drive> all;
+  double features = 0.0;
+  size_t frames = 0;
+  for (int d = 0; d < drives; ++d) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%02d", d);
+    all.push_back(load_drive(root / "sequences" / name, false, 20));
+    features += all.back().features_s;
+    frames += all.back().frames.size();
+  }
+  std::printf("\nfeatures: %.1f ms per frame over %zu frames\n", 1000.0 * features / frames, frames);
+  const uint64_t seed = 2026;
+  print_header("synthetic, all frames of a drive together");
+  for (const Range& range : {Range{10, 1.0}, Range{25, 2.5}}) {
+    std::vector<Trial> trials, single;
+    for (int d = 0; d < drives; ++d) {
+      const auto& drive = all[static_cast<size_t>(d)];
+      const auto dT = deviation(range, seed, static_cast<uint64_t>(d), 0);
+      trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar, dT, options));
+      single.push_back(run_trial({drive.frames[drive.frames.size() / 2]},
+                                 drive.calib.T_cam_lidar, dT, options));
+    }
+    print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 20 frames"),
+              summarize(trials));
+    print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 1 frame"),
+              summarize(single));
+  }
+  std::printf("\nBasin (20 frames per trial):\n");
+  print_header("deviation");
+  std::vector<double> basin;
+  for (const Range& range : kBasin) {
+    std::vector<Trial> trials;
+    for (int d = 0; d < drives; ++d) {
+      const auto& drive = all[static_cast<size_t>(d)];
+      trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar,
+                                 deviation(range, seed + 1, static_cast<uint64_t>(d), 0), options));
+    }
+    const Summary s = summarize(trials);
+    basin.push_back(s.success);
+    print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg"), s);
+  }
+  std::printf("\nScore validity, single frames (the truth against a move of 2 cm / 0.2 deg):\n\n"
+              "| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
+  double ours = 0, naive = 0;
+  for (int d = 0; d < drives; ++d) {
+    const auto& drive = all[static_cast<size_t>(d)];
+    for (size_t f = 0; f < drive.frames.size(); f += 4) {
+      const auto v = validity({drive.frames[f]}, drive.calib.T_cam_lidar, 0.02, 0.2 * kDegToRad,
+                              1, options, seed + 100 * static_cast<uint64_t>(d) + f);
+      ours += v.first;
+      naive += v.second;
+    }
+  }
+  const int cases = drives * 5;
+  print_validity("synthetic single frames, 2 cm / 0.2 deg", {ours / cases, naive / cases}, cases);
+  std::printf("\nbasin CSV: %s_basin.csv\n", out.c_str());
+  std::string csv = "t_cm,r_deg,success\n";
+  for (size_t i = 0; i < kBasin.size(); ++i) csv += c10::str(kBasin[i].t_cm, ",", kBasin[i].r_deg, ",", basin[i], "\n");
+  core::write_file_atomic(out + "_basin.csv", csv);
+  return 0;
+}
+
+int kitti360(const fs::path& sequence, const std::string& out) {
+  const auto options = default_options();
+  std::printf("# KITTI-360 dev sequence %s, objective %s\n", sequence.c_str(),
+              refine::objective_name(options.objective).c_str());
+  const uint64_t seed = 360;
+  std::vector<double> basin;
+  for (const bool deskew : {true, false}) {
+    const auto t0 = Clock::now();
+    const Drive drive = load_drive(sequence, deskew, 40);
+    std::printf("\n%s: %zu frames, features %.1f ms per frame, motion %.1f ms per frame (%.1f s)\n",
+                deskew ? "de-skewed" : "as stored", drive.frames.size(),
+                1000 * drive.features_s / drive.frames.size(),
+                1000 * drive.motion_s / drive.frames.size(), since(t0));
+    const geometry::Pose& T_gt = drive.calib.T_cam_lidar;
+    print_header(deskew ? "KITTI-360, de-skewed" : "KITTI-360, as stored");
+    std::vector<Trial> trials, single;
+    for (int k = 0; k < 20; ++k) {
+      const auto dT = deviation({10, 1.0}, seed, 0, static_cast<uint64_t>(k));
+      trials.push_back(run_trial(drive.frames, T_gt, dT, options));
+      single.push_back(run_trial({drive.frames[static_cast<size_t>(k) % drive.frames.size()]},
+                                 T_gt, dT, options));
+    }
+    print_row("+-10 cm / +-1 deg, 20 frames", summarize(trials));
+    print_row("+-10 cm / +-1 deg, 1 frame", summarize(single));
+    if (!deskew) continue;
+    for (const Range& range : kBasin) {
+      std::vector<Trial> b;
+      for (int k = 0; k < 10; ++k) {
+        b.push_back(run_trial(drive.frames, T_gt, deviation(range, seed + 1, 0, static_cast<uint64_t>(k)), options));
+      }
+      const Summary s = summarize(b);
+      basin.push_back(s.success);
+      print_row(c10::str("basin +-", range.t_cm, " cm / +-", range.r_deg, " deg"), s);
+    }
+    std::printf("\n| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
+    print_validity("20 frames, 5 cm / 0.5 deg",
+                   validity(drive.frames, T_gt, 0.05, 0.5 * kDegToRad, 20, options, seed), 20);
+    print_validity("20 frames, 2 cm / 0.2 deg",
+                   validity(drive.frames, T_gt, 0.02, 0.2 * kDegToRad, 20, options, seed), 20);
+    double ours = 0, naive = 0;
+    for (size_t f = 0; f < drive.frames.size(); ++f) {
+      const auto v = validity({drive.frames[f]}, T_gt, 0.10, 1.0 * kDegToRad, 5, options, seed + f);
+      ours += v.first;
+      naive += v.second;
+    }
+    const double n = static_cast<double>(drive.frames.size());
+    print_validity("single frames, 10 cm / 1 deg", {ours / n, naive / n},
+                   static_cast<int>(5 * drive.frames.size()));
+  }
+  std::string csv = "t_cm,r_deg,success\n";
+  for (size_t i = 0; i < basin.size(); ++i) csv += c10::str(kBasin[i].t_cm, ",", kBasin[i].r_deg, ",", basin[i], "\n");
+  core::write_file_atomic(out + "_basin.csv", csv);
+  return 0;
+}
+
+int object_frames(const std::vector<fs::path>& dirs) {
+  const auto options = default_options();
+  std::printf("# KITTI object frames, one at a time, from +-5 cm / +-0.5 deg (3 trials each)\n\n"
+              "| frame | trials | start L2 cm / deg (median) | result L2 cm / deg (median) | "
+              "worse than start | validity 10 cm / 1 deg (ours / naive) |\n|---|---|---|---|---|---|\n");
+  std::vector<double> all_cm, all_deg;
+  for (const auto& dir : dirs) {
+    fs::path image, cloud, calib;
+    for (const auto& e : fs::directory_iterator(dir)) {
+      const auto ext = e.path().extension();
+      if (ext == ".png") image = e.path();
+      if (ext == ".bin") cloud = e.path();
+      if (ext == ".txt") calib = e.path();
+    }
+    const Drive d = single_frame(image, cloud, calib);
+    if (d.frames.empty()) continue;
+    std::vector<double> s_cm, s_deg, r_cm, r_deg;
+    int worse = 0;
+    for (int k = 0; k < 3; ++k) {
+      const Trial t = run_trial(d.frames, d.calib.T_cam_lidar, deviation({5, 0.5}, 5, 0, static_cast<uint64_t>(k)), options);
+      s_cm.push_back(t.start.translation_l2_cm);
+      s_deg.push_back(t.start.geodesic_deg);
+      r_cm.push_back(t.result.translation_l2_cm);
+      r_deg.push_back(t.result.geodesic_deg);
+      all_cm.push_back(t.result.translation_l2_cm);
+      all_deg.push_back(t.result.geodesic_deg);
+      worse += t.result.translation_l2_cm > t.start.translation_l2_cm || t.result.geodesic_deg > t.start.geodesic_deg;
+    }
+    const auto v = validity(d.frames, d.calib.T_cam_lidar, 0.10, 1.0 * kDegToRad, 20, options, 9);
+    std::printf("| %s | 3 | %.2f / %.3f | %.2f / %.3f | %d | %.0f %% / %.0f %% |\n",
+                dir.filename().c_str(), median(s_cm), median(s_deg), median(r_cm), median(r_deg),
+                worse, 100 * v.first, 100 * v.second);
+    std::fflush(stdout);
+  }
+  std::printf("\nmedian over all trials: %.2f cm / %.3f deg\n", median(all_cm), median(all_deg));
+  return 0;
+}
+
+/// kitti360-range SEQUENCE T R: the 20 seeded trials of one range alone (de-skewed).
+int kitti360_range(const fs::path& sequence, double t_cm, double r_deg) {
+  const auto options = default_options();
+  const Drive drive = load_drive(sequence, true, 40);
+  std::vector<Trial> trials;
+  for (int k = 0; k < 20; ++k) {
+    trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar,
+                               deviation({t_cm, r_deg}, 360, 0, static_cast<uint64_t>(k)), options));
+  }
+  print_header("KITTI-360, de-skewed");
+  print_row(c10::str("+-", t_cm, " cm / +-", r_deg, " deg"), summarize(trials));
+  return 0;
+}
+
+/// validity SEQUENCE: the score-validity figures alone (for comparing score variants).
+int validity_only(const fs::path& sequence, bool deskew) {
+  const auto options = default_options();
+  const Drive drive = load_drive(sequence, deskew, 40);
+  std::printf("| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
+  for (const auto& [t, r] : {std::pair{0.05, 0.5}, std::pair{0.02, 0.2}}) {
+    print_validity(c10::str(drive.frames.size(), " frames, ", t * 100, " cm / ", r, " deg"),
+                   validity(drive.frames, drive.calib.T_cam_lidar, t, r * kDegToRad, 40, options, 360), 40);
+  }
+  return 0;
+}
+
+/// basin-plot OUT.png NAME=CSV...: the success curves of earlier runs in one plot.
+int basin_plot(const std::string& out, const std::vector<std::string>& inputs) {
+  std::vector<std::pair<std::string, std::vector<double>>> curves;
+  for (const auto& item : inputs) {
+    const size_t eq = item.find('=');
+    const std::string name = item.substr(0, eq), text = core::read_file(item.substr(eq + 1));
+    std::vector<double> success;
+    size_t pos = text.find('\n') + 1;  // skip the header
+    while (pos < text.size()) {
+      const size_t end = text.find('\n', pos);
+      const std::string line = text.substr(pos, end - pos);
+      success.push_back(std::atof(line.substr(line.rfind(',') + 1).c_str()));
+      pos = end + 1;
+    }
+    success.resize(kBasin.size(), 0.0);
+    curves.emplace_back(name, success);
+  }
+  write_basin_plot(out, curves);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: %s synthetic ROOT [DRIVES] [OUT] | kitti360 SEQUENCE [OUT] | "
+                 "object FRAME_DIR...\n", argv[0]);
+    return 2;
+  }
+  try {
+    const std::string mode = argv[1];
+    if (mode == "synthetic") {
+      return synthetic(argv[2], argc > 3 ? std::atoi(argv[3]) : 20, argc > 4 ? argv[4] : "refine_study");
+    }
+    if (mode == "synthetic-range") {
+      return synthetic_range(argv[2], std::atoi(argv[3]), std::atof(argv[4]), std::atof(argv[5]));
+    }
+    if (mode == "kitti360") return kitti360(argv[2], argc > 3 ? argv[3] : "refine_study_kitti360");
+    if (mode == "object") return object_frames({argv + 2, argv + argc});
+    if (mode == "kitti360-range") return kitti360_range(argv[2], std::atof(argv[3]), std::atof(argv[4]));
+    if (mode == "validity") return validity_only(argv[2], argc > 3 && std::string(argv[3]) == "deskew");
+    if (mode == "basin-plot") return basin_plot(argv[2], {argv + 3, argv + argc});
+    std::fprintf(stderr, "unknown mode %s\n", mode.c_str());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "refine_study: %s\n", e.what());
+    return 1;
+  }
+}
