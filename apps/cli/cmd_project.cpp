@@ -12,7 +12,6 @@
 #include "calibformer/data/velodyne_io.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
-#include "calibformer/geometry/perturbation.h"
 #include "calibformer/viz/overlay.h"
 #include "commands.h"
 
@@ -21,9 +20,8 @@ namespace {
 
 struct ProjectArgs {
   CommonOptions common;
-  std::string image, cloud, calib, init, out;
-  double perturb_t_cm = 0.0, perturb_r_deg = 0.0;
-  uint64_t seed = 0;
+  StartOptions start;
+  std::string image, cloud, calib, out;
   bool json = false;
 };
 
@@ -41,19 +39,8 @@ void run_project(const ProjectArgs& a) {
   const auto points = data::read_velodyne_bin(a.cloud);
   const cv::Mat rgb = data::read_image_rgb(a.image);
 
-  geometry::Pose T_cam_lidar = calib.T_cam_lidar;
-  std::string source = "calibration file";
-  if (!a.init.empty()) {
-    T_cam_lidar = data::read_pose_json(a.init);
-    source = "init file";
-  } else if (a.perturb_t_cm > 0 || a.perturb_r_deg > 0) {
-    geometry::PerturbationRange range;
-    range.max_translation_m = a.perturb_t_cm / 100.0;
-    range.max_rotation_rad = a.perturb_r_deg * M_PI / 180.0;
-    range.validate();
-    T_cam_lidar = geometry::sample_perturbation(range, a.seed, 0) * calib.T_cam_lidar;
-    source = "perturbed calibration";
-  }
+  const StartPose start = resolve_start(a.start, calib.T_cam_lidar);
+  const geometry::Pose& T_cam_lidar = start.T_cam_lidar;
 
   const auto* pts = points.data_ptr<float>();
   const int64_t n = points.size(0);
@@ -69,7 +56,7 @@ void run_project(const ProjectArgs& a) {
     j["points_in_image"] = in_image;
     j["points_in_image_rectangle"] = in_rectangle;
     j["image_size"] = {rgb.cols, rgb.rows};
-    j["extrinsic_source"] = source;
+    j["extrinsic_source"] = start.source;
     j["T_cam_lidar"] = pose_json(T_cam_lidar);
     j["overlay"] = a.out;
     std::printf("%s\n", j.dump(2).c_str());
@@ -90,14 +77,7 @@ void register_project(CLI::App& app) {
   cmd->add_option("--calib", args->calib,
                   "KITTI calibration: odometry calib.txt, object calib, or raw calib folder")
       ->required();
-  auto* init = cmd->add_option("--init", args->init, "JSON file with T_cam_lidar to use instead");
-  auto* t = cmd->add_option("--perturb-t-cm", args->perturb_t_cm,
-                            "Perturb the calibration by up to T cm per axis");
-  auto* r = cmd->add_option("--perturb-r-deg", args->perturb_r_deg,
-                            "Perturb the calibration by up to R deg per axis");
-  t->excludes(init);
-  r->excludes(init);
-  cmd->add_option("--seed", args->seed, "Seed of the perturbation");
+  add_start_options(cmd, &args->start);
   cmd->add_option("--out", args->out, "Output overlay PNG")->required();
   cmd->add_flag("--json", args->json, "Print point counts and the extrinsic as JSON on stdout");
   add_common_options(cmd, &args->common);

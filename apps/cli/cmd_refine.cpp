@@ -13,7 +13,6 @@
 #include "calibformer/core/progress.h"
 #include "calibformer/data/image_io.h"
 #include "calibformer/data/kitti_calib.h"
-#include "calibformer/geometry/perturbation.h"
 #include "calibformer/refine/report.h"
 #include "commands.h"
 
@@ -28,12 +27,11 @@ constexpr size_t kMinFramesForTranslation = 3;
 
 struct RefineArgs {
   CommonOptions common;
-  std::string sequence, frames, image, cloud, calib, init, gt, out;
+  StartOptions start;
+  std::string sequence, frames, image, cloud, calib, gt, out;
   std::string objective = "both", deskew = "on", translation = "auto";
   int64_t max_frames = 40;
-  double perturb_t_cm = 0.0, perturb_r_deg = 0.0;
   double bound_t_cm = 30.0, bound_r_deg = 3.0;
-  uint64_t seed = 0;
   bool force = false;
 };
 
@@ -41,15 +39,6 @@ bool parse_on_off(const std::string& flag, const std::string& value) {
   if (value == "on") return true;
   if (value == "off") return false;
   throw ConfigError(c10::str(flag, " ", value, ": expected on or off"));
-}
-
-/// The pose of --init; any problem with it is a bad flag (exit 2).
-geometry::Pose read_init(const std::string& path) {
-  try {
-    return data::read_pose_json(path);
-  } catch (const Error& e) {
-    throw ConfigError(c10::str("--init: ", e.what()));
-  }
 }
 
 /// Frames whose features fit the memory budget: ~64 bytes a pixel a frame (docs/refine.md).
@@ -117,20 +106,10 @@ void run_refine(const RefineArgs& a) {
       a.calib.empty() && !a.sequence.empty() ? a.sequence + "/calib.txt" : a.calib;
   if (calib_path.empty()) throw ConfigError("--calib is required with --image and --cloud");
   run.calib = data::read_kitti_calib(calib_path);
-  geometry::Pose T_start = run.calib.T_cam_lidar;
-  run.start_source = "calibration file";
-  if (!a.init.empty()) {
-    T_start = read_init(a.init);
-    run.start_source = "init file";
-  } else if (a.perturb_t_cm > 0 || a.perturb_r_deg > 0) {
-    geometry::PerturbationRange range;
-    range.max_translation_m = a.perturb_t_cm / 100.0;
-    range.max_rotation_rad = a.perturb_r_deg * kDegToRad;
-    range.validate();
-    T_start = geometry::sample_perturbation(range, a.seed, 0) * run.calib.T_cam_lidar;
-    run.start_source = "perturbed calibration";
-    run.T_gt = run.calib.T_cam_lidar;
-  }
+  const StartPose begin = resolve_start(a.start, run.calib.T_cam_lidar);
+  const geometry::Pose& T_start = begin.T_cam_lidar;
+  run.start_source = begin.source;
+  if (begin.perturbed) run.T_gt = run.calib.T_cam_lidar;
   if (!a.gt.empty()) run.T_gt = data::read_kitti_calib(a.gt).T_cam_lidar;
 
   run.sources = frame_sources(a, &run.prepared.rejected);
@@ -193,14 +172,7 @@ void register_refine(CLI::App& app) {
   cmd->add_option("--calib", a->calib,
                   "Calibration: odometry calib.txt, object calib or raw calib folder "
                   "(default with --sequence: DIR/calib.txt)");
-  auto* init = cmd->add_option("--init", a->init, "JSON with the starting T_cam_lidar");
-  auto* t = cmd->add_option("--perturb-t-cm", a->perturb_t_cm,
-                            "Start from the calibration moved by up to T cm per axis");
-  auto* r = cmd->add_option("--perturb-r-deg", a->perturb_r_deg,
-                            "... and up to R deg per axis (the calibration is the truth)");
-  t->excludes(init);
-  r->excludes(init);
-  cmd->add_option("--seed", a->seed, "Seed of the perturbation");
+  add_start_options(cmd, &a->start);
   cmd->add_option("--gt", a->gt, "Calibration file holding the true extrinsic");
   cmd->add_option("--objective", a->objective, "edges, nid or both (default)");
   cmd->add_option("--deskew", a->deskew,

@@ -3,7 +3,11 @@
 /// no logic lives here. Only main.cpp catches exceptions.
 #include <optional>
 
+#include <string>
+
 #include <CLI/CLI.hpp>
+
+#include "calibformer/geometry/pose.h"
 
 namespace calibformer::cli {
 
@@ -12,6 +16,26 @@ struct CommonOptions {
   std::optional<int> threads;  ///< --threads N (default: the hardware's core count)
   std::string onednn = "auto";  ///< --onednn auto|on|off (core::set_onednn)
 };
+
+/// Where a command starts from: the calibration file's extrinsic, --init, or --perturb-*.
+struct StartOptions {
+  std::string init;  ///< --init FILE (pose JSON with "T_cam_lidar")
+  double perturb_t_cm = 0.0, perturb_r_deg = 0.0;
+  uint64_t seed = 0;
+};
+
+/// The starting extrinsic and what it came from.
+struct StartPose {
+  geometry::Pose T_cam_lidar = geometry::Pose::Identity();
+  std::string source;  ///< "calibration file", "init file" or "perturbed calibration"
+  bool perturbed = false;  ///< the calibration file's extrinsic is then the truth
+};
+
+/// Adds --init, --perturb-t-cm, --perturb-r-deg (excluding --init) and --seed.
+void add_start_options(CLI::App* cmd, StartOptions* options);
+/// The start from those flags; T_calib is the calibration file's extrinsic.
+/// @throws ConfigError for a bad range, or an --init that is missing, malformed or not rigid.
+StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_calib);
 
 /// Adds --threads and --onednn to a subcommand.
 void add_common_options(CLI::App* cmd, CommonOptions* options);

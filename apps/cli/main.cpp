@@ -1,4 +1,5 @@
 /// calibformer: targetless LiDAR-camera extrinsic calibration. Subcommands live in cmd_*.cpp.
+#include <cmath>
 #include <cstdio>
 #include <exception>
 
@@ -6,6 +7,8 @@
 
 #include "calibformer/core/device.h"
 #include "calibformer/core/error.h"
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/geometry/perturbation.h"
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -16,6 +19,39 @@ void add_common_options(CLI::App* cmd, CommonOptions* options) {
   cmd->add_option("--onednn", options->onednn,
                   "CPU convolutions through oneDNN: auto (on with LibTorch 1.x, off with 2.x, "
                   "where Debian's 2.6 gives NaN; docs/architecture.md), on, off");
+}
+
+void add_start_options(CLI::App* cmd, StartOptions* options) {
+  auto* init = cmd->add_option("--init", options->init,
+                               "JSON file with the starting T_cam_lidar (4x4 rows)");
+  auto* t = cmd->add_option("--perturb-t-cm", options->perturb_t_cm,
+                            "Start from the calibration moved by up to T cm per axis");
+  auto* r = cmd->add_option("--perturb-r-deg", options->perturb_r_deg,
+                            "... and by up to R deg per axis");
+  t->excludes(init);
+  r->excludes(init);
+  cmd->add_option("--seed", options->seed, "Seed of the perturbation");
+}
+
+StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_calib) {
+  StartPose start{T_calib, "calibration file", false};
+  if (!options.init.empty()) {
+    try {
+      start.T_cam_lidar = data::read_pose_json(options.init);
+    } catch (const Error& e) {
+      throw ConfigError(std::string("--init: ") + e.what());
+    }
+    start.source = "init file";
+  } else if (options.perturb_t_cm > 0 || options.perturb_r_deg > 0) {
+    geometry::PerturbationRange range;
+    range.max_translation_m = options.perturb_t_cm / 100.0;
+    range.max_rotation_rad = options.perturb_r_deg * M_PI / 180.0;
+    range.validate();
+    start.T_cam_lidar = geometry::sample_perturbation(range, options.seed, 0) * T_calib;
+    start.source = "perturbed calibration";
+    start.perturbed = true;
+  }
+  return start;
 }
 
 int apply_common_options(const CommonOptions& options) {

@@ -10,6 +10,25 @@
 
 namespace calibformer::refine {
 
+namespace {
+
+/// Min over +-k neighbours along one axis of a grid: `lines` lines of `length` cells, neighbours
+/// `step` apart, lines `line_stride` apart.
+void min_filter(const std::vector<float>& in, int lines, int length, int k, int step,
+                int line_stride, std::vector<float>* out) {
+  for (int l = 0; l < lines; ++l) {
+    for (int i = 0; i < length; ++i) {
+      float m = std::numeric_limits<float>::infinity();
+      for (int d = std::max(0, i - k); d <= std::min(length - 1, i + k); ++d) {
+        m = std::min(m, in[static_cast<size_t>(l * line_stride + d * step)]);
+      }
+      (*out)[static_cast<size_t>(l * line_stride + i * step)] = m;
+    }
+  }
+}
+
+}  // namespace
+
 void VisibilityOptions::validate() const {
   auto check = [](bool ok, const char* field, double value, const char* expected) {
     if (!ok) throw ConfigError(c10::str("refine.", field, " = ", value, ", expected ", expected));
@@ -56,28 +75,11 @@ DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
     float& cell = cells[static_cast<size_t>(r) * static_cast<size_t>(cols_) + static_cast<size_t>(c)];
     cell = std::min(cell, static_cast<float>(q.z()));
   }
-  // Separable min filter over the window: rows, then columns.
-  const int k = options.window_cells;
+  // Separable min filter over the window: along rows, then along columns.
   std::vector<float> horizontal(cells.size(), kEmpty);
-  for (int r = 0; r < rows_; ++r) {
-    for (int c = 0; c < cols_; ++c) {
-      float m = kEmpty;
-      for (int d = std::max(0, c - k); d <= std::min(cols_ - 1, c + k); ++d) {
-        m = std::min(m, cells[static_cast<size_t>(r * cols_ + d)]);
-      }
-      horizontal[static_cast<size_t>(r * cols_ + c)] = m;
-    }
-  }
+  min_filter(cells, rows_, cols_, options.window_cells, 1, cols_, &horizontal);
   nearest_.assign(cells.size(), kEmpty);
-  for (int r = 0; r < rows_; ++r) {
-    for (int c = 0; c < cols_; ++c) {
-      float m = kEmpty;
-      for (int d = std::max(0, r - k); d <= std::min(rows_ - 1, r + k); ++d) {
-        m = std::min(m, horizontal[static_cast<size_t>(d * cols_ + c)]);
-      }
-      nearest_[static_cast<size_t>(r * cols_ + c)] = m;
-    }
-  }
+  min_filter(horizontal, cols_, rows_, options.window_cells, cols_, 1, &nearest_);
 }
 
 bool DepthBuffer::visible(const Eigen::Vector3d& p) const {
