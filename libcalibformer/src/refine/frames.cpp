@@ -147,8 +147,10 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
                                          : velocity_from_motion(T.inverse(), -source.neighbour_dt_s);
     scan = raw;
     deskew_scan(scan, velocity, timing);
-    neighbour = raw_neighbour;
-    deskew_scan(neighbour, velocity, timing);
+    if (round == 0) {  // the second ICP round aligns the de-skewed pair
+      neighbour = raw_neighbour;
+      deskew_scan(neighbour, velocity, timing);
+    }
   }
   m.deskewed = true;
   m.speed_m_s = velocity.head<3>().norm();

@@ -239,7 +239,8 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   if (uses_edges(options.objective)) {
     // The edge alignment is cheap: search it from several starts and keep the one whose result
     // scores best, which escapes the local optima a single descent can fall into.
-    double best_score = -1.0;
+    Score best_score;
+    best_score.value = -1.0;
     const auto search_start = std::chrono::steady_clock::now();
     for (const Vector6d& start : restart_points(options)) {
       Vector6d xi = start;
@@ -247,10 +248,9 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
       Eigen::Matrix<double, 6, 6> candidate_covariance = covariance;
       auto reports = run_stages(frames, T_start, options, Objective::kEdges, visibility, xi.data(),
                                 last_pass, progress, &candidate_covariance);
-      const double score =
-          alignment_score(frames, apply_update(xi, T_start), options, visibility).value;
+      const Score score = alignment_score(frames, apply_update(xi, T_start), options, visibility);
       ++result.restarts;
-      if (score > best_score) {
+      if (score.value > best_score.value) {
         best_score = score;
         best = xi;
         result.stages = std::move(reports);
@@ -259,12 +259,14 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
     }
     result.search_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - search_start).count();
+    result.score_refined = best_score;  // the result for `edges`; replaced below otherwise
   }
   if (options.objective != Objective::kEdges) {
     // The chosen objective from the best edge result (or from the start for `nid`), with the
     // covariance of its last stage.
     result.stages = run_stages(frames, T_start, options, options.objective, visibility,
                                best.data(), true, progress, &covariance);
+    result.score_refined = alignment_score(frames, apply_update(best, T_start), options, visibility);
   }
   const Vector6d& update = best;
   result.T_refined = apply_update(update, T_start);
@@ -274,7 +276,6 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   }
   result.sigma_translation_m = covariance.diagonal().head<3>().cwiseSqrt();
   result.sigma_rotation_rad = covariance.diagonal().tail<3>().cwiseSqrt();
-  result.score_refined = alignment_score(frames, result.T_refined, options, visibility);
   result.kept_start = result.score_refined.value < result.score_before.value;
   result.T_cam_lidar = result.kept_start ? T_start : result.T_refined;
   result.score_after = result.kept_start ? result.score_before : result.score_refined;
