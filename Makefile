@@ -29,9 +29,13 @@ build: configure
 test: build
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) -LE gpu --output-on-failure --timeout 600
 
-demo: build
+# The demo builds only the command it runs (no test executables).
+demo: configure
+	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS) --target calibformer; \
+	  echo "build (calibformer only): $$(( $$(date +%s) - start )) s" >&2
 	@bash scripts/demo.sh $(BIN)
 	@bash scripts/demo_real_overlay.sh $(BIN) $(SHARED_DIR)
+	@bash scripts/demo_calibrate.sh $(BIN) $(SHARED_DIR)
 
 bench: setup
 	@cmake -S . -B $(BUILD_DIR) -DCALIBFORMER_BUILD_BENCHMARKS=ON >/dev/null

@@ -31,3 +31,7 @@ calibformer_set_warnings(flow_noise_study)
 add_executable(refine_study refine_study.cpp)
 target_link_libraries(refine_study PRIVATE calibformer::refine)
 calibformer_set_warnings(refine_study)
+
+add_executable(calibrate_study calibrate_study.cpp)
+target_link_libraries(calibrate_study PRIVATE calibformer::calibrate)
+calibformer_set_warnings(calibrate_study)

@@ -61,7 +61,7 @@ calibformer_add_module(model
     SOURCES src/model/flops.cpp src/model/resnet.cpp src/model/deform_conv.cpp
             src/model/dla_up.cpp src/model/correlation.cpp src/model/dense_block.cpp
             src/model/swin.cpp src/model/pose_decoder.cpp src/model/pose_head.cpp
-            src/model/calib_net.cpp src/model/model_info.cpp
+            src/model/calib_net.cpp src/model/model_info.cpp src/model/weights.cpp
     DEPS calibformer::geometry calibformer::config
     PCH <torch/nn.h>)
 
@@ -91,11 +91,20 @@ calibformer_add_module(refine
     PRIVATE_DEPS nlohmann_json::nlohmann_json
     PCH <Eigen/Dense> <ceres/ceres.h>)
 
+# --- calibrate (network cascade, fusion, refinement, score; no ground truth, no trainer) ---
+calibformer_add_module(calibrate
+    SOURCES src/calibrate/network_stage.cpp src/calibrate/fusion.cpp src/calibrate/calibrate.cpp
+            src/calibrate/report.cpp
+    DEPS calibformer::model calibformer::data calibformer::geometry calibformer::refine
+    PRIVATE_DEPS nlohmann_json::nlohmann_json
+    PCH <torch/types.h> <Eigen/Dense>)
+
 # --- eval (Evaluator, metrics, reports) ---
 calibformer_add_module(eval
     SOURCES src/eval/evaluator.cpp src/eval/report.cpp src/eval/table.cpp src/eval/figures.cpp
             src/eval/paper_tables.cpp
-    DEPS calibformer::data calibformer::model calibformer::geometry calibformer::viz
+    DEPS calibformer::calibrate calibformer::data calibformer::model calibformer::geometry
+         calibformer::viz
     PRIVATE_DEPS nlohmann_json::nlohmann_json calibformer_opencv
     PCH <torch/types.h> <Eigen/Dense>)
 

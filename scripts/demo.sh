@@ -16,10 +16,10 @@ FRAMES=${DEMO_FRAMES:-16}
 DEVICE=${DEMO_DEVICE:-cpu}
 mkdir -p "$OUT"
 t0=$(date +%s)
-echo "demo: [1/4] synthetic data: $SEQUENCES sequences x $FRAMES frames -> $OUT/data" >&2
+echo "demo: [1/5] synthetic data: $SEQUENCES sequences x $FRAMES frames -> $OUT/data" >&2
 "$BIN" synth --out "$OUT/data" --sequences "$SEQUENCES" --frames "$FRAMES" --seed 2024
 t1=$(date +%s)
-echo "demo: [2/4] training configs/cpu.yaml for up to $MINUTES min -> $OUT/run" >&2
+echo "demo: [2/5] training configs/cpu.yaml for up to $MINUTES min -> $OUT/run" >&2
 resume=()
 if [ "${DEMO_RESUME:-0}" = 1 ]; then resume=(--resume); fi
 "$BIN" train --config configs/cpu.yaml --data "$OUT/data" --out "$OUT/run" --preset synthetic \
@@ -27,12 +27,12 @@ if [ "${DEMO_RESUME:-0}" = 1 ]; then resume=(--resume); fi
   --set train.batch_size=4 --set train.epochs=1000 --set train.lr=3e-4 \
   --set train.warmup_steps=20 --set data.max_val_frames=16 > "$OUT/train_summary.json"
 t2=$(date +%s)
-echo "demo: [3/4] evaluating on the held-out synthetic sequence -> $OUT/eval" >&2
+echo "demo: [3/5] evaluating on the held-out synthetic sequence -> $OUT/eval" >&2
 ckpt="$OUT/run/best.pt"; [ -f "$ckpt" ] || ckpt="$OUT/run/last.pt"
 "$BIN" eval --checkpoint "$ckpt" --data "$OUT/data" --preset synthetic --device "$DEVICE" \
   --perturbations configs/perturbations/synthetic_t50cm_r5deg.csv --out "$OUT/eval"
 t3=$(date +%s)
-echo "demo: [4/4] report -> $OUT/report.md" >&2
+echo "demo: [4/5] report -> $OUT/report.md" >&2
 {
   echo "# calibformer demo report"
   echo

@@ -27,7 +27,7 @@ calibformer_add_test(geometry_tests
 calibformer_add_test(data_tests
     SOURCES data/velodyne_io_test.cpp data/image_io_test.cpp data/kitti_calib_test.cpp
             data/calib_writer_test.cpp data/kitti_sequence_test.cpp
-            data/dataset_test.cpp
+            data/dataset_test.cpp data/network_image_test.cpp
     LIBS calibformer::data)
 calibformer_add_test(data_integration_tests LABEL integration
     SOURCES data/kitti_integration_test.cpp
@@ -79,15 +79,21 @@ calibformer_add_test(train_end_to_end_tests LABEL integration
     SOURCES train/end_to_end_test.cpp
     LIBS calibformer::synth calibformer::train calibformer::eval)
 
+# --- calibrate tests ---
+calibformer_add_test(calibrate_tests
+    SOURCES calibrate/fusion_test.cpp
+    LIBS calibformer::calibrate)
+
 # --- eval tests ---
 calibformer_add_test(eval_tests
     SOURCES eval/report_test.cpp eval/evaluator_test.cpp
-    LIBS calibformer::eval calibformer::train nlohmann_json::nlohmann_json)
+    LIBS calibformer::eval calibformer::calibrate calibformer::train nlohmann_json::nlohmann_json)
 
 # --- cli tests ---
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_tests LABEL integration
       SOURCES cli/project_cli_test.cpp cli/train_distributed_cli_test.cpp cli/refine_cli_test.cpp
+              cli/calibrate_cli_test.cpp
       LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)

@@ -15,11 +15,10 @@
 #include "calibformer/core/error.h"
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/data/perturbation_file.h"
-#include "calibformer/data/raw_drives.h"
 #include "calibformer/data/sample.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/report.h"
-#include "calibformer/train/checkpoint.h"
+#include "calibformer/model/weights.h"
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -38,35 +37,12 @@ struct EvalArgs {
           image_sequence_offset = 0;
 };
 
-std::string join(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out;
-}
-
 /// The test (or validation) dataset of a preset, and a description for the report.
 data::KittiDataset open_split(const EvalArgs& a, double val_fraction, std::string* description) {
   if (a.split != "test" && a.split != "val") {
     throw ConfigError(c10::str("--split = ", a.split, ", expected test or val"));
   }
-  if (a.preset == "raw") {
-    if (a.split != "test") throw ConfigError("--preset raw has only a test split");
-    const auto drives = data::raw_generalisation_drives(a.data);
-    if (drives.empty())
-      throw IoError(c10::str(a.data, "/2011_09_26: no *_drive_XXXX_sync folders"));
-    *description = c10::str("KITTI raw 2011_09_26 (", drives.size(), " drives, without 0067)");
-    return data::KittiDataset::raw(a.data, drives);
-  }
-  const auto split = data::split_preset(a.preset, a.data);
-  const bool val = a.split == "val";
-  const auto& names = val && split.val_is_slice ? split.train : (val ? split.val : split.test);
-  auto ds = data::KittiDataset::odometry(a.data, names);
-  *description = c10::str("KITTI-layout sequences ", join(names), " of ", a.data);
-  if (val && split.val_is_slice) {
-    *description += c10::str(" (last ", val_fraction * 100, "% of each)");
-    return ds.slice_fraction(1.0 - val_fraction, 1.0);
-  }
-  return ds;
+  return data::open_split(a.data, a.preset, a.split, val_fraction, description);
 }
 
 std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
@@ -91,7 +67,7 @@ std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
 void run_eval(const EvalArgs& a) {
   apply_common_options(a.common);
   const torch::Device device = core::parse_device(a.device);
-  auto loaded = train::load_model(a.checkpoint, device);
+  auto loaded = model::load_trained_model(a.checkpoint, device);
   eval::RunInfo run;
   auto dataset = open_split(a, loaded.config.data.val_fraction, &run.dataset_description);
   size_t frames = dataset.size();

@@ -51,5 +51,6 @@ void register_eval(CLI::App& app);
 void register_perturbations(CLI::App& app);
 void register_tables(CLI::App& app);
 void register_refine(CLI::App& app);
+void register_calibrate(CLI::App& app);
 
 }  // namespace calibformer::cli

@@ -74,6 +74,7 @@ int main(int argc, char** argv) {
   cli::register_perturbations(app);
   cli::register_tables(app);
   cli::register_refine(app);
+  cli::register_calibrate(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -10,6 +10,7 @@
 #include "calibformer/data/image_io.h"
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/data/loader.h"
+#include "calibformer/data/network_input.h"
 #include "calibformer/data/perturbation_file.h"
 #include "calibformer/data/sample.h"
 #include "calibformer/data/velodyne_io.h"
@@ -127,12 +128,20 @@ TEST(SampleTest, SampleShapesTargetsAndDeterminism) {
   EXPECT_NEAR(maker.make(0, 0, fixed).target[0][3].item<float>(), 0.1f, 1e-7);
 }
 
-TEST(SampleTest, RejectsImagesLargerThanThePaddedInput) {
+TEST(SampleTest, ScalesImagesLargerThanThePaddedInputByTheOneRule) {
+  // 64x32 images into a 32x32 padded input: scaled by 0.5 to 32x16 (fit_image), so the lower
+  // half of the network image is padding, and the LiDAR image holds no return there.
   const auto root = make_tree("large", 1, 1);
   const auto ds = KittiDataset::odometry(root, {"00"});
   auto o = tiny_options();
   o.input.pad_width = 32;
-  EXPECT_THROW(SampleMaker(&ds, o), ConfigError);
+  o.photometric.enabled = false;
+  const SampleMaker maker(&ds, o);
+  const Sample s = maker.make(0, 0);
+  EXPECT_EQ(s.camera.sizes(), (std::vector<int64_t>{3, 16, 32}));
+  const float padding = -kImageNetMean[0] / kImageNetStd[0];
+  EXPECT_NEAR(s.camera[0].slice(0, 8, 16).max().item<float>(), padding, 1e-5);
+  EXPECT_EQ(s.lidar.slice(1, 8, 16).abs().sum().item<float>(), 0.0f);
 }
 
 TEST(LoaderTest, SameBatchesWhateverTheWorkerCountAndResumable) {

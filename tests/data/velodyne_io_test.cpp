@@ -78,5 +78,55 @@ TEST(VelodyneIoTest, WriteRejectsWrongShape) {
                c10::Error);
 }
 
+/// n nuScenes records (x, y, z, intensity 0-255, integer ring).
+std::vector<float> nuscenes_records(int n) {
+  std::vector<float> v;
+  for (int i = 0; i < n; ++i) {
+    v.insert(v.end(), {1.5f + i, -2.0f * i, 0.25f, static_cast<float>(10 * i % 256),
+                       static_cast<float>(i % 32)});
+  }
+  return v;
+}
+
+TEST(ScanFormatTest, NuscenesRecordsReadWithIntensityScaledToOne) {
+  const auto path = testutil::write_temp_file("n.pcd.bin", bytes_of(nuscenes_records(8)));
+  const auto points = data::read_scan(path);  // chosen by the suffix
+  ASSERT_EQ(points.size(0), 8);
+  ASSERT_EQ(points.size(1), 4);
+  EXPECT_FLOAT_EQ(points[3][0].item<float>(), 4.5f);
+  EXPECT_FLOAT_EQ(points[3][1].item<float>(), -6.0f);
+  EXPECT_FLOAT_EQ(points[3][3].item<float>(), 30.0f / 255.0f);
+  EXPECT_TRUE(torch::equal(points, data::read_scan(path, data::CloudFormat::kNuscenes)));
+  EXPECT_EQ(data::resolve_cloud_format(data::CloudFormat::kAuto, "a/b.bin"),
+            data::CloudFormat::kKitti);
+  EXPECT_EQ(data::parse_cloud_format("nuscenes"), data::CloudFormat::kNuscenes);
+  EXPECT_THROW(data::parse_cloud_format("pcd"), ConfigError);
+}
+
+TEST(ScanFormatTest, NeitherFormatIsEverReadAsTheOther) {
+  // 8 nuScenes records = 160 bytes = 10 KITTI records: the size fits both, the values do not.
+  const auto nuscenes = testutil::write_temp_file("n8.pcd.bin", bytes_of(nuscenes_records(8)));
+  EXPECT_THAT(thrown_message<FormatError>([&] { data::read_scan(nuscenes, data::CloudFormat::kKitti); }),
+              HasSubstr("--cloud-format nuscenes"));
+  // A KITTI scan of 5 points (80 bytes, also 4 nuScenes records) read as nuScenes.
+  std::vector<float> kitti;
+  for (int i = 0; i < 5; ++i) kitti.insert(kitti.end(), {10.3f + i, 2.7f, -1.1f, 0.4f});
+  const auto scan = testutil::write_temp_file("k5.bin", bytes_of(kitti));
+  EXPECT_EQ(data::read_scan(scan).size(0), 5);
+  const auto message =
+      thrown_message<FormatError>([&] { data::read_scan(scan, data::CloudFormat::kNuscenes); });
+  EXPECT_THAT(message, HasSubstr("--cloud-format kitti"));
+  EXPECT_THAT(message, HasSubstr(scan.string()));
+  // A size that fits neither record length.
+  const auto odd = testutil::write_temp_file("odd.pcd.bin", std::string(36, '\0'));
+  EXPECT_THAT(thrown_message<FormatError>([&] { data::read_scan(odd); }), HasSubstr("not a multiple of 20"));
+  EXPECT_THAT(thrown_message<FormatError>([&] { data::read_scan(odd, data::CloudFormat::kKitti); }),
+              HasSubstr("not a multiple of 16"));
+  // 60 bytes: three nuScenes records, not KITTI's; the KITTI message says so.
+  const auto three = testutil::write_temp_file("three.bin", bytes_of(nuscenes_records(3)));
+  EXPECT_THAT(thrown_message<FormatError>([&] { data::read_scan(three); }),
+              HasSubstr("fits nuScenes 20-byte records"));
+}
+
 }  // namespace
 }  // namespace calibformer

@@ -13,6 +13,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/data/image_io.h"
+#include "calibformer/data/network_input.h"
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/data/perturbation_file.h"
 #include "calibformer/data/sample.h"
@@ -269,6 +270,41 @@ TEST(EvaluatorTest, HypothesesAverageTheEstimatesFromDeviatedStartingPoints) {
     EXPECT_LT(geometry::geodesic_distance(several[i].T_est.linear(), mean.linear()), 1e-5) << i;
     EXPECT_TRUE(several[i].T_init.isApprox(dT[i] * several[i].T_gt, 1e-12)) << i;
     EXPECT_GT(several[i].projection_ms, 0.0);
+  }
+}
+
+TEST(EvaluatorTest, ScoresExactlyWhatTheNetworkStageEstimates) {
+  // Evaluation has no inference loop of its own: its T_est are calibrate::NetworkStage's, bit
+  // for bit, for the frames and starts it builds.
+  const auto root = make_tree("stage", 3);
+  put_scans_in_view(root, "00", 3);
+  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
+  const auto rows = data::generate_deviations(3, geometry::PerturbationRange{}, 9);
+  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const auto evaluated = evaluate(loaded, dataset, dT, [](EvalOptions& o) {
+    o.iterations = 2;
+    o.hypotheses = 2;
+  });
+  calibrate::NetworkStageOptions so;
+  so.iterations = 2;
+  so.hypotheses = 2;
+  calibrate::NetworkStage stage(loaded.net, so);
+  std::vector<calibrate::NetworkFrame> frames;
+  std::vector<geometry::Pose> starts;
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const auto& seq = dataset.sequence_of(i);
+    const auto image = data::read_network_image(dataset.image_path(i), seq.calib.K,
+                                                data::input_geometry(loaded.config.input));
+    frames.push_back(calibrate::load_network_frame(
+        image, data::read_velodyne_bin(dataset.scan_path(i)), i, torch::kCPU));
+    starts.push_back(dT[i] * seq.calib.T_cam_lidar);
+  }
+  const auto estimates = stage.run(frames, starts);
+  ASSERT_EQ(estimates.size(), evaluated.size());
+  for (size_t i = 0; i < estimates.size(); ++i) {
+    EXPECT_EQ(estimates[i].T_est.matrix(), evaluated[i].T_est.matrix()) << i;
+    EXPECT_EQ(estimates[i].passes, 2);
   }
 }
 

@@ -1,5 +1,7 @@
 #include "calibformer/core/progress.h"
 
+#include <algorithm>
+
 #include <cstdio>
 #include <utility>
 
@@ -29,6 +31,12 @@ ProgressRate progress_rate(int64_t done, int64_t done_before, int64_t total, dou
   return {per_s, eta_s};
 }
 
+double bounded_eta(double eta_s, double time_left_s) {
+  if (time_left_s < 0) return eta_s;
+  if (eta_s < 0) return time_left_s;
+  return std::min(eta_s, time_left_s);
+}
+
 ProgressBar::ProgressBar(std::string label, int64_t total, std::string unit, int64_t done_before)
     : label_(std::move(label)),
       unit_(std::move(unit)),
@@ -50,10 +58,18 @@ void ProgressBar::update(int64_t done, const std::string& status) {
 
 void ProgressBar::finish(const std::string& status) { draw(status, true); }
 
+void ProgressBar::set_time_limit(double seconds) {
+  time_limit_s_ =
+      std::max(0.0, seconds) +
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
 void ProgressBar::draw(const std::string& status, bool final_line) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const auto [rate, eta] = progress_rate(done_, done_before_, total_, elapsed);
+  const auto [rate, rate_eta] = progress_rate(done_, done_before_, total_, elapsed);
+  const double eta =
+      bounded_eta(rate_eta, time_limit_s_ < 0 ? -1.0 : std::max(0.0, time_limit_s_ - elapsed));
   const double frac = total_ > 0 ? static_cast<double>(done_) / static_cast<double>(total_) : 0;
   constexpr int kWidth = 24;
   std::string bar(kWidth, ' ');

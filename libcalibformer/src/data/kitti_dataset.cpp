@@ -1,4 +1,5 @@
 #include "calibformer/data/kitti_dataset.h"
+#include "calibformer/data/raw_drives.h"
 
 #include <algorithm>
 #include <map>
@@ -170,6 +171,40 @@ SplitSequences split_preset(const std::string& preset, const fs::path& root) {
     throw ConfigError(c10::str("--preset ", preset, ": expected paper, by-day or synthetic"));
   }
   return s;
+}
+
+KittiDataset open_split(const fs::path& root, const std::string& preset, const std::string& split,
+                        double val_fraction, std::string* description) {
+  if (split != "train" && split != "val" && split != "test") {
+    throw ConfigError(c10::str("--split = ", split, ", expected train, val or test"));
+  }
+  std::string text;
+  KittiDataset ds;
+  if (preset == "raw") {
+    if (split != "test") throw ConfigError("--preset raw has only a test split");
+    const auto drives = raw_generalisation_drives(root);
+    if (drives.empty()) {
+      throw IoError(c10::str(root.string(), "/2011_09_26: no *_drive_XXXX_sync folders"));
+    }
+    text = c10::str("KITTI raw 2011_09_26 (", drives.size(), " drives, without 0067)");
+    ds = KittiDataset::raw(root, drives);
+  } else {
+    const auto s = split_preset(preset, root);
+    const bool slice = s.val_is_slice && split != "test";
+    const auto& names = split == "test" ? s.test : (split == "train" || slice ? s.train : s.val);
+    ds = KittiDataset::odometry(root, names);
+    std::string joined;
+    for (const auto& n : names) joined += (joined.empty() ? "" : ", ") + n;
+    text = c10::str("KITTI-layout sequences ", joined, " of ", root.string());
+    if (slice && split == "val") {
+      text += c10::str(" (last ", val_fraction * 100, "% of each)");
+      ds = ds.slice_fraction(1.0 - val_fraction, 1.0);
+    } else if (slice) {
+      ds = ds.slice_fraction(0.0, 1.0 - val_fraction);
+    }
+  }
+  if (description) *description = text;
+  return ds;
 }
 
 }  // namespace calibformer::data

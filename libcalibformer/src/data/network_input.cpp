@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "calibformer/core/error.h"
+#include "calibformer/data/image_io.h"
 
 namespace calibformer::data {
 
@@ -21,6 +22,36 @@ cv::Mat pad_and_resize(const cv::Mat& rgb, const geometry::InputGeometry& g) {
   cv::resize(padded, out, cv::Size(static_cast<int>(g.net_width), static_cast<int>(g.net_height)),
              0, 0, cv::INTER_AREA);
   return out;
+}
+
+NetworkImage fit_network_image(const cv::Mat& rgb, const Eigen::Matrix3d& K,
+                               const geometry::InputGeometry& g) {
+  TORCH_CHECK(rgb.type() == CV_8UC3, "fit_network_image: expected a CV_8UC3 image");
+  NetworkImage out;
+  out.fit = geometry::fit_image(g, K, rgb.cols, rgb.rows);
+  if (out.fit.scaled) {
+    cv::Mat scaled;
+    cv::resize(rgb, scaled,
+               cv::Size(static_cast<int>(out.fit.width), static_cast<int>(out.fit.height)), 0, 0,
+               cv::INTER_AREA);
+    out.rgb = pad_and_resize(scaled, g);
+  } else {
+    out.rgb = pad_and_resize(rgb, g);
+  }
+  out.spec = geometry::fitted_lidar_spec(g, K, rgb.cols, rgb.rows);
+  return out;
+}
+
+NetworkImage read_network_image(const std::filesystem::path& path, const Eigen::Matrix3d& K,
+                                const geometry::InputGeometry& g, int64_t expected_width,
+                                int64_t expected_height) {
+  const cv::Mat rgb = read_image_rgb(path);
+  if (expected_width > 0 && (rgb.cols != expected_width || rgb.rows != expected_height)) {
+    throw FormatError(c10::str(path.string(), ": decoded size ", rgb.cols, "x", rgb.rows,
+                               " differs from the sequence's ", expected_width, "x",
+                               expected_height, " (its PNG header, or its first frame's)"));
+  }
+  return fit_network_image(rgb, K, g);
 }
 
 void image_to_tensor(const cv::Mat& rgb, float* out) {

@@ -8,7 +8,6 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/keyed_rng.h"
-#include "calibformer/data/image_io.h"
 #include "calibformer/data/network_input.h"
 #include "calibformer/data/velodyne_io.h"
 #include "calibformer/geometry/lidar_image.h"
@@ -86,13 +85,6 @@ SampleMaker::SampleMaker(const KittiDataset* dataset, SampleOptions options)
     throw ConfigError(c10::str("fixed training deviations: ", options_.fixed_deviations->size(),
                                " given for a dataset of ", dataset_->size(), " frames"));
   }
-  for (const auto& s : dataset_->sequences()) {
-    if (s.width > options_.input.pad_width || s.height > options_.input.pad_height) {
-      throw ConfigError(c10::str("sequence ", s.name, ": images of ", s.width, "x", s.height,
-                                 " px exceed input.pad_width x pad_height = ",
-                                 options_.input.pad_width, "x", options_.input.pad_height));
-    }
-  }
 }
 
 Sample SampleMaker::make(size_t index, uint64_t epoch,
@@ -107,21 +99,17 @@ Sample SampleMaker::make(size_t index, uint64_t epoch,
                                               : geometry::sample_perturbation(options_.deviation, dev_rng));
     const geometry::Pose T_init = dT * seq.calib.T_cam_lidar;
 
-    cv::Mat rgb = read_image_rgb(dataset_->image_path(index));
-    if (rgb.cols != seq.width || rgb.rows != seq.height) {
-      throw FormatError(c10::str(dataset_->image_path(index).string(), ": decoded size ", rgb.cols,
-                                 "x", rgb.rows, " differs from the PNG header's"));
-    }
-    cv::Mat net = pad_and_resize(rgb, options_.input);
+    NetworkImage image = read_network_image(dataset_->image_path(index), seq.calib.K,
+                                            options_.input, seq.width, seq.height);
     if (options_.photometric.enabled) {
       core::KeyedRng rng(seed, {epoch, index, kKeyPhotometric});
-      photometric_jitter(net, options_.photometric, rng);
+      photometric_jitter(image.rgb, options_.photometric, rng);
     }
     Sample s;
     s.index = static_cast<int64_t>(index);
-    s.camera = image_to_tensor(net);
+    s.camera = image_to_tensor(image.rgb);
     const auto scan = read_velodyne_bin(dataset_->scan_path(index));
-    const auto spec = geometry::network_lidar_spec(options_.input, seq.calib.K, seq.width, seq.height);
+    const auto& spec = image.spec;
     s.lidar = geometry::project_lidar_image(scan, T_init, spec);
     if (options_.match_stride > 0) {
       s.flow = geometry::calibration_flow(scan, T_init, seq.calib.T_cam_lidar, spec,

@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <fstream>
+#include <string>
+#include <system_error>
+#include <vector>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
@@ -16,6 +19,8 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
 namespace {
 constexpr int64_t kFloatsPerPoint = 4;
 constexpr int64_t kBytesPerPoint = kFloatsPerPoint * static_cast<int64_t>(sizeof(float));
+constexpr int64_t kNuscenesFloats = 5;
+constexpr int64_t kNuscenesBytes = kNuscenesFloats * static_cast<int64_t>(sizeof(float));
 
 /// @throws FormatError naming the first point with a NaN or Inf value.
 void check_finite(const torch::Tensor& points, const fs::path& path) {
@@ -41,13 +46,124 @@ torch::Tensor read_velodyne_bin(const fs::path& path) {
   if (num_bytes < 0) throw IoError(c10::str("cannot read velodyne scan '", path.string(), "'"));
   if (num_bytes % kBytesPerPoint != 0) {
     throw FormatError(c10::str(path.string(), ": ", num_bytes,
-                               " bytes is not a multiple of 16 (x, y, z, r as float32)"));
+                               " bytes is not a multiple of 16 (x, y, z, r as float32)",
+                               num_bytes % kNuscenesBytes == 0
+                                   ? "; it fits nuScenes 20-byte records: use --cloud-format "
+                                     "nuscenes"
+                                   : ""));
   }
   auto points = torch::empty({num_bytes / kBytesPerPoint, kFloatsPerPoint}, torch::kFloat32);
   in.seekg(0);
   in.read(reinterpret_cast<char*>(points.data_ptr<float>()), num_bytes);
   if (!in) throw IoError(c10::str(path.string(), ": short read"));
   check_finite(points, path);
+  return points;
+}
+
+namespace {
+constexpr const char* kNuscenesSuffix = ".pcd.bin";
+
+bool has_nuscenes_suffix(const fs::path& path) {
+  const std::string name = path.filename().string();
+  const std::string suffix = kNuscenesSuffix;
+  return name.size() > suffix.size() &&
+         name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+/// The file's size, after checking it is a regular file. @throws IoError.
+int64_t scan_size(const fs::path& path) {
+  if (!fs::is_regular_file(path)) {
+    throw IoError(c10::str("cannot open scan '", path.string(), "': no such file"));
+  }
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (ec) throw IoError(c10::str("cannot read scan '", path.string(), "': ", ec.message()));
+  return static_cast<int64_t>(size);
+}
+
+/// KITTI reflectance is in [0, 1]; a nuScenes file read with 16-byte records puts x, y, z,
+/// intensity and ring in that column in turn.
+void check_kitti_reflectance(const torch::Tensor& points, const fs::path& path) {
+  const auto a = points.accessor<float, 2>();
+  int64_t outside = 0;
+  for (int64_t i = 0; i < points.size(0); ++i) {
+    if (a[i][3] < 0.0f || a[i][3] > 1.5f) ++outside;
+  }
+  if (points.size(0) > 0 && static_cast<double>(outside) > 0.05 * static_cast<double>(points.size(0))) {
+    throw FormatError(c10::str(path.string(), ": ", outside, " of ", points.size(0),
+                               " points have a reflectance outside [0, 1], expected KITTI 16-byte "
+                               "records (x, y, z, reflectance in [0, 1]); a nuScenes .pcd.bin "
+                               "(20-byte records) reads like this: use --cloud-format nuscenes"));
+  }
+}
+}  // namespace
+
+CloudFormat parse_cloud_format(const std::string& name) {
+  if (name == "auto") return CloudFormat::kAuto;
+  if (name == "kitti") return CloudFormat::kKitti;
+  if (name == "nuscenes") return CloudFormat::kNuscenes;
+  throw ConfigError(c10::str("--cloud-format ", name, ": expected auto, kitti or nuscenes"));
+}
+
+std::string to_string(CloudFormat format) {
+  switch (format) {
+    case CloudFormat::kKitti: return "kitti";
+    case CloudFormat::kNuscenes: return "nuscenes";
+    case CloudFormat::kAuto: break;
+  }
+  return "auto";
+}
+
+CloudFormat resolve_cloud_format(CloudFormat format, const fs::path& path) {
+  if (format != CloudFormat::kAuto) return format;
+  return has_nuscenes_suffix(path) ? CloudFormat::kNuscenes : CloudFormat::kKitti;
+}
+
+torch::Tensor read_nuscenes_bin(const fs::path& path) {
+  const int64_t num_bytes = scan_size(path);
+  if (num_bytes % kNuscenesBytes != 0) {
+    throw FormatError(c10::str(path.string(), ": ", num_bytes, " bytes is not a multiple of 20 "
+                               "(nuScenes x, y, z, intensity, ring as float32)",
+                               num_bytes % kBytesPerPoint == 0
+                                   ? "; it fits KITTI 16-byte records: use --cloud-format kitti"
+                                   : ""));
+  }
+  const int64_t n = num_bytes / kNuscenesBytes;
+  std::vector<float> raw(static_cast<size_t>(n * kNuscenesFloats));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(c10::str("cannot open scan '", path.string(), "'"));
+  in.read(reinterpret_cast<char*>(raw.data()), num_bytes);
+  if (!in) throw IoError(c10::str(path.string(), ": short read"));
+  auto points = torch::empty({n, kFloatsPerPoint}, torch::kFloat32);
+  auto a = points.accessor<float, 2>();
+  for (int64_t i = 0; i < n; ++i) {
+    const float* r = raw.data() + i * kNuscenesFloats;
+    for (int k = 0; k < kNuscenesFloats; ++k) {
+      if (!std::isfinite(r[k])) {
+        static constexpr const char* kFields[] = {"x", "y", "z", "intensity", "ring"};
+        throw FormatError(c10::str(path.string(), ": point ", i, " has ", kFields[k], " = ", r[k],
+                                   ", expected finite values"));
+      }
+    }
+    if (r[3] < 0.0f || r[3] > 255.0f || r[4] < 0.0f || r[4] > 255.0f ||
+        r[4] != std::floor(r[4])) {
+      throw FormatError(c10::str(path.string(), ": point ", i, " has intensity ", r[3], " and ring ",
+                                 r[4], ", expected nuScenes intensity in [0, 255] and an integer "
+                                 "ring in [0, 255]; a KITTI scan (16-byte records) reads like "
+                                 "this: use --cloud-format kitti"));
+    }
+    a[i][0] = r[0];
+    a[i][1] = r[1];
+    a[i][2] = r[2];
+    a[i][3] = r[3] / 255.0f;
+  }
+  return points;
+}
+
+torch::Tensor read_scan(const fs::path& path, CloudFormat format) {
+  if (resolve_cloud_format(format, path) == CloudFormat::kNuscenes) return read_nuscenes_bin(path);
+  auto points = read_velodyne_bin(path);
+  check_kitti_reflectance(points, path);
   return points;
 }
 

@@ -2,6 +2,9 @@
 
 #include <c10/util/StringUtil.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "calibformer/core/error.h"
 
 namespace calibformer::geometry {
@@ -29,6 +32,28 @@ Eigen::Matrix3d scale_intrinsics(const Eigen::Matrix3d& K, double sx, double sy)
   return out;
 }
 
+FittedImage fit_image(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
+                      int64_t height) {
+  if (width <= 0 || height <= 0) {
+    throw ConfigError(c10::str("image of ", width, "x", height, " px, expected a positive size"));
+  }
+  FittedImage out;
+  out.width = width;
+  out.height = height;
+  out.K = K;
+  if (width <= g.pad_width && height <= g.pad_height) return out;
+  const double s = std::min(static_cast<double>(g.pad_width) / static_cast<double>(width),
+                            static_cast<double>(g.pad_height) / static_cast<double>(height));
+  // round(s * n) never exceeds the padded size: s * n <= pad and pad is an integer.
+  out.width = std::clamp<int64_t>(std::llround(s * static_cast<double>(width)), 1, g.pad_width);
+  out.height = std::clamp<int64_t>(std::llround(s * static_cast<double>(height)), 1, g.pad_height);
+  out.scale_x = static_cast<double>(out.width) / static_cast<double>(width);
+  out.scale_y = static_cast<double>(out.height) / static_cast<double>(height);
+  out.K = scale_intrinsics(K, out.scale_x, out.scale_y);
+  out.scaled = true;
+  return out;
+}
+
 LidarImageSpec network_lidar_spec(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
                                   int64_t height) {
   if (width > g.pad_width || height > g.pad_height) {
@@ -45,6 +70,12 @@ LidarImageSpec network_lidar_spec(const InputGeometry& g, const Eigen::Matrix3d&
   spec.valid_height = sy * static_cast<double>(height);
   spec.max_depth_m = g.max_depth_m;
   return spec;
+}
+
+LidarImageSpec fitted_lidar_spec(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
+                                 int64_t height) {
+  const FittedImage fit = fit_image(g, K, width, height);
+  return network_lidar_spec(g, fit.K, fit.width, fit.height);
 }
 
 LidarImageSpec full_image_spec(const Eigen::Matrix3d& K, int64_t width, int64_t height,

@@ -74,9 +74,10 @@ cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reas
 }
 
 /// Reads a scan into a Scan; false and the reason when it cannot be read.
-bool read_scan(const fs::path& path, double min_range_m, Scan* scan, std::string* reason) {
+bool read_scan(const fs::path& path, data::CloudFormat format, double min_range_m, Scan* scan,
+               std::string* reason) {
   try {
-    const auto rows = data::read_velodyne_bin(path);
+    const auto rows = data::read_scan(path, format);
     *scan = make_scan(rows.data_ptr<float>(), rows.size(0), min_range_m);
     return true;
   } catch (const Error& e) {
@@ -124,7 +125,7 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
   }
   Scan neighbour;
   std::string reason;
-  if (!read_scan(source.neighbour_cloud, options.lidar.min_range_m, &neighbour, &reason)) {
+  if (!read_scan(source.neighbour_cloud, source.cloud_format, options.lidar.min_range_m, &neighbour, &reason)) {
     m.note = "consecutive scan unreadable: " + reason;
     return m;
   }
@@ -255,7 +256,7 @@ FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
   std::string reason;
   const cv::Mat rgb = read_checked_image(source.image, options.max_image_side, &reason);
   Scan scan;
-  if (!rgb.empty()) read_scan(source.cloud, options.lidar.min_range_m, &scan, &reason);
+  if (!rgb.empty()) read_scan(source.cloud, source.cloud_format, options.lidar.min_range_m, &scan, &reason);
   if (reason.empty()) {
     const int64_t seen = points_in_view(scan, T_start, K, rgb.cols, rgb.rows);
     if (seen < options.min_points_in_view) {

@@ -58,7 +58,7 @@ std::vector<std::pair<std::string, std::string>> write_overlays(
   const FrameSource* frame = overlay_frame(run);
   if (frame == nullptr) return written;
   const cv::Mat rgb = data::read_image_rgb(frame->image);
-  const auto scan = data::read_velodyne_bin(frame->cloud);
+  const auto scan = data::read_scan(frame->cloud, frame->cloud_format);
   std::vector<std::pair<std::string, geometry::Pose>> poses = {
       {"start", run.result.T_start}, {"result", run.result.T_cam_lidar}};
   if (run.T_gt) poses.emplace_back("truth", *run.T_gt);
@@ -189,9 +189,12 @@ ordered_json refine_result_json(const RefineRun& run) {
   return j;
 }
 
-void write_refine_outputs(const fs::path& dir, const RefineRun& run, const ordered_json& result) {
+void write_refine_outputs(const fs::path& dir, const RefineRun& run, const ordered_json& result,
+                          const std::string& preamble) {
   const auto overlays = write_overlays(dir, run);
-  core::write_file_atomic(dir / "report.md", report_markdown(run, overlays));
+  std::string md = report_markdown(run, overlays);
+  if (!preamble.empty()) md = preamble + "#" + md;  // the refinement becomes a section
+  core::write_file_atomic(dir / "report.md", md);
   core::write_file_atomic(dir / "result.json", result.dump(2) + "\n");
   data::write_calib(dir / "calib.txt", data::with_extrinsic(run.calib, run.result.T_cam_lidar),
                     output_calib_format(run.calib));

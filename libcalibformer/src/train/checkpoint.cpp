@@ -1,6 +1,5 @@
 #include "calibformer/train/checkpoint.h"
 
-#include <cstring>
 #include <mutex>
 
 #include <ATen/CPUGeneratorImpl.h>
@@ -10,6 +9,7 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/model/weights.h"
 
 namespace calibformer::train {
 namespace fs = std::filesystem;
@@ -38,38 +38,6 @@ TrainState state_from(const torch::Tensor& t, const fs::path& path) {
   return s;
 }
 
-/// The config YAML travels as a uint8 tensor (archives hold tensors and modules).
-torch::Tensor text_tensor(const std::string& text) {
-  auto t = torch::empty({static_cast<int64_t>(text.size())}, torch::kUInt8);
-  std::memcpy(t.data_ptr<uint8_t>(), text.data(), text.size());
-  return t;
-}
-std::string tensor_text(const torch::Tensor& t) {
-  const auto c = t.contiguous();
-  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()),
-                     static_cast<size_t>(c.numel()));
-}
-
-torch::serialize::InputArchive open_archive(const fs::path& path) {
-  if (!fs::exists(path)) throw IoError(c10::str("checkpoint '", path.string(), "' not found"));
-  torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path.string());
-  } catch (const c10::Error& e) {
-    throw FormatError(c10::str(path.string(), ": not a readable checkpoint (",
-                               e.what_without_backtrace(), ")"));
-  }
-  return archive;
-}
-
-torch::Tensor read_tensor(torch::serialize::InputArchive& archive, const std::string& key,
-                          const fs::path& path) {
-  torch::Tensor t;
-  if (!archive.try_read(key, t)) {
-    throw FormatError(c10::str(path.string(), ": not a calibformer checkpoint (no '", key, "')"));
-  }
-  return t;
-}
 }  // namespace
 
 void save_checkpoint(const fs::path& path, model::CalibNet& net, torch::optim::Adam* optimizer,
@@ -78,52 +46,46 @@ void save_checkpoint(const fs::path& path, model::CalibNet& net, torch::optim::A
     torch::serialize::OutputArchive archive;
     torch::serialize::OutputArchive model_archive;
     net->save(model_archive);
-    archive.write("model", model_archive);
+    archive.write(model::kCheckpointModelKey, model_archive);
     if (optimizer) {
       torch::serialize::OutputArchive optim_archive;
       optimizer->save(optim_archive);
       archive.write("optimizer", optim_archive);
     }
-    archive.write("calibformer_state", state_tensor(state));
-    archive.write("calibformer_config", text_tensor(config::config_to_yaml(cfg)));
+    archive.write(model::kCheckpointStateKey, state_tensor(state));
+    archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
     archive.write("cpu_rng_state", at::detail::getDefaultCPUGenerator().get_state());
     archive.save_to(tmp.string());
   });
 }
 
 LoadedModel load_model(const fs::path& path, const torch::Device& device) {
-  auto archive = open_archive(path);
+  auto trained = model::load_trained_model(path, device);
+  auto archive = model::open_checkpoint(path);
   LoadedModel out;
-  const std::string yaml = tensor_text(read_tensor(archive, "calibformer_config", path));
-  out.config = config::config_from_yaml(yaml, path.string() + " (embedded config)");
-  out.state = state_from(read_tensor(archive, "calibformer_state", path), path);
-  out.net = model::CalibNet(out.config.model);
-  torch::serialize::InputArchive model_archive;
-  if (!archive.try_read("model", model_archive)) {
-    throw FormatError(c10::str(path.string(), ": checkpoint has no model"));
-  }
-  out.net->load(model_archive);
-  out.net->to(device);
-  out.net->eval();
+  out.net = trained.net;
+  out.config = std::move(trained.config);
+  out.state = state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path),
+                         path);
   return out;
 }
 
 void load_training_state(const fs::path& path, model::CalibNet& net, torch::optim::Adam& optimizer,
                          TrainState* state) {
-  auto archive = open_archive(path);
+  auto archive = model::open_checkpoint(path);
   torch::serialize::InputArchive model_archive, optim_archive;
-  if (!archive.try_read("model", model_archive) || !archive.try_read("optimizer", optim_archive)) {
+  if (!archive.try_read(model::kCheckpointModelKey, model_archive) || !archive.try_read("optimizer", optim_archive)) {
     throw FormatError(c10::str(path.string(), ": checkpoint lacks model or optimizer state"));
   }
   net->load(model_archive);
   optimizer.load(optim_archive);
-  *state = state_from(read_tensor(archive, "calibformer_state", path), path);
+  *state = state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path), path);
   for (auto& group : optimizer.param_groups()) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(state->lr);
   }
   at::Generator generator = at::detail::getDefaultCPUGenerator();  // shares the global state
   std::lock_guard<std::mutex> lock(generator.mutex());
-  generator.set_state(read_tensor(archive, "cpu_rng_state", path));
+  generator.set_state(model::read_checkpoint_tensor(archive, "cpu_rng_state", path));
 }
 
 }  // namespace calibformer::train

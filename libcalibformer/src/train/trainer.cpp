@@ -57,13 +57,10 @@ Datasets build_datasets(const config::CalibConfig& cfg, const TrainRunOptions& o
     throw ConfigError(c10::str("--preset ", o.preset, ": no training sequences under '",
                                o.data_root.string(), "'"));
   }
-  Datasets d{data::KittiDataset::odometry(o.data_root, split.train), {}};
-  if (split.val_is_slice) {
-    const double cut = 1.0 - cfg.data.val_fraction;
-    d.val = d.train.slice_fraction(cut, 1.0);
-    d.train = d.train.slice_fraction(0.0, cut);
-  } else if (!split.val.empty()) {
-    d.val = data::KittiDataset::odometry(o.data_root, split.val);
+  const double vf = cfg.data.val_fraction;
+  Datasets d{data::open_split(o.data_root, o.preset, "train", vf), {}};
+  if (split.val_is_slice || !split.val.empty()) {
+    d.val = data::open_split(o.data_root, o.preset, "val", vf);
   }
   return d;
 }
@@ -146,6 +143,60 @@ void check_same_start(const TrainState& s, Communicator& comm, const fs::path& l
                          "', so --out must be the same folder on storage that all ranks see"));
   }
 }
+/// The forward pass and the loss of one batch (under autocast when train.amp is on).
+LossTerms forward_loss(model::CalibNet& net, const config::CalibConfig& cfg,
+                       const data::Batch& batch) {
+  const auto t_gt = batch.target.narrow(1, 0, 3).select(2, 3);
+  const auto q_gt = geometry::matrix_to_quaternion(batch.target.narrow(1, 0, 3).narrow(2, 0, 3));
+  detail::AutocastGuard autocast(cfg.train.amp);
+  const auto out = net->forward(batch.camera, batch.lidar);
+  LossTerms loss = calib_loss(cfg.loss, out.translation.to(torch::kFloat32),
+                              out.rotation.to(torch::kFloat32), t_gt, q_gt, batch.points);
+  if (cfg.loss.lambda_match > 0) {
+    loss.match = correlation_match_loss(out.correlation, cfg.model.correlation_heads(),
+                                        cfg.model.correlation.max_displacement, batch.flow);
+    loss.total = loss.total + cfg.loss.lambda_match * loss.match;
+  }
+  return loss;
+}
+
+/// Backward, the ranks' gradient average, and the optimiser step (skipped on every rank when a
+/// scaled mixed-precision gradient overflowed on any).
+void backward_and_step(const LossTerms& loss, const config::TrainConfig& train,
+                       const std::vector<torch::Tensor>& params, LossScaler& scaler,
+                       Communicator& comm, torch::optim::Adam& optimizer) {
+  bool step_ok = true;
+  if (train.amp) {
+    (loss.total * scaler.scale()).backward();
+    step_ok = scaler.unscale_and_check(params);
+  } else {
+    loss.total.backward();
+  }
+  average_gradients_(params, comm);
+  if (train.amp) {
+    step_ok = !any_rank(!step_ok, comm);  // skip the step on every rank or on none
+    scaler.update(step_ok);
+  }
+  if (step_ok) {
+    if (train.grad_clip_norm > 0) torch::nn::utils::clip_grad_norm_(params, train.grad_clip_norm);
+    optimizer.step();
+  }
+}
+
+/// Logs a validation and keeps the best checkpoint (`save_best`) when it scores best so far.
+template <typename SaveBest>
+void record_validation(double t_cm, double r_deg, TrainState& state, TrainSummary& summary,
+                       detail::TrainingLog& log, const SaveBest& save_best) {
+  summary.val_translation_cm = t_cm;
+  summary.val_rotation_deg = r_deg;
+  log.add({state.step, state.epoch, state.lr, summary.last_loss, 0, 0, 0, summary.samples_per_s,
+           t_cm, r_deg});
+  const double score = validation_score(t_cm, r_deg);
+  if (t_cm >= 0 && score < state.best_score) {
+    state.best_score = score;
+    save_best();
+  }
+}
 }  // namespace
 
 double validation_score(double translation_l2_cm, double geodesic_deg) {
@@ -224,6 +275,7 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   };
   const bool show_progress = o.progress && writer;
   core::ProgressBar bar("train", total_steps, "step", state.step);
+  if (o.max_minutes > 0) bar.set_time_limit(60.0 * o.max_minutes - elapsed_before);
   const auto params = net->parameters();
   int64_t samples_done = 0;
   const auto t_rate = Clock::now();
@@ -237,20 +289,7 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
       state.lr = learning_rate_at(cfg.train, state.step, total_steps, per_epoch);
       set_lr(optimizer, state.lr);
       optimizer.zero_grad();
-      const auto t_gt = batch.target.narrow(1, 0, 3).select(2, 3);
-      const auto q_gt = geometry::matrix_to_quaternion(batch.target.narrow(1, 0, 3).narrow(2, 0, 3));
-      LossTerms loss;
-      {
-        detail::AutocastGuard autocast(cfg.train.amp);
-        const auto out = net->forward(batch.camera, batch.lidar);
-        loss = calib_loss(cfg.loss, out.translation.to(torch::kFloat32),
-                          out.rotation.to(torch::kFloat32), t_gt, q_gt, batch.points);
-        if (cfg.loss.lambda_match > 0) {
-          loss.match = correlation_match_loss(out.correlation, cfg.model.correlation_heads(),
-                                              cfg.model.correlation.max_displacement, batch.flow);
-          loss.total = loss.total + cfg.loss.lambda_match * loss.match;
-        }
-      }
+      const LossTerms loss = forward_loss(net, cfg, batch);
       const StepLoss step_loss = global_loss(loss, *comm);
       if (!step_loss.finite) {
         throw Error(c10::str("training stopped: the loss is ", step_loss.total, " at step ",
@@ -258,22 +297,7 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
                              "); the last good checkpoint is '", last.string(),
                              "'. Lower train.lr or enable gradient clipping."));
       }
-      bool step_ok = true;
-      if (cfg.train.amp) {
-        (loss.total * scaler.scale()).backward();
-        step_ok = scaler.unscale_and_check(params);
-      } else {
-        loss.total.backward();
-      }
-      average_gradients_(params, *comm);
-      if (cfg.train.amp) {
-        step_ok = !any_rank(!step_ok, *comm);  // skip the step on every rank or on none
-        scaler.update(step_ok);
-      }
-      if (step_ok) {
-        if (cfg.train.grad_clip_norm > 0) torch::nn::utils::clip_grad_norm_(params, cfg.train.grad_clip_norm);
-        optimizer.step();
-      }
+      backward_and_step(loss, cfg.train, params, scaler, *comm, optimizer);
       ++state.step;
       ++state.batch_in_epoch;
       samples_done += batch.camera.size(0) * world;
@@ -310,15 +334,7 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
       if (writer) {  // rank 0 validates; the others wait at the barrier
         const auto [t_cm, r_deg] = validate(net, val_maker, cfg.data.max_val_frames,
                                             cfg.train.batch_size, o.device);
-        summary.val_translation_cm = t_cm;
-        summary.val_rotation_deg = r_deg;
-        log->add({state.step, state.epoch, state.lr, summary.last_loss, 0, 0, 0,
-                  summary.samples_per_s, t_cm, r_deg});
-        const double score = validation_score(t_cm, r_deg);
-        if (t_cm >= 0 && score < state.best_score) {
-          state.best_score = score;
-          save(best);
-        }
+        record_validation(t_cm, r_deg, state, summary, *log, [&] { save(best); });
       }
       comm->barrier();
     }

@@ -71,6 +71,16 @@ struct SplitSequences {
 /// @throws ConfigError for an unknown preset, IoError when the root has no sequences folder.
 SplitSequences split_preset(const std::string& preset, const std::filesystem::path& root);
 
+/// One split of a preset as a dataset, the one place that carves it (train, eval and the
+/// benchmarks read it here): "train", "val" or "test" of split_preset(preset, root), where the
+/// "paper" preset's val is the last val_fraction of each train sequence and its train the rest;
+/// preset "raw" is the KITTI raw generalisation test (data::raw_generalisation_drives), with a
+/// test split only. `description` (optional) receives a line for reports.
+/// @throws ConfigError for an unknown preset or split; IoError when the root lacks the data.
+KittiDataset open_split(const std::filesystem::path& root, const std::string& preset,
+                        const std::string& split, double val_fraction,
+                        std::string* description = nullptr);
+
 /// Names of the odometry sequences present under root/sequences, sorted.
 std::vector<std::string> list_sequences(const std::filesystem::path& root);
 

@@ -1,7 +1,12 @@
 #pragma once
-/// @file The network's camera input: pad right/bottom to the padded size (zeros), resize to the
-/// network size (OpenCV INTER_AREA, whose pixel-centre convention `geometry::scale_intrinsics`
-/// matches), and convert to a normalised float tensor.
+/// @file The network's camera input, the one path from an image file to the network that
+/// training, evaluation and calibration share: an image larger than the padded size is first
+/// scaled down (geometry::fit_image), then padded right/bottom to the padded size (zeros),
+/// resized to the network size (OpenCV INTER_AREA, whose pixel-centre convention
+/// `geometry::scale_intrinsics` matches), and converted to a normalised float tensor.
+#include <cstdint>
+#include <filesystem>
+
 #include <opencv2/core.hpp>
 #include <torch/types.h>
 
@@ -13,9 +18,29 @@ namespace calibformer::data {
 inline constexpr float kImageNetMean[3] = {0.485f, 0.456f, 0.406f};
 inline constexpr float kImageNetStd[3] = {0.229f, 0.224f, 0.225f};
 
-/// Pads (right, bottom) and resizes a CV_8UC3 RGB image to net_width x net_height.
+/// Pads (right, bottom) and resizes a CV_8UC3 RGB image that fits the padded size to
+/// net_width x net_height.
 /// @throws ConfigError when the image is larger than the padded size.
 cv::Mat pad_and_resize(const cv::Mat& rgb, const geometry::InputGeometry& geometry);
+
+/// An image fitted to the network input and the LiDAR-image spec that matches it pixel for pixel.
+struct NetworkImage {
+  cv::Mat rgb;                      ///< CV_8UC3, net_width x net_height
+  geometry::LidarImageSpec spec;    ///< project the scan with this to pair with `rgb`
+  geometry::FittedImage fit;        ///< the pre-scale (identity for images that fit)
+};
+
+/// Fits a CV_8UC3 RGB image of any size with intrinsics K (geometry::fit_image, then
+/// pad_and_resize). @throws ConfigError for an empty image.
+NetworkImage fit_network_image(const cv::Mat& rgb, const Eigen::Matrix3d& K,
+                               const geometry::InputGeometry& geometry);
+
+/// Reads an image for the network and fits it. expected_width/height > 0: the decoded size must
+/// be that (the size a dataset index recorded from the PNG header).
+/// @throws IoError / FormatError naming the file.
+NetworkImage read_network_image(const std::filesystem::path& path, const Eigen::Matrix3d& K,
+                                const geometry::InputGeometry& geometry,
+                                int64_t expected_width = 0, int64_t expected_height = 0);
 
 /// CV_8UC3 RGB -> [3, H, W] float32, (x / 255 - mean) / std per channel.
 torch::Tensor image_to_tensor(const cv::Mat& rgb);

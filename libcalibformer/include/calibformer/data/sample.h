@@ -67,7 +67,8 @@ geometry::InputGeometry input_geometry(const config::InputConfig& input);
 
 class SampleMaker {
  public:
-  /// @throws ConfigError when options are invalid or an image exceeds the padded input size.
+  /// @throws ConfigError when options are invalid. Images of any size are fitted to the input
+  /// (data::read_network_image).
   SampleMaker(const KittiDataset* dataset, SampleOptions options);
   /// Builds sample `index` of `epoch`; `fixed_dT` replaces the random deviation (evaluation).
   /// @throws IoError / FormatError with "sequence NN, frame NNNNNN: ..." context.

@@ -1,6 +1,11 @@
 #pragma once
-/// @file KITTI Velodyne scans: little-endian float32 records (x, y, z, reflectance), LiDAR frame.
+/// @file LiDAR scans: KITTI Velodyne `.bin` (little-endian float32 records x, y, z, reflectance
+/// in [0, 1], 16 bytes) and nuScenes `.pcd.bin` (float32 x, y, z, intensity 0-255, ring,
+/// 20 bytes), both in the LiDAR frame and both read as [N, 4] float32 (x, y, z [m], reflectance
+/// in [0, 1]: nuScenes intensity / 255). One is never read as the other: a size that fits
+/// neither record, and a file whose values break the other format's ranges, are errors.
 #include <filesystem>
+#include <string>
 
 #include <torch/types.h>
 
@@ -10,6 +15,28 @@ namespace calibformer::data {
 /// @throws IoError when missing/unreadable; FormatError when the size is not a multiple of 16
 ///         or a point has a NaN/Inf coordinate (message names the file and the point index).
 torch::Tensor read_velodyne_bin(const std::filesystem::path& path);
+
+enum class CloudFormat {
+  kAuto,      ///< nuScenes for a name ending in ".pcd.bin", KITTI otherwise
+  kKitti,
+  kNuscenes,
+};
+/// "auto" | "kitti" | "nuscenes". @throws ConfigError naming --cloud-format.
+CloudFormat parse_cloud_format(const std::string& name);
+std::string to_string(CloudFormat format);
+/// kAuto resolved by the file name; the others as they are.
+CloudFormat resolve_cloud_format(CloudFormat format, const std::filesystem::path& path);
+
+/// Reads a nuScenes `.pcd.bin` -> [N, 4] float32 (x, y, z, intensity / 255).
+/// @throws IoError; FormatError when the size is not a multiple of 20, a value is not finite,
+///         the intensity lies outside [0, 255] or the ring is not an integer in [0, 255]
+///         (e.g. a KITTI scan read as nuScenes).
+torch::Tensor read_nuscenes_bin(const std::filesystem::path& path);
+
+/// Reads a scan of either format. A KITTI read also rejects a file whose "reflectance" lies
+/// outside [0, 1.5] for more than 5 % of its points, which is what a nuScenes file gives when
+/// read with 16-byte records (docs/calibrate.md).
+torch::Tensor read_scan(const std::filesystem::path& path, CloudFormat format = CloudFormat::kAuto);
 
 /// Writes [N, 4] float32 atomically. @throws IoError.
 void write_velodyne_bin(const std::filesystem::path& path, const torch::Tensor& points);

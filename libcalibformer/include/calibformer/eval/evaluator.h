@@ -1,13 +1,15 @@
 #pragma once
 /// @file Evaluation of a trained CalibNet on a test split with fixed deviations (paper Sec. IV-C):
 /// per frame the initial error (T_init vs T_gt), the model's error (T_est = T_pred^-1 * T_init vs
-/// T_gt) and the latency of the projection, the network and the whole frame.
+/// T_gt) and the latency of the projection, the network and the whole frame. The estimates are
+/// calibrate::NetworkStage's, per frame and without fusion; evaluation only scores them.
 #include <torch/types.h>
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "calibformer/calibrate/network_stage.h"
 #include "calibformer/config/calib_config.h"
 #include "calibformer/data/kitti_dataset.h"
 #include "calibformer/data/perturbation_file.h"
@@ -19,21 +21,12 @@
 
 namespace calibformer::eval {
 
-/// What the correlation's flow adds to the network's estimate (docs/evaluation.md "Flow solve").
-enum class FlowSolve {
-  kOff,          ///< the network's T_pred only (the paper)
-  kPose,         ///< 6-DoF Gauss-Newton on the correlation's flow, from the network's estimate
-  kTranslation,  ///< rotation from the network, translation from the correlation's flow
-};
-
-/// "off" | "pose" | "translation". @throws ConfigError naming the field and the value.
-FlowSolve parse_flow_solve(const std::string& name);
-std::string to_string(FlowSolve mode);
-
-/// +-10 cm / +-1 deg per axis: a fifth of the paper's +-0.5 m / +-5 deg training range.
-geometry::PerturbationRange default_hypothesis_range();
-/// Seed of the hypotheses' deviations (EvalOptions::hypotheses), keyed on (frame, pass * K + k).
-inline constexpr uint64_t kHypothesisSeed = 0;
+// The network stage's options, under the names evaluation has always used.
+using calibrate::default_hypothesis_range;
+using calibrate::FlowSolve;
+using calibrate::kHypothesisSeed;
+using calibrate::parse_flow_solve;
+using calibrate::to_string;
 
 struct EvalOptions {
   geometry::InputGeometry input;  ///< must match the checkpoint's input config
@@ -62,6 +55,8 @@ struct EvalOptions {
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.
   void validate() const;
+  /// The network stage's share of these options (a fixed number of passes).
+  calibrate::NetworkStageOptions network_stage() const;
   /// validate(), and image_sequence_offset against the dataset (run() calls it too).
   /// @throws ConfigError when the offset is > 0 and the dataset has < 2 sequences or the offset
   /// is a multiple of their number (every scan would keep its own sequence's images).
@@ -119,7 +114,7 @@ class Evaluator {
                  size_t begin,
                  size_t end,
                  std::vector<FrameResult>& results);
-  model::CalibNet net_;
+  calibrate::NetworkStage stage_;
   EvalOptions options_;
 };
 

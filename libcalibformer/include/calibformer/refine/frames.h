@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "calibformer/data/velodyne_io.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/refine/motion.h"
 #include "calibformer/refine/refiner.h"
@@ -19,9 +20,10 @@ namespace calibformer::refine {
 struct FrameSource {
   std::string name;                         ///< e.g. "000012"
   std::filesystem::path image;              ///< rectified pinhole image (PNG/JPEG)
-  std::filesystem::path cloud;              ///< KITTI .bin scan
+  std::filesystem::path cloud;              ///< KITTI .bin or nuScenes .pcd.bin scan
   std::filesystem::path neighbour_cloud;    ///< a consecutive scan for the ego-motion; empty: none
   double neighbour_dt_s = 0.0;              ///< its time minus this scan's [s]
+  data::CloudFormat cloud_format = data::CloudFormat::kAuto;  ///< of both scans
 };
 
 struct RejectedFrame {

@@ -34,8 +34,10 @@ nlohmann::ordered_json refine_result_json(const RefineRun& run);
 /// written in the odometry format): "odometry" or "object".
 std::string output_calib_format(const data::KittiCalib& calib);
 
-/// Writes calib.txt, result.json (`result`), report.md and the overlay PNGs into `dir`.
+/// Writes calib.txt, result.json (`result`), report.md and the overlay PNGs into `dir`. A
+/// non-empty `preamble` (markdown with its own title) heads report.md, and the refinement's
+/// report follows as its section.
 void write_refine_outputs(const std::filesystem::path& dir, const RefineRun& run,
-                          const nlohmann::ordered_json& result);
+                          const nlohmann::ordered_json& result, const std::string& preamble = "");
 
 }  // namespace calibformer::refine

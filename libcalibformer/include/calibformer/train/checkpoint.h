@@ -35,7 +35,8 @@ struct LoadedModel {
   TrainState state;
 };
 
-/// Loads config + model weights onto `device`, in eval mode.
+/// Loads config + model weights onto `device`, in eval mode, and the training state (inference
+/// needs only model::load_trained_model).
 /// @throws IoError (missing), FormatError (not a calibformer checkpoint, naming the path).
 LoadedModel load_model(const std::filesystem::path& path, const torch::Device& device);
 

@@ -1,0 +1,173 @@
+/// `calibformer calibrate`: from a rough extrinsic and a drive to a checked T_cam_lidar — the
+/// network cascade, fusion over frames, geometric refinement and the alignment score
+/// (docs/calibrate.md).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include <c10/util/StringUtil.h>
+
+#include "calibformer/calibrate/report.h"
+#include "calibformer/core/device.h"
+#include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
+#include "calibformer/core/progress.h"
+#include "commands.h"
+#include "frame_input.h"
+
+namespace calibformer::cli {
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+/// With fewer frames the refinement refines the rotation only (docs/refine.md).
+constexpr size_t kMinFramesForTranslation = 3;
+
+struct CalibrateArgs {
+  CommonOptions common;
+  StartOptions start;
+  FrameOptions frames;
+  std::string checkpoints, gt, out, device = "cpu", refine = "on", objective = "both",
+                           deskew = "on";
+  int64_t iterations = 5, batch_size = 8;
+  bool force = false;
+};
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (item.empty()) throw ConfigError(c10::str("--checkpoint '", text, "': an empty entry"));
+    out.push_back(item);
+  }
+  if (out.empty()) throw ConfigError("--checkpoint: expected CKPT[,CKPT2,...]");
+  return out;
+}
+
+std::vector<model::TrainedModel> load_stages(const std::vector<std::string>& paths,
+                                             const torch::Device& device) {
+  std::vector<model::TrainedModel> stages;
+  for (const auto& p : paths) {
+    try {
+      stages.push_back(model::load_trained_model(p, device));
+    } catch (const Error& e) {
+      throw ConfigError(c10::str("--checkpoint: ", e.what()));
+    }
+  }
+  calibrate::cascade_input(stages);  // contradicting input sizes are refused before any work
+  return stages;
+}
+
+/// One bar per stage; the network stages count frames, the refinement Ceres iterations.
+class StageProgress {
+ public:
+  void operator()(const std::string& stage, int64_t done, int64_t total) {
+    if (stage != stage_) {
+      if (bar_) bar_->finish();
+      bar_ = std::make_unique<core::ProgressBar>(stage, total, stage == "refine" ? "it" : "frame");
+      stage_ = stage;
+    }
+    bar_->update(done);
+  }
+  void finish(const std::string& status) {
+    if (bar_) bar_->finish(status);
+    bar_.reset();
+  }
+
+ private:
+  std::string stage_;
+  std::unique_ptr<core::ProgressBar> bar_;
+};
+
+void run_calibrate(const CalibrateArgs& a) {
+  const auto start = std::chrono::steady_clock::now();
+  const int threads = apply_common_options(a.common);
+  const torch::Device device = core::parse_device(a.device);
+  calibrate::CalibrateOptions options;
+  options.refine = parse_on_off("--refine", a.refine);
+  options.network.iterations = a.iterations;
+  options.network.device = device;
+  options.batch_size = a.batch_size;
+  options.solve.objective = refine::parse_objective(a.objective);
+  options.solve.threads = threads;
+  options.validate();
+  const bool deskew = parse_on_off("--deskew", a.deskew);
+  calibrate::CalibrateRun run;
+  run.checkpoints = split_list(a.checkpoints);
+  run.device = device.str();
+  auto stages = load_stages(run.checkpoints, device);
+  core::OutputFolder out(a.out, a.force);
+  const FrameRequest request = resolve_frames(a.frames);
+  auto& rr = run.refine_run;
+  rr.calib = request.calib;
+  const StartPose begin = resolve_start(a.start, rr.calib.T_cam_lidar);
+  rr.start_source = begin.source;
+  if (begin.perturbed) rr.T_gt = rr.calib.T_cam_lidar;
+  if (!a.gt.empty()) rr.T_gt = data::read_kitti_calib(a.gt).T_cam_lidar;
+  rr.sources = request.sources;
+  rr.deskew = deskew;
+
+  refine::PrepareOptions prepare;
+  prepare.deskew = deskew;
+  prepare.threads = threads;
+  const auto prepare_start = std::chrono::steady_clock::now();
+  rr.prepared = prepare_with_progress(request, begin.T_cam_lidar, prepare, "calibrate");
+  rr.prepare_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - prepare_start).count();
+  options.solve.estimate_translation = rr.prepared.frames.size() >= kMinFramesForTranslation;
+  rr.solve = options.solve;
+
+  StageProgress progress;
+  run.result = calibrate::calibrate_extrinsic(
+      stages, used_sources(request, rr.prepared), rr.prepared.frames, rr.calib.K,
+      begin.T_cam_lidar, options, std::ref(progress));
+  progress.finish("done");
+  for (const auto& w : run.result.warnings) {
+    std::fprintf(stderr, "calibformer calibrate: warning: %s\n", w.c_str());
+  }
+  rr.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  calibrate::summarise_into_refine_run(run);
+  calibrate::write_calibrate_outputs(out.staging(), run);
+  out.commit();
+  std::fprintf(stderr, "score %.4f -> %.4f%s; wrote %s/{calib.txt,result.json,report.md}\n",
+               rr.result.score_before.value, rr.result.score_after.value,
+               rr.result.kept_start ? " (no stage improved it: the start is kept)" : "",
+               a.out.c_str());
+}
+
+}  // namespace
+
+void register_calibrate(CLI::App& app) {
+  auto a = std::make_shared<CalibrateArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate",
+      "Calibrate T_cam_lidar from a rough start: network cascade, fusion over frames, "
+      "geometric refinement, alignment score (no ground truth)");
+  cmd->add_option("--checkpoint", a->checkpoints,
+                  "Checkpoint(s) of the network cascade, comma-separated: CKPT[,CKPT2,...], "
+                  "each a stage trained for a smaller range than the one before")
+      ->required();
+  add_frame_options(cmd, &a->frames);
+  add_start_options(cmd, &a->start);
+  cmd->add_option("--gt", a->gt, "Calibration file holding the true extrinsic");
+  cmd->add_option("--refine", a->refine, "on (default): geometric refinement after the network; off");
+  cmd->add_option("--objective", a->objective,
+                  "Refinement and score objective: edges, nid or both (default)");
+  cmd->add_option("--deskew", a->deskew,
+                  "on (default): de-skew scans with the ego-motion from consecutive scans; off");
+  cmd->add_option("--iterations", a->iterations,
+                  "Most network passes per frame and stage (default 5; a frame stops earlier "
+                  "when its update is below 0.5 cm and 0.05 deg)");
+  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
+  cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
+  cmd->add_option("--out", a->out, "Output folder")->required();
+  cmd->add_flag("--force", a->force, "Replace an existing output folder");
+  add_common_options(cmd, &a->common);
+  cmd->callback([a] { run_calibrate(*a); });
+}
+
+}  // namespace calibformer::cli

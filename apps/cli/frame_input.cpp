@@ -1,0 +1,131 @@
+#include "frame_input.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include <c10/util/StringUtil.h>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/progress.h"
+#include "calibformer/data/image_io.h"
+#include "calibformer/data/velodyne_io.h"
+
+namespace calibformer::cli {
+namespace {
+/// Frames refined together at most: 60 frames of 1408 x 376 px stay under 4 GB.
+constexpr int64_t kMaxFrames = 60;
+
+/// Frames whose features fit the memory budget: ~64 bytes a pixel a frame (docs/refine.md).
+int64_t frames_in_budget(const std::filesystem::path& first_image) {
+  constexpr double kBudgetBytes = 3.5e9, kBytesPerPixel = 64.0;
+  try {
+    const cv::Size size = data::read_png_size(first_image);
+    const double per_frame = kBytesPerPixel * size.width * size.height;
+    return std::max<int64_t>(1, static_cast<int64_t>(kBudgetBytes / per_frame));
+  } catch (const Error&) {
+    return kMaxFrames;  // not a PNG or unreadable: the frame's own check reports it
+  }
+}
+
+std::vector<refine::FrameSource> frame_sources(const FrameOptions& a,
+                                               std::vector<refine::RejectedFrame>* rejected) {
+  const auto format = data::parse_cloud_format(a.cloud_format);
+  if (a.sequence.empty()) {
+    refine::FrameSource one{std::filesystem::path(a.cloud).stem().string(), a.image, a.cloud, {},
+                            0.0};
+    one.cloud_format = format;
+    return {one};
+  }
+  refine::SequenceSelection selection;
+  if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
+  if (a.max_frames < 1 || a.max_frames > kMaxFrames) {
+    throw ConfigError(c10::str("--max-frames ", a.max_frames, ": expected 1 to ", kMaxFrames,
+                               " (each frame holds ~30 MB of features; docs/refine.md)"));
+  }
+  selection.max_frames = a.max_frames;
+  auto sources = refine::list_sequence_frames(a.sequence, selection,
+                                              refine::ScanTiming{}.period_s, rejected);
+  const int64_t budget = sources.empty() ? kMaxFrames : frames_in_budget(sources.front().image);
+  if (static_cast<int64_t>(sources.size()) > budget) {
+    std::fprintf(stderr, "calibformer: warning: %lld frames of this image size fit the "
+                 "3.5 GB feature budget; using %lld evenly spaced frames\n",
+                 static_cast<long long>(budget), static_cast<long long>(budget));
+    selection.max_frames = budget;
+    rejected->clear();
+    sources = refine::list_sequence_frames(a.sequence, selection, refine::ScanTiming{}.period_s,
+                                           rejected);
+  }
+  for (auto& s : sources) s.cloud_format = format;
+  return sources;
+}
+}  // namespace
+
+bool parse_on_off(const std::string& flag, const std::string& value) {
+  if (value == "on") return true;
+  if (value == "off") return false;
+  throw ConfigError(c10::str(flag, " ", value, ": expected on or off"));
+}
+
+void add_frame_options(CLI::App* cmd, FrameOptions* o) {
+  cmd->add_option("--sequence", o->sequence,
+                  "KITTI odometry sequence folder (image_2/, velodyne/, calib.txt)");
+  cmd->add_option("--frames", o->frames, "Frames A:B of the sequence (0-based, B excluded)");
+  cmd->add_option("--max-frames", o->max_frames,
+                  "At most this many evenly spaced frames (default 40, at most 60)");
+  cmd->add_option("--image", o->image, "One image (with --cloud) instead of a sequence");
+  cmd->add_option("--cloud", o->cloud, "Its LiDAR scan (KITTI .bin or nuScenes .pcd.bin)");
+  cmd->add_option("--cloud-format", o->cloud_format,
+                  "auto (default: nuscenes for *.pcd.bin, kitti otherwise), kitti, nuscenes");
+  cmd->add_option("--calib", o->calib,
+                  "Calibration: odometry calib.txt, object calib or raw calib folder "
+                  "(default with --sequence: DIR/calib.txt)");
+}
+
+FrameRequest resolve_frames(const FrameOptions& a) {
+  if (a.sequence.empty() == (a.image.empty() || a.cloud.empty())) {
+    throw ConfigError("give either --sequence DIR or both --image IMG and --cloud BIN");
+  }
+  if (a.sequence.empty() && !a.frames.empty()) throw ConfigError("--frames needs --sequence");
+  const std::string calib_path =
+      a.calib.empty() && !a.sequence.empty() ? a.sequence + "/calib.txt" : a.calib;
+  if (calib_path.empty()) throw ConfigError("--calib is required with --image and --cloud");
+  FrameRequest r;
+  r.calib = data::read_kitti_calib(calib_path);
+  r.sources = frame_sources(a, &r.rejected);
+  return r;
+}
+
+refine::PreparedFrames prepare_with_progress(const FrameRequest& request,
+                                             const geometry::Pose& T_start,
+                                             const refine::PrepareOptions& options,
+                                             const std::string& command) {
+  core::ProgressBar bar("frames", static_cast<int64_t>(request.sources.size()), "frame");
+  auto prepared = refine::prepare_frames(request.sources, request.calib.K, T_start, options,
+                                         [&](int64_t done) { bar.update(done); });
+  prepared.rejected.insert(prepared.rejected.begin(), request.rejected.begin(),
+                           request.rejected.end());
+  bar.finish(c10::str(prepared.frames.size(), " used"));
+  for (const auto& f : prepared.rejected) {
+    std::fprintf(stderr, "calibformer %s: warning: frame %s skipped: %s\n", command.c_str(),
+                 f.name.c_str(), f.reason.c_str());
+  }
+  if (prepared.frames.empty()) {
+    throw Error(c10::str("no usable frame (", prepared.rejected.size(),
+                         " rejected, reasons above); nothing written"));
+  }
+  return prepared;
+}
+
+std::vector<refine::FrameSource> used_sources(const FrameRequest& request,
+                                              const refine::PreparedFrames& prepared) {
+  std::vector<refine::FrameSource> out;
+  for (const auto& f : prepared.frames) {
+    const auto it = std::find_if(request.sources.begin(), request.sources.end(),
+                                 [&](const refine::FrameSource& s) { return s.name == f.name; });
+    TORCH_CHECK(it != request.sources.end(), "prepared frame ", f.name, " has no source");
+    out.push_back(*it);
+  }
+  return out;
+}
+
+}  // namespace calibformer::cli

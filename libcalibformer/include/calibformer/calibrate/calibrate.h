@@ -1,0 +1,85 @@
+#pragma once
+/// @file The calibration pipeline (docs/calibrate.md): from a starting extrinsic and a drive, the
+/// network cascade per frame (each checkpoint a stage, iterated to convergence), a robust fusion
+/// of the frames' estimates, the geometric refinement from the fused estimate, and the alignment
+/// score (no ground truth) after every stage. A stage whose score is worse than the estimate it
+/// started from is not taken: the better estimate goes on, with a warning. Nothing here reads
+/// the truth; callers score against it.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calibformer/calibrate/fusion.h"
+#include "calibformer/calibrate/network_stage.h"
+#include "calibformer/data/velodyne_io.h"
+#include "calibformer/model/weights.h"
+#include "calibformer/refine/frames.h"
+#include "calibformer/refine/refiner.h"
+
+namespace calibformer::calibrate {
+
+/// The network stages share one input geometry; a checkpoint that differs is refused.
+/// @throws ConfigError naming both checkpoints and their input sizes.
+geometry::InputGeometry cascade_input(const std::vector<model::TrainedModel>& stages);
+
+struct CalibrateOptions {
+  /// Per network stage: passes until the update is below 0.5 cm and 0.05 deg, at most 5.
+  NetworkStageOptions network = [] {
+    NetworkStageOptions o;
+    o.iterations = 5;
+    o.min_update_m = 0.005;
+    o.min_update_rad = 0.05 * M_PI / 180.0;
+    return o;
+  }();
+  int64_t batch_size = 8;  ///< frames per forward pass
+  FusionOptions fusion;
+  bool refine = true;              ///< run the geometric refinement after the network
+  refine::SolveOptions solve;      ///< the refinement's and the score's objective
+  refine::VisibilityOptions visibility;
+  /// @throws ConfigError naming the field.
+  void validate() const;
+};
+
+/// One stage's outcome.
+struct StageOutcome {
+  std::string name;           ///< "start", "network 1", "fusion 1", ..., "refine"
+  geometry::Pose T_estimate = geometry::Pose::Identity();  ///< what the stage produced
+  geometry::Pose T_after = geometry::Pose::Identity();     ///< what goes on (kept if worse)
+  refine::Score score;        ///< of T_estimate
+  bool kept_previous = false; ///< its score was worse: the previous estimate went on
+  double seconds = 0.0;
+  /// Network stages: the per-frame estimates; fusion: the spread of the inliers about the mean.
+  std::vector<geometry::Pose> frame_estimates;
+  std::vector<int64_t> frame_passes;
+  Eigen::Vector3d spread_translation_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d spread_rotation_rad = Eigen::Vector3d::Zero();
+  std::vector<std::string> outlier_frames;  ///< fusion: the frames flagged as outliers
+  std::string checkpoint;     ///< network stages
+};
+
+struct CalibrateResult {
+  std::vector<StageOutcome> stages;
+  geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< the result
+  std::optional<refine::RefineResult> refinement;          ///< when refine is on
+  /// 1-sigma per axis of the result: the refinement's covariance, or without refinement the
+  /// standard error of the fused mean (spread / sqrt(inliers)).
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Zero();
+  std::vector<std::string> warnings;
+};
+
+/// Called with (stage name, done, total) as the pipeline advances.
+using CalibrateProgress = std::function<void(const std::string& stage, int64_t done, int64_t total)>;
+
+/// Runs the pipeline on prepared frames. `sources` and `frames` hold the same frames in the same
+/// order (refine::prepare_frames' used frames); `K` is the calibration's camera matrix.
+/// @throws ConfigError for bad options; IoError / FormatError for an unreadable frame.
+CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
+                                    const std::vector<refine::FrameSource>& sources,
+                                    const std::vector<refine::RefineFrame>& frames,
+                                    const Eigen::Matrix3d& K, const geometry::Pose& T_start,
+                                    const CalibrateOptions& options,
+                                    const CalibrateProgress& progress = {});
+
+}  // namespace calibformer::calibrate

@@ -1,0 +1,192 @@
+#include "calibformer/calibrate/calibrate.h"
+
+#include <c10/util/StringUtil.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "calibformer/core/error.h"
+#include "calibformer/data/network_input.h"
+#include "calibformer/data/sample.h"
+
+namespace calibformer::calibrate {
+namespace {
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::string input_text(const geometry::InputGeometry& g) {
+  return c10::str(g.net_width, "x", g.net_height, " from ", g.pad_width, "x", g.pad_height,
+                  ", max depth ", g.max_depth_m, " m");
+}
+
+bool same_input(const geometry::InputGeometry& a, const geometry::InputGeometry& b) {
+  return a.pad_width == b.pad_width && a.pad_height == b.pad_height &&
+         a.net_width == b.net_width && a.net_height == b.net_height &&
+         a.max_depth_m == b.max_depth_m;
+}
+
+/// The network inputs of every frame (read once, shared by the stages).
+std::vector<NetworkFrame> load_frames(const std::vector<refine::FrameSource>& sources,
+                                      const Eigen::Matrix3d& K,
+                                      const geometry::InputGeometry& input,
+                                      const torch::Device& device) {
+  std::vector<NetworkFrame> frames;
+  frames.reserve(sources.size());
+  for (size_t i = 0; i < sources.size(); ++i) {
+    const auto& s = sources[i];
+    try {
+      const auto image = data::read_network_image(s.image, K, input);
+      const auto scan = data::read_scan(s.cloud, s.cloud_format);
+      frames.push_back(load_network_frame(image, scan, static_cast<uint64_t>(i), device));
+    } catch (const Error& e) {
+      throw FormatError(c10::str("frame ", s.name, ": ", e.what()));
+    }
+  }
+  return frames;
+}
+
+/// Keeps `stage` when it scores at least as well as the estimate it started from.
+void decide(StageOutcome& stage, const geometry::Pose& T_before, const refine::Score& before,
+            CalibrateResult& result) {
+  stage.kept_previous = stage.score.value < before.value;
+  stage.T_after = stage.kept_previous ? T_before : stage.T_estimate;
+  if (stage.kept_previous) {
+    result.warnings.push_back(c10::str(stage.name, " scores ", stage.score.value, ", worse than ",
+                                       before.value, " before it: its estimate is not taken"));
+  }
+}
+}  // namespace
+
+geometry::InputGeometry cascade_input(const std::vector<model::TrainedModel>& stages) {
+  TORCH_CHECK(!stages.empty(), "cascade_input: no network stage");
+  const auto first = data::input_geometry(stages.front().config.input);
+  for (size_t i = 1; i < stages.size(); ++i) {
+    const auto g = data::input_geometry(stages[i].config.input);
+    if (!same_input(g, first)) {
+      throw ConfigError(c10::str(
+          "--checkpoint: stage ", i + 1, " (", stages[i].path.string(), ") takes input ",
+          input_text(g), ", stage 1 (", stages.front().path.string(), ") takes ",
+          input_text(first), "; the stages of a cascade must share one input geometry"));
+    }
+  }
+  return first;
+}
+
+void CalibrateOptions::validate() const {
+  network.validate();
+  if (batch_size <= 0) {
+    throw ConfigError(c10::str("calibrate batch size ", batch_size, ", expected > 0"));
+  }
+  fusion.validate();
+  solve.validate();
+}
+
+CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
+                                    const std::vector<refine::FrameSource>& sources,
+                                    const std::vector<refine::RefineFrame>& frames,
+                                    const Eigen::Matrix3d& K, const geometry::Pose& T_start,
+                                    const CalibrateOptions& options,
+                                    const CalibrateProgress& progress) {
+  options.validate();
+  TORCH_CHECK(sources.size() == frames.size() && !frames.empty(),
+              "calibrate_extrinsic: expected one source per prepared frame, got ", sources.size(),
+              " and ", frames.size());
+  const auto score_of = [&](const geometry::Pose& T) {
+    return refine::alignment_score(frames, T, options.solve, options.visibility);
+  };
+  const auto report = [&](const std::string& stage, int64_t done, int64_t total) {
+    if (progress) progress(stage, done, total);
+  };
+  CalibrateResult result;
+  StageOutcome start;
+  start.name = "start";
+  start.T_estimate = start.T_after = T_start;
+  start.score = score_of(T_start);
+  result.stages.push_back(start);
+  geometry::Pose T = T_start;
+  refine::Score score = start.score;
+
+  const auto input = stages.empty() ? geometry::InputGeometry{} : cascade_input(stages);
+  const auto network_frames =
+      stages.empty() ? std::vector<NetworkFrame>{}
+                     : load_frames(sources, K, input, options.network.device);
+  const auto n = static_cast<int64_t>(network_frames.size());
+  FusionResult last_fusion;
+  for (size_t k = 0; k < stages.size(); ++k) {
+    const auto t0 = Clock::now();
+    const std::string label = c10::str("network ", k + 1);
+    NetworkStage stage(stages[k].net, options.network);
+    StageOutcome net;
+    net.name = label;
+    net.checkpoint = stages[k].path.string();
+    for (int64_t begin = 0; begin < n; begin += options.batch_size) {
+      const int64_t end = std::min(n, begin + options.batch_size);
+      const std::vector<NetworkFrame> batch(network_frames.begin() + begin,
+                                            network_frames.begin() + end);
+      const auto estimates =
+          stage.run(batch, std::vector<geometry::Pose>(batch.size(), T), nullptr);
+      for (const auto& e : estimates) {
+        net.frame_estimates.push_back(e.T_est);
+        net.frame_passes.push_back(e.passes);
+      }
+      report(label, end, n);
+    }
+    net.T_estimate = geometry::average_poses(net.frame_estimates);
+    net.T_after = T;  // the fused estimate below is what goes on
+    net.score = score_of(net.T_estimate);
+    net.seconds = seconds_since(t0);
+
+    const auto t1 = Clock::now();
+    StageOutcome fused;
+    fused.name = c10::str("fusion ", k + 1);
+    last_fusion = fuse_estimates(net.frame_estimates, options.fusion);
+    fused.T_estimate = last_fusion.T;
+    fused.spread_translation_m = net.spread_translation_m = last_fusion.spread_translation_m;
+    fused.spread_rotation_rad = net.spread_rotation_rad = last_fusion.spread_rotation_rad;
+    for (size_t i = 0; i < sources.size(); ++i) {
+      if (last_fusion.outlier[i]) fused.outlier_frames.push_back(sources[i].name);
+    }
+    fused.score = score_of(fused.T_estimate);
+    decide(fused, T, score, result);
+    fused.seconds = seconds_since(t1);
+    result.stages.push_back(net);
+    result.stages.push_back(fused);
+    if (!fused.kept_previous) {
+      T = fused.T_after;
+      score = fused.score;
+    }
+  }
+  if (!stages.empty() && last_fusion.inliers > 0) {
+    const double root_n = std::sqrt(static_cast<double>(last_fusion.inliers));
+    result.sigma_translation_m = last_fusion.spread_translation_m / root_n;
+    result.sigma_rotation_rad = last_fusion.spread_rotation_rad / root_n;
+  }
+  if (options.refine) {
+    const auto t0 = Clock::now();
+    const int64_t per_stage = options.solve.max_iterations_per_stage;
+    refine::RefineResult r = refine::refine_extrinsic(
+        frames, T, options.solve, options.visibility, [&](int stage_index, int iteration) {
+          report("refine", std::min<int64_t>(per_stage * 4, stage_index * per_stage + iteration),
+                 per_stage * 4);
+        });
+    StageOutcome refined;
+    refined.name = "refine";
+    refined.T_estimate = r.T_refined;
+    refined.score = r.score_refined;
+    decide(refined, T, score, result);
+    refined.seconds = seconds_since(t0);
+    result.stages.push_back(refined);
+    T = refined.T_after;
+    result.sigma_translation_m = r.sigma_translation_m;
+    result.sigma_rotation_rad = r.sigma_rotation_rad;
+    result.refinement = std::move(r);
+  }
+  result.T_cam_lidar = T;
+  return result;
+}
+
+}  // namespace calibformer::calibrate
