@@ -83,16 +83,7 @@ void EvalOptions::validate() const {
   network_stage().validate();
 }
 
-calibrate::NetworkStageOptions EvalOptions::network_stage() const {
-  calibrate::NetworkStageOptions o;
-  o.iterations = iterations;
-  o.flow_solve = flow_solve;
-  o.flow_solve_options = flow_solve_options;
-  o.hypotheses = hypotheses;
-  o.hypothesis_range = hypothesis_range;
-  o.device = device;
-  return o;
-}
+calibrate::NetworkStageOptions EvalOptions::network_stage() const { return *this; }
 
 void EvalOptions::validate_for(const data::KittiDataset& dataset) const {
   validate();

@@ -28,10 +28,12 @@ using calibrate::kHypothesisSeed;
 using calibrate::parse_flow_solve;
 using calibrate::to_string;
 
-struct EvalOptions {
+/// The network stage's options (iterations: passes with T_est fed back as the next T_init, run
+/// in full: the minimum update stays 0; flow_solve; hypotheses, docs/evaluation.md "Hypotheses";
+/// device), plus evaluation's own.
+struct EvalOptions : calibrate::NetworkStageOptions {
   geometry::InputGeometry input;  ///< must match the checkpoint's input config
   int64_t batch_size = 8;         ///< frames per forward pass
-  int64_t iterations = 1;         ///< refinement passes: T_est is fed back as the next T_init
   int64_t max_frames = 0;         ///< evaluate only the first N frames; 0 = all
   /// > 0: pair each scan with the image this many frames later in its sequence (wrapping), the
   /// check that a model uses the camera: a model that calibrates must get much worse (a model
@@ -42,20 +44,10 @@ struct EvalOptions {
   /// sequences' mounts differ. A model that reads the camera's pose from the road scene
   /// (horizon, road plane) survives image_offset but not this (docs/evaluation.md).
   int64_t image_sequence_offset = 0;
-  FlowSolve flow_solve = FlowSolve::kOff;
-  geometry::FlowSolveOptions flow_solve_options;
-  /// Starting points per frame and pass (ours, not the paper's; docs/evaluation.md
-  /// "Hypotheses"). K > 1 runs the network from T_est and from K - 1 others, delta_k * T_est with
-  /// delta_k drawn in hypothesis_range (keyed on kHypothesisSeed, the frame, the pass and k, so
-  /// every run draws the same), and averages the K estimates T_pred_k^-1 * delta_k * T_est
-  /// (geometry::average_poses). 1: the paper's single estimate. Costs K forward passes.
-  int64_t hypotheses = 1;
-  geometry::PerturbationRange hypothesis_range = default_hypothesis_range();
-  torch::Device device = torch::kCPU;
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.
   void validate() const;
-  /// The network stage's share of these options (a fixed number of passes).
+  /// The network stage's share of these options.
   calibrate::NetworkStageOptions network_stage() const;
   /// validate(), and image_sequence_offset against the dataset (run() calls it too).
   /// @throws ConfigError when the offset is > 0 and the dataset has < 2 sequences or the offset
