@@ -107,6 +107,33 @@ TEST(CalibrateCliTest, WithoutRefinementTheNetworkStagesGiveTheResult) {
   EXPECT_FALSE(j.contains("errors_before"));  // no truth given
 }
 
+TEST(CalibrateCliTest, AFusedEstimateBeyondTheCheckpointsTrainingRangeIsNotTaken) {
+  // A checkpoint trained for +-1 mm / +-0.01 deg: any correction the tiny network makes is
+  // beyond that, so its fused estimate must not go on, whatever its score.
+  const fs::path narrow = testutil::temp_dir() / "calibrate_run_narrow";
+  auto r = run("train --config " + (testutil::source_dir() / "configs/tiny.yaml").string() +
+               " --data " + setup().data.string() + " --out " + narrow.string() +
+               " --preset synthetic --max-steps 1 --threads 2 --set train.batch_size=2"
+               " --set data.max_translation_m=0.001 --set data.max_rotation_deg=0.01");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const fs::path out = testutil::temp_dir() / "calibrated_beyond_range";
+  r = run("calibrate --checkpoint " + (narrow / "last.pt").string() + " --sequence " +
+          held_out().string() + " --frames 0:3 --refine off --objective edges --deskew off "
+          "--perturb-t-cm 5 --perturb-r-deg 0.5 --threads 2 --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("its checkpoint was trained for"));
+  const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
+  ASSERT_EQ(j["stages"].size(), 3u);
+  EXPECT_TRUE(j["stages"][2]["kept_previous"].get<bool>());
+  EXPECT_TRUE(j["kept_start"].get<bool>());  // nothing was taken: the start is the result
+  const auto calib = data::read_kitti_calib(out / "calib.txt");
+  const auto T_start = data::read_kitti_calib(held_out() / "calib.txt").T_cam_lidar;
+  geometry::PerturbationRange range;
+  range.max_translation_m = 0.05;
+  range.max_rotation_rad = 0.5 * M_PI / 180.0;
+  EXPECT_TRUE(calib.T_cam_lidar.isApprox(geometry::sample_perturbation(range, 0, 0) * T_start, 1e-9));
+}
+
 TEST(CalibrateCliTest, ACheckpointThatDoesNotLoadExitsTwoAndWritesNothing) {
   const fs::path bad = testutil::temp_dir() / "not_a_checkpoint.pt";
   std::ofstream(bad) << "PK\x03\x04 this is not a zip archive";

@@ -9,6 +9,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/data/network_input.h"
 #include "calibformer/data/sample.h"
+#include "calibformer/refine/update.h"
 
 namespace calibformer::calibrate {
 namespace {
@@ -47,6 +48,29 @@ std::vector<NetworkFrame> load_frames(const std::vector<refine::FrameSource>& so
     }
   }
   return frames;
+}
+
+/// Margin on the training range: a start at the range's corner needs a correction of the whole
+/// range on every axis, and a network overshoots; a diverged one is far beyond (metres).
+constexpr double kTrainingRangeMargin = 1.5;
+
+/// The per-axis update from T_before to the stage's estimate lies beyond 1.5 times the range the
+/// checkpoint was trained for: no network can have measured it, whatever the score says (far
+/// from the truth the score is not monotonic). Returns the reason, or "" when it lies within.
+std::string beyond_training_range(const StageOutcome& stage, const geometry::Pose& T_before,
+                                  const config::DataConfig& trained) {
+  const refine::Vector6d xi = refine::update_between(stage.T_estimate, T_before);
+  const double max_t = kTrainingRangeMargin * trained.max_translation_m,
+               max_r = kTrainingRangeMargin * trained.max_rotation_deg * M_PI / 180.0;
+  if (xi.head<3>().cwiseAbs().maxCoeff() <= max_t && xi.tail<3>().cwiseAbs().maxCoeff() <= max_r) {
+    return "";
+  }
+  return c10::str(stage.name, " moves the estimate by up to ",
+                  xi.head<3>().cwiseAbs().maxCoeff() * 100, " cm / ",
+                  xi.tail<3>().cwiseAbs().maxCoeff() * 180 / M_PI,
+                  " deg per axis, beyond 1.5 times the +-", trained.max_translation_m * 100,
+                  " cm / +-", trained.max_rotation_deg,
+                  " deg its checkpoint was trained for: its estimate is not taken");
 }
 
 /// Keeps `stage` when it scores at least as well as the estimate it started from.
@@ -152,6 +176,11 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
     }
     fused.score = score_of(fused.T_estimate);
     decide(fused, T, score, result);
+    if (const auto why = beyond_training_range(fused, T, stages[k].config.data); !why.empty()) {
+      result.warnings.push_back(why);
+      fused.kept_previous = true;
+      fused.T_after = T;
+    }
     fused.seconds = seconds_since(t1);
     result.stages.push_back(net);
     result.stages.push_back(fused);

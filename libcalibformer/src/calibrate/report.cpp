@@ -18,6 +18,9 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
+/// A network stage's row shows the plain mean of its frames; its fusion decides what goes on.
+bool is_network(const StageOutcome& s) { return s.name.rfind("network", 0) == 0; }
+
 ordered_json axes_cm(const Eigen::Vector3d& v_m) {
   return {{"x", v_m.x() * 100}, {"y", v_m.y() * 100}, {"z", v_m.z() * 100}};
 }
@@ -40,7 +43,7 @@ ordered_json stage_json(const StageOutcome& s, const std::optional<geometry::Pos
   j["euler_deg"] = {{"rx", e.x()}, {"ry", e.y()}, {"rz", e.z()}};
   j["score"] = {{"value", s.score.value}, {"edge_alignment", s.score.edge_alignment},
                 {"nid", s.score.nid}};
-  j["kept_previous"] = s.kept_previous;
+  if (!is_network(s)) j["kept_previous"] = s.kept_previous;
   j["seconds"] = s.seconds;
   if (!s.checkpoint.empty()) j["checkpoint"] = s.checkpoint;
   if (!s.frame_estimates.empty()) {
@@ -73,7 +76,7 @@ std::string stage_table(const CalibrateRun& run) {
   for (const auto& s : run.result.stages) {
     const bool spread = s.name != "start" && s.name != "refine";
     md += c10::str("| ", s.name, " | ", fixed(s.score.value, 4), " | ",
-                   s.kept_previous ? "no (worse)" : "yes", " | ", fixed(s.seconds, 2), " | ",
+                   is_network(s) ? "(fused below)" : (s.kept_previous ? "no" : "yes"), " | ", fixed(s.seconds, 2), " | ",
                    spread ? fixed(s.spread_translation_m.norm() * 100, 2) : "", " | ",
                    spread ? fixed(s.spread_rotation_rad.norm() * kRadToDeg, 3) : "", " |");
     if (T_gt) {
@@ -97,7 +100,7 @@ void summarise_into_refine_run(CalibrateRun& run) {
   // The score of the result: the last stage that was taken (the start if none was).
   r.score_after = c.stages.front().score;
   for (const auto& s : c.stages) {
-    if (!s.kept_previous) r.score_after = s.score;
+    if (!s.kept_previous && !is_network(s)) r.score_after = s.score;
   }
   if (!c.refinement) r.T_refined = c.T_cam_lidar;
   if (!c.refinement) r.score_refined = r.score_after;

@@ -3,8 +3,9 @@
 /// network cascade per frame (each checkpoint a stage, iterated to convergence), a robust fusion
 /// of the frames' estimates, the geometric refinement from the fused estimate, and the alignment
 /// score (no ground truth) after every stage. A stage whose score is worse than the estimate it
-/// started from is not taken: the better estimate goes on, with a warning. Nothing here reads
-/// the truth; callers score against it.
+/// started from is not taken: the better estimate goes on, with a warning; nor is a network
+/// stage's fused estimate that moves the estimate further, on some axis, than 1.5 times the range
+/// its checkpoint was trained for. Nothing here reads the truth; callers score against it.
 #include <functional>
 #include <optional>
 #include <string>
@@ -47,7 +48,9 @@ struct StageOutcome {
   geometry::Pose T_estimate = geometry::Pose::Identity();  ///< what the stage produced
   geometry::Pose T_after = geometry::Pose::Identity();     ///< what goes on (kept if worse)
   refine::Score score;        ///< of T_estimate
-  bool kept_previous = false; ///< its score was worse: the previous estimate went on
+  /// Not taken (worse score, or beyond the checkpoint's range): the previous estimate went on.
+  /// Network stages are never taken themselves: their fusion is.
+  bool kept_previous = false;
   double seconds = 0.0;
   /// Network stages: the per-frame estimates; fusion: the spread of the inliers about the mean.
   std::vector<geometry::Pose> frame_estimates;
