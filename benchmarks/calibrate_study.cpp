@@ -72,18 +72,13 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
   prepare.deskew = deskew;
   prepare.threads = 2;
   const auto prepared = refine::prepare_frames(sources, calib.K, T_start, prepare);
-  std::vector<refine::FrameSource> used;
-  for (const auto& f : prepared.frames) {
-    for (const auto& s : sources) {
-      if (s.name == f.name) used.push_back(s);
-    }
-  }
   calibrate::CalibrateOptions o;
   o.refine = refine_on;
   o.solve.threads = 2;
-  o.solve.estimate_translation = prepared.frames.size() >= 3;
+  o.solve.estimate_translation = prepared.frames.size() >= refine::kMinFramesForTranslation;
   const auto r =
-      calibrate::calibrate_extrinsic(cascade, used, prepared.frames, calib.K, T_start, o);
+      calibrate::calibrate_extrinsic(cascade, refine::used_sources(sources, prepared),
+                                     prepared.frames, calib.K, T_start, o);
   totals.seconds.push_back(since(t0));
   for (const auto& s : r.stages) {
     std::string key = s.name;

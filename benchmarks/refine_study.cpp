@@ -130,7 +130,7 @@ Trial run_trial(const std::vector<refine::RefineFrame>& frames, const geometry::
                 const geometry::Pose& dT, refine::SolveOptions options) {
   Trial t;
   // As the command's --translation auto: rotation only below three frames.
-  options.estimate_translation = frames.size() >= 3;
+  options.estimate_translation = frames.size() >= refine::kMinFramesForTranslation;
   const geometry::Pose T_start = dT * T_gt;
   const auto start = Clock::now();
   const auto r = refine::refine_extrinsic(frames, T_start, options, refine::VisibilityOptions{});

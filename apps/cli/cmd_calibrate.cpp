@@ -22,9 +22,6 @@
 namespace calibformer::cli {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
-/// With fewer frames the refinement refines the rotation only (docs/refine.md).
-constexpr size_t kMinFramesForTranslation = 3;
 
 struct CalibrateArgs {
   CommonOptions common;
@@ -103,28 +100,18 @@ void run_calibrate(const CalibrateArgs& a) {
   core::OutputFolder out(a.out, a.force);
   const FrameRequest request = resolve_frames(a.frames);
   auto& rr = run.refine_run;
-  rr.calib = request.calib;
-  const StartPose begin = resolve_start(a.start, rr.calib.T_cam_lidar);
-  rr.start_source = begin.source;
-  if (begin.perturbed) rr.T_gt = rr.calib.T_cam_lidar;
-  if (!a.gt.empty()) rr.T_gt = data::read_kitti_calib(a.gt).T_cam_lidar;
-  rr.sources = request.sources;
-  rr.deskew = deskew;
-
   refine::PrepareOptions prepare;
   prepare.deskew = deskew;
   prepare.threads = threads;
-  const auto prepare_start = std::chrono::steady_clock::now();
-  rr.prepared = prepare_with_progress(request, begin.T_cam_lidar, prepare, "calibrate");
-  rr.prepare_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - prepare_start).count();
-  options.solve.estimate_translation = rr.prepared.frames.size() >= kMinFramesForTranslation;
+  const StartPose begin = prepare_run(request, a.start, a.gt, prepare, "calibrate", &rr);
+  options.solve.estimate_translation =
+      rr.prepared.frames.size() >= refine::kMinFramesForTranslation;
   rr.solve = options.solve;
 
   StageProgress progress;
   run.result = calibrate::calibrate_extrinsic(
-      stages, used_sources(request, rr.prepared), rr.prepared.frames, rr.calib.K,
-      begin.T_cam_lidar, options, std::ref(progress));
+      stages, refine::used_sources(request.sources, rr.prepared), rr.prepared.frames,
+      rr.calib.K, begin.T_cam_lidar, options, std::ref(progress));
   progress.finish("done");
   for (const auto& w : run.result.warnings) {
     std::fprintf(stderr, "calibformer calibrate: warning: %s\n", w.c_str());

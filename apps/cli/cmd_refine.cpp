@@ -21,8 +21,6 @@ namespace calibformer::cli {
 namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
-/// With fewer frames `--translation auto` refines the rotation only (docs/refine.md).
-constexpr size_t kMinFramesForTranslation = 3;
 
 struct RefineArgs {
   CommonOptions common;
@@ -52,24 +50,14 @@ void run_refine(const RefineArgs& a) {
   run.deskew = parse_on_off("--deskew", a.deskew);
   if (a.translation != "auto") parse_on_off("--translation", a.translation);
   core::OutputFolder out(a.out, a.force);
-  const FrameRequest request = resolve_frames(a.frames);
-  run.calib = request.calib;
-  const StartPose begin = resolve_start(a.start, run.calib.T_cam_lidar);
-  const geometry::Pose& T_start = begin.T_cam_lidar;
-  run.start_source = begin.source;
-  if (begin.perturbed) run.T_gt = run.calib.T_cam_lidar;
-  if (!a.gt.empty()) run.T_gt = data::read_kitti_calib(a.gt).T_cam_lidar;
-
-  run.sources = request.sources;
   refine::PrepareOptions prepare;
   prepare.deskew = run.deskew;
   prepare.threads = threads;
-  const auto prepare_start = std::chrono::steady_clock::now();
-  run.prepared = prepare_with_progress(request, T_start, prepare, "refine");
-  run.prepare_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - prepare_start).count();
+  const StartPose begin =
+      prepare_run(resolve_frames(a.frames), a.start, a.gt, prepare, "refine", &run);
+  const geometry::Pose& T_start = begin.T_cam_lidar;
   run.solve.estimate_translation =
-      a.translation == "auto" ? run.prepared.frames.size() >= kMinFramesForTranslation
+      a.translation == "auto" ? run.prepared.frames.size() >= refine::kMinFramesForTranslation
                               : parse_on_off("--translation", a.translation);
 
   const int64_t stages = static_cast<int64_t>(prepare.image.edge_widths_px.size());

@@ -1,6 +1,7 @@
 #include "frame_input.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 
 #include <c10/util/StringUtil.h>
@@ -95,13 +96,20 @@ FrameRequest resolve_frames(const FrameOptions& a) {
   return r;
 }
 
-refine::PreparedFrames prepare_with_progress(const FrameRequest& request,
-                                             const geometry::Pose& T_start,
-                                             const refine::PrepareOptions& options,
-                                             const std::string& command) {
+StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
+                      const std::string& gt, const refine::PrepareOptions& options,
+                      const std::string& command, refine::RefineRun* run) {
+  run->calib = request.calib;
+  const StartPose begin = resolve_start(start, run->calib.T_cam_lidar);
+  run->start_source = begin.source;
+  if (begin.perturbed) run->T_gt = run->calib.T_cam_lidar;
+  if (!gt.empty()) run->T_gt = data::read_kitti_calib(gt).T_cam_lidar;
+  run->sources = request.sources;
+  run->deskew = options.deskew;
+  const auto t0 = std::chrono::steady_clock::now();
   core::ProgressBar bar("frames", static_cast<int64_t>(request.sources.size()), "frame");
-  auto prepared = refine::prepare_frames(request.sources, request.calib.K, T_start, options,
-                                         [&](int64_t done) { bar.update(done); });
+  auto prepared = refine::prepare_frames(request.sources, request.calib.K, begin.T_cam_lidar,
+                                         options, [&](int64_t done) { bar.update(done); });
   prepared.rejected.insert(prepared.rejected.begin(), request.rejected.begin(),
                            request.rejected.end());
   bar.finish(c10::str(prepared.frames.size(), " used"));
@@ -113,19 +121,9 @@ refine::PreparedFrames prepare_with_progress(const FrameRequest& request,
     throw Error(c10::str("no usable frame (", prepared.rejected.size(),
                          " rejected, reasons above); nothing written"));
   }
-  return prepared;
-}
-
-std::vector<refine::FrameSource> used_sources(const FrameRequest& request,
-                                              const refine::PreparedFrames& prepared) {
-  std::vector<refine::FrameSource> out;
-  for (const auto& f : prepared.frames) {
-    const auto it = std::find_if(request.sources.begin(), request.sources.end(),
-                                 [&](const refine::FrameSource& s) { return s.name == f.name; });
-    TORCH_CHECK(it != request.sources.end(), "prepared frame ", f.name, " has no source");
-    out.push_back(*it);
-  }
-  return out;
+  run->prepared = std::move(prepared);
+  run->prepare_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return begin;
 }
 
 }  // namespace calibformer::cli

@@ -8,7 +8,8 @@
 
 #include "calibformer/data/kitti_calib.h"
 #include "calibformer/geometry/pose.h"
-#include "calibformer/refine/frames.h"
+#include "calibformer/refine/report.h"
+#include "commands.h"
 
 namespace calibformer::cli {
 
@@ -28,16 +29,13 @@ struct FrameRequest {
 };
 FrameRequest resolve_frames(const FrameOptions& options);
 
-/// Prepares the frames with a progress bar and warns about each rejected one (`command` names
-/// the warnings). @throws Error when no frame is usable (exit 1; nothing is written).
-refine::PreparedFrames prepare_with_progress(const FrameRequest& request,
-                                             const geometry::Pose& T_start,
-                                             const refine::PrepareOptions& options,
-                                             const std::string& command);
-
-/// The sources of the used frames, in the prepared frames' order.
-std::vector<refine::FrameSource> used_sources(const FrameRequest& request,
-                                              const refine::PreparedFrames& prepared);
+/// Fills `run` with the request's calibration and frames, the start (--init / --perturb-*),
+/// the truth (the calibration when perturbed, or --gt) and the frames prepared at the start with
+/// a progress bar, warning about each rejected one (`command` names the warnings).
+/// @throws ConfigError for a bad start; Error when no frame is usable (exit 1; nothing written).
+StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
+                      const std::string& gt, const refine::PrepareOptions& options,
+                      const std::string& command, refine::RefineRun* run);
 
 /// "on" | "off". @throws ConfigError naming the flag.
 bool parse_on_off(const std::string& flag, const std::string& value);

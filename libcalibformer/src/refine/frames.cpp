@@ -331,4 +331,16 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eig
   return out;
 }
 
+std::vector<FrameSource> used_sources(const std::vector<FrameSource>& sources,
+                                      const PreparedFrames& prepared) {
+  std::vector<FrameSource> out;
+  for (const auto& f : prepared.frames) {
+    const auto it = std::find_if(sources.begin(), sources.end(),
+                                 [&](const FrameSource& s) { return s.name == f.name; });
+    TORCH_CHECK(it != sources.end(), "prepared frame ", f.name, " has no source");
+    out.push_back(*it);
+  }
+  return out;
+}
+
 }  // namespace calibformer::refine

@@ -82,4 +82,9 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eig
                               const geometry::Pose& T_start, const PrepareOptions& options,
                               const std::function<void(int64_t done)>& progress = {});
 
+/// The sources of the prepared (used) frames, in their order. @throws c10::Error when a
+/// prepared frame has no source.
+std::vector<FrameSource> used_sources(const std::vector<FrameSource>& sources,
+                                      const PreparedFrames& prepared);
+
 }  // namespace calibformer::refine

@@ -23,6 +23,10 @@
 
 namespace calibformer::refine {
 
+/// Below this many frames only the rotation is refined (SolveOptions::estimate_translation):
+/// the rule of `refine --translation auto` and of `calibrate`.
+inline constexpr size_t kMinFramesForTranslation = 3;
+
 struct SolveOptions {
   Objective objective = Objective::kBoth;
   double bound_translation_m = 0.3;                  ///< per-axis bound on rho [m]
