@@ -1,6 +1,7 @@
 # calibformer: the two entry points of the README, plus helpers.
 #   make demo  - set up, build, and run the main job on the embedded default data
-#   make test  - set up, build, and run the test suite (all labels but gpu)
+#   make test  - set up, build, and run the test suite (all labels but gpu), then the parser
+#                tests under the sanitizers
 BUILD_DIR ?= build
 BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
@@ -8,8 +9,9 @@ SHARED_DIR ?= $(abspath $(CURDIR)/../shared)
 CMAKE_ARGS ?=
 GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 BIN := $(BUILD_DIR)/bin/calibformer
+FUZZ_SECONDS ?= 60
 
-.PHONY: all setup configure build test demo bench clean
+.PHONY: all setup configure build test demo bench fuzz clean
 
 all: build
 
@@ -26,8 +28,10 @@ build: configure
 	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS); \
 	  echo "build: $$(( $$(date +%s) - start )) s" >&2
 
+# The suite, then the parser unit tests again under ASan + UBSan (a second build folder).
 test: build
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) -LE gpu --output-on-failure --timeout 600
+	@SHARED_DIR=$(SHARED_DIR) JOBS=$(JOBS) bash scripts/sanitize.sh parsers
 
 # The demo builds only the command it runs (no test executables).
 demo: configure
@@ -37,10 +41,21 @@ demo: configure
 	@bash scripts/demo_real_overlay.sh $(BIN) $(SHARED_DIR)
 	@bash scripts/demo_calibrate.sh $(BIN) $(SHARED_DIR)
 
+# ASan + UBSan (docs/reliability.md): every unit and integration test, or the parser tests only.
+sanitize: setup
+	@SHARED_DIR=$(SHARED_DIR) JOBS=$(JOBS) bash scripts/sanitize.sh all
+
+sanitize-parsers: setup
+	@SHARED_DIR=$(SHARED_DIR) JOBS=$(JOBS) bash scripts/sanitize.sh parsers
+
 bench: setup
 	@cmake -S . -B $(BUILD_DIR) -DCALIBFORMER_BUILD_BENCHMARKS=ON >/dev/null
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 	@bash scripts/run_benchmarks.sh $(BUILD_DIR)
+
+# Fuzzing (issue 18): clang-14 + libFuzzer build in build-fuzz, each target FUZZ_SECONDS.
+fuzz: setup
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) SHARED_DIR=$(SHARED_DIR) JOBS=$(JOBS) bash scripts/fuzz.sh
 
 clean:
 	rm -rf $(BUILD_DIR)

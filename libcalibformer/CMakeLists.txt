@@ -14,7 +14,9 @@ endfunction()
 
 calibformer_add_module(core
     SOURCES src/core/device.cpp src/core/file_util.cpp src/core/keyed_rng.cpp src/core/progress.cpp
+            src/core/zip_check.cpp
     DEPS torch
+    PRIVATE_DEPS ZLIB::ZLIB
     PCH <torch/types.h>)
 
 calibformer_add_module(geometry

@@ -2,9 +2,9 @@
 # Installs the Debian packages calibformer needs. Idempotent: quiet and fast when all are present.
 set -euo pipefail
 PACKAGES=(
-  cmake g++ make ninja-build ccache pkg-config
+  cmake g++ make ninja-build ccache pkg-config clang-14 libclang-rt-14-dev
   libtorch-dev libopenblas0-openmp libgloo-dev
-  libeigen3-dev libceres-dev libnanoflann-dev
+  libeigen3-dev libceres-dev libnanoflann-dev zlib1g-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev

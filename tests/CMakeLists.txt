@@ -27,7 +27,7 @@ calibformer_add_test(geometry_tests
 calibformer_add_test(data_tests
     SOURCES data/velodyne_io_test.cpp data/image_io_test.cpp data/kitti_calib_test.cpp
             data/calib_writer_test.cpp data/kitti_sequence_test.cpp
-            data/dataset_test.cpp data/network_image_test.cpp
+            data/dataset_test.cpp data/network_image_test.cpp data/hostile_input_test.cpp
     LIBS calibformer::data)
 calibformer_add_test(data_integration_tests LABEL integration
     SOURCES data/kitti_integration_test.cpp
@@ -97,6 +97,12 @@ if(CALIBFORMER_BUILD_APPS)
       LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)
+  # Kills (SIGKILL) and full disks (RLIMIT_FSIZE) of the real command (docs/reliability.md).
+  calibformer_add_test(reliability_tests LABEL integration
+      SOURCES cli/reliability_cli_test.cpp
+      LIBS calibformer::train calibformer::data)
+  target_compile_definitions(reliability_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
+  add_dependencies(reliability_tests calibformer)
   # scripts/reproduce_paper.sh end to end on tiny KITTI-layout data (tests/scripts/).
   add_test(NAME ReproducePaperScript
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/reproduce_paper_test.sh
@@ -112,3 +118,12 @@ calibformer_add_test(refine_tests
 calibformer_add_test(refine_integration_tests LABEL integration
     SOURCES refine/refine_integration_test.cpp
     LIBS calibformer::refine calibformer::synth)
+
+# --- fuzz replay (issue 18): fuzz/regressions/ through the fuzz targets' bodies, no libFuzzer ---
+set(_fuzz_targets ${PROJECT_SOURCE_DIR}/fuzz/targets)
+calibformer_add_test(fuzz_replay_tests
+    SOURCES fuzz/replay_test.cpp ${_fuzz_targets}/target_util.cpp
+            ${_fuzz_targets}/calib_targets.cpp ${_fuzz_targets}/data_targets.cpp
+            ${_fuzz_targets}/config_target.cpp ${_fuzz_targets}/checkpoint_target.cpp
+    LIBS calibformer::data calibformer::config calibformer::model)
+target_include_directories(fuzz_replay_tests PRIVATE ${_fuzz_targets})

@@ -85,6 +85,9 @@ void register_train(CLI::App& app) {
   cmd->add_option("--master", a->distributed.master,
                   "Data parallel rendezvous: ADDR:PORT of rank 0, or file:PATH (default " +
                       a->distributed.master + ")");
+  cmd->add_option("--dist-timeout-s", a->distributed.rendezvous_timeout_s,
+                  "Data parallel: how long joining may take before a missing, duplicate or "
+                  "mismatched rank ends the run with an error [s] (default 60)");
   add_common_options(cmd, &a->common);
   cmd->callback([a] { run_train(*a); });
 }

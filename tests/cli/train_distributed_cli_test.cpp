@@ -74,13 +74,17 @@ TEST(TrainDistributedCliTest, BadDistributedFlagsExitWithCode2) {
   auto master = train_command(data, out, 0, "127.0.0.1");
   auto batch = train_command(data, out, 0, "127.0.0.1:29500");
   batch.insert(batch.end(), {"--set", "train.batch_size=3"});
-  const auto r = testutil::run_processes({rank, master, batch}, 120.0);
+  auto timeout = train_command(data, out, 0, "127.0.0.1:29500");
+  timeout.insert(timeout.end(), {"--dist-timeout-s", "0"});
+  const auto r = testutil::run_processes({rank, master, batch, timeout}, 120.0);
   EXPECT_EQ(r[0].exit_code, 2) << r[0].output;
   EXPECT_THAT(r[0].output, HasSubstr("--rank 2"));
   EXPECT_EQ(r[1].exit_code, 2) << r[1].output;
   EXPECT_THAT(r[1].output, HasSubstr("--master '127.0.0.1'"));
   EXPECT_EQ(r[2].exit_code, 2) << r[2].output;
   EXPECT_THAT(r[2].output, HasSubstr("not divisible by --world-size 2"));
+  EXPECT_EQ(r[3].exit_code, 2) << r[3].output;
+  EXPECT_THAT(r[3].output, HasSubstr("--dist-timeout-s 0, expected in (0, 86400]"));
   EXPECT_FALSE(fs::exists(out));
 }
 

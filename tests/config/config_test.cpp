@@ -35,7 +35,7 @@ TEST(ConfigTest, DefaultsArePaperSettingsAndValid) {
 TEST(ConfigTest, RejectsValueBelowMinimum) {
   CalibConfig cfg;
   cfg.model.correlation.max_displacement = 0;
-  expect_invalid(cfg, "model.correlation.max_displacement = 0, expected >= 1");
+  expect_invalid(cfg, "model.correlation.max_displacement = 0, expected in [1, 32]");
   cfg = CalibConfig{};
   cfg.loss.lambda_match = -0.5;
   expect_invalid(cfg, "loss.lambda_match = -0.5");

@@ -77,7 +77,13 @@ TEST(ImageIoTest, RejectsCorruptImage) {
   const auto path = testutil::write_temp_file("corrupt.png", "\x89PNG\r\n\x1a\nnot really a png");
   const auto msg = thrown_message<FormatError>([&] { data::read_image_rgb(path); });
   EXPECT_THAT(msg, HasSubstr(path.string()));
-  EXPECT_THAT(msg, HasSubstr("decode"));
+  EXPECT_THAT(msg, HasSubstr("bad PNG header"));
+  // A good header followed by nothing decodable.
+  data::write_image_rgb(testutil::temp_dir() / "whole.png", test_image());
+  const std::string header = core::read_file(testutil::temp_dir() / "whole.png").substr(0, 40);
+  const auto cut = testutil::write_temp_file("cut.png", header);
+  EXPECT_THAT(thrown_message<FormatError>([&] { data::read_image_rgb(cut); }),
+              HasSubstr("cannot decode image"));
 }
 
 TEST(ImageIoTest, RejectsBadPngHeader) {

@@ -13,6 +13,7 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -94,6 +95,98 @@ std::vector<ProcessResult> run_processes(const std::vector<std::vector<std::stri
   }
   for (size_t i = 0; i < commands.size(); ++i) results[i].output = read_all(logs[i]);
   return results;
+}
+
+ChildProcess::ChildProcess(const std::vector<std::string>& argv, const Options& options) {
+  static int count = 0;
+  log_ = (temp_dir() / ("child_" + std::to_string(::getpid()) + "_" + std::to_string(++count) +
+                        ".log"))
+             .string();
+  // Everything exec needs is built before fork: the child only makes async-signal-safe calls.
+  std::vector<std::string> env_strings;
+  for (char** e = environ; *e != nullptr; ++e) env_strings.emplace_back(*e);
+  for (const auto& [k, v] : options.env) env_strings.push_back(k + "=" + v);
+  std::vector<char*> envp, args;
+  for (auto& e : env_strings) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  std::vector<std::string> argv_copy = argv;
+  for (auto& a : argv_copy) args.push_back(a.data());
+  args.push_back(nullptr);
+  const long long limit = options.max_file_bytes;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      ::dup2(fd, STDOUT_FILENO);
+      ::dup2(fd, STDERR_FILENO);
+    }
+    if (limit >= 0) {
+      ::signal(SIGXFSZ, SIG_IGN);
+      rlimit rl{static_cast<rlim_t>(limit), static_cast<rlim_t>(limit)};
+      ::setrlimit(RLIMIT_FSIZE, &rl);
+    }
+    ::execve(args[0], args.data(), envp.data());
+    ::_exit(127);
+  }
+  pid_ = pid;
+  if (pid < 0) done_ = true;
+}
+
+ChildProcess::~ChildProcess() {
+  if (!done_) kill();
+}
+
+bool ChildProcess::finished() {
+  if (done_) return true;
+  if (::waitpid(pid_, &status_, WNOHANG) == pid_) done_ = true;
+  return done_;
+}
+
+void ChildProcess::kill() {
+  if (done_) return;
+  ::kill(pid_, SIGKILL);
+  ::waitpid(pid_, &status_, 0);
+  done_ = killed_ = true;
+}
+
+std::string ChildProcess::output() const { return read_all(log_); }
+
+ProcessResult ChildProcess::wait(double timeout_s) {
+  const auto start = Clock::now();
+  ProcessResult r;
+  while (!finished()) {
+    if (std::chrono::duration<double>(Clock::now() - start).count() > timeout_s) {
+      kill();
+      r.timed_out = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  r.exit_code = (!killed_ && pid_ > 0 && WIFEXITED(status_)) ? WEXITSTATUS(status_) : -1;
+  r.output = output();
+  return r;
+}
+
+bool wait_for_file(const std::string& path, double timeout_s) {
+  const auto start = Clock::now();
+  while (::access(path.c_str(), F_OK) != 0) {
+    if (std::chrono::duration<double>(Clock::now() - start).count() > timeout_s) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
+bool send_tcp(int port, const std::string& bytes) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return false;
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0;
+  if (ok) ok = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(bytes.size());
+  ::close(fd);
+  return ok;
 }
 
 int free_tcp_port() {

@@ -1,6 +1,8 @@
 // Data parallel over processes (c10d): option validation, the world_size-1 no-op, and real
 // 2-process runs over loopback TCP and a FileStore compared with a one-process run.
+#include <chrono>
 #include <filesystem>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -168,6 +170,75 @@ TEST(DistributedTest, MissingRankZeroFailsNamingMasterAndRank) {
   EXPECT_THAT(results[0].output, HasSubstr("rank 1 of 2"));
   EXPECT_THAT(results[0].output, HasSubstr("--master " + master));
   EXPECT_FALSE(fs::exists(testutil::temp_dir() / "never.pt"));
+}
+
+// --- peers that are missing, mismatched or foreign: an error within --dist-timeout-s -------
+
+TEST(DistributedTest, AWrongWorldSizeEndsBothRanksNamingBothSizes) {
+  const std::string master = "127.0.0.1:" + std::to_string(testutil::free_tcp_port());
+  const auto dir = testutil::temp_dir() / "wrong_world";
+  const auto results = testutil::run_processes(
+      {worker(2, 0, master, dir / "r0.pt", 10.0), worker(3, 1, master, dir / "r1.pt", 10.0)},
+      kTimeoutS, 30.0);
+  for (const auto& r : results) {
+    ASSERT_FALSE(r.timed_out) << r.output;
+    EXPECT_EQ(r.exit_code, 1) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("every rank needs the same --world-size"));
+  }
+  EXPECT_THAT(results[1].output, HasSubstr("rank 0 was started with --world-size 2, this rank with 3"));
+  EXPECT_THAT(results[0].output, HasSubstr("rank 1 was started with --world-size 3, this rank with 2"));
+}
+
+TEST(DistributedTest, ADuplicateRankIsNamed) {
+  // World 3 with ranks 0, 1 and 1: the second process to claim rank 1 fails at once, naming it;
+  // rank 0 waits for the missing rank 2 until the rendezvous timeout and names it.
+  const std::string master = "127.0.0.1:" + std::to_string(testutil::free_tcp_port());
+  const auto dir = testutil::temp_dir() / "duplicate_rank";
+  const auto results = testutil::run_processes(
+      {worker(3, 0, master, dir / "r0.pt", 15.0), worker(3, 1, master, dir / "a.pt", 15.0),
+       worker(3, 1, master, dir / "b.pt", 15.0)},
+      kTimeoutS, 60.0);
+  int duplicates = 0;
+  for (const auto& r : results) {
+    ASSERT_FALSE(r.timed_out) << r.output;
+    EXPECT_EQ(r.exit_code, 1) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("(--master " + master + ")"));
+    if (r.output.find("another process already joined as rank 1") != std::string::npos) {
+      ++duplicates;
+    }
+  }
+  EXPECT_EQ(duplicates, 1);
+  // Rank 0 names the missing rank; the other rank 1 either does too or, when rank 0 gave up
+  // first, reports the store's connection closing.
+  EXPECT_THAT(results[0].output, HasSubstr("rank(s) 2 did not join within --dist-timeout-s"));
+}
+
+TEST(DistributedTest, GarbageSentToTheRendezvousPortEndsInATimeoutNotACrash) {
+  const int port = testutil::free_tcp_port();
+  const std::string master = "127.0.0.1:" + std::to_string(port);
+  const auto out = testutil::temp_dir() / "garbage.pt";
+  testutil::ChildProcess rank0(worker(2, 0, master, out, 5.0), {});
+  // Bytes that are no store query: a stray HTTP request, 0xFF bytes, seeded noise.
+  std::string noise(4096, '\0');
+  uint32_t x = 12345;
+  for (auto& c : noise) c = static_cast<char>((x = x * 1664525u + 1013904223u) >> 24);
+  noise[0] = '\xEE';
+  const std::vector<std::string> garbage = {"GET / HTTP/1.1\r\nHost: x\r\n\r\n",
+                                            std::string(512, '\xFF'), noise};
+  int sent = 0;
+  const auto start = std::chrono::steady_clock::now();
+  while (sent < static_cast<int>(garbage.size()) &&
+         std::chrono::steady_clock::now() - start < std::chrono::seconds(4)) {
+    if (testutil::send_tcp(port, garbage[static_cast<size_t>(sent)])) ++sent;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(sent, 3) << "rank 0 never listened";
+  const auto r = rank0.wait(60.0);
+  ASSERT_FALSE(r.timed_out) << r.output;
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("rank 0 of 2 (--master " + master));
+  EXPECT_THAT(r.output, HasSubstr("--dist-timeout-s"));
+  EXPECT_FALSE(fs::exists(out));
 }
 
 }  // namespace calibformer::train

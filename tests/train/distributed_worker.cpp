@@ -57,7 +57,7 @@ WorkerArgs parse(int argc, char** argv) {
     else if (k == "--master")
       a.dist.master = v;
     else if (k == "--timeout-s")
-      a.dist.timeout_s = std::stod(v);
+      a.dist.timeout_s = a.dist.rendezvous_timeout_s = std::stod(v);
     else if (k == "--steps")
       a.steps = std::stoll(v);
     else if (k == "--out")

@@ -11,6 +11,7 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/model/weights.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/schedule.h"
 #include "calibformer/train/trainer.h"
@@ -182,6 +183,35 @@ TEST(TrainerTest, DistributedFlagsAreCheckedBeforeAnyWork) {
   o.distributed.rank = 2;
   EXPECT_THROW(run_training(cfg, o), ConfigError);
   EXPECT_FALSE(fs::exists(o.out_dir));
+}
+
+TEST(CheckpointCheckTest, ArchivesThatAreNotCheckpointsAreRefusedBeforeLibTorchReadsThem) {
+  at::set_num_threads(1);
+  const auto root = testutil::make_kitti_tree("ckcheck", 3, 4, 128, 64);
+  auto o = options(root, "ckcheck");
+  o.max_steps = 1;
+  run_training(tiny_config(), o);
+  const fs::path good = o.out_dir / "last.pt";
+  EXPECT_NO_THROW(model::validate_checkpoint_file(good));
+  const std::string bytes = core::read_file(good);
+  const auto message = [](const fs::path& p) {
+    try {
+      load_model(p, torch::kCPU);
+    } catch (const FormatError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no FormatError");
+  };
+  // Cut anywhere, the archive loses its directory; a flipped directory offset points nowhere.
+  for (const std::size_t keep : {std::size_t{0}, std::size_t{100}, bytes.size() / 2, bytes.size() - 1}) {
+    const auto cut = testutil::write_temp_file("ckcheck/cut.pt", bytes.substr(0, keep));
+    EXPECT_THAT(message(cut), ::testing::HasSubstr("not a valid checkpoint archive")) << keep;
+  }
+  // A text file, and a folder, named like a checkpoint.
+  EXPECT_THAT(message(testutil::write_temp_file("ckcheck/text.pt", "model: resnet\n")),
+              ::testing::HasSubstr("not a valid checkpoint archive"));
+  fs::create_directories(testutil::temp_dir() / "ckcheck" / "dir.pt");
+  EXPECT_THROW(load_model(testutil::temp_dir() / "ckcheck" / "dir.pt", torch::kCPU), IoError);
 }
 
 }  // namespace calibformer::train

@@ -7,10 +7,10 @@ namespace calibformer::config {
 using detail::require_at_least;
 
 void InputConfig::validate() const {
-  require_at_least("input.pad_width", pad_width, int64_t{1});
-  require_at_least("input.pad_height", pad_height, int64_t{1});
-  require_at_least("input.net_width", net_width, int64_t{32});
-  require_at_least("input.net_height", net_height, int64_t{32});
+  detail::require_in("input.pad_width", pad_width, int64_t{1}, int64_t{8192});
+  detail::require_in("input.pad_height", pad_height, int64_t{1}, int64_t{8192});
+  detail::require_in("input.net_width", net_width, int64_t{32}, int64_t{8192});
+  detail::require_in("input.net_height", net_height, int64_t{32}, int64_t{8192});
   detail::require_divisible("input.net_width", net_width, 32, "the backbone stride");
   detail::require_divisible("input.net_height", net_height, 32, "the backbone stride");
   detail::require_positive("input.max_depth_m", max_depth_m);

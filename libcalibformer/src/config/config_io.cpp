@@ -1,6 +1,6 @@
 #include "calibformer/config/config_io.h"
 
-#include <fstream>
+#include <algorithm>
 #include <functional>
 #include <map>
 #include <set>
@@ -11,6 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
 
 namespace calibformer::config {
 namespace {
@@ -142,6 +143,9 @@ void set_field(CalibConfig& cfg, const std::string& key, const YAML::Node& value
   throw ConfigError(c10::str(origin, ": unknown key '", key, "'"));
 }
 
+/// Deepest mapping apply_node enters; configs nest 2 (model.backbone.widths is a leaf).
+constexpr std::ptrdiff_t kMaxMapDepth = 8;
+
 /// Walks a YAML map and applies each leaf (scalar or sequence) as a dotted key.
 void apply_node(CalibConfig& cfg, const YAML::Node& node, const std::string& prefix,
                 const std::string& origin) {
@@ -149,11 +153,25 @@ void apply_node(CalibConfig& cfg, const YAML::Node& node, const std::string& pre
     throw ConfigError(c10::str(origin, ": '", prefix.empty() ? "<root>" : prefix,
                                "' must be a mapping"));
   }
+  std::set<std::string> seen;
   for (const auto& kv : node) {
-    const auto name = kv.first.as<std::string>();
+    if (!kv.first.IsScalar()) {
+      throw ConfigError(c10::str(origin, ": a key under '", prefix.empty() ? "<root>" : prefix,
+                                 "' is not a name"));
+    }
+    const auto name = kv.first.Scalar();
     const auto key = prefix.empty() ? name : prefix + "." + name;
+    // yaml-cpp keeps repeated keys; with aliases, 3 KB of them made 10^6 set_field calls.
+    if (!seen.insert(name).second) {
+      throw ConfigError(c10::str(origin, ": key '", key, "' appears twice, expected once"));
+    }
     if (prefix.empty() && name == "base") continue;
     if (kv.second.IsMap()) {
+      // `&a {x: *a}` (a YAML alias to the map that holds it) would nest forever.
+      if (std::count(key.begin(), key.end(), '.') >= kMaxMapDepth) {
+        throw ConfigError(c10::str(origin, ": unknown key '", key, "' (mappings nested deeper ",
+                                   "than ", kMaxMapDepth, " levels, expected at most 2)"));
+      }
       apply_node(cfg, kv.second, key, origin);
     } else {
       set_field(cfg, key, kv.second, origin);
@@ -161,22 +179,84 @@ void apply_node(CalibConfig& cfg, const YAML::Node& node, const std::string& pre
   }
 }
 
-CalibConfig load_recursive(const std::filesystem::path& path, int depth) {
-  if (depth > 16) throw ConfigError(c10::str(path.string(), ": `base:` chain deeper than 16"));
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path.string());
-  } catch (const YAML::BadFile&) {
-    throw IoError(c10::str("cannot open config '", path.string(), "'"));
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(c10::str(path.string(), ":", e.mark.line + 1, ": ", e.msg));
+/// Deepest flow nesting ([ and {) a config may have. yaml-cpp parses nesting by recursion, so
+/// a file of a few KB of '[' would overflow the stack; a config needs 2 levels.
+constexpr int kMaxFlowDepth = 64;
+
+/// @throws ConfigError naming the line when flow collections nest deeper than kMaxFlowDepth
+/// (brackets inside quotes and comments are not counted).
+void check_flow_depth(const std::string& text, const std::string& origin) {
+  int depth = 0, line = 1;
+  char quote = 0;
+  bool comment = false;
+  for (const char c : text) {
+    if (c == '\n') {
+      ++line;
+      comment = false;
+      if (quote == 0) continue;
+    }
+    if (comment) continue;
+    if (quote != 0) {
+      if (c == quote) quote = 0;
+      continue;
+    }
+    if (c == '#') {
+      comment = true;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxFlowDepth) {
+        throw ConfigError(c10::str(origin, ":", line, ": collections nested deeper than ",
+                                   kMaxFlowDepth, " levels, expected a calibformer config"));
+      }
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
   }
+}
+
+/// Parses YAML text; every yaml-cpp failure becomes a ConfigError naming `origin` and the line.
+YAML::Node parse_yaml(const std::string& text, const std::string& origin) {
+  check_flow_depth(text, origin);
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(c10::str(origin, ":", e.mark.line + 1, ": ", e.msg));
+  }
+}
+
+/// Loads `path` and its `base:` chain; `chain` holds the files already open, so a loop is named.
+CalibConfig load_recursive(const std::filesystem::path& path,
+                           std::vector<std::filesystem::path>& chain) {
+  std::error_code ec;
+  std::filesystem::path canonical = std::filesystem::weakly_canonical(path, ec);
+  if (ec) canonical = path;
+  for (const auto& open : chain) {
+    if (open != canonical) continue;
+    std::string loop;
+    for (const auto& p : chain) loop += p.string() + " -> ";
+    throw ConfigError(c10::str(path.string(), ": `base:` loop (", loop, canonical.string(),
+                               "), expected a chain that ends"));
+  }
+  if (chain.size() >= 16) {
+    throw ConfigError(c10::str(path.string(), ": `base:` chain deeper than 16"));
+  }
+  chain.push_back(canonical);
+  if (!std::filesystem::is_regular_file(path)) {
+    throw IoError(c10::str("cannot open config '", path.string(), "'"));
+  }
+  const YAML::Node root =
+      parse_yaml(core::read_file(path, core::kMaxSmallTextBytes, "config"), path.string());
   CalibConfig cfg;
   if (root.IsNull()) return cfg;
   if (root.IsMap() && root["base"]) {
-    const auto base = path.parent_path() / root["base"].as<std::string>();
+    const YAML::Node base_node = root["base"];
+    if (!base_node.IsScalar()) {
+      throw ConfigError(c10::str(path.string(), ": base: expected a file name"));
+    }
+    const auto base = path.parent_path() / base_node.Scalar();
     try {
-      cfg = load_recursive(base, depth + 1);
+      cfg = load_recursive(base, chain);
     } catch (const IoError& e) {
       throw IoError(c10::str(path.string(), ": base: ", e.what()));
     }
@@ -195,7 +275,8 @@ std::vector<std::string> split_key(const std::string& key) {
 }  // namespace
 
 CalibConfig load_config(const std::filesystem::path& path) {
-  CalibConfig cfg = load_recursive(path, 0);
+  std::vector<std::filesystem::path> chain;
+  CalibConfig cfg = load_recursive(path, chain);
   try {
     cfg.validate();
   } catch (const ConfigError& e) {
@@ -206,12 +287,11 @@ CalibConfig load_config(const std::filesystem::path& path) {
 
 CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin) {
   CalibConfig cfg;
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(c10::str(origin, ":", e.mark.line + 1, ": ", e.msg));
+  if (yaml.size() > core::kMaxSmallTextBytes) {
+    throw ConfigError(c10::str(origin, ": ", yaml.size(), " bytes of config, expected at most ",
+                               core::kMaxSmallTextBytes));
   }
+  const YAML::Node root = parse_yaml(yaml, origin);
   if (!root.IsNull()) apply_node(cfg, root, "", origin);
   return cfg;
 }
@@ -258,10 +338,7 @@ std::string config_to_yaml(const CalibConfig& cfg) {
 }
 
 void save_config(const CalibConfig& cfg, const std::filesystem::path& path) {
-  std::ofstream out(path);
-  if (!out) throw IoError(c10::str("cannot write config '", path.string(), "'"));
-  out << config_to_yaml(cfg);
-  if (!out) throw IoError(c10::str(path.string(), ": write failed"));
+  core::write_file_atomic(path, config_to_yaml(cfg));
 }
 
 }  // namespace calibformer::config

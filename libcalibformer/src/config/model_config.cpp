@@ -5,6 +5,7 @@
 namespace calibformer::config {
 
 using detail::require_at_least;
+using detail::require_in;
 
 void BackboneConfig::validate() const {
   if (widths.size() != 4) {
@@ -12,10 +13,10 @@ void BackboneConfig::validate() const {
                                " entries, expected 4 (layer1..layer4)"));
   }
   for (size_t i = 0; i < widths.size(); ++i) {
-    require_at_least(c10::str("model.backbone.widths[", i, "]"), widths[i], int64_t{1});
+    require_in(c10::str("model.backbone.widths[", i, "]"), widths[i], int64_t{1}, int64_t{4096});
   }
-  require_at_least("model.backbone.camera_channels", camera_channels, int64_t{1});
-  require_at_least("model.backbone.lidar_channels", lidar_channels, int64_t{1});
+  require_in("model.backbone.camera_channels", camera_channels, int64_t{1}, int64_t{64});
+  require_in("model.backbone.lidar_channels", lidar_channels, int64_t{1}, int64_t{64});
 }
 
 void DlaConfig::validate() const {
@@ -24,38 +25,39 @@ void DlaConfig::validate() const {
     throw ConfigError(
         c10::str("model.dla.upsampling_rate = ", upsampling_rate, ", expected 1, 2, 4 or 8"));
   }
-  require_at_least("model.dla.out_channels", out_channels, int64_t{1});
-  require_at_least("model.dla.deformable_groups", deformable_groups, int64_t{1});
+  require_in("model.dla.out_channels", out_channels, int64_t{1}, int64_t{4096});
+  require_in("model.dla.deformable_groups", deformable_groups, int64_t{1}, int64_t{64});
 }
 
 void CorrelationConfig::validate() const {
-  require_at_least("model.correlation.num_heads", num_heads, int64_t{1});
-  require_at_least("model.correlation.head_dim", head_dim, int64_t{1});
-  require_at_least("model.correlation.max_displacement", max_displacement, int64_t{1});
+  require_in("model.correlation.num_heads", num_heads, int64_t{1}, int64_t{64});
+  require_in("model.correlation.head_dim", head_dim, int64_t{1}, int64_t{1024});
+  require_in("model.correlation.max_displacement", max_displacement, int64_t{1}, int64_t{32});
 }
 
 void DenseConfig::validate() const {
-  require_at_least("model.dense.num_layers", num_layers, int64_t{0});
-  require_at_least("model.dense.growth_rate", growth_rate, int64_t{1});
+  require_in("model.dense.num_layers", num_layers, int64_t{0}, int64_t{64});
+  require_in("model.dense.growth_rate", growth_rate, int64_t{1}, int64_t{1024});
 }
 
 void SwinConfig::validate() const {
-  require_at_least("model.swin.depth", depth, int64_t{1});
-  require_at_least("model.swin.num_heads", num_heads, int64_t{1});
-  require_at_least("model.swin.window_size", window_size, int64_t{1});
+  require_in("model.swin.depth", depth, int64_t{1}, int64_t{64});
+  require_in("model.swin.num_heads", num_heads, int64_t{1}, int64_t{64});
+  require_in("model.swin.window_size", window_size, int64_t{1}, int64_t{64});
   detail::require_positive("model.swin.mlp_ratio", mlp_ratio);
+  require_in("model.swin.mlp_ratio", mlp_ratio, 0.0, 16.0);
 }
 
 void DecoderConfig::validate() const {
-  require_at_least("model.decoder.num_layers", num_layers, int64_t{1});
-  require_at_least("model.decoder.num_heads", num_heads, int64_t{1});
-  require_at_least("model.decoder.ffn_dim", ffn_dim, int64_t{1});
-  require_at_least("model.decoder.num_queries", num_queries, int64_t{1});
-  require_at_least("model.decoder.pos_hidden", pos_hidden, int64_t{1});
+  require_in("model.decoder.num_layers", num_layers, int64_t{1}, int64_t{64});
+  require_in("model.decoder.num_heads", num_heads, int64_t{1}, int64_t{64});
+  require_in("model.decoder.ffn_dim", ffn_dim, int64_t{1}, int64_t{16384});
+  require_in("model.decoder.num_queries", num_queries, int64_t{1}, int64_t{1024});
+  require_in("model.decoder.pos_hidden", pos_hidden, int64_t{1}, int64_t{4096});
 }
 
 void HeadConfig::validate() const {
-  require_at_least("model.head.hidden_dim", hidden_dim, int64_t{1});
+  require_in("model.head.hidden_dim", hidden_dim, int64_t{1}, int64_t{16384});
 }
 
 int64_t ModelConfig::correlation_heads() const {
@@ -73,7 +75,7 @@ int64_t ModelConfig::dense_input_channels() const {
 }
 
 void ModelConfig::validate() const {
-  require_at_least("model.d_model", d_model, int64_t{1});
+  require_in("model.d_model", d_model, int64_t{1}, int64_t{4096});
   backbone.validate();
   dla.validate();
   correlation.validate();

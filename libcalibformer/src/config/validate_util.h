@@ -14,6 +14,15 @@ void require_at_least(const std::string& field, T value, T min) {
   if (!(value >= min)) throw ConfigError(c10::str(field, " = ", value, ", expected >= ", min));
 }
 
+/// value in [min, max]: the upper bounds keep a hostile config (e.g. one embedded in a
+/// checkpoint) from building a network of unbounded size.
+template <typename T>
+void require_in(const std::string& field, T value, T min, T max) {
+  if (!(value >= min && value <= max)) {
+    throw ConfigError(c10::str(field, " = ", value, ", expected in [", min, ", ", max, "]"));
+  }
+}
+
 inline void require_positive(const std::string& field, double value) {
   if (!(value > 0)) throw ConfigError(c10::str(field, " = ", value, ", expected > 0"));
 }

@@ -1,10 +1,17 @@
 #include "calibformer/core/file_util.h"
 
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "calibformer/core/error.h"
@@ -17,7 +24,74 @@ fs::path temp_path_for(const fs::path& path) {
   std::random_device rd;
   return path.string() + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(rd());
 }
+
+/// The test hook of write_atomic_with (file_util.h): pauses the N-th atomic write before its
+/// rename, after writing a marker, so a test can kill the process there.
+void test_pause_before_rename(const fs::path& tmp, const fs::path& path) {
+  static const char* const spec = std::getenv("CALIBFORMER_TEST_PAUSE_BEFORE_RENAME");
+  if (spec == nullptr) return;
+  static const char* const suffix = std::getenv("CALIBFORMER_TEST_PAUSE_SUFFIX");
+  const std::string name = path.filename().string();
+  if (suffix != nullptr && (name.size() < std::strlen(suffix) ||
+                            name.compare(name.size() - std::strlen(suffix), std::string::npos,
+                                         suffix) != 0)) {
+    return;
+  }
+  static int calls = 0;
+  const std::string s = spec;
+  const auto colon = s.find(':');
+  if (colon == std::string::npos) return;
+  if (++calls != std::atoi(s.substr(0, colon).c_str())) return;
+  const std::string marker = s.substr(colon + 1);
+  const std::string text = tmp.string() + "\n" + path.string() + "\n";
+  const std::string partial = marker + ".part";
+  if (FILE* f = std::fopen(partial.c_str(), "w")) {
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+    std::rename(partial.c_str(), marker.c_str());
+  }
+  for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));
+}
 }  // namespace
+
+FileWriter::FileWriter(const fs::path& tmp, fs::path target) : target_(std::move(target)) {
+  fd_ = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) fail("cannot create a temporary file for", errno);
+}
+
+FileWriter::~FileWriter() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void FileWriter::fail(const char* what, int error) {
+  throw IoError(std::string(what) + " '" + target_.string() + "': " + std::strerror(error));
+}
+
+void FileWriter::write(const void* data, std::size_t n) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t done = ::write(fd_, p, n);
+    if (done < 0) {
+      if (errno == EINTR) continue;
+      fail("cannot write", errno);
+    }
+    if (done == 0) fail("cannot write", EIO);
+    p += done;
+    n -= static_cast<std::size_t>(done);
+  }
+}
+
+void FileWriter::close() {
+  if (fd_ < 0) return;
+  const int fd = fd_;
+  fd_ = -1;
+  if (::fsync(fd) != 0 && errno != EINVAL) {
+    const int error = errno;
+    ::close(fd);
+    fail("cannot write", error);
+  }
+  if (::close(fd) != 0) fail("cannot write", errno);
+}
 
 void write_atomic_with(const fs::path& path, const std::function<void(const fs::path&)>& writer) {
   std::error_code ec;
@@ -34,6 +108,7 @@ void write_atomic_with(const fs::path& path, const std::function<void(const fs::
     fs::remove(tmp, ec);
     throw;
   }
+  test_pause_before_rename(tmp, path);
   fs::rename(tmp, path, ec);
   if (ec) {
     fs::remove(tmp, ec);
@@ -43,11 +118,9 @@ void write_atomic_with(const fs::path& path, const std::function<void(const fs::
 
 void write_file_atomic(const fs::path& path, const std::string& contents) {
   write_atomic_with(path, [&](const fs::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw IoError("cannot write '" + tmp.string() + "'");
-    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
-    out.flush();
-    if (!out) throw IoError("short write to '" + tmp.string() + "'");
+    FileWriter out(tmp, path);
+    out.write(contents.data(), contents.size());
+    out.close();
   });
 }
 
@@ -95,6 +168,17 @@ void OutputFolder::commit() {
   committed_ = true;
 }
 
+int remove_stale_temporaries(const fs::path& folder) {
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) return 0;
+  int removed = 0;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    if (entry.path().filename().string().find(".tmp.") == std::string::npos) continue;
+    if (fs::remove_all(entry.path(), ec) > 0) ++removed;
+  }
+  return removed;
+}
+
 double peak_rss_mb() {
   std::ifstream in("/proc/self/status");
   std::string line;
@@ -110,6 +194,45 @@ std::string read_file(const fs::path& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+std::string read_file(const fs::path& path, std::uintmax_t max_bytes, const std::string& what) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    throw IoError("cannot open " + what + " '" + path.string() + "': " + std::strerror(errno));
+  }
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    throw IoError("cannot read " + what + " '" + path.string() + "': " + std::strerror(errno));
+  }
+  if (S_ISDIR(st.st_mode)) {
+    throw IoError("cannot read " + what + " '" + path.string() + "': it is a folder");
+  }
+  const auto too_big = [&](std::uintmax_t found) {
+    return FormatError(what + " '" + path.string() + "' is " + std::to_string(found) +
+                       " bytes, expected at most " + std::to_string(max_bytes));
+  };
+  if (S_ISREG(st.st_mode) && static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
+    throw too_big(static_cast<std::uintmax_t>(st.st_size));
+  }
+  // Read up to max_bytes + 1, so a file that grows (or a pipe) cannot exceed the bound either.
+  std::string out;
+  char buffer[65536];
+  for (;;) {
+    const ssize_t got = ::read(fd, buffer, sizeof(buffer));
+    if (got < 0) {
+      if (errno == EINTR) continue;
+      throw IoError("cannot read " + what + " '" + path.string() + "': " + std::strerror(errno));
+    }
+    if (got == 0) break;
+    out.append(buffer, static_cast<std::size_t>(got));
+    if (out.size() > max_bytes) throw too_big(out.size());
+  }
+  return out;
 }
 
 }  // namespace calibformer::core

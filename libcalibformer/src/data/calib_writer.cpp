@@ -102,7 +102,7 @@ void write_calib(const fs::path& path, const KittiCalib& calib, const std::strin
 }
 
 geometry::Pose read_pose_json(const fs::path& path) {
-  const std::string text = detail::read_text_file(path, "pose JSON");
+  const std::string text = detail::read_text_file(path, "pose JSON", core::kMaxSmallTextBytes);
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <vector>
@@ -33,11 +34,74 @@ void check_exists(const fs::path& path) {
     throw IoError(c10::str("cannot open image '", path.string(), "': no such file"));
   }
 }
+
+/// A JPEG's size from its first start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC);
+/// {0, 0} when no complete one is found.
+cv::Size jpeg_size(const std::string& bytes) {
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  std::size_t pos = 2;  // after SOI (FF D8)
+  while (pos + 4 <= bytes.size()) {
+    if (b[pos] != 0xFF) return {0, 0};
+    const unsigned char marker = b[pos + 1];
+    if (marker == 0xFF) {  // fill byte
+      ++pos;
+      continue;
+    }
+    if (marker == 0xD8 || marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) {
+      pos += 2;  // markers without a length
+      continue;
+    }
+    const std::size_t length = (std::size_t{b[pos + 2]} << 8) | b[pos + 3];
+    if (length < 2) return {0, 0};
+    const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
+                     marker != 0xCC;
+    if (sof) {
+      if (pos + 9 > bytes.size()) return {0, 0};
+      const int height = (b[pos + 5] << 8) | b[pos + 6];
+      const int width = (b[pos + 7] << 8) | b[pos + 8];
+      return {width, height};
+    }
+    pos += 2 + length;
+  }
+  return {0, 0};
+}
+
+/// Refuses, before decoding, a file that is not a PNG or JPEG or whose header claims more than
+/// kMaxImageSide per side or kMaxImagePixels in all, so a hostile header costs no memory.
+void check_image_header(const std::string& bytes, const fs::path& path) {
+  cv::Size size{0, 0};
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  if (bytes.size() >= kPngHeaderBytes &&
+      std::equal(kPngSignature.begin(), kPngSignature.end(), b)) {
+    if (big_endian_u32(b + 8) != 13 || std::memcmp(b + 12, "IHDR", 4) != 0) {
+      throw FormatError(c10::str(path.string(), ": bad PNG header (expected a 13-byte IHDR "
+                                 "chunk after the signature)"));
+    }
+    const uint32_t width = big_endian_u32(b + 16), height = big_endian_u32(b + 20);
+    if (width > kMaxImageSide || height > kMaxImageSide) {
+      throw FormatError(c10::str(path.string(), ": the PNG header claims ", width, "x", height,
+                                 " pixels, expected at most ", kMaxImageSide, " per side"));
+    }
+    size = {static_cast<int>(width), static_cast<int>(height)};
+  } else if (bytes.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) {
+    size = jpeg_size(bytes);
+  } else {
+    throw FormatError(c10::str(path.string(), ": not a PNG or JPEG file (", bytes.size(),
+                               " bytes, unknown signature)"));
+  }
+  if (size.width > kMaxImageSide || size.height > kMaxImageSide ||
+      static_cast<int64_t>(size.width) * size.height > kMaxImagePixels) {
+    throw FormatError(c10::str(path.string(), ": the header claims ", size.width, "x",
+                               size.height, " pixels, expected at most ", kMaxImageSide,
+                               " per side and ", kMaxImagePixels, " pixels in all"));
+  }
+}
 }  // namespace
 
 cv::Mat read_image_rgb(const fs::path& path) {
   check_exists(path);
-  const std::string bytes = core::read_file(path);
+  const std::string bytes = core::read_file(path, kMaxImageFileBytes, "image");
+  check_image_header(bytes, path);
   cv::Mat bgr;
   if (!bytes.empty()) {
     const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,

@@ -69,11 +69,28 @@ geometry::Pose read_rigid34(const KeyValueText& text, const std::string& key) {
   return geometry::pose_from_rt(detail::checked_rotation(m.leftCols<3>(), kv.where), m.col(3));
 }
 
+/// make_kitti_calib for the values read from `source` (a file, or the raw calibration folder).
+/// @throws FormatError naming `source` when T_cam_lidar overflows (a tiny fx with a huge
+///         P2[0, 3], say): an accepted calibration has finite numbers only.
+KittiCalib calib_from_source(const fs::path& source, const std::array<Matrix34d, 4>& p,
+                             const Eigen::Matrix3d& r0, const geometry::Pose& tr,
+                             CalibFormat format) {
+  KittiCalib calib = make_kitti_calib(p, r0, tr, format);
+  if (!calib.T_cam_lidar.matrix().allFinite()) {
+    const Eigen::Vector3d t = calib.T_cam_lidar.translation();
+    throw FormatError(c10::str(source.string(), ": T_cam_lidar = [I | K^-1 P2[:, 3]] * R0_rect * ",
+                               "Tr has translation (", t.x(), ", ", t.y(), ", ", t.z(), ") with ",
+                               "P2's fx = ", p[2](0, 0), ", fy = ", p[2](1, 1),
+                               ", expected finite numbers"));
+  }
+  return calib;
+}
+
 KittiCalib odometry_calib(const KeyValueText& text) {
   const auto p = read_projections(text, {"P0", "P1", "P2", "P3"});
   // Tr already maps the LiDAR to rectified camera 0, so R0_rect is the identity.
-  return make_kitti_calib(p, Eigen::Matrix3d::Identity(), read_rigid34(text, "Tr"),
-                          CalibFormat::kOdometry);
+  return calib_from_source(text.path(), p, Eigen::Matrix3d::Identity(), read_rigid34(text, "Tr"),
+                           CalibFormat::kOdometry);
 }
 
 KittiCalib object_calib(const KeyValueText& text) {
@@ -81,7 +98,7 @@ KittiCalib object_calib(const KeyValueText& text) {
   const auto p = read_projections(text, {"P0", "P1", "P2", "P3"});
   const auto r0 = read_rotation(text, pick_key(text, {"R0_rect", "R_rect"}));
   const auto tr = read_rigid34(text, pick_key(text, {"Tr_velo_to_cam", "Tr_velo_cam"}));
-  return make_kitti_calib(p, r0, tr, CalibFormat::kObject);
+  return calib_from_source(text.path(), p, r0, tr, CalibFormat::kObject);
 }
 }  // namespace
 
@@ -134,8 +151,9 @@ KittiCalib read_kitti_raw_calib(const fs::path& folder) {
   const auto r0 = read_rotation(cam, "R_rect_00");
   const auto r = read_rotation(velo, "R");
   const auto t = velo.numbers("T", 3).values;
-  return make_kitti_calib(p, r0, geometry::pose_from_rt(r, Eigen::Vector3d(t[0], t[1], t[2])),
-                          CalibFormat::kRaw);
+  return calib_from_source(folder, p, r0,
+                           geometry::pose_from_rt(r, Eigen::Vector3d(t[0], t[1], t[2])),
+                           CalibFormat::kRaw);
 }
 
 KittiCalib read_kitti_calib(const fs::path& path) {

@@ -149,7 +149,8 @@ SplitSequences split_preset(const std::string& preset, const fs::path& root) {
     std::map<std::string, std::vector<std::string>> by_calib;  // calib.txt text -> sequences
     std::map<std::string, std::string> calib_of;
     for (const auto& name : all) {
-      const std::string text = core::read_file(root / "sequences" / name / "calib.txt");
+      const std::string text = core::read_file(root / "sequences" / name / "calib.txt",
+                                               core::kMaxSmallTextBytes, "KITTI calibration");
       by_calib[text].push_back(name);
       calib_of[name] = text;
     }

@@ -35,7 +35,7 @@ std::string where(const fs::path& path, std::size_t index, const char* what) {
 }  // namespace
 
 std::vector<geometry::Pose> read_kitti_poses(const fs::path& path) {
-  const std::string text = detail::read_text_file(path, "KITTI poses");
+  const std::string text = detail::read_text_file(path, "KITTI poses", detail::kMaxSequenceTextBytes);
   const auto lines = frame_lines(text, path);
   std::vector<geometry::Pose> poses;
   poses.reserve(lines.size());
@@ -59,7 +59,7 @@ void write_kitti_poses(const fs::path& path, const std::vector<geometry::Pose>& 
 }
 
 std::vector<double> read_kitti_times(const fs::path& path) {
-  const std::string text = detail::read_text_file(path, "KITTI times");
+  const std::string text = detail::read_text_file(path, "KITTI times", detail::kMaxSequenceTextBytes);
   const auto lines = frame_lines(text, path);
   std::vector<double> times;
   times.reserve(lines.size());

@@ -39,15 +39,12 @@ bool parse_double(std::string_view token, double* value) {
 }
 }  // namespace
 
-std::string read_text_file(const fs::path& path, const std::string& what) {
+std::string read_text_file(const fs::path& path, const std::string& what,
+                           std::uintmax_t max_bytes) {
   if (!fs::is_regular_file(path)) {
     throw IoError(c10::str("cannot read ", what, " '", path.string(), "': no such file"));
   }
-  try {
-    return core::read_file(path);
-  } catch (const IoError& e) {
-    throw IoError(c10::str("cannot read ", what, ": ", e.what()));
-  }
+  return core::read_file(path, max_bytes, what);
 }
 
 std::vector<std::string_view> split_lines(std::string_view text) {
@@ -123,7 +120,7 @@ Eigen::Matrix3d checked_rotation(const Eigen::Matrix3d& r, const std::string& wh
 }
 
 KeyValueText KeyValueText::read(const fs::path& path) {
-  return KeyValueText(path, read_text_file(path, "KITTI calibration"));
+  return KeyValueText(path, read_text_file(path, "KITTI calibration", core::kMaxSmallTextBytes));
 }
 
 KeyValueText::KeyValueText(fs::path path, std::string_view text) : path_(std::move(path)) {

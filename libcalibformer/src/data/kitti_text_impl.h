@@ -2,6 +2,7 @@
 /// @file Private helpers for KITTI's whitespace-separated text formats (calib, poses, times).
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -13,8 +14,13 @@ namespace calibformer::data::detail {
 /// Largest accepted max |R R^T - I| of a parsed rotation (KITTI prints 7 digits: ~1e-7).
 constexpr double kMaxOrthonormalityError = 1e-5;
 
-/// Reads a whole text file. @throws IoError "cannot read <what> '<path>'".
-std::string read_text_file(const std::filesystem::path& path, const std::string& what);
+/// Largest poses/times file [bytes]: 256 MiB (over a million frames).
+constexpr std::uintmax_t kMaxSequenceTextBytes = std::uintmax_t{256} << 20;
+
+/// Reads a whole text file of at most `max_bytes` (checked before reading).
+/// @throws IoError "cannot read <what> '<path>'", FormatError when it is larger.
+std::string read_text_file(const std::filesystem::path& path, const std::string& what,
+                           std::uintmax_t max_bytes);
 
 /// Splits text into lines; a trailing '\r' (CRLF files) is dropped from each line.
 std::vector<std::string_view> split_lines(std::string_view text);

@@ -14,6 +14,8 @@
 namespace calibformer::data {
 namespace {
 constexpr const char* kHeader = "frame,tx_m,ty_m,tz_m,rx_rad,ry_rad,rz_rad";
+/// Largest deviation CSV [bytes]: 64 MiB (~500k rows).
+constexpr std::uintmax_t kMaxDeviationFileBytes = std::uintmax_t{64} << 20;
 
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> out;
@@ -50,7 +52,7 @@ std::vector<Deviation> generate_deviations(int64_t num_frames,
 }
 
 std::vector<Deviation> read_deviations(const std::filesystem::path& path) {
-  std::istringstream in(core::read_file(path));
+  std::istringstream in(core::read_file(path, kMaxDeviationFileBytes, "deviation CSV"));
   std::string line;
   int line_no = 0;
   std::vector<Deviation> out;
@@ -72,9 +74,10 @@ std::vector<Deviation> read_deviations(const std::filesystem::path& path) {
     }
     double v[7];
     for (int k = 0; k < 7; ++k) v[k] = parse_number(path, line_no, cells[static_cast<size_t>(k)]);
-    if (v[0] < 0 || v[0] != std::floor(v[0])) {
-      throw FormatError(c10::str(path.string(), ":", line_no, ": frame must be an integer >= 0, "
-                                 "found ", cells[0]));
+    // 2^53: the largest frame a double holds exactly (and far inside int64_t).
+    if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > 9007199254740992.0) {
+      throw FormatError(c10::str(path.string(), ":", line_no, ": frame must be an integer in "
+                                 "[0, 2^53], found ", cells[0]));
     }
     Deviation d;
     d.frame = static_cast<int64_t>(v[0]);

@@ -22,6 +22,16 @@ constexpr int64_t kBytesPerPoint = kFloatsPerPoint * static_cast<int64_t>(sizeof
 constexpr int64_t kNuscenesFloats = 5;
 constexpr int64_t kNuscenesBytes = kNuscenesFloats * static_cast<int64_t>(sizeof(float));
 
+/// @throws FormatError when a scan claims more than kMaxScanPoints (checked on the file size,
+/// before any memory is taken: a sparse multi-GB file fails at once).
+void check_scan_points(int64_t num_bytes, int64_t record_bytes, const fs::path& path) {
+  if (num_bytes / record_bytes > kMaxScanPoints) {
+    throw FormatError(c10::str(path.string(), ": ", num_bytes, " bytes is ", num_bytes / record_bytes,
+                               " points, expected at most ", kMaxScanPoints,
+                               " points in one scan (a spinning LiDAR's sweep has up to ~300k)"));
+  }
+}
+
 /// @throws FormatError naming the first point with a NaN or Inf value.
 void check_finite(const torch::Tensor& points, const fs::path& path) {
   const float* v = points.data_ptr<float>();
@@ -52,6 +62,7 @@ torch::Tensor read_velodyne_bin(const fs::path& path) {
                                      "nuscenes"
                                    : ""));
   }
+  check_scan_points(num_bytes, kBytesPerPoint, path);
   auto points = torch::empty({num_bytes / kBytesPerPoint, kFloatsPerPoint}, torch::kFloat32);
   in.seekg(0);
   in.read(reinterpret_cast<char*>(points.data_ptr<float>()), num_bytes);
@@ -128,6 +139,7 @@ torch::Tensor read_nuscenes_bin(const fs::path& path) {
                                    ? "; it fits KITTI 16-byte records: use --cloud-format kitti"
                                    : ""));
   }
+  check_scan_points(num_bytes, kNuscenesBytes, path);
   const int64_t n = num_bytes / kNuscenesBytes;
   std::vector<float> raw(static_cast<size_t>(n * kNuscenesFloats));
   std::ifstream in(path, std::ios::binary);
@@ -175,11 +187,9 @@ void write_velodyne_bin(const fs::path& path, const torch::Tensor& points) {
   const torch::Tensor data = points.cpu().contiguous();
   const auto num_bytes = static_cast<std::streamsize>(data.numel() * sizeof(float));
   core::write_atomic_with(path, [&](const fs::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw IoError(c10::str("cannot write velodyne scan '", tmp.string(), "'"));
-    out.write(reinterpret_cast<const char*>(data.data_ptr<float>()), num_bytes);
-    out.flush();
-    if (!out) throw IoError(c10::str("short write to '", tmp.string(), "'"));
+    core::FileWriter out(tmp, path);
+    out.write(data.data_ptr<float>(), static_cast<size_t>(num_bytes));
+    out.close();
   });
 }
 

@@ -80,7 +80,7 @@ std::optional<Measured> read_measured(const fs::path& eval_dir, const std::strin
   if (!fs::exists(file)) return std::nullopt;
   json j;
   try {
-    j = json::parse(core::read_file(file));
+    j = json::parse(core::read_file(file, std::uintmax_t{64} << 20, "metrics JSON"));
   } catch (const json::exception& e) {
     throw FormatError(c10::str(file.string(), ": not valid JSON (", e.what(), ")"));
   }

@@ -6,18 +6,82 @@
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
+#include "calibformer/core/zip_check.h"
 
 namespace calibformer::model {
 namespace fs = std::filesystem;
+namespace {
+/// Largest pickle (the archive's object tree; the tensors' bytes are separate entries) [bytes].
+constexpr std::uint64_t kMaxPickleBytes = std::uint64_t{64} << 20;
+
+/// LibTorch's unpickler takes a tensor's offset, sizes and strides from the file without
+/// checking them against its storage: true when every element lies inside the storage.
+bool tensor_fits_storage(const torch::Tensor& t) {
+  if (!t.has_storage() || t.storage_offset() < 0) return false;
+  if (t.numel() == 0) return true;
+  int64_t last = t.storage_offset();  // index of the last element
+  for (int64_t d = 0; d < t.dim(); ++d) {
+    int64_t span = 0;
+    if (t.stride(d) < 0 || __builtin_mul_overflow(t.size(d) - 1, t.stride(d), &span) ||
+        __builtin_add_overflow(last, span, &last)) {
+      return false;
+    }
+  }
+  int64_t bytes = 0;
+  return !__builtin_mul_overflow(last + 1, static_cast<int64_t>(t.element_size()), &bytes) &&
+         static_cast<uint64_t>(bytes) <= t.storage().nbytes();
+}
+}  // namespace
+
+void validate_checkpoint_file(const fs::path& path) {
+  if (!fs::exists(path)) throw IoError(c10::str("checkpoint '", path.string(), "' not found"));
+  if (!fs::is_regular_file(path)) {
+    throw IoError(c10::str("checkpoint '", path.string(), "' is not a file"));
+  }
+  const auto entries = core::check_zip_archive(path);
+  const std::string& first = entries.front().name;
+  const auto slash = first.find('/');
+  if (slash == std::string::npos || slash == 0) {
+    throw FormatError(c10::str(path.string(), ": not a LibTorch archive (entry '", first,
+                               "' is not inside a top folder)"));
+  }
+  const std::string top = first.substr(0, slash + 1);
+  bool has_data = false, has_version = false;
+  for (const auto& e : entries) {
+    if (e.name.compare(0, top.size(), top) != 0) {
+      throw FormatError(c10::str(path.string(), ": not a LibTorch archive (entries under both '",
+                                 top, "' and '", e.name, "')"));
+    }
+    const std::string rest = e.name.substr(top.size());
+    if (rest == "data.pkl") {
+      has_data = true;
+      if (e.size > kMaxPickleBytes) {
+        throw FormatError(c10::str(path.string(), ": data.pkl is ", e.size,
+                                   " bytes, expected at most ", kMaxPickleBytes));
+      }
+    }
+    if (rest == "version") has_version = true;
+  }
+  if (!has_data || !has_version) {
+    throw FormatError(c10::str(path.string(), ": not a LibTorch archive (no '", top,
+                               has_data ? "version" : "data.pkl", "' entry)"));
+  }
+}
 
 torch::serialize::InputArchive open_checkpoint(const fs::path& path) {
-  if (!fs::exists(path)) throw IoError(c10::str("checkpoint '", path.string(), "' not found"));
+  validate_checkpoint_file(path);
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path.string());
   } catch (const c10::Error& e) {
     throw FormatError(c10::str(path.string(), ": not a readable checkpoint (",
                                e.what_without_backtrace(), ")"));
+  } catch (const std::exception& e) {
+    // TorchScript reports a corrupt code/ entry as torch::jit::ErrorReport, not as c10::Error.
+    const std::string what = e.what();
+    throw FormatError(c10::str(path.string(), ": not a readable checkpoint (",
+                               what.substr(0, what.find('\n')), ")"));
   }
   return archive;
 }
@@ -25,8 +89,21 @@ torch::serialize::InputArchive open_checkpoint(const fs::path& path) {
 torch::Tensor read_checkpoint_tensor(torch::serialize::InputArchive& archive,
                                      const std::string& key, const fs::path& path) {
   torch::Tensor t;
-  if (!archive.try_read(key, t)) {
+  bool found = false;
+  try {
+    found = archive.try_read(key, t);
+  } catch (const c10::Error& e) {
+    throw FormatError(c10::str(path.string(), ": entry '", key, "' is not a tensor (",
+                               e.what_without_backtrace(), ")"));
+  }
+  if (!found || !t.defined()) {
     throw FormatError(c10::str(path.string(), ": not a calibformer checkpoint (no '", key, "')"));
+  }
+  if (!tensor_fits_storage(t)) {
+    throw FormatError(c10::str(path.string(), ": entry '", key, "' claims sizes ", t.sizes(),
+                               ", strides ", t.strides(), " at offset ", t.storage_offset(),
+                               " in a storage of ", t.has_storage() ? t.storage().nbytes() : 0,
+                               " bytes, expected a tensor inside its storage"));
   }
   return t;
 }
@@ -46,10 +123,21 @@ std::string tensor_to_text(const torch::Tensor& t) {
 config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archive,
                                            const fs::path& path) {
   const auto t = read_checkpoint_tensor(archive, kCheckpointConfigKey, path);
-  if (t.scalar_type() != torch::kUInt8 || t.dim() != 1) {
+  if (t.scalar_type() != torch::kUInt8 || t.dim() != 1 || !t.device().is_cpu()) {
     throw FormatError(c10::str(path.string(), ": the embedded config is not a uint8 text tensor"));
   }
-  return config::config_from_yaml(tensor_to_text(t), path.string() + " (embedded config)");
+  if (static_cast<std::uintmax_t>(t.numel()) > core::kMaxSmallTextBytes) {
+    throw FormatError(c10::str(path.string(), ": the embedded config is ", t.numel(),
+                               " bytes, expected at most ", core::kMaxSmallTextBytes));
+  }
+  const std::string origin = path.string() + " (embedded config)";
+  auto cfg = config::config_from_yaml(tensor_to_text(t), origin);
+  try {
+    cfg.validate();
+  } catch (const ConfigError& e) {
+    throw FormatError(c10::str(origin, ": ", e.what()));
+  }
+  return cfg;
 }
 
 TrainedModel load_trained_model(const fs::path& path, const torch::Device& device) {

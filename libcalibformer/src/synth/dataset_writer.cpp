@@ -88,25 +88,17 @@ void write_frame(const SynthFrame& frame, const FramePaths& paths) {
   data::write_image_rgb(paths.image, rgb);
 }
 
-/// Removes temporaries that a killed run left next to its frame files (core::write_atomic_with
-/// names them "<file>.tmp.<pid>.<random>").
+/// Removes temporaries that a killed run left next to its frame files.
 void remove_stale_temporaries(const fs::path& seq_dir) {
-  for (const char* sub : {"image_2", "velodyne"}) {
-    const fs::path dir = seq_dir / sub;
-    if (!fs::is_directory(dir)) continue;
-    for (const auto& entry : fs::directory_iterator(dir)) {
-      if (entry.path().filename().string().find(".tmp.") != std::string::npos) {
-        fs::remove(entry.path());
-      }
-    }
-  }
+  for (const char* sub : {"image_2", "velodyne"}) core::remove_stale_temporaries(seq_dir / sub);
+  core::remove_stale_temporaries(seq_dir);
 }
 
 /// Refuses to mix two datasets in one folder.
 void check_or_write_manifest(const fs::path& out, const std::string& manifest) {
   const fs::path path = out / "synth.json";
   if (fs::exists(path)) {
-    if (core::read_file(path) != manifest) {
+    if (core::read_file(path, core::kMaxSmallTextBytes, "synth manifest") != manifest) {
       throw ConfigError(c10::str("synth --out ", out.string(), ": ", path.string(),
                                  " describes a different dataset (other seed or parameters); "
                                  "expected the same parameters to resume, or an empty folder"));
@@ -171,6 +163,8 @@ SynthSummary write_synth_dataset(const SynthConfig& config,
                                  bool progress) {
   const auto start = std::chrono::steady_clock::now();
   config.validate();
+  core::remove_stale_temporaries(out_dir);
+  core::remove_stale_temporaries(out_dir / "poses");
   check_or_write_manifest(out_dir, format_synth_json(config));
   SynthSummary summary;
   int64_t to_render = 0;  // the bar counts only frames still missing, so rate and ETA are real

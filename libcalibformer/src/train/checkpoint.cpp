@@ -1,6 +1,7 @@
 #include "calibformer/train/checkpoint.h"
 
 #include <mutex>
+#include <optional>
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <c10/util/StringUtil.h>
@@ -55,7 +56,31 @@ void save_checkpoint(const fs::path& path, model::CalibNet& net, torch::optim::A
     archive.write(model::kCheckpointStateKey, state_tensor(state));
     archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
     archive.write("cpu_rng_state", at::detail::getDefaultCPUGenerator().get_state());
-    archive.save_to(tmp.string());
+    // Written through core::FileWriter, so a full disk or a size limit is reported with its
+    // cause and the checkpoint's name (LibTorch's own file writer only says "write failed").
+    // A failed write is remembered and the rest of the archive discarded, but reported to
+    // LibTorch as written: its writer throws from its destructor (std::terminate) when a write
+    // comes up short.
+    core::FileWriter out(tmp, path);
+    std::optional<IoError> failure;
+    const auto write = [&](const void* data, size_t n) -> size_t {
+      if (failure) return n;
+      try {
+        out.write(data, n);
+      } catch (const IoError& e) {
+        failure = e;
+      }
+      return n;
+    };
+    try {
+      archive.save_to(write);
+    } catch (const c10::Error& e) {
+      if (failure) throw *failure;
+      throw IoError(c10::str("cannot write checkpoint '", path.string(), "': ",
+                             e.what_without_backtrace()));
+    }
+    if (failure) throw *failure;
+    out.close();
   });
 }
 

@@ -80,10 +80,56 @@ std::chrono::milliseconds timeout_of(const DistributedOptions& o) {
   return std::chrono::milliseconds(static_cast<int64_t>(o.timeout_s * 1000.0));
 }
 
+std::chrono::milliseconds rendezvous_timeout_of(const DistributedOptions& o) {
+  return std::chrono::milliseconds(static_cast<int64_t>(o.rendezvous_timeout_s * 1000.0));
+}
+
+std::string rank_key(int rank) { return "calibformer/rank/" + std::to_string(rank); }
+
+std::vector<uint8_t> to_bytes(const std::string& s) { return {s.begin(), s.end()}; }
+
+/// Every rank announces its --world-size under its rank's key, and checks what the others
+/// announced, so a wrong world size or a duplicate rank ends with an error naming both sides
+/// instead of a silent wait in the process group.
+void check_peers(c10d::Store& store, const DistributedOptions& o) {
+  const std::string mine = rank_key(o.rank);
+  if (store.add(mine + "/claims", 1) > 1) {
+    throw Error(c10::str("rank ", o.rank, " of ", o.world_size, " (--master ", o.master,
+                         "): another process already joined as rank ", o.rank,
+                         "; every process needs its own --rank in [0, ", o.world_size, ")"));
+  }
+  store.set(mine, to_bytes(std::to_string(o.world_size)));
+  const auto check = [&](int peer) {
+    const auto got = store.get(rank_key(peer));
+    const std::string theirs(got.begin(), got.end());
+    if (theirs != std::to_string(o.world_size)) {
+      throw Error(c10::str("rank ", o.rank, " of ", o.world_size, " (--master ", o.master,
+                           "): rank ", peer, " was started with --world-size ", theirs,
+                           ", this rank with ", o.world_size,
+                           "; every rank needs the same --world-size"));
+    }
+  };
+  if (o.rank != 0) check(0);
+  std::vector<std::string> keys;
+  for (int r = 0; r < o.world_size; ++r) keys.push_back(rank_key(r));
+  try {
+    store.wait(keys, rendezvous_timeout_of(o));
+  } catch (const c10::Error&) {
+    std::string missing;
+    for (int r = 0; r < o.world_size; ++r) {
+      if (!store.check({rank_key(r)})) missing += (missing.empty() ? "" : ", ") + std::to_string(r);
+    }
+    throw Error(c10::str("rank ", o.rank, " of ", o.world_size, " (--master ", o.master,
+                         "): rank(s) ", missing, " did not join within --dist-timeout-s ",
+                         o.rendezvous_timeout_s, " s"));
+  }
+  for (int r = 0; r < o.world_size; ++r) check(r);
+}
+
 c10::intrusive_ptr<c10d::Store> make_store(const Endpoint& e, const DistributedOptions& o) {
   if (!e.file.empty()) {
     auto store = c10::make_intrusive<c10d::FileStore>(e.file, o.world_size);
-    store->setTimeout(timeout_of(o));
+    store->setTimeout(rendezvous_timeout_of(o));
     return store;
   }
   // Only fields that 1.13 and 2.x share (2.x adds e.g. useLibUV, masterListenFd).
@@ -92,7 +138,7 @@ c10::intrusive_ptr<c10d::Store> make_store(const Endpoint& e, const DistributedO
   so.isServer = o.rank == 0;
   so.numWorkers = static_cast<std::size_t>(o.world_size);
   so.waitWorkers = true;
-  so.timeout = timeout_of(o);
+  so.timeout = rendezvous_timeout_of(o);
 #if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 1)
   // useLibUV exists since 2.1, and 2.4 made libuv the default: a build without libuv (Debian's
   // 2.6) then refuses every store ("use_libuv was requested but PyTorch was build without libuv
@@ -170,6 +216,10 @@ void DistributedOptions::validate() const {
   if (!(timeout_s > 0)) {
     throw ConfigError(c10::str("distributed timeout_s = ", timeout_s, ", expected > 0"));
   }
+  if (!(rendezvous_timeout_s > 0) || rendezvous_timeout_s > 86400) {
+    throw ConfigError(c10::str("--dist-timeout-s ", rendezvous_timeout_s,
+                               ", expected in (0, 86400]"));
+  }
 }
 
 struct Communicator::Impl {
@@ -196,10 +246,11 @@ std::shared_ptr<Communicator> Communicator::create(const DistributedOptions& opt
   // Names what every rank must agree on, since a rendezvous failure only says "timeout".
   const std::string joining = c10::str(
       "joining the process group (every rank needs the same --world-size and --master, and "
-      "rank 0 must be reachable there within ",
-      options.timeout_s, " s)");
+      "rank 0 must be reachable there within --dist-timeout-s ",
+      options.rendezvous_timeout_s, " s)");
   with_context(options, joining.c_str(), [&] {
     impl->store = make_store(e, options);
+    check_peers(*impl->store, options);
 #ifdef CALIBFORMER_USE_NCCL
     if (device.is_cuda()) {
       auto nccl = c10d::ProcessGroupNCCL::Options::create();
@@ -214,6 +265,7 @@ std::shared_ptr<Communicator> Communicator::create(const DistributedOptions& opt
     gloo->devices.push_back(make_gloo_device(e));
     impl->group = c10::make_intrusive<c10d::ProcessGroupGloo>(impl->store, options.rank,
                                                               options.world_size, gloo);
+    impl->store->setTimeout(timeout_of(options));
   });
   return std::shared_ptr<Communicator>(new Communicator(options, std::move(impl)));
 }

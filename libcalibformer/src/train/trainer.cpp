@@ -12,6 +12,7 @@
 #include "autocast_guard.h"
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
 #include "calibformer/data/loader.h"
 #include "calibformer/data/perturbation_file.h"
@@ -249,7 +250,10 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   TrainState state;
   state.lr = learning_rate_at(cfg.train, 0, total_steps, per_epoch);
   const fs::path last = o.out_dir / "last.pt", best = o.out_dir / "best.pt";
-  if (writer) fs::create_directories(o.out_dir);
+  if (writer) {
+    fs::create_directories(o.out_dir);
+    core::remove_stale_temporaries(o.out_dir);  // a killed run's half-written files
+  }
   if (o.resume && fs::exists(last)) {
     load_training_state(last, net, optimizer, &state);
     net->to(o.device);

@@ -18,7 +18,7 @@ constexpr const char* kHeader =
 TrainingLog::TrainingLog(fs::path dir, int64_t resume_step, bool resume) : dir_(std::move(dir)) {
   const fs::path csv = dir_ / "log.csv";
   if (!resume || !fs::exists(csv)) return;
-  std::istringstream in(core::read_file(csv));
+  std::istringstream in(core::read_file(csv, std::uintmax_t{1} << 30, "training log"));
   std::string line;
   std::getline(in, line);  // header
   while (std::getline(in, line)) {

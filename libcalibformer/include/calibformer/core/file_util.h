@@ -1,5 +1,7 @@
 #pragma once
 /// @file Atomic file output: write to a temporary next to the target, then rename.
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <ostream>
@@ -7,14 +9,46 @@
 
 namespace calibformer::core {
 
-/// Writes `contents` to `path` atomically (temporary file + rename), creating parent folders.
-/// @throws IoError when the folder or file cannot be written.
+/// Writes `contents` to `path` atomically (temporary file + fsync + rename), creating parent
+/// folders. @throws IoError naming `path` and the cause (e.g. "File too large" under a size
+/// limit, "No space left on device") when the folder or file cannot be written; `path` then
+/// keeps its previous contents and no temporary is left.
 void write_file_atomic(const std::filesystem::path& path, const std::string& contents);
 
 /// Calls `writer(tmp_path)` to produce a temporary file, then renames it onto `path`.
 /// The temporary is removed when `writer` throws, so `path` is either old or complete.
+///
+/// Test hook (docs/reliability.md): with CALIBFORMER_TEST_PAUSE_BEFORE_RENAME="N:MARKER" in the
+/// environment, the N-th call (1-based, per process) writes MARKER, holding the temporary's and
+/// the target's paths, and then waits forever between the write and the rename, so a test can
+/// kill the process exactly there. CALIBFORMER_TEST_PAUSE_SUFFIX=".pt" counts only the targets
+/// whose name ends so.
 void write_atomic_with(const std::filesystem::path& path,
                        const std::function<void(const std::filesystem::path&)>& writer);
+
+/// A file written through POSIX calls, so that a failed write reports its cause (errno) and the
+/// name of the file it stands for. Used inside write_atomic_with's writer.
+class FileWriter {
+ public:
+  /// Creates (truncates) `tmp`; errors name `target`. @throws IoError.
+  FileWriter(const std::filesystem::path& tmp, std::filesystem::path target);
+  ~FileWriter();
+  FileWriter(const FileWriter&) = delete;
+  FileWriter& operator=(const FileWriter&) = delete;
+
+  /// Writes all `n` bytes (retrying short writes). @throws IoError naming the target and errno.
+  void write(const void* data, std::size_t n);
+  /// fsync and close. @throws IoError.
+  void close();
+
+ private:
+  [[noreturn]] void fail(const char* what, int error);
+  int fd_ = -1;
+  std::filesystem::path target_;
+};
+
+/// Largest text file the readers take (calibrations, pose JSON, configs) [bytes]: 1 MiB.
+constexpr std::uintmax_t kMaxSmallTextBytes = std::uintmax_t{1} << 20;
 
 /// An output folder written as a whole: files go into a temporary sibling folder, and commit()
 /// renames it onto the final path (replacing an old folder only when `overwrite`), so the final
@@ -40,10 +74,20 @@ class OutputFolder {
   bool committed_ = false;
 };
 
+/// Removes the temporaries that a killed writer left in `folder` (names containing ".tmp.",
+/// as write_atomic_with makes them; not recursive). Returns how many were removed.
+int remove_stale_temporaries(const std::filesystem::path& folder);
+
 /// Peak resident memory of this process [MiB] (VmHWM of /proc/self/status; 0 when unknown).
 double peak_rss_mb();
 
 /// Reads a whole file. @throws IoError naming the path when it cannot be opened.
 std::string read_file(const std::filesystem::path& path);
+
+/// Reads a whole file of at most `max_bytes`, checking the size before reading anything (so a
+/// huge or sparse file costs no memory). @throws IoError when it cannot be opened or read,
+/// FormatError "<what> '<path>' is N bytes, expected at most M" when it is larger.
+std::string read_file(const std::filesystem::path& path, std::uintmax_t max_bytes,
+                      const std::string& what);
 
 }  // namespace calibformer::core

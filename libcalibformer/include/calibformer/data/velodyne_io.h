@@ -11,6 +11,10 @@
 
 namespace calibformer::data {
 
+/// Most points one scan may hold (4 Mi: 64 MiB of KITTI records, ~14x a 128-beam sweep). A
+/// larger file is refused from its size before anything is read.
+constexpr int64_t kMaxScanPoints = int64_t{1} << 22;
+
 /// Reads a scan -> [N, 4] float32 (x, y, z [m], reflectance).
 /// @throws IoError when missing/unreadable; FormatError when the size is not a multiple of 16
 ///         or a point has a NaN/Inf coordinate (message names the file and the point index).

@@ -30,7 +30,13 @@ struct TrainedModel {
 /// @throws IoError (missing), FormatError (not a calibformer checkpoint, naming the path).
 TrainedModel load_trained_model(const std::filesystem::path& path, const torch::Device& device);
 
-/// Opens a checkpoint archive. @throws IoError (missing), FormatError (unreadable).
+/// Checks a checkpoint file before LibTorch reads it (docs/reliability.md): the ZIP structure
+/// (core::check_zip_archive), one top folder holding data.pkl (at most 64 MiB) and version.
+/// Builds nothing. @throws IoError (missing), FormatError naming the path and what is wrong.
+void validate_checkpoint_file(const std::filesystem::path& path);
+
+/// Opens a checkpoint archive after validate_checkpoint_file.
+/// @throws IoError (missing), FormatError (unreadable).
 torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path);
 /// Reads one tensor entry. @throws FormatError naming the path and the missing key.
 torch::Tensor read_checkpoint_tensor(torch::serialize::InputArchive& archive,
@@ -38,7 +44,8 @@ torch::Tensor read_checkpoint_tensor(torch::serialize::InputArchive& archive,
 /// The config YAML a checkpoint carries as a uint8 tensor, and back.
 torch::Tensor text_to_tensor(const std::string& text);
 std::string tensor_to_text(const torch::Tensor& t);
-/// The effective config embedded in a checkpoint. @throws FormatError.
+/// The effective config embedded in a checkpoint (at most core::kMaxSmallTextBytes of YAML),
+/// parsed and validated before any network is built. @throws FormatError.
 config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archive,
                                            const std::filesystem::path& path);
 

@@ -31,7 +31,10 @@ struct DistributedOptions {
   /// address of rank 0's machine) or "file:PATH" (a FileStore; PATH on storage every rank sees,
   /// a fresh file per run).
   std::string master = "127.0.0.1:29500";
-  double timeout_s = 1800.0;  ///< rendezvous and collective timeout [s]
+  /// How long joining may take (--dist-timeout-s) [s]: a missing rank, a rank with another
+  /// --world-size or a duplicate rank ends the run with an error naming it after at most this.
+  double rendezvous_timeout_s = 60.0;
+  double timeout_s = 1800.0;  ///< collective timeout [s] (rank 0 validates while the others wait)
   /// @throws ConfigError naming the flag, e.g. "--rank 3, expected in [0, --world-size 2)".
   void validate() const;
 };
