@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include <c10/util/Exception.h>
@@ -33,6 +34,17 @@ void check_exists(const fs::path& path) {
   if (!fs::is_regular_file(path)) {
     throw IoError(c10::str("cannot open image '", path.string(), "': no such file"));
   }
+}
+
+/// Width and height from a PNG's first 24 bytes (signature already matched): the IHDR chunk
+/// must come first. @throws FormatError naming `path`.
+std::pair<uint32_t, uint32_t> png_ihdr_size(const unsigned char* header, const fs::path& path) {
+  if (big_endian_u32(header + 8) != 13 || std::memcmp(header + 12, "IHDR", 4) != 0) {
+    throw FormatError(c10::str(path.string(),
+                               ": bad PNG header (expected a 13-byte IHDR chunk "
+                               "after the signature)"));
+  }
+  return {big_endian_u32(header + 16), big_endian_u32(header + 20)};
 }
 
 /// A JPEG's size from its first start-of-frame marker (SOF0..SOF15 but DHT, JPG and DAC);
@@ -73,11 +85,7 @@ void check_image_header(const std::string& bytes, const fs::path& path) {
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
   if (bytes.size() >= kPngHeaderBytes &&
       std::equal(kPngSignature.begin(), kPngSignature.end(), b)) {
-    if (big_endian_u32(b + 8) != 13 || std::memcmp(b + 12, "IHDR", 4) != 0) {
-      throw FormatError(c10::str(path.string(), ": bad PNG header (expected a 13-byte IHDR "
-                                 "chunk after the signature)"));
-    }
-    const uint32_t width = big_endian_u32(b + 16), height = big_endian_u32(b + 20);
+    const auto [width, height] = png_ihdr_size(b, path);
     if (width > kMaxImageSide || height > kMaxImageSide) {
       throw FormatError(c10::str(path.string(), ": the PNG header claims ", width, "x", height,
                                  " pixels, expected at most ", kMaxImageSide, " per side"));
@@ -152,13 +160,7 @@ cv::Size read_png_size(const fs::path& path) {
   if (!std::equal(kPngSignature.begin(), kPngSignature.end(), header.begin())) {
     throw FormatError(c10::str(path.string(), ": not a PNG file (bad 8-byte signature)"));
   }
-  if (big_endian_u32(&header[8]) != 13 || std::string(&header[12], &header[16]) != "IHDR") {
-    throw FormatError(c10::str(path.string(),
-                               ": bad PNG header (expected a 13-byte IHDR chunk "
-                               "after the signature)"));
-  }
-  const uint32_t width = big_endian_u32(&header[16]);
-  const uint32_t height = big_endian_u32(&header[20]);
+  const auto [width, height] = png_ihdr_size(header.data(), path);
   constexpr uint32_t kMax = std::numeric_limits<int>::max();
   if (width == 0 || height == 0 || width > kMax || height > kMax) {
     throw FormatError(c10::str(path.string(), ": bad PNG size ", width, "x", height,
