@@ -2,6 +2,7 @@
 //
 //   refine_study synthetic ROOT [DRIVES=20] [OUT=refine_study]   synthetic drives (seeded trials)
 //   refine_study kitti360 SEQUENCE [OUT]                         the real KITTI-360 sequence
+//                                            (REFINE_QUICK=N: only N 20-frame trials)
 //   refine_study object FRAME_DIR...                             KITTI object frames, one at a time
 //   refine_study basin-plot OUT.png NAME=CSV...                  the basin curves in one plot
 //
@@ -51,7 +52,7 @@ struct Drive {
   double features_s = 0.0, motion_s = 0.0;
 };
 
-/// Study knobs: REFINE_SET="widths=24/12/6/3,neighbours=2,reflectance=0.35,nid_weight=1"
+/// Study knobs: REFINE_SET="widths=24/12/6/3,neighbours=2,reflectance=0.35,nid_weight=1,frames=0:7"
 /// overrides option defaults (the experiments in docs/experiments/ name the settings they ran).
 std::string knob(const std::string& key) {
   const char* set = std::getenv("REFINE_SET");
@@ -80,6 +81,7 @@ void apply_knobs(refine::PrepareOptions* p) {
   }
   if (const auto v = knob("neighbours"); !v.empty()) p->lidar.min_neighbours = std::atoi(v.c_str());
   if (const auto v = knob("reflectance"); !v.empty()) p->lidar.reflectance_contrast = std::atof(v.c_str());
+  if (const auto v = knob("local_order"); !v.empty()) p->lidar.require_local_order = std::atoi(v.c_str()) != 0;
   if (const auto v = knob("min_jump"); !v.empty()) p->lidar.min_jump_m = std::atof(v.c_str());
   if (const auto v = knob("grey_blur"); !v.empty()) p->image.grey_blur_ratio = std::atof(v.c_str());
   if (const auto v = knob("smoothing"); !v.empty()) p->image.field_smoothing_px = std::atof(v.c_str());
@@ -94,6 +96,8 @@ Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   std::vector<refine::RejectedFrame> rejected;
   refine::SequenceSelection selection;
   selection.max_frames = max_frames;
+  if (const auto v = knob("frames"); !v.empty()) selection.range = refine::parse_frame_range(v);
+  if (const auto v = knob("max_frames"); !v.empty()) selection.max_frames = std::atoi(v.c_str());
   const auto sources = refine::list_sequence_frames(sequence, selection, 0.1, &rejected);
   refine::PrepareOptions prepare;
   prepare.deskew = deskew;
@@ -320,6 +324,8 @@ refine::SolveOptions default_options() {
   if (const char* obj = std::getenv("REFINE_OBJECTIVE")) o.objective = refine::parse_objective(obj);
   if (const auto v = knob("nid_weight"); !v.empty()) o.nid_weight = std::atof(v.c_str());
   if (const auto v = knob("nid_points"); !v.empty()) o.nid_max_points = std::atoi(v.c_str());
+  if (const auto v = knob("candidates"); !v.empty()) o.full_candidates = std::atoi(v.c_str());
+  if (const auto v = knob("distinct_m"); !v.empty()) o.distinct_m = std::atof(v.c_str());
   if (const auto v = knob("iterations"); !v.empty()) o.max_iterations_per_stage = std::atoi(v.c_str());
   return o;
 }
@@ -409,6 +415,10 @@ int synthetic(const fs::path& root, int drives, const std::string& out) {
 
 int kitti360(const fs::path& sequence, const std::string& out) {
   const auto options = default_options();
+  // REFINE_QUICK=N: only the first N 20-frame trials on the de-skewed scans (for studies).
+  const char* quick_env = std::getenv("REFINE_QUICK");
+  const bool quick = quick_env != nullptr && std::atoi(quick_env) > 0;
+  const int num_trials = quick ? std::min(20, std::atoi(quick_env)) : 20;
   std::printf("# KITTI-360 dev sequence %s, objective %s\n", sequence.c_str(),
               refine::objective_name(options.objective).c_str());
   const uint64_t seed = 360;
@@ -423,11 +433,16 @@ int kitti360(const fs::path& sequence, const std::string& out) {
     const geometry::Pose& T_gt = drive.calib.T_cam_lidar;
     print_header(deskew ? "KITTI-360, de-skewed" : "KITTI-360, as stored");
     std::vector<Trial> trials, single;
-    for (int k = 0; k < 20; ++k) {
+    for (int k = 0; k < num_trials; ++k) {
       const auto dT = deviation({10, 1.0}, seed, 0, static_cast<uint64_t>(k));
       trials.push_back(run_trial(drive.frames, T_gt, dT, options));
+      if (quick) continue;
       single.push_back(run_trial({drive.frames[static_cast<size_t>(k) % drive.frames.size()]},
                                  T_gt, dT, options));
+    }
+    if (quick) {
+      print_row("+-10 cm / +-1 deg, 20 frames", summarize(trials));
+      return 0;
     }
     print_row("+-10 cm / +-1 deg, 20 frames", summarize(trials));
     print_row("+-10 cm / +-1 deg, 1 frame", summarize(single));
@@ -547,6 +562,107 @@ int basin_plot(const std::string& out, const std::vector<std::string>& inputs) {
   return 0;
 }
 
+/// The camera's edge strength of one frame (grey), with the frame's LiDAR edge samples projected
+/// at the truth moved by dy_cm along camera y: red runs vertically, green horizontally, blue a
+/// reflectance edge (to see which structures an objective aligns).
+int edge_image(const fs::path& sequence, int frame, const std::string& out, double dy_cm) {
+  const Drive drive = load_drive(sequence, true, 40);
+  const auto& f = drive.frames.at(static_cast<size_t>(frame));
+  cv::Mat strength = cv::max(f.image.edge_strength[0], f.image.edge_strength[1]);
+  cv::Mat grey8, rgb;
+  strength.convertTo(grey8, CV_8U, 160.0);
+  cv::cvtColor(grey8, rgb, cv::COLOR_GRAY2RGB);
+  geometry::Pose T = drive.calib.T_cam_lidar;
+  T.translation().y() += dy_cm / 100.0;
+  int drawn = 0;
+  for (const auto& e : f.lidar.edges) {
+    const Eigen::Vector3d p = T * e.point.cast<double>();
+    if (p.z() < 0.5) continue;
+    const Eigen::Vector3d uv = f.K * p;
+    const cv::Point c(static_cast<int>(uv.x() / uv.z()), static_cast<int>(uv.y() / uv.z()));
+    if (c.x < 0 || c.y < 0 || c.x >= rgb.cols || c.y >= rgb.rows) continue;
+    const cv::Scalar colour = e.reflectance ? cv::Scalar(60, 60, 255)
+                              : e.orientation == refine::EdgeOrientation::kVertical
+                                  ? cv::Scalar(255, 40, 40)
+                                  : cv::Scalar(40, 255, 40);
+    cv::circle(rgb, c, 1, colour, cv::FILLED);
+    ++drawn;
+  }
+  data::write_image_rgb(out, rgb);
+  std::printf("%s: %d edge samples drawn (of %zu)\n", out.c_str(), drawn, f.lidar.edges.size());
+  return 0;
+}
+
+/// Edge alignment of frames [a, b) at the truth and at the truth moved by dy_cm along camera y,
+/// split by sample kind (vertical depth, horizontal depth, reflectance) and by level.
+int edge_breakdown(const fs::path& sequence, int a, int b, double dy_cm) {
+  const Drive drive = load_drive(sequence, true, 40);
+  for (const double dy : {0.0, dy_cm}) {
+    geometry::Pose T = drive.calib.T_cam_lidar;
+    T.translation().y() += dy / 100.0;
+    for (size_t level = 0; level < drive.frames.front().image.levels.size(); ++level) {
+      double sum[3] = {0, 0, 0}, weight[3] = {0, 0, 0};
+      for (int fi = a; fi < b; ++fi) {
+        const auto& f = drive.frames.at(static_cast<size_t>(fi));
+        const auto& L = f.image.levels[level];
+        for (const auto& e : f.lidar.edges) {
+          const Eigen::Vector3d p = T * e.point.cast<double>();
+          if (p.z() < 0.5) continue;
+          const Eigen::Vector3d uv = f.K * p;
+          const int x = static_cast<int>(std::lround(uv.x() / uv.z()));
+          const int y = static_cast<int>(std::lround(uv.y() / uv.z()));
+          if (x < 0 || y < 0 || x >= f.image.width || y >= f.image.height) continue;
+          const int kind = e.reflectance ? 2 : static_cast<int>(e.orientation);
+          const cv::Mat& field = L.edge_field[static_cast<int>(e.orientation)];
+          sum[kind] += e.weight * field.at<float>(y, x);
+          weight[kind] += e.weight;
+        }
+      }
+      std::printf("dy %+5.1f cm, width %4.1f px: vertical %.4f (W %.0f)  horizontal %.4f (W %.0f)  "
+                  "reflectance %.4f (W %.0f)  all %.4f\n", dy, drive.frames.front().image.levels[level].edge_width_px,
+                  sum[0] / weight[0], weight[0], sum[1] / weight[1], weight[1], sum[2] / weight[2], weight[2],
+                  (sum[0] + sum[1] + sum[2]) / (weight[0] + weight[1] + weight[2]));
+    }
+  }
+  return 0;
+}
+
+/// Per edge sample of one frame, its alignment (field of the given level) at a pose from a JSON
+/// file minus at the truth, drawn at the truth's projection: green gains, red loses.
+int edge_gain(const fs::path& sequence, int frame, const fs::path& pose_json, const std::string& out,
+              int level) {
+  const Drive drive = load_drive(sequence, true, 40);
+  const auto& f = drive.frames.at(static_cast<size_t>(frame));
+  const geometry::Pose T_other = data::read_pose_json(pose_json);
+  const auto& L = f.image.levels.at(static_cast<size_t>(level));
+  cv::Mat grey8, rgb;
+  cv::Mat strength = cv::max(f.image.edge_strength[0], f.image.edge_strength[1]);
+  strength.convertTo(grey8, CV_8U, 120.0);
+  cv::cvtColor(grey8, rgb, cv::COLOR_GRAY2RGB);
+  auto project = [&](const geometry::Pose& T, const refine::EdgeSample& e, cv::Point* c) {
+    const Eigen::Vector3d p = T * e.point.cast<double>();
+    if (p.z() < 0.5) return false;
+    const Eigen::Vector3d uv = f.K * p;
+    *c = cv::Point(static_cast<int>(std::lround(uv.x() / uv.z())), static_cast<int>(std::lround(uv.y() / uv.z())));
+    return c->x >= 0 && c->y >= 0 && c->x < rgb.cols && c->y < rgb.rows;
+  };
+  double gain_left = 0, gain_right = 0, gain_by_kind[3] = {0, 0, 0};
+  for (const auto& e : f.lidar.edges) {
+    cv::Point a, b;
+    if (!project(drive.calib.T_cam_lidar, e, &a) || !project(T_other, e, &b)) continue;
+    const cv::Mat& field = L.edge_field[static_cast<int>(e.orientation)];
+    const double g = e.weight * (field.at<float>(b.y, b.x) - field.at<float>(a.y, a.x));
+    (a.x < rgb.cols / 2 ? gain_left : gain_right) += g;
+    gain_by_kind[e.reflectance ? 2 : static_cast<int>(e.orientation)] += g;
+    const int level8 = static_cast<int>(std::min(255.0, 80.0 + 400.0 * std::fabs(g)));
+    cv::circle(rgb, a, 2, g > 0 ? cv::Scalar(0, level8, 0) : cv::Scalar(level8, 0, 0), cv::FILLED);
+  }
+  data::write_image_rgb(out, rgb);
+  std::printf("gain: left half %.2f, right half %.2f; vertical %.2f, horizontal %.2f, reflectance %.2f\n",
+              gain_left, gain_right, gain_by_kind[0], gain_by_kind[1], gain_by_kind[2]);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -567,6 +683,15 @@ int main(int argc, char** argv) {
     if (mode == "object") return object_frames({argv + 2, argv + argc});
     if (mode == "kitti360-range") return kitti360_range(argv[2], std::atof(argv[3]), std::atof(argv[4]));
     if (mode == "validity") return validity_only(argv[2], argc > 3 && std::string(argv[3]) == "deskew");
+    if (mode == "edge-image") {
+      return edge_image(argv[2], std::atoi(argv[3]), argv[4], argc > 5 ? std::atof(argv[5]) : 0.0);
+    }
+    if (mode == "edge-breakdown") {
+      return edge_breakdown(argv[2], std::atoi(argv[3]), std::atoi(argv[4]), std::atof(argv[5]));
+    }
+    if (mode == "edge-gain") {
+      return edge_gain(argv[2], std::atoi(argv[3]), argv[4], argv[5], argc > 6 ? std::atoi(argv[6]) : 3);
+    }
     if (mode == "basin-plot") return basin_plot(argv[2], {argv + 3, argv + argc});
     std::fprintf(stderr, "unknown mode %s\n", mode.c_str());
     return 2;

@@ -83,6 +83,25 @@ TEST(ConfigTest, RejectsNonPositiveReal) {
   expect_invalid(cfg, "input.max_depth_m = 0, expected > 0");
 }
 
+TEST(ConfigTest, RejectsNonFiniteReals) {
+  // YAML reads `.inf` and `.nan` as doubles; every real field must refuse them.
+  for (const char* text : {"train:\n  grad_clip_norm: .inf\n", "loss:\n  lambda_t: .inf\n",
+                           "data:\n  max_translation_m: .inf\n", "train:\n  lr: .inf\n",
+                           "input:\n  max_depth_m: .inf\n", "train:\n  weight_decay: .nan\n",
+                           "model:\n  swin:\n    mlp_ratio: .nan\n"}) {
+    SCOPED_TRACE(text);
+    const auto path = testutil::write_temp_file("nonfinite.yaml", text);
+    try {
+      load_config(path);
+      FAIL() << "expected ConfigError";
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(path.string()));
+      EXPECT_THAT(e.what(), ::testing::AnyOf(HasSubstr("expected a finite number"),
+                                             HasSubstr("expected in [0, 16]")));
+    }
+  }
+}
+
 TEST(ConfigIoTest, UnknownKeyNamesDottedKeyAndFile) {
   const auto path = testutil::write_temp_file("bad.yaml", "model:\n  swin:\n    depht: 3\n");
   try {

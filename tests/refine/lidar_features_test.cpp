@@ -88,6 +88,40 @@ TEST(LidarFeaturesTest, AGrazingSurfaceIsNoEdge) {
   EXPECT_FALSE(refine::find_depth_edges(scan, options).empty());
 }
 
+TEST(LidarFeaturesTest, RingsThatCrossNearTheSensorGiveNoEdgeOnTheRoad) {
+  // Lasers at different heights: ring 2 aims 0.4 deg above ring 3 but sits 0.12 m lower, so it
+  // is seen above ring 3 on a wall 60 m away (its global order) and below it on the road 8 m
+  // away. Azimuths below 0 see the wall, the others a flat road 1.2 m below the sensor.
+  const double angle_deg[6] = {-6.0, -7.2, -8.4, -8.8, -10.0, -11.2};
+  const double height_m[6] = {0.0, 0.0, -0.06, 0.06, 0.0, 0.0};
+  std::vector<float> rows;
+  for (int k = 0; k < 6; ++k) {
+    const double el = angle_deg[k] * kDeg;
+    for (int step = 0; step <= 300; ++step) {
+      const double az = (-30.0 + 0.2 * step) * kDeg;
+      const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const Eigen::Vector3d source(0.0, 0.0, height_m[k]);
+      const double t = az < 0.0 ? 60.0 / std::cos(el) : (-1.2 - height_m[k]) / dir.z();
+      const Eigen::Vector3d p = source + t * dir;
+      rows.insert(rows.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()),
+                               static_cast<float>(p.z()), 0.3F});
+    }
+  }
+  const auto scan = refine::make_scan(rows.data(), static_cast<int64_t>(rows.size() / 4), 0.5);
+  ASSERT_EQ(scan.num_rings(), 6);
+  auto road_edges = [&](const refine::LidarFeatureOptions& options) {
+    int n = 0;
+    for (const auto& e : refine::find_depth_edges(scan, options)) {
+      if (e.orientation == refine::EdgeOrientation::kHorizontal && azimuth_deg(e.point) > 0.5) ++n;
+    }
+    return n;
+  };
+  refine::LidarFeatureOptions options;
+  EXPECT_EQ(road_edges(options), 0);
+  options.require_local_order = false;  // the crossing pair's range step passes as an edge
+  EXPECT_GT(road_edges(options), 100);
+}
+
 TEST(LidarFeaturesTest, ALaneMarkingGivesReflectanceEdges) {
   // A bright stripe over azimuths [-0.8, 0.8] deg on a flat wall at 8 m.
   const auto scan = make_range_scan(4, [](int, double) { return 8.0; },

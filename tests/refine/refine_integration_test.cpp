@@ -75,6 +75,10 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_LT(after.geodesic_deg, 0.1);
   EXPECT_FALSE(r.kept_start);
   EXPECT_GT(r.score_after.value, r.score_before.value);
+  // 8 frames are below kFewFrames: the full objective ran from 1 to 3 distinct candidates.
+  EXPECT_GE(r.full_runs, 1);
+  EXPECT_LE(r.full_runs, 3);
+  EXPECT_EQ(r.restarts, 7);
   // The 1-sigma is finite and of the order of the error, not metres.
   for (int i = 0; i < 3; ++i) {
     EXPECT_GT(r.sigma_translation_m[i], 0.0);
@@ -122,9 +126,9 @@ TEST(RefineIntegrationTest, TheTruthOutscoresSmallMovesOnASyntheticDrive) {
 }
 
 TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
-  // The 20 real frames, de-skewed, from 10 cm and 1 deg off (fixed directions): the rotation ends
-  // at least 2x closer and the translation closer. (Three frames, as the issue asks, do not:
-  // docs/experiments/refine_targets.md.)
+  // The 20 real frames, de-skewed, from 10 cm and 1 deg off (fixed directions): rotation and
+  // translation end at least 2x closer. (Three frames, as the issue asks, do not:
+  // docs/experiments/refine_ring_order.md.)
   const Loaded real =
       load(testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::nullopt, true);
   ASSERT_EQ(real.prepared.frames.size(), 20u);
@@ -138,7 +142,8 @@ TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
   const auto before = geometry::pose_error(T_start, T_gt);
   const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
   EXPECT_LE(after.geodesic_deg, 0.5 * before.geodesic_deg);
-  EXPECT_LT(after.translation_l2_cm, before.translation_l2_cm);
+  EXPECT_LE(after.translation_l2_cm, 0.5 * before.translation_l2_cm);
+  EXPECT_EQ(r.full_runs, 1);  // 20 frames: one candidate
   EXPECT_FALSE(r.kept_start);
 }
 

@@ -86,6 +86,12 @@ TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {
   o = {};
   o.nid_bins = 2;
   EXPECT_THROW(o.validate(), ConfigError);
+  o = {};
+  o.full_candidates = -1;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o = {};
+  o.distinct_m = std::nan("");
+  EXPECT_THROW(o.validate(), ConfigError);
 }
 
 }  // namespace

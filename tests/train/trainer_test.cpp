@@ -7,6 +7,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <torch/nn/module.h>
+#include <torch/serialize/output-archive.h>
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
@@ -212,6 +213,29 @@ TEST(CheckpointCheckTest, ArchivesThatAreNotCheckpointsAreRefusedBeforeLibTorchR
               ::testing::HasSubstr("not a valid checkpoint archive"));
   fs::create_directories(testutil::temp_dir() / "ckcheck" / "dir.pt");
   EXPECT_THROW(load_model(testutil::temp_dir() / "ckcheck" / "dir.pt", torch::kCPU), IoError);
+}
+
+TEST(CheckpointCheckTest, WeightsOfAnotherShapeThanTheEmbeddedConfigAreRefused) {
+  at::set_num_threads(1);
+  // Module::load would rebind each parameter to the file's tensor, whatever its shape.
+  const auto cfg = tiny_config();
+  auto other = cfg;
+  other.model.head.hidden_dim = cfg.model.head.hidden_dim * 2;
+  model::CalibNet net(other.model);
+  torch::serialize::OutputArchive archive, model_archive;
+  net->save(model_archive);
+  archive.write(model::kCheckpointModelKey, model_archive);
+  archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
+  const fs::path path = testutil::temp_dir() / "ckshape.pt";
+  archive.save_to(path.string());
+  try {
+    model::load_trained_model(path, torch::kCPU);
+    FAIL() << "expected FormatError";
+  } catch (const FormatError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr(path.string()));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("the weights do not fit the embedded config"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("head"));
+  }
 }
 
 }  // namespace calibformer::train

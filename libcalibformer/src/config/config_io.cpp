@@ -126,10 +126,11 @@ std::vector<Field> fields_of(CalibConfig& c) {
   };
 }
 
-/// Sets one dotted key; errors name the key and the origin (file or "--set").
-void set_field(CalibConfig& cfg, const std::string& key, const YAML::Node& value,
+/// Sets one dotted key of the config that `fields` is bound to; errors name the key and the
+/// origin (file or "--set").
+void set_field(const std::vector<Field>& fields, const std::string& key, const YAML::Node& value,
                const std::string& origin) {
-  for (auto& f : fields_of(cfg)) {
+  for (const auto& f : fields) {
     if (f.key != key) continue;
     try {
       f.set(value);
@@ -146,9 +147,10 @@ void set_field(CalibConfig& cfg, const std::string& key, const YAML::Node& value
 /// Deepest mapping apply_node enters; configs nest 2 (model.backbone.widths is a leaf).
 constexpr std::ptrdiff_t kMaxMapDepth = 8;
 
-/// Walks a YAML map and applies each leaf (scalar or sequence) as a dotted key.
-void apply_node(CalibConfig& cfg, const YAML::Node& node, const std::string& prefix,
-                const std::string& origin) {
+/// Walks a YAML map and applies each leaf (scalar or sequence) as a dotted key to the config
+/// that `fields` is bound to (bound once per file: binding costs more than parsing a key).
+void apply_node(const std::vector<Field>& fields, const YAML::Node& node,
+                const std::string& prefix, const std::string& origin) {
   if (!node.IsMap()) {
     throw ConfigError(c10::str(origin, ": '", prefix.empty() ? "<root>" : prefix,
                                "' must be a mapping"));
@@ -172,9 +174,9 @@ void apply_node(CalibConfig& cfg, const YAML::Node& node, const std::string& pre
         throw ConfigError(c10::str(origin, ": unknown key '", key, "' (mappings nested deeper ",
                                    "than ", kMaxMapDepth, " levels, expected at most 2)"));
       }
-      apply_node(cfg, kv.second, key, origin);
+      apply_node(fields, kv.second, key, origin);
     } else {
-      set_field(cfg, key, kv.second, origin);
+      set_field(fields, key, kv.second, origin);
     }
   }
 }
@@ -261,7 +263,7 @@ CalibConfig load_recursive(const std::filesystem::path& path,
       throw IoError(c10::str(path.string(), ": base: ", e.what()));
     }
   }
-  apply_node(cfg, root, "", path.string());
+  apply_node(fields_of(cfg), root, "", path.string());
   return cfg;
 }
 
@@ -292,7 +294,7 @@ CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin)
                                core::kMaxSmallTextBytes));
   }
   const YAML::Node root = parse_yaml(yaml, origin);
-  if (!root.IsNull()) apply_node(cfg, root, "", origin);
+  if (!root.IsNull()) apply_node(fields_of(cfg), root, "", origin);
   return cfg;
 }
 
@@ -307,7 +309,7 @@ void apply_override(CalibConfig& cfg, const std::string& assignment) {
   } catch (const YAML::Exception& e) {
     throw ConfigError(c10::str("--set '", assignment, "': ", e.msg));
   }
-  set_field(cfg, assignment.substr(0, eq), value, "--set");
+  set_field(fields_of(cfg), assignment.substr(0, eq), value, "--set");
 }
 
 std::string config_to_yaml(const CalibConfig& cfg) {

@@ -1,7 +1,9 @@
 #pragma once
 /// @file Helpers that throw ConfigError naming the dotted field (private to config).
+#include <cmath>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 
 #include <c10/util/StringUtil.h>
 
@@ -9,8 +11,16 @@
 
 namespace calibformer::config::detail {
 
+/// `.inf` parses as a double: a bound from below alone would let it through.
+inline void require_finite(const std::string& field, double value) {
+  if (!std::isfinite(value)) {
+    throw ConfigError(c10::str(field, " = ", value, ", expected a finite number"));
+  }
+}
+
 template <typename T>
 void require_at_least(const std::string& field, T value, T min) {
+  if constexpr (std::is_floating_point_v<T>) require_finite(field, value);
   if (!(value >= min)) throw ConfigError(c10::str(field, " = ", value, ", expected >= ", min));
 }
 
@@ -24,6 +34,7 @@ void require_in(const std::string& field, T value, T min, T max) {
 }
 
 inline void require_positive(const std::string& field, double value) {
+  require_finite(field, value);
   if (!(value > 0)) throw ConfigError(c10::str(field, " = ", value, ", expected > 0"));
 }
 

@@ -1,6 +1,8 @@
 #include "calibformer/model/weights.h"
 
 #include <cstring>
+#include <utility>
+#include <vector>
 
 #include <c10/util/StringUtil.h>
 
@@ -140,6 +142,51 @@ config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archi
   return cfg;
 }
 
+void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& model_archive,
+                             const fs::path& path) {
+  struct Expected {
+    std::string name;
+    std::vector<int64_t> sizes;
+    torch::Dtype dtype;
+  };
+  std::vector<Expected> expected;
+  const auto record = [&](const std::string& name, const torch::Tensor& t) {
+    expected.push_back({name, t.sizes().vec(), t.scalar_type()});
+  };
+  for (const auto& p : net->named_parameters()) record(p.key(), p.value());
+  for (const auto& b : net->named_buffers()) record(b.key(), b.value());
+  try {
+    net->load(model_archive);
+  } catch (const c10::Error& e) {
+    throw FormatError(c10::str(path.string(), ": the weights do not fit the embedded config (",
+                               e.what_without_backtrace(), ")"));
+  }
+  std::vector<std::pair<std::string, torch::Tensor>> loaded;
+  for (const auto& p : net->named_parameters()) loaded.emplace_back(p.key(), p.value());
+  for (const auto& b : net->named_buffers()) loaded.emplace_back(b.key(), b.value());
+  if (loaded.size() != expected.size()) {
+    throw FormatError(c10::str(path.string(), ": ", loaded.size(), " weight tensors, expected ",
+                               expected.size()));
+  }
+  for (size_t i = 0; i < loaded.size(); ++i) {
+    const auto& [name, t] = loaded[i];
+    const auto& want = expected[i];
+    if (name != want.name || !t.defined() || t.sizes().vec() != want.sizes ||
+        t.scalar_type() != want.dtype) {
+      throw FormatError(c10::str(
+          path.string(), ": the weights do not fit the embedded config (entry '", want.name,
+          "' is ", t.defined() ? c10::str(t.scalar_type(), " ", t.sizes()) : std::string("absent"),
+          ", expected ", want.dtype, " ", c10::IntArrayRef(want.sizes), ")"));
+    }
+    if (!tensor_fits_storage(t)) {
+      throw FormatError(c10::str(path.string(), ": weight '", name, "' claims sizes ", t.sizes(),
+                                 ", strides ", t.strides(), " at offset ", t.storage_offset(),
+                                 " in a storage of ", t.has_storage() ? t.storage().nbytes() : 0,
+                                 " bytes, expected a tensor inside its storage"));
+    }
+  }
+}
+
 TrainedModel load_trained_model(const fs::path& path, const torch::Device& device) {
   auto archive = open_checkpoint(path);
   TrainedModel out;
@@ -150,12 +197,7 @@ TrainedModel load_trained_model(const fs::path& path, const torch::Device& devic
   if (!archive.try_read(kCheckpointModelKey, model_archive)) {
     throw FormatError(c10::str(path.string(), ": checkpoint has no model"));
   }
-  try {
-    out.net->load(model_archive);
-  } catch (const c10::Error& e) {
-    throw FormatError(c10::str(path.string(), ": the weights do not fit the embedded config (",
-                               e.what_without_backtrace(), ")"));
-  }
+  load_checkpoint_weights(out.net, model_archive, path);
   out.net->to(device);
   out.net->eval();
   return out;

@@ -76,6 +76,12 @@ float percentile95(std::vector<float> values) {
   return values[static_cast<size_t>(k)];
 }
 
+/// Elevation of a return seen from the sensor's origin [rad].
+double elevation_of(const Eigen::Vector3f& p) {
+  return std::atan2(static_cast<double>(p.z()),
+                    std::hypot(static_cast<double>(p.x()), static_cast<double>(p.y())));
+}
+
 /// Median elevation of each ring's returns beyond 10 m (near returns carry the lasers'
 /// vertical offsets), or of all its returns when it has none that far.
 std::vector<double> ring_elevations(const Scan& scan) {
@@ -84,7 +90,7 @@ std::vector<double> ring_elevations(const Scan& scan) {
     std::vector<double> far, all;
     for (int64_t i = scan.ring_begin[k]; i < scan.ring_begin[k + 1]; ++i) {
       const auto& p = scan.points[static_cast<size_t>(i)];
-      const double e = std::atan2(p.z(), std::hypot(p.x(), p.y()));
+      const double e = elevation_of(p);
       all.push_back(e);
       if (p.norm() > 10.0F) far.push_back(e);
     }
@@ -176,6 +182,14 @@ std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOpt
       const double a = azimuth(scan.points[static_cast<size_t>(i)]);
       const int64_t j = nearest_in_azimuth(rings[k + 1], a);
       if (j < 0) continue;
+      // The lasers of a spinning sensor sit at different heights, so two rings of nearly the
+      // same angle cross near the sensor: where ring k + 1 is seen above ring k, the two are
+      // not neighbours there, and their range difference on the road is no edge.
+      if (options.require_local_order &&
+          elevation_of(scan.points[static_cast<size_t>(j)]) >=
+              elevation_of(scan.points[static_cast<size_t>(i)])) {
+        continue;
+      }
       const int64_t above = k > 0 ? nearest_in_azimuth(rings[k - 1], a) : -1;
       const int64_t below =
           k + 2 < rings.size()

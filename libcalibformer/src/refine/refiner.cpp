@@ -153,6 +153,10 @@ void SolveOptions::validate() const {
   check(nid_max_points >= 100, "nid_max_points", nid_max_points, ">= 100");
   check(threads >= 1, "threads", threads, ">= 1");
   check(restart_rad >= 0.0 && restart_rad <= M_PI / 4, "restart_rad", restart_rad, "in [0, pi/4]");
+  check(full_candidates >= 0 && full_candidates <= 13, "full_candidates", full_candidates,
+        "in [0, 13] (0: automatic)");
+  check(distinct_m >= 0.0 && std::isfinite(distinct_m), "distinct_m", distinct_m, ">= 0");
+  check(distinct_rad >= 0.0 && std::isfinite(distinct_rad), "distinct_rad", distinct_rad, ">= 0");
 }
 
 Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
@@ -211,12 +215,16 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
 /// about each camera axis.
 std::vector<Vector6d> restart_points(const SolveOptions& options) {
   std::vector<Vector6d> starts(1, Vector6d::Zero());
-  if (options.restart_rad <= 0.0) return starts;
-  for (int axis = 3; axis < 6; ++axis) {
+  const auto add = [&](int axis, double step) {
     for (const double sign : {-1.0, 1.0}) {
       Vector6d xi = Vector6d::Zero();
-      xi[axis] = sign * std::min(options.restart_rad, options.bound_rotation_rad);
+      xi[axis] = sign * step;
       starts.push_back(xi);
+    }
+  };
+  if (options.restart_rad > 0.0) {
+    for (int axis = 3; axis < 6; ++axis) {
+      add(axis, std::min(options.restart_rad, options.bound_rotation_rad));
     }
   }
   return starts;
@@ -236,37 +244,74 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   result.score_before = alignment_score(frames, T_start, options, visibility);
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
   Vector6d best = Vector6d::Zero();
+  // The edge search's results, best first: the candidates of the full objective.
+  struct Candidate {
+    Vector6d xi;
+    Score score;
+    std::vector<StageReport> stages;
+    Eigen::Matrix<double, 6, 6> covariance;
+  };
+  std::vector<Candidate> candidates;
   if (uses_edges(options.objective)) {
-    // The edge alignment is cheap: search it from several starts and keep the one whose result
-    // scores best, which escapes the local optima a single descent can fall into.
-    Score best_score;
-    best_score.value = -1.0;
+    // The edge alignment is cheap: search it from several starts, which escapes the local
+    // optima a single descent can fall into.
     const auto search_start = std::chrono::steady_clock::now();
     for (const Vector6d& start : restart_points(options)) {
-      Vector6d xi = start;
+      Candidate c{start, Score{}, {}, covariance};
       const bool last_pass = options.objective == Objective::kEdges;
-      Eigen::Matrix<double, 6, 6> candidate_covariance = covariance;
-      auto reports = run_stages(frames, T_start, options, Objective::kEdges, visibility, xi.data(),
-                                last_pass, progress, &candidate_covariance);
-      const Score score = alignment_score(frames, apply_update(xi, T_start), options, visibility);
+      c.stages = run_stages(frames, T_start, options, Objective::kEdges, visibility, c.xi.data(),
+                            last_pass, progress, &c.covariance);
+      c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
       ++result.restarts;
+      candidates.push_back(std::move(c));
+    }
+    std::stable_sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+      return a.score.value > b.score.value;
+    });
+    result.search_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - search_start).count();
+    best = candidates.front().xi;
+    result.stages = candidates.front().stages;
+    covariance = candidates.front().covariance;
+    result.score_refined = candidates.front().score;  // the result for `edges`
+  }
+  if (options.objective != Objective::kEdges) {
+    // The chosen objective from the best distinct edge results (or from the start for `nid`),
+    // the one that scores best winning, with the covariance of its last stage.
+    const int wanted = options.full_candidates > 0 ? options.full_candidates
+                       : frames.size() < kFewFrames ? 3
+                                                    : 1;
+    std::vector<Vector6d> from;
+    const auto add_distinct = [&](const Vector6d& xi) {
+      for (const auto& f : from) {
+        const Vector6d d = xi - f;
+        if (d.head<3>().norm() <= options.distinct_m && d.tail<3>().norm() <= options.distinct_rad) {
+          return;
+        }
+      }
+      from.push_back(xi);
+    };
+    for (const auto& c : candidates) {
+      if (static_cast<int>(from.size()) >= wanted) break;
+      add_distinct(c.xi);
+    }
+    if (from.empty()) from.push_back(Vector6d::Zero());
+    Score best_score;
+    best_score.value = -1.0;
+    for (Vector6d xi : from) {
+      Eigen::Matrix<double, 6, 6> candidate_covariance = covariance;
+      auto stages = run_stages(frames, T_start, options, options.objective, visibility, xi.data(),
+                               true, progress, &candidate_covariance);
+      const Score score = alignment_score(frames, apply_update(xi, T_start), options, visibility);
+      ++result.full_runs;
       if (score.value > best_score.value) {
         best_score = score;
         best = xi;
-        result.stages = std::move(reports);
+        result.stages = std::move(stages);
         covariance = candidate_covariance;
       }
     }
-    result.search_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - search_start).count();
-    result.score_refined = best_score;  // the result for `edges`; replaced below otherwise
-  }
-  if (options.objective != Objective::kEdges) {
-    // The chosen objective from the best edge result (or from the start for `nid`), with the
-    // covariance of its last stage.
-    result.stages = run_stages(frames, T_start, options, options.objective, visibility,
-                               best.data(), true, progress, &covariance);
-    result.score_refined = alignment_score(frames, apply_update(best, T_start), options, visibility);
+    result.score_refined = best_score;
   }
   const Vector6d& update = best;
   result.T_refined = apply_update(update, T_start);

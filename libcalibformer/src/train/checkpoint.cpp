@@ -102,7 +102,7 @@ void load_training_state(const fs::path& path, model::CalibNet& net, torch::opti
   if (!archive.try_read(model::kCheckpointModelKey, model_archive) || !archive.try_read("optimizer", optim_archive)) {
     throw FormatError(c10::str(path.string(), ": checkpoint lacks model or optimizer state"));
   }
-  net->load(model_archive);
+  model::load_checkpoint_weights(net, model_archive, path);
   optimizer.load(optim_archive);
   *state = state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path), path);
   for (auto& group : optimizer.param_groups()) {

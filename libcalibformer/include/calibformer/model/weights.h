@@ -48,5 +48,11 @@ std::string tensor_to_text(const torch::Tensor& t);
 /// parsed and validated before any network is built. @throws FormatError.
 config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archive,
                                            const std::filesystem::path& path);
+/// Loads `net`'s parameters and buffers from a checkpoint's model archive. LibTorch's
+/// Module::load takes each tensor's shape from the file (it rebinds the parameter), so this
+/// checks afterwards that every parameter and buffer kept the name, shape and dtype the config
+/// built, and lies inside its storage. @throws FormatError naming the path and the entry.
+void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& model_archive,
+                             const std::filesystem::path& path);
 
 }  // namespace calibformer::model

@@ -41,6 +41,9 @@ struct LidarFeatureOptions {
   double max_gap_deg = 1.0;       ///< largest angle between neighbours [deg]
   double jump_contrast = 3.0;     ///< a jump must exceed this many times the steps beyond it
   bool vertical_edges = true;     ///< also pair returns across rings (horizontal image edges)
+  /// Pair two rings' returns only where the upper ring is seen above the lower one (rings of
+  /// nearly the same angle cross near the sensor: their returns are not neighbours there).
+  bool require_local_order = true;
   double reflectance_contrast = 0.35;  ///< reflectance step / 95th percentile for an edge (0: off)
   float reflectance_weight = 0.5F;     ///< weight of a reflectance edge of full contrast
   int min_neighbours = 2;         ///< coherent samples needed nearby to keep a sample

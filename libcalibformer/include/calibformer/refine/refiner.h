@@ -26,6 +26,8 @@ namespace calibformer::refine {
 /// Below this many frames only the rotation is refined (SolveOptions::estimate_translation):
 /// the rule of `refine --translation auto` and of `calibrate`.
 inline constexpr size_t kMinFramesForTranslation = 3;
+/// Below this many frames the full objective runs from several candidates by default.
+inline constexpr size_t kFewFrames = 10;
 
 struct SolveOptions {
   Objective objective = Objective::kBoth;
@@ -43,6 +45,14 @@ struct SolveOptions {
   /// The edge search also starts from the start turned by +-restart_rad about each camera axis
   /// and keeps the result that scores best (0: one start).
   double restart_rad = 1.5 * M_PI / 180.0;
+  /// For `both` and `nid`, the full objective runs from this many of the best distinct edge
+  /// search results, and the one that then scores best wins. 0: automatic, 3 below
+  /// kFewFrames frames (where the edge search has several optima of similar score, and a run
+  /// is cheap), else 1.
+  int full_candidates = 0;
+  /// Two edge search results closer than this in translation and rotation are one candidate.
+  double distinct_m = 0.05;
+  double distinct_rad = 0.25 * M_PI / 180.0;
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -84,6 +94,7 @@ struct RefineResult {
   std::vector<StageReport> stages;
   bool at_bound = false;  ///< some component of xi ended on its bound
   int restarts = 0;       ///< edge searches run (one per starting point)
+  int full_runs = 0;      ///< runs of the full objective (one per candidate)
   double search_seconds = 0.0;  ///< time of the edge searches from all starting points
 };
 
