@@ -244,8 +244,11 @@ CalibConfig load_recursive(const std::filesystem::path& path,
     throw ConfigError(c10::str(path.string(), ": `base:` chain deeper than 16"));
   }
   chain.push_back(canonical);
-  if (!std::filesystem::is_regular_file(path)) {
-    throw IoError(c10::str("cannot open config '", path.string(), "'"));
+  // The error_code overload: a name too long for the file system must not throw
+  // std::filesystem::filesystem_error past the config errors.
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw IoError(c10::str("cannot open config '", path.string(), "'",
+                           ec ? c10::str(" (", ec.message(), ")") : std::string()));
   }
   const YAML::Node root =
       parse_yaml(core::read_file(path, core::kMaxSmallTextBytes, "config"), path.string());
