@@ -3,7 +3,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
+#include <tuple>
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -164,7 +166,25 @@ TEST(HostileInputTest, ConfigsWithNetworksOfUnboundedSizeAreRefused) {
 // --- the checkpoint archive check ----------------------------------------------------------
 
 /// A minimal stored ZIP with the given entries (name -> bytes), as LibTorch lays one out.
-std::string make_zip(const std::vector<std::pair<std::string, std::string>>& entries) {
+/// Raw deflate (as in ZIP method 8) of `data`.
+std::string deflate_raw(const std::string& data) {
+  z_stream z{};
+  deflateInit2(&z, Z_BEST_COMPRESSION, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
+  std::string out(deflateBound(&z, static_cast<uLong>(data.size())), '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
+  z.avail_in = static_cast<uInt>(data.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  deflate(&z, Z_FINISH);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  return out;
+}
+
+/// A ZIP archive of the entries, stored, except those named in `deflated` (method 8), whose
+/// directory entry claims `unpacked_size` bytes when that is not 0.
+std::string make_zip(const std::vector<std::pair<std::string, std::string>>& entries,
+                     const std::set<std::string>& deflated = {}, uint32_t unpacked_size = 0) {
   std::string out, directory;
   const auto u16 = [](std::string& s, uint32_t v) {
     s.push_back(static_cast<char>(v & 0xFF));
@@ -176,18 +196,23 @@ std::string make_zip(const std::vector<std::pair<std::string, std::string>>& ent
   };
   for (const auto& [name, data] : entries) {
     const auto offset = static_cast<uint32_t>(out.size());
+    const bool deflate = deflated.count(name) > 0;
+    const std::string bytes = deflate ? deflate_raw(data) : data;
+    const uint32_t method = deflate ? 8 : 0;
+    const auto packed = static_cast<uint32_t>(bytes.size());
+    const auto unpacked = deflate && unpacked_size != 0 ? unpacked_size : static_cast<uint32_t>(data.size());
     u32(out, 0x04034b50);
     const auto crc = static_cast<uint32_t>(
         crc32(0L, reinterpret_cast<const Bytef*>(data.data()), static_cast<uInt>(data.size())));
-    u16(out, 20); u16(out, 0); u16(out, 0); u16(out, 0); u16(out, 0);
-    u32(out, crc); u32(out, static_cast<uint32_t>(data.size())); u32(out, static_cast<uint32_t>(data.size()));
+    u16(out, 20); u16(out, 0); u16(out, method); u16(out, 0); u16(out, 0);
+    u32(out, crc); u32(out, packed); u32(out, unpacked);
     u16(out, static_cast<uint32_t>(name.size())); u16(out, 0);
-    out += name + data;
+    out += name + bytes;
     u32(directory, 0x02014b50);
-    u16(directory, 20); u16(directory, 20); u16(directory, 0); u16(directory, 0);
+    u16(directory, 20); u16(directory, 20); u16(directory, 0); u16(directory, method);
     u16(directory, 0); u16(directory, 0);
-    u32(directory, crc); u32(directory, static_cast<uint32_t>(data.size()));
-    u32(directory, static_cast<uint32_t>(data.size()));
+    u32(directory, crc); u32(directory, packed);
+    u32(directory, unpacked);
     u16(directory, static_cast<uint32_t>(name.size())); u16(directory, 0); u16(directory, 0);
     u16(directory, 0); u16(directory, 0); u32(directory, 0); u32(directory, offset);
     directory += name;
@@ -210,6 +235,36 @@ TEST(ZipCheckTest, AWellFormedArchiveListsItsEntries) {
   EXPECT_EQ(entries[0].name, "a/data.pkl");
   EXPECT_EQ(entries[0].size, 6u);
   EXPECT_EQ(core::read_file(path).substr(entries[0].data_offset, 6), "pickle");
+}
+
+TEST(ZipCheckTest, DeflatedEntriesAreInflatedAndTheirCrcChecked) {
+  // LibTorch deflates an archive's TorchScript code (code/__torch__.py); damaged code reaches
+  // its parser, which crashes on some (docs/reliability.md).
+  std::string code;
+  for (int i = 0; i < 2000; ++i) code += "class Net(Module):\n  __parameters__ = [\"w\", ]\n";
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"a/data.pkl", "pickle"}, {"a/code/__torch__.py", code}, {"a/version", "3\n"}};
+  const std::string good = make_zip(files, {"a/code/__torch__.py"});
+  ASSERT_LT(good.size(), code.size());  // really deflated
+  const auto entries =
+      core::check_zip_archive(testutil::write_temp_file("zip/deflated.pt", good));
+  ASSERT_EQ(entries.size(), 3u);
+  EXPECT_EQ(entries[1].size, code.size());
+  // One byte of the deflated stream changed, and the sizes claimed wrong both ways.
+  std::string damaged = good;
+  damaged[good.find("a/code/__torch__.py") + 19 + 40] ^= 0x20;
+  const std::string longer = make_zip(files, {"a/code/__torch__.py"}, static_cast<uint32_t>(code.size() + 1));
+  const std::string shorter = make_zip(files, {"a/code/__torch__.py"}, static_cast<uint32_t>(code.size() - 1));
+  for (const auto& [name, bytes, expected] :
+       std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"damaged", damaged, "a/code/__torch__.py"},
+           {"longer", longer, "ends after"},
+           {"shorter", shorter, "unpacks to more than"}}) {
+    const auto path = testutil::write_temp_file("zip/deflated_" + name + ".pt", bytes);
+    EXPECT_THAT(thrown_message<FormatError>([&] { core::check_zip_archive(path); }),
+                HasSubstr(expected))
+        << name;
+  }
 }
 
 TEST(ZipCheckTest, CorruptArchivesAreRefusedNamingWhatIsWrong) {

@@ -52,6 +52,66 @@ class Reader {
   std::uint64_t size_ = 0;
 };
 
+constexpr std::uint64_t kChunkBytes = std::uint64_t{1} << 20;
+
+/// CRC-32 of `n` stored bytes at `offset`, read 1 MiB at a time.
+std::uint64_t stored_crc(Reader& r, std::uint64_t offset, std::uint64_t n) {
+  uLong crc = crc32(0L, Z_NULL, 0);
+  for (std::uint64_t done = 0; done < n;) {
+    const std::uint64_t k = std::min(n - done, kChunkBytes);
+    const auto chunk = r.read(offset + done, k);
+    crc = crc32(crc, chunk.data(), static_cast<uInt>(chunk.size()));
+    done += k;
+  }
+  return crc;
+}
+
+/// CRC-32 of a deflated entry's unpacked bytes, inflated 1 MiB at a time; the stream must end
+/// exactly at the size the directory declares (which bounds the work: a deflate bomb stops at
+/// the declared size).
+std::uint64_t deflated_crc(Reader& r, const ZipEntry& e, const std::string& name) {
+  z_stream z{};
+  if (inflateInit2(&z, -MAX_WBITS) != Z_OK) r.fail("zlib could not start inflating");
+  struct End {
+    z_stream* z;
+    ~End() { inflateEnd(z); }
+  } end{&z};
+  std::vector<unsigned char> out(static_cast<std::size_t>(kChunkBytes));
+  uLong crc = crc32(0L, Z_NULL, 0);
+  std::uint64_t read = 0, unpacked = 0;
+  int status = Z_OK;
+  std::vector<unsigned char> in;
+  while (status != Z_STREAM_END) {
+    if (z.avail_in == 0 && read < e.stored_size) {
+      const std::uint64_t k = std::min(e.stored_size - read, kChunkBytes);
+      in = r.read(e.data_offset + read, k);
+      read += k;
+      z.next_in = in.data();
+      z.avail_in = static_cast<uInt>(in.size());
+    }
+    z.next_out = out.data();
+    z.avail_out = static_cast<uInt>(out.size());
+    status = inflate(&z, Z_NO_FLUSH);
+    if (status == Z_BUF_ERROR) break;  // no progress: the stored bytes end mid-stream
+    if (status != Z_OK && status != Z_STREAM_END) {
+      r.fail("deflated entry '" + name + "' does not inflate (zlib status " +
+             std::to_string(status) + ")");
+    }
+    const std::uint64_t produced = out.size() - z.avail_out;
+    unpacked += produced;
+    if (unpacked > e.size) {
+      r.fail("deflated entry '" + name + "' unpacks to more than the " + std::to_string(e.size) +
+             " bytes the directory says");
+    }
+    crc = crc32(crc, out.data(), static_cast<uInt>(produced));
+  }
+  if (status != Z_STREAM_END || unpacked != e.size) {
+    r.fail("deflated entry '" + name + "' ends after " + std::to_string(unpacked) +
+           " unpacked bytes, the directory says " + std::to_string(e.size));
+  }
+  return crc;
+}
+
 struct Directory {
   std::uint64_t entries = 0, size = 0, offset = 0;
 };
@@ -182,21 +242,15 @@ std::vector<ZipEntry> check_zip_archive(const fs::path& path, const ZipLimits& l
       r.fail("entry '" + e.name + "' (" + std::to_string(e.stored_size) + " bytes at offset " +
              std::to_string(e.data_offset) + ") runs past the data area");
     }
-    // LibTorch 1.13 never checks the CRC-32; a damaged stored entry would reach its unpickler
-    // (whose crashes on damaged input are upstream issues, docs/reliability.md).
-    if (method == 0) {
-      const std::uint64_t expected = le(c + 16, 4);
-      uLong crc = crc32(0L, Z_NULL, 0);
-      for (std::uint64_t done = 0; done < e.size;) {
-        const std::uint64_t n = std::min<std::uint64_t>(e.size - done, std::uint64_t{1} << 20);
-        const auto chunk = r.read(e.data_offset + done, n);
-        crc = crc32(crc, chunk.data(), static_cast<uInt>(chunk.size()));
-        done += n;
-      }
-      if (crc != expected) {
-        r.fail("entry '" + e.name + "' is damaged (CRC-32 " + std::to_string(crc) +
-               ", the directory says " + std::to_string(expected) + ")");
-      }
+    // LibTorch 1.13 never checks the CRC-32; a damaged entry would reach its unpickler or its
+    // TorchScript parser (whose crashes on damaged input are upstream issues,
+    // docs/reliability.md).
+    const std::uint64_t expected = le(c + 16, 4);
+    const std::uint64_t crc =
+        method == 0 ? stored_crc(r, e.data_offset, e.size) : deflated_crc(r, e, e.name);
+    if (crc != expected) {
+      r.fail("entry '" + e.name + "' is damaged (CRC-32 " + std::to_string(crc) +
+             ", the directory says " + std::to_string(expected) + ")");
     }
     entries.push_back(std::move(e));
     pos += kCentralBytes + name_len + extra_len + comment_len;
