@@ -26,8 +26,10 @@ declare -A dict=(
   [poses_times]=numbers [perturbations]=csv [pose_json]=json [config]=config
   [image_header]=png [checkpoint]=checkpoint
 )
-# More flags of a target: LibTorch's zip reader (miniz) leaks on its error paths.
-declare -A flags=([checkpoint]=-detect_leaks=0)
+# More flags of a target: LibTorch's zip reader (miniz) leaks on its error paths. The config
+# target allocates much (yaml-cpp); in one long process ASan's store of allocation stacks grows
+# and the rate falls ~8x within an hour, so it runs in fork mode (short jobs, each starting afresh).
+declare -A flags=([checkpoint]=-detect_leaks=0 [config]=-fork=1)
 
 if [ "${FUZZ_SKIP_BUILD:-0}" != 1 ]; then
   if [ ! -f "$build/CMakeCache.txt" ]; then
@@ -64,6 +66,10 @@ for t in "${targets[@]}"; do
       status=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
+  if [ -z "$execs" ]; then  # fork mode prints its totals as "#N: ... exec/s R ..." lines
+    execs=$(grep -a -o '^#[0-9]*: ' "$log" | tail -n 1 | tr -dc '0-9')
+    rate=$(grep -a -o 'exec/s [0-9]*' "$log" | tail -n 1 | tr -dc '0-9')
+  fi
   result=ok
   if [ "$status" -ne 0 ]; then
     result="FAILED (exit $status; see $log and $artifacts/)"
