@@ -27,8 +27,9 @@ declare -A dict=(
   [image_header]=png [checkpoint]=checkpoint
 )
 # More flags of a target: LibTorch's zip reader (miniz) leaks on its error paths. The config
-# target allocates much (yaml-cpp); in one long process ASan's store of allocation stacks grows
-# and the rate falls ~8x within an hour, so it runs in fork mode (short jobs, each starting afresh).
+# target allocates much (yaml-cpp), ASan's allocation bookkeeping tops its profile, and in one
+# long process its rate fell ~8x within an hour (1417 exec/s fresh, 175 on average over 3000 s on
+# the same corpus), so it runs in fork mode (short jobs, each starting afresh).
 declare -A flags=([checkpoint]=-detect_leaks=0 [config]=-fork=1)
 
 if [ "${FUZZ_SKIP_BUILD:-0}" != 1 ]; then
