@@ -34,6 +34,15 @@ bool tensor_fits_storage(const torch::Tensor& t) {
   return !__builtin_mul_overflow(last + 1, static_cast<int64_t>(t.element_size()), &bytes) &&
          static_cast<uint64_t>(bytes) <= t.storage().nbytes();
 }
+
+/// @throws FormatError naming the path and `what` when t does not lie inside its storage.
+void require_inside_storage(const torch::Tensor& t, const std::string& what, const fs::path& path) {
+  if (tensor_fits_storage(t)) return;
+  throw FormatError(c10::str(path.string(), ": ", what, " claims sizes ", t.sizes(), ", strides ",
+                             t.strides(), " at offset ", t.storage_offset(), " in a storage of ",
+                             t.has_storage() ? t.storage().nbytes() : 0,
+                             " bytes, expected a tensor inside its storage"));
+}
 }  // namespace
 
 void validate_checkpoint_file(const fs::path& path) {
@@ -101,12 +110,7 @@ torch::Tensor read_checkpoint_tensor(torch::serialize::InputArchive& archive,
   if (!found || !t.defined()) {
     throw FormatError(c10::str(path.string(), ": not a calibformer checkpoint (no '", key, "')"));
   }
-  if (!tensor_fits_storage(t)) {
-    throw FormatError(c10::str(path.string(), ": entry '", key, "' claims sizes ", t.sizes(),
-                               ", strides ", t.strides(), " at offset ", t.storage_offset(),
-                               " in a storage of ", t.has_storage() ? t.storage().nbytes() : 0,
-                               " bytes, expected a tensor inside its storage"));
-  }
+  require_inside_storage(t, c10::str("entry '", key, "'"), path);
   return t;
 }
 
@@ -144,26 +148,29 @@ config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archi
 
 void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& model_archive,
                              const fs::path& path) {
+  // Module::load rebinds each tensor in place, so the expected shapes are copied, not kept.
+  const auto named_tensors = [&net] {
+    std::vector<std::pair<std::string, torch::Tensor>> out;
+    for (const auto& p : net->named_parameters()) out.emplace_back(p.key(), p.value());
+    for (const auto& b : net->named_buffers()) out.emplace_back(b.key(), b.value());
+    return out;
+  };
   struct Expected {
     std::string name;
     std::vector<int64_t> sizes;
     torch::Dtype dtype;
   };
   std::vector<Expected> expected;
-  const auto record = [&](const std::string& name, const torch::Tensor& t) {
+  for (const auto& [name, t] : named_tensors()) {
     expected.push_back({name, t.sizes().vec(), t.scalar_type()});
-  };
-  for (const auto& p : net->named_parameters()) record(p.key(), p.value());
-  for (const auto& b : net->named_buffers()) record(b.key(), b.value());
+  }
   try {
     net->load(model_archive);
   } catch (const c10::Error& e) {
     throw FormatError(c10::str(path.string(), ": the weights do not fit the embedded config (",
                                e.what_without_backtrace(), ")"));
   }
-  std::vector<std::pair<std::string, torch::Tensor>> loaded;
-  for (const auto& p : net->named_parameters()) loaded.emplace_back(p.key(), p.value());
-  for (const auto& b : net->named_buffers()) loaded.emplace_back(b.key(), b.value());
+  const auto loaded = named_tensors();
   if (loaded.size() != expected.size()) {
     throw FormatError(c10::str(path.string(), ": ", loaded.size(), " weight tensors, expected ",
                                expected.size()));
@@ -178,12 +185,7 @@ void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& mode
           "' is ", t.defined() ? c10::str(t.scalar_type(), " ", t.sizes()) : std::string("absent"),
           ", expected ", want.dtype, " ", c10::IntArrayRef(want.sizes), ")"));
     }
-    if (!tensor_fits_storage(t)) {
-      throw FormatError(c10::str(path.string(), ": weight '", name, "' claims sizes ", t.sizes(),
-                                 ", strides ", t.strides(), " at offset ", t.storage_offset(),
-                                 " in a storage of ", t.has_storage() ? t.storage().nbytes() : 0,
-                                 " bytes, expected a tensor inside its storage"));
-    }
+    require_inside_storage(t, c10::str("weight '", name, "'"), path);
   }
 }
 

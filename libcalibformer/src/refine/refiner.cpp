@@ -215,16 +215,12 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
 /// about each camera axis.
 std::vector<Vector6d> restart_points(const SolveOptions& options) {
   std::vector<Vector6d> starts(1, Vector6d::Zero());
-  const auto add = [&](int axis, double step) {
+  if (options.restart_rad <= 0.0) return starts;
+  for (int axis = 3; axis < 6; ++axis) {
     for (const double sign : {-1.0, 1.0}) {
       Vector6d xi = Vector6d::Zero();
-      xi[axis] = sign * step;
+      xi[axis] = sign * std::min(options.restart_rad, options.bound_rotation_rad);
       starts.push_back(xi);
-    }
-  };
-  if (options.restart_rad > 0.0) {
-    for (int axis = 3; axis < 6; ++axis) {
-      add(axis, std::min(options.restart_rad, options.bound_rotation_rad));
     }
   }
   return starts;
