@@ -5,12 +5,15 @@
 //                                            (REFINE_QUICK=N: only N 20-frame trials)
 //   refine_study object FRAME_DIR...                             KITTI object frames, one at a time
 //   refine_study basin-plot OUT.png NAME=CSV...                  the basin curves in one plot
+//   refine_study edge-pitch SEQUENCE [deskew]                    the turn about camera x / y
+//                                            each kind of edge sample prefers at the truth
 //
 // A trial gives one drive one fixed deviation (per-axis uniform, LCCNet's sampling) and refines
 // all its frames together. Mean is the paper-format Mean (mean of the per-axis absolute
 // errors) over trials; success is an L2 translation error under 2 cm and a geodesic angle under
 // 0.1 deg. Every table also gives the start's figures, measured in the same run, as reference.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -143,6 +146,12 @@ Trial run_trial(const std::vector<refine::RefineFrame>& frames, const geometry::
   t.result = geometry::pose_error(r.T_cam_lidar, T_gt);
   t.kept = r.kept_start;
   if (std::getenv("REFINE_VERBOSE")) {
+    // Signed residual E = T_est * T_gt^-1: translation [cm] and Euler angles [deg].
+    const geometry::Pose E = r.T_cam_lidar * T_gt.inverse();
+    const Eigen::Vector3d e = geometry::euler_from_rotation(E.linear()) * (180.0 / M_PI);
+    std::printf("    signed: t %+.2f %+.2f %+.2f cm, r %+.3f %+.3f %+.3f deg\n",
+                100 * E.translation().x(), 100 * E.translation().y(), 100 * E.translation().z(),
+                e.x(), e.y(), e.z());
     std::printf("    trial: %zu frames, start %.2f cm %.3f deg -> %.2f cm %.3f deg (x %.2f y %.2f z %.2f, "
                 "%.3f %.3f %.3f deg) score %.4f -> %.4f\n", frames.size(), t.start.translation_l2_cm,
                 t.start.geodesic_deg, t.result.translation_l2_cm, t.result.geodesic_deg,
@@ -593,6 +602,71 @@ int edge_image(const fs::path& sequence, int frame, const std::string& out, doub
   return 0;
 }
 
+/// Where each kind of edge sample wants the camera turned: the truth turned by a about camera
+/// x (the samples move vertically) and about camera y (horizontally), the edge alignment of
+/// each kind of sample at the finest level over all frames, and the angle of its maximum. A
+/// kind whose maximum lies off zero pulls the estimate off the truth.
+int edge_pitch(const fs::path& sequence, bool deskew) {
+  const Drive drive = load_drive(sequence, deskew, 40);
+  const geometry::Pose& T_gt = drive.calib.T_cam_lidar;
+  const char* names[] = {"vertical depth", "vertical refl", "horiz depth <10 m", "horiz depth 10-20 m",
+                         "horiz depth >20 m", "horiz refl"};
+  auto kind_of = [](const refine::EdgeSample& e) {
+    if (e.orientation == refine::EdgeOrientation::kVertical) return e.reflectance ? 1 : 0;
+    if (e.reflectance) return 5;
+    const float r = e.point.norm();
+    return r < 10.0F ? 2 : (r < 20.0F ? 3 : 4);
+  };
+  const int steps = 30;
+  const double step_deg = 0.02;
+  for (const int axis : {0, 1}) {
+    std::vector<std::array<double, 6>> curve(2 * steps + 1);
+    std::array<double, 6> weight{};
+    for (int k = -steps; k <= steps; ++k) {
+      Eigen::Vector3d euler = Eigen::Vector3d::Zero();
+      euler[axis] = k * step_deg * kDegToRad;
+      geometry::Pose R = geometry::Pose::Identity();
+      R.linear() = geometry::rotation_from_euler(euler);
+      const geometry::Pose T = R * T_gt;
+      std::array<double, 6> sum{}, w{};
+      for (const auto& f : drive.frames) {
+        const auto& L = f.image.levels.back();
+        for (const auto& e : f.lidar.edges) {
+          const Eigen::Vector3d p = T * e.point.cast<double>();
+          double u = 0, v = 0;
+          if (!refine::project_point(f.K, f.image.width, f.image.height, p, &u, &v)) continue;
+          if (u < 1 || v < 1 || u > f.image.width - 2 || v > f.image.height - 2) continue;
+          const cv::Mat& field = L.edge_field[static_cast<int>(e.orientation)];
+          const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+          const double fx = u - x0, fy = v - y0;
+          const double value = (1 - fy) * ((1 - fx) * field.at<float>(y0, x0) + fx * field.at<float>(y0, x0 + 1)) +
+                               fy * ((1 - fx) * field.at<float>(y0 + 1, x0) + fx * field.at<float>(y0 + 1, x0 + 1));
+          const int kind = kind_of(e);
+          sum[kind] += e.weight * value;
+          w[kind] += e.weight;
+        }
+      }
+      for (int c = 0; c < 6; ++c) curve[k + steps][c] = w[c] > 0 ? sum[c] / w[c] : 0.0;
+      if (k == 0) weight = w;
+    }
+    std::printf("\nturned about camera %c (finest level, %zu frames):\n", axis == 0 ? 'x' : 'y',
+                drive.frames.size());
+    for (int c = 0; c < 6; ++c) {
+      int best = 0;
+      for (int k = 0; k <= 2 * steps; ++k) if (curve[k][c] > curve[best][c]) best = k;
+      double peak = (best - steps) * step_deg;
+      if (best > 0 && best < 2 * steps) {  // parabola through the three around the maximum
+        const double a = curve[best - 1][c], b = curve[best][c], d = curve[best + 1][c];
+        const double den = a - 2 * b + d;
+        if (den < 0) peak += 0.5 * (a - d) / den * step_deg;
+      }
+      std::printf("  %-20s weight %8.0f  alignment at 0 %.4f  maximum %.4f at %+.3f deg\n", names[c],
+                  weight[c], curve[steps][c], curve[best][c], peak);
+    }
+  }
+  return 0;
+}
+
 /// Edge alignment of frames [a, b) at the truth and at the truth moved by dy_cm along camera y,
 /// split by sample kind (vertical depth, horizontal depth, reflectance) and by level.
 int edge_breakdown(const fs::path& sequence, int a, int b, double dy_cm) {
@@ -686,6 +760,7 @@ int main(int argc, char** argv) {
     if (mode == "edge-image") {
       return edge_image(argv[2], std::atoi(argv[3]), argv[4], argc > 5 ? std::atof(argv[5]) : 0.0);
     }
+    if (mode == "edge-pitch") return edge_pitch(argv[2], argc > 3 && std::string(argv[3]) == "deskew");
     if (mode == "edge-breakdown") {
       return edge_breakdown(argv[2], std::atoi(argv[3]), std::atoi(argv[4]), std::atof(argv[5]));
     }
