@@ -57,6 +57,7 @@ struct Totals {
   StageErrors errors;
   std::vector<double> seconds;
   int kept_previous_network = 0;
+  int taken_from_start = 0;  ///< trials whose result came from the refinement from the start
 };
 
 void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequence,
@@ -87,6 +88,7 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
       key = "fusion";
       if (s.kept_previous) ++totals.kept_previous_network;
     }
+    if (key == "refine from start" && !s.kept_previous) ++totals.taken_from_start;
     auto& v = totals.errors[key];
     const auto e = geometry::pose_error(s.T_estimate, T_gt);
     if (v.size() < totals.seconds.size()) v.push_back(e);
@@ -110,7 +112,7 @@ double median(std::vector<double> v) {
 void print(const std::string& what, const Totals& t) {
   std::printf("\n%s\n\n| stage | trials | Mean cm / deg | median L2 cm / geodesic deg | success |\n"
               "|---|---|---|---|---|\n", what.c_str());
-  for (const char* stage : {"start", "network", "fusion", "refine", "result"}) {
+  for (const char* stage : {"start", "network", "fusion", "refine", "refine from start", "result"}) {
     const auto it = t.errors.find(stage);
     if (it == t.errors.end()) continue;
     const auto s = geometry::summarize_errors(it->second);
@@ -120,8 +122,9 @@ void print(const std::string& what, const Totals& t) {
   }
   double total = 0;
   for (double s : t.seconds) total += s;
-  std::printf("\nfusion not taken (worse score) in %d of %zu trials; %.1f s per trial (median "
-              "%.1f s), prepare included\n", t.kept_previous_network, t.seconds.size(),
+  std::printf("\nfusion not taken (worse score) in %d of %zu trials; the refinement from the "
+              "start taken in %d; %.1f s per trial (median %.1f s), prepare included\n",
+              t.kept_previous_network, t.seconds.size(), t.taken_from_start,
               total / static_cast<double>(t.seconds.size()), median(t.seconds));
   std::fflush(stdout);
 }

@@ -7,7 +7,8 @@
 #      pitched 3 deg further down: configs/mounts/held_out_high_pitched.json);
 #   3. the real KITTI-360 sequence in ../shared/realdata from +-10 cm / +-1 deg (skipped with a
 #      note when the shared data is not there).
-# Each row shows the start, the network (plain mean of the frames), the fused and the refined
+# Each row shows the start, the network (plain mean of the frames), the fused, the refined (from
+# the fused estimate and, when the network was taken, from the start too) and the result's
 # errors, from the run's result.json.
 set -euo pipefail
 BIN=${1:-build/bin/calibformer}
@@ -17,8 +18,8 @@ DEVICE=${DEMO_DEVICE:-cpu}
 ckpt="$OUT/run/best.pt"; [ -f "$ckpt" ] || ckpt="$OUT/run/last.pt"
 t0=$(date +%s)
 echo "demo: [5/5] calibrate: held-out synthetic drives, a held-out mount, KITTI-360" >&2
-"$BIN" synth --out "$OUT/heldout" --sequences 3 --frames 10 --seed 7 --quiet
-"$BIN" synth --out "$OUT/heldout_mount" --sequences 1 --frames 10 --seed 8 --quiet \
+"$BIN" synth --out "$OUT/heldout" --sequences 3 --frames 20 --seed 7 --quiet
+"$BIN" synth --out "$OUT/heldout_mount" --sequences 1 --frames 20 --seed 8 --quiet \
   --mount configs/mounts/held_out_high_pitched.json
 
 # errors "<stage>": "L2 cm / geodesic deg" of a stage in result.json ("-" when absent).
@@ -33,14 +34,21 @@ row() {  # row LABEL DIR
       if (match($0, /"rotation_deg": \{[^}]*"geodesic_mean": [-0-9.e]+/)) {
         s = substr($0, RSTART, RLENGTH); sub(/.*"geodesic_mean": /, "", s); geo = s }
       printf "%s=%.2f cm / %.3f deg;", name, l2, geo }' "$json")
-  local start net fused refined
-  start=$(echo "$cells" | tr ';' '\n' | grep '^start=' | cut -d= -f2)
-  net=$(echo "$cells" | tr ';' '\n' | grep '^network 1=' | cut -d= -f2)
-  fused=$(echo "$cells" | tr ';' '\n' | grep '^fusion 1=' | cut -d= -f2)
-  refined=$(echo "$cells" | tr ';' '\n' | grep '^refine=' | cut -d= -f2)
+  local result
+  result=$(awk -v RS='"errors_after": ' 'NR == 2 {
+      l2 = ""; geo = "";
+      if (match($0, /"l2_mean": [-0-9.e]+/)) {
+        s = substr($0, RSTART, RLENGTH); sub(/.*"l2_mean": /, "", s); l2 = s }
+      if (match($0, /"geodesic_mean": [-0-9.e]+/)) {
+        s = substr($0, RSTART, RLENGTH); sub(/.*"geodesic_mean": /, "", s); geo = s }
+      printf "%.2f cm / %.3f deg", l2, geo }' "$json")
+  stage() { echo "$cells" | tr ';' '\n' | grep "^$1=" | cut -d= -f2 || true; }
+  local from_start
+  from_start=$(stage 'refine from start')
   local kept="yes"
   grep -q '"kept_start": false' "$json" && kept="no"
-  echo "| $1 | $start | $net | $fused | $refined | $kept |"
+  echo "| $1 | $(stage start) | $(stage 'network 1') | $(stage 'fusion 1') | $(stage refine) |" \
+    "${from_start:--} | **$result** | $kept |"
 }
 
 calibrate() {  # calibrate OUTDIR ARGS...
@@ -72,12 +80,14 @@ t1=$(date +%s)
   echo
   echo "The demo's checkpoint as the only network stage, then fusion over the frames and the"
   echo "geometric refinement. Errors are the L2 translation and the geodesic rotation against the"
-  echo "truth; a stage whose alignment score is worse than the one before it is not taken. The"
-  echo "network trained for minutes on a few drives is far from the paper's: where it does not"
-  echo "help, the score rejects it and the refinement does the work."
+  echo "truth; a stage whose alignment score is worse than the one before it is not taken, and when"
+  echo "the network's estimate is taken the refinement also runs from the start, the better-scoring"
+  echo "of the two refined estimates going on. The network trained for minutes on a few drives is"
+  echo "far from the paper's: where it does not help, the score rejects it and the refinement does"
+  echo "the work."
   echo
-  echo "| drive, start | start | network | fused | refined | start kept |"
-  echo "|---|---|---|---|---|---|"
+  echo "| drive, start | start | network | fused | refined from the fused | refined from the start | result | start kept |"
+  echo "|---|---|---|---|---|---|---|---|"
   for r in "${rows[@]}"; do echo "$r"; done
   echo
   for d in calibrate_heldout_00 calibrate_mount calibrate_kitti360; do

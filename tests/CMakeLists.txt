@@ -83,6 +83,9 @@ calibformer_add_test(train_end_to_end_tests LABEL integration
 calibformer_add_test(calibrate_tests
     SOURCES calibrate/fusion_test.cpp
     LIBS calibformer::calibrate)
+calibformer_add_test(calibrate_integration_tests LABEL integration
+    SOURCES calibrate/refine_origins_test.cpp
+    LIBS calibformer::calibrate calibformer::synth)
 
 # --- eval tests ---
 calibformer_add_test(eval_tests

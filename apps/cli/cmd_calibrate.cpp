@@ -65,7 +65,8 @@ class StageProgress {
   void operator()(const std::string& stage, int64_t done, int64_t total) {
     if (stage != stage_) {
       if (bar_) bar_->finish();
-      bar_ = std::make_unique<core::ProgressBar>(stage, total, stage == "refine" ? "it" : "frame");
+      const bool refinement = stage.rfind("refine", 0) == 0;  // counts Ceres iterations
+      bar_ = std::make_unique<core::ProgressBar>(stage, total, refinement ? "it" : "frame");
       stage_ = stage;
     }
     bar_->update(done);

@@ -109,6 +109,35 @@ void CalibrateOptions::validate() const {
   solve.validate();
 }
 
+RefinedOrigins refine_from_origins(const std::vector<refine::RefineFrame>& frames,
+                                  const std::vector<Origin>& origins,
+                                  const CalibrateOptions& options,
+                                  const CalibrateProgress& progress) {
+  TORCH_CHECK(!origins.empty(), "refine_from_origins: no origin");
+  const int64_t per_stage = options.solve.max_iterations_per_stage;
+  RefinedOrigins out;
+  for (const auto& origin : origins) {
+    const auto t0 = Clock::now();
+    out.results.push_back(refine::refine_extrinsic(
+        frames, origin.T, options.solve, options.visibility, [&](int stage, int iteration) {
+          if (progress) {
+            progress(origin.name, std::min<int64_t>(per_stage * 4, stage * per_stage + iteration),
+                     per_stage * 4);
+          }
+        }));
+    StageOutcome run;
+    run.name = origin.name;
+    run.T_estimate = run.T_after = out.results.back().T_refined;
+    run.score = out.results.back().score_refined;
+    run.seconds = seconds_since(t0);
+    out.runs.push_back(std::move(run));
+    if (out.runs.back().score.value > out.runs[out.best].score.value) {
+      out.best = out.runs.size() - 1;
+    }
+  }
+  return out;
+}
+
 CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
                                     const std::vector<refine::FrameSource>& sources,
                                     const std::vector<refine::RefineFrame>& frames,
@@ -140,6 +169,7 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
                      : load_frames(sources, K, input, options.network.device);
   const auto n = static_cast<int64_t>(network_frames.size());
   FusionResult last_fusion;
+  bool network_taken = false;
   for (size_t k = 0; k < stages.size(); ++k) {
     const auto t0 = Clock::now();
     const std::string label = c10::str("network ", k + 1);
@@ -187,6 +217,7 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
     if (!fused.kept_previous) {
       T = fused.T_after;
       score = fused.score;
+      network_taken = true;
     }
   }
   if (!stages.empty() && last_fusion.inliers > 0) {
@@ -195,21 +226,28 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
     result.sigma_rotation_rad = last_fusion.spread_rotation_rad / root_n;
   }
   if (options.refine) {
-    const auto t0 = Clock::now();
-    const int64_t per_stage = options.solve.max_iterations_per_stage;
-    refine::RefineResult r = refine::refine_extrinsic(
-        frames, T, options.solve, options.visibility, [&](int stage_index, int iteration) {
-          report("refine", std::min<int64_t>(per_stage * 4, stage_index * per_stage + iteration),
-                 per_stage * 4);
-        });
-    StageOutcome refined;
-    refined.name = "refine";
-    refined.T_estimate = r.T_refined;
-    refined.score = r.score_refined;
-    decide(refined, T, score, result);
-    refined.seconds = seconds_since(t0);
-    result.stages.push_back(refined);
-    T = refined.T_after;
+    // From the network's estimate and, when the network moved it, from the start as well: far
+    // out the network can lead the refinement into another optimum that still scores better
+    // than the start, so each origin is refined and the better refined score is taken.
+    std::vector<Origin> origins = {{"refine", T}};
+    if (network_taken) origins.push_back({"refine from start", T_start});
+    RefinedOrigins refined = refine_from_origins(frames, origins, options, progress);
+    for (size_t i = 0; i < refined.runs.size(); ++i) {
+      StageOutcome& run = refined.runs[i];
+      if (i == refined.best) {
+        decide(run, T, score, result);
+        continue;
+      }
+      run.kept_previous = true;
+      run.T_after = T;
+      const StageOutcome& best = refined.runs[refined.best];
+      result.warnings.push_back(c10::str(run.name, " scores ", run.score.value, ", below ",
+                                         best.name, "'s ", best.score.value,
+                                         ": its estimate is not taken"));
+    }
+    T = refined.runs[refined.best].T_after;
+    for (auto& run : refined.runs) result.stages.push_back(std::move(run));
+    refine::RefineResult& r = refined.results[refined.best];
     result.sigma_translation_m = r.sigma_translation_m;
     result.sigma_rotation_rad = r.sigma_rotation_rad;
     result.refinement = std::move(r);

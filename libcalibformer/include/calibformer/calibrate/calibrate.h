@@ -1,11 +1,13 @@
 #pragma once
 /// @file The calibration pipeline (docs/calibrate.md): from a starting extrinsic and a drive, the
 /// network cascade per frame (each checkpoint a stage, iterated to convergence), a robust fusion
-/// of the frames' estimates, the geometric refinement from the fused estimate, and the alignment
-/// score (no ground truth) after every stage. A stage whose score is worse than the estimate it
-/// started from is not taken: the better estimate goes on, with a warning; nor is a network
-/// stage's fused estimate that moves the estimate further, on some axis, than 1.5 times the range
-/// its checkpoint was trained for. Nothing here reads the truth; callers score against it.
+/// of the frames' estimates, the geometric refinement from the fused estimate (and, when the
+/// network moved the estimate, from the start too: the refined result that scores better is
+/// taken), and the alignment score (no ground truth) after every stage. A stage whose score is
+/// worse than the estimate it started from is not taken: the better estimate goes on, with a
+/// warning; nor is a network stage's fused estimate that moves the estimate further, on some
+/// axis, than 1.5 times the range its checkpoint was trained for. Nothing here reads the truth;
+/// callers score against it.
 #include <functional>
 #include <optional>
 #include <string>
@@ -44,7 +46,7 @@ struct CalibrateOptions {
 
 /// One stage's outcome.
 struct StageOutcome {
-  std::string name;           ///< "start", "network 1", "fusion 1", ..., "refine"
+  std::string name;  ///< "start", "network 1", "fusion 1", ..., "refine", "refine from start"
   geometry::Pose T_estimate = geometry::Pose::Identity();  ///< what the stage produced
   geometry::Pose T_after = geometry::Pose::Identity();     ///< what goes on (kept if worse)
   refine::Score score;        ///< of T_estimate
@@ -74,6 +76,28 @@ struct CalibrateResult {
 
 /// Called with (stage name, done, total) as the pipeline advances.
 using CalibrateProgress = std::function<void(const std::string& stage, int64_t done, int64_t total)>;
+
+/// A starting point of the refinement, and the stage name its run is reported under.
+struct Origin {
+  std::string name;
+  geometry::Pose T = geometry::Pose::Identity();
+};
+
+/// One refinement per origin, in order: `runs[i]` (T_estimate = T_after = the refined estimate,
+/// its score) and `results[i]`; `best` is the run with the highest refined score (the first of
+/// equals).
+struct RefinedOrigins {
+  std::vector<StageOutcome> runs;
+  std::vector<refine::RefineResult> results;
+  size_t best = 0;
+};
+
+/// Refines from each origin with options.solve and options.visibility. @throws as
+/// refine::refine_extrinsic.
+RefinedOrigins refine_from_origins(const std::vector<refine::RefineFrame>& frames,
+                                   const std::vector<Origin>& origins,
+                                   const CalibrateOptions& options,
+                                   const CalibrateProgress& progress = {});
 
 /// Runs the pipeline on prepared frames. `sources` and `frames` hold the same frames in the same
 /// order (refine::prepare_frames' used frames); `K` is the calibration's camera matrix.

@@ -1,0 +1,74 @@
+// The refinement from several origins (calibrate_extrinsic refines from the network's estimate
+// and from the start, and takes the better-scoring result), on a synthetic drive rendered here.
+#include <gtest/gtest.h>
+
+#include "calibformer/calibrate/calibrate.h"
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/geometry/perturbation.h"
+#include "calibformer/geometry/pose_error.h"
+#include "calibformer/refine/update.h"
+#include "calibformer/synth/dataset_writer.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(RefineFromOriginsTest, TheOriginThatRefinesToTheBetterScoreWinsWhateverItsPlace) {
+  synth::SynthConfig config;
+  config.num_sequences = 1;
+  config.num_frames = 8;
+  config.seed = 41;
+  config.threads = 2;
+  const fs::path root = testutil::temp_dir() / "origins_drive";
+  synth::write_synth_dataset(config, root, false);
+  const fs::path sequence = root / "sequences" / "00";
+  const auto calib = data::read_kitti_calib(sequence / "calib.txt");
+  std::vector<refine::RejectedFrame> rejected;
+  const auto sources = refine::list_sequence_frames(sequence, {}, 0.1, &rejected);
+  refine::PrepareOptions prepare;
+  prepare.deskew = false;
+  prepare.threads = 2;
+  const auto prepared = refine::prepare_frames(sources, calib.K, calib.T_cam_lidar, prepare);
+  ASSERT_EQ(prepared.frames.size(), 8u);
+
+  const geometry::Pose T_gt = calib.T_cam_lidar;
+  geometry::PerturbationRange range;
+  range.max_translation_m = 0.05;
+  range.max_rotation_rad = 0.5 * M_PI / 180.0;
+  const geometry::Pose near = geometry::sample_perturbation(range, 3, 0) * T_gt;
+  // 20 cm and 2 deg off with bounds of 8 cm / 0.8 deg per axis: this origin cannot reach the
+  // truth, as a network estimate outside the refinement's basin cannot.
+  refine::Vector6d far_off;
+  far_off << 0.2, -0.2, 0.2, 0.035, -0.035, 0.035;
+  const geometry::Pose far = refine::apply_update(far_off, T_gt);
+  calibrate::CalibrateOptions options;
+  options.solve.threads = 2;
+  options.solve.bound_translation_m = 0.08;
+  options.solve.bound_rotation_rad = 0.8 * M_PI / 180.0;
+  std::vector<std::string> seen;
+  const auto r = calibrate::refine_from_origins(
+      prepared.frames, {{"refine", far}, {"refine from start", near}}, options,
+      [&](const std::string& stage, int64_t, int64_t) {
+        if (seen.empty() || seen.back() != stage) seen.push_back(stage);
+      });
+  ASSERT_EQ(r.runs.size(), 2u);
+  ASSERT_EQ(r.results.size(), 2u);
+  EXPECT_EQ(r.runs[0].name, "refine");
+  EXPECT_EQ(r.runs[1].name, "refine from start");
+  EXPECT_EQ(seen, (std::vector<std::string>{"refine", "refine from start"}));
+  EXPECT_EQ(r.best, 1u);
+  EXPECT_GT(r.runs[1].score.value, r.runs[0].score.value);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_TRUE(r.runs[i].T_estimate.isApprox(r.results[i].T_refined));
+    EXPECT_EQ(r.runs[i].score.value, r.results[i].score_refined.value);
+  }
+  const auto won = geometry::pose_error(r.runs[1].T_estimate, T_gt);
+  const auto lost = geometry::pose_error(r.runs[0].T_estimate, T_gt);
+  EXPECT_LT(won.translation_l2_cm, 1.0);
+  EXPECT_LT(won.geodesic_deg, 0.1);
+  EXPECT_GT(lost.translation_l2_cm, 10.0);
+}
+
+}  // namespace
+}  // namespace calibformer
