@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# `make demo`: the main job on the embedded default data, end to end, in about 15 minutes here.
+# `make demo`: the main job on the embedded default data, end to end, in about 11 minutes here.
 #   1. generate a small synthetic KITTI-layout set (calibformer synth; resumes if present)
 #   2. train configs/cpu.yaml for a bounded time (DEMO_TRAIN_MINUTES, default 8)
 #   3. evaluate on the held-out synthetic sequence with the shipped deviation file (+-0.5 m, +-5 deg)
