@@ -609,13 +609,13 @@ int edge_image(const fs::path& sequence, int frame, const std::string& out, doub
 int edge_pitch(const fs::path& sequence, bool deskew) {
   const Drive drive = load_drive(sequence, deskew, 40);
   const geometry::Pose& T_gt = drive.calib.T_cam_lidar;
-  const char* names[] = {"vertical depth", "vertical refl", "horiz depth <10 m", "horiz depth 10-20 m",
-                         "horiz depth >20 m", "horiz refl"};
+  const char* names[] = {"vertical depth", "vertical refl", "horiz depth, tops < 15 m",
+                         "horiz depth, tops >= 15 m", "horiz depth, bottoms", "horiz refl"};
   auto kind_of = [](const refine::EdgeSample& e) {
     if (e.orientation == refine::EdgeOrientation::kVertical) return e.reflectance ? 1 : 0;
     if (e.reflectance) return 5;
-    const float r = e.point.norm();
-    return r < 10.0F ? 2 : (r < 20.0F ? 3 : 4);
+    if (e.near_is_first) return 4;  // the upper ring's return is the near one
+    return e.point.norm() < 15.0F ? 2 : 3;
   };
   const int steps = 30;
   const double step_deg = 0.02;
@@ -660,7 +660,7 @@ int edge_pitch(const fs::path& sequence, bool deskew) {
         const double den = a - 2 * b + d;
         if (den < 0) peak += 0.5 * (a - d) / den * step_deg;
       }
-      std::printf("  %-20s weight %8.0f  alignment at 0 %.4f  maximum %.4f at %+.3f deg\n", names[c],
+      std::printf("  %-26s weight %8.0f  alignment at 0 %.4f  maximum %.4f at %+.3f deg\n", names[c],
                   weight[c], curve[steps][c], curve[best][c], peak);
     }
   }

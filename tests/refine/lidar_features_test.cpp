@@ -73,6 +73,20 @@ TEST(LidarFeaturesTest, TheTopOfABoxGivesHorizontalEdges) {
     EXPECT_NEAR(e.point.norm(), 6.0, 1e-3);
     const double el = std::atan2(e.point.z(), std::hypot(e.point.x(), e.point.y())) / kDeg;
     EXPECT_NEAR(el, 2.0 - 0.4 * 2.5, 1e-3);  // between ring 2 and ring 3
+    EXPECT_FALSE(e.near_is_first);            // the near return is the lower ring's: a top
+  }
+}
+
+TEST(LidarFeaturesTest, TheBottomOfAnOverhangHasItsNearReturnFirst) {
+  // Rings 0-2 hit an overhang at 6 m, rings 3-7 pass under it to a wall at 20 m.
+  const auto scan = make_range_scan(8, [](int k, double) { return k < 3 ? 6.0 : 20.0; },
+                                    [](int, double) { return 0.3; });
+  const auto edges = refine::find_depth_edges(scan, refine::LidarFeatureOptions{});
+  ASSERT_FALSE(edges.empty());
+  for (const auto& e : edges) {
+    EXPECT_EQ(e.orientation, refine::EdgeOrientation::kHorizontal);
+    EXPECT_NEAR(e.point.norm(), 6.0, 1e-3);
+    EXPECT_TRUE(e.near_is_first);  // the upper ring's return is the near one
   }
 }
 

@@ -53,7 +53,7 @@ struct EdgeSink {
       const float beyond = std::max(step_beyond(a, a_out, range), step_beyond(b, b_out, range));
       if (jump <= options.jump_contrast * beyond) return;
       samples->push_back({(da + db).normalized() * near, std::min(1.0F, std::sqrt(jump)),
-                          orientation, false});
+                          orientation, false, ra < rb});  // near_is_first
       return;
     }
     if (options.reflectance_contrast <= 0.0 || reflectance_scale <= 0.0F) return;

@@ -60,6 +60,9 @@ struct EdgeSample {
   float weight = 1.0F;    ///< in (0, 1]
   EdgeOrientation orientation = EdgeOrientation::kVertical;
   bool reflectance = false;  ///< a reflectance edge (lane marking), not a depth edge
+  /// A depth edge whose pair's first return is the nearer: across rings the upper ring's (the
+  /// bottom edge of an overhang; false: the top of an object), along a ring the earlier one.
+  bool near_is_first = false;
 };
 
 struct LidarFeatures {
