@@ -108,6 +108,16 @@ Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   apply_knobs(&prepare);
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
   d.frames = std::move(prepared.frames);
+  if (const auto v = knob("top_weight"); !v.empty()) {  // scales the tops of objects' samples
+    const auto scale = static_cast<float>(std::atof(v.c_str()));
+    for (auto& f : d.frames) {
+      for (auto& e : f.lidar.edges) {
+        const bool top = e.orientation == refine::EdgeOrientation::kHorizontal &&
+                         !e.reflectance && !e.near_is_first;
+        if (top) e.weight *= scale;
+      }
+    }
+  }
   d.features_s = prepared.features_s;
   d.motion_s = prepared.motion_s;
   return d;
