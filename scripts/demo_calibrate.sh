@@ -22,33 +22,28 @@ echo "demo: [5/5] calibrate: held-out synthetic drives, a held-out mount, KITTI-
 "$BIN" synth --out "$OUT/heldout_mount" --sequences 1 --frames 20 --seed 8 --quiet \
   --mount configs/mounts/held_out_high_pitched.json
 
-# errors "<stage>": "L2 cm / geodesic deg" of a stage in result.json ("-" when absent).
+# errors "<stage>": "L2 cm / geodesic deg" of a stage in result.json, and of the result
+# ("result", from errors_after), as "name=...;" cells ("-" when absent).
 row() {  # row LABEL DIR
   local json="$2/result.json"
   local cells
-  cells=$(awk -v RS='"name": "' 'NR > 1 {
-      split($0, a, "\""); name = a[1];
-      l2 = ""; geo = "";
-      if (match($0, /"errors": \{[^}]*"l2_mean": [-0-9.e]+/)) {
-        s = substr($0, RSTART, RLENGTH); sub(/.*"l2_mean": /, "", s); l2 = s }
-      if (match($0, /"rotation_deg": \{[^}]*"geodesic_mean": [-0-9.e]+/)) {
-        s = substr($0, RSTART, RLENGTH); sub(/.*"geodesic_mean": /, "", s); geo = s }
-      printf "%s=%.2f cm / %.3f deg;", name, l2, geo }' "$json")
-  local result
-  result=$(awk -v RS='"errors_after": ' 'NR == 2 {
-      l2 = ""; geo = "";
-      if (match($0, /"l2_mean": [-0-9.e]+/)) {
-        s = substr($0, RSTART, RLENGTH); sub(/.*"l2_mean": /, "", s); l2 = s }
-      if (match($0, /"geodesic_mean": [-0-9.e]+/)) {
-        s = substr($0, RSTART, RLENGTH); sub(/.*"geodesic_mean": /, "", s); geo = s }
-      printf "%.2f cm / %.3f deg", l2, geo }' "$json")
+  cells=$(awk -v RS='"name": "' '
+      function errors(text,   s, l2, geo) {
+        l2 = ""; geo = "";
+        if (match(text, /"errors(_after)?": \{[^}]*"l2_mean": [-0-9.e]+/)) {
+          s = substr(text, RSTART, RLENGTH); sub(/.*"l2_mean": /, "", s); l2 = s }
+        if (match(text, /"rotation_deg": \{[^}]*"geodesic_mean": [-0-9.e]+/)) {
+          s = substr(text, RSTART, RLENGTH); sub(/.*"geodesic_mean": /, "", s); geo = s }
+        return sprintf("%.2f cm / %.3f deg", l2, geo) }
+      NR == 1 { i = index($0, "\"errors_after\""); if (i) printf "result=%s;", errors(substr($0, i)) }
+      NR > 1 { split($0, a, "\""); printf "%s=%s;", a[1], errors($0) }' "$json")
   stage() { echo "$cells" | tr ';' '\n' | grep "^$1=" | cut -d= -f2 || true; }
   local from_start
   from_start=$(stage 'refine from start')
   local kept="yes"
   grep -q '"kept_start": false' "$json" && kept="no"
   echo "| $1 | $(stage start) | $(stage 'network 1') | $(stage 'fusion 1') | $(stage refine) |" \
-    "${from_start:--} | **$result** | $kept |"
+    "${from_start:--} | **$(stage result)** | $kept |"
 }
 
 calibrate() {  # calibrate OUTDIR ARGS...

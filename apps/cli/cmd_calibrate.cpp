@@ -65,8 +65,9 @@ class StageProgress {
   void operator()(const std::string& stage, int64_t done, int64_t total) {
     if (stage != stage_) {
       if (bar_) bar_->finish();
-      const bool refinement = stage.rfind("refine", 0) == 0;  // counts Ceres iterations
-      bar_ = std::make_unique<core::ProgressBar>(stage, total, refinement ? "it" : "frame");
+      // A refinement counts Ceres iterations, a network stage frames.
+      bar_ = std::make_unique<core::ProgressBar>(
+          stage, total, calibrate::is_refine_stage(stage) ? "it" : "frame");
       stage_ = stage;
     }
     bar_->update(done);

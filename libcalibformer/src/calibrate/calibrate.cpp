@@ -109,6 +109,8 @@ void CalibrateOptions::validate() const {
   solve.validate();
 }
 
+bool is_refine_stage(const std::string& name) { return name.rfind("refine", 0) == 0; }
+
 RefinedOrigins refine_from_origins(const std::vector<refine::RefineFrame>& frames,
                                   const std::vector<Origin>& origins,
                                   const CalibrateOptions& options,

@@ -20,8 +20,6 @@ std::string fixed(double v, int digits) {
 
 /// A network stage's row shows the plain mean of its frames; its fusion decides what goes on.
 bool is_network(const StageOutcome& s) { return s.name.rfind("network", 0) == 0; }
-/// "refine", or "refine from start" (calibrate_extrinsic refines from both origins).
-bool is_refinement(const StageOutcome& s) { return s.name.rfind("refine", 0) == 0; }
 
 ordered_json axes_cm(const Eigen::Vector3d& v_m) {
   return {{"x", v_m.x() * 100}, {"y", v_m.y() * 100}, {"z", v_m.z() * 100}};
@@ -54,7 +52,7 @@ ordered_json stage_json(const StageOutcome& s, const std::optional<geometry::Pos
     for (auto p : s.frame_passes) passes += static_cast<double>(p);
     j["mean_passes"] = passes / static_cast<double>(s.frame_passes.size());
   }
-  if (s.name != "start" && !is_refinement(s)) {
+  if (s.name != "start" && !is_refine_stage(s.name)) {
     j["spread_cm"] = axes_cm(s.spread_translation_m);
     j["spread_deg"] = axes_deg(s.spread_rotation_rad);
   }
@@ -76,7 +74,7 @@ std::string stage_table(const CalibrateRun& run) {
   md += T_gt ? " error [cm] | error [deg] |\n|---|---|---|---|---|---|---|---|\n"
              : "\n|---|---|---|---|---|---|\n";
   for (const auto& s : run.result.stages) {
-    const bool spread = s.name != "start" && !is_refinement(s);
+    const bool spread = s.name != "start" && !is_refine_stage(s.name);
     md += c10::str("| ", s.name, " | ", fixed(s.score.value, 4), " | ",
                    is_network(s) ? "(fused below)" : (s.kept_previous ? "no" : "yes"), " | ", fixed(s.seconds, 2), " | ",
                    spread ? fixed(s.spread_translation_m.norm() * 100, 2) : "", " | ",

@@ -77,6 +77,10 @@ struct CalibrateResult {
 /// Called with (stage name, done, total) as the pipeline advances.
 using CalibrateProgress = std::function<void(const std::string& stage, int64_t done, int64_t total)>;
 
+/// Whether a stage name (StageOutcome::name, or the stage a CalibrateProgress reports) is a
+/// refinement run: "refine" or "refine from start".
+bool is_refine_stage(const std::string& name);
+
 /// A starting point of the refinement, and the stage name its run is reported under.
 struct Origin {
   std::string name;
