@@ -9,6 +9,11 @@ target_compile_definitions(calibformer_testutil PUBLIC
 target_precompile_headers(calibformer_testutil PUBLIC
     <torch/types.h> <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
 calibformer_set_warnings(calibformer_testutil)
+# Synthetic and real drives prepared for the refinement (the refine and calibrate tests).
+add_library(calibformer_testutil_drive STATIC testutil/refine_drive.cpp)
+target_link_libraries(calibformer_testutil_drive PUBLIC calibformer_testutil calibformer::refine
+    calibformer::synth)
+calibformer_set_warnings(calibformer_testutil_drive)
 # main() of every test executable (testutil/test_main.cpp: the command's process settings).
 add_library(calibformer_test_main OBJECT testutil/test_main.cpp)
 target_link_libraries(calibformer_test_main PUBLIC calibformer_testutil)
@@ -85,7 +90,7 @@ calibformer_add_test(calibrate_tests
     LIBS calibformer::calibrate)
 calibformer_add_test(calibrate_integration_tests LABEL integration
     SOURCES calibrate/refine_origins_test.cpp
-    LIBS calibformer::calibrate calibformer::synth)
+    LIBS calibformer::calibrate calibformer_testutil_drive)
 
 # --- eval tests ---
 calibformer_add_test(eval_tests
@@ -120,7 +125,7 @@ calibformer_add_test(refine_tests
     LIBS calibformer::refine)
 calibformer_add_test(refine_integration_tests LABEL integration
     SOURCES refine/refine_integration_test.cpp
-    LIBS calibformer::refine calibformer::synth)
+    LIBS calibformer::refine calibformer_testutil_drive)
 
 # --- fuzz replay (issue 18): fuzz/regressions/ through the fuzz targets' bodies, no libFuzzer ---
 set(_fuzz_targets ${PROJECT_SOURCE_DIR}/fuzz/targets)

@@ -3,33 +3,18 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/calibrate/calibrate.h"
-#include "calibformer/data/kitti_calib.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/update.h"
-#include "calibformer/synth/dataset_writer.h"
-#include "testutil/temp_files.h"
+#include "testutil/refine_drive.h"
 
 namespace calibformer {
 namespace {
-namespace fs = std::filesystem;
 
 TEST(RefineFromOriginsTest, TheOriginThatRefinesToTheBetterScoreWinsWhateverItsPlace) {
-  synth::SynthConfig config;
-  config.num_sequences = 1;
-  config.num_frames = 8;
-  config.seed = 41;
-  config.threads = 2;
-  const fs::path root = testutil::temp_dir() / "origins_drive";
-  synth::write_synth_dataset(config, root, false);
-  const fs::path sequence = root / "sequences" / "00";
-  const auto calib = data::read_kitti_calib(sequence / "calib.txt");
-  std::vector<refine::RejectedFrame> rejected;
-  const auto sources = refine::list_sequence_frames(sequence, {}, 0.1, &rejected);
-  refine::PrepareOptions prepare;
-  prepare.deskew = false;
-  prepare.threads = 2;
-  const auto prepared = refine::prepare_frames(sources, calib.K, calib.T_cam_lidar, prepare);
+  const auto drive = testutil::synthetic_drive("origins_drive");
+  const auto& calib = drive.calib;
+  const auto& prepared = drive.prepared;
   ASSERT_EQ(prepared.frames.size(), 8u);
 
   const geometry::Pose T_gt = calib.T_cam_lidar;

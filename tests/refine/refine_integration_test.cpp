@@ -10,34 +10,14 @@
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/frames.h"
 #include "calibformer/refine/update.h"
-#include "calibformer/synth/dataset_writer.h"
+#include "testutil/refine_drive.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer {
 namespace {
 namespace fs = std::filesystem;
 
-struct Loaded {
-  data::KittiCalib calib;
-  refine::PreparedFrames prepared;
-};
-
-Loaded load(const fs::path& sequence, std::optional<std::pair<int64_t, int64_t>> range,
-            bool deskew) {
-  Loaded l;
-  l.calib = data::read_kitti_calib(sequence / "calib.txt");
-  refine::SequenceSelection selection;
-  selection.range = range;
-  std::vector<refine::RejectedFrame> rejected;
-  const auto sources = refine::list_sequence_frames(sequence, selection, 0.1, &rejected);
-  EXPECT_TRUE(rejected.empty());
-  refine::PrepareOptions prepare;
-  prepare.deskew = deskew;
-  prepare.threads = 2;
-  l.prepared = refine::prepare_frames(sources, l.calib.K, l.calib.T_cam_lidar, prepare);
-  EXPECT_TRUE(l.prepared.rejected.empty());
-  return l;
-}
+using Loaded = testutil::PreparedDrive;
 
 geometry::Pose deviation(double t_cm, double r_deg, uint64_t seed) {
   geometry::PerturbationRange range;
@@ -48,16 +28,7 @@ geometry::Pose deviation(double t_cm, double r_deg, uint64_t seed) {
 
 /// A small synthetic drive (instantaneous scans: no de-skewing), rendered once per process.
 const Loaded& synthetic_drive() {
-  static const Loaded drive = [] {
-    synth::SynthConfig config;
-    config.num_sequences = 1;
-    config.num_frames = 8;
-    config.seed = 41;
-    config.threads = 2;
-    const fs::path root = testutil::temp_dir() / "synthetic_drive";
-    synth::write_synth_dataset(config, root, false);
-    return load(root / "sequences" / "00", std::nullopt, false);
-  }();
+  static const Loaded drive = testutil::synthetic_drive("synthetic_drive");
   return drive;
 }
 
@@ -148,8 +119,8 @@ TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
   // The 20 real frames, de-skewed, from 10 cm and 1 deg off (fixed directions): rotation and
   // translation end at least 2x closer. (Three frames, as the issue asks, do not:
   // docs/experiments/refine_ring_order.md.)
-  const Loaded real =
-      load(testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::nullopt, true);
+  const Loaded real = testutil::prepare_sequence(
+      testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::nullopt, true);
   ASSERT_EQ(real.prepared.frames.size(), 20u);
   const geometry::Pose T_gt = real.calib.T_cam_lidar;
   refine::Vector6d offset;

@@ -22,6 +22,25 @@ constexpr int64_t kBytesPerPoint = kFloatsPerPoint * static_cast<int64_t>(sizeof
 constexpr int64_t kNuscenesFloats = 5;
 constexpr int64_t kNuscenesBytes = kNuscenesFloats * static_cast<int64_t>(sizeof(float));
 
+/// The file's size, after checking it is a regular file. @throws IoError.
+int64_t scan_size(const fs::path& path) {
+  if (!fs::is_regular_file(path)) {
+    throw IoError(c10::str("cannot open scan '", path.string(), "': no such file"));
+  }
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (ec) throw IoError(c10::str("cannot read scan '", path.string(), "': ", ec.message()));
+  return static_cast<int64_t>(size);
+}
+
+/// Reads `num_bytes` from the start of `path` into `out`. @throws IoError.
+void read_bytes(const fs::path& path, int64_t num_bytes, char* out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(c10::str("cannot open scan '", path.string(), "'"));
+  in.read(out, num_bytes);
+  if (!in) throw IoError(c10::str(path.string(), ": short read"));
+}
+
 /// @throws FormatError when a scan claims more than kMaxScanPoints (checked on the file size,
 /// before any memory is taken: a sparse multi-GB file fails at once).
 void check_scan_points(int64_t num_bytes, int64_t record_bytes, const fs::path& path) {
@@ -47,13 +66,7 @@ void check_finite(const torch::Tensor& points, const fs::path& path) {
 }  // namespace
 
 torch::Tensor read_velodyne_bin(const fs::path& path) {
-  if (!fs::is_regular_file(path)) {
-    throw IoError(c10::str("cannot open velodyne scan '", path.string(), "': no such file"));
-  }
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw IoError(c10::str("cannot open velodyne scan '", path.string(), "'"));
-  const auto num_bytes = static_cast<int64_t>(in.tellg());
-  if (num_bytes < 0) throw IoError(c10::str("cannot read velodyne scan '", path.string(), "'"));
+  const int64_t num_bytes = scan_size(path);
   if (num_bytes % kBytesPerPoint != 0) {
     throw FormatError(c10::str(path.string(), ": ", num_bytes,
                                " bytes is not a multiple of 16 (x, y, z, r as float32)",
@@ -64,9 +77,7 @@ torch::Tensor read_velodyne_bin(const fs::path& path) {
   }
   check_scan_points(num_bytes, kBytesPerPoint, path);
   auto points = torch::empty({num_bytes / kBytesPerPoint, kFloatsPerPoint}, torch::kFloat32);
-  in.seekg(0);
-  in.read(reinterpret_cast<char*>(points.data_ptr<float>()), num_bytes);
-  if (!in) throw IoError(c10::str(path.string(), ": short read"));
+  read_bytes(path, num_bytes, reinterpret_cast<char*>(points.data_ptr<float>()));
   check_finite(points, path);
   return points;
 }
@@ -79,17 +90,6 @@ bool has_nuscenes_suffix(const fs::path& path) {
   const std::string suffix = kNuscenesSuffix;
   return name.size() > suffix.size() &&
          name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-/// The file's size, after checking it is a regular file. @throws IoError.
-int64_t scan_size(const fs::path& path) {
-  if (!fs::is_regular_file(path)) {
-    throw IoError(c10::str("cannot open scan '", path.string(), "': no such file"));
-  }
-  std::error_code ec;
-  const auto size = fs::file_size(path, ec);
-  if (ec) throw IoError(c10::str("cannot read scan '", path.string(), "': ", ec.message()));
-  return static_cast<int64_t>(size);
 }
 
 /// KITTI reflectance is in [0, 1]; a nuScenes file read with 16-byte records puts x, y, z,
@@ -142,10 +142,7 @@ torch::Tensor read_nuscenes_bin(const fs::path& path) {
   check_scan_points(num_bytes, kNuscenesBytes, path);
   const int64_t n = num_bytes / kNuscenesBytes;
   std::vector<float> raw(static_cast<size_t>(n * kNuscenesFloats));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(c10::str("cannot open scan '", path.string(), "'"));
-  in.read(reinterpret_cast<char*>(raw.data()), num_bytes);
-  if (!in) throw IoError(c10::str(path.string(), ": short read"));
+  read_bytes(path, num_bytes, reinterpret_cast<char*>(raw.data()));
   auto points = torch::empty({n, kFloatsPerPoint}, torch::kFloat32);
   auto a = points.accessor<float, 2>();
   for (int64_t i = 0; i < n; ++i) {

@@ -1,0 +1,38 @@
+#include "testutil/refine_drive.h"
+
+#include <gtest/gtest.h>
+
+#include "calibformer/synth/dataset_writer.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer::testutil {
+
+PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
+                               std::optional<std::pair<int64_t, int64_t>> range, bool deskew) {
+  PreparedDrive d;
+  d.calib = data::read_kitti_calib(sequence / "calib.txt");
+  refine::SequenceSelection selection;
+  selection.range = range;
+  std::vector<refine::RejectedFrame> rejected;
+  const auto sources = refine::list_sequence_frames(sequence, selection, 0.1, &rejected);
+  EXPECT_TRUE(rejected.empty());
+  refine::PrepareOptions prepare;
+  prepare.deskew = deskew;
+  prepare.threads = 2;
+  d.prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
+  EXPECT_TRUE(d.prepared.rejected.empty());
+  return d;
+}
+
+PreparedDrive synthetic_drive(const std::string& name, int frames, uint64_t seed) {
+  synth::SynthConfig config;
+  config.num_sequences = 1;
+  config.num_frames = frames;
+  config.seed = seed;
+  config.threads = 2;
+  const std::filesystem::path root = temp_dir() / name;
+  synth::write_synth_dataset(config, root, false);
+  return prepare_sequence(root / "sequences" / "00", std::nullopt, false);
+}
+
+}  // namespace calibformer::testutil

@@ -1,0 +1,28 @@
+#pragma once
+/// @file Drives prepared for the refinement, shared by the refine and calibrate tests.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include "calibformer/data/kitti_calib.h"
+#include "calibformer/refine/frames.h"
+
+namespace calibformer::testutil {
+
+struct PreparedDrive {
+  data::KittiCalib calib;           ///< the sequence's calib.txt (its extrinsic is the truth)
+  refine::PreparedFrames prepared;  ///< its frames, ready for refine_extrinsic
+};
+
+/// The frames of one KITTI odometry sequence (all, or [A, B)) prepared with 2 threads; fails the
+/// calling test when a frame is rejected.
+PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
+                               std::optional<std::pair<int64_t, int64_t>> range, bool deskew);
+
+/// A small synthetic drive (one sequence of `frames` frames, `seed`; instantaneous scans, so
+/// no de-skewing) rendered under temp_dir() / name and prepared.
+PreparedDrive synthetic_drive(const std::string& name, int frames = 8, uint64_t seed = 41);
+
+}  // namespace calibformer::testutil
