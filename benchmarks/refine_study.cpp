@@ -9,6 +9,10 @@
 //                                            each kind of edge sample prefers at the truth
 //   refine_study ground-cone SCAN...                             the ground's fall-off with
 //                                            distance along the path (LiDAR elevation check)
+//   refine_study seam-step SCAN...                               the ground's range step where
+//                                            a sweep starts and ends (motion during a sweep)
+//   refine_study compensate SEQUENCE OUT                         a copy with motion-compensated
+//                                            scans (as KITTI's odometry benchmark ships them)
 //
 // A trial gives one drive one fixed deviation (per-axis uniform, LCCNet's sampling) and refines
 // all its frames together. Mean is the paper-format Mean (mean of the per-axis absolute
@@ -21,6 +25,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -31,9 +36,12 @@
 #include "calibformer/core/keyed_rng.h"
 #include "calibformer/data/image_io.h"
 #include "calibformer/data/kitti_calib.h"
+#include "calibformer/data/velodyne_io.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/frames.h"
+#include "calibformer/refine/motion.h"
+#include "calibformer/refine/scan.h"
 #include "calibformer/refine/update.h"
 #include "calibformer/viz/plot.h"
 
@@ -99,6 +107,9 @@ void apply_knobs(refine::PrepareOptions* p) {
   if (const auto v = knob("smoothing"); !v.empty()) p->image.field_smoothing_px = std::atof(v.c_str());
   if (const auto v = knob("pre_blur"); !v.empty()) p->image.pre_blur_sigma_px = std::atof(v.c_str());
   if (const auto v = knob("percentile"); !v.empty()) p->image.edge_percentile = std::atof(v.c_str());
+  // deskew_scale: scales every return's de-skewing displacement (through the sweep period).
+  if (const auto v = knob("deskew_scale"); !v.empty()) p->timing.period_s *= std::atof(v.c_str());
+  if (const auto v = knob("rotation"); !v.empty()) p->timing.rotation = std::atoi(v.c_str());
 }
 
 Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
@@ -142,6 +153,25 @@ Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path&
   apply_knobs(&prepare);
   std::vector<refine::FrameSource> sources = {{d.name, image, cloud, {}, 0.0}};
   apply_elevation_knob(&sources);
+  if (const auto v = knob("assumed_speed"); !v.empty()) {
+    // Knob assumed_speed (m/s, LiDAR x): de-skews the single scan for that forward speed
+    // (the default time model), written to a temporary scan that the frame then reads.
+    const auto rows = refine::read_source_scan(sources[0], cloud).contiguous();
+    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+    refine::Vector6d velocity = refine::Vector6d::Zero();
+    velocity[0] = std::atof(v.c_str());
+    refine::deskew_scan(scan, velocity, refine::ScanTiming{});
+    const fs::path out = fs::temp_directory_path() / ("refine_study_skew_" + d.name + ".bin");
+    std::ofstream file(out, std::ios::binary);
+    for (size_t i = 0; i < scan.points.size(); ++i) {
+      const float record[4] = {scan.points[i].x(), scan.points[i].y(), scan.points[i].z(),
+                               scan.reflectance[i]};
+      file.write(reinterpret_cast<const char*>(record), sizeof(record));
+    }
+    file.close();
+    sources[0].cloud = out;
+    sources[0].elevation_offset_rad = 0.0;  // already applied by read_source_scan
+  }
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
   d.frames = std::move(prepared.frames);
   d.features_s = prepared.features_s;
@@ -454,6 +484,8 @@ int kitti360(const fs::path& sequence, const std::string& out) {
   const char* quick_env = std::getenv("REFINE_QUICK");
   const bool quick = quick_env != nullptr && std::atoi(quick_env) > 0;
   const int num_trials = quick ? std::min(20, std::atoi(quick_env)) : 20;
+  // REFINE_BASIN_ONLY=1: only the de-skewed basin and score validity (for re-measuring the plot).
+  const bool basin_only = std::getenv("REFINE_BASIN_ONLY") != nullptr;
   std::printf("# KITTI-360 dev sequence %s, objective %s\n", sequence.c_str(),
               refine::objective_name(options.objective).c_str());
   const uint64_t seed = 360;
@@ -468,7 +500,7 @@ int kitti360(const fs::path& sequence, const std::string& out) {
     const geometry::Pose& T_gt = drive.calib.T_cam_lidar;
     print_header(deskew ? "KITTI-360, de-skewed" : "KITTI-360, as stored");
     std::vector<Trial> trials, single;
-    for (int k = 0; k < num_trials; ++k) {
+    for (int k = 0; k < (basin_only ? 0 : num_trials); ++k) {
       const auto dT = deviation({10, 1.0}, seed, 0, static_cast<uint64_t>(k));
       trials.push_back(run_trial(drive.frames, T_gt, dT, options));
       if (quick) continue;
@@ -479,8 +511,10 @@ int kitti360(const fs::path& sequence, const std::string& out) {
       print_row("+-10 cm / +-1 deg, 20 frames", summarize(trials));
       return 0;
     }
-    print_row("+-10 cm / +-1 deg, 20 frames", summarize(trials));
-    print_row("+-10 cm / +-1 deg, 1 frame", summarize(single));
+    if (!basin_only) {
+      print_row("+-10 cm / +-1 deg, 20 frames", summarize(trials));
+      print_row("+-10 cm / +-1 deg, 1 frame", summarize(single));
+    }
     if (!deskew) continue;
     for (const Range& range : kBasin) {
       std::vector<Trial> b;
@@ -505,6 +539,7 @@ int kitti360(const fs::path& sequence, const std::string& out) {
     const double n = static_cast<double>(drive.frames.size());
     print_validity("single frames, 10 cm / 1 deg", {ours / n, naive / n},
                    static_cast<int>(5 * drive.frames.size()));
+    if (basin_only) break;
   }
   std::string csv = "t_cm,r_deg,success\n";
   for (size_t i = 0; i < basin.size(); ++i) csv += c10::str(kBasin[i].t_cm, ",", kBasin[i].r_deg, ",", basin[i], "\n");
@@ -531,7 +566,12 @@ int object_frames(const std::vector<fs::path>& dirs) {
     std::vector<double> s_cm, s_deg, r_cm, r_deg;
     int worse = 0;
     for (int k = 0; k < 3; ++k) {
-      const Trial t = run_trial(d.frames, d.calib.T_cam_lidar, deviation({5, 0.5}, 5, 0, static_cast<uint64_t>(k)), options);
+      geometry::Pose dT = deviation({5, 0.5}, 5, 0, static_cast<uint64_t>(k));
+      // Knob start_t_scale: scales the start's translation error (0: rotation error alone).
+      if (const auto v = knob("start_t_scale"); !v.empty()) {
+        dT.translation() *= std::atof(v.c_str());
+      }
+      const Trial t = run_trial(d.frames, d.calib.T_cam_lidar, dT, options);
       s_cm.push_back(t.start.translation_l2_cm);
       s_deg.push_back(t.start.geodesic_deg);
       r_cm.push_back(t.result.translation_l2_cm);
@@ -798,6 +838,64 @@ int ground_cone(const std::vector<fs::path>& scans) {
   return 0;
 }
 
+/// seam-step SCAN...: refine::seam_step_m of each scan as stored (knob assumed_speed: after
+/// de-skewing it for that forward speed, which shows what a motion-compensated scan gives).
+int seam_step(const std::vector<fs::path>& scans) {
+  for (const auto& path : scans) {
+    const auto rows = data::read_scan(path).contiguous();
+    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+    refine::split_rings(scan);
+    if (const auto v = knob("assumed_speed"); !v.empty()) {
+      refine::Vector6d velocity = refine::Vector6d::Zero();
+      velocity[0] = std::atof(v.c_str());
+      refine::deskew_scan(scan, velocity, refine::ScanTiming{});
+    }
+    std::printf("%s: step %+.3f m\n", path.filename().c_str(),
+                refine::seam_step_m(scan, refine::ScanTiming{}));
+  }
+  return 0;
+}
+
+/// compensate SEQUENCE OUT: a copy of the sequence whose scans are motion-compensated (every
+/// return moved into the sensor frame of the scan's time stamp with the ego speed and yaw rate
+/// that ICP finds), as KITTI's odometry benchmark ships its scans.
+int compensate(const fs::path& sequence, const fs::path& out) {
+  refine::PrepareOptions prepare;
+  prepare.keep_compensated = false;
+  prepare.threads = 2;
+  std::vector<refine::RejectedFrame> rejected;
+  const auto sources = refine::list_sequence_frames(sequence, {}, 0.1, &rejected);
+  const auto calib = data::read_kitti_calib(sequence / "calib.txt");
+  const auto prepared = refine::prepare_frames(sources, calib.K, calib.T_cam_lidar, prepare);
+  fs::create_directories(out / "image_2");
+  fs::create_directories(out / "velodyne");
+  fs::copy_file(sequence / "calib.txt", out / "calib.txt", fs::copy_options::overwrite_existing);
+  if (fs::exists(sequence / "times.txt")) {
+    fs::copy_file(sequence / "times.txt", out / "times.txt", fs::copy_options::overwrite_existing);
+  }
+  for (size_t k = 0; k < sources.size() && k < prepared.motion.size(); ++k) {
+    const auto& m = prepared.motion[k];
+    refine::Vector6d velocity = refine::Vector6d::Zero();
+    velocity[0] = m.speed_m_s;
+    velocity[5] = m.yaw_rate_deg_s * kDegToRad;
+    const auto rows = data::read_scan(sources[k].cloud).contiguous();
+    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+    refine::deskew_scan(scan, velocity, refine::ScanTiming{});
+    auto points = torch::empty({static_cast<int64_t>(scan.points.size()), 4}, torch::kFloat32);
+    auto a = points.accessor<float, 2>();
+    for (size_t i = 0; i < scan.points.size(); ++i) {
+      const auto n = static_cast<int64_t>(i);
+      for (int c = 0; c < 3; ++c) a[n][c] = scan.points[i][c];
+      a[n][3] = scan.reflectance[i];
+    }
+    data::write_velodyne_bin(out / "velodyne" / sources[k].cloud.filename(), points);
+    fs::copy_file(sources[k].image, out / "image_2" / sources[k].image.filename(),
+                  fs::copy_options::overwrite_existing);
+    std::printf("%s: %.2f m/s, %.2f deg/s\n", m.name.c_str(), m.speed_m_s, m.yaw_rate_deg_s);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -830,6 +928,8 @@ int main(int argc, char** argv) {
     }
     if (mode == "basin-plot") return basin_plot(argv[2], {argv + 3, argv + argc});
     if (mode == "ground-cone") return ground_cone({argv + 2, argv + argc});
+    if (mode == "seam-step") return seam_step({argv + 2, argv + argc});
+    if (mode == "compensate") return compensate(argv[2], argv[3]);
     std::fprintf(stderr, "unknown mode %s\n", mode.c_str());
     return 2;
   } catch (const std::exception& e) {

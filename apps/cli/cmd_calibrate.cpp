@@ -28,7 +28,7 @@ struct CalibrateArgs {
   StartOptions start;
   FrameOptions frames;
   std::string checkpoints, gt, out, device = "cpu", refine = "on", objective = "both",
-                           deskew = "on", hops = "on";
+                           deskew = "auto", hops = "on";
   int64_t iterations = 5, batch_size = 8;
   bool force = false;
 };
@@ -95,7 +95,8 @@ void run_calibrate(const CalibrateArgs& a) {
   options.solve.hops = parse_on_off("--hops", a.hops);
   options.solve.threads = threads;
   options.validate();
-  const bool deskew = parse_on_off("--deskew", a.deskew);
+  refine::PrepareOptions prepare;
+  apply_deskew_mode(a.deskew, &prepare);
   calibrate::CalibrateRun run;
   run.checkpoints = split_list(a.checkpoints);
   run.device = device.str();
@@ -103,8 +104,6 @@ void run_calibrate(const CalibrateArgs& a) {
   core::OutputFolder out(a.out, a.force);
   const FrameRequest request = resolve_frames(a.frames);
   auto& rr = run.refine_run;
-  refine::PrepareOptions prepare;
-  prepare.deskew = deskew;
   prepare.threads = threads;
   const StartPose begin = prepare_run(request, a.start, a.gt, prepare, "calibrate", &rr);
   options.solve.estimate_translation =
@@ -150,8 +149,7 @@ void register_calibrate(CLI::App& app) {
   cmd->add_option("--hops", a->hops,
                   "on (default): the refinement's edge search also hops from its best result "
                   "(docs/refine.md); off");
-  cmd->add_option("--deskew", a->deskew,
-                  "on (default): de-skew scans with the ego-motion from consecutive scans; off");
+  cmd->add_option("--deskew", a->deskew, kDeskewHelp);
   cmd->add_option("--iterations", a->iterations,
                   "Most network passes per frame and stage (default 5; a frame stops earlier "
                   "when its update is below 0.5 cm and 0.05 deg)");

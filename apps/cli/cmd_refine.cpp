@@ -27,7 +27,7 @@ struct RefineArgs {
   StartOptions start;
   FrameOptions frames;
   std::string gt, out;
-  std::string objective = "both", deskew = "on", translation = "auto", hops = "on";
+  std::string objective = "both", deskew = "auto", translation = "auto", hops = "on";
   double bound_t_cm = 30.0, bound_r_deg = 3.0;
   bool force = false;
 };
@@ -48,11 +48,10 @@ void run_refine(const RefineArgs& a) {
   const int threads = apply_common_options(a.common);
   refine::RefineRun run;
   run.solve = solve_options(a, threads);
-  run.deskew = parse_on_off("--deskew", a.deskew);
+  refine::PrepareOptions prepare;
+  apply_deskew_mode(a.deskew, &prepare);
   if (a.translation != "auto") parse_on_off("--translation", a.translation);
   core::OutputFolder out(a.out, a.force);
-  refine::PrepareOptions prepare;
-  prepare.deskew = run.deskew;
   prepare.threads = threads;
   const StartPose begin =
       prepare_run(resolve_frames(a.frames), a.start, a.gt, prepare, "refine", &run);
@@ -89,8 +88,7 @@ void register_refine(CLI::App& app) {
   add_start_options(cmd, &a->start);
   cmd->add_option("--gt", a->gt, "Calibration file holding the true extrinsic");
   cmd->add_option("--objective", a->objective, "edges, nid or both (default)");
-  cmd->add_option("--deskew", a->deskew,
-                  "on (default): de-skew scans with the ego-motion from consecutive scans; off");
+  cmd->add_option("--deskew", a->deskew, kDeskewHelp);
   cmd->add_option("--translation", a->translation,
                   "auto (default: refined from 3 frames on, kept below), on, off");
   cmd->add_option("--bound-t-cm", a->bound_t_cm, "Largest change per axis [cm] (default 30)");

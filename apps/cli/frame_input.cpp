@@ -85,6 +85,19 @@ bool parse_on_off(const std::string& flag, const std::string& value) {
   throw ConfigError(c10::str(flag, " ", value, ": expected on or off"));
 }
 
+void apply_deskew_mode(const std::string& value, refine::PrepareOptions* prepare) {
+  if (value != "auto" && value != "on" && value != "off") {
+    throw ConfigError(c10::str("--deskew ", value, ": expected auto, on or off"));
+  }
+  prepare->deskew = value != "off";
+  prepare->keep_compensated = value == "auto";
+}
+
+const char* const kDeskewHelp =
+    "auto (default): de-skew scans with the ego-motion from consecutive scans, except scans "
+    "already motion-compensated (their range steps where the sweep starts and ends); on: "
+    "de-skew every scan; off";
+
 void add_frame_options(CLI::App* cmd, FrameOptions* o) {
   cmd->add_option("--sequence", o->sequence,
                   "KITTI odometry sequence folder (image_2/, velodyne/, calib.txt)");
@@ -127,6 +140,7 @@ StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
   if (!gt.empty()) run->T_gt = data::read_kitti_calib(gt).T_cam_lidar;
   run->sources = request.sources;
   run->deskew = options.deskew;
+  run->keep_compensated = options.keep_compensated;
   const auto t0 = std::chrono::steady_clock::now();
   core::ProgressBar bar("frames", static_cast<int64_t>(request.sources.size()), "frame");
   auto prepared = refine::prepare_frames(request.sources, request.calib.K, begin.T_cam_lidar,

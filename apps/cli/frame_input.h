@@ -42,4 +42,11 @@ StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
 /// "on" | "off". @throws ConfigError naming the flag.
 bool parse_on_off(const std::string& flag, const std::string& value);
 
+/// Sets prepare->deskew and prepare->keep_compensated from --deskew auto|on|off.
+/// @throws ConfigError naming the flag.
+void apply_deskew_mode(const std::string& value, refine::PrepareOptions* prepare);
+
+/// The --deskew flag's help, shared by refine and calibrate.
+extern const char* const kDeskewHelp;
+
 }  // namespace calibformer::cli

@@ -86,6 +86,14 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_TRUE(j["errors_after"]["rotation_deg"].contains("geodesic_mean"));
   EXPECT_GE(j["score_after"].get<double>(), j["score_before"].get<double>());
   EXPECT_NEAR(j["lidar_elevation_offset_deg"].get<double>(), 0.3, 1e-12);
+  EXPECT_EQ(j["deskew"]["mode"], "auto");
+  for (const auto& m : j["deskew"]["frames"]) {
+    // Real KITTI-360 scans are stored as swept: de-skewed (where the consecutive scan is
+    // readable), none taken for compensated.
+    if (m["note"].get<std::string>().empty()) EXPECT_TRUE(m["deskewed"].get<bool>()) << m.dump();
+    EXPECT_FALSE(m["already_compensated"].get<bool>()) << m.dump();
+    EXPECT_TRUE(m["seam_step_m"].is_number()) << m.dump();
+  }
   EXPECT_THAT(core::read_file(out / "report.md"), HasSubstr("elevation was raised by 0.3 deg"));
   // The output folder is not replaced without --force.
   const auto again = refine("--sequence " + seq.string() + " --out " + out.string());

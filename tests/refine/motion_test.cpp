@@ -106,5 +106,31 @@ TEST(MotionTest, IcpBetweenConsecutiveMovingScansGivesTheVelocity) {
   EXPECT_LT(velocity.tail<3>().norm(), 0.01);
 }
 
+TEST(MotionTest, SeamStepIsNoneForARawScanAndOneSweepsTravelForACompensatedOne) {
+  // Behind the car the lower lasers see the road, the upper ones the end wall 30 m back.
+  std::vector<Eigen::Vector3f> at_stamp;
+  const Eigen::Vector3d v(10.0, 0.0, 0.0);
+  const refine::Scan raw = moving_scan({0, 0, 0}, v, &at_stamp);
+  refine::Scan compensated = raw;
+  compensated.points = at_stamp;
+  refine::ScanTiming timing;
+  timing.rotation = 1;  // this simulated sensor turns counter-clockwise
+  // Raw: each ring of the road is a circle about the sensor of its instant (no step); only the
+  // wall's rings step (the sensor has moved 1 m away from it), and they are the fewer.
+  EXPECT_NEAR(refine::seam_step_m(raw, timing), 0.0, 0.02);
+  // Compensated: the road's rings are circles about a sensor that moved 1 m in the sweep.
+  EXPECT_NEAR(refine::seam_step_m(compensated, timing), -v.x() * kPeriod, 0.03);
+  // De-skewing the raw scan makes it the compensated one, step included.
+  refine::Scan deskewed = raw;
+  refine::Vector6d velocity = refine::Vector6d::Zero();
+  velocity.head<3>() = v;
+  refine::deskew_scan(deskewed, velocity, timing);
+  EXPECT_NEAR(refine::seam_step_m(deskewed, timing), -v.x() * kPeriod, 0.03);
+  // A scan with too few rings there has no figure.
+  refine::Scan few = raw;
+  few.ring_begin.resize(4);  // 3 rings
+  EXPECT_TRUE(std::isnan(refine::seam_step_m(few, timing)));
+}
+
 }  // namespace
 }  // namespace calibformer

@@ -9,6 +9,8 @@
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/frames.h"
+#include "calibformer/refine/motion.h"
+#include "calibformer/refine/scan.h"
 #include "calibformer/refine/update.h"
 #include "testutil/refine_drive.h"
 #include "testutil/temp_files.h"
@@ -135,6 +137,75 @@ TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
   EXPECT_LE(after.translation_l2_cm, 0.5 * before.translation_l2_cm);
   EXPECT_EQ(r.full_runs, 1);  // 20 frames: one candidate
   EXPECT_FALSE(r.kept_start);
+}
+
+/// Frames [0, count) of `sequence` copied to `root` with every scan moved into the sensor frame
+/// of its time stamp for `velocity` (as KITTI's odometry benchmark ships its scans).
+void write_compensated_copy(const fs::path& sequence, int count, const refine::Vector6d& velocity,
+                            const fs::path& root) {
+  fs::create_directories(root / "image_2");
+  fs::create_directories(root / "velodyne");
+  fs::copy_file(sequence / "calib.txt", root / "calib.txt");
+  for (int k = 0; k < count; ++k) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%06d", k);
+    fs::copy_file(sequence / "image_2" / (std::string(name) + ".png"),
+                  root / "image_2" / (std::string(name) + ".png"));
+    const auto rows = data::read_scan(sequence / "velodyne" / (std::string(name) + ".bin"));
+    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+    refine::deskew_scan(scan, velocity, refine::ScanTiming{});
+    auto out = torch::empty({static_cast<int64_t>(scan.points.size()), 4}, torch::kFloat32);
+    auto a = out.accessor<float, 2>();
+    for (size_t i = 0; i < scan.points.size(); ++i) {
+      const auto n = static_cast<int64_t>(i);
+      a[n][0] = scan.points[i].x();
+      a[n][1] = scan.points[i].y();
+      a[n][2] = scan.points[i].z();
+      a[n][3] = scan.reflectance[i];
+    }
+    data::write_velodyne_bin(root / "velodyne" / (std::string(name) + ".bin"), out);
+  }
+}
+
+TEST(RefineIntegrationTest, AutoDeskewLeavesCompensatedScansAsStoredAndDeskewsRawOnes) {
+  const fs::path sequence = testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
+  const fs::path copy = testutil::temp_dir() / "compensated_sequence";
+  refine::Vector6d velocity = refine::Vector6d::Zero();
+  velocity[0] = 10.3;                 // the ego speed ICP finds on this street [m/s]
+  velocity[5] = -2.0 * M_PI / 180.0;  // and its yaw rate
+  write_compensated_copy(sequence, 3, velocity, copy);
+  const auto first_three = std::make_pair<int64_t, int64_t>(0, 3);
+  const Loaded raw = testutil::prepare_sequence(sequence, first_three, true);
+  const Loaded compensated = testutil::prepare_sequence(copy, first_three, true);
+  ASSERT_EQ(raw.prepared.motion.size(), 3u);
+  ASSERT_EQ(compensated.prepared.motion.size(), 3u);
+  for (size_t k = 0; k < 3; ++k) {
+    const auto& r = raw.prepared.motion[k];
+    EXPECT_TRUE(r.deskewed) << r.note;
+    EXPECT_FALSE(r.compensated);
+    EXPECT_LT(std::fabs(r.seam_step_m), 0.1);
+    EXPECT_NEAR(r.deskew_step_m, -1.0, 0.15);  // 10 m/s for 0.1 s
+    const auto& c = compensated.prepared.motion[k];
+    EXPECT_FALSE(c.deskewed);
+    EXPECT_TRUE(c.compensated);
+    EXPECT_NEAR(c.seam_step_m, -1.03, 0.15);
+    EXPECT_THAT(c.note, testing::HasSubstr("already motion-compensated"));
+    EXPECT_NEAR(c.speed_m_s, 10.3, 0.5);
+  }
+  // Left as stored: the same LiDAR returns as without de-skewing.
+  const Loaded as_stored = testutil::prepare_sequence(copy, first_three, false);
+  EXPECT_EQ(compensated.prepared.frames[1].lidar.points, as_stored.prepared.frames[1].lidar.points);
+  // --deskew on de-skews them all the same.
+  refine::PrepareOptions on;
+  on.keep_compensated = false;
+  on.threads = 2;
+  std::vector<refine::RejectedFrame> rejected;
+  refine::SequenceSelection selection;
+  selection.range = first_three;
+  const auto forced =
+      refine::prepare_frames(refine::list_sequence_frames(copy, selection, 0.1, &rejected),
+                             compensated.calib.K, compensated.calib.T_cam_lidar, on);
+  for (const auto& m : forced.motion) EXPECT_TRUE(m.deskewed && !m.compensated) << m.note;
 }
 
 TEST(RefineIntegrationTest, RealScansSplitIntoTheirSixtyFourRings) {

@@ -113,12 +113,30 @@ int64_t points_in_view(const Scan& scan, const geometry::Pose& T, const Eigen::M
   return n;
 }
 
+/// A scan is taken for motion-compensated when the step across its seam is nearer to the step
+/// that de-skewing adds than to none, and that step is large enough to tell the two apart
+/// (0.3 m: 3 m/s at 10 Hz; slower, de-skewing changes little either way).
+bool already_compensated(double stored_step_m, double deskew_step_m) {
+  constexpr double kMinStepM = 0.3;
+  if (!std::isfinite(stored_step_m) || !std::isfinite(deskew_step_m)) return false;
+  if (std::fabs(deskew_step_m) < kMinStepM) return false;
+  return std::fabs(stored_step_m - deskew_step_m) < std::fabs(stored_step_m);
+}
+
+void set_velocity(const Vector6d& velocity, const IcpResult& icp, FrameMotion* m) {
+  m->speed_m_s = velocity.head<3>().norm();
+  m->yaw_rate_deg_s = velocity[5] * 180.0 / M_PI;
+  m->icp_rms_m = icp.rms_m;
+}
+
 /// De-skews `scan` with the velocity from ICP against its neighbour (two rounds: the second on
 /// de-skewed scans). Returns what was done.
 FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
                                   const PrepareOptions& options) {
   FrameMotion m;
   m.name = source.name;
+  const ScanTiming& timing = options.timing;
+  m.seam_step_m = seam_step_m(scan, timing);
   if (source.neighbour_cloud.empty()) {
     m.note = "no consecutive scan";
     return m;
@@ -129,7 +147,6 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
     m.note = "consecutive scan unreadable: " + reason;
     return m;
   }
-  const ScanTiming& timing = options.timing;
   const Scan raw = scan, raw_neighbour = neighbour;
   geometry::Pose T = geometry::Pose::Identity();  // neighbour's frame in this scan's frame
   IcpResult icp;
@@ -148,15 +165,22 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
                                          : velocity_from_motion(T.inverse(), -source.neighbour_dt_s);
     scan = raw;
     deskew_scan(scan, velocity, timing);
-    if (round == 0) {  // the second ICP round aligns the de-skewed pair
-      neighbour = raw_neighbour;
-      deskew_scan(neighbour, velocity, timing);
+    if (round > 0) break;
+    m.deskew_step_m = seam_step_m(scan, timing) - m.seam_step_m;
+    if (options.keep_compensated && already_compensated(m.seam_step_m, m.deskew_step_m)) {
+      scan = raw;
+      m.compensated = true;
+      set_velocity(velocity, icp, &m);
+      m.note = c10::str("already motion-compensated: its range steps by ", m.seam_step_m,
+                        " m where the sweep starts and ends, as de-skewing would make it (",
+                        m.deskew_step_m, " m); left as stored");
+      return m;
     }
+    neighbour = raw_neighbour;  // the second ICP round aligns the de-skewed pair
+    deskew_scan(neighbour, velocity, timing);
   }
   m.deskewed = true;
-  m.speed_m_s = velocity.head<3>().norm();
-  m.yaw_rate_deg_s = velocity[5] * 180.0 / M_PI;
-  m.icp_rms_m = icp.rms_m;
+  set_velocity(velocity, icp, &m);
   return m;
 }
 

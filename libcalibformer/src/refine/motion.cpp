@@ -87,19 +87,21 @@ geometry::Pose small_motion(const Vector6d& xi) {
   return geometry::pose_from_rt(geometry::rotation_from_axis_angle(xi.tail<3>()), xi.head<3>());
 }
 
+/// The fraction of the sweep since its start at which the sensor faces `azimuth`, in [0, 1).
+double sweep_phase(double azimuth, const ScanTiming& timing) {
+  double a = timing.rotation * (azimuth - timing.seam_azimuth_rad);
+  a = std::fmod(std::fmod(a, 2.0 * M_PI) + 2.0 * M_PI, 2.0 * M_PI);
+  return a / (2.0 * M_PI);
+}
+
 }  // namespace
 
 std::vector<double> return_times(const Scan& scan, const ScanTiming& timing) {
-  auto phase = [&](double azimuth) {  // fraction of the sweep since its start, in [0, 1)
-    double a = timing.rotation * (azimuth - timing.seam_azimuth_rad);
-    a = std::fmod(std::fmod(a, 2.0 * M_PI) + 2.0 * M_PI, 2.0 * M_PI);
-    return a / (2.0 * M_PI);
-  };
-  const double reference = phase(timing.reference_azimuth_rad);
+  const double reference = sweep_phase(timing.reference_azimuth_rad, timing);
   std::vector<double> times(scan.points.size());
   for (size_t i = 0; i < scan.points.size(); ++i) {
     const auto& p = scan.points[i];
-    times[i] = (phase(std::atan2(p.y(), p.x())) - reference) * timing.period_s;
+    times[i] = (sweep_phase(std::atan2(p.y(), p.x()), timing) - reference) * timing.period_s;
   }
   return times;
 }
@@ -118,6 +120,29 @@ Vector6d velocity_from_motion(const geometry::Pose& T_a_b, double dt_s) {
   v.head<3>() = T_a_b.translation() / dt_s;
   v.tail<3>() = geometry::axis_angle_from_rotation(T_a_b.linear()) / dt_s;
   return v;
+}
+
+double seam_step_m(const Scan& scan, const ScanTiming& timing, int min_rings) {
+  constexpr double kDegree = 1.0 / 360.0;  // of a sweep
+  auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  std::vector<double> steps;
+  for (int64_t k = 0; k < scan.num_rings(); ++k) {
+    std::vector<double> first, last;
+    for (int64_t i = scan.ring_begin[k]; i < scan.ring_begin[k + 1]; ++i) {
+      const auto& p = scan.points[static_cast<size_t>(i)];
+      const double range = std::hypot(p.x(), p.y());
+      if (range < 3.0 || range > 40.0) continue;
+      const double phase = sweep_phase(std::atan2(p.y(), p.x()), timing);
+      if (phase < kDegree) first.push_back(range);
+      if (phase > 1.0 - kDegree) last.push_back(range);
+    }
+    if (first.size() >= 2 && last.size() >= 2) steps.push_back(median(last) - median(first));
+  }
+  if (static_cast<int>(steps.size()) < min_rings) return std::nan("");
+  return median(steps);
 }
 
 double estimate_seam_azimuth(const Scan& scan) {

@@ -40,6 +40,12 @@ ordered_json errors_json(const geometry::Pose& T, const geometry::Pose& T_gt) {
 
 std::string fixed(double v, int digits) { return c10::str(std::round(v * std::pow(10, digits)) / std::pow(10, digits)); }
 
+/// --deskew as given: auto, on or off.
+std::string deskew_mode_name(const RefineRun& run) {
+  if (!run.deskew) return "off";
+  return run.keep_compensated ? "auto" : "on";
+}
+
 /// The elevation correction the scans were read with [deg] (one for all frames of a run).
 double elevation_offset_deg(const RefineRun& run) {
   return run.sources.empty() ? 0.0 : run.sources.front().elevation_offset_rad * kRadToDeg;
@@ -89,6 +95,14 @@ std::string report_markdown(const RefineRun& run,
     md += c10::str("Every LiDAR return's elevation was raised by ", e,
                    " deg before use (`--lidar-elevation-offset-deg`): the result holds for scans "
                    "corrected so.\n\n");
+  }
+  int64_t compensated = 0;
+  for (const auto& m : run.prepared.motion) compensated += m.compensated;
+  if (compensated > 0) {
+    md += c10::str(compensated, " of ", run.prepared.motion.size(),
+                   " scans were already motion-compensated (their range steps where the sweep "
+                   "starts and ends, as de-skewing would make it) and were used as stored "
+                   "(`--deskew auto`; `result.json` \"deskew\").\n\n");
   }
   md += "| | score | edge alignment | NID |\n|---|---|---|---|\n";
   md += c10::str("| start | ", fixed(r.score_before.value, 4), " | ",
@@ -163,12 +177,15 @@ ordered_json refine_result_json(const RefineRun& run) {
   j["frames_used"] = used;
   j["frames_rejected"] = rejected;
   ordered_json motion = ordered_json::array();
+  auto metres = [](double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); };
   for (const auto& m : run.prepared.motion) {
-    motion.push_back({{"frame", m.name}, {"deskewed", m.deskewed}, {"speed_m_s", m.speed_m_s},
+    motion.push_back({{"frame", m.name}, {"deskewed", m.deskewed},
+                      {"already_compensated", m.compensated}, {"speed_m_s", m.speed_m_s},
                       {"yaw_rate_deg_s", m.yaw_rate_deg_s}, {"icp_rms_m", m.icp_rms_m},
-                      {"note", m.note}});
+                      {"seam_step_m", metres(m.seam_step_m)},
+                      {"deskew_step_m", metres(m.deskew_step_m)}, {"note", m.note}});
   }
-  j["deskew"] = {{"enabled", run.deskew}, {"frames", motion}};
+  j["deskew"] = {{"mode", deskew_mode_name(run)}, {"enabled", run.deskew}, {"frames", motion}};
   j["lidar_elevation_offset_deg"] = elevation_offset_deg(run);
   ordered_json stages = ordered_json::array();
   double refine_s = 0.0;

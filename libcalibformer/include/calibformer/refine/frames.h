@@ -2,6 +2,7 @@
 /// @file The frames a refinement reads: a KITTI odometry sequence folder or one image and scan,
 /// checked and turned into RefineFrames. A frame that cannot be used is rejected with its
 /// reason, and the others go on.
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -60,6 +61,9 @@ struct PrepareOptions {
   IcpOptions icp;
   ScanTiming timing;
   bool deskew = true;         ///< de-skew scans that have a neighbour
+  /// ... except a scan that is already motion-compensated: its range steps across the sweep's
+  /// seam by what de-skewing would add (seam_step_m; `--deskew auto`).
+  bool keep_compensated = true;
   int64_t min_points_in_view = 100;  ///< fewer returns in the image at T_start: rejected
   int max_image_side = 8192;  ///< larger images are refused [px]
   int threads = 1;            ///< frames prepared at once
@@ -71,6 +75,9 @@ struct FrameMotion {
   double speed_m_s = 0.0;      ///< |v| of the estimated velocity
   double yaw_rate_deg_s = 0.0;
   double icp_rms_m = 0.0;
+  double seam_step_m = std::nan("");    ///< of the scan as stored (seam_step_m; NaN: not measured)
+  double deskew_step_m = std::nan("");  ///< the step de-skewing would add
+  bool compensated = false;    ///< the scan was found motion-compensated already (left as stored)
   std::string note;            ///< why it was not de-skewed
 };
 

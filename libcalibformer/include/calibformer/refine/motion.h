@@ -2,14 +2,15 @@
 /// @file Scan motion: ego-motion between consecutive scans and de-skewing.
 ///
 /// A spinning LiDAR takes one revolution (`period_s`, 0.1 s at 10 Hz) to write a scan, so on a
-/// moving vehicle each return is in the sensor frame of its own instant. KITTI-style scans are
-/// stored uncorrected. A return's time follows from its azimuth: the sweep starts and ends at
+/// moving vehicle each return is in the sensor frame of its own instant. KITTI-360 and KITTI's
+/// raw recordings store scans so; KITTI's odometry benchmark stores them motion-compensated, which
+/// seam_step_m tells apart. A return's time follows from its azimuth: the sweep starts and ends at
 /// `seam_azimuth_rad` and turns by `rotation` (-1: clockwise seen from above, as Velodyne
 /// sensors spin; the storage order of a KITTI scan runs the other way and says nothing about
 /// time); the scan's time stamp, when the cameras are triggered, is the instant the sensor faces
 /// `reference_azimuth_rad`. The defaults are KITTI's: the sweep starts and ends behind the car
-/// and the cameras fire when the sensor faces forward (docs/refine.md "Scan motion"). De-skewing moves every return into the sensor
-/// frame of that instant, for a constant velocity:
+/// and the cameras fire when the sensor faces forward (docs/refine.md "Scan motion"). De-skewing
+/// moves every return into the sensor frame of that instant, for a constant velocity:
 ///   p_ref = [R(dt * w) | dt * v] * p,   dt = t(return) - t(reference),
 /// with (v [m/s], w [rad/s]) the sensor's velocity in its own frame. The velocity comes from
 /// the motion between consecutive scans, T_a_b (scan b's frame in scan a's), found by
@@ -65,6 +66,16 @@ struct IcpResult {
 IcpResult icp_point_to_plane(const std::vector<Eigen::Vector3f>& source,
                              const std::vector<Eigen::Vector3f>& target,
                              const geometry::Pose& init, const IcpOptions& options);
+
+/// The step in horizontal range across the sweep's seam [m]: per ring, the median range of the
+/// returns (3 to 40 m) swept in the last degree before the seam minus that of the returns in the
+/// first degree after it, then the median over the rings that have at least two returns on each
+/// side. The two sides look at nearly the same surface (the road and whatever stands behind the
+/// car) 0.1 s apart. A scan as a spinning LiDAR writes it, every return in the sensor frame of its
+/// own instant, shows no step; one whose returns were moved into a single frame (motion-
+/// compensated, e.g. KITTI's odometry benchmark) shows the sensor's travel in one sweep.
+/// NaN when fewer than `min_rings` rings qualify.
+double seam_step_m(const Scan& scan, const ScanTiming& timing, int min_rings = 5);
 
 /// The median azimuth at which the scan's rings start (where the stored sweep is cut).
 double estimate_seam_azimuth(const Scan& scan);

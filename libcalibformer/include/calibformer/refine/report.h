@@ -22,6 +22,7 @@ struct RefineRun {
   PreparedFrames prepared;                ///< what became of them (rejections, motion)
   SolveOptions solve;
   bool deskew = true;
+  bool keep_compensated = true;           ///< --deskew auto (PrepareOptions::keep_compensated)
   RefineResult result;
   double prepare_s = 0.0;                 ///< reading, features and motion, wall time [s]
   double total_s = 0.0;                   ///< the whole command [s]
