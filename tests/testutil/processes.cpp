@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <csignal>
 #include <fstream>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -12,7 +13,6 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
-#include <spawn.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -26,21 +26,6 @@ namespace calibformer::testutil {
 namespace {
 using Clock = std::chrono::steady_clock;
 
-pid_t spawn(const std::vector<std::string>& argv, const std::string& log) {
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-  std::vector<char*> args;
-  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  return rc == 0 ? pid : -1;
-}
-
 std::string read_all(const std::string& path) {
   std::ifstream in(path);
   std::stringstream ss;
@@ -52,48 +37,37 @@ std::string read_all(const std::string& path) {
 std::vector<ProcessResult> run_processes(const std::vector<std::vector<std::string>>& commands,
                                          double timeout_s,
                                          double grace_s) {
-  static int batch = 0;
-  ++batch;
-  std::vector<ProcessResult> results(commands.size());
-  std::vector<pid_t> pids;
-  std::vector<std::string> logs;
-  for (size_t i = 0; i < commands.size(); ++i) {
-    logs.push_back(
-        (temp_dir() / ("process_" + std::to_string(batch) + "_" + std::to_string(i) + ".log"))
-            .string());
-    pids.push_back(spawn(commands[i], logs.back()));
+  std::vector<std::unique_ptr<ChildProcess>> children;
+  for (const auto& c : commands) {
+    children.push_back(std::make_unique<ChildProcess>(c, ChildProcess::Options{}));
   }
+  std::vector<ProcessResult> results(commands.size());
+  std::vector<bool> ended(commands.size(), false);
   const auto start = Clock::now();
   std::optional<Clock::time_point> first_failure;
-  size_t running = 0;
-  for (pid_t p : pids) running += p > 0 ? 1 : 0;
+  size_t running = commands.size();
   while (running > 0) {
-    for (size_t i = 0; i < pids.size(); ++i) {
-      if (pids[i] <= 0) continue;
-      int status = 0;
-      if (::waitpid(pids[i], &status, WNOHANG) != pids[i]) continue;
-      results[i].exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    for (size_t i = 0; i < children.size(); ++i) {
+      if (ended[i] || !children[i]->finished()) continue;
+      results[i] = children[i]->wait(0.0);
       if (results[i].exit_code != 0 && !first_failure) first_failure = Clock::now();
-      pids[i] = -1;
+      ended[i] = true;
       --running;
     }
     const auto now = Clock::now();
     const bool late =
         std::chrono::duration<double>(now - start).count() > timeout_s ||
         (first_failure && std::chrono::duration<double>(now - *first_failure).count() > grace_s);
-    if (late) {
-      for (size_t i = 0; i < pids.size(); ++i) {
-        if (pids[i] <= 0) continue;
-        ::kill(pids[i], SIGKILL);
-        ::waitpid(pids[i], nullptr, 0);
-        results[i].timed_out = true;
-        pids[i] = -1;
-      }
-      running = 0;
+    for (size_t i = 0; late && i < children.size(); ++i) {
+      if (ended[i]) continue;
+      children[i]->kill();
+      results[i].timed_out = true;
+      results[i].output = children[i]->output();
+      ended[i] = true;
+      --running;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  for (size_t i = 0; i < commands.size(); ++i) results[i].output = read_all(logs[i]);
   return results;
 }
 
