@@ -25,7 +25,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -144,6 +143,13 @@ Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   return d;
 }
 
+/// Knob assumed_speed: de-skews `scan` for a forward speed [m/s] (the default time model).
+void deskew_forward(double speed_m_s, refine::Scan* scan) {
+  refine::Vector6d velocity = refine::Vector6d::Zero();
+  velocity[0] = speed_m_s;
+  refine::deskew_scan(*scan, velocity, refine::ScanTiming{});
+}
+
 Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path& calib) {
   Drive d;
   d.name = cloud.stem().string();
@@ -158,17 +164,9 @@ Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path&
     // (the default time model), written to a temporary scan that the frame then reads.
     const auto rows = refine::read_source_scan(sources[0], cloud).contiguous();
     refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
-    refine::Vector6d velocity = refine::Vector6d::Zero();
-    velocity[0] = std::atof(v.c_str());
-    refine::deskew_scan(scan, velocity, refine::ScanTiming{});
+    deskew_forward(std::atof(v.c_str()), &scan);
     const fs::path out = fs::temp_directory_path() / ("refine_study_skew_" + d.name + ".bin");
-    std::ofstream file(out, std::ios::binary);
-    for (size_t i = 0; i < scan.points.size(); ++i) {
-      const float record[4] = {scan.points[i].x(), scan.points[i].y(), scan.points[i].z(),
-                               scan.reflectance[i]};
-      file.write(reinterpret_cast<const char*>(record), sizeof(record));
-    }
-    file.close();
+    refine::write_scan(out, scan);
     sources[0].cloud = out;
     sources[0].elevation_offset_rad = 0.0;  // already applied by read_source_scan
   }
@@ -844,11 +842,8 @@ int seam_step(const std::vector<fs::path>& scans) {
   for (const auto& path : scans) {
     const auto rows = data::read_scan(path).contiguous();
     refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
-    refine::split_rings(scan);
     if (const auto v = knob("assumed_speed"); !v.empty()) {
-      refine::Vector6d velocity = refine::Vector6d::Zero();
-      velocity[0] = std::atof(v.c_str());
-      refine::deskew_scan(scan, velocity, refine::ScanTiming{});
+      deskew_forward(std::atof(v.c_str()), &scan);
     }
     std::printf("%s: step %+.3f m\n", path.filename().c_str(),
                 refine::seam_step_m(scan, refine::ScanTiming{}));
@@ -881,14 +876,7 @@ int compensate(const fs::path& sequence, const fs::path& out) {
     const auto rows = data::read_scan(sources[k].cloud).contiguous();
     refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
     refine::deskew_scan(scan, velocity, refine::ScanTiming{});
-    auto points = torch::empty({static_cast<int64_t>(scan.points.size()), 4}, torch::kFloat32);
-    auto a = points.accessor<float, 2>();
-    for (size_t i = 0; i < scan.points.size(); ++i) {
-      const auto n = static_cast<int64_t>(i);
-      for (int c = 0; c < 3; ++c) a[n][c] = scan.points[i][c];
-      a[n][3] = scan.reflectance[i];
-    }
-    data::write_velodyne_bin(out / "velodyne" / sources[k].cloud.filename(), points);
+    refine::write_scan(out / "velodyne" / sources[k].cloud.filename(), scan);
     fs::copy_file(sources[k].image, out / "image_2" / sources[k].image.filename(),
                   fs::copy_options::overwrite_existing);
     std::printf("%s: %.2f m/s, %.2f deg/s\n", m.name.c_str(), m.speed_m_s, m.yaw_rate_deg_s);

@@ -154,16 +154,7 @@ void write_compensated_copy(const fs::path& sequence, int count, const refine::V
     const auto rows = data::read_scan(sequence / "velodyne" / (std::string(name) + ".bin"));
     refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
     refine::deskew_scan(scan, velocity, refine::ScanTiming{});
-    auto out = torch::empty({static_cast<int64_t>(scan.points.size()), 4}, torch::kFloat32);
-    auto a = out.accessor<float, 2>();
-    for (size_t i = 0; i < scan.points.size(); ++i) {
-      const auto n = static_cast<int64_t>(i);
-      a[n][0] = scan.points[i].x();
-      a[n][1] = scan.points[i].y();
-      a[n][2] = scan.points[i].z();
-      a[n][3] = scan.reflectance[i];
-    }
-    data::write_velodyne_bin(root / "velodyne" / (std::string(name) + ".bin"), out);
+    refine::write_scan(root / "velodyne" / (std::string(name) + ".bin"), scan);
   }
 }
 

@@ -192,6 +192,17 @@ torch::Tensor read_source_scan(const FrameSource& source, const fs::path& cloud)
   return rows;
 }
 
+void write_scan(const fs::path& path, const Scan& scan) {
+  auto rows = torch::empty({static_cast<int64_t>(scan.points.size()), 4}, torch::kFloat32);
+  auto a = rows.accessor<float, 2>();
+  for (size_t i = 0; i < scan.points.size(); ++i) {
+    const auto n = static_cast<int64_t>(i);
+    for (int c = 0; c < 3; ++c) a[n][c] = scan.points[i][c];
+    a[n][3] = scan.reflectance[i];
+  }
+  data::write_velodyne_bin(path, rows);
+}
+
 std::pair<int64_t, int64_t> parse_frame_range(const std::string& text) {
   const auto colon = text.find(':');
   long long a = -1, b = -1;

@@ -32,6 +32,10 @@ struct FrameSource {
 /// correction. @throws IoError / FormatError.
 torch::Tensor read_source_scan(const FrameSource& source, const std::filesystem::path& cloud);
 
+/// Writes `scan` as KITTI 16-byte records (x, y, z, reflectance), atomically: the inverse of
+/// make_scan, e.g. for a de-skewed copy of a scan. @throws IoError.
+void write_scan(const std::filesystem::path& path, const Scan& scan);
+
 struct RejectedFrame {
   std::string name;
   std::string reason;
