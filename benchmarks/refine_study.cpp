@@ -389,6 +389,8 @@ refine::SolveOptions default_options() {
   if (const auto v = knob("hop_m"); !v.empty()) o.hop_m = std::atof(v.c_str());
   if (const auto v = knob("hop_deg"); !v.empty()) o.hop_rad = std::atof(v.c_str()) * M_PI / 180.0;
   if (const auto v = knob("hop_stages"); !v.empty()) o.hop_stages = std::atoi(v.c_str());
+  if (const auto v = knob("rounds"); !v.empty()) o.rounds = std::atoi(v.c_str());
+  if (const auto v = knob("hop_growth"); !v.empty()) o.hop_growth = std::atof(v.c_str());
   return o;
 }
 
@@ -427,20 +429,27 @@ int synthetic(const fs::path& root, int drives, const std::string& out) {
   std::printf("\nfeatures: %.1f ms per frame over %zu frames\n", 1000.0 * features / frames, frames);
   const uint64_t seed = 2026;
   print_header("synthetic, all frames of a drive together");
+  // Knob single_only=1: the single-frame rows alone.
+  const bool single_only = knob("single_only") == "1";
   for (const Range& range : {Range{10, 1.0}, Range{25, 2.5}}) {
     std::vector<Trial> trials, single;
     for (int d = 0; d < drives; ++d) {
       const auto& drive = all[static_cast<size_t>(d)];
       const auto dT = deviation(range, seed, static_cast<uint64_t>(d), 0);
-      trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar, dT, options));
+      if (!single_only) {
+        trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar, dT, options));
+      }
       single.push_back(run_trial({drive.frames[drive.frames.size() / 2]},
                                  drive.calib.T_cam_lidar, dT, options));
     }
-    print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 20 frames"),
-              summarize(trials));
+    if (!single_only) {
+      print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 20 frames"),
+                summarize(trials));
+    }
     print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 1 frame"),
               summarize(single));
   }
+  if (single_only) return 0;
   std::printf("\nBasin (20 frames per trial):\n");
   print_header("deviation");
   std::vector<double> basin;
@@ -549,7 +558,8 @@ int object_frames(const std::vector<fs::path>& dirs) {
   const auto options = default_options();
   std::printf("# KITTI object frames, one at a time, from +-5 cm / +-0.5 deg (3 trials each)\n\n"
               "| frame | trials | start L2 cm / deg (median) | result L2 cm / deg (median) | "
-              "worse than start | validity 10 cm / 1 deg (ours / naive) |\n|---|---|---|---|---|---|\n");
+              "rotation worse than start | validity 10 cm / 1 deg (ours / naive) |\n"
+              "|---|---|---|---|---|---|\n");
   std::vector<double> all_cm, all_deg;
   for (const auto& dir : dirs) {
     fs::path image, cloud, calib;
@@ -576,7 +586,7 @@ int object_frames(const std::vector<fs::path>& dirs) {
       r_deg.push_back(t.result.geodesic_deg);
       all_cm.push_back(t.result.translation_l2_cm);
       all_deg.push_back(t.result.geodesic_deg);
-      worse += t.result.translation_l2_cm > t.start.translation_l2_cm || t.result.geodesic_deg > t.start.geodesic_deg;
+      worse += t.result.geodesic_deg > t.start.geodesic_deg;  // the translation is held
     }
     const auto v = validity(d.frames, d.calib.T_cam_lidar, 0.10, 1.0 * kDegToRad, 20, options, 9);
     std::printf("| %s | 3 | %.2f / %.3f | %.2f / %.3f | %d | %.0f %% / %.0f %% |\n",

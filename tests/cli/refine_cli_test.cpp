@@ -82,6 +82,7 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_EQ(j["frames_used"].size(), 3u);
   EXPECT_EQ(j["frames_rejected"].size(), 4u);
+  EXPECT_EQ(j["rounds"], 2);  // below 10 frames the search runs a second round
   EXPECT_TRUE(j["errors_after"]["translation_cm"].contains("mean"));
   EXPECT_TRUE(j["errors_after"]["rotation_deg"].contains("geodesic_mean"));
   EXPECT_GE(j["score_after"].get<double>(), j["score_before"].get<double>());
@@ -90,7 +91,9 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   for (const auto& m : j["deskew"]["frames"]) {
     // Real KITTI-360 scans are stored as swept: de-skewed (where the consecutive scan is
     // readable), none taken for compensated.
-    if (m["note"].get<std::string>().empty()) EXPECT_TRUE(m["deskewed"].get<bool>()) << m.dump();
+    if (m["note"].get<std::string>().empty()) {
+      EXPECT_TRUE(m["deskewed"].get<bool>()) << m.dump();
+    }
     EXPECT_FALSE(m["already_compensated"].get<bool>()) << m.dump();
     EXPECT_TRUE(m["seam_step_m"].is_number()) << m.dump();
   }

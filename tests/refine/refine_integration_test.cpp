@@ -48,10 +48,12 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_LT(after.geodesic_deg, 0.1);
   EXPECT_FALSE(r.kept_start);
   EXPECT_GT(r.score_after.value, r.score_before.value);
-  // 8 frames are below kFewFrames: the full objective ran from 1 to 3 distinct candidates.
-  EXPECT_GE(r.full_runs, 1);
-  EXPECT_LE(r.full_runs, 3);
-  EXPECT_EQ(r.restarts, 7 + 12);  // 7 starts, then 12 hops from the best result
+  // 8 frames are below kFewFrames: two rounds, each with 7 starts and 12 hops from the best
+  // result, then the full objective from 1 to 3 distinct candidates.
+  EXPECT_EQ(r.rounds, 2);
+  EXPECT_EQ(r.restarts, 2 * (7 + 12));
+  EXPECT_GE(r.full_runs, 2);
+  EXPECT_LE(r.full_runs, 6);
   // The 1-sigma is finite and of the order of the error, not metres.
   for (int i = 0; i < 3; ++i) {
     EXPECT_GT(r.sigma_translation_m[i], 0.0);
@@ -67,6 +69,7 @@ TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds)
   refine::SolveOptions options;
   options.threads = 2;
   options.hops = false;
+  options.rounds = 1;
   const auto r = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(r.restarts, 7);  // the 7 starts alone
   const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
@@ -77,6 +80,28 @@ TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds)
   options.estimate_translation = false;
   options.objective = refine::Objective::kEdges;
   EXPECT_EQ(refine::refine_extrinsic(drive.prepared.frames, T_start, options, {}).restarts, 7 + 6);
+}
+
+TEST(RefineIntegrationTest, ASecondRoundIsKeptOnlyWhereItScoresHigher) {
+  // The second round starts from the first one's result and is kept only when it scores
+  // higher, so two rounds never score below one; one round runs when asked for.
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
+  const geometry::Pose T_start = deviation(10, 1.0, 7) * T_gt;  // 8 frames from 10 cm / 1 deg
+  refine::SolveOptions options;
+  options.threads = 2;
+  options.objective = refine::Objective::kEdges;
+  options.rounds = 1;
+  const auto one = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  EXPECT_EQ(one.rounds, 1);
+  EXPECT_EQ(one.restarts, 7 + 12);
+  options.rounds = 2;
+  const auto two = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  EXPECT_EQ(two.rounds, 2);
+  EXPECT_EQ(two.restarts, 2 * (7 + 12));
+  // (Ceres sums the frames' costs over threads in any order: equal to within rounding.)
+  EXPECT_GE(two.score_refined.value, one.score_refined.value - 1e-9);
+  EXPECT_LT(geometry::pose_error(two.T_cam_lidar, T_gt).translation_l2_cm, 1.0);
 }
 
 TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {
@@ -135,7 +160,35 @@ TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
   const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
   EXPECT_LE(after.geodesic_deg, 0.5 * before.geodesic_deg);
   EXPECT_LE(after.translation_l2_cm, 0.5 * before.translation_l2_cm);
-  EXPECT_EQ(r.full_runs, 1);  // 20 frames: one candidate
+  EXPECT_EQ(r.full_runs, 1);  // 20 frames: one round, one candidate
+  EXPECT_EQ(r.rounds, 1);
+  EXPECT_FALSE(r.kept_start);
+}
+
+TEST(RefineIntegrationTest, ThreeKitti360FramesImproveTheRotationAndKeepOutOfTheFarOptimum) {
+  // Three real frames spread over the street (000000, 000006, 000013), de-skewed, from the start
+  // `refine --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 1` draws (3.9 cm, 0.36 deg). One round
+  // of the search ends in an optimum 19 cm off along camera y that scores below the one near
+  // the truth; the second round, which the default runs below kFewFrames frames, leaves it.
+  // The rotation ends closer, the translation within the few centimetres where these three
+  // frames' optimum lies (3.5-5.1 cm from the dataset's calibration from every start measured:
+  // docs/experiments/refine_rounds.md), so the "2x closer" in translation is not
+  // reached from a 5 cm start.
+  const Loaded real = testutil::prepare_sequence(
+      testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::pair{0, 20}, true, 3);
+  ASSERT_EQ(real.prepared.frames.size(), 3u);
+  EXPECT_EQ(real.prepared.frames[1].name, "000006");
+  const geometry::Pose T_gt = real.calib.T_cam_lidar;
+  const geometry::Pose T_start = deviation(5, 0.5, 1) * T_gt;
+  refine::SolveOptions options;
+  options.threads = 2;
+  options.estimate_translation = true;
+  const auto r = refine::refine_extrinsic(real.prepared.frames, T_start, options, {});
+  EXPECT_EQ(r.rounds, 2);
+  const auto before = geometry::pose_error(T_start, T_gt);
+  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
+  EXPECT_LE(after.geodesic_deg, 0.85 * before.geodesic_deg);
+  EXPECT_LT(after.translation_l2_cm, 8.0);
   EXPECT_FALSE(r.kept_start);
 }
 

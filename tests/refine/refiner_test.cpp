@@ -101,6 +101,14 @@ TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {
   o = {};
   o.hop_stages = 0;
   EXPECT_THROW(o.validate(), ConfigError);
+  o = {};
+  o.rounds = -1;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.rounds = 11;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o = {};
+  o.hop_growth = std::nan("");
+  EXPECT_THROW(o.validate(), ConfigError);
 }
 
 }  // namespace

@@ -8,11 +8,13 @@
 namespace calibformer::testutil {
 
 PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
-                               std::optional<std::pair<int64_t, int64_t>> range, bool deskew) {
+                               std::optional<std::pair<int64_t, int64_t>> range, bool deskew,
+                               int64_t max_frames) {
   PreparedDrive d;
   d.calib = data::read_kitti_calib(sequence / "calib.txt");
   refine::SequenceSelection selection;
   selection.range = range;
+  selection.max_frames = max_frames;
   std::vector<refine::RejectedFrame> rejected;
   const auto sources = refine::list_sequence_frames(sequence, selection, 0.1, &rejected);
   EXPECT_TRUE(rejected.empty());

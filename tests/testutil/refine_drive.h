@@ -16,10 +16,12 @@ struct PreparedDrive {
   refine::PreparedFrames prepared;  ///< its frames, ready for refine_extrinsic
 };
 
-/// The frames of one KITTI odometry sequence (all, or [A, B)) prepared with 2 threads; fails the
-/// calling test when a frame is rejected.
+/// The frames of one KITTI odometry sequence (all, or [A, B); at most `max_frames` evenly
+/// spaced ones, as `refine --max-frames`) prepared with 2 threads; fails the calling test when
+/// a frame is rejected.
 PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
-                               std::optional<std::pair<int64_t, int64_t>> range, bool deskew);
+                               std::optional<std::pair<int64_t, int64_t>> range, bool deskew,
+                               int64_t max_frames = 40);
 
 /// A small synthetic drive (one sequence of `frames` frames, `seed`; instantaneous scans, so
 /// no de-skewing) rendered under temp_dir() / name and prepared.

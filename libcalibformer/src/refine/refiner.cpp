@@ -1,5 +1,6 @@
 #include "calibformer/refine/refiner.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -158,6 +159,8 @@ void SolveOptions::validate() const {
   check(hop_stages >= 1, "hop_stages", hop_stages, "at least 1");
   check(full_candidates >= 0 && full_candidates <= 13, "full_candidates", full_candidates,
         "in [0, 13] (0: automatic)");
+  check(rounds >= 0 && rounds <= 10, "rounds", rounds, "in [0, 10] (0: automatic)");
+  check(hop_growth >= 1.0 && hop_growth <= 10.0, "hop_growth", hop_growth, "in [1, 10]");
   check(distinct_m >= 0.0 && std::isfinite(distinct_m), "distinct_m", distinct_m, ">= 0");
   check(distinct_rad >= 0.0 && std::isfinite(distinct_rad), "distinct_rad", distinct_rad, ">= 0");
 }
@@ -215,38 +218,39 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
   return reports;
 }
 
-/// `centre` moved by +-step_m along and +-step_rad about each camera axis, each step capped at
-/// its bound; an axis whose step is 0 is left out, and so are the translation axes when the
-/// translation is held.
+/// `centre` moved by +-step_m along and +-step_rad about each camera axis, each point kept
+/// within the bounds (a move that the bound leaves at the centre is left out); an axis whose
+/// step is 0 is left out, and so are the translation axes when the translation is held.
 std::vector<Vector6d> moved_along_axes(const Vector6d& centre, double step_m, double step_rad,
                                        const SolveOptions& options) {
   std::vector<Vector6d> points;
   for (int axis = options.estimate_translation ? 0 : 3; axis < 6; ++axis) {
-    const double step = axis < 3 ? std::min(step_m, options.bound_translation_m)
-                                 : std::min(step_rad, options.bound_rotation_rad);
+    const double step = axis < 3 ? step_m : step_rad;
+    const double bound = axis < 3 ? options.bound_translation_m : options.bound_rotation_rad;
     if (step <= 0.0) continue;
     for (const double sign : {-1.0, 1.0}) {
       Vector6d xi = centre;
-      xi[axis] += sign * step;
-      points.push_back(xi);
+      xi[axis] = std::clamp(centre[axis] + sign * step, -bound, bound);
+      if (xi[axis] != centre[axis]) points.push_back(xi);
     }
   }
   return points;
 }
 
-/// The starting points of the edge search: the start, and the start turned by +-restart_rad
+/// The starting points of the edge search: the centre, and the centre turned by +-restart_rad
 /// about each camera axis.
-std::vector<Vector6d> restart_points(const SolveOptions& options) {
-  std::vector<Vector6d> starts(1, Vector6d::Zero());
-  const auto turned = moved_along_axes(Vector6d::Zero(), 0.0, options.restart_rad, options);
+std::vector<Vector6d> restart_points(const Vector6d& centre, const SolveOptions& options) {
+  std::vector<Vector6d> starts(1, centre);
+  const auto turned = moved_along_axes(centre, 0.0, options.restart_rad, options);
   starts.insert(starts.end(), turned.begin(), turned.end());
   return starts;
 }
 
 /// The points the edge search hops to from its best result `centre` (SolveOptions::hops).
-std::vector<Vector6d> hop_points(const Vector6d& centre, const SolveOptions& options) {
+std::vector<Vector6d> hop_points(const Vector6d& centre, const SolveOptions& options,
+                                 double scale) {
   if (!options.hops) return {};
-  return moved_along_axes(centre, options.hop_m, options.hop_rad, options);
+  return moved_along_axes(centre, scale * options.hop_m, scale * options.hop_rad, options);
 }
 
 }  // namespace
@@ -261,91 +265,109 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   RefineResult result;
   result.T_start = T_start;
   result.score_before = alignment_score(frames, T_start, options, visibility);
-  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
-  Vector6d best = Vector6d::Zero();
-  // The edge search's results, best first: the candidates of the full objective.
+  // A search's outcome (one edge search, one full-objective run, or a round's best): the
+  // update, its score, the stages that reached it and the covariance of its last stage.
   struct Candidate {
-    Vector6d xi;
+    Vector6d xi = Vector6d::Zero();
     Score score;
     std::vector<StageReport> stages;
-    Eigen::Matrix<double, 6, 6> covariance;
+    Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
   };
-  std::vector<Candidate> candidates;
-  if (uses_edges(options.objective)) {
-    // The edge alignment is cheap: search it from several starts, which escapes the local
-    // optima a single descent can fall into.
-    const auto search_start = std::chrono::steady_clock::now();
-    const bool last_pass = options.objective == Objective::kEdges;
-    const auto by_score = [](const Candidate& a, const Candidate& b) {
-      return a.score.value > b.score.value;
-    };
-    // One edge search from xi over the stages from `first` on, after the `earlier` stages.
-    const auto search = [&](const Vector6d& xi, size_t first,
-                            const std::vector<StageReport>& earlier) {
-      Candidate c{xi, Score{}, earlier, covariance};
-      const auto stages = run_stages(frames, T_start, options, Objective::kEdges, visibility,
-                                     c.xi.data(), last_pass, progress, &c.covariance, first);
-      c.stages.insert(c.stages.end(), stages.begin(), stages.end());
-      c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
-      ++result.restarts;
-      candidates.push_back(std::move(c));
-    };
-    for (const Vector6d& start : restart_points(options)) search(start, 0, {});
-    std::stable_sort(candidates.begin(), candidates.end(), by_score);
-    // Hops from the best result over the finest stages; a hop's stage list starts with the
-    // coarse stages of the result it hopped from.
-    const size_t levels = frames.front().image.levels.size();
-    const size_t first = levels - std::min<size_t>(levels, static_cast<size_t>(options.hop_stages));
-    const Candidate centre = candidates.front();
-    const std::vector<StageReport> coarse(
-        centre.stages.begin(), centre.stages.begin() + static_cast<std::ptrdiff_t>(first));
-    for (const Vector6d& point : hop_points(centre.xi, options)) search(point, first, coarse);
-    std::stable_sort(candidates.begin(), candidates.end(), by_score);
-    result.search_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - search_start).count();
-    best = candidates.front().xi;
-    result.stages = candidates.front().stages;
-    covariance = candidates.front().covariance;
-    result.score_refined = candidates.front().score;  // the result for `edges`
-  }
-  if (options.objective != Objective::kEdges) {
-    // The chosen objective from the best distinct edge results (or from the start for `nid`),
-    // the one that scores best winning, with the covariance of its last stage.
-    const int wanted = options.full_candidates > 0 ? options.full_candidates
-                       : frames.size() < kFewFrames ? 3
-                                                    : 1;
-    std::vector<Vector6d> from;
-    const auto add_distinct = [&](const Vector6d& xi) {
-      for (const auto& f : from) {
-        const Vector6d d = xi - f;
-        if (d.head<3>().norm() <= options.distinct_m && d.tail<3>().norm() <= options.distinct_rad) {
-          return;
+  const auto by_score = [](const Candidate& a, const Candidate& b) {
+    return a.score.value > b.score.value;
+  };
+  // One round of the search centred on `centre` (an update of T_start, so that the bounds stay
+  // those of the start): the edge search from the centre and the centre turned about each
+  // axis, its hops, then the full objective from the best distinct edge results.
+  const auto run_round = [&](const Vector6d& centre, double hop_scale) {
+    Candidate round;
+    round.xi = centre;
+    // The edge search's results, best first: the candidates of the full objective.
+    std::vector<Candidate> candidates;
+    if (uses_edges(options.objective)) {
+      // The edge alignment is cheap: search it from several starts, which escapes the local
+      // optima a single descent can fall into.
+      const auto search_start = std::chrono::steady_clock::now();
+      const bool last_pass = options.objective == Objective::kEdges;
+      // One edge search from xi over the stages from `first` on, after the `earlier` stages.
+      const auto search = [&](const Vector6d& xi, size_t first,
+                              const std::vector<StageReport>& earlier) {
+        Candidate c{xi, Score{}, earlier, round.covariance};
+        const auto stages = run_stages(frames, T_start, options, Objective::kEdges, visibility,
+                                       c.xi.data(), last_pass, progress, &c.covariance, first);
+        c.stages.insert(c.stages.end(), stages.begin(), stages.end());
+        c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
+        ++result.restarts;
+        candidates.push_back(std::move(c));
+      };
+      for (const Vector6d& start : restart_points(centre, options)) search(start, 0, {});
+      std::stable_sort(candidates.begin(), candidates.end(), by_score);
+      // Hops from the best result over the finest stages; a hop's stage list starts with the
+      // coarse stages of the result it hopped from.
+      const size_t levels = frames.front().image.levels.size();
+      const size_t first =
+          levels - std::min<size_t>(levels, static_cast<size_t>(options.hop_stages));
+      const Candidate best_start = candidates.front();
+      const std::vector<StageReport> coarse(
+          best_start.stages.begin(),
+          best_start.stages.begin() + static_cast<std::ptrdiff_t>(first));
+      for (const Vector6d& point : hop_points(best_start.xi, options, hop_scale)) {
+        search(point, first, coarse);
+      }
+      std::stable_sort(candidates.begin(), candidates.end(), by_score);
+      result.search_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - search_start).count();
+      round = candidates.front();  // the result for `edges`
+    }
+    if (options.objective != Objective::kEdges) {
+      // The chosen objective from the best distinct edge results (or from the centre for
+      // `nid`), the one that scores best winning, with the covariance of its last stage.
+      const int wanted = options.full_candidates > 0 ? options.full_candidates
+                         : frames.size() < kFewFrames ? 3
+                                                      : 1;
+      std::vector<Vector6d> from;
+      const auto add_distinct = [&](const Vector6d& xi) {
+        for (const auto& f : from) {
+          const Vector6d d = xi - f;
+          if (d.head<3>().norm() <= options.distinct_m &&
+              d.tail<3>().norm() <= options.distinct_rad) {
+            return;
+          }
         }
+        from.push_back(xi);
+      };
+      for (const auto& c : candidates) {
+        if (static_cast<int>(from.size()) >= wanted) break;
+        add_distinct(c.xi);
       }
-      from.push_back(xi);
-    };
-    for (const auto& c : candidates) {
-      if (static_cast<int>(from.size()) >= wanted) break;
-      add_distinct(c.xi);
-    }
-    if (from.empty()) from.push_back(Vector6d::Zero());
-    Score best_score;
-    best_score.value = -1.0;
-    for (Vector6d xi : from) {
-      Eigen::Matrix<double, 6, 6> candidate_covariance = covariance;
-      auto stages = run_stages(frames, T_start, options, options.objective, visibility, xi.data(),
-                               true, progress, &candidate_covariance);
-      const Score score = alignment_score(frames, apply_update(xi, T_start), options, visibility);
-      ++result.full_runs;
-      if (score.value > best_score.value) {
-        best_score = score;
-        best = xi;
-        result.stages = std::move(stages);
-        covariance = candidate_covariance;
+      if (from.empty()) from.push_back(centre);
+      Candidate best_full;
+      best_full.score.value = -1.0;
+      for (const Vector6d& start : from) {
+        Candidate c{start, Score{}, {}, round.covariance};
+        c.stages = run_stages(frames, T_start, options, options.objective, visibility,
+                              c.xi.data(), true, progress, &c.covariance);
+        c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
+        ++result.full_runs;
+        if (c.score.value > best_full.score.value) best_full = std::move(c);
       }
+      round = std::move(best_full);
     }
-    result.score_refined = best_score;
+    return round;
+  };
+  const int rounds = options.rounds > 0 ? options.rounds : frames.size() < kFewFrames ? 2 : 1;
+  Candidate chosen = run_round(Vector6d::Zero(), 1.0);
+  result.rounds = 1;
+  while (result.rounds < rounds) {
+    Candidate next = run_round(chosen.xi, std::pow(options.hop_growth, result.rounds));
+    ++result.rounds;
+    if (next.score.value <= chosen.score.value) break;
+    chosen = std::move(next);
   }
+  const Vector6d best = chosen.xi;
+  const Eigen::Matrix<double, 6, 6> covariance = chosen.covariance;
+  result.stages = chosen.stages;
+  result.score_refined = chosen.score;
   const Vector6d& update = best;
   result.T_refined = apply_update(update, T_start);
   for (int i = 0; i < 6; ++i) {

@@ -199,6 +199,7 @@ ordered_json refine_result_json(const RefineRun& run) {
   j["refine_stages"] = stages;
   j["restarts"] = r.restarts;
   j["full_runs"] = r.full_runs;
+  j["rounds"] = r.rounds;
   j["iterations"] = [&] {
     int n = 0;
     for (const auto& s : r.stages) n += s.iterations;

@@ -10,8 +10,10 @@
 /// (the start, and the start turned by +-restart_rad about each axis), then again from the best
 /// result moved along and about each axis (SolveOptions::hop_m), and the result with the best
 /// alignment score wins; for `both` and `nid` the stages then run once more with the full
-/// objective from that result. The 1-sigma uncertainty is the Gauss-Newton covariance of xi
-/// at the solution (ceres::Covariance), scaled by the residual variance sum r^2 / (m - 6).
+/// objective from that result. Below kFewFrames frames that whole search runs a second round
+/// from its result, with hops twice as far, kept where it scores higher (SolveOptions::rounds).
+/// The 1-sigma uncertainty is the Gauss-Newton covariance of xi at the solution
+/// (ceres::Covariance), scaled by the residual variance sum r^2 / (m - 6).
 #include <functional>
 #include <string>
 #include <vector>
@@ -61,6 +63,14 @@ struct SolveOptions {
   /// kFewFrames frames (where the edge search has several optima of similar score, and a run
   /// is cheap), else 1.
   int full_candidates = 0;
+  /// The whole search (edge search from the centre and its turns, hops, full objective) runs
+  /// again centred on the previous round's result, its hops `hop_growth` times as far as the
+  /// previous round's, as long as a round raises the score; at most `rounds` rounds in all.
+  /// From few frames the objective has several optima of similar score, and a descent can end
+  /// in one that scores below an optimum one hop further on (docs/experiments/refine_rounds.md).
+  /// 0: automatic, 2 below kFewFrames frames (where a round is cheap), else 1.
+  int rounds = 0;
+  double hop_growth = 2.0;
   /// Two edge search results closer than this in translation and rotation are one candidate.
   double distinct_m = 0.05;
   double distinct_rad = 0.25 * M_PI / 180.0;
@@ -106,6 +116,7 @@ struct RefineResult {
   bool at_bound = false;  ///< some component of xi ended on its bound
   int restarts = 0;       ///< edge searches run (one per starting point)
   int full_runs = 0;      ///< runs of the full objective (one per candidate)
+  int rounds = 0;         ///< rounds of the search run (SolveOptions::rounds)
   double search_seconds = 0.0;  ///< time of the edge searches from all starting points
 };
 
