@@ -364,11 +364,10 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
     if (next.score.value <= chosen.score.value) break;
     chosen = std::move(next);
   }
-  const Vector6d best = chosen.xi;
-  const Eigen::Matrix<double, 6, 6> covariance = chosen.covariance;
+  const Vector6d& update = chosen.xi;
+  const Eigen::Matrix<double, 6, 6>& covariance = chosen.covariance;
   result.stages = chosen.stages;
   result.score_refined = chosen.score;
-  const Vector6d& update = best;
   result.T_refined = apply_update(update, T_start);
   for (int i = 0; i < 6; ++i) {
     const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
