@@ -281,7 +281,6 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   // axis, its hops, then the full objective from the best distinct edge results.
   const auto run_round = [&](const Vector6d& centre, double hop_scale) {
     Candidate round;
-    round.xi = centre;
     // The edge search's results, best first: the candidates of the full objective.
     std::vector<Candidate> candidates;
     if (uses_edges(options.objective)) {
@@ -292,7 +291,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
       // One edge search from xi over the stages from `first` on, after the `earlier` stages.
       const auto search = [&](const Vector6d& xi, size_t first,
                               const std::vector<StageReport>& earlier) {
-        Candidate c{xi, Score{}, earlier, round.covariance};
+        Candidate c{xi, Score{}, earlier};
         const auto stages = run_stages(frames, T_start, options, Objective::kEdges, visibility,
                                        c.xi.data(), last_pass, progress, &c.covariance, first);
         c.stages.insert(c.stages.end(), stages.begin(), stages.end());
@@ -344,7 +343,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
       Candidate best_full;
       best_full.score.value = -1.0;
       for (const Vector6d& start : from) {
-        Candidate c{start, Score{}, {}, round.covariance};
+        Candidate c{start, Score{}, {}};
         c.stages = run_stages(frames, T_start, options, options.objective, visibility,
                               c.xi.data(), true, progress, &c.covariance);
         c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
