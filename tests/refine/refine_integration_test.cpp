@@ -240,16 +240,8 @@ TEST(RefineIntegrationTest, AutoDeskewLeavesCompensatedScansAsStoredAndDeskewsRa
   const Loaded as_stored = testutil::prepare_sequence(copy, first_three, false);
   EXPECT_EQ(compensated.prepared.frames[1].lidar.points, as_stored.prepared.frames[1].lidar.points);
   // --deskew on de-skews them all the same.
-  refine::PrepareOptions on;
-  on.keep_compensated = false;
-  on.threads = 2;
-  std::vector<refine::RejectedFrame> rejected;
-  refine::SequenceSelection selection;
-  selection.range = first_three;
-  const auto forced =
-      refine::prepare_frames(refine::list_sequence_frames(copy, selection, 0.1, &rejected),
-                             compensated.calib.K, compensated.calib.T_cam_lidar, on);
-  for (const auto& m : forced.motion) EXPECT_TRUE(m.deskewed && !m.compensated) << m.note;
+  const Loaded forced = testutil::prepare_sequence(copy, first_three, true, 40, false);
+  for (const auto& m : forced.prepared.motion) EXPECT_TRUE(m.deskewed && !m.compensated) << m.note;
 }
 
 TEST(RefineIntegrationTest, RealScansSplitIntoTheirSixtyFourRings) {

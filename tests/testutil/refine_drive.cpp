@@ -9,7 +9,7 @@ namespace calibformer::testutil {
 
 PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
                                std::optional<std::pair<int64_t, int64_t>> range, bool deskew,
-                               int64_t max_frames) {
+                               int64_t max_frames, bool keep_compensated) {
   PreparedDrive d;
   d.calib = data::read_kitti_calib(sequence / "calib.txt");
   refine::SequenceSelection selection;
@@ -20,6 +20,7 @@ PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
   EXPECT_TRUE(rejected.empty());
   refine::PrepareOptions prepare;
   prepare.deskew = deskew;
+  prepare.keep_compensated = keep_compensated;
   prepare.threads = 2;
   d.prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
   EXPECT_TRUE(d.prepared.rejected.empty());

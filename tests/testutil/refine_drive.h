@@ -18,10 +18,11 @@ struct PreparedDrive {
 
 /// The frames of one KITTI odometry sequence (all, or [A, B); at most `max_frames` evenly
 /// spaced ones, as `refine --max-frames`) prepared with 2 threads; fails the calling test when
-/// a frame is rejected.
+/// a frame is rejected. With `deskew`, `keep_compensated` false de-skews every scan
+/// (`--deskew on`) instead of leaving motion-compensated ones as stored (`--deskew auto`).
 PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
                                std::optional<std::pair<int64_t, int64_t>> range, bool deskew,
-                               int64_t max_frames = 40);
+                               int64_t max_frames = 40, bool keep_compensated = true);
 
 /// A small synthetic drive (one sequence of `frames` frames, `seed`; instantaneous scans, so
 /// no de-skewing) rendered under temp_dir() / name and prepared.
