@@ -24,6 +24,7 @@
 
 #include "calibformer/calibrate/calibrate.h"
 #include "calibformer/core/device.h"
+#include "calibformer/core/order_stats.h"
 #include "calibformer/data/kitti_calib.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
@@ -32,6 +33,7 @@ namespace {
 using namespace calibformer;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+using core::median;
 constexpr double kDegToRad = M_PI / 180.0;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
@@ -104,12 +106,6 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
               totals.errors["start"].back().geodesic_deg, res.translation_l2_cm, res.geodesic_deg,
               totals.seconds.back());
   std::fflush(stdout);
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
 void print(const std::string& what, const Totals& t) {

@@ -33,6 +33,7 @@
 
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/keyed_rng.h"
+#include "calibformer/core/order_stats.h"
 #include "calibformer/data/image_io.h"
 #include "calibformer/data/kitti_calib.h"
 #include "calibformer/data/velodyne_io.h"
@@ -51,6 +52,7 @@ namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
 using Clock = std::chrono::steady_clock;
+using core::median;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 struct Range {
@@ -235,12 +237,6 @@ struct Summary {
   int kept = 0;
   size_t trials = 0;
 };
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 double stddev(const std::vector<double>& v) {
   if (v.size() < 2) return 0.0;
@@ -883,10 +879,8 @@ int compensate(const fs::path& sequence, const fs::path& out) {
     refine::Vector6d velocity = refine::Vector6d::Zero();
     velocity[0] = m.speed_m_s;
     velocity[5] = m.yaw_rate_deg_s * kDegToRad;
-    const auto rows = data::read_scan(sources[k].cloud).contiguous();
-    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
-    refine::deskew_scan(scan, velocity, refine::ScanTiming{});
-    refine::write_scan(out / "velodyne" / sources[k].cloud.filename(), scan);
+    refine::write_compensated_scan(sources[k].cloud, out / "velodyne" / sources[k].cloud.filename(),
+                                   velocity);
     fs::copy_file(sources[k].image, out / "image_2" / sources[k].image.filename(),
                   fs::copy_options::overwrite_existing);
     std::printf("%s: %.2f m/s, %.2f deg/s\n", m.name.c_str(), m.speed_m_s, m.yaw_rate_deg_s);

@@ -21,7 +21,7 @@ target_precompile_headers(calibformer_test_main REUSE_FROM calibformer_testutil)
 calibformer_set_warnings(calibformer_test_main)
 
 calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
-    core/progress_test.cpp core/device_test.cpp
+    core/progress_test.cpp core/device_test.cpp core/order_stats_test.cpp
     LIBS calibformer::core)
 calibformer_add_test(geometry_tests
     SOURCES geometry/pose_test.cpp geometry/se3_test.cpp geometry/perturbation_test.cpp
@@ -101,7 +101,7 @@ calibformer_add_test(eval_tests
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_tests LABEL integration
       SOURCES cli/project_cli_test.cpp cli/train_distributed_cli_test.cpp cli/refine_cli_test.cpp
-              cli/calibrate_cli_test.cpp
+              cli/calibrate_cli_test.cpp cli/flags_cli_test.cpp
       LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)

@@ -147,8 +147,10 @@ void register_eval(CLI::App& app) {
   cmd->add_option(
       "--max-r-deg", a->max_r_deg,
       "Deviation range per axis [deg] (default: the checkpoint's data.max_rotation_deg)");
-  cmd->add_option("--seed", a->seed, "Seed of the drawn deviations (without --perturbations)");
-  cmd->add_option("--frames", a->frames, "Evaluate only the first N frames");
+  cmd->add_option("--seed", a->seed, "Seed of the drawn deviations (without --perturbations)")
+      ->check(non_negative_seed());
+  cmd->add_option("--frames", a->frames, "Evaluate only the first N frames (default 0: all)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--iterations", a->iterations, "Refinement passes (T_est fed back), default 1");
   cmd->add_option("--image-offset", a->image_offset,
                   "Camera-use check: pair each scan with the image K frames later (default 0)");
@@ -167,7 +169,8 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--hypothesis-r-deg", a->hypothesis_r_deg,
                   "Range of the other starting points per axis [deg] (default 1)");
   cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
-  cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)");
+  cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
   cmd->add_option("--out", a->out, "Report folder")->required();
   add_common_options(cmd, &a->common);

@@ -4,6 +4,9 @@
 #include <memory>
 #include <string>
 
+#include <c10/util/StringUtil.h>
+
+#include "calibformer/core/error.h"
 #include "calibformer/data/perturbation_file.h"
 #include "commands.h"
 
@@ -20,6 +23,10 @@ struct PerturbationArgs {
 
 void run_perturbations(const PerturbationArgs& a) {
   apply_common_options(a.common);
+  if (a.frames > data::kMaxDeviations) {
+    throw ConfigError(c10::str("--frames ", a.frames, ": expected 1 to ", data::kMaxDeviations,
+                               " (frame names have six digits)"));
+  }
   geometry::PerturbationRange range;
   range.max_translation_m = a.max_t_cm / 100.0;
   range.max_rotation_rad = a.max_r_deg * M_PI / 180.0;
@@ -40,7 +47,8 @@ void register_perturbations(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--max-t-cm", a->max_t_cm, "Translation range per axis [cm] (default 50)");
   cmd->add_option("--max-r-deg", a->max_r_deg, "Rotation range per axis [deg] (default 5)");
-  cmd->add_option("--seed", a->seed, "Seed; row i is drawn from KeyedRng(seed, i)");
+  cmd->add_option("--seed", a->seed, "Seed; row i is drawn from KeyedRng(seed, i)")
+      ->check(non_negative_seed());
   cmd->add_option("--out", a->out, "Output CSV")->required();
   add_common_options(cmd, &a->common);
   cmd->callback([a] { run_perturbations(*a); });

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <c10/util/StringUtil.h>
@@ -50,15 +51,14 @@ void run_refine(const RefineArgs& a) {
   run.solve = solve_options(a, threads);
   refine::PrepareOptions prepare;
   apply_deskew_mode(a.deskew, &prepare);
-  if (a.translation != "auto") parse_on_off("--translation", a.translation);
+  const std::optional<bool> translation = parse_auto_on_off("--translation", a.translation);
   core::OutputFolder out(a.out, a.force);
   prepare.threads = threads;
   const StartPose begin =
       prepare_run(resolve_frames(a.frames), a.start, a.gt, prepare, "refine", &run);
   const geometry::Pose& T_start = begin.T_cam_lidar;
   run.solve.estimate_translation =
-      a.translation == "auto" ? run.prepared.frames.size() >= refine::kMinFramesForTranslation
-                              : parse_on_off("--translation", a.translation);
+      translation.value_or(run.prepared.frames.size() >= refine::kMinFramesForTranslation);
 
   const int64_t stages = static_cast<int64_t>(prepare.image.edge_widths_px.size());
   core::ProgressBar refine_bar("refine", stages * run.solve.max_iterations_per_stage, "it");

@@ -52,7 +52,9 @@ void register_synth(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--frames", args->config.num_frames, "Frames per sequence")
       ->capture_default_str();
-  cmd->add_option("--seed", args->config.seed, "Random seed")->capture_default_str();
+  cmd->add_option("--seed", args->config.seed, "Random seed")
+      ->capture_default_str()
+      ->check(non_negative_seed());
   cmd->add_option("--width", args->config.camera.width, "Image width [px]")->capture_default_str();
   cmd->add_option("--height", args->config.camera.height, "Image height [px]")
       ->capture_default_str();

@@ -36,7 +36,7 @@ void run_train(const TrainArgs& a) {
   o.preset = a.preset;
   o.resume = a.resume;
   o.max_minutes = a.max_minutes;
-  if (a.max_steps > 0) o.max_steps = a.max_steps;
+  if (a.max_steps != 0) o.max_steps = a.max_steps;  // 0: no limit; < 0 is refused
   o.device = core::parse_device(a.device);
   o.distributed = a.distributed;
   o.train_perturbations = a.perturbations;
@@ -72,7 +72,8 @@ void register_train(CLI::App& app) {
   cmd->add_option("--out", a->out, "Run folder: checkpoints, log.csv, curves.png")->required();
   cmd->add_option("--preset", a->preset, "Split preset: synthetic | paper | by-day");
   cmd->add_flag("--resume", a->resume, "Continue from OUT/last.pt when it exists");
-  cmd->add_option("--max-minutes", a->max_minutes, "Stop (with a checkpoint) after M minutes");
+  cmd->add_option("--max-minutes", a->max_minutes,
+                  "Stop (with a checkpoint) after M minutes (default 0: no limit)");
   cmd->add_option("--max-steps", a->max_steps, "Stop (with a checkpoint) once the run has made N steps in all, resumes included (a run resumed at N trains nothing)");
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
   cmd->add_option("--set", a->overrides, "Config override key=value (repeatable)");

@@ -43,6 +43,9 @@ void add_common_options(CLI::App* cmd, CommonOptions* options);
 /// @throws ConfigError for a bad value.
 int apply_common_options(const CommonOptions& options);
 
+/// Check for --seed: refuses a negative value, which CLI11 would wrap to 2^64 - 1.
+CLI::Validator non_negative_seed();
+
 void register_project(CLI::App& app);
 void register_synth(CLI::App& app);
 void register_model_info(CLI::App& app);

@@ -85,6 +85,12 @@ bool parse_on_off(const std::string& flag, const std::string& value) {
   throw ConfigError(c10::str(flag, " ", value, ": expected on or off"));
 }
 
+std::optional<bool> parse_auto_on_off(const std::string& flag, const std::string& value) {
+  if (value == "auto") return std::nullopt;
+  if (value == "on" || value == "off") return value == "on";
+  throw ConfigError(c10::str(flag, " ", value, ": expected auto, on or off"));
+}
+
 void apply_deskew_mode(const std::string& value, refine::PrepareOptions* prepare) {
   if (value != "auto" && value != "on" && value != "off") {
     throw ConfigError(c10::str("--deskew ", value, ": expected auto, on or off"));

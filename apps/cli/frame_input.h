@@ -1,6 +1,7 @@
 #pragma once
 /// @file The frames that `refine` and `calibrate` read: flags, selection and preparation.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,9 @@ StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
 
 /// "on" | "off". @throws ConfigError naming the flag.
 bool parse_on_off(const std::string& flag, const std::string& value);
+
+/// "auto" -> nullopt, else as parse_on_off. @throws ConfigError naming `flag` for anything else.
+std::optional<bool> parse_auto_on_off(const std::string& flag, const std::string& value);
 
 /// Sets prepare->deskew and prepare->keep_compensated from --deskew auto|on|off.
 /// @throws ConfigError naming the flag.

@@ -4,6 +4,7 @@
 #include <exception>
 
 #include <c10/util/Exception.h>
+#include <c10/util/StringUtil.h>
 
 #include "calibformer/core/device.h"
 #include "calibformer/core/error.h"
@@ -30,7 +31,8 @@ void add_start_options(CLI::App* cmd, StartOptions* options) {
                             "... and by up to R deg per axis");
   t->excludes(init);
   r->excludes(init);
-  cmd->add_option("--seed", options->seed, "Seed of the perturbation");
+  cmd->add_option("--seed", options->seed, "Seed of the perturbation")
+      ->check(non_negative_seed());
 }
 
 StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_calib) {
@@ -42,7 +44,20 @@ StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_cal
       throw ConfigError(std::string("--init: ") + e.what());
     }
     start.source = "init file";
-  } else if (options.perturb_t_cm > 0 || options.perturb_r_deg > 0) {
+    return start;
+  }
+  struct Bound {
+    const char* flag;
+    double value, max;
+  };
+  for (const Bound& b : {Bound{"--perturb-t-cm", options.perturb_t_cm,
+                               geometry::PerturbationRange::kMaxTranslationM * 100.0},
+                         Bound{"--perturb-r-deg", options.perturb_r_deg, 180.0}}) {
+    if (!std::isfinite(b.value) || b.value < 0 || b.value > b.max) {
+      throw ConfigError(c10::str(b.flag, " ", b.value, ": expected a value in [0, ", b.max, "]"));
+    }
+  }
+  if (options.perturb_t_cm > 0 || options.perturb_r_deg > 0) {
     geometry::PerturbationRange range;
     range.max_translation_m = options.perturb_t_cm / 100.0;
     range.max_rotation_rad = options.perturb_r_deg * M_PI / 180.0;
@@ -52,6 +67,14 @@ StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_cal
     start.perturbed = true;
   }
   return start;
+}
+
+CLI::Validator non_negative_seed() {
+  return CLI::Validator(
+      [](std::string& value) {
+        return value.rfind('-', 0) == 0 ? "expected a seed >= 0, found " + value : std::string();
+      },
+      "");
 }
 
 int apply_common_options(const CommonOptions& options) {

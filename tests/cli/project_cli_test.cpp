@@ -72,7 +72,7 @@ TEST(ProjectCliTest, BadFlagValueIsAConfigError) {
   const Result r2 = run("project " + frame_args() + " --out " + out.string() +
                         " --perturb-r-deg 400");
   EXPECT_EQ(r2.exit_code, 2);
-  EXPECT_THAT(r2.out, HasSubstr("max_rotation"));
+  EXPECT_THAT(r2.out, HasSubstr("--perturb-r-deg 400: expected a value in [0, 180]"));
   EXPECT_FALSE(fs::exists(out));
 }
 

@@ -39,7 +39,8 @@ fs::path sequence_with_bad_frames() {
   }
   const fs::path image = kitti360() / "image_2" / "000003.png";
   const fs::path cloud = kitti360() / "velodyne" / "000003.bin";
-  // 000003: truncated scan; 000004: no image; 000005: all-black image; 000006: no return in view.
+  // 000003: truncated scan; 000004: no image; 000005: all-black image; 000006: no return in view;
+  // 000007: a saturated (uniform white) image.
   fs::copy_file(image, seq / "image_2" / "000003.png");
   std::ofstream(seq / "velodyne" / "000003.bin", std::ios::binary) << std::string(100, '\1');
   fs::copy_file(cloud, seq / "velodyne" / "000004.bin");
@@ -49,6 +50,9 @@ fs::path sequence_with_bad_frames() {
   auto behind = data::read_velodyne_bin(cloud);
   behind.select(1, 0).abs_().neg_();  // every return behind the car
   data::write_velodyne_bin(seq / "velodyne" / "000006.bin", behind);
+  data::write_image_rgb(seq / "image_2" / "000007.png",
+                        cv::Mat(376, 1408, CV_8UC3, cv::Scalar::all(255)));
+  fs::copy_file(cloud, seq / "velodyne" / "000007.bin");
   return seq;
 }
 
@@ -63,6 +67,7 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_THAT(r.output, HasSubstr("multiple of 16"));
   EXPECT_THAT(r.output, HasSubstr("missing " + (seq / "image_2" / "000004.png").string()));
   EXPECT_THAT(r.output, HasSubstr("all-black image"));
+  EXPECT_THAT(r.output, HasSubstr("000007.png: uniform image (every value within 255 to 255)"));
   EXPECT_THAT(r.output, HasSubstr("0 LiDAR points in view"));
   for (const char* f : {"calib.txt", "result.json", "report.md", "overlay_start.png",
                         "overlay_result.png", "overlay_truth.png"}) {
@@ -81,7 +86,7 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   const geometry::Pose T = data::read_pose_json(out / "result.json");  // valid as --init
   EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_EQ(j["frames_used"].size(), 3u);
-  EXPECT_EQ(j["frames_rejected"].size(), 4u);
+  EXPECT_EQ(j["frames_rejected"].size(), 5u);
   EXPECT_EQ(j["rounds"], 2);  // below 10 frames the search runs a second round
   EXPECT_TRUE(j["errors_after"]["translation_cm"].contains("mean"));
   EXPECT_TRUE(j["errors_after"]["rotation_deg"].contains("geodesic_mean"));
@@ -141,6 +146,13 @@ TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
   expect_exit_two(seq + " --no-such-flag", "no-such-flag");
   expect_exit_two(seq + " --lidar-elevation-offset-deg 12", "--lidar-elevation-offset-deg 12");
   expect_exit_two(seq + " --lidar-elevation-offset-deg -2.5", "expected a value within +-2 deg");
+  expect_exit_two(seq + " --translation maybe", "--translation maybe: expected auto, on or off");
+  expect_exit_two(seq + " --perturb-t-cm -1", "--perturb-t-cm -1: expected a value in [0, 1000]");
+  expect_exit_two(seq + " --perturb-t-cm nan", "--perturb-t-cm nan");
+  expect_exit_two(seq + " --perturb-t-cm 1e9", "--perturb-t-cm 1e+09");
+  expect_exit_two(seq + " --perturb-r-deg -0.5",
+                  "--perturb-r-deg -0.5: expected a value in [0, 180]");
+  expect_exit_two(seq + " --threads 100000", "--threads 100000: expected 1 to");
   expect_exit_two("--out " + out.string(), "--sequence");
   const fs::path skew = testutil::write_temp_file(
       "skew.json", R"({"T_cam_lidar": [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");

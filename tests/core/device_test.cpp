@@ -21,6 +21,14 @@ TEST(DeviceTest, ParsesDeviceNamesAndRejectsOthersNamingTheFlag) {
     EXPECT_THAT(e.what(), HasSubstr("--device tpu: expected cpu, cuda or cuda:N"));
   }
   EXPECT_THROW(set_num_threads(0), ConfigError);
+  try {
+    set_num_threads(100000);  // thousands of threads would stall LibTorch's pool creation
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("--threads 100000: expected 1 to"));
+    EXPECT_THAT(e.what(), HasSubstr("hardware threads"));
+  }
+  EXPECT_EQ(set_num_threads(1), 1);
 }
 
 TEST(DeviceTest, OneDnnAutoIsOnWithLibTorch1AndOffWith2) {

@@ -81,4 +81,20 @@ TEST(FileUtilTest, MissingFileNamesPath) {
   }
 }
 
+TEST(FileUtilTest, RequireRegularFileSaysWhatThePathIsInstead) {
+  const auto message = [](const fs::path& p) {
+    try {
+      require_regular_file(p, "open scan");
+    } catch (const IoError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const fs::path missing = testutil::temp_dir() / "nope.bin";
+  EXPECT_EQ(message(missing), "cannot open scan '" + missing.string() + "': no such file");
+  EXPECT_THAT(message(testutil::temp_dir()), HasSubstr("': it is a folder"));
+  EXPECT_THAT(message("/dev/null"), HasSubstr("cannot open scan '/dev/null': not a regular file"));
+  EXPECT_EQ(message(testutil::write_temp_file("present.bin", "x")), "accepted");
+}
+
 }  // namespace calibformer::core

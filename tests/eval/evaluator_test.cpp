@@ -336,6 +336,8 @@ TEST(EvaluatorTest, RejectsBadOptions) {
   options.batch_size = 1;
   options.iterations = 0;
   EXPECT_THROW(options.validate(), ConfigError);
+  options.iterations = 1000000;  // a typo, days of passes
+  EXPECT_THROW(options.validate(), ConfigError);
   options.iterations = 1;
   options.image_offset = -1;
   EXPECT_THROW(options.validate(), ConfigError);
@@ -347,6 +349,8 @@ TEST(EvaluatorTest, RejectsBadOptions) {
   EXPECT_THROW(options.validate(), ConfigError);
   options.flow_solve_options.iterations = 1;
   options.hypotheses = 0;
+  EXPECT_THROW(options.validate(), ConfigError);
+  options.hypotheses = calibrate::NetworkStageOptions::kMaxHypotheses + 1;
   EXPECT_THROW(options.validate(), ConfigError);
   options.hypotheses = 2;
   options.hypothesis_range.max_translation_m = -0.1;

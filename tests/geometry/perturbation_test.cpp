@@ -68,6 +68,15 @@ TEST(PerturbationTest, ValidateNamesTheField) {
   PerturbationRange range;
   range.max_translation_m = -1;
   EXPECT_THROW(range.validate(), ConfigError);
+  range.max_translation_m = 20.0;  // cm given as m
+  try {
+    range.validate();
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_translation_m = 20, expected a value in [0, 10] m"),
+              std::string::npos)
+        << e.what();
+  }
   range.max_translation_m = 0.1;
   range.max_rotation_rad = 4.0;
   try {

@@ -204,10 +204,8 @@ void write_compensated_copy(const fs::path& sequence, int count, const refine::V
     std::snprintf(name, sizeof name, "%06d", k);
     fs::copy_file(sequence / "image_2" / (std::string(name) + ".png"),
                   root / "image_2" / (std::string(name) + ".png"));
-    const auto rows = data::read_scan(sequence / "velodyne" / (std::string(name) + ".bin"));
-    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
-    refine::deskew_scan(scan, velocity, refine::ScanTiming{});
-    refine::write_scan(root / "velodyne" / (std::string(name) + ".bin"), scan);
+    refine::write_compensated_scan(sequence / "velodyne" / (std::string(name) + ".bin"),
+                                   root / "velodyne" / (std::string(name) + ".bin"), velocity);
   }
 }
 

@@ -1,4 +1,5 @@
 // The training loop: exact resume mid-epoch with a non-constant lr, NaN stop, outputs.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -186,6 +187,27 @@ TEST(TrainerTest, DistributedFlagsAreCheckedBeforeAnyWork) {
   EXPECT_FALSE(fs::exists(o.out_dir));
 }
 
+TEST(TrainerTest, StopLimitsAreCheckedBeforeAnyWork) {
+  const auto cfg = tiny_config();
+  auto o = options(testutil::temp_dir() / "no_data", "limits_bad");
+  const auto message = [&] {
+    try {
+      run_training(cfg, o);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no ConfigError");
+  };
+  o.max_minutes = -1.0;
+  EXPECT_THAT(message(), ::testing::HasSubstr("--max-minutes -1: expected a finite value >= 0"));
+  o.max_minutes = std::nan("");
+  EXPECT_THAT(message(), ::testing::HasSubstr("--max-minutes nan"));
+  o.max_minutes = 0.0;
+  o.max_steps = -1;
+  EXPECT_THAT(message(), ::testing::HasSubstr("--max-steps -1: expected >= 0"));
+  EXPECT_FALSE(fs::exists(o.out_dir));
+}
+
 TEST(CheckpointCheckTest, ArchivesThatAreNotCheckpointsAreRefusedBeforeLibTorchReadsThem) {
   at::set_num_threads(1);
   const auto root = testutil::make_kitti_tree("ckcheck", 3, 4, 128, 64);
@@ -235,6 +257,41 @@ TEST(CheckpointCheckTest, WeightsOfAnotherShapeThanTheEmbeddedConfigAreRefused) 
     EXPECT_THAT(e.what(), ::testing::HasSubstr(path.string()));
     EXPECT_THAT(e.what(), ::testing::HasSubstr("the weights do not fit the embedded config"));
     EXPECT_THAT(e.what(), ::testing::HasSubstr("head"));
+  }
+}
+
+TEST(CheckpointCheckTest, OptimizerStateOfAnotherShapeThanItsParameterIsRefusedOnResume) {
+  at::set_num_threads(1);
+  const auto cfg = tiny_config();
+  torch::manual_seed(3);
+  model::CalibNet net(cfg.model);
+  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(1e-3));
+  for (auto& p : net->parameters()) p.mutable_grad() = torch::ones_like(p);
+  optimizer.step();  // one step creates every parameter's moments
+  const fs::path good = testutil::temp_dir() / "ckadam_good.pt";
+  save_checkpoint(good, net, &optimizer, TrainState{}, cfg);
+  model::CalibNet fresh(cfg.model);
+  torch::optim::Adam fresh_optimizer(fresh->parameters(), torch::optim::AdamOptions(1e-3));
+  TrainState state;
+  EXPECT_NO_THROW(load_training_state(good, fresh, fresh_optimizer, &state));
+
+  // The second parameter's first moment replaced by one of another shape.
+  const torch::Tensor second = net->parameters()[1];
+  for (auto& [key, s] : optimizer.state()) {
+    auto& adam = static_cast<torch::optim::AdamParamState&>(*s);
+    if (adam.exp_avg().sizes() == second.sizes() && adam.exp_avg().numel() > 1) {
+      adam.exp_avg(torch::zeros({adam.exp_avg().numel() + 1}));
+    }
+  }
+  const fs::path bad = testutil::temp_dir() / "ckadam_bad.pt";
+  save_checkpoint(bad, net, &optimizer, TrainState{}, cfg);
+  try {
+    load_training_state(bad, fresh, fresh_optimizer, &state);
+    FAIL() << "expected FormatError";
+  } catch (const FormatError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr(bad.string()));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("optimizer state of parameter"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("does not fit its model"));
   }
 }
 

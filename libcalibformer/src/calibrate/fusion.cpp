@@ -7,19 +7,12 @@
 #include <cmath>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/order_stats.h"
 #include "calibformer/refine/update.h"
 
 namespace calibformer::calibrate {
 namespace {
 using refine::Vector6d;
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  if (v.size() % 2 == 1) return *mid;
-  return 0.5 * (*mid + *std::max_element(v.begin(), mid));
-}
 
 /// The Huber-weighted mean of the flagged-in estimates, from `start`.
 struct Solve {
@@ -44,8 +37,8 @@ Solve huber_mean(const std::vector<geometry::Pose>& T, const std::vector<uint8_t
       nr.push_back(xi[i].tail<3>().norm());
     }
     // 1.4826 x median: the standard deviation for Gaussian data, robust to outliers.
-    s.scale_m = std::max(o.min_scale_m, 1.4826 * median(nt));
-    s.scale_rad = std::max(o.min_scale_rad, 1.4826 * median(nr));
+    s.scale_m = std::max(o.min_scale_m, 1.4826 * core::median(nt));
+    s.scale_rad = std::max(o.min_scale_rad, 1.4826 * core::median(nr));
     Vector6d step = Vector6d::Zero();
     double total = 0.0;
     for (size_t i = 0; i < T.size(); ++i) {

@@ -60,15 +60,21 @@ std::string to_string(FlowSolve mode) {
 }
 
 void NetworkStageOptions::validate() const {
-  if (iterations <= 0)
-    throw ConfigError(c10::str("eval.iterations = ", iterations, ", expected > 0"));
+  // Passes past a few no longer move the estimate (docs/evaluation.md); a bound stops a typo
+  // (1000000) from running for days.
+  if (iterations <= 0 || iterations > kMaxIterations) {
+    throw ConfigError(c10::str("eval.iterations = ", iterations, ", expected 1 to ",
+                               kMaxIterations));
+  }
   if (!(min_update_m >= 0) || !(min_update_rad >= 0)) {
     throw ConfigError(c10::str("network stage: minimum update ", min_update_m, " m / ",
                                min_update_rad, " rad, expected >= 0"));
   }
   flow_solve_options.validate();
-  if (hypotheses <= 0)
-    throw ConfigError(c10::str("eval.hypotheses = ", hypotheses, ", expected > 0"));
+  if (hypotheses <= 0 || hypotheses > kMaxHypotheses) {
+    throw ConfigError(c10::str("eval.hypotheses = ", hypotheses, ", expected 1 to ",
+                               kMaxHypotheses));
+  }
   try {
     hypothesis_range.validate();
   } catch (const ConfigError& e) {

@@ -1,5 +1,6 @@
 #include "calibformer/core/device.h"
 
+#include <algorithm>
 #include <thread>
 
 #if defined(__GLIBC__)
@@ -31,15 +32,18 @@ torch::Device parse_device(const std::string& name) {
 }
 
 int set_num_threads(std::optional<int> threads) {
-  int n = 0;
+  const int hardware = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  int n = hardware;
   if (threads) {
-    if (*threads <= 0) {
-      throw ConfigError("--threads " + std::to_string(*threads) + ": expected > 0");
+    // More threads than cores only adds switching; thousands exhaust the process' thread limit
+    // (LibTorch then stalls creating its pool), so the count is capped.
+    const int max = std::max(kMaxThreads, hardware);
+    if (*threads <= 0 || *threads > max) {
+      throw ConfigError("--threads " + std::to_string(*threads) + ": expected 1 to " +
+                        std::to_string(max) + " (this machine has " + std::to_string(hardware) +
+                        " hardware threads)");
     }
     n = *threads;
-  } else {
-    n = static_cast<int>(std::thread::hardware_concurrency());
-    if (n <= 0) n = 1;
   }
   at::set_num_threads(n);
   return n;

@@ -126,12 +126,14 @@ void write_file_atomic(const fs::path& path, const std::string& contents) {
 
 OutputFolder::OutputFolder(fs::path path, bool overwrite)
     : path_(std::move(path)), overwrite_(overwrite) {
-  if (fs::exists(path_) && !overwrite_) {
+  std::error_code ec;
+  const bool exists = fs::exists(path_, ec);
+  if (ec) throw IoError("cannot inspect --out '" + path_.string() + "': " + ec.message());
+  if (exists && !overwrite_) {
     throw ConfigError("--out '" + path_.string() +
                       "' exists; pass --force to replace it, or choose another folder");
   }
   staging_ = temp_path_for(path_);
-  std::error_code ec;
   fs::create_directories(staging_, ec);
   if (ec) throw IoError("cannot create folder '" + staging_.string() + "': " + ec.message());
 }
@@ -194,6 +196,24 @@ std::string read_file(const fs::path& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+void require_regular_file(const fs::path& path, const std::string& action) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  std::string reason;
+  if (status.type() == fs::file_type::not_found) {
+    reason = "no such file";
+  } else if (ec) {
+    reason = ec.message();
+  } else if (status.type() == fs::file_type::directory) {
+    reason = "it is a folder";
+  } else if (status.type() != fs::file_type::regular) {
+    reason = "not a regular file";
+  } else {
+    return;
+  }
+  throw IoError("cannot " + action + " '" + path.string() + "': " + reason);
 }
 
 std::string read_file(const fs::path& path, std::uintmax_t max_bytes, const std::string& what) {

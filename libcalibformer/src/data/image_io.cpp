@@ -30,11 +30,7 @@ uint32_t big_endian_u32(const unsigned char* p) {
   return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | uint32_t{p[3]};
 }
 
-void check_exists(const fs::path& path) {
-  if (!fs::is_regular_file(path)) {
-    throw IoError(c10::str("cannot open image '", path.string(), "': no such file"));
-  }
-}
+void check_exists(const fs::path& path) { core::require_regular_file(path, "open image"); }
 
 /// Width and height from a PNG's first 24 bytes (signature already matched): the IHDR chunk
 /// must come first. @throws FormatError naming `path`.

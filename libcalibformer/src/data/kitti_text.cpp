@@ -41,9 +41,7 @@ bool parse_double(std::string_view token, double* value) {
 
 std::string read_text_file(const fs::path& path, const std::string& what,
                            std::uintmax_t max_bytes) {
-  if (!fs::is_regular_file(path)) {
-    throw IoError(c10::str("cannot read ", what, " '", path.string(), "': no such file"));
-  }
+  core::require_regular_file(path, "read " + what);
   return core::read_file(path, max_bytes, what);
 }
 

@@ -43,6 +43,10 @@ std::vector<Deviation> generate_deviations(int64_t num_frames,
                                            const geometry::PerturbationRange& range,
                                            uint64_t seed) {
   range.validate();
+  if (num_frames < 0 || num_frames > kMaxDeviations) {
+    throw ConfigError(c10::str(num_frames, " deviations requested, expected 0 to ",
+                               kMaxDeviations, " (one per test frame)"));
+  }
   std::vector<Deviation> out;
   out.reserve(static_cast<size_t>(num_frames));
   for (int64_t i = 0; i < num_frames; ++i) {

@@ -24,9 +24,7 @@ constexpr int64_t kNuscenesBytes = kNuscenesFloats * static_cast<int64_t>(sizeof
 
 /// The file's size, after checking it is a regular file. @throws IoError.
 int64_t scan_size(const fs::path& path) {
-  if (!fs::is_regular_file(path)) {
-    throw IoError(c10::str("cannot open scan '", path.string(), "': no such file"));
-  }
+  core::require_regular_file(path, "open scan");
   std::error_code ec;
   const auto size = fs::file_size(path, ec);
   if (ec) throw IoError(c10::str("cannot read scan '", path.string(), "': ", ec.message()));

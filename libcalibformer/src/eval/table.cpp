@@ -67,7 +67,7 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
            ", docs/evaluation.md). ";
   }
   if (run.hypotheses > 1) {
-    char hyp[200];
+    char hyp[320];  // ~160 characters of text and four numbers
     std::snprintf(hyp, sizeof(hyp),
                   "Each estimate is the mean of %lld hypotheses (starting points within +-%g cm, "
                   "+-%g deg of it; docs/evaluation.md \"Hypotheses\"), so the latency is %lld "

@@ -9,9 +9,10 @@
 namespace calibformer::geometry {
 
 void PerturbationRange::validate() const {
-  if (!std::isfinite(max_translation_m) || max_translation_m < 0) {
+  if (!std::isfinite(max_translation_m) || max_translation_m < 0 ||
+      max_translation_m > kMaxTranslationM) {
     throw ConfigError(c10::str("perturbation.max_translation_m = ", max_translation_m,
-                               ", expected a finite value >= 0"));
+                               ", expected a value in [0, ", kMaxTranslationM, "] m"));
   }
   if (!std::isfinite(max_rotation_rad) || max_rotation_rad < 0 || max_rotation_rad > M_PI) {
     throw ConfigError(c10::str("perturbation.max_rotation = ", max_rotation_rad * 180.0 / M_PI,

@@ -60,10 +60,18 @@ cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reas
                          " px, larger than the ", max_side, "x", max_side, " px accepted");
       return {};
     }
-    double max_value = 0.0;
-    cv::minMaxLoc(rgb.reshape(1), nullptr, &max_value);
-    if (max_value < 8.0) {
+    // Fewer than 8 grey levels between the darkest and brightest value: a covered lens, a
+    // black or saturated frame; no edge and no histogram to align.
+    constexpr double kMinContrast = 8.0;
+    double min_value = 0.0, max_value = 0.0;
+    cv::minMaxLoc(rgb.reshape(1), &min_value, &max_value);
+    if (max_value < kMinContrast) {
       *reason = c10::str(path.string(), ": all-black image (brightest value ", max_value, ")");
+      return {};
+    }
+    if (max_value - min_value < kMinContrast) {
+      *reason = c10::str(path.string(), ": uniform image (every value within ", min_value, " to ",
+                         max_value, "): nothing to align");
       return {};
     }
     return rgb;
@@ -201,6 +209,14 @@ void write_scan(const fs::path& path, const Scan& scan) {
     a[n][3] = scan.reflectance[i];
   }
   data::write_velodyne_bin(path, rows);
+}
+
+void write_compensated_scan(const fs::path& cloud, const fs::path& out, const Vector6d& velocity,
+                            const ScanTiming& timing) {
+  const auto rows = data::read_scan(cloud).contiguous();
+  Scan scan = make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+  deskew_scan(scan, velocity, timing);
+  write_scan(out, scan);
 }
 
 std::pair<int64_t, int64_t> parse_frame_range(const std::string& text) {

@@ -8,6 +8,7 @@
 #include <c10/util/StringUtil.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/order_stats.h"
 
 namespace calibformer::refine {
 namespace {
@@ -69,13 +70,6 @@ struct EdgeSink {
   }
 };
 
-float percentile95(std::vector<float> values) {
-  if (values.empty()) return 0.0F;
-  const auto k = static_cast<long>(0.95 * static_cast<double>(values.size() - 1));
-  std::nth_element(values.begin(), values.begin() + k, values.end());
-  return values[static_cast<size_t>(k)];
-}
-
 /// Elevation of a return seen from the sensor's origin [rad].
 double elevation_of(const Eigen::Vector3f& p) {
   return std::atan2(static_cast<double>(p.z()),
@@ -95,8 +89,7 @@ std::vector<double> ring_elevations(const Scan& scan) {
       if (p.norm() > 10.0F) far.push_back(e);
     }
     std::vector<double>& use = far.size() >= 20 ? far : all;
-    std::nth_element(use.begin(), use.begin() + static_cast<long>(use.size() / 2), use.end());
-    out.push_back(use[use.size() / 2]);
+    out.push_back(core::upper_median(use));
   }
   return out;
 }
@@ -158,8 +151,10 @@ void LidarFeatureOptions::validate() const {
 std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOptions& options,
                                          const std::vector<uint8_t>& in_view) {
   std::vector<EdgeSample> samples;
-  const EdgeSink sink{scan, options, std::cos(options.max_gap_deg * kDegToRad),
-                      percentile95(scan.reflectance), in_view, &samples};
+  std::vector<float> reflectance = scan.reflectance;
+  const float reflectance_scale = reflectance.empty() ? 0.0F : core::percentile(reflectance, 0.95);
+  const EdgeSink sink{scan, options, std::cos(options.max_gap_deg * kDegToRad), reflectance_scale,
+                      in_view, &samples};
   for (int64_t k = 0; k < scan.num_rings(); ++k) {
     const int64_t begin = scan.ring_begin[k], end = scan.ring_begin[k + 1];
     for (int64_t i = begin + 1; i < end; ++i) {

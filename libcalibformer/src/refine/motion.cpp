@@ -10,6 +10,8 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "calibformer/core/order_stats.h"
+
 namespace calibformer::refine {
 namespace {
 
@@ -124,10 +126,6 @@ Vector6d velocity_from_motion(const geometry::Pose& T_a_b, double dt_s) {
 
 double seam_step_m(const Scan& scan, const ScanTiming& timing, int min_rings) {
   constexpr double kDegree = 1.0 / 360.0;  // of a sweep
-  auto median = [](std::vector<double>& v) {
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
   std::vector<double> steps;
   for (int64_t k = 0; k < scan.num_rings(); ++k) {
     std::vector<double> first, last;
@@ -139,10 +137,12 @@ double seam_step_m(const Scan& scan, const ScanTiming& timing, int min_rings) {
       if (phase < kDegree) first.push_back(range);
       if (phase > 1.0 - kDegree) last.push_back(range);
     }
-    if (first.size() >= 2 && last.size() >= 2) steps.push_back(median(last) - median(first));
+    if (first.size() >= 2 && last.size() >= 2) {
+      steps.push_back(core::upper_median(last) - core::upper_median(first));
+    }
   }
   if (static_cast<int>(steps.size()) < min_rings) return std::nan("");
-  return median(steps);
+  return core::upper_median(steps);
 }
 
 double estimate_seam_azimuth(const Scan& scan) {

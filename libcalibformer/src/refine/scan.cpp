@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numeric>
 
+#include "calibformer/core/order_stats.h"
+
 namespace calibformer::refine {
 namespace {
 
@@ -67,11 +69,7 @@ void split_rings(Scan& scan) {
     steps[i] = scan.direction * wrap_pi(azimuth(scan.points[i]) - azimuth(scan.points[i - 1]));
     if (std::fabs(steps[i]) < 2.0 * M_PI / 180.0) small.push_back(std::fabs(steps[i]));
   }
-  double typical = 0.0;
-  if (!small.empty()) {
-    std::nth_element(small.begin(), small.begin() + static_cast<long>(small.size() / 2), small.end());
-    typical = small[small.size() / 2];
-  }
+  const double typical = small.empty() ? 0.0 : core::upper_median(small);
   const double revolution = 2.0 * M_PI - 0.25 * typical;
   double travelled = 0.0;  // since the current ring's first return
   for (size_t i = 1; i < n; ++i) {

@@ -2,6 +2,9 @@
 
 #include <mutex>
 #include <optional>
+#include <sstream>
+#include <string>
+#include <type_traits>
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <c10/util/StringUtil.h>
@@ -37,6 +40,43 @@ TrainState state_from(const torch::Tensor& t, const fs::path& path) {
   s.best_score = t[5].item<double>();
   s.elapsed_s = t[6].item<double>();
   return s;
+}
+
+/// The key of `p` in an optimizer's state map: LibTorch 1.x keys it by the address of p's
+/// TensorImpl written as text, 2.x by the address itself; both are served.
+template <typename Map>
+typename Map::key_type state_key(const torch::Tensor& p) {
+  using Key = typename Map::key_type;
+  if constexpr (std::is_same_v<Key, std::string>) {
+    std::ostringstream text;  // as c10::guts::to_string writes a pointer
+    text << p.unsafeGetTensorImpl();
+    return text.str();
+  } else {
+    return static_cast<Key>(p.unsafeGetTensorImpl());
+  }
+}
+
+/// Refuses Adam moments whose shapes differ from their parameters': Optimizer::load takes the
+/// file's tensors as they are, and a mismatch would only surface at the first step, unnamed.
+void check_adam_state(torch::optim::Adam& optimizer, const fs::path& path) {
+  auto& states = optimizer.state();
+  int64_t index = 0;
+  for (const auto& group : optimizer.param_groups()) {
+    for (const auto& p : group.params()) {
+      const auto found = states.find(state_key<std::decay_t<decltype(states)>>(p));
+      if (found != states.end()) {
+        const auto& s = static_cast<const torch::optim::AdamParamState&>(*found->second);
+        for (const auto& moment : {s.exp_avg(), s.exp_avg_sq(), s.max_exp_avg_sq()}) {
+          if (moment.defined() && moment.sizes() != p.sizes()) {
+            throw FormatError(c10::str(path.string(), ": optimizer state of parameter ", index,
+                                       " has shape ", moment.sizes(), ", expected ", p.sizes(),
+                                       " (the checkpoint's optimizer does not fit its model)"));
+          }
+        }
+      }
+      ++index;
+    }
+  }
 }
 
 }  // namespace
@@ -104,6 +144,7 @@ void load_training_state(const fs::path& path, model::CalibNet& net, torch::opti
   }
   model::load_checkpoint_weights(net, model_archive, path);
   optimizer.load(optim_archive);
+  check_adam_state(optimizer, path);
   *state = state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path), path);
   for (auto& group : optimizer.param_groups()) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(state->lr);

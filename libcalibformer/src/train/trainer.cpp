@@ -208,6 +208,13 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   config::CalibConfig cfg = cfg_in;
   cfg.validate();
   o.distributed.validate();
+  if (!std::isfinite(o.max_minutes) || o.max_minutes < 0) {
+    throw ConfigError(c10::str("--max-minutes ", o.max_minutes,
+                               ": expected a finite value >= 0 (0: no limit)"));
+  }
+  if (o.max_steps && *o.max_steps < 0) {
+    throw ConfigError(c10::str("--max-steps ", *o.max_steps, ": expected >= 0"));
+  }
   if (cfg.train.amp && !o.device.is_cuda()) {
     throw ConfigError("train.amp = true needs --device cuda (mixed precision is CUDA only)");
   }

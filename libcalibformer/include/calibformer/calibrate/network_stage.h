@@ -36,6 +36,8 @@ geometry::PerturbationRange default_hypothesis_range();
 inline constexpr uint64_t kHypothesisSeed = 0;
 
 struct NetworkStageOptions {
+  static constexpr int64_t kMaxIterations = 100;  ///< most passes accepted per frame
+  static constexpr int64_t kMaxHypotheses = 256;  ///< most starting points accepted per pass
   /// Most passes per frame; each feeds its estimate back as the next start.
   int64_t iterations = 1;
   /// A frame stops after a pass whose update (T_est * T_start^-1) is below both (0, 0: always

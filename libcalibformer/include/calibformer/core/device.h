@@ -11,8 +11,11 @@ namespace calibformer::core {
 /// @throws ConfigError for any other name, or "cuda" when no CUDA device is available.
 torch::Device parse_device(const std::string& name);
 
+/// Most threads accepted where the hardware has fewer.
+inline constexpr int kMaxThreads = 256;
+
 /// Sets LibTorch's intra-op thread count: `threads` when given, else the hardware's core count.
-/// @throws ConfigError when threads <= 0.
+/// @throws ConfigError when threads <= 0 or above max(kMaxThreads, hardware threads).
 /// @return the thread count in effect.
 int set_num_threads(std::optional<int> threads);
 

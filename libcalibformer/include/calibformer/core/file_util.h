@@ -81,6 +81,11 @@ int remove_stale_temporaries(const std::filesystem::path& folder);
 /// Peak resident memory of this process [MiB] (VmHWM of /proc/self/status; 0 when unknown).
 double peak_rss_mb();
 
+/// Checks that `path` names a regular file. @throws IoError "cannot <action> '<path>': no such
+/// file" (or "it is a folder", "not a regular file", the system's reason).
+/// Example: require_regular_file(cloud, "open scan").
+void require_regular_file(const std::filesystem::path& path, const std::string& action);
+
 /// Reads a whole file. @throws IoError naming the path when it cannot be opened.
 std::string read_file(const std::filesystem::path& path);
 

@@ -16,7 +16,11 @@ struct Deviation {
   geometry::Pose dT = geometry::Pose::Identity();
 };
 
+/// Most rows of a deviation file: frame names have six digits (000000..999999).
+inline constexpr int64_t kMaxDeviations = 1000000;
+
 /// Draws one deviation per frame: dT_i = sample_perturbation(range, seed, i).
+/// @throws ConfigError when num_frames is outside [0, kMaxDeviations] or the range is invalid.
 std::vector<Deviation> generate_deviations(int64_t num_frames,
                                            const geometry::PerturbationRange& range, uint64_t seed);
 

@@ -36,6 +36,12 @@ torch::Tensor read_source_scan(const FrameSource& source, const std::filesystem:
 /// make_scan, e.g. for a de-skewed copy of a scan. @throws IoError.
 void write_scan(const std::filesystem::path& path, const Scan& scan);
 
+/// Writes the scan `cloud` (KITTI .bin) to `out` with every return moved into the sensor frame
+/// of the scan's time stamp for `velocity` (deskew_scan): a motion-compensated scan, as KITTI's
+/// odometry benchmark ships its scans. @throws IoError / FormatError naming the file.
+void write_compensated_scan(const std::filesystem::path& cloud, const std::filesystem::path& out,
+                            const Vector6d& velocity, const ScanTiming& timing = {});
+
 struct RejectedFrame {
   std::string name;
   std::string reason;
