@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "calibformer/core/file_util.h"
 #include "calibformer/data/image_io.h"
@@ -40,7 +41,7 @@ fs::path sequence_with_bad_frames() {
   const fs::path image = kitti360() / "image_2" / "000003.png";
   const fs::path cloud = kitti360() / "velodyne" / "000003.bin";
   // 000003: truncated scan; 000004: no image; 000005: all-black image; 000006: no return in view;
-  // 000007: a saturated (uniform white) image.
+  // 000007: a saturated (uniform white) image; 000008: an image of another camera's size.
   fs::copy_file(image, seq / "image_2" / "000003.png");
   std::ofstream(seq / "velodyne" / "000003.bin", std::ios::binary) << std::string(100, '\1');
   fs::copy_file(cloud, seq / "velodyne" / "000004.bin");
@@ -53,6 +54,10 @@ fs::path sequence_with_bad_frames() {
   data::write_image_rgb(seq / "image_2" / "000007.png",
                         cv::Mat(376, 1408, CV_8UC3, cv::Scalar::all(255)));
   fs::copy_file(cloud, seq / "velodyne" / "000007.bin");
+  cv::Mat other;
+  cv::resize(data::read_image_rgb(image), other, cv::Size(1241, 376));
+  data::write_image_rgb(seq / "image_2" / "000008.png", other);
+  fs::copy_file(cloud, seq / "velodyne" / "000008.bin");
   return seq;
 }
 
@@ -68,6 +73,8 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_THAT(r.output, HasSubstr("missing " + (seq / "image_2" / "000004.png").string()));
   EXPECT_THAT(r.output, HasSubstr("all-black image"));
   EXPECT_THAT(r.output, HasSubstr("000007.png: uniform image (every value within 255 to 255)"));
+  EXPECT_THAT(r.output, HasSubstr("frame 000008 skipped: image is 1241x376 px, the other frames' "
+                                  "1408x376 px: one calibration describes one camera"));
   EXPECT_THAT(r.output, HasSubstr("0 LiDAR points in view"));
   for (const char* f : {"calib.txt", "result.json", "report.md", "overlay_start.png",
                         "overlay_result.png", "overlay_truth.png"}) {
@@ -86,7 +93,7 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   const geometry::Pose T = data::read_pose_json(out / "result.json");  // valid as --init
   EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_EQ(j["frames_used"].size(), 3u);
-  EXPECT_EQ(j["frames_rejected"].size(), 5u);
+  EXPECT_EQ(j["frames_rejected"].size(), 6u);
   EXPECT_EQ(j["rounds"], 2);  // below 10 frames the search runs a second round
   EXPECT_TRUE(j["errors_after"]["translation_cm"].contains("mean"));
   EXPECT_TRUE(j["errors_after"]["rotation_deg"].contains("geodesic_mean"));

@@ -344,6 +344,39 @@ FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
   return out;
 }
 
+/// One calibration describes one camera: frames whose image size differs from the most common
+/// one (the first frame's among equally common sizes) are rejected, naming both sizes.
+void reject_other_image_sizes(std::vector<FrameOutcome>* outcomes) {
+  std::vector<std::pair<std::pair<int, int>, int64_t>> counts;  // (width, height), frames
+  for (const auto& o : *outcomes) {
+    if (!o.frame) continue;
+    const std::pair<int, int> size{o.frame->image.width, o.frame->image.height};
+    auto it = std::find_if(counts.begin(), counts.end(),
+                           [&](const auto& c) { return c.first == size; });
+    if (it == counts.end()) {
+      counts.push_back({size, 1});
+    } else {
+      ++it->second;
+    }
+  }
+  if (counts.size() < 2) return;
+  const auto common = std::max_element(counts.begin(), counts.end(), [](const auto& a,
+                                                                         const auto& b) {
+                        return a.second < b.second;  // the first of equal counts stays
+                      })->first;
+  for (auto& o : *outcomes) {
+    if (!o.frame || std::make_pair(o.frame->image.width, o.frame->image.height) == common) {
+      continue;
+    }
+    o.rejected = RejectedFrame{
+        o.frame->name, c10::str("image is ", o.frame->image.width, "x", o.frame->image.height,
+                                " px, the other frames' ", common.first, "x", common.second,
+                                " px: one calibration describes one camera")};
+    o.frame.reset();
+    o.motion.reset();
+  }
+}
+
 }  // namespace
 
 PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
@@ -377,6 +410,7 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eig
   work();
   for (auto& t : workers) t.join();
   if (failure) std::rethrow_exception(failure);
+  reject_other_image_sizes(&outcomes);
   PreparedFrames out;
   for (auto& o : outcomes) {
     if (o.frame) out.frames.push_back(std::move(*o.frame));
