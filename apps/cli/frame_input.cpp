@@ -92,11 +92,9 @@ std::optional<bool> parse_auto_on_off(const std::string& flag, const std::string
 }
 
 void apply_deskew_mode(const std::string& value, refine::PrepareOptions* prepare) {
-  if (value != "auto" && value != "on" && value != "off") {
-    throw ConfigError(c10::str("--deskew ", value, ": expected auto, on or off"));
-  }
-  prepare->deskew = value != "off";
-  prepare->keep_compensated = value == "auto";
+  const std::optional<bool> on = parse_auto_on_off("--deskew", value);
+  prepare->deskew = on.value_or(true);
+  prepare->keep_compensated = !on.has_value();  // auto leaves compensated scans as stored
 }
 
 const char* const kDeskewHelp =

@@ -347,31 +347,33 @@ FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
 /// One calibration describes one camera: frames whose image size differs from the most common
 /// one (the first frame's among equally common sizes) are rejected, naming both sizes.
 void reject_other_image_sizes(std::vector<FrameOutcome>* outcomes) {
-  std::vector<std::pair<std::pair<int, int>, int64_t>> counts;  // (width, height), frames
+  const auto size_of = [](const RefineFrame& f) { return cv::Size(f.image.width, f.image.height); };
+  std::vector<std::pair<cv::Size, int64_t>> counts;  // in order of first appearance
   for (const auto& o : *outcomes) {
     if (!o.frame) continue;
-    const std::pair<int, int> size{o.frame->image.width, o.frame->image.height};
-    auto it = std::find_if(counts.begin(), counts.end(),
-                           [&](const auto& c) { return c.first == size; });
-    if (it == counts.end()) {
-      counts.push_back({size, 1});
-    } else {
+    const cv::Size size = size_of(*o.frame);
+    const auto it =
+        std::find_if(counts.begin(), counts.end(), [&](const auto& c) { return c.first == size; });
+    if (it != counts.end()) {
       ++it->second;
+    } else {
+      counts.push_back({size, 1});
     }
   }
   if (counts.size() < 2) return;
-  const auto common = std::max_element(counts.begin(), counts.end(), [](const auto& a,
-                                                                         const auto& b) {
-                        return a.second < b.second;  // the first of equal counts stays
-                      })->first;
+  // max_element returns the first of equally common sizes.
+  const cv::Size common =
+      std::max_element(counts.begin(), counts.end(), [](const auto& a, const auto& b) {
+        return a.second < b.second;
+      })->first;
   for (auto& o : *outcomes) {
-    if (!o.frame || std::make_pair(o.frame->image.width, o.frame->image.height) == common) {
-      continue;
-    }
-    o.rejected = RejectedFrame{
-        o.frame->name, c10::str("image is ", o.frame->image.width, "x", o.frame->image.height,
-                                " px, the other frames' ", common.first, "x", common.second,
-                                " px: one calibration describes one camera")};
+    if (!o.frame) continue;
+    const cv::Size size = size_of(*o.frame);
+    if (size == common) continue;
+    o.rejected = RejectedFrame{o.frame->name,
+                               c10::str("image is ", size.width, "x", size.height,
+                                        " px, the other frames' ", common.width, "x",
+                                        common.height, " px: one calibration describes one camera")};
     o.frame.reset();
     o.motion.reset();
   }
