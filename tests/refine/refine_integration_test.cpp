@@ -49,11 +49,12 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_FALSE(r.kept_start);
   EXPECT_GT(r.score_after.value, r.score_before.value);
   // 8 frames are below kFewFrames: two rounds, each with 7 starts and 12 hops from the best
-  // result, then the full objective from 1 to 3 distinct candidates.
+  // result, then the full objective from 1 to 3 distinct candidates, over all four stages and
+  // over the finest two.
   EXPECT_EQ(r.rounds, 2);
   EXPECT_EQ(r.restarts, 2 * (7 + 12));
-  EXPECT_GE(r.full_runs, 2);
-  EXPECT_LE(r.full_runs, 6);
+  EXPECT_GE(r.full_runs, 2 * 2);
+  EXPECT_LE(r.full_runs, 2 * 6);
   // The 1-sigma is finite and of the order of the error, not metres.
   for (int i = 0; i < 3; ++i) {
     EXPECT_GT(r.sigma_translation_m[i], 0.0);
@@ -160,7 +161,7 @@ TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
   const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
   EXPECT_LE(after.geodesic_deg, 0.5 * before.geodesic_deg);
   EXPECT_LE(after.translation_l2_cm, 0.5 * before.translation_l2_cm);
-  EXPECT_EQ(r.full_runs, 1);  // 20 frames: one round, one candidate
+  EXPECT_EQ(r.full_runs, 2);  // 20 frames: one round, one candidate, all and finest stages
   EXPECT_EQ(r.rounds, 1);
   EXPECT_FALSE(r.kept_start);
 }
@@ -189,6 +190,29 @@ TEST(RefineIntegrationTest, ThreeKitti360FramesImproveTheRotationAndKeepOutOfThe
   const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
   EXPECT_LE(after.geodesic_deg, 0.85 * before.geodesic_deg);
   EXPECT_LT(after.translation_l2_cm, 8.0);
+  EXPECT_FALSE(r.kept_start);
+}
+
+TEST(RefineIntegrationTest, SevenKitti360FramesEndNearTheTruthNotAcrossTheStreet) {
+  // The first seven real frames, de-skewed, from the start `refine --frames 0:7
+  // --perturb-t-cm 10 --perturb-r-deg 1 --seed 1` draws (7.9 cm, 0.72 deg). The edge search
+  // finds the optimum near the truth, but the full objective run again over all stages, coarse
+  // to fine, carried it to one 20 cm off along camera y that scores lower (0.2034 against
+  // 0.2052). The run over the finest stages alone keeps it, and scores higher, so it wins
+  // (docs/experiments/refine_fine_full_stages.md).
+  const Loaded real = testutil::prepare_sequence(
+      testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::pair{0, 7}, true);
+  ASSERT_EQ(real.prepared.frames.size(), 7u);
+  const geometry::Pose T_gt = real.calib.T_cam_lidar;
+  const geometry::Pose T_start = deviation(10, 1, 1) * T_gt;
+  refine::SolveOptions options;
+  options.threads = 2;
+  const auto r = refine::refine_extrinsic(real.prepared.frames, T_start, options, {});
+  const auto before = geometry::pose_error(T_start, T_gt);
+  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
+  EXPECT_GT(before.translation_l2_cm, 7.0);
+  EXPECT_LT(after.translation_l2_cm, 10.0);
+  EXPECT_LT(after.geodesic_deg, 0.35);
   EXPECT_FALSE(r.kept_start);
 }
 

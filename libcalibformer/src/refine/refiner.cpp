@@ -160,6 +160,8 @@ void SolveOptions::validate() const {
   check(full_candidates >= 0 && full_candidates <= 13, "full_candidates", full_candidates,
         "in [0, 13] (0: automatic)");
   check(rounds >= 0 && rounds <= 10, "rounds", rounds, "in [0, 10] (0: automatic)");
+  check(fine_full_stages >= 0 && fine_full_stages <= 16, "fine_full_stages", fine_full_stages,
+        "in [0, 16] (0: none)");
   check(hop_growth >= 1.0 && hop_growth <= 10.0, "hop_growth", hop_growth, "in [1, 10]");
   check(distinct_m >= 0.0 && std::isfinite(distinct_m), "distinct_m", distinct_m, ">= 0");
   check(distinct_rad >= 0.0 && std::isfinite(distinct_rad), "distinct_rad", distinct_rad, ">= 0");
@@ -342,14 +344,27 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
       if (from.empty()) from.push_back(centre);
       Candidate best_full;
       best_full.score.value = -1.0;
-      for (const Vector6d& start : from) {
-        Candidate c{start, Score{}, {}};
-        c.stages = run_stages(frames, T_start, options, options.objective, visibility,
-                              c.xi.data(), true, progress, &c.covariance);
-        c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
-        ++result.full_runs;
-        if (c.score.value > best_full.score.value) best_full = std::move(c);
+      // From an edge search result the full objective runs over all stages and again over the
+      // finest ones alone (SolveOptions::fine_full_stages).
+      const size_t levels = frames.front().image.levels.size();
+      std::vector<size_t> first_stages = {0};
+      if (options.fine_full_stages > 0 && !candidates.empty()) {
+        const size_t fine = std::min<size_t>(levels, static_cast<size_t>(options.fine_full_stages));
+        if (fine < levels) first_stages.push_back(levels - fine);
       }
+      const auto full_start = std::chrono::steady_clock::now();
+      for (const Vector6d& start : from) {
+        for (const size_t first : first_stages) {
+          Candidate c{start, Score{}, {}};
+          c.stages = run_stages(frames, T_start, options, options.objective, visibility,
+                                c.xi.data(), true, progress, &c.covariance, first);
+          c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
+          ++result.full_runs;
+          if (c.score.value > best_full.score.value) best_full = std::move(c);
+        }
+      }
+      result.full_seconds +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - full_start).count();
       round = std::move(best_full);
     }
     return round;

@@ -188,13 +188,11 @@ ordered_json refine_result_json(const RefineRun& run) {
   j["deskew"] = {{"mode", deskew_mode_name(run)}, {"enabled", run.deskew}, {"frames", motion}};
   j["lidar_elevation_offset_deg"] = elevation_offset_deg(run);
   ordered_json stages = ordered_json::array();
-  double refine_s = 0.0;
   for (const auto& s : r.stages) {
     stages.push_back({{"edge_width_px", s.edge_width_px}, {"iterations", s.iterations},
                       {"seconds", s.seconds}, {"cost_start", s.cost_start},
                       {"cost_end", s.cost_end}, {"edge_samples", s.edge_samples},
                       {"nid_points", s.nid_points}});
-    refine_s += s.seconds;
   }
   j["refine_stages"] = stages;
   j["restarts"] = r.restarts;
@@ -209,7 +207,7 @@ ordered_json refine_result_json(const RefineRun& run) {
                     {"motion", run.prepared.motion_s},
                     {"prepare_wall", run.prepare_s},
                     {"edge_search", r.search_seconds},
-                    {"refine", refine_s},
+                    {"refine", r.full_seconds},
                     {"total", run.total_s}};
   j["peak_rss_mb"] = core::peak_rss_mb();
   if (run.T_gt) {

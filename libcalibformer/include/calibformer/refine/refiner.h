@@ -10,8 +10,10 @@
 /// (the start, and the start turned by +-restart_rad about each axis), then again from the best
 /// result moved along and about each axis (SolveOptions::hop_m), and the result with the best
 /// alignment score wins; for `both` and `nid` the stages then run once more with the full
-/// objective from that result. Below kFewFrames frames that whole search runs a second round
-/// from its result, with hops twice as far, kept where it scores higher (SolveOptions::rounds).
+/// objective from that result, all of them and the finest alone, the run that scores higher
+/// winning (SolveOptions::fine_full_stages). Below kFewFrames frames that
+/// whole search runs a second round from its result, with hops twice as far, kept where it
+/// scores higher (SolveOptions::rounds).
 /// The 1-sigma uncertainty is the Gauss-Newton covariance of xi at the solution
 /// (ceres::Covariance), scaled by the residual variance sum r^2 / (m - 6).
 #include <functional>
@@ -71,6 +73,12 @@ struct SolveOptions {
   /// 0: automatic, 2 below kFewFrames frames (where a round is cheap), else 1.
   int rounds = 0;
   double hop_growth = 2.0;
+  /// From each edge search result the full objective runs over all stages, coarse to fine, and
+  /// again over this many of the finest stages alone, and the run that scores higher wins
+  /// (0: all stages only). The coarse stages with NID can rescue an edge result that is far
+  /// off, or carry a good one into an optimum that scores lower (7 KITTI-360 frames, 20 cm
+  /// along camera y: docs/experiments/refine_fine_full_stages.md).
+  int fine_full_stages = 2;
   /// Two edge search results closer than this in translation and rotation are one candidate.
   double distinct_m = 0.05;
   double distinct_rad = 0.25 * M_PI / 180.0;
@@ -118,6 +126,7 @@ struct RefineResult {
   int full_runs = 0;      ///< runs of the full objective (one per candidate)
   int rounds = 0;         ///< rounds of the search run (SolveOptions::rounds)
   double search_seconds = 0.0;  ///< time of the edge searches from all starting points
+  double full_seconds = 0.0;    ///< time of the full-objective runs (all candidates)
 };
 
 /// The alignment score of T over the frames (no ground truth): for `both` the mean of the edge
