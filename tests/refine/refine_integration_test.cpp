@@ -83,6 +83,31 @@ TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds)
   EXPECT_EQ(refine::refine_extrinsic(drive.prepared.frames, T_start, options, {}).restarts, 7 + 6);
 }
 
+TEST(RefineIntegrationTest, TheFullObjectiveOverTheFinestStagesAloneNeverLowersTheScore) {
+  // From the one edge candidate the full objective runs over all stages and, by default, again
+  // over the finest two alone; the higher score wins, so the second run can only raise the
+  // score of the all-stages run, which is the same in both calls. Without an edge search
+  // (`nid`) there is nothing to start the finest stages from: one run over all stages.
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
+  const geometry::Pose T_start = deviation(10, 1.0, 5) * T_gt;
+  refine::SolveOptions options;
+  options.threads = 2;
+  options.rounds = 1;
+  options.full_candidates = 1;
+  options.fine_full_stages = 0;
+  const auto all_only = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  EXPECT_EQ(all_only.full_runs, 1);
+  options.fine_full_stages = 2;
+  const auto both = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  EXPECT_EQ(both.full_runs, 2);
+  EXPECT_GE(both.score_refined.value, all_only.score_refined.value - 1e-9);
+  EXPECT_LT(geometry::pose_error(both.T_cam_lidar, T_gt).translation_l2_cm, 1.0);
+  options.objective = refine::Objective::kNid;
+  options.hops = false;
+  EXPECT_EQ(refine::refine_extrinsic(drive.prepared.frames, T_start, options, {}).full_runs, 1);
+}
+
 TEST(RefineIntegrationTest, ASecondRoundIsKeptOnlyWhereItScoresHigher) {
   // The second round starts from the first one's result and is kept only when it scores
   // higher, so two rounds never score below one; one round runs when asked for.

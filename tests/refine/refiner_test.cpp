@@ -109,6 +109,13 @@ TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {
   o = {};
   o.hop_growth = std::nan("");
   EXPECT_THROW(o.validate(), ConfigError);
+  o = {};
+  o.fine_full_stages = -1;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.fine_full_stages = 17;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.fine_full_stages = 0;
+  EXPECT_NO_THROW(o.validate());
 }
 
 }  // namespace
