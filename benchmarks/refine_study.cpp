@@ -426,20 +426,22 @@ int synthetic(const fs::path& root, int drives, const std::string& out) {
   std::printf("\nfeatures: %.1f ms per frame over %zu frames\n", 1000.0 * features / frames, frames);
   const uint64_t seed = 2026;
   print_header("synthetic, all frames of a drive together");
-  // Knob single_only=1: the single-frame rows alone.
+  // Knob single_only=1: the single-frame rows alone. REFINE_BASIN_ONLY=1: the single-frame
+  // rows, the basin and score validity, without the 20-frame rows (synthetic-range has them).
   const bool single_only = knob("single_only") == "1";
+  const bool drives_rows = !single_only && std::getenv("REFINE_BASIN_ONLY") == nullptr;
   for (const Range& range : {Range{10, 1.0}, Range{25, 2.5}}) {
     std::vector<Trial> trials, single;
     for (int d = 0; d < drives; ++d) {
       const auto& drive = all[static_cast<size_t>(d)];
       const auto dT = deviation(range, seed, static_cast<uint64_t>(d), 0);
-      if (!single_only) {
+      if (drives_rows) {
         trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar, dT, options));
       }
       single.push_back(run_trial({drive.frames[drive.frames.size() / 2]},
                                  drive.calib.T_cam_lidar, dT, options));
     }
-    if (!single_only) {
+    if (drives_rows) {
       print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 20 frames"),
                 summarize(trials));
     }
