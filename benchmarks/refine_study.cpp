@@ -387,7 +387,9 @@ refine::SolveOptions default_options() {
   if (const auto v = knob("hop_stages"); !v.empty()) o.hop_stages = std::atoi(v.c_str());
   if (const auto v = knob("rounds"); !v.empty()) o.rounds = std::atoi(v.c_str());
   if (const auto v = knob("hop_growth"); !v.empty()) o.hop_growth = std::atof(v.c_str());
-  if (const auto v = knob("fine_full_stages"); !v.empty()) o.fine_full_stages = std::atoi(v.c_str());
+  if (const auto v = knob("fine_full_stages"); !v.empty()) {
+    o.fine_full_stages = std::atoi(v.c_str());
+  }
   return o;
 }
 

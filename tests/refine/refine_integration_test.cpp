@@ -34,15 +34,33 @@ const Loaded& synthetic_drive() {
   return drive;
 }
 
+/// The real KITTI-360 sequence folder (20 frames).
+fs::path kitti360_sequence() {
+  return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
+}
+
+/// A refinement of a drive and the errors of its start and result against the drive's
+/// calibration.
+struct Refined {
+  refine::RefineResult r;
+  geometry::PoseError before, after;
+};
+
+/// Refines `drive` from T_start with `options` on 2 threads.
+Refined refine_drive(const Loaded& drive, const geometry::Pose& T_start,
+                     refine::SolveOptions options = {}) {
+  options.threads = 2;
+  Refined out;
+  out.r = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  out.before = geometry::pose_error(T_start, drive.calib.T_cam_lidar);
+  out.after = geometry::pose_error(out.r.T_cam_lidar, drive.calib.T_cam_lidar);
+  return out;
+}
+
 TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentimetre) {
   const Loaded& drive = synthetic_drive();
-  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
-  const geometry::Pose T_start = deviation(5, 0.5, 3) * T_gt;
-  refine::SolveOptions options;
-  options.threads = 2;
-  const auto r = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
-  const auto before = geometry::pose_error(T_start, T_gt);
-  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
+  const auto [r, before, after] =
+      refine_drive(drive, deviation(5, 0.5, 3) * drive.calib.T_cam_lidar);
   EXPECT_GT(before.translation_l2_cm, 2.0);
   EXPECT_LT(after.translation_l2_cm, 1.0);
   EXPECT_LT(after.geodesic_deg, 0.1);
@@ -172,18 +190,12 @@ TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
   // The 20 real frames, de-skewed, from 10 cm and 1 deg off (fixed directions): rotation and
   // translation end at least 2x closer. (Three frames, as the issue asks, do not:
   // docs/experiments/refine_ring_order.md.)
-  const Loaded real = testutil::prepare_sequence(
-      testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::nullopt, true);
+  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::nullopt, true);
   ASSERT_EQ(real.prepared.frames.size(), 20u);
-  const geometry::Pose T_gt = real.calib.T_cam_lidar;
   refine::Vector6d offset;
   offset << 0.06, -0.05, 0.06, 0.01, -0.01, 0.01;  // 9.8 cm, 1.0 deg
-  const geometry::Pose T_start = refine::apply_update(offset, T_gt);
-  refine::SolveOptions options;
-  options.threads = 2;
-  const auto r = refine::refine_extrinsic(real.prepared.frames, T_start, options, {});
-  const auto before = geometry::pose_error(T_start, T_gt);
-  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
+  const auto [r, before, after] =
+      refine_drive(real, refine::apply_update(offset, real.calib.T_cam_lidar));
   EXPECT_LE(after.geodesic_deg, 0.5 * before.geodesic_deg);
   EXPECT_LE(after.translation_l2_cm, 0.5 * before.translation_l2_cm);
   EXPECT_EQ(r.full_runs, 2);  // 20 frames: one round, one candidate, all and finest stages
@@ -200,19 +212,14 @@ TEST(RefineIntegrationTest, ThreeKitti360FramesImproveTheRotationAndKeepOutOfThe
   // frames' optimum lies (3.5-5.1 cm from the dataset's calibration from every start measured:
   // docs/experiments/refine_rounds.md), so the issue's "2x closer" in translation is not
   // reached from a 5 cm start.
-  const Loaded real = testutil::prepare_sequence(
-      testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::pair{0, 20}, true, 3);
+  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, 20}, true, 3);
   ASSERT_EQ(real.prepared.frames.size(), 3u);
   EXPECT_EQ(real.prepared.frames[1].name, "000006");
-  const geometry::Pose T_gt = real.calib.T_cam_lidar;
-  const geometry::Pose T_start = deviation(5, 0.5, 1) * T_gt;
   refine::SolveOptions options;
-  options.threads = 2;
   options.estimate_translation = true;
-  const auto r = refine::refine_extrinsic(real.prepared.frames, T_start, options, {});
+  const auto [r, before, after] =
+      refine_drive(real, deviation(5, 0.5, 1) * real.calib.T_cam_lidar, options);
   EXPECT_EQ(r.rounds, 2);
-  const auto before = geometry::pose_error(T_start, T_gt);
-  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
   EXPECT_LE(after.geodesic_deg, 0.85 * before.geodesic_deg);
   EXPECT_LT(after.translation_l2_cm, 8.0);
   EXPECT_FALSE(r.kept_start);
@@ -225,16 +232,9 @@ TEST(RefineIntegrationTest, SevenKitti360FramesEndNearTheTruthNotAcrossTheStreet
   // to fine, carried it to one 20 cm off along camera y that scores lower (0.2034 against
   // 0.2052). The run over the finest stages alone keeps it, and scores higher, so it wins
   // (docs/experiments/refine_fine_full_stages.md).
-  const Loaded real = testutil::prepare_sequence(
-      testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00", std::pair{0, 7}, true);
+  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, 7}, true);
   ASSERT_EQ(real.prepared.frames.size(), 7u);
-  const geometry::Pose T_gt = real.calib.T_cam_lidar;
-  const geometry::Pose T_start = deviation(10, 1, 1) * T_gt;
-  refine::SolveOptions options;
-  options.threads = 2;
-  const auto r = refine::refine_extrinsic(real.prepared.frames, T_start, options, {});
-  const auto before = geometry::pose_error(T_start, T_gt);
-  const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
+  const auto [r, before, after] = refine_drive(real, deviation(10, 1, 1) * real.calib.T_cam_lidar);
   EXPECT_GT(before.translation_l2_cm, 7.0);
   EXPECT_LT(after.translation_l2_cm, 10.0);
   EXPECT_LT(after.geodesic_deg, 0.35);
@@ -259,7 +259,7 @@ void write_compensated_copy(const fs::path& sequence, int count, const refine::V
 }
 
 TEST(RefineIntegrationTest, AutoDeskewLeavesCompensatedScansAsStoredAndDeskewsRawOnes) {
-  const fs::path sequence = testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
+  const fs::path sequence = kitti360_sequence();
   const fs::path copy = testutil::temp_dir() / "compensated_sequence";
   refine::Vector6d velocity = refine::Vector6d::Zero();
   velocity[0] = 10.3;                 // the ego speed ICP finds on this street [m/s]
@@ -293,7 +293,7 @@ TEST(RefineIntegrationTest, AutoDeskewLeavesCompensatedScansAsStoredAndDeskewsRa
 
 TEST(RefineIntegrationTest, RealScansSplitIntoTheirSixtyFourRings) {
   for (const auto& path :
-       {testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00" / "velodyne" / "000000.bin",
+       {kitti360_sequence() / "velodyne" / "000000.bin",
         testutil::realdata("kitti_object_000001") / "000001.bin",
         testutil::realdata("kitti_object_000004") / "000004.bin"}) {
     const auto rows = data::read_velodyne_bin(path);

@@ -239,6 +239,12 @@ std::vector<Vector6d> moved_along_axes(const Vector6d& centre, double step_m, do
   return points;
 }
 
+/// The index of the first of the `count` finest of `levels` stages (0 when count covers them
+/// all).
+size_t first_of_finest(size_t levels, int count) {
+  return levels - std::min<size_t>(levels, static_cast<size_t>(count));
+}
+
 /// The starting points of the edge search: the centre, and the centre turned by +-restart_rad
 /// about each camera axis.
 std::vector<Vector6d> restart_points(const Vector6d& centre, const SolveOptions& options) {
@@ -306,8 +312,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
       // Hops from the best result over the finest stages; a hop's stage list starts with the
       // coarse stages of the result it hopped from.
       const size_t levels = frames.front().image.levels.size();
-      const size_t first =
-          levels - std::min<size_t>(levels, static_cast<size_t>(options.hop_stages));
+      const size_t first = first_of_finest(levels, options.hop_stages);
       const Candidate best_start = candidates.front();
       const std::vector<StageReport> coarse(
           best_start.stages.begin(),
@@ -346,11 +351,11 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
       best_full.score.value = -1.0;
       // From an edge search result the full objective runs over all stages and again over the
       // finest ones alone (SolveOptions::fine_full_stages).
-      const size_t levels = frames.front().image.levels.size();
       std::vector<size_t> first_stages = {0};
-      if (options.fine_full_stages > 0 && !candidates.empty()) {
-        const size_t fine = std::min<size_t>(levels, static_cast<size_t>(options.fine_full_stages));
-        if (fine < levels) first_stages.push_back(levels - fine);
+      const size_t fine_first =
+          first_of_finest(frames.front().image.levels.size(), options.fine_full_stages);
+      if (options.fine_full_stages > 0 && fine_first > 0 && !candidates.empty()) {
+        first_stages.push_back(fine_first);
       }
       const auto full_start = std::chrono::steady_clock::now();
       for (const Vector6d& start : from) {

@@ -11,9 +11,9 @@
 /// result moved along and about each axis (SolveOptions::hop_m), and the result with the best
 /// alignment score wins; for `both` and `nid` the stages then run once more with the full
 /// objective from that result, all of them and the finest alone, the run that scores higher
-/// winning (SolveOptions::fine_full_stages). Below kFewFrames frames that
-/// whole search runs a second round from its result, with hops twice as far, kept where it
-/// scores higher (SolveOptions::rounds).
+/// winning (SolveOptions::fine_full_stages). Below kFewFrames frames that whole search runs a
+/// second round from its result, with hops twice as far, kept where it scores higher
+/// (SolveOptions::rounds).
 /// The 1-sigma uncertainty is the Gauss-Newton covariance of xi at the solution
 /// (ceres::Covariance), scaled by the residual variance sum r^2 / (m - 6).
 #include <functional>
@@ -123,7 +123,7 @@ struct RefineResult {
   std::vector<StageReport> stages;
   bool at_bound = false;  ///< some component of xi ended on its bound
   int restarts = 0;       ///< edge searches run (one per starting point)
-  int full_runs = 0;      ///< runs of the full objective (one per candidate)
+  int full_runs = 0;      ///< runs of the full objective (two per candidate by default)
   int rounds = 0;         ///< rounds of the search run (SolveOptions::rounds)
   double search_seconds = 0.0;  ///< time of the edge searches from all starting points
   double full_seconds = 0.0;    ///< time of the full-objective runs (all candidates)
