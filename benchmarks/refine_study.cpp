@@ -385,6 +385,7 @@ refine::SolveOptions default_options() {
   if (const auto v = knob("hop_m"); !v.empty()) o.hop_m = std::atof(v.c_str());
   if (const auto v = knob("hop_deg"); !v.empty()) o.hop_rad = std::atof(v.c_str()) * M_PI / 180.0;
   if (const auto v = knob("hop_stages"); !v.empty()) o.hop_stages = std::atoi(v.c_str());
+  if (const auto v = knob("hop_distances"); !v.empty()) o.hop_distances = std::atoi(v.c_str());
   if (const auto v = knob("rounds"); !v.empty()) o.rounds = std::atoi(v.c_str());
   if (const auto v = knob("hop_growth"); !v.empty()) o.hop_growth = std::atof(v.c_str());
   if (const auto v = knob("fine_full_stages"); !v.empty()) {

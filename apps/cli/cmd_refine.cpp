@@ -94,8 +94,9 @@ void register_refine(CLI::App& app) {
   cmd->add_option("--bound-t-cm", a->bound_t_cm, "Largest change per axis [cm] (default 30)");
   cmd->add_option("--bound-r-deg", a->bound_r_deg, "Largest change per axis [deg] (default 3)");
   cmd->add_option("--hops", a->hops,
-                  "on (default): search again from the best edge result moved 6 cm / 0.5 deg "
-                  "along and about each axis (docs/refine.md); off: the seven starts alone");
+                  "on (default): search again from the best edge result moved 6 and 12 cm / "
+                  "0.5 and 1 deg along and about each axis (docs/refine.md); off: the seven "
+                  "starts alone");
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->add_flag("--force", a->force, "Replace an existing output folder");
   add_common_options(cmd, &a->common);

@@ -66,11 +66,11 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_LT(after.geodesic_deg, 0.1);
   EXPECT_FALSE(r.kept_start);
   EXPECT_GT(r.score_after.value, r.score_before.value);
-  // 8 frames are below kFewFrames: two rounds, each with 7 starts and 12 hops from the best
-  // result, then the full objective from 1 to 3 distinct candidates, over all four stages and
-  // over the finest two.
+  // 8 frames are below kFewFrames: two rounds, each with 7 starts and 24 hops from the best
+  // result (12 at each of two distances), then the full objective from 1 to 3 distinct
+  // candidates, over all four stages and over the finest two.
   EXPECT_EQ(r.rounds, 2);
-  EXPECT_EQ(r.restarts, 2 * (7 + 12));
+  EXPECT_EQ(r.restarts, 2 * (7 + 24));
   EXPECT_GE(r.full_runs, 2 * 2);
   EXPECT_LE(r.full_runs, 2 * 6);
   // The 1-sigma is finite and of the order of the error, not metres.
@@ -94,10 +94,14 @@ TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds)
   const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
   EXPECT_LT(after.translation_l2_cm, 1.0);
   EXPECT_LT(after.geodesic_deg, 0.1);
-  // With the translation held only the rotation hops: 7 + 6 searches.
+  // With the translation held only the rotation hops: 7 + 2 x 6 searches, or 7 + 6 at one
+  // distance.
   options.hops = true;
   options.estimate_translation = false;
   options.objective = refine::Objective::kEdges;
+  EXPECT_EQ(refine::refine_extrinsic(drive.prepared.frames, T_start, options, {}).restarts,
+            7 + 2 * 6);
+  options.hop_distances = 1;
   EXPECT_EQ(refine::refine_extrinsic(drive.prepared.frames, T_start, options, {}).restarts, 7 + 6);
 }
 
@@ -138,11 +142,11 @@ TEST(RefineIntegrationTest, ASecondRoundIsKeptOnlyWhereItScoresHigher) {
   options.rounds = 1;
   const auto one = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(one.rounds, 1);
-  EXPECT_EQ(one.restarts, 7 + 12);
+  EXPECT_EQ(one.restarts, 7 + 24);
   options.rounds = 2;
   const auto two = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(two.rounds, 2);
-  EXPECT_EQ(two.restarts, 2 * (7 + 12));
+  EXPECT_EQ(two.restarts, 2 * (7 + 24));
   // (Ceres sums the frames' costs over threads in any order: equal to within rounding.)
   EXPECT_GE(two.score_refined.value, one.score_refined.value - 1e-9);
   EXPECT_LT(geometry::pose_error(two.T_cam_lidar, T_gt).translation_l2_cm, 1.0);
@@ -238,6 +242,22 @@ TEST(RefineIntegrationTest, SevenKitti360FramesEndNearTheTruthNotAcrossTheStreet
   EXPECT_GT(before.translation_l2_cm, 7.0);
   EXPECT_LT(after.translation_l2_cm, 10.0);
   EXPECT_LT(after.geodesic_deg, 0.35);
+  EXPECT_FALSE(r.kept_start);
+}
+
+TEST(RefineIntegrationTest, TwelveKitti360FramesHopOutOfTheOptimumAcrossTheStreet) {
+  // The first twelve real frames, de-skewed, from the start `refine --frames 0:12
+  // --perturb-t-cm 10 --perturb-r-deg 1 --seed 1` draws. 12 frames run one round, and its
+  // search ended 22 cm off along camera y, in an optimum that scores below the one near the
+  // truth: the hops 6 cm away do not leave it, the ones 12 cm away do
+  // (docs/experiments/refine_hop_distances.md).
+  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, 12}, true);
+  ASSERT_EQ(real.prepared.frames.size(), 12u);
+  const auto [r, before, after] = refine_drive(real, deviation(10, 1, 1) * real.calib.T_cam_lidar);
+  EXPECT_GT(before.translation_l2_cm, 7.0);
+  EXPECT_LT(after.translation_l2_cm, 5.0);
+  EXPECT_LT(after.geodesic_deg, 0.35);
+  EXPECT_EQ(r.rounds, 1);
   EXPECT_FALSE(r.kept_start);
 }
 

@@ -102,6 +102,11 @@ TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {
   o.hop_stages = 0;
   EXPECT_THROW(o.validate(), ConfigError);
   o = {};
+  o.hop_distances = 0;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.hop_distances = 5;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o = {};
   o.rounds = -1;
   EXPECT_THROW(o.validate(), ConfigError);
   o.rounds = 11;

@@ -156,6 +156,7 @@ void SolveOptions::validate() const {
   check(restart_rad >= 0.0 && restart_rad <= M_PI / 4, "restart_rad", restart_rad, "in [0, pi/4]");
   check(hop_m >= 0.0 && hop_m <= 1.0, "hop_m", hop_m, "in [0, 1]");
   check(hop_rad >= 0.0 && hop_rad <= M_PI / 4, "hop_rad", hop_rad, "in [0, pi/4]");
+  check(hop_distances >= 1 && hop_distances <= 4, "hop_distances", hop_distances, "in [1, 4]");
   check(hop_stages >= 1, "hop_stages", hop_stages, "at least 1");
   check(full_candidates >= 0 && full_candidates <= 13, "full_candidates", full_candidates,
         "in [0, 13] (0: automatic)");
@@ -254,11 +255,18 @@ std::vector<Vector6d> restart_points(const Vector6d& centre, const SolveOptions&
   return starts;
 }
 
-/// The points the edge search hops to from its best result `centre` (SolveOptions::hops).
+/// The points the edge search hops to from its best result `centre` (SolveOptions::hops), at
+/// each of the hop distances, nearest first.
 std::vector<Vector6d> hop_points(const Vector6d& centre, const SolveOptions& options,
                                  double scale) {
-  if (!options.hops) return {};
-  return moved_along_axes(centre, scale * options.hop_m, scale * options.hop_rad, options);
+  std::vector<Vector6d> points;
+  if (!options.hops) return points;
+  for (int k = 1; k <= options.hop_distances; ++k) {
+    const auto moved = moved_along_axes(centre, k * scale * options.hop_m,
+                                        k * scale * options.hop_rad, options);
+    points.insert(points.end(), moved.begin(), moved.end());
+  }
+  return points;
 }
 
 }  // namespace

@@ -8,7 +8,8 @@
 ///   edge_weight * sum_f sum_i w_fi (1 - F_f(u_fi))^2 / sum_fi w_fi  +  nid_weight * mean_f NID_f
 /// over xi within per-axis bounds. The edge-alignment stages run from several starting points
 /// (the start, and the start turned by +-restart_rad about each axis), then again from the best
-/// result moved along and about each axis (SolveOptions::hop_m), and the result with the best
+/// result moved along and about each axis, at two distances (SolveOptions::hop_m,
+/// hop_distances), and the result with the best
 /// alignment score wins; for `both` and `nid` the stages then run once more with the full
 /// objective from that result, all of them and the finest alone, the run that scores higher
 /// winning (SolveOptions::fine_full_stages). Below kFewFrames frames that whole search runs a
@@ -56,9 +57,13 @@ struct SolveOptions {
   /// A descent from far can settle in a nearby optimum that trades translation against
   /// rotation; one field width of the 6 px stage (0.5 deg at KITTI's focal length, and 6 cm at
   /// 7 m) leaves it (docs/experiments/refine_hops.md).
+  /// The hops are taken at `hop_distances` distances, 1, 2, ... times hop_m and hop_rad: a
+  /// few frames of one street can end in an optimum 22 cm along camera y that the 6 cm hops do
+  /// not leave and the 12 cm ones do (docs/experiments/refine_hop_distances.md).
   bool hops = true;
   double hop_m = 0.06;
   double hop_rad = 0.5 * M_PI / 180.0;
+  int hop_distances = 2;
   int hop_stages = 2;
   /// For `both` and `nid`, the full objective runs from this many of the best distinct edge
   /// search results, and the one that then scores best wins. 0: automatic, 3 below
