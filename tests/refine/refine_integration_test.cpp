@@ -57,6 +57,17 @@ Refined refine_drive(const Loaded& drive, const geometry::Pose& T_start,
   return out;
 }
 
+/// The first `count` real KITTI-360 frames, de-skewed, refined from the start that `refine
+/// --frames 0:count --perturb-t-cm 10 --perturb-r-deg 1 --seed 1` draws (7.9 cm, 0.72 deg).
+Refined refine_first_kitti360_frames(int count) {
+  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, count}, true);
+  if (real.prepared.frames.size() != static_cast<size_t>(count)) {
+    ADD_FAILURE() << "prepared " << real.prepared.frames.size() << " frames, expected " << count;
+    return {};
+  }
+  return refine_drive(real, deviation(10, 1, 1) * real.calib.T_cam_lidar);
+}
+
 TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentimetre) {
   const Loaded& drive = synthetic_drive();
   const auto [r, before, after] =
@@ -230,15 +241,11 @@ TEST(RefineIntegrationTest, ThreeKitti360FramesImproveTheRotationAndKeepOutOfThe
 }
 
 TEST(RefineIntegrationTest, SevenKitti360FramesEndNearTheTruthNotAcrossTheStreet) {
-  // The first seven real frames, de-skewed, from the start `refine --frames 0:7
-  // --perturb-t-cm 10 --perturb-r-deg 1 --seed 1` draws (7.9 cm, 0.72 deg). The edge search
-  // finds the optimum near the truth, but the full objective run again over all stages, coarse
-  // to fine, carried it to one 20 cm off along camera y that scores lower (0.2034 against
-  // 0.2052). The run over the finest stages alone keeps it, and scores higher, so it wins
-  // (docs/experiments/refine_fine_full_stages.md).
-  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, 7}, true);
-  ASSERT_EQ(real.prepared.frames.size(), 7u);
-  const auto [r, before, after] = refine_drive(real, deviation(10, 1, 1) * real.calib.T_cam_lidar);
+  // The first seven real frames. The edge search finds the optimum near the truth, but the
+  // full objective run again over all stages, coarse to fine, carried it to one 20 cm off along
+  // camera y that scores lower (0.2034 against 0.2052). The run over the finest stages alone
+  // keeps it, and scores higher, so it wins (docs/experiments/refine_fine_full_stages.md).
+  const auto [r, before, after] = refine_first_kitti360_frames(7);
   EXPECT_GT(before.translation_l2_cm, 7.0);
   EXPECT_LT(after.translation_l2_cm, 10.0);
   EXPECT_LT(after.geodesic_deg, 0.35);
@@ -246,14 +253,10 @@ TEST(RefineIntegrationTest, SevenKitti360FramesEndNearTheTruthNotAcrossTheStreet
 }
 
 TEST(RefineIntegrationTest, TwelveKitti360FramesHopOutOfTheOptimumAcrossTheStreet) {
-  // The first twelve real frames, de-skewed, from the start `refine --frames 0:12
-  // --perturb-t-cm 10 --perturb-r-deg 1 --seed 1` draws. 12 frames run one round, and its
-  // search ended 22 cm off along camera y, in an optimum that scores below the one near the
-  // truth: the hops 6 cm away do not leave it, the ones 12 cm away do
-  // (docs/experiments/refine_hop_distances.md).
-  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, 12}, true);
-  ASSERT_EQ(real.prepared.frames.size(), 12u);
-  const auto [r, before, after] = refine_drive(real, deviation(10, 1, 1) * real.calib.T_cam_lidar);
+  // The first twelve real frames. 12 frames run one round, and its search ended 22 cm off
+  // along camera y, in an optimum that scores below the one near the truth: the hops 6 cm away
+  // do not leave it, the ones 12 cm away do (docs/experiments/refine_hop_distances.md).
+  const auto [r, before, after] = refine_first_kitti360_frames(12);
   EXPECT_GT(before.translation_l2_cm, 7.0);
   EXPECT_LT(after.translation_l2_cm, 5.0);
   EXPECT_LT(after.geodesic_deg, 0.35);

@@ -8,7 +8,7 @@
 ///   edge_weight * sum_f sum_i w_fi (1 - F_f(u_fi))^2 / sum_fi w_fi  +  nid_weight * mean_f NID_f
 /// over xi within per-axis bounds. The edge-alignment stages run from several starting points
 /// (the start, and the start turned by +-restart_rad about each axis), then again from the best
-/// result moved along and about each axis, at two distances (SolveOptions::hop_m,
+/// result moved along and about each axis, at one or more distances (SolveOptions::hop_m,
 /// hop_distances), and the result with the best
 /// alignment score wins; for `both` and `nid` the stages then run once more with the full
 /// objective from that result, all of them and the finest alone, the run that scores higher
