@@ -113,6 +113,20 @@ void apply_knobs(refine::PrepareOptions* p) {
   if (const auto v = knob("rotation"); !v.empty()) p->timing.rotation = std::atoi(v.c_str());
 }
 
+/// Knob top_weight: scales the tops of objects' edge samples.
+void apply_edge_weight_knobs(std::vector<refine::RefineFrame>* frames) {
+  const auto top = knob("top_weight");
+  if (top.empty()) return;
+  for (auto& f : *frames) {
+    for (auto& e : f.lidar.edges) {
+      if (e.orientation == refine::EdgeOrientation::kHorizontal && !e.reflectance &&
+          !e.near_is_first) {
+        e.weight *= static_cast<float>(std::atof(top.c_str()));
+      }
+    }
+  }
+}
+
 Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   Drive d;
   d.name = sequence.string();
@@ -130,16 +144,7 @@ Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   apply_knobs(&prepare);
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
   d.frames = std::move(prepared.frames);
-  if (const auto v = knob("top_weight"); !v.empty()) {  // scales the tops of objects' samples
-    const auto scale = static_cast<float>(std::atof(v.c_str()));
-    for (auto& f : d.frames) {
-      for (auto& e : f.lidar.edges) {
-        const bool top = e.orientation == refine::EdgeOrientation::kHorizontal &&
-                         !e.reflectance && !e.near_is_first;
-        if (top) e.weight *= scale;
-      }
-    }
-  }
+  apply_edge_weight_knobs(&d.frames);
   d.features_s = prepared.features_s;
   d.motion_s = prepared.motion_s;
   return d;
@@ -174,6 +179,7 @@ Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path&
   }
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
   d.frames = std::move(prepared.frames);
+  apply_edge_weight_knobs(&d.frames);
   d.features_s = prepared.features_s;
   return d;
 }
@@ -387,6 +393,12 @@ refine::SolveOptions default_options() {
   if (const auto v = knob("hop_stages"); !v.empty()) o.hop_stages = std::atoi(v.c_str());
   if (const auto v = knob("hop_distances"); !v.empty()) o.hop_distances = std::atoi(v.c_str());
   if (const auto v = knob("rounds"); !v.empty()) o.rounds = std::atoi(v.c_str());
+  if (const auto v = knob("held_near_m"); !v.empty()) {
+    o.held_translation_near_m = std::atof(v.c_str());
+  }
+  if (const auto v = knob("held_near_power"); !v.empty()) {
+    o.held_translation_near_power = std::atof(v.c_str());
+  }
   if (const auto v = knob("hop_growth"); !v.empty()) o.hop_growth = std::atof(v.c_str());
   if (const auto v = knob("fine_full_stages"); !v.empty()) {
     o.fine_full_stages = std::atoi(v.c_str());
@@ -604,10 +616,16 @@ int object_frames(const std::vector<fs::path>& dirs) {
 int kitti360_range(const fs::path& sequence, double t_cm, double r_deg) {
   const auto options = default_options();
   const Drive drive = load_drive(sequence, true, 40);
+  // Knob single=1: trial k refines frame k alone (modulo the frames), as the kitti360 mode's
+  // single-frame row does.
+  const bool single = knob("single") == "1";
   std::vector<Trial> trials;
   for (int k = 0; k < 20; ++k) {
-    trials.push_back(run_trial(drive.frames, drive.calib.T_cam_lidar,
-                               deviation({t_cm, r_deg}, 360, 0, static_cast<uint64_t>(k)), options));
+    const auto dT = deviation({t_cm, r_deg}, 360, 0, static_cast<uint64_t>(k));
+    trials.push_back(
+        single ? run_trial({drive.frames[static_cast<size_t>(k) % drive.frames.size()]},
+                           drive.calib.T_cam_lidar, dT, options)
+               : run_trial(drive.frames, drive.calib.T_cam_lidar, dT, options));
   }
   print_header("KITTI-360, de-skewed");
   print_row(c10::str("+-", t_cm, " cm / +-", r_deg, " deg"), summarize(trials));

@@ -1,5 +1,6 @@
 // The refinement end to end: a synthetic drive rendered here, real KITTI-360 frames, real scans.
 #include <cmath>
+#include <cstdio>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -161,6 +162,55 @@ TEST(RefineIntegrationTest, ASecondRoundIsKeptOnlyWhereItScoresHigher) {
   // (Ceres sums the frames' costs over threads in any order: equal to within rounding.)
   EXPECT_GE(two.score_refined.value, one.score_refined.value - 1e-9);
   EXPECT_LT(geometry::pose_error(two.T_cam_lidar, T_gt).translation_l2_cm, 1.0);
+}
+
+TEST(RefineIntegrationTest, WithTheTranslationHeldNearEdgeSamplesCountLess) {
+  // The score with the translation held equals the score with every edge sample's weight
+  // scaled by min(1, r / 20 m) by hand (r: its range in the camera frame), NID unchanged.
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T = deviation(10, 1.0, 7) * drive.calib.T_cam_lidar;
+  std::vector<refine::RefineFrame> one = {drive.prepared.frames[3]};
+  refine::SolveOptions held;
+  held.estimate_translation = false;
+  const refine::Score weighted = refine::alignment_score(one, T, held, {});
+  refine::SolveOptions full;  // the translation refined: every sample counts fully
+  const refine::Score plain = refine::alignment_score(one, T, full, {});
+  int near = 0;
+  for (auto& e : one[0].lidar.edges) {
+    const double r = (T * e.point.cast<double>()).norm();
+    near += r < 20.0;
+    e.weight = static_cast<float>(e.weight * std::min(1.0, r / 20.0));
+  }
+  ASSERT_GT(near, 100);
+  const refine::Score by_hand = refine::alignment_score(one, T, full, {});
+  EXPECT_NEAR(weighted.edge_alignment, by_hand.edge_alignment, 1e-5);
+  EXPECT_GT(std::fabs(weighted.edge_alignment - plain.edge_alignment), 1e-3);
+  EXPECT_DOUBLE_EQ(weighted.nid, plain.nid);
+  held.held_translation_near_m = 0.0;  // off: as with the translation refined
+  EXPECT_DOUBLE_EQ(refine::alignment_score({drive.prepared.frames[3]}, T, held, {}).value,
+                   plain.value);
+}
+
+TEST(RefineIntegrationTest, NearSamplesCountingLessKeepAHeldTranslationOutOfTheRotation) {
+  // One synthetic frame, its translation held 10 cm off: with every sample counting fully the
+  // rotation turns to absorb the translation's parallax on the near samples.
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
+  refine::Vector6d offset;
+  offset << 0.06, -0.05, 0.06, 0.005, -0.005, 0.005;  // 9.8 cm, 0.5 deg
+  const geometry::Pose T_start = refine::apply_update(offset, T_gt);
+  const std::vector<refine::RefineFrame> one = {drive.prepared.frames[3]};
+  refine::SolveOptions options;
+  options.threads = 2;
+  options.estimate_translation = false;
+  const auto weighted = refine::refine_extrinsic(one, T_start, options, {});
+  options.held_translation_near_m = 0.0;
+  const auto plain = refine::refine_extrinsic(one, T_start, options, {});
+  const double weighted_deg = geometry::pose_error(weighted.T_cam_lidar, T_gt).geodesic_deg;
+  const double plain_deg = geometry::pose_error(plain.T_cam_lidar, T_gt).geodesic_deg;
+  std::printf("rotation error: near samples weighted %.3f deg, all counting fully %.3f deg\n",
+              weighted_deg, plain_deg);
+  EXPECT_LT(weighted_deg, 0.8 * plain_deg);
 }
 
 TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {

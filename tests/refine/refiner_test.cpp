@@ -107,6 +107,15 @@ TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {
   o.hop_distances = 5;
   EXPECT_THROW(o.validate(), ConfigError);
   o = {};
+  o.held_translation_near_m = -1.0;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.held_translation_near_m = std::nan("");
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.held_translation_near_m = 0.0;  // off
+  EXPECT_NO_THROW(o.validate());
+  o.held_translation_near_power = 0.0;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o = {};
   o.rounds = -1;
   EXPECT_THROW(o.validate(), ConfigError);
   o.rounds = 11;

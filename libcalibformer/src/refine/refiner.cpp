@@ -31,12 +31,18 @@ FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
   FrameTerms terms;
   terms.level = &level;
   terms.K = frame.K;
+  // With the translation held, near samples count less (SolveOptions::held_translation_near_m).
+  const double near_m = options.estimate_translation ? 0.0 : options.held_translation_near_m;
   if (with_edges) {
     for (const EdgeSample& e : frame.lidar.edges) {
       const Eigen::Vector3d p = e.point.cast<double>();
-      if (!depth.visible(T_current * p)) continue;
+      const Eigen::Vector3d seen_at = T_current * p;
+      if (!depth.visible(seen_at)) continue;
       terms.edge_points.push_back(T_start * p);
-      terms.edge_weights.push_back(e.weight);
+      terms.edge_weights.push_back(
+          near_m > 0.0 ? e.weight * std::pow(std::min(1.0, seen_at.norm() / near_m),
+                                             options.held_translation_near_power)
+                       : e.weight);
       terms.edge_orientation.push_back(static_cast<uint8_t>(e.orientation));
     }
   }
@@ -163,6 +169,10 @@ void SolveOptions::validate() const {
   check(rounds >= 0 && rounds <= 10, "rounds", rounds, "in [0, 10] (0: automatic)");
   check(fine_full_stages >= 0 && fine_full_stages <= 16, "fine_full_stages", fine_full_stages,
         "in [0, 16] (0: none)");
+  check(held_translation_near_m >= 0.0 && held_translation_near_m <= 1000.0,
+        "held_translation_near_m", held_translation_near_m, "in [0, 1000] m (0: off)");
+  check(held_translation_near_power > 0.0 && held_translation_near_power <= 4.0,
+        "held_translation_near_power", held_translation_near_power, "in (0, 4]");
   check(hop_growth >= 1.0 && hop_growth <= 10.0, "hop_growth", hop_growth, "in [1, 10]");
   check(distinct_m >= 0.0 && std::isfinite(distinct_m), "distinct_m", distinct_m, ">= 0");
   check(distinct_rad >= 0.0 && std::isfinite(distinct_rad), "distinct_rad", distinct_rad, ">= 0");

@@ -48,6 +48,13 @@ struct SolveOptions {
   /// false: the translation stays at the start's and only the rotation is refined (a single
   /// frame determines translation poorly: a few centimetres are a fraction of a pixel at 10 m).
   bool estimate_translation = true;
+  /// With the translation held, an edge sample at range r (camera frame) counts
+  /// min(1, r / held_translation_near_m)^held_translation_near_power in the objective and the
+  /// score: a held translation error dt moves a sample's projection by about dt / r, so near
+  /// samples would turn the rotation to absorb it (docs/experiments/refine_held_translation.md).
+  /// 0: every sample counts fully.
+  double held_translation_near_m = 20.0;
+  double held_translation_near_power = 1.0;
   /// The edge search also starts from the start turned by +-restart_rad about each camera axis
   /// and keeps the result that scores best (0: one start).
   double restart_rad = 1.5 * M_PI / 180.0;
