@@ -117,11 +117,12 @@ void apply_knobs(refine::PrepareOptions* p) {
 void apply_edge_weight_knobs(std::vector<refine::RefineFrame>* frames) {
   const auto top = knob("top_weight");
   if (top.empty()) return;
+  const auto scale = static_cast<float>(std::atof(top.c_str()));
   for (auto& f : *frames) {
     for (auto& e : f.lidar.edges) {
       if (e.orientation == refine::EdgeOrientation::kHorizontal && !e.reflectance &&
           !e.near_is_first) {
-        e.weight *= static_cast<float>(std::atof(top.c_str()));
+        e.weight *= scale;
       }
     }
   }
