@@ -11,6 +11,8 @@
 //                                            distance along the path (LiDAR elevation check)
 //   refine_study seam-step SCAN...                               the ground's range step where
 //                                            a sweep starts and ends (motion during a sweep)
+//   refine_study features-timing SEQUENCE                        the features' cost per frame
+//                                            on one thread, and part by part
 //   refine_study compensate SEQUENCE OUT                         a copy with motion-compensated
 //                                            scans (as KITTI's odometry benchmark ships them)
 //
@@ -31,6 +33,7 @@
 #include <c10/util/StringUtil.h>
 #include <opencv2/imgproc.hpp>
 
+#include "calibformer/core/device.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/keyed_rng.h"
 #include "calibformer/core/order_stats.h"
@@ -913,9 +916,88 @@ int compensate(const fs::path& sequence, const fs::path& out) {
   return 0;
 }
 
+/// Per-frame cost of the features on one thread (the 100 ms target of
+/// docs/experiments/refine_targets.md): the frames of a sequence prepared as `refine` prepares
+/// them (without de-skewing, whose ICP is timed apart as motion), every frame's features kept.
+/// Then the parts, in a second pass that keeps no map: what the first pass costs beyond their
+/// sum is memory fresh to the process (the kept maps are 60 bytes a pixel).
+int features_timing(const fs::path& sequence) {
+  const auto calib = data::read_kitti_calib(sequence / "calib.txt");
+  std::vector<refine::RejectedFrame> rejected;
+  const auto sources = refine::list_sequence_frames(sequence, {}, 0.1, &rejected);
+  refine::PrepareOptions options;
+  options.deskew = false;
+  options.threads = 1;
+  const auto prepared = refine::prepare_frames(sources, calib.K, calib.T_cam_lidar, options);
+  enum Part { kImage, kScan, kLuma, kStrength, kFields, kGrey, kLidar, kParts };
+  const char* names[kParts] = {"image read",    "scan read, rings", "luma, equalise",
+                               "edge strength", "edge fields",      "grey blurs",
+                               "LiDAR features"};
+  std::array<double, kParts> t{};
+  for (const auto& s : sources) {
+    auto t0 = Clock::now();
+    const cv::Mat rgb = data::read_image_rgb(s.image);
+    t[kImage] += since(t0);
+    t0 = Clock::now();
+    const auto rows = refine::read_source_scan(s, s.cloud);
+    const refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0),
+                                                options.lidar.min_range_m);
+    t[kScan] += since(t0);
+    t0 = Clock::now();
+    cv::Mat luma, grey;
+    cv::cvtColor(rgb, luma, cv::COLOR_RGB2GRAY);
+    cv::equalizeHist(luma, luma);
+    luma.convertTo(grey, CV_32F, 1.0 / 255.0);
+    t[kLuma] += since(t0);
+    t0 = Clock::now();
+    cv::Mat edge[2];
+    refine::edge_strength(grey, options.image.pre_blur_sigma_px, options.image.edge_percentile,
+                          edge);
+    t[kStrength] += since(t0);
+    for (const double w : options.image.edge_widths_px) {
+      t0 = Clock::now();
+      for (const auto& e : edge) {
+        cv::Mat field;
+        cv::GaussianBlur(refine::inverse_distance_transform(e, std::exp(-1.0 / w)), field,
+                         cv::Size(0, 0), options.image.field_smoothing_px);
+      }
+      t[kFields] += since(t0);
+      t0 = Clock::now();
+      cv::Mat blurred;
+      cv::GaussianBlur(grey, blurred, cv::Size(0, 0),
+                       std::max(0.5, w * options.image.grey_blur_ratio));
+      t[kGrey] += since(t0);
+    }
+    // The returns that can come into view, as prepare_frames marks them (the image widened by
+    // 20 % on every side).
+    t0 = Clock::now();
+    const cv::Size size = rgb.size();
+    std::vector<uint8_t> in_view(scan.points.size(), 0);
+    for (size_t i = 0; i < scan.points.size(); ++i) {
+      const Eigen::Vector3d p = calib.T_cam_lidar * scan.points[i].cast<double>();
+      if (p.z() < 0.3) continue;
+      const Eigen::Vector3d q = calib.K * p / p.z();
+      in_view[i] = q.x() > -0.2 * size.width && q.x() < 1.2 * size.width &&
+                   q.y() > -0.2 * size.height && q.y() < 1.2 * size.height;
+    }
+    const auto lidar = refine::extract_lidar_features(scan, in_view, options.lidar);
+    t[kLidar] += since(t0);
+  }
+  const double n = static_cast<double>(sources.size());
+  std::printf("# Features of %s, %zu frames, one thread: ms per frame\n", sequence.c_str(),
+              sources.size());
+  std::printf("%-30s %7.1f\n", "as refine prepares them, kept", 1000.0 * prepared.features_s / n);
+  std::printf("parts, keeping nothing:\n");
+  for (int k = 0; k < kParts; ++k) {
+    std::printf("  %-28s %7.1f\n", names[k], 1000.0 * t[static_cast<size_t>(k)] / n);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  core::tune_allocator();  // as every command does
   if (argc < 3) {
     std::fprintf(stderr, "usage: %s synthetic ROOT [DRIVES] [OUT] | kitti360 SEQUENCE [OUT] | "
                  "object FRAME_DIR...\n", argv[0]);
@@ -947,6 +1029,7 @@ int main(int argc, char** argv) {
     if (mode == "ground-cone") return ground_cone({argv + 2, argv + argc});
     if (mode == "seam-step") return seam_step({argv + 2, argv + argc});
     if (mode == "compensate") return compensate(argv[2], argv[3]);
+    if (mode == "features-timing") return features_timing(argv[2]);
     std::fprintf(stderr, "unknown mode %s\n", mode.c_str());
     return 2;
   } catch (const std::exception& e) {
