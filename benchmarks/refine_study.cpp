@@ -387,6 +387,8 @@ refine::SolveOptions default_options() {
   o.threads = 2;
   if (const char* obj = std::getenv("REFINE_OBJECTIVE")) o.objective = refine::parse_objective(obj);
   if (const auto v = knob("nid_weight"); !v.empty()) o.nid_weight = std::atof(v.c_str());
+  if (const auto v = knob("bound_cm"); !v.empty()) o.bound_translation_m = std::atof(v.c_str()) / 100;
+  if (const auto v = knob("bound_deg"); !v.empty()) o.bound_rotation_rad = std::atof(v.c_str()) * M_PI / 180;
   if (const auto v = knob("nid_points"); !v.empty()) o.nid_max_points = std::atoi(v.c_str());
   if (const auto v = knob("candidates"); !v.empty()) o.full_candidates = std::atoi(v.c_str());
   if (const auto v = knob("distinct_m"); !v.empty()) o.distinct_m = std::atof(v.c_str());

@@ -27,6 +27,7 @@ struct CalibrateArgs {
   CommonOptions common;
   StartOptions start;
   FrameOptions frames;
+  BoundOptions bounds;
   std::string checkpoints, gt, out, device = "cpu", refine = "on", objective = "both",
                            deskew = "auto", hops = "on";
   int64_t iterations = 5, batch_size = 8;
@@ -93,6 +94,7 @@ void run_calibrate(const CalibrateArgs& a) {
   options.batch_size = a.batch_size;
   options.solve.objective = refine::parse_objective(a.objective);
   options.solve.hops = parse_on_off("--hops", a.hops);
+  apply_bound_options(a.bounds, &options.solve);
   options.solve.threads = threads;
   options.validate();
   refine::PrepareOptions prepare;
@@ -150,6 +152,7 @@ void register_calibrate(CLI::App& app) {
                   "on (default): the refinement's edge search also hops from its best result "
                   "(docs/refine.md); off");
   cmd->add_option("--deskew", a->deskew, kDeskewHelp);
+  add_bound_options(cmd, &a->bounds);
   cmd->add_option("--iterations", a->iterations,
                   "Most network passes per frame and stage (default 5; a frame stops earlier "
                   "when its update is below 0.5 cm and 0.05 deg)");

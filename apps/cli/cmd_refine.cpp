@@ -21,7 +21,6 @@
 namespace calibformer::cli {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
 
 struct RefineArgs {
   CommonOptions common;
@@ -29,15 +28,14 @@ struct RefineArgs {
   FrameOptions frames;
   std::string gt, out;
   std::string objective = "both", deskew = "auto", translation = "auto", hops = "on";
-  double bound_t_cm = 30.0, bound_r_deg = 3.0;
+  BoundOptions bounds;
   bool force = false;
 };
 
 refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   refine::SolveOptions o;
   o.objective = refine::parse_objective(a.objective);
-  o.bound_translation_m = a.bound_t_cm / 100.0;
-  o.bound_rotation_rad = a.bound_r_deg * kDegToRad;
+  apply_bound_options(a.bounds, &o);
   o.hops = parse_on_off("--hops", a.hops);
   o.threads = threads;
   o.validate();
@@ -91,8 +89,7 @@ void register_refine(CLI::App& app) {
   cmd->add_option("--deskew", a->deskew, kDeskewHelp);
   cmd->add_option("--translation", a->translation,
                   "auto (default: refined from 3 frames on, kept below), on, off");
-  cmd->add_option("--bound-t-cm", a->bound_t_cm, "Largest change per axis [cm] (default 30)");
-  cmd->add_option("--bound-r-deg", a->bound_r_deg, "Largest change per axis [deg] (default 3)");
+  add_bound_options(cmd, &a->bounds);
   cmd->add_option("--hops", a->hops,
                   "on (default): search again from the best edge result moved 6 and 12 cm / "
                   "0.5 and 1 deg along and about each axis (docs/refine.md); off: the seven "

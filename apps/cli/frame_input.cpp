@@ -102,6 +102,30 @@ const char* const kDeskewHelp =
     "already motion-compensated (their range steps where the sweep starts and ends); on: "
     "de-skew every scan; off";
 
+void add_bound_options(CLI::App* cmd, BoundOptions* o) {
+  cmd->add_option("--bound-t-cm", o->t_cm,
+                  "Largest change of the translation per axis [cm] (default 30, at most 500)");
+  cmd->add_option("--bound-r-deg", o->r_deg,
+                  "Largest change of the rotation per axis [deg] (default 3, at most 45; "
+                  "docs/refine.md: what initial error is allowed)");
+}
+
+void apply_bound_options(const BoundOptions& o, refine::SolveOptions* solve) {
+  struct Bound {
+    const char* flag;
+    double value, max;
+  };
+  // The ranges SolveOptions::validate accepts (5 m, pi / 4).
+  for (const Bound& b :
+       {Bound{"--bound-t-cm", o.t_cm, 500.0}, Bound{"--bound-r-deg", o.r_deg, 45.0}}) {
+    if (!(b.value > 0.0 && b.value <= b.max)) {
+      throw ConfigError(c10::str(b.flag, " ", b.value, ": expected a value in (0, ", b.max, "]"));
+    }
+  }
+  solve->bound_translation_m = o.t_cm / 100.0;
+  solve->bound_rotation_rad = o.r_deg * M_PI / 180.0;
+}
+
 void add_frame_options(CLI::App* cmd, FrameOptions* o) {
   cmd->add_option("--sequence", o->sequence,
                   "KITTI odometry sequence folder (image_2/, velodyne/, calib.txt)");

@@ -53,4 +53,14 @@ void apply_deskew_mode(const std::string& value, refine::PrepareOptions* prepare
 /// The --deskew flag's help, shared by refine and calibrate.
 extern const char* const kDeskewHelp;
 
+/// --bound-t-cm / --bound-r-deg: the largest change of the refinement per axis.
+struct BoundOptions {
+  double t_cm = 30.0, r_deg = 3.0;
+};
+
+void add_bound_options(CLI::App* cmd, BoundOptions* options);
+
+/// Sets solve's bounds. @throws ConfigError naming the flag, its value and the range accepted.
+void apply_bound_options(const BoundOptions& options, refine::SolveOptions* solve);
+
 }  // namespace calibformer::cli

@@ -99,9 +99,11 @@ TEST(CalibrateCliTest, WithoutRefinementTheNetworkStagesGiveTheResult) {
   const auto r = run("calibrate --checkpoint " + setup().checkpoint.string() + "," +
                      setup().checkpoint.string() + " --sequence " + held_out().string() +
                      " --frames 0:3 --refine off --objective edges --deskew off --threads 2 "
-                     "--out " + out.string());
+                     "--bound-t-cm 60 --bound-r-deg 6 --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
+  EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 60.0);  // what a refinement would use
+  EXPECT_DOUBLE_EQ(j["bounds"]["r_deg"].get<double>(), 6.0);
   EXPECT_EQ(j["stages"].size(), 5u);  // start, then network and fusion for each stage
   EXPECT_FALSE(j["refine"].get<bool>());
   EXPECT_FALSE(j.contains("errors_before"));  // no truth given
@@ -144,6 +146,22 @@ TEST(CalibrateCliTest, ACheckpointThatDoesNotLoadExitsTwoAndWritesNothing) {
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_THAT(r.output, HasSubstr("--checkpoint"));
     EXPECT_THAT(r.output, HasSubstr(ckpt));
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
+TEST(CalibrateCliTest, BadBoundsExitTwoAndWriteNothing) {
+  // The flags are checked before the checkpoint is read, so none is trained for this.
+  const fs::path out = testutil::temp_dir() / "calibrated_bad_bounds";
+  for (const auto& [flags, message] :
+       {std::pair<std::string, std::string>{"--bound-t-cm -5", "--bound-t-cm -5: expected a value "
+                                            "in (0, 500]"},
+        {"--bound-r-deg 90", "--bound-r-deg 90: expected a value in (0, 45]"}}) {
+    const auto r = run("calibrate --checkpoint unread.pt --sequence " +
+                       (testutil::temp_dir() / "unread").string() + " " + flags + " --out " +
+                       out.string());
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_THAT(r.output, HasSubstr(message));
     EXPECT_FALSE(fs::exists(out));
   }
 }

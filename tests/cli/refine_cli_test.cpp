@@ -87,9 +87,11 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   for (const char* key : {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg",
                           "score_before", "score_after", "kept_start", "frames_used",
                           "frames_rejected", "timings_s", "peak_rss_mb", "errors_before",
-                          "errors_after", "translation_refined", "at_bound"}) {
+                          "errors_after", "translation_refined", "at_bound", "bounds"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
+  EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 30.0);
+  EXPECT_DOUBLE_EQ(j["bounds"]["r_deg"].get<double>(), 3.0);
   const geometry::Pose T = data::read_pose_json(out / "result.json");  // valid as --init
   EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_EQ(j["frames_used"].size(), 3u);
@@ -115,6 +117,31 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_EQ(again.exit_code, 2) << again.output;
   EXPECT_THAT(again.output, HasSubstr("--force"));
   EXPECT_TRUE(fs::exists(out / "result.json"));
+}
+
+TEST(RefineCliTest, TheBoundFlagsLimitTheChange) {
+  // One frame from 0.5 deg off with the rotation bounded to 0.05 deg per axis: the result turns
+  // from the start by at most that about each axis, and says it ended on the bound.
+  const fs::path out = testutil::temp_dir() / "refined_bounded";
+  const auto r = refine("--image " + (kitti360() / "image_2" / "000010.png").string() +
+                        " --cloud " + (kitti360() / "velodyne" / "000010.bin").string() +
+                        " --calib " + (kitti360() / "calib.txt").string() +
+                        " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 4 --objective edges"
+                        " --bound-t-cm 2 --bound-r-deg 0.05 --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
+  EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(j["bounds"]["r_deg"].get<double>(), 0.05);
+  ASSERT_FALSE(j["kept_start"].get<bool>()) << "the result must differ from the start";
+  EXPECT_TRUE(j["at_bound"].get<bool>());
+  const geometry::Pose T = data::read_pose_json(out / "result.json");
+  const fs::path start = testutil::write_temp_file("bounded_start.json", j["start"].dump());
+  const geometry::Pose T_start = data::read_pose_json(start);
+  // T = exp(xi) * T_start: the rotation part of xi is the turn from the start's rotation.
+  const Eigen::AngleAxisd turn(T.linear() * T_start.linear().transpose());
+  const Eigen::Vector3d phi_deg = turn.angle() * turn.axis() * 180.0 / M_PI;
+  EXPECT_LE(phi_deg.cwiseAbs().maxCoeff(), 0.05 + 1e-6) << phi_deg.transpose();
+  EXPECT_GT(phi_deg.cwiseAbs().maxCoeff(), 0.04) << "the bound should have been reached";
 }
 
 TEST(RefineCliTest, NoUsableFrameExitsOneAndWritesNothing) {
@@ -149,7 +176,9 @@ TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
   expect_exit_two(seq + " --frames 0:99", "has 20 frames");
   expect_exit_two(seq + " --deskew maybe", "--deskew maybe");
   expect_exit_two(seq + " --hops maybe", "--hops maybe");
-  expect_exit_two(seq + " --bound-t-cm 0", "bound_translation_m = 0");
+  expect_exit_two(seq + " --bound-t-cm 0", "--bound-t-cm 0: expected a value in (0, 500]");
+  expect_exit_two(seq + " --bound-r-deg 50", "--bound-r-deg 50: expected a value in (0, 45]");
+  expect_exit_two(seq + " --bound-r-deg nan", "--bound-r-deg nan");
   expect_exit_two(seq + " --no-such-flag", "no-such-flag");
   expect_exit_two(seq + " --lidar-elevation-offset-deg 12", "--lidar-elevation-offset-deg 12");
   expect_exit_two(seq + " --lidar-elevation-offset-deg -2.5", "expected a value within +-2 deg");

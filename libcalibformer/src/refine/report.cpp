@@ -167,6 +167,8 @@ ordered_json refine_result_json(const RefineRun& run) {
   j["objective"] = objective_name(run.solve.objective);
   j["translation_refined"] = run.solve.estimate_translation;
   j["at_bound"] = r.at_bound;
+  j["bounds"] = {{"t_cm", run.solve.bound_translation_m * 100},
+                 {"r_deg", run.solve.bound_rotation_rad * kRadToDeg}};
   j["start"] = pose_keys(r.T_start);
   j["start_source"] = run.start_source;
   ordered_json used = ordered_json::array(), rejected = ordered_json::array();
