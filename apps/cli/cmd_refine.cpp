@@ -21,7 +21,6 @@
 namespace calibformer::cli {
 namespace {
 
-
 struct RefineArgs {
   CommonOptions common;
   StartOptions start;

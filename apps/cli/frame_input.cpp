@@ -107,7 +107,7 @@ void add_bound_options(CLI::App* cmd, BoundOptions* o) {
                   "Largest change of the translation per axis [cm] (default 30, at most 500)");
   cmd->add_option("--bound-r-deg", o->r_deg,
                   "Largest change of the rotation per axis [deg] (default 3, at most 45; "
-                  "docs/refine.md: what initial error is allowed)");
+                  "docs/refine.md, 'How far off may the start be')");
 }
 
 void apply_bound_options(const BoundOptions& o, refine::SolveOptions* solve) {
