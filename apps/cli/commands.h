@@ -46,6 +46,10 @@ int apply_common_options(const CommonOptions& options);
 /// Check for --seed: refuses a negative value, which CLI11 would wrap to 2^64 - 1.
 CLI::Validator non_negative_seed();
 
+/// A flag's number must lie in [lo, hi], or in (lo, hi] when `lo_included` is false; NaN never
+/// does. @throws ConfigError "FLAG VALUE: expected a value in [lo, hi]" (or "(lo, hi]").
+void check_flag_range(const char* flag, double value, double lo, double hi, bool lo_included);
+
 void register_project(CLI::App& app);
 void register_synth(CLI::App& app);
 void register_model_info(CLI::App& app);

@@ -111,17 +111,9 @@ void add_bound_options(CLI::App* cmd, BoundOptions* o) {
 }
 
 void apply_bound_options(const BoundOptions& o, refine::SolveOptions* solve) {
-  struct Bound {
-    const char* flag;
-    double value, max;
-  };
   // The ranges SolveOptions::validate accepts (5 m, pi / 4).
-  for (const Bound& b :
-       {Bound{"--bound-t-cm", o.t_cm, 500.0}, Bound{"--bound-r-deg", o.r_deg, 45.0}}) {
-    if (!(b.value > 0.0 && b.value <= b.max)) {
-      throw ConfigError(c10::str(b.flag, " ", b.value, ": expected a value in (0, ", b.max, "]"));
-    }
-  }
+  check_flag_range("--bound-t-cm", o.t_cm, 0.0, 500.0, false);
+  check_flag_range("--bound-r-deg", o.r_deg, 0.0, 45.0, false);
   solve->bound_translation_m = o.t_cm / 100.0;
   solve->bound_rotation_rad = o.r_deg * M_PI / 180.0;
 }

@@ -46,17 +46,9 @@ StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_cal
     start.source = "init file";
     return start;
   }
-  struct Bound {
-    const char* flag;
-    double value, max;
-  };
-  for (const Bound& b : {Bound{"--perturb-t-cm", options.perturb_t_cm,
-                               geometry::PerturbationRange::kMaxTranslationM * 100.0},
-                         Bound{"--perturb-r-deg", options.perturb_r_deg, 180.0}}) {
-    if (!std::isfinite(b.value) || b.value < 0 || b.value > b.max) {
-      throw ConfigError(c10::str(b.flag, " ", b.value, ": expected a value in [0, ", b.max, "]"));
-    }
-  }
+  check_flag_range("--perturb-t-cm", options.perturb_t_cm, 0.0,
+                   geometry::PerturbationRange::kMaxTranslationM * 100.0, true);
+  check_flag_range("--perturb-r-deg", options.perturb_r_deg, 0.0, 180.0, true);
   if (options.perturb_t_cm > 0 || options.perturb_r_deg > 0) {
     geometry::PerturbationRange range;
     range.max_translation_m = options.perturb_t_cm / 100.0;
@@ -67,6 +59,14 @@ StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_cal
     start.perturbed = true;
   }
   return start;
+}
+
+void check_flag_range(const char* flag, double value, double lo, double hi, bool lo_included) {
+  const bool above_lo = lo_included ? value >= lo : value > lo;
+  if (!(above_lo && value <= hi)) {
+    throw ConfigError(c10::str(flag, " ", value, ": expected a value in ", lo_included ? "[" : "(",
+                               lo, ", ", hi, "]"));
+  }
 }
 
 CLI::Validator non_negative_seed() {
