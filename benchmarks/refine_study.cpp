@@ -970,18 +970,9 @@ int features_timing(const fs::path& sequence) {
                        std::max(0.5, w * options.image.grey_blur_ratio));
       t[kGrey] += since(t0);
     }
-    // The returns that can come into view, as prepare_frames marks them (the image widened by
-    // 20 % on every side).
+    // The returns that can come into view, as prepare_frames marks them.
     t0 = Clock::now();
-    const cv::Size size = rgb.size();
-    std::vector<uint8_t> in_view(scan.points.size(), 0);
-    for (size_t i = 0; i < scan.points.size(); ++i) {
-      const Eigen::Vector3d p = calib.T_cam_lidar * scan.points[i].cast<double>();
-      if (p.z() < 0.3) continue;
-      const Eigen::Vector3d q = calib.K * p / p.z();
-      in_view[i] = q.x() > -0.2 * size.width && q.x() < 1.2 * size.width &&
-                   q.y() > -0.2 * size.height && q.y() < 1.2 * size.height;
-    }
+    const auto in_view = refine::view_mask(scan, calib.T_cam_lidar, calib.K, rgb.cols, rgb.rows);
     const auto lidar = refine::extract_lidar_features(scan, in_view, options.lidar);
     t[kLidar] += since(t0);
   }

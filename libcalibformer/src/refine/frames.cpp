@@ -94,23 +94,6 @@ bool read_scan(const FrameSource& source, const fs::path& path, double min_range
   }
 }
 
-/// The returns that can come into view: those in front of the camera that project into the
-/// image at T_start widened by 20 % of its size on every side (the refinement's bounds move
-/// points by less).
-std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
-                               int width, int height) {
-  const double margin_u = 0.2 * width, margin_v = 0.2 * height;
-  std::vector<uint8_t> mask(scan.points.size(), 0);
-  for (size_t i = 0; i < scan.points.size(); ++i) {
-    const Eigen::Vector3d p = T * scan.points[i].cast<double>();
-    if (p.z() < 0.3) continue;
-    const double u = (K(0, 0) * p.x() + K(0, 1) * p.y()) / p.z() + K(0, 2);
-    const double v = K(1, 1) * p.y() / p.z() + K(1, 2);
-    mask[i] = u > -margin_u && u < width + margin_u && v > -margin_v && v < height + margin_v;
-  }
-  return mask;
-}
-
 int64_t points_in_view(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
                        int width, int height) {
   int64_t n = 0;
@@ -380,6 +363,20 @@ void reject_other_image_sizes(std::vector<FrameOutcome>* outcomes) {
 }
 
 }  // namespace
+
+std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
+                               int width, int height) {
+  const double margin_u = 0.2 * width, margin_v = 0.2 * height;
+  std::vector<uint8_t> mask(scan.points.size(), 0);
+  for (size_t i = 0; i < scan.points.size(); ++i) {
+    const Eigen::Vector3d p = T * scan.points[i].cast<double>();
+    if (p.z() < 0.3) continue;
+    const double u = (K(0, 0) * p.x() + K(0, 1) * p.y()) / p.z() + K(0, 2);
+    const double v = K(1, 1) * p.y() / p.z() + K(1, 2);
+    mask[i] = u > -margin_u && u < width + margin_u && v > -margin_v && v < height + margin_v;
+  }
+  return mask;
+}
 
 PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
                               const geometry::Pose& T_start, const PrepareOptions& options,

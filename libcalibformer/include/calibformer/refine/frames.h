@@ -99,6 +99,13 @@ struct PreparedFrames {
   double motion_s = 0.0;    ///< ICP and de-skewing, summed over frames
 };
 
+/// The returns of `scan` that can come into view: one flag per return, set for those in front
+/// of the camera that project into the image at T widened by 20 % of its size on every side
+/// (the refinement's bounds move points by less). prepare_frames extracts the LiDAR features of
+/// these returns alone.
+std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
+                               int width, int height);
+
 /// Reads, checks and prepares every frame; rejected frames are listed with their reason.
 PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
                               const geometry::Pose& T_start, const PrepareOptions& options,
