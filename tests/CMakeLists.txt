@@ -22,6 +22,7 @@ calibformer_set_warnings(calibformer_test_main)
 
 calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
     core/progress_test.cpp core/device_test.cpp core/order_stats_test.cpp
+    core/temp_files_test.cpp
     LIBS calibformer::core)
 calibformer_add_test(geometry_tests
     SOURCES geometry/pose_test.cpp geometry/se3_test.cpp geometry/perturbation_test.cpp

@@ -1,5 +1,6 @@
 #include "testutil/processes.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <csignal>
@@ -78,7 +79,13 @@ ChildProcess::ChildProcess(const std::vector<std::string>& argv, const Options& 
              .string();
   // Everything exec needs is built before fork: the child only makes async-signal-safe calls.
   std::vector<std::string> env_strings;
-  for (char** e = environ; *e != nullptr; ++e) env_strings.emplace_back(*e);
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string entry(*e);
+    const bool replaced = std::any_of(options.env.begin(), options.env.end(), [&](const auto& kv) {
+      return entry.compare(0, kv.first.size() + 1, kv.first + "=") == 0;
+    });
+    if (!replaced) env_strings.push_back(entry);
+  }
   for (const auto& [k, v] : options.env) env_strings.push_back(k + "=" + v);
   std::vector<char*> envp, args;
   for (auto& e : env_strings) envp.push_back(e.data());

@@ -30,7 +30,8 @@ ProcessResult run_shell(const std::string& command);
 class ChildProcess {
  public:
   struct Options {
-    std::vector<std::pair<std::string, std::string>> env;  ///< added to this process's
+    /// added to this process's, replacing those of the same name
+    std::vector<std::pair<std::string, std::string>> env;
     long long max_file_bytes = -1;                         ///< RLIMIT_FSIZE; -1: none
   };
   ChildProcess(const std::vector<std::string>& argv, const Options& options);

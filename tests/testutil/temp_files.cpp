@@ -1,13 +1,25 @@
 #include "testutil/temp_files.h"
 
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <stdexcept>
+#include <system_error>
 
 #include <unistd.h>
 
 namespace calibformer::testutil {
 namespace fs = std::filesystem;
+
+namespace {
+
+/// The folder temp_dir() made, empty until it is first called.
+fs::path& made_dir() {
+  static fs::path dir;
+  return dir;
+}
+
+}  // namespace
 
 fs::path temp_dir() {
   static const fs::path dir = [] {
@@ -15,9 +27,22 @@ fs::path temp_dir() {
     fs::path d = fs::temp_directory_path() /
                  ("calibformer_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
     fs::create_directories(d);
+    made_dir() = d;
     return d;
   }();
   return dir;
+}
+
+void finish_temp_dir(bool keep) {
+  const fs::path& dir = made_dir();
+  if (dir.empty()) return;
+  if (keep) {
+    std::fprintf(stderr, "test files kept in %s\n", dir.c_str());
+    return;
+  }
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  if (ec) std::fprintf(stderr, "cannot remove %s: %s\n", dir.c_str(), ec.message().c_str());
 }
 
 fs::path write_temp_file(const std::string& name, const std::string& contents) {

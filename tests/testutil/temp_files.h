@@ -7,6 +7,9 @@ namespace calibformer::testutil {
 
 /// A fresh folder under the system temp dir, unique per test process.
 std::filesystem::path temp_dir();
+/// At the end of a test process: removes temp_dir()'s folder, if one was made, unless `keep`
+/// (then it names the folder on stderr).
+void finish_temp_dir(bool keep);
 /// Writes `contents` to temp_dir() / name and returns the path.
 std::filesystem::path write_temp_file(const std::string& name, const std::string& contents);
 /// ../shared (CMake setting CALIBFORMER_SHARED_DIR).
