@@ -66,8 +66,22 @@ struct Drive {
   std::string name;
   data::KittiCalib calib;
   std::vector<refine::RefineFrame> frames;
+  std::vector<fs::path> images;          ///< the image of each of `frames`
+  refine::ImageFeatureOptions image;     ///< the options the frames' features were computed with
   double features_s = 0.0, motion_s = 0.0;
 };
+
+/// The images of `frames` among `sources` (matched by name).
+std::vector<fs::path> images_of(const std::vector<refine::RefineFrame>& frames,
+                                const std::vector<refine::FrameSource>& sources) {
+  std::vector<fs::path> images;
+  for (const auto& f : frames) {
+    const auto it = std::find_if(sources.begin(), sources.end(),
+                                 [&](const refine::FrameSource& s) { return s.name == f.name; });
+    images.push_back(it == sources.end() ? fs::path() : it->image);
+  }
+  return images;
+}
 
 /// Study knobs: REFINE_SET="widths=24/12/6/3,neighbours=2,reflectance=0.35,nid_weight=1,frames=0:7"
 /// overrides option defaults (the experiments in docs/experiments/ name the settings they ran).
@@ -149,6 +163,8 @@ Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
   d.frames = std::move(prepared.frames);
   apply_edge_weight_knobs(&d.frames);
+  d.images = images_of(d.frames, sources);
+  d.image = prepare.image;
   d.features_s = prepared.features_s;
   d.motion_s = prepared.motion_s;
   return d;
@@ -184,6 +200,8 @@ Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path&
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
   d.frames = std::move(prepared.frames);
   apply_edge_weight_knobs(&d.frames);
+  d.images = images_of(d.frames, sources);
+  d.image = prepare.image;
   d.features_s = prepared.features_s;
   return d;
 }
@@ -326,26 +344,35 @@ double naive_score(const std::vector<refine::RefineFrame>& frames,
   return n > 0 ? sum / static_cast<double>(n) : 0.0;
 }
 
-std::vector<cv::Mat> naive_maps(const std::vector<refine::RefineFrame>& frames) {
+/// The camera's base maps of a drive's frame (read again: a frame keeps only its levels).
+refine::ImageBase image_base(const Drive& drive, size_t frame) {
+  return refine::compute_image_base(data::read_image_rgb(drive.images.at(frame)), drive.image);
+}
+
+/// The naive score's map of a drive's frame: the gradient magnitude, blurred.
+cv::Mat naive_map(const Drive& drive, size_t frame) {
+  const refine::ImageBase base = image_base(drive, frame);
+  cv::Mat m;
+  cv::magnitude(base.edge_strength[0], base.edge_strength[1], m);
+  cv::GaussianBlur(m, m, cv::Size(0, 0), 2.0);
+  return m;
+}
+
+std::vector<cv::Mat> naive_maps(const Drive& drive) {
   std::vector<cv::Mat> maps;
-  for (const auto& f : frames) {
-    cv::Mat m;
-    cv::magnitude(f.image.edge_strength[0], f.image.edge_strength[1], m);
-    cv::GaussianBlur(m, m, cv::Size(0, 0), 2.0);
-    maps.push_back(m);
-  }
+  for (size_t f = 0; f < drive.frames.size(); ++f) maps.push_back(naive_map(drive, f));
   return maps;
 }
 
 /// Fraction of `trials` random moves of the truth that score lower than the truth (ours and
-/// the naive floor, measured on the same moves).
+/// the naive floor with the frames' naive maps, measured on the same moves).
 std::pair<double, double> validity(const std::vector<refine::RefineFrame>& frames,
+                                   const std::vector<cv::Mat>& maps,
                                    const geometry::Pose& T_gt, double t_m, double r_rad,
                                    int trials, const refine::SolveOptions& options,
                                    uint64_t seed) {
   const refine::VisibilityOptions visibility;
   const double truth = refine::alignment_score(frames, T_gt, options, visibility).value;
-  const auto maps = naive_maps(frames);
   const double naive_truth = naive_score(frames, maps, T_gt);
   int ours = 0, naive = 0;
   for (int k = 0; k < trials; ++k) {
@@ -490,8 +517,9 @@ int synthetic(const fs::path& root, int drives, const std::string& out) {
   for (int d = 0; d < drives; ++d) {
     const auto& drive = all[static_cast<size_t>(d)];
     for (size_t f = 0; f < drive.frames.size(); f += 4) {
-      const auto v = validity({drive.frames[f]}, drive.calib.T_cam_lidar, 0.02, 0.2 * kDegToRad,
-                              1, options, seed + 100 * static_cast<uint64_t>(d) + f);
+      const auto v = validity({drive.frames[f]}, {naive_map(drive, f)}, drive.calib.T_cam_lidar,
+                              0.02, 0.2 * kDegToRad, 1, options,
+                              seed + 100 * static_cast<uint64_t>(d) + f);
       ours += v.first;
       naive += v.second;
     }
@@ -553,13 +581,17 @@ int kitti360(const fs::path& sequence, const std::string& out) {
       print_row(c10::str("basin +-", range.t_cm, " cm / +-", range.r_deg, " deg"), s);
     }
     std::printf("\n| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
+    const auto maps = naive_maps(drive);
     print_validity("20 frames, 5 cm / 0.5 deg",
-                   validity(drive.frames, T_gt, 0.05, 0.5 * kDegToRad, 20, options, seed), 20);
+                   validity(drive.frames, maps, T_gt, 0.05, 0.5 * kDegToRad, 20, options, seed),
+                   20);
     print_validity("20 frames, 2 cm / 0.2 deg",
-                   validity(drive.frames, T_gt, 0.02, 0.2 * kDegToRad, 20, options, seed), 20);
+                   validity(drive.frames, maps, T_gt, 0.02, 0.2 * kDegToRad, 20, options, seed),
+                   20);
     double ours = 0, naive = 0;
     for (size_t f = 0; f < drive.frames.size(); ++f) {
-      const auto v = validity({drive.frames[f]}, T_gt, 0.10, 1.0 * kDegToRad, 5, options, seed + f);
+      const auto v = validity({drive.frames[f]}, {maps[f]}, T_gt, 0.10, 1.0 * kDegToRad, 5,
+                              options, seed + f);
       ours += v.first;
       naive += v.second;
     }
@@ -608,7 +640,8 @@ int object_frames(const std::vector<fs::path>& dirs) {
       all_deg.push_back(t.result.geodesic_deg);
       worse += t.result.geodesic_deg > t.start.geodesic_deg;  // the translation is held
     }
-    const auto v = validity(d.frames, d.calib.T_cam_lidar, 0.10, 1.0 * kDegToRad, 20, options, 9);
+    const auto v = validity(d.frames, naive_maps(d), d.calib.T_cam_lidar, 0.10,
+                            1.0 * kDegToRad, 20, options, 9);
     std::printf("| %s | 3 | %.2f / %.3f | %.2f / %.3f | %d | %.0f %% / %.0f %% |\n",
                 dir.filename().c_str(), median(s_cm), median(s_deg), median(r_cm), median(r_deg),
                 worse, 100 * v.first, 100 * v.second);
@@ -643,9 +676,12 @@ int validity_only(const fs::path& sequence, bool deskew) {
   const auto options = default_options();
   const Drive drive = load_drive(sequence, deskew, 40);
   std::printf("| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
+  const auto maps = naive_maps(drive);
   for (const auto& [t, r] : {std::pair{0.05, 0.5}, std::pair{0.02, 0.2}}) {
     print_validity(c10::str(drive.frames.size(), " frames, ", t * 100, " cm / ", r, " deg"),
-                   validity(drive.frames, drive.calib.T_cam_lidar, t, r * kDegToRad, 40, options, 360), 40);
+                   validity(drive.frames, maps, drive.calib.T_cam_lidar, t, r * kDegToRad, 40,
+                            options, 360),
+                   40);
   }
   return 0;
 }
@@ -677,7 +713,8 @@ int basin_plot(const std::string& out, const std::vector<std::string>& inputs) {
 int edge_image(const fs::path& sequence, int frame, const std::string& out, double dy_cm) {
   const Drive drive = load_drive(sequence, true, 40);
   const auto& f = drive.frames.at(static_cast<size_t>(frame));
-  cv::Mat strength = cv::max(f.image.edge_strength[0], f.image.edge_strength[1]);
+  const refine::ImageBase base = image_base(drive, static_cast<size_t>(frame));
+  cv::Mat strength = cv::max(base.edge_strength[0], base.edge_strength[1]);
   cv::Mat grey8, rgb;
   strength.convertTo(grey8, CV_8U, 160.0);
   cv::cvtColor(grey8, rgb, cv::COLOR_GRAY2RGB);
@@ -810,7 +847,8 @@ int edge_gain(const fs::path& sequence, int frame, const fs::path& pose_json, co
   const geometry::Pose T_other = data::read_pose_json(pose_json);
   const auto& L = f.image.levels.at(static_cast<size_t>(level));
   cv::Mat grey8, rgb;
-  cv::Mat strength = cv::max(f.image.edge_strength[0], f.image.edge_strength[1]);
+  const refine::ImageBase base = image_base(drive, static_cast<size_t>(frame));
+  cv::Mat strength = cv::max(base.edge_strength[0], base.edge_strength[1]);
   strength.convertTo(grey8, CV_8U, 120.0);
   cv::cvtColor(grey8, rgb, cv::COLOR_GRAY2RGB);
   auto project = [&](const geometry::Pose& T, const refine::EdgeSample& e, cv::Point* c) {

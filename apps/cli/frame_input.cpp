@@ -29,7 +29,8 @@ double elevation_offset_rad(double deg) {
   return deg * M_PI / 180.0;
 }
 
-/// Frames whose features fit the memory budget: ~64 bytes a pixel a frame (docs/refine.md).
+/// Frames whose features fit the memory budget. A prepared frame keeps ~50 bytes a pixel; 64 are
+/// counted, for the temporaries of the frames being prepared (docs/refine.md).
 int64_t frames_in_budget(const std::filesystem::path& first_image) {
   constexpr double kBudgetBytes = 3.5e9, kBytesPerPixel = 64.0;
   try {
@@ -56,7 +57,7 @@ std::vector<refine::FrameSource> frame_sources(const FrameOptions& a,
   if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
   if (a.max_frames < 1 || a.max_frames > kMaxFrames) {
     throw ConfigError(c10::str("--max-frames ", a.max_frames, ": expected 1 to ", kMaxFrames,
-                               " (each frame holds ~30 MB of features; docs/refine.md)"));
+                               " (a 1408 x 376 frame holds ~25 MB of features; docs/refine.md)"));
   }
   selection.max_frames = a.max_frames;
   auto sources = refine::list_sequence_frames(a.sequence, selection,

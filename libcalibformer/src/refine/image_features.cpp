@@ -112,25 +112,35 @@ void edge_strength(const cv::Mat& grey, double pre_blur_sigma_px, double percent
   for (int k = 0; k < 2; ++k) cv::min(out[k], 1.0F, out[k]);
 }
 
+ImageBase compute_image_base(const cv::Mat& rgb, const ImageFeatureOptions& options) {
+  TORCH_CHECK(rgb.type() == CV_8UC3, "compute_image_base: expected an 8-bit RGB image");
+  ImageBase base;
+  cv::Mat luma;
+  cv::cvtColor(rgb, luma, cv::COLOR_RGB2GRAY);
+  cv::equalizeHist(luma, luma);
+  luma.convertTo(base.grey, CV_32F, 1.0 / 255.0);
+  edge_strength(base.grey, options.pre_blur_sigma_px, options.edge_percentile,
+                base.edge_strength);
+  return base;
+}
+
 ImageFeatures compute_image_features(const cv::Mat& rgb, const ImageFeatureOptions& options) {
   options.validate();
   TORCH_CHECK(rgb.type() == CV_8UC3, "compute_image_features: expected an 8-bit RGB image");
   ImageFeatures f;
   f.width = rgb.cols;
   f.height = rgb.rows;
-  cv::Mat luma;
-  cv::cvtColor(rgb, luma, cv::COLOR_RGB2GRAY);
-  cv::equalizeHist(luma, luma);
-  luma.convertTo(f.grey, CV_32F, 1.0 / 255.0);
-  edge_strength(f.grey, options.pre_blur_sigma_px, options.edge_percentile, f.edge_strength);
+  // The base maps are temporaries: a frame keeps only its levels (every first write to fresh
+  // memory costs time, and a sequence keeps every frame's levels).
+  const ImageBase base = compute_image_base(rgb, options);
   for (const double width : options.edge_widths_px) {
     ImageLevel level;
     level.edge_width_px = width;
     for (int k = 0; k < 2; ++k) {
-      gaussian_blur(inverse_distance_transform(f.edge_strength[k], std::exp(-1.0 / width)),
+      gaussian_blur(inverse_distance_transform(base.edge_strength[k], std::exp(-1.0 / width)),
                     level.edge_field[k], options.field_smoothing_px);
     }
-    gaussian_blur(f.grey, level.grey, std::max(0.5, width * options.grey_blur_ratio));
+    gaussian_blur(base.grey, level.grey, std::max(0.5, width * options.grey_blur_ratio));
     f.levels.push_back(std::move(level));
   }
   return f;

@@ -34,15 +34,24 @@ struct ImageLevel {
   cv::Mat grey;           ///< in [0, 1]
 };
 
+/// The maps that the stages' maps are computed from. A frame does not keep them: a refinement
+/// reads only the levels.
+struct ImageBase {
+  cv::Mat grey;              ///< CV_32FC1, equalised luma in [0, 1]
+  cv::Mat edge_strength[2];  ///< CV_32FC1 in [0, 1], per orientation as ImageLevel::edge_field
+};
+
 struct ImageFeatures {
   int width = 0;
   int height = 0;
-  cv::Mat grey;                     ///< CV_32FC1, equalised luma in [0, 1]
-  cv::Mat edge_strength[2];         ///< CV_32FC1 in [0, 1], per orientation as edge_field
-  std::vector<ImageLevel> levels;   ///< one per edge width, coarse to fine
+  std::vector<ImageLevel> levels;  ///< one per edge width, coarse to fine
 };
 
-/// Computes every map of an 8-bit RGB image (CV_8UC3). @throws ConfigError for bad options.
+/// The grey image and edge strength of an 8-bit RGB image (CV_8UC3).
+ImageBase compute_image_base(const cv::Mat& rgb, const ImageFeatureOptions& options);
+
+/// Computes every stage's maps of an 8-bit RGB image (CV_8UC3). @throws ConfigError for bad
+/// options.
 ImageFeatures compute_image_features(const cv::Mat& rgb, const ImageFeatureOptions& options);
 
 /// The inverse distance transform above, exact for the L1 distance (two separable max-decay
