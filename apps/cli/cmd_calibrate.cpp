@@ -117,6 +117,7 @@ void run_calibrate(const CalibrateArgs& a) {
       stages, refine::used_sources(request.sources, rr.prepared), rr.prepared.frames,
       rr.calib.K, begin.T_cam_lidar, options, std::ref(progress));
   progress.finish("done");
+  refine::release_features(&rr.prepared);
   for (const auto& w : run.result.warnings) {
     std::fprintf(stderr, "calibformer calibrate: warning: %s\n", w.c_str());
   }

@@ -66,6 +66,7 @@ void run_refine(const RefineArgs& a) {
                           c10::str("stage ", stage + 1, "/", stages));
       });
   refine_bar.finish(run.result.kept_start ? "start kept" : "refined");
+  refine::release_features(&run.prepared);
   run.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto result = refine::refine_result_json(run);
   refine::write_refine_outputs(out.staging(), run, result);

@@ -1,11 +1,13 @@
 // Camera features: the inverse distance transform against brute force, edge orientation.
 #include "calibformer/refine/image_features.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "calibformer/core/error.h"
 
@@ -63,6 +65,40 @@ TEST(ImageFeaturesTest, LevelsAreCoarseToFineAndBounded) {
   // A pixel 10 px from the edge keeps more of it in the coarse field than in the fine one.
   EXPECT_GT(f.levels.front().edge_field[0].at<float>(30, 19),
             f.levels.back().edge_field[0].at<float>(30, 19));
+}
+
+TEST(ImageFeaturesTest, EachLevelIsMadeFromTheBaseMapsWithItsOwnWidth) {
+  cv::Mat rgb(50, 70, CV_8UC3, cv::Scalar(30, 30, 30));
+  rgb(cv::Rect(20, 5, 25, 30)) = cv::Scalar(200, 210, 190);
+  rgb(cv::Rect(5, 40, 60, 4)) = cv::Scalar(120, 90, 60);
+  refine::ImageFeatureOptions options;
+  options.edge_widths_px = {10, 4, 2};
+  const auto f = refine::compute_image_features(rgb, options);
+  const auto base = refine::compute_image_base(rgb, options);
+  ASSERT_EQ(f.levels.size(), 3U);
+  EXPECT_EQ(f.width, 70);
+  EXPECT_EQ(f.height, 50);
+  const auto blurred = [](const cv::Mat& m, double sigma) {
+    cv::Mat out;
+    cv::GaussianBlur(m, out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+    return out;
+  };
+  for (size_t s = 0; s < f.levels.size(); ++s) {
+    const double w = options.edge_widths_px[s];
+    const auto& level = f.levels[s];
+    EXPECT_EQ(level.edge_width_px, w);
+    for (int k = 0; k < 2; ++k) {
+      const cv::Mat expected = blurred(
+          refine::inverse_distance_transform(base.edge_strength[k], std::exp(-1.0 / w)),
+          options.field_smoothing_px);
+      EXPECT_EQ(cv::norm(level.edge_field[k], expected, cv::NORM_INF), 0.0)
+          << "level " << s << ", orientation " << k;
+    }
+    EXPECT_EQ(cv::norm(level.grey, blurred(base.grey, std::max(0.5, w * options.grey_blur_ratio)),
+                       cv::NORM_INF),
+              0.0)
+        << "level " << s;
+  }
 }
 
 TEST(ImageFeaturesTest, RejectsBadOptions) {

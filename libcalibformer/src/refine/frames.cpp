@@ -378,6 +378,13 @@ std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T, const 
   return mask;
 }
 
+void release_features(PreparedFrames* prepared) {
+  for (auto& f : prepared->frames) {
+    f.image = ImageFeatures{};
+    f.lidar = LidarFeatures{};
+  }
+}
+
 PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
                               const geometry::Pose& T_start, const PrepareOptions& options,
                               const std::function<void(int64_t)>& progress) {

@@ -131,17 +131,24 @@ ImageFeatures compute_image_features(const cv::Mat& rgb, const ImageFeatureOptio
   f.width = rgb.cols;
   f.height = rgb.rows;
   // The base maps are temporaries: a frame keeps only its levels (every first write to fresh
-  // memory costs time, and a sequence keeps every frame's levels).
-  const ImageBase base = compute_image_base(rgb, options);
-  for (const double width : options.edge_widths_px) {
-    ImageLevel level;
-    level.edge_width_px = width;
-    for (int k = 0; k < 2; ++k) {
-      gaussian_blur(inverse_distance_transform(base.edge_strength[k], std::exp(-1.0 / width)),
+  // memory costs time, and a sequence keeps every frame's levels). Each is released as soon as
+  // the last map made from it is done, so that the peak stays near the kept maps' size.
+  ImageBase base = compute_image_base(rgb, options);
+  f.levels.resize(options.edge_widths_px.size());
+  for (size_t s = 0; s < f.levels.size(); ++s) {
+    f.levels[s].edge_width_px = options.edge_widths_px[s];
+  }
+  for (int k = 0; k < 2; ++k) {
+    for (auto& level : f.levels) {
+      const double decay = std::exp(-1.0 / level.edge_width_px);
+      gaussian_blur(inverse_distance_transform(base.edge_strength[k], decay),
                     level.edge_field[k], options.field_smoothing_px);
     }
-    gaussian_blur(base.grey, level.grey, std::max(0.5, width * options.grey_blur_ratio));
-    f.levels.push_back(std::move(level));
+    base.edge_strength[k].release();
+  }
+  for (auto& level : f.levels) {
+    gaussian_blur(base.grey, level.grey,
+                  std::max(0.5, level.edge_width_px * options.grey_blur_ratio));
   }
   return f;
 }

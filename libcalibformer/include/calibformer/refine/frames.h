@@ -111,6 +111,10 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eig
                               const geometry::Pose& T_start, const PrepareOptions& options,
                               const std::function<void(int64_t done)>& progress = {});
 
+/// Frees every prepared frame's features and keeps its name, which is all the outputs need: a
+/// command calls it once the refinement is done, before the report reads an image again.
+void release_features(PreparedFrames* prepared);
+
 /// The sources of the prepared (used) frames, in their order. @throws c10::Error when a
 /// prepared frame has no source.
 std::vector<FrameSource> used_sources(const std::vector<FrameSource>& sources,
