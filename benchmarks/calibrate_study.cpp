@@ -7,6 +7,8 @@
 //   calibrate_study sequence CKPTS SEQ TRIALS T_CM R_DEG [ELEVATION_DEG]
 //       one real sequence (de-skewed), TRIALS deviations; ELEVATION_DEG as the command's
 //       --lidar-elevation-offset-deg (default 0)
+// CALIBRATE_BOUNDS=T_CM,R_DEG sets the refinement's bounds as the command's --bound-t-cm and
+// --bound-r-deg do (default 30,3).
 // CKPTS is a comma-separated cascade. Mean is the paper-format Mean averaged over trials; success
 // is an L2 error under 2 cm and a geodesic angle under 0.1 deg.
 #include <c10/util/StringUtil.h>
@@ -82,6 +84,15 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
   o.refine = refine_on;
   o.solve.threads = 2;
   o.solve.estimate_translation = prepared.frames.size() >= refine::kMinFramesForTranslation;
+  if (const char* bounds = std::getenv("CALIBRATE_BOUNDS")) {
+    double t_cm = 0.0, r_deg = 0.0;
+    if (std::sscanf(bounds, "%lf,%lf", &t_cm, &r_deg) != 2) {
+      std::fprintf(stderr, "CALIBRATE_BOUNDS=%s: expected T_CM,R_DEG\n", bounds);
+      std::exit(2);
+    }
+    o.solve.bound_translation_m = t_cm / 100.0;
+    o.solve.bound_rotation_rad = r_deg * M_PI / 180.0;
+  }
   const auto r =
       calibrate::calibrate_extrinsic(cascade, refine::used_sources(sources, prepared),
                                      prepared.frames, calib.K, T_start, o);
