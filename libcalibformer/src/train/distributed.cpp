@@ -99,17 +99,30 @@ void check_peers(c10d::Store& store, const DistributedOptions& o) {
                          "; every process needs its own --rank in [0, ", o.world_size, ")"));
   }
   store.set(mine, to_bytes(std::to_string(o.world_size)));
-  const auto check = [&](int peer) {
-    const auto got = store.get(rank_key(peer));
+  // Rank 0 serves the TCP store: a rank that has read rank 0's world size says so under
+  // "<its key>/read_rank0", and rank 0, finding a mismatch, waits for that before it ends (and
+  // takes the store with it), so that the other rank can name both sizes too.
+  const auto compare = [&](int peer, const std::vector<uint8_t>& got) {
     const std::string theirs(got.begin(), got.end());
-    if (theirs != std::to_string(o.world_size)) {
-      throw Error(c10::str("rank ", o.rank, " of ", o.world_size, " (--master ", o.master,
-                           "): rank ", peer, " was started with --world-size ", theirs,
-                           ", this rank with ", o.world_size,
-                           "; every rank needs the same --world-size"));
+    if (theirs == std::to_string(o.world_size)) return;
+    if (o.rank == 0 && peer != 0) {
+      try {
+        store.wait({rank_key(peer) + "/read_rank0"}, std::chrono::milliseconds(5000));
+      } catch (const c10::Error&) {
+        // the peer is gone or slow: end anyway
+      }
     }
+    throw Error(c10::str("rank ", o.rank, " of ", o.world_size, " (--master ", o.master,
+                         "): rank ", peer, " was started with --world-size ", theirs,
+                         ", this rank with ", o.world_size,
+                         "; every rank needs the same --world-size"));
   };
-  if (o.rank != 0) check(0);
+  const auto check = [&](int peer) { compare(peer, store.get(rank_key(peer))); };
+  if (o.rank != 0) {
+    const auto got = store.get(rank_key(0));
+    store.set(mine + "/read_rank0", to_bytes("1"));
+    compare(0, got);
+  }
   std::vector<std::string> keys;
   for (int r = 0; r < o.world_size; ++r) keys.push_back(rank_key(r));
   try {
