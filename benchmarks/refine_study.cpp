@@ -66,22 +66,10 @@ struct Drive {
   std::string name;
   data::KittiCalib calib;
   std::vector<refine::RefineFrame> frames;
-  std::vector<fs::path> images;          ///< the image of each of `frames`
-  refine::ImageFeatureOptions image;     ///< the options the frames' features were computed with
+  std::vector<refine::FrameSource> sources;  ///< the source of each of `frames`
+  refine::ImageFeatureOptions image;  ///< the options the frames' features were computed with
   double features_s = 0.0, motion_s = 0.0;
 };
-
-/// The images of `frames` among `sources` (matched by name).
-std::vector<fs::path> images_of(const std::vector<refine::RefineFrame>& frames,
-                                const std::vector<refine::FrameSource>& sources) {
-  std::vector<fs::path> images;
-  for (const auto& f : frames) {
-    const auto it = std::find_if(sources.begin(), sources.end(),
-                                 [&](const refine::FrameSource& s) { return s.name == f.name; });
-    images.push_back(it == sources.end() ? fs::path() : it->image);
-  }
-  return images;
-}
 
 /// Study knobs: REFINE_SET="widths=24/12/6/3,neighbours=2,reflectance=0.35,nid_weight=1,frames=0:7"
 /// overrides option defaults (the experiments in docs/experiments/ name the settings they ran).
@@ -161,9 +149,9 @@ Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   prepare.threads = 2;
   apply_knobs(&prepare);
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
+  d.sources = refine::used_sources(sources, prepared);
   d.frames = std::move(prepared.frames);
   apply_edge_weight_knobs(&d.frames);
-  d.images = images_of(d.frames, sources);
   d.image = prepare.image;
   d.features_s = prepared.features_s;
   d.motion_s = prepared.motion_s;
@@ -198,9 +186,9 @@ Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path&
     sources[0].elevation_offset_rad = 0.0;  // already applied by read_source_scan
   }
   auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
+  d.sources = refine::used_sources(sources, prepared);
   d.frames = std::move(prepared.frames);
   apply_edge_weight_knobs(&d.frames);
-  d.images = images_of(d.frames, sources);
   d.image = prepare.image;
   d.features_s = prepared.features_s;
   return d;
@@ -346,7 +334,8 @@ double naive_score(const std::vector<refine::RefineFrame>& frames,
 
 /// The camera's base maps of a drive's frame (read again: a frame keeps only its levels).
 refine::ImageBase image_base(const Drive& drive, size_t frame) {
-  return refine::compute_image_base(data::read_image_rgb(drive.images.at(frame)), drive.image);
+  return refine::compute_image_base(data::read_image_rgb(drive.sources.at(frame).image),
+                                    drive.image);
 }
 
 /// The naive score's map of a drive's frame: the gradient magnitude, blurred.
