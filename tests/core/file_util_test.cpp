@@ -1,5 +1,7 @@
 #include "calibformer/core/file_util.h"
 
+#include <unistd.h>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -52,6 +54,7 @@ TEST(OutputFolderTest, PublishesOnlyOnCommit) {
 TEST(OutputFolderTest, ReplacesAnExistingFolderOnlyWhenAllowed) {
   const fs::path out = testutil::temp_dir() / "replace";
   write_file_atomic(out / "old.txt", "old");
+  write_file_atomic(out / "result.json", "{}");  // an earlier output
   try {
     OutputFolder refused(out, false);
     FAIL() << "expected ConfigError";
@@ -65,6 +68,79 @@ TEST(OutputFolderTest, ReplacesAnExistingFolderOnlyWhenAllowed) {
   folder.commit();
   EXPECT_FALSE(fs::exists(out / "old.txt"));
   EXPECT_EQ(read_file(out / "new.txt"), "new");
+}
+
+TEST(OutputFolderTest, ForceReplacesOnlyAnEmptyFolderOrAnEarlierOutput) {
+  const fs::path root = testutil::temp_dir() / "force";
+  const auto refused = [](const fs::path& p, const std::string& why) {
+    try {
+      OutputFolder folder(p, true);
+      ADD_FAILURE() << "expected ConfigError for " << p;
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("'" + p.string() + "' " + why));
+    }
+  };
+  // A folder of inputs (no result.json), a file, a symbolic link: refused, left as they were.
+  write_file_atomic(root / "inputs" / "calib.txt", "P0: 1");
+  refused(root / "inputs", "is a folder without result.json");
+  refused(root / "inputs" / "calib.txt", "exists and is not a folder");
+  fs::create_symlink(root / "inputs", root / "link");
+  refused(root / "link", "is a symbolic link");
+  fs::create_symlink(root / "nowhere", root / "dangling");
+  refused(root / "dangling", "is a symbolic link");
+  EXPECT_EQ(read_file(root / "inputs" / "calib.txt"), "P0: 1");
+  // An empty folder is replaced.
+  fs::create_directories(root / "empty");
+  OutputFolder folder(root / "empty", true);
+  write_file_atomic(folder.staging() / "result.json", "{}");
+  folder.commit();
+  EXPECT_TRUE(fs::exists(root / "empty" / "result.json"));
+}
+
+TEST(OutputFolderTest, TheStagingFoldersOfKilledWritersAreRemoved) {
+  // `run.tmp.<pid>.<n>` of a process that has ended goes; a live process's and other names
+  // stay.
+  const fs::path root = testutil::temp_dir() / "abandoned";
+  const fs::path dead = root / "run.tmp.999999999.12";  // beyond any pid
+  const fs::path live = root / ("run.tmp." + std::to_string(::getpid()) + ".34");
+  const fs::path other = root / "run.tmp.notapid";
+  for (const auto& p : {dead, live, other}) write_file_atomic(p / "a.txt", "x");
+  {
+    OutputFolder folder(root / "run", false);
+  }
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(live / "a.txt"));
+  EXPECT_TRUE(fs::exists(other / "a.txt"));
+}
+
+TEST(OutputFolderTest, ATrailingSeparatorNamesTheSameFolder) {
+  // "out/" stages beside "out", not inside it, with and without an old folder to replace.
+  const fs::path out = testutil::temp_dir() / "slash";
+  for (const bool force : {false, true}) {
+    OutputFolder folder(out.string() + "/", force);
+    EXPECT_EQ(folder.staging().parent_path(), out.parent_path());
+    write_file_atomic(folder.staging() / "result.json", force ? "second" : "first");
+    folder.commit();
+    EXPECT_EQ(read_file(out / "result.json"), force ? "second" : "first");
+  }
+}
+
+TEST(OutputFolderTest, TheWorkingFolderAndTheFoldersAboveItAreRefused) {
+  for (const fs::path& p : {fs::path("."), fs::path("./"), fs::path(".."), fs::path("a/.."),
+                            fs::current_path(), fs::current_path().root_path()}) {
+    try {
+      OutputFolder refused(p, true);
+      ADD_FAILURE() << "expected ConfigError for " << p;
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("'" + p.string() + "' is the working folder"));
+    }
+  }
+  try {
+    OutputFolder refused("", true);
+    ADD_FAILURE() << "expected ConfigError for an empty --out";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("expected a folder path"));
+  }
 }
 
 TEST(FileUtilTest, PeakResidentMemoryIsReported) {

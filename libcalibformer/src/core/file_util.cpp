@@ -1,5 +1,6 @@
 #include "calibformer/core/file_util.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
@@ -11,6 +12,7 @@
 #include <thread>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -124,18 +126,89 @@ void write_file_atomic(const fs::path& path, const std::string& contents) {
   });
 }
 
-OutputFolder::OutputFolder(fs::path path, bool overwrite)
-    : path_(std::move(path)), overwrite_(overwrite) {
+namespace {
+/// `path` without a trailing separator ("out/" is "out"). @throws ConfigError for a path that
+/// names the working folder or a folder above it ("", ".", "..", "/"), which a replacement
+/// would move away from under the process.
+fs::path output_folder_path(const fs::path& path) {
+  const std::string given = path.string();
+  if (given.empty()) throw ConfigError("--out '': expected a folder path");
+  const auto normal = [](const fs::path& x) {
+    fs::path n = x.lexically_normal();
+    if (n.filename().empty() && n != n.root_path()) n = n.parent_path();
+    return n;
+  };
+  const fs::path p = normal(path);
   std::error_code ec;
-  const bool exists = fs::exists(path_, ec);
-  if (ec) throw IoError("cannot inspect --out '" + path_.string() + "': " + ec.message());
+  const fs::path full = normal(fs::absolute(p, ec));
+  const fs::path here = normal(fs::current_path(ec));
+  if (!ec && std::mismatch(full.begin(), full.end(), here.begin(), here.end()).first ==
+                 full.end()) {
+    throw ConfigError("--out '" + given + "' is the working folder or a folder above it; "
+                      "expected a folder of its own, e.g. '" + (p / "out").string() + "'");
+  }
+  return p;
+}
+
+/// Removes the staging folders `<name>.tmp.<pid>.<n>` beside `path` whose process has ended
+/// (killed before it could remove its own).
+void remove_abandoned_staging(const fs::path& path) {
+  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  const std::string prefix = path.filename().string() + ".tmp.";
+  std::error_code ec;
+  for (fs::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string rest = name.substr(prefix.size());
+    const auto dot = rest.find('.');
+    if (dot == 0 || dot == std::string::npos ||
+        rest.find_first_not_of("0123456789") != dot) {
+      continue;
+    }
+    const long pid = std::strtol(rest.substr(0, dot).c_str(), nullptr, 10);
+    std::error_code is_dir_ec;
+    if (pid <= 0 || !it->is_directory(is_dir_ec)) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // still running
+    std::error_code remove_ec;
+    fs::remove_all(it->path(), remove_ec);
+  }
+}
+}  // namespace
+
+OutputFolder::OutputFolder(fs::path path, bool overwrite, std::string marker)
+    : path_(output_folder_path(path)), overwrite_(overwrite), marker_(std::move(marker)) {
+  std::error_code ec;
+  const fs::file_status status = fs::symlink_status(path_, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory) {
+    throw IoError("cannot inspect --out '" + path_.string() + "': " + ec.message());
+  }
+  const bool exists = fs::exists(status);
+  if (fs::is_symlink(status)) {
+    throw ConfigError("--out '" + path_.string() +
+                      "' is a symbolic link; name the folder itself, or choose another one");
+  }
   if (exists && !overwrite_) {
     throw ConfigError("--out '" + path_.string() +
                       "' exists; pass --force to replace it, or choose another folder");
   }
+  if (exists) check_replaceable();
+  remove_abandoned_staging(path_);
   staging_ = temp_path_for(path_);
   fs::create_directories(staging_, ec);
   if (ec) throw IoError("cannot create folder '" + staging_.string() + "': " + ec.message());
+}
+
+void OutputFolder::check_replaceable() const {
+  std::error_code ec;
+  if (!fs::is_directory(fs::symlink_status(path_, ec))) {
+    throw ConfigError("--out '" + path_.string() +
+                      "' exists and is not a folder; --force replaces only an earlier output "
+                      "folder. Choose another path");
+  }
+  if (marker_.empty() || fs::is_empty(path_, ec) || fs::exists(path_ / marker_, ec)) return;
+  throw ConfigError("--out '" + path_.string() + "' is a folder without " + marker_ +
+                    ", so not an earlier output; --force replaces only an empty folder or an "
+                    "earlier output. Choose another folder");
 }
 
 OutputFolder::~OutputFolder() {
@@ -146,10 +219,11 @@ OutputFolder::~OutputFolder() {
 
 void OutputFolder::commit() {
   std::error_code ec;
-  if (fs::exists(path_)) {
+  if (fs::exists(fs::symlink_status(path_, ec))) {
     if (!overwrite_) {
       throw ConfigError("--out '" + path_.string() + "' appeared while running; not replaced");
     }
+    check_replaceable();
     const fs::path old = temp_path_for(path_);
     fs::rename(path_, old, ec);
     if (ec) throw IoError("cannot move the old '" + path_.string() + "' aside: " + ec.message());

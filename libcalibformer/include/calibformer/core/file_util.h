@@ -53,12 +53,16 @@ constexpr std::uintmax_t kMaxSmallTextBytes = std::uintmax_t{1} << 20;
 /// An output folder written as a whole: files go into a temporary sibling folder, and commit()
 /// renames it onto the final path (replacing an old folder only when `overwrite`), so the final
 /// path holds either the previous output or a complete new one. Without commit() the
-/// temporary folder is removed.
+/// temporary folder is removed, and so are the temporary folders of earlier writers of the same
+/// path that were killed. Only a folder that is empty or holds `marker` (a file that every
+/// output of the command has) is ever replaced, so that `--force` cannot remove a folder of
+/// inputs, a file, or the working folder.
 class OutputFolder {
  public:
-  /// @throws ConfigError when `path` exists and !overwrite (checked again at commit()),
-  ///         IoError when the temporary folder cannot be made.
-  OutputFolder(std::filesystem::path path, bool overwrite);
+  /// @throws ConfigError when `path` exists and !overwrite, or cannot be replaced (above;
+  ///         checked again at commit()), names the working folder or a folder above it, or is
+  ///         a symbolic link; IoError when the temporary folder cannot be made.
+  OutputFolder(std::filesystem::path path, bool overwrite, std::string marker = "result.json");
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;
@@ -69,8 +73,12 @@ class OutputFolder {
   void commit();
 
  private:
+  /// @throws ConfigError when the existing path_ may not be replaced.
+  void check_replaceable() const;
+
   std::filesystem::path path_, staging_;
   bool overwrite_;
+  std::string marker_;
   bool committed_ = false;
 };
 
