@@ -123,6 +123,7 @@ endif()
 calibformer_add_test(refine_tests
     SOURCES refine/motion_test.cpp refine/image_features_test.cpp refine/lidar_features_test.cpp
             refine/objectives_test.cpp refine/refiner_test.cpp refine/visibility_test.cpp
+            refine/frames_test.cpp
     LIBS calibformer::refine)
 calibformer_add_test(refine_integration_tests LABEL integration
     SOURCES refine/refine_integration_test.cpp

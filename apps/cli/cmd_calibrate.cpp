@@ -89,6 +89,13 @@ void run_calibrate(const CalibrateArgs& a) {
   const torch::Device device = core::parse_device(a.device);
   calibrate::CalibrateOptions options;
   options.refine = parse_on_off("--refine", a.refine);
+  if (a.iterations < 1 || a.iterations > calibrate::NetworkStageOptions::kMaxIterations) {
+    throw ConfigError(c10::str("--iterations ", a.iterations, ": expected 1 to ",
+                               calibrate::NetworkStageOptions::kMaxIterations));
+  }
+  if (a.batch_size < 1 || a.batch_size > 4096) {
+    throw ConfigError(c10::str("--batch-size ", a.batch_size, ": expected 1 to 4096"));
+  }
   options.network.iterations = a.iterations;
   options.network.device = device;
   options.batch_size = a.batch_size;

@@ -34,11 +34,11 @@ double elevation_offset_rad(double deg) {
 int64_t frames_in_budget(const std::filesystem::path& first_image) {
   constexpr double kBudgetBytes = 3.5e9, kBytesPerPixel = 64.0;
   try {
-    const cv::Size size = data::read_png_size(first_image);
+    const cv::Size size = data::read_image_size(first_image);
     const double per_frame = kBytesPerPixel * size.width * size.height;
     return std::max<int64_t>(1, static_cast<int64_t>(kBudgetBytes / per_frame));
   } catch (const Error&) {
-    return kMaxFrames;  // not a PNG or unreadable: the frame's own check reports it
+    return kMaxFrames;  // not an image or unreadable: the frame's own check reports it
   }
 }
 
@@ -138,10 +138,15 @@ void add_frame_options(CLI::App* cmd, FrameOptions* o) {
 }
 
 FrameRequest resolve_frames(const FrameOptions& a) {
-  if (a.sequence.empty() == (a.image.empty() || a.cloud.empty())) {
+  if (a.sequence.empty() == (a.image.empty() || a.cloud.empty()) ||
+      (!a.sequence.empty() && (!a.image.empty() || !a.cloud.empty()))) {
     throw ConfigError("give either --sequence DIR or both --image IMG and --cloud BIN");
   }
   if (a.sequence.empty() && !a.frames.empty()) throw ConfigError("--frames needs --sequence");
+  if (!a.sequence.empty() && !std::filesystem::is_directory(a.sequence)) {
+    throw ConfigError(c10::str("--sequence '", a.sequence, "': no such folder (expected a KITTI "
+                               "odometry sequence with image_2/, velodyne/ and calib.txt)"));
+  }
   const std::string calib_path =
       a.calib.empty() && !a.sequence.empty() ? a.sequence + "/calib.txt" : a.calib;
   if (calib_path.empty()) throw ConfigError("--calib is required with --image and --cloud");

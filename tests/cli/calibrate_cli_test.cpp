@@ -150,13 +150,15 @@ TEST(CalibrateCliTest, ACheckpointThatDoesNotLoadExitsTwoAndWritesNothing) {
   }
 }
 
-TEST(CalibrateCliTest, BadBoundsExitTwoAndWriteNothing) {
+TEST(CalibrateCliTest, BadBoundsAndPassesExitTwoAndWriteNothing) {
   // The flags are checked before the checkpoint is read, so none is trained for this.
   const fs::path out = testutil::temp_dir() / "calibrated_bad_bounds";
   for (const auto& [flags, message] :
        {std::pair<std::string, std::string>{"--bound-t-cm -5", "--bound-t-cm -5: expected a value "
                                             "in (0, 500]"},
-        {"--bound-r-deg 90", "--bound-r-deg 90: expected a value in (0, 45]"}}) {
+        {"--bound-r-deg 90", "--bound-r-deg 90: expected a value in (0, 45]"},
+        {"--iterations 0", "--iterations 0: expected 1 to 100"},
+        {"--batch-size 0", "--batch-size 0: expected 1 to 4096"}}) {
     const auto r = run("calibrate --checkpoint unread.pt --sequence " +
                        (testutil::temp_dir() / "unread").string() + " " + flags + " --out " +
                        out.string());

@@ -28,7 +28,7 @@ testutil::ProcessResult refine(const std::string& args) {
   return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " refine " + args);
 }
 
-/// A sequence folder with frames 0-2 of KITTI-360 and four bad frames after them.
+/// A sequence folder with frames 0-2 of KITTI-360 and eight bad frames after them.
 fs::path sequence_with_bad_frames() {
   const fs::path seq = testutil::temp_dir() / "bad_frames" / "sequences" / "00";
   fs::create_directories(seq / "image_2");
@@ -58,6 +58,18 @@ fs::path sequence_with_bad_frames() {
   cv::resize(data::read_image_rgb(image), other, cv::Size(1241, 376));
   data::write_image_rgb(seq / "image_2" / "000008.png", other);
   fs::copy_file(cloud, seq / "velodyne" / "000008.bin");
+  // 000009: every return at one point; 000010: the scan in millimetres.
+  for (const char* n : {"000009", "000010"}) {
+    fs::copy_file(image, seq / "image_2" / (std::string(n) + ".png"));
+  }
+  auto one_point = data::read_velodyne_bin(cloud);
+  one_point.select(1, 0).fill_(8.0f);
+  one_point.select(1, 1).fill_(0.5f);
+  one_point.select(1, 2).fill_(-1.0f);
+  data::write_velodyne_bin(seq / "velodyne" / "000009.bin", one_point);
+  auto millimetres = data::read_velodyne_bin(cloud);
+  millimetres.narrow(1, 0, 3).mul_(1000.0f);
+  data::write_velodyne_bin(seq / "velodyne" / "000010.bin", millimetres);
   return seq;
 }
 
@@ -76,6 +88,10 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_THAT(r.output, HasSubstr("frame 000008 skipped: image is 1241x376 px, the other frames' "
                                   "1408x376 px: one calibration describes one camera"));
   EXPECT_THAT(r.output, HasSubstr("0 LiDAR points in view"));
+  EXPECT_THAT(r.output, HasSubstr("000009.bin: all "));
+  EXPECT_THAT(r.output, HasSubstr("returns lie within a 0 m box, expected a LiDAR sweep"));
+  EXPECT_THAT(r.output, HasSubstr("000010.bin: point "));
+  EXPECT_THAT(r.output, HasSubstr("expected coordinates within +-1000 m (a scan in metres)"));
   for (const char* f : {"calib.txt", "result.json", "report.md", "overlay_start.png",
                         "overlay_result.png", "overlay_truth.png"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
@@ -95,7 +111,7 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   const geometry::Pose T = data::read_pose_json(out / "result.json");  // valid as --init
   EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_EQ(j["frames_used"].size(), 3u);
-  EXPECT_EQ(j["frames_rejected"].size(), 6u);
+  EXPECT_EQ(j["frames_rejected"].size(), 8u);
   EXPECT_EQ(j["rounds"], 2);  // below 10 frames the search runs a second round
   EXPECT_TRUE(j["errors_after"]["translation_cm"].contains("mean"));
   EXPECT_TRUE(j["errors_after"]["rotation_deg"].contains("geodesic_mean"));
@@ -197,6 +213,40 @@ TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
       "nan.json", R"({"T_cam_lidar": [[1, 0, 0, NaN], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
   expect_exit_two(seq + " --init " + nan.string(), nan.string());
   expect_exit_two(seq + " --init /nonexistent/init.json", "/nonexistent/init.json");
+  expect_exit_two(seq + " --image " + (kitti360() / "image_2" / "000000.png").string(),
+                  "give either --sequence DIR or both --image IMG and --cloud BIN");
+  expect_exit_two("--sequence /nonexistent/seq --out " + out.string(),
+                  "--sequence '/nonexistent/seq': no such folder");
+  std::string deep = "{\"T_cam_lidar\": " + std::string(100000, '[') + std::string(100000, ']');
+  const fs::path nested = testutil::write_temp_file("nested.json", deep + "}");
+  expect_exit_two(seq + " --init " + nested.string(), "nested more than 4 deep");
+}
+
+TEST(RefineCliTest, ForceNeverReplacesInputsOrAFolderThatIsNoOutput) {
+  // A copy of a sequence's calibration and one frame: --force onto the sequence folder, onto
+  // a file in it, or onto the working folder is refused before any work, and nothing moves.
+  const fs::path seq = testutil::temp_dir() / "precious";
+  fs::create_directories(seq / "image_2");
+  fs::create_directories(seq / "velodyne");
+  fs::copy_file(kitti360() / "calib.txt", seq / "calib.txt");
+  fs::copy_file(kitti360() / "image_2" / "000000.png", seq / "image_2" / "000000.png");
+  fs::copy_file(kitti360() / "velodyne" / "000000.bin", seq / "velodyne" / "000000.bin");
+  const std::string in = "--sequence " + seq.string() + " --force --out ";
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {seq.string(), "'" + seq.string() + "' is a folder without result.json"},
+      {seq.string() + "/", "'" + seq.string() + "' is a folder without result.json"},
+      {(seq / "calib.txt").string(), "'" + (seq / "calib.txt").string() + "' exists and is not"},
+      {seq.parent_path().string(), "'" + seq.parent_path().string() + "' is a folder without"},
+      {".", "'.' is the working folder or a folder above it"}};
+  for (const auto& [out, message] : refused) {
+    const auto r = refine(in + out);
+    EXPECT_EQ(r.exit_code, 2) << out << "\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr("--out " + message)) << out;
+  }
+  EXPECT_TRUE(fs::exists(seq / "image_2" / "000000.png"));
+  EXPECT_EQ(fs::file_size(seq / "calib.txt"), fs::file_size(kitti360() / "calib.txt"));
+  EXPECT_EQ(fs::file_size(seq / "velodyne" / "000000.bin"),
+            fs::file_size(kitti360() / "velodyne" / "000000.bin"));
 }
 
 }  // namespace

@@ -130,6 +130,25 @@ TEST(PoseJsonTest, RejectsWrongShape) {
   EXPECT_THAT(msg, HasSubstr("expected 4 numbers"));
 }
 
+TEST(PoseJsonTest, ADeeplyNestedOrLongValueIsDescribedNotPrinted) {
+  // 100000 nested arrays: printing them would recurse 100000 deep and overflow the stack.
+  const int depth = 100000;
+  const auto deep = testutil::write_temp_file(
+      "deep.json",
+      "{\"T_cam_lidar\": " + std::string(depth, '[') + std::string(depth, ']') + "}");
+  const auto msg = thrown_message<FormatError>([&] { data::read_pose_json(deep); });
+  EXPECT_THAT(msg, HasSubstr(deep.string() + ": field 'T_cam_lidar': found an array of 1 "
+                                             "elements nested more than 4 deep"));
+  std::string row = "[1";
+  for (int i = 0; i < 1000; ++i) row += ", 0";
+  const auto wide = testutil::write_temp_file("wide.json", "{\"T_cam_lidar\": [" + row +
+                                                               "], [], [], []]}");
+  const auto cut = thrown_message<FormatError>([&] { data::read_pose_json(wide); });
+  EXPECT_THAT(cut, HasSubstr("row 0 is [1,0,0"));
+  EXPECT_THAT(cut, HasSubstr("... (2003 characters), expected 4 numbers"));
+  EXPECT_LT(cut.size(), 400u);
+}
+
 TEST(PoseJsonTest, RejectsNonNumber) {
   const auto path = testutil::write_temp_file(
       "string.json",

@@ -65,6 +65,19 @@ TEST(ImageIoTest, PngSizeFromHeaderOnly) {
   EXPECT_EQ(data::read_png_size(path), cv::Size(5, 3));
 }
 
+TEST(ImageIoTest, PngAndJpegSizesFromTheirHeaders) {
+  const auto png = testutil::temp_dir() / "size2.png";
+  const auto jpg = testutil::temp_dir() / "size2.jpg";
+  const cv::Mat image(37, 61, CV_8UC3, cv::Scalar(10, 200, 30));
+  data::write_image_rgb(png, image);
+  data::write_image_rgb(jpg, image);
+  EXPECT_EQ(data::read_image_size(png), cv::Size(61, 37));
+  EXPECT_EQ(data::read_image_size(jpg), cv::Size(61, 37));
+  const auto text = testutil::write_temp_file("size2.txt", "not an image");
+  const auto msg = thrown_message<FormatError>([&] { data::read_image_size(text); });
+  EXPECT_THAT(msg, HasSubstr(text.string() + ": no image size in its header"));
+}
+
 TEST(ImageIoTest, RejectsMissingFile) {
   const auto path = testutil::temp_dir() / "missing.png";
   EXPECT_THAT(thrown_message<IoError>([&] { data::read_image_rgb(path); }),

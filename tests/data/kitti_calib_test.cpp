@@ -77,6 +77,13 @@ TEST(KittiCalibTest, ReadsTrackingStyleKeysWithoutColon) {
   EXPECT_THAT(data::read_kitti_calib(path).T_cam_lidar, IsNearPose(expected_pose(), 1e-12));
 }
 
+TEST(KittiCalibTest, ReadsAFileThatStartsWithAByteOrderMark) {
+  const auto path = testutil::write_temp_file("bom.txt", "\xEF\xBB\xBF" + odometry_text());
+  const auto calib = data::read_kitti_calib(path);
+  EXPECT_EQ(calib.format, data::CalibFormat::kOdometry);
+  EXPECT_THAT(calib.T_cam_lidar, IsNearPose(expected_pose(), 1e-12));
+}
+
 TEST(KittiCalibTest, ReadsRawCalibFolder) {
   testutil::write_temp_file("raw/calib_cam_to_cam.txt",
                             "calib_time: 09-Jan-2012 13:57:47\ncorner_dist: 9.95e-02\n"

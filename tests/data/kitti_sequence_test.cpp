@@ -81,5 +81,12 @@ TEST(KittiTimesTest, RejectsMalformedLine) {
   EXPECT_THAT(msg, HasSubstr("found 2 numbers, expected 1"));
 }
 
+TEST(KittiTimesTest, RejectsTimesThatDoNotIncrease) {
+  const auto path = testutil::write_temp_file("back_times.txt", "0.0\n0.1\n0.05\n");
+  const auto msg = thrown_message<FormatError>([&] { data::read_kitti_times(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string() + ":3: timestamp"));
+  EXPECT_THAT(msg, HasSubstr("expected increasing times"));
+}
+
 }  // namespace
 }  // namespace calibformer

@@ -65,6 +65,19 @@ TEST(VelodyneIoTest, RejectsNanPointWithItsIndex) {
   EXPECT_THAT(msg, HasSubstr("y = nan"));
 }
 
+TEST(VelodyneIoTest, RejectsACoordinateBeyondAKilometreButNotAFarReflectance) {
+  // A reflectance of 2000 is the reflectance check's business (check_kitti_reflectance), not
+  // this one's; x = -1e30 is no scan in metres.
+  const auto far = testutil::write_temp_file(
+      "far.bin", bytes_of({999.0f, -999.0f, 0, 2000.0f, 1, 1, 1, 1}));
+  EXPECT_EQ(data::read_velodyne_bin(far).size(0), 2);
+  const auto path = testutil::write_temp_file(
+      "huge.bin", bytes_of({0, 0, 0, 0, 1, 1, 1, 1, -1e30f, 2, 2, 0.5f}));
+  const auto msg = thrown_message<FormatError>([&] { data::read_velodyne_bin(path); });
+  EXPECT_THAT(msg, HasSubstr(path.string() + ": point 2 has x = -1e+30"));
+  EXPECT_THAT(msg, HasSubstr("expected coordinates within +-1000 m (a scan in metres)"));
+}
+
 TEST(VelodyneIoTest, RejectsInfPointWithItsIndex) {
   const float inf = std::numeric_limits<float>::infinity();
   const auto path = testutil::write_temp_file("inf.bin", bytes_of({0, 0, 0, 0, 1, 1, -inf, 1}));

@@ -211,6 +211,11 @@ TEST(RefineIntegrationTest, NearSamplesCountingLessKeepAHeldTranslationOutOfTheR
   std::printf("rotation error: near samples weighted %.3f deg, all counting fully %.3f deg\n",
               weighted_deg, plain_deg);
   EXPECT_LT(weighted_deg, 0.8 * plain_deg);
+  // The held translation has no uncertainty to report; the refined rotation has.
+  ASSERT_FALSE(weighted.kept_start);
+  EXPECT_TRUE(weighted.sigma_translation_m.array().isNaN().all()) << weighted.sigma_translation_m;
+  EXPECT_TRUE(weighted.sigma_rotation_rad.allFinite()) << weighted.sigma_rotation_rad;
+  EXPECT_GT(weighted.sigma_rotation_rad.minCoeff(), 0.0);
 }
 
 TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {
@@ -231,6 +236,34 @@ TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {
   }
   EXPECT_TRUE(r.at_bound);
   EXPECT_NEAR(xi[0], -0.02, 1e-6);  // pulled towards the truth, stopped at the bound
+}
+
+TEST(RefineIntegrationTest, WithoutEdgeSamplesBothRunsNidAloneAndEdgesFails) {
+  // Two synthetic frames whose scans gave no edge sample (as a scan without depth steps
+  // would): `both` runs NID from the start, with no edge search; `edges` has nothing to align.
+  const Loaded& drive = synthetic_drive();
+  std::vector<refine::RefineFrame> frames = {drive.prepared.frames[2], drive.prepared.frames[5]};
+  for (auto& f : frames) f.lidar.edges.clear();
+  const geometry::Pose T_start = deviation(5, 0.5, 3) * drive.calib.T_cam_lidar;
+  refine::SolveOptions options;
+  options.threads = 2;
+  options.estimate_translation = false;  // two frames: the command holds the translation
+  const auto r = refine::refine_extrinsic(frames, T_start, options, {});
+  EXPECT_FALSE(r.edge_search);
+  EXPECT_EQ(r.restarts, 0);
+  EXPECT_GE(r.full_runs, 1);
+  EXPECT_FALSE(r.kept_start);
+  EXPECT_EQ(r.score_refined.edge_alignment, 0.0);
+  EXPECT_GT(r.score_refined.value, r.score_before.value);
+  // One NID residual a frame: too few for a covariance (none is claimed).
+  EXPECT_TRUE(r.sigma_rotation_rad.array().isNaN().all()) << r.sigma_rotation_rad;
+  options.objective = refine::Objective::kEdges;
+  try {
+    refine::refine_extrinsic(frames, T_start, options, {});
+    ADD_FAILURE() << "expected an error: no edge sample to align";
+  } catch (const c10::Error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("no frame has a visible edge sample"));
+  }
 }
 
 TEST(RefineIntegrationTest, TheTruthOutscoresSmallMovesOnASyntheticDrive) {

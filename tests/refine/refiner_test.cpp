@@ -5,6 +5,7 @@
 #include <random>
 
 #include <ceres/autodiff_cost_function.h>
+#include <ceres/manifold.h>
 #include <ceres/solver.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -42,36 +43,67 @@ struct LinearResidual {
   }
 };
 
-TEST(CovarianceTest, EqualsTheClosedFormOfALinearProblem) {
-  std::mt19937 rng(11);
-  std::normal_distribution<double> noise(0.0, 0.03);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const Eigen::Matrix<double, 6, 1> truth = (Eigen::Matrix<double, 6, 1>() << 1, -2, 0.5, 3, 0, -1).finished();
-  ceres::Problem problem;
+/// m noisy rows b = a . truth + noise of a linear model in six unknowns, and the Ceres problem
+/// of fitting them from x = 0.
+struct LinearProblem {
+  Eigen::MatrixXd A;
+  Eigen::VectorXd b;
   double x[6] = {0, 0, 0, 0, 0, 0};
-  const int m = 200;
-  Eigen::MatrixXd A(m, 6);
-  Eigen::VectorXd b(m);
-  for (int i = 0; i < m; ++i) {
-    Eigen::Matrix<double, 6, 1> a;
-    for (int k = 0; k < 6; ++k) a[k] = u(rng) * (k + 1);
-    A.row(i) = a.transpose();
-    b[i] = a.dot(truth) + noise(rng);
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LinearResidual, 1, 6>(
-                                 new LinearResidual{a, b[i]}),
-                             nullptr, x);
+  ceres::Problem problem;
+  explicit LinearProblem(int m) : A(m, 6), b(m) {
+    std::mt19937 rng(11);
+    std::normal_distribution<double> noise(0.0, 0.03);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const Eigen::Matrix<double, 6, 1> truth =
+        (Eigen::Matrix<double, 6, 1>() << 1, -2, 0.5, 3, 0, -1).finished();
+    for (int i = 0; i < m; ++i) {
+      Eigen::Matrix<double, 6, 1> a;
+      for (int k = 0; k < 6; ++k) a[k] = u(rng) * (k + 1);
+      A.row(i) = a.transpose();
+      b[i] = a.dot(truth) + noise(rng);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LinearResidual, 1, 6>(
+                                   new LinearResidual{a, b[i]}),
+                               nullptr, x);
+    }
   }
-  ceres::Solver::Options options;
-  options.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  const Eigen::Matrix<double, 6, 1> solution = A.colPivHouseholderQr().solve(b);
-  const double rss = (A * solution - b).squaredNorm();
-  const Eigen::MatrixXd expected = (A.transpose() * A).inverse() * (rss / (m - 6));
-  const Eigen::MatrixXd covariance = refine::scaled_covariance(problem, x, 6, summary.final_cost, 1);
+  /// Solves the problem; returns its final cost.
+  double solve() {
+    ceres::Solver::Options options;
+    options.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    return summary.final_cost;
+  }
+};
+
+TEST(CovarianceTest, EqualsTheClosedFormOfALinearProblem) {
+  const int m = 200;
+  LinearProblem p(m);
+  const double final_cost = p.solve();
+  const Eigen::Matrix<double, 6, 1> solution = p.A.colPivHouseholderQr().solve(p.b);
+  const double rss = (p.A * solution - p.b).squaredNorm();
+  const Eigen::MatrixXd expected = (p.A.transpose() * p.A).inverse() * (rss / (m - 6));
+  const Eigen::MatrixXd covariance = refine::scaled_covariance(p.problem, p.x, 6, final_cost, 1);
   EXPECT_TRUE(covariance.isApprox(expected, 1e-6)) << covariance << "\nexpected\n" << expected;
   // The sigma of the first unknown is about noise / sqrt(m * E[a^2]) = 0.03 / sqrt(200 / 3).
   EXPECT_NEAR(std::sqrt(covariance(0, 0)), 0.03 / std::sqrt(200.0 / 3.0), 0.002);
+}
+
+TEST(CovarianceTest, HeldComponentsGetNoVarianceAndNoDegreeOfFreedom) {
+  // The first three unknowns held at 0 (a held translation): the other three's covariance is
+  // the closed form of the three-unknown fit, its residual variance rss / (m - 3).
+  const int m = 12;  // few rows, so that m - 3 and m - 6 differ clearly
+  LinearProblem p(m);
+  p.problem.SetManifold(p.x, new ceres::SubsetManifold(6, {0, 1, 2}));
+  const double final_cost = p.solve();
+  const Eigen::MatrixXd A = p.A.rightCols(3);
+  const Eigen::Vector3d solution = A.colPivHouseholderQr().solve(p.b);
+  const double rss = (A * solution - p.b).squaredNorm();
+  const Eigen::Matrix3d expected = (A.transpose() * A).inverse() * (rss / (m - 3));
+  const Eigen::MatrixXd covariance = refine::scaled_covariance(p.problem, p.x, 6, final_cost, 1);
+  EXPECT_TRUE(covariance.bottomRightCorner(3, 3).isApprox(expected, 1e-6))
+      << covariance << "\nexpected\n" << expected;
+  EXPECT_EQ(covariance.topLeftCorner(3, 3).norm(), 0.0);
 }
 
 TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {

@@ -220,12 +220,15 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
       T = fused.T_after;
       score = fused.score;
       network_taken = true;
+      // The standard error of the fused mean; unknown from a single inlier.
+      const double root_n = std::sqrt(static_cast<double>(last_fusion.inliers));
+      result.sigma_translation_m = last_fusion.inliers > 1
+                                       ? Eigen::Vector3d(last_fusion.spread_translation_m / root_n)
+                                       : Eigen::Vector3d::Constant(NAN);
+      result.sigma_rotation_rad = last_fusion.inliers > 1
+                                      ? Eigen::Vector3d(last_fusion.spread_rotation_rad / root_n)
+                                      : Eigen::Vector3d::Constant(NAN);
     }
-  }
-  if (!stages.empty() && last_fusion.inliers > 0) {
-    const double root_n = std::sqrt(static_cast<double>(last_fusion.inliers));
-    result.sigma_translation_m = last_fusion.spread_translation_m / root_n;
-    result.sigma_rotation_rad = last_fusion.spread_rotation_rad / root_n;
   }
   if (options.refine) {
     // From the network's estimate and, when the network moved it, from the start as well: far
@@ -250,8 +253,11 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
     T = refined.runs[refined.best].T_after;
     for (auto& run : refined.runs) result.stages.push_back(std::move(run));
     refine::RefineResult& r = refined.results[refined.best];
-    result.sigma_translation_m = r.sigma_translation_m;
-    result.sigma_rotation_rad = r.sigma_rotation_rad;
+    if (!refined.runs[refined.best].kept_previous) {
+      // A held translation is the previous stage's, and so is its uncertainty.
+      if (r.sigma_translation_m.allFinite()) result.sigma_translation_m = r.sigma_translation_m;
+      result.sigma_rotation_rad = r.sigma_rotation_rad;
+    }
     result.refinement = std::move(r);
   }
   result.T_cam_lidar = T;

@@ -40,17 +40,20 @@ Matrix34d lidar_to_rectified_cam0(const KittiCalib& calib) {
 /// The 4x4 "T_cam_lidar" field; `where` names the file and field in errors.
 Eigen::Matrix4d json_matrix4(const nlohmann::json& field, const std::string& where) {
   if (!field.is_array() || field.size() != 4) {
-    throw FormatError(c10::str(where, ": found ", field.dump(), ", expected 4 rows of 4 numbers"));
+    throw FormatError(
+        c10::str(where, ": found ", json_excerpt(field), ", expected 4 rows of 4 numbers"));
   }
   Eigen::Matrix4d m;
   for (std::size_t r = 0; r < 4; ++r) {
     const auto& row = field[r];
     if (!row.is_array() || row.size() != 4) {
-      throw FormatError(c10::str(where, ": row ", r, " is ", row.dump(), ", expected 4 numbers"));
+      throw FormatError(
+          c10::str(where, ": row ", r, " is ", json_excerpt(row), ", expected 4 numbers"));
     }
     for (std::size_t c = 0; c < 4; ++c) {
       if (!row[c].is_number() || !std::isfinite(row[c].get<double>())) {
-        throw FormatError(c10::str(where, ": row ", r, " column ", c, " is ", row[c].dump(),
+        throw FormatError(c10::str(where, ": row ", r, " column ", c, " is ",
+                                   json_excerpt(row[c]),
                                    ", expected a finite number"));
       }
       m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = row[c].get<double>();
@@ -139,6 +142,32 @@ nlohmann::ordered_json error_summary_json(const geometry::ErrorSummary& s) {
                        {"median", s.geodesic_median_deg},     {"p95", s.geodesic_p95_deg},
                        {"geodesic_mean", s.geodesic_mean_deg}};
   return j;
+}
+
+namespace {
+/// Whether `value` nests at most `levels` arrays or objects deep (recursing no deeper).
+bool nests_at_most(const nlohmann::json& value, int levels) {
+  if (!value.is_structured()) return true;
+  if (levels == 0) return false;
+  for (const auto& e : value) {
+    if (!nests_at_most(e, levels - 1)) return false;
+  }
+  return true;
+}
+}  // namespace
+
+std::string json_excerpt(const nlohmann::json& value) {
+  constexpr int kLevels = 4;
+  constexpr std::size_t kChars = 200;
+  if (!nests_at_most(value, kLevels)) {
+    return c10::str(value.is_array() ? "an array" : "an object", " of ", value.size(),
+                    " elements nested more than ", kLevels, " deep");
+  }
+  std::string text = value.dump();
+  if (text.size() > kChars) {
+    text = c10::str(text.substr(0, kChars), "... (", text.size(), " characters)");
+  }
+  return text;
 }
 
 nlohmann::ordered_json json_rows(const Eigen::MatrixXd& m) {

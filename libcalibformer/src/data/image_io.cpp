@@ -142,6 +142,23 @@ void write_image_rgb(const fs::path& path, const cv::Mat& rgb) {
   core::write_file_atomic(path, std::string(encoded.begin(), encoded.end()));
 }
 
+cv::Size read_image_size(const fs::path& path) {
+  check_exists(path);
+  const std::string bytes = core::read_file(path, kMaxImageFileBytes, "image");
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  cv::Size size{0, 0};
+  if (bytes.size() >= kPngHeaderBytes &&
+      std::equal(kPngSignature.begin(), kPngSignature.end(), b)) {
+    return read_png_size(path);
+  }
+  if (bytes.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) size = jpeg_size(bytes);
+  if (size.width <= 0 || size.height <= 0) {
+    throw FormatError(c10::str(path.string(), ": no image size in its header (", bytes.size(),
+                               " bytes), expected a PNG or JPEG file"));
+  }
+  return size;
+}
+
 cv::Size read_png_size(const fs::path& path) {
   check_exists(path);
   std::ifstream in(path, std::ios::binary);

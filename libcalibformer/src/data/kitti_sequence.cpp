@@ -65,6 +65,11 @@ std::vector<double> read_kitti_times(const fs::path& path) {
   times.reserve(lines.size());
   for (std::size_t i = 0; i < lines.size(); ++i) {
     times.push_back(detail::parse_numbers(lines[i], where(path, i, "timestamp"), 1)[0]);
+    if (i > 0 && !(times[i] > times[i - 1])) {
+      throw FormatError(c10::str(where(path, i, "timestamp"), ": ", times[i],
+                                 " s is not after the line before (", times[i - 1],
+                                 " s); expected increasing times"));
+    }
   }
   return times;
 }

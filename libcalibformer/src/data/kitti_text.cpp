@@ -42,7 +42,10 @@ bool parse_double(std::string_view token, double* value) {
 std::string read_text_file(const fs::path& path, const std::string& what,
                            std::uintmax_t max_bytes) {
   core::require_regular_file(path, "read " + what);
-  return core::read_file(path, max_bytes, what);
+  std::string text = core::read_file(path, max_bytes, what);
+  // A UTF-8 byte order mark, as some Windows editors write one, is no part of the text.
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);
+  return text;
 }
 
 std::vector<std::string_view> split_lines(std::string_view text) {

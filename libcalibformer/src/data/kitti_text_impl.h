@@ -17,7 +17,8 @@ constexpr double kMaxOrthonormalityError = 1e-5;
 /// Largest poses/times file [bytes]: 256 MiB (over a million frames).
 constexpr std::uintmax_t kMaxSequenceTextBytes = std::uintmax_t{256} << 20;
 
-/// Reads a whole text file of at most `max_bytes` (checked before reading).
+/// Reads a whole text file of at most `max_bytes` (checked before reading), without a leading
+/// UTF-8 byte order mark.
 /// @throws IoError "cannot read <what> '<path>'", FormatError when it is larger.
 std::string read_text_file(const std::filesystem::path& path, const std::string& what,
                            std::uintmax_t max_bytes);

@@ -49,16 +49,21 @@ void check_scan_points(int64_t num_bytes, int64_t record_bytes, const fs::path& 
   }
 }
 
-/// @throws FormatError naming the first point with a NaN or Inf value.
+/// @throws FormatError naming the first point with a NaN or Inf value, or a coordinate beyond
+/// kMaxCoordinateM (a scan not in metres, or garbage).
 void check_finite(const torch::Tensor& points, const fs::path& path) {
   const float* v = points.data_ptr<float>();
   const int64_t n = points.numel();
+  static constexpr const char* kFields[] = {"x", "y", "z", "reflectance"};
   for (int64_t i = 0; i < n; ++i) {
-    if (std::isfinite(v[i])) continue;
-    static constexpr const char* kFields[] = {"x", "y", "z", "reflectance"};
-    throw FormatError(c10::str(path.string(), ": point ", i / kFloatsPerPoint, " has ",
-                               kFields[i % kFloatsPerPoint], " = ", v[i],
-                               ", expected finite x, y, z, reflectance"));
+    const bool coordinate = i % kFloatsPerPoint < 3;
+    if (std::isfinite(v[i]) && !(coordinate && std::fabs(v[i]) > kMaxCoordinateM)) continue;
+    throw FormatError(c10::str(
+        path.string(), ": point ", i / kFloatsPerPoint, " has ", kFields[i % kFloatsPerPoint],
+        " = ", v[i],
+        std::isfinite(v[i]) ? c10::str(", expected coordinates within +-", kMaxCoordinateM,
+                                       " m (a scan in metres)")
+                            : std::string(", expected finite x, y, z, reflectance")));
   }
 }
 }  // namespace
@@ -150,6 +155,11 @@ torch::Tensor read_nuscenes_bin(const fs::path& path) {
         static constexpr const char* kFields[] = {"x", "y", "z", "intensity", "ring"};
         throw FormatError(c10::str(path.string(), ": point ", i, " has ", kFields[k], " = ", r[k],
                                    ", expected finite values"));
+      }
+      if (k < 3 && std::fabs(r[k]) > kMaxCoordinateM) {
+        throw FormatError(c10::str(path.string(), ": point ", i, " has ", "xyz"[k], " = ", r[k],
+                                   ", expected coordinates within +-", kMaxCoordinateM,
+                                   " m (a scan in metres)"));
       }
     }
     if (r[3] < 0.0f || r[3] > 255.0f || r[4] < 0.0f || r[4] > 255.0f ||

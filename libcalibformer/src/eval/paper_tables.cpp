@@ -10,6 +10,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/data/json_rows.h"
 #include "paper_rows_impl.h"
 
 namespace calibformer::eval {
@@ -47,7 +48,8 @@ const json& field(const json& j, const char* key, const std::string& where, cons
 double number(const json& j, const char* key, const std::string& where, const fs::path& file) {
   const json& v = field(j, key, where, file);
   if (!v.is_number()) {
-    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ", v.dump(),
+    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ",
+                               data::json_excerpt(v),
                                ", expected a number"));
   }
   return v.get<double>();
@@ -56,7 +58,8 @@ double number(const json& j, const char* key, const std::string& where, const fs
 std::string text(const json& j, const char* key, const std::string& where, const fs::path& file) {
   const json& v = field(j, key, where, file);
   if (!v.is_string()) {
-    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ", v.dump(),
+    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ",
+                               data::json_excerpt(v),
                                ", expected a string"));
   }
   return v.get<std::string>();

@@ -1,5 +1,7 @@
 #include "calibformer/refine/frames.h"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,6 +9,7 @@
 #include <exception>
 #include <map>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #include <c10/util/Exception.h>
@@ -81,12 +84,25 @@ cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reas
   }
 }
 
-/// Reads one of the source's scans into a Scan; false and the reason when it cannot be read.
+/// The smallest extent [m] along some axis of the returns of a usable scan.
+constexpr float kMinSweepExtentM = 1.0f;
+
+/// Reads one of the source's scans into a Scan; false and the reason when it cannot be read or
+/// is no sweep.
 bool read_scan(const FrameSource& source, const fs::path& path, double min_range_m, Scan* scan,
                std::string* reason) {
   try {
     const auto rows = read_source_scan(source, path);
     *scan = make_scan(rows.data_ptr<float>(), rows.size(0), min_range_m);
+    // A sweep spans metres to tens of metres; returns all within a metre are not one.
+    Eigen::AlignedBox3f box;
+    for (const auto& p : scan->points) box.extend(p);
+    if (!scan->points.empty() && box.sizes().maxCoeff() < kMinSweepExtentM) {
+      *reason = c10::str(path.string(), ": all ", scan->points.size(), " returns lie within a ",
+                         box.sizes().maxCoeff(), " m box, expected a LiDAR sweep (at least ",
+                         kMinSweepExtentM, " m across)");
+      return false;
+    }
     return true;
   } catch (const Error& e) {
     *reason = e.what();
@@ -251,9 +267,30 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
                                "' has ", n, " frames"));
   }
   const int64_t count = std::min(end - begin, selection.max_frames);
+  // A frame's time: its line of times.txt, in order when there is one a frame, else by the
+  // frame number that its name is (a folder holding every 10th frame of a sequence, with the
+  // sequence's times.txt); without times.txt the frame number (or position) times period_s.
+  bool numbered = true;
+  for (const auto& name : names) {
+    numbered = numbered && !name.empty() && name.size() <= 9 &&
+               name.find_first_not_of("0123456789") == std::string::npos;
+  }
+  const fs::path times_path = sequence / "times.txt";
+  if (!times.empty() && times.size() != names.size()) {
+    const int64_t last = numbered ? std::stoll(names.back()) : 0;
+    if (!numbered || last >= static_cast<int64_t>(times.size())) {
+      throw ConfigError(c10::str(
+          times_path.string(), ": ", times.size(), " times for ", names.size(), " frames",
+          numbered ? c10::str(" numbered up to ", names.back()) : std::string(" not numbered"),
+          "; expected one line a frame, or a line for every frame number"));
+    }
+  }
   auto time_of = [&](int64_t i) {
-    const bool timed = times.size() == names.size();
-    return timed ? times[static_cast<size_t>(i)] : static_cast<double>(i) * period_s;
+    const auto k = static_cast<size_t>(i);
+    if (times.size() == names.size()) return times[k];
+    const double number = numbered ? static_cast<double>(std::stoll(names[k]))
+                                   : static_cast<double>(i);
+    return times.empty() ? number * period_s : times[static_cast<size_t>(number)];
   };
   std::vector<FrameSource> out;
   for (int64_t k = 0; k < count; ++k) {
@@ -412,7 +449,13 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eig
   };
   std::vector<std::thread> workers;
   const size_t n_workers = std::min<size_t>(static_cast<size_t>(options.threads), sources.size());
-  for (size_t w = 1; w < n_workers; ++w) workers.emplace_back(work);
+  for (size_t w = 1; w < n_workers; ++w) {
+    try {
+      workers.emplace_back(work);
+    } catch (const std::system_error&) {
+      break;  // no further thread: the ones started, and this one, do the work
+    }
+  }
   work();
   for (auto& t : workers) t.join();
   if (failure) std::rethrow_exception(failure);

@@ -61,6 +61,20 @@ FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
   return terms;
 }
 
+/// Whether some frame has an edge sample that the camera sees at T.
+bool edge_samples_in_view(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
+                          const VisibilityOptions& visibility) {
+  for (const RefineFrame& frame : frames) {
+    if (frame.lidar.edges.empty()) continue;
+    const DepthBuffer depth(frame.lidar.points, T, frame.K, frame.image.width,
+                            frame.image.height, visibility);
+    for (const EdgeSample& e : frame.lidar.edges) {
+      if (depth.visible(T * e.point.cast<double>())) return true;
+    }
+  }
+  return false;
+}
+
 class ProgressCallback : public ceres::IterationCallback {
  public:
   ProgressCallback(const RefineProgress& progress, int stage) : progress_(progress), stage_(stage) {}
@@ -291,6 +305,11 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   RefineResult result;
   result.T_start = T_start;
   result.score_before = alignment_score(frames, T_start, options, visibility);
+  // `both` without an edge sample in view (a scan without depth steps, say) is NID alone;
+  // `edges` goes on to fail naming the missing terms.
+  result.edge_search = options.objective == Objective::kEdges ||
+                       (uses_edges(options.objective) &&
+                        edge_samples_in_view(frames, T_start, visibility));
   // A search's outcome (one edge search, one full-objective run, or a round's best): the
   // update, its score, the stages that reached it and the covariance of its last stage.
   struct Candidate {
@@ -309,7 +328,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
     Candidate round;
     // The edge search's results, best first: the candidates of the full objective.
     std::vector<Candidate> candidates;
-    if (uses_edges(options.objective)) {
+    if (result.edge_search) {
       // The edge alignment is cheap: search it from several starts, which escapes the local
       // optima a single descent can fall into.
       const auto search_start = std::chrono::steady_clock::now();
@@ -410,9 +429,14 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
     const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
     if (std::fabs(update[i]) >= bound * (1.0 - 1e-6)) result.at_bound = true;
   }
-  result.sigma_translation_m = covariance.diagonal().head<3>().cwiseSqrt();
-  result.sigma_rotation_rad = covariance.diagonal().tail<3>().cwiseSqrt();
   result.kept_start = result.score_refined.value < result.score_before.value;
+  // The uncertainty of the result: not known for a kept start, nor for a held translation.
+  result.sigma_translation_m = result.kept_start || !options.estimate_translation
+                                   ? Eigen::Vector3d::Constant(NAN)
+                                   : Eigen::Vector3d(covariance.diagonal().head<3>().cwiseSqrt());
+  result.sigma_rotation_rad = result.kept_start
+                                  ? Eigen::Vector3d::Constant(NAN)
+                                  : Eigen::Vector3d(covariance.diagonal().tail<3>().cwiseSqrt());
   result.T_cam_lidar = result.kept_start ? T_start : result.T_refined;
   result.score_after = result.kept_start ? result.score_before : result.score_refined;
   return result;

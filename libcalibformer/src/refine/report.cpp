@@ -91,6 +91,10 @@ std::string report_markdown(const RefineRun& run,
   md += c10::str("Objective `", objective_name(run.solve.objective), "`, ",
                  run.prepared.frames.size(), " frames used, ", run.prepared.rejected.size(),
                  " rejected; start from the ", run.start_source, ".\n\n");
+  if (run.solve.objective == Objective::kBoth && r.full_runs > 0 && !r.edge_search) {
+    md += "No LiDAR edge sample was in view at the start, so the edge search did not run: the "
+          "objective was NID, from the start alone.\n\n";
+  }
   if (const double e = elevation_offset_deg(run); e != 0.0) {
     md += c10::str("Every LiDAR return's elevation was raised by ", e,
                    " deg before use (`--lidar-elevation-offset-deg`): the result holds for scans "
@@ -113,12 +117,19 @@ std::string report_markdown(const RefineRun& run,
                  " |\n\n");
   md += r.kept_start ? "**The refined score is worse than the start's: the start is kept.**\n\n"
                      : "The refined estimate scores higher than the start and is the result.\n\n";
-  md += c10::str("1-sigma: ", fixed(r.sigma_translation_m.x() * 100, 2), " / ",
-                 fixed(r.sigma_translation_m.y() * 100, 2), " / ",
-                 fixed(r.sigma_translation_m.z() * 100, 2), " cm (x / y / z), ",
-                 fixed(r.sigma_rotation_rad.x() * kRadToDeg, 3), " / ",
-                 fixed(r.sigma_rotation_rad.y() * kRadToDeg, 3), " / ",
-                 fixed(r.sigma_rotation_rad.z() * kRadToDeg, 3), " deg.\n\n");
+  const auto sigma = [](double v, double scale, int digits) {
+    return std::isfinite(v) ? fixed(v * scale, digits) : std::string("-");
+  };
+  md += c10::str("1-sigma: ", sigma(r.sigma_translation_m.x(), 100, 2), " / ",
+                 sigma(r.sigma_translation_m.y(), 100, 2), " / ",
+                 sigma(r.sigma_translation_m.z(), 100, 2), " cm (x / y / z), ",
+                 sigma(r.sigma_rotation_rad.x(), kRadToDeg, 3), " / ",
+                 sigma(r.sigma_rotation_rad.y(), kRadToDeg, 3), " / ",
+                 sigma(r.sigma_rotation_rad.z(), kRadToDeg, 3), " deg",
+                 r.kept_start ? " (not known for the kept start)"
+                 : !r.sigma_translation_m.allFinite() ? " (the translation was held, not estimated)"
+                                                      : "",
+                 ".\n\n");
   if (run.T_gt) {
     const auto before = geometry::pose_error(r.T_start, *run.T_gt);
     const auto after = geometry::pose_error(r.T_cam_lidar, *run.T_gt);
@@ -197,6 +208,7 @@ ordered_json refine_result_json(const RefineRun& run) {
                       {"nid_points", s.nid_points}});
   }
   j["refine_stages"] = stages;
+  j["edge_search"] = r.edge_search;
   j["restarts"] = r.restarts;
   j["full_runs"] = r.full_runs;
   j["rounds"] = r.rounds;

@@ -8,6 +8,7 @@
 /// warning; nor is a network stage's fused estimate that moves the estimate further, on some
 /// axis, than 1.5 times the range its checkpoint was trained for. Nothing here reads the truth;
 /// callers score against it.
+#include <cmath>
 #include <functional>
 #include <optional>
 #include <string>
@@ -67,10 +68,11 @@ struct CalibrateResult {
   std::vector<StageOutcome> stages;
   geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< the result
   std::optional<refine::RefineResult> refinement;          ///< when refine is on
-  /// 1-sigma per axis of the result: the refinement's covariance, or without refinement the
-  /// standard error of the fused mean (spread / sqrt(inliers)).
-  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();
-  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Zero();
+  /// 1-sigma per axis of the result, from the last stage that was taken: the refinement's
+  /// covariance (a translation it held keeps the earlier stage's), or the standard error of the
+  /// fused mean (spread / sqrt(inliers)). NaN where not known: the start's, a single inlier's.
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
   std::vector<std::string> warnings;
 };
 

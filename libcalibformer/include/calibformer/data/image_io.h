@@ -22,6 +22,10 @@ cv::Mat read_image_rgb(const std::filesystem::path& path);
 /// Writes a CV_8UC3 RGB image (PNG by the extension) atomically. @throws IoError.
 void write_image_rgb(const std::filesystem::path& path, const cv::Mat& rgb);
 
+/// The size of a PNG or JPEG image from its header, without decoding.
+/// @throws IoError / FormatError naming the path.
+cv::Size read_image_size(const std::filesystem::path& path);
+
 /// Reads only the header of a PNG to get its size without decoding (for dataset indexing).
 /// @throws IoError / FormatError naming the path.
 cv::Size read_png_size(const std::filesystem::path& path);

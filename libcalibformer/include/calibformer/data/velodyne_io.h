@@ -15,9 +15,14 @@ namespace calibformer::data {
 /// larger file is refused from its size before anything is read.
 constexpr int64_t kMaxScanPoints = int64_t{1} << 22;
 
+/// Largest coordinate a scan may hold [m]: long-range LiDARs reach a few hundred metres, so a
+/// point beyond 1 km is a scan in other units (millimetres) or garbage.
+constexpr float kMaxCoordinateM = 1000.0f;
+
 /// Reads a scan -> [N, 4] float32 (x, y, z [m], reflectance).
 /// @throws IoError when missing/unreadable; FormatError when the size is not a multiple of 16
-///         or a point has a NaN/Inf coordinate (message names the file and the point index).
+///         or a point has a NaN/Inf value or a coordinate beyond kMaxCoordinateM (message names
+///         the file and the point index).
 torch::Tensor read_velodyne_bin(const std::filesystem::path& path);
 
 enum class CloudFormat {

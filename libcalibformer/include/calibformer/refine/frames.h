@@ -56,10 +56,13 @@ struct SequenceSelection {
 std::pair<int64_t, int64_t> parse_frame_range(const std::string& text);
 
 /// The frames of a sequence folder (image_2/, velodyne/, optional times.txt): the sorted union of
-/// the image and scan names; a name with only one of the two is rejected. `period_s` gives the
-/// time between frames when times.txt is missing.
+/// the image and scan names; a name with only one of the two is rejected. A frame's time is its
+/// line of times.txt: in order where it has one line a frame, else the line of the frame number
+/// that the name is (a folder holding some frames of a sequence with the sequence's times.txt).
+/// Without times.txt frames are `period_s` apart per frame number (per position where the names
+/// are not numbers).
 /// @throws IoError when the folder or its image_2/ or velodyne/ is missing; ConfigError when
-///         the range lies outside the sequence.
+///         the range lies outside the sequence or times.txt fits neither way.
 std::vector<FrameSource> list_sequence_frames(const std::filesystem::path& sequence,
                                               const SequenceSelection& selection,
                                               double period_s,

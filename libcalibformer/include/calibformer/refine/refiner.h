@@ -17,6 +17,7 @@
 /// (SolveOptions::rounds).
 /// The 1-sigma uncertainty is the Gauss-Newton covariance of xi at the solution
 /// (ceres::Covariance), scaled by the residual variance sum r^2 / (m - 6).
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -127,13 +128,18 @@ struct RefineResult {
   geometry::Pose T_refined = geometry::Pose::Identity();  ///< the optimiser's estimate
   geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< the result (start if kept)
   bool kept_start = false;  ///< the refined score was worse than the start's
-  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Zero();  ///< 1-sigma, camera axes
-  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Zero();
+  /// 1-sigma of the result per camera axis; NaN where not known: a kept start, a held
+  /// translation.
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
   Score score_before;   ///< of T_start
   Score score_refined;  ///< of T_refined
   Score score_after;    ///< of the result (T_cam_lidar)
   std::vector<StageReport> stages;
   bool at_bound = false;  ///< some component of xi ended on its bound
+  /// The edge search ran: always for `edges`; for `both` where some edge sample was in view
+  /// at the start (without one the full objective runs from the start alone).
+  bool edge_search = false;
   int restarts = 0;       ///< edge searches run (one per starting point)
   int full_runs = 0;      ///< runs of the full objective (two per candidate by default)
   int rounds = 0;         ///< rounds of the search run (SolveOptions::rounds)
