@@ -72,5 +72,18 @@ TEST(SequenceFramesTest, ATimesFileThatFitsNeitherWayIsRefusedNamingIt) {
   EXPECT_THROW(refine::list_sequence_frames(named, {}, 0.1, &rejected), ConfigError);
 }
 
+TEST(SequenceFramesTest, ALinkThatLoopsLeavesItsFrameWithoutThatFile) {
+  const fs::path seq = sequence_of("loop", {"000000", "000001"}, {});
+  fs::remove(seq / "image_2" / "000001.png");
+  fs::create_symlink(seq / "image_2" / "000001.png", seq / "image_2" / "000001.png");
+  std::vector<refine::RejectedFrame> rejected;
+  const auto sources = refine::list_sequence_frames(seq, {}, 0.1, &rejected);
+  ASSERT_EQ(sources.size(), 1u);
+  EXPECT_EQ(sources[0].name, "000000");
+  ASSERT_EQ(rejected.size(), 1u);
+  EXPECT_THAT(rejected[0].reason, ::testing::HasSubstr("missing " +
+                                                       (seq / "image_2" / "000001.png").string()));
+}
+
 }  // namespace
 }  // namespace calibformer

@@ -37,11 +37,15 @@ bool is_image(const fs::path& p) {
   return e == ".png" || e == ".jpg" || e == ".jpeg";
 }
 
-/// Stem -> path of the regular files in `dir` accepted by `keep`.
+/// Stem -> path of the regular files in `dir` accepted by `keep`. An entry that cannot be
+/// inspected (a symbolic link loop, a dangling link) is left out: its frame then lacks the file.
 std::map<std::string, fs::path> files_by_stem(const fs::path& dir, bool (*keep)(const fs::path&)) {
   std::map<std::string, fs::path> out;
   for (const auto& entry : fs::directory_iterator(dir)) {
-    if (entry.is_regular_file() && keep(entry.path())) out[entry.path().stem().string()] = entry.path();
+    std::error_code ec;
+    if (entry.is_regular_file(ec) && !ec && keep(entry.path())) {
+      out[entry.path().stem().string()] = entry.path();
+    }
   }
   return out;
 }
