@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <thread>
 
 #include <c10/util/Exception.h>
 #include <c10/util/StringUtil.h>
@@ -18,6 +19,13 @@ namespace calibformer::refine {
 namespace {
 
 bool uses_edges(Objective o) { return o != Objective::kNid; }
+
+/// Ceres' thread count: the requested one, at most the hardware's (Ceres bounds it so itself,
+/// with a warning on every solve).
+int ceres_threads(int requested) {
+  const int hardware = static_cast<int>(std::thread::hardware_concurrency());
+  return hardware > 0 ? std::min(requested, hardware) : requested;
+}
 bool uses_nid(Objective o) { return o != Objective::kEdges; }
 
 /// One frame's terms at one level: the returns visible at T_current, in the camera frame of
@@ -136,7 +144,7 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
   solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // J is tall (m x 6)
   solver.max_num_iterations = options.max_iterations_per_stage;
-  solver.num_threads = options.threads;
+  solver.num_threads = ceres_threads(options.threads);
   solver.logging_type = ceres::SILENT;
   solver.function_tolerance = 1e-8;
   solver.parameter_tolerance = 1e-9;
@@ -151,7 +159,8 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
   out.report.cost_start = summary.initial_cost;
   out.report.cost_end = summary.final_cost;
   if (with_covariance) {
-    out.covariance = scaled_covariance(problem, xi, 6, summary.final_cost, options.threads);
+    out.covariance =
+        scaled_covariance(problem, xi, 6, summary.final_cost, ceres_threads(options.threads));
   }
   return out;
 }
