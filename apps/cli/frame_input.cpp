@@ -162,7 +162,10 @@ StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
   run->calib = request.calib;
   const StartPose begin = resolve_start(start, run->calib.T_cam_lidar);
   run->start_source = begin.source;
-  if (begin.perturbed) run->T_gt = run->calib.T_cam_lidar;
+  if (begin.perturbed) {
+    run->T_gt = run->calib.T_cam_lidar;
+    run->perturbation = {start.perturb_t_cm, start.perturb_r_deg, start.seed};
+  }
   if (!gt.empty()) run->T_gt = data::read_kitti_calib(gt).T_cam_lidar;
   run->sources = request.sources;
   run->deskew = options.deskew;

@@ -106,6 +106,9 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
                           "errors_after", "translation_refined", "at_bound", "bounds"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
+  EXPECT_EQ(j["perturbation"]["seed"], 2);  // the trial can be repeated from result.json
+  EXPECT_DOUBLE_EQ(j["perturbation"]["t_cm"].get<double>(), 5.0);
+  EXPECT_DOUBLE_EQ(j["perturbation"]["r_deg"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 30.0);
   EXPECT_DOUBLE_EQ(j["bounds"]["r_deg"].get<double>(), 3.0);
   const geometry::Pose T = data::read_pose_json(out / "result.json");  // valid as --init

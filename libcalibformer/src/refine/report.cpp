@@ -182,6 +182,11 @@ ordered_json refine_result_json(const RefineRun& run) {
                  {"r_deg", run.solve.bound_rotation_rad * kRadToDeg}};
   j["start"] = pose_keys(r.T_start);
   j["start_source"] = run.start_source;
+  if (run.perturbation) {
+    j["perturbation"] = {{"t_cm", run.perturbation->t_cm},
+                         {"r_deg", run.perturbation->r_deg},
+                         {"seed", run.perturbation->seed}};
+  }
   ordered_json used = ordered_json::array(), rejected = ordered_json::array();
   for (const auto& f : run.prepared.frames) used.push_back(f.name);
   for (const auto& f : run.prepared.rejected) {

@@ -1,6 +1,7 @@
 #pragma once
 /// @file Outputs of a refinement: calib.txt, result.json, report.md and overlays (docs/refine.md).
 #include <filesystem>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -18,6 +19,12 @@ struct RefineRun {
   data::KittiCalib calib;                 ///< the input calibration (format, projections)
   std::string start_source;               ///< where T_start came from, in words
   std::optional<geometry::Pose> T_gt;     ///< the truth, when known
+  /// With --perturb-*: the deviation's per-axis range and seed, to repeat the trial.
+  struct Perturbation {
+    double t_cm = 0.0, r_deg = 0.0;
+    uint64_t seed = 0;
+  };
+  std::optional<Perturbation> perturbation;
   std::vector<FrameSource> sources;       ///< the frames asked for
   PreparedFrames prepared;                ///< what became of them (rejections, motion)
   SolveOptions solve;
