@@ -1,6 +1,8 @@
 // End-to-end tests of `calibformer refine`: outputs, bad frames, exit codes and messages.
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
 
 #include <gmock/gmock.h>
@@ -178,6 +180,32 @@ TEST(RefineCliTest, NoUsableFrameExitsOneAndWritesNothing) {
                               (kitti360() / "calib.txt").string() + " --out " + out.string());
   EXPECT_EQ(missing.exit_code, 1) << missing.output;
   EXPECT_THAT(missing.output, HasSubstr("/nonexistent/a.png"));
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(RefineCliTest, ACalibrationOfAnotherCameraIsNamedNotTheScan) {
+  // The principal point of P2 moved far outside the 1408 x 376 image.
+  std::ifstream in(kitti360() / "calib.txt");
+  std::string text, line;
+  while (std::getline(in, line)) {
+    if (line.rfind("P2:", 0) == 0) {
+      std::istringstream numbers(line.substr(3));
+      std::vector<std::string> v((std::istream_iterator<std::string>(numbers)),
+                                 std::istream_iterator<std::string>());
+      v[2] = "1e9";
+      line = "P2:";
+      for (const auto& x : v) line += " " + x;
+    }
+    text += line + "\n";
+  }
+  const fs::path calib = testutil::write_temp_file("other_camera.txt", text);
+  const fs::path out = testutil::temp_dir() / "never_other_camera";
+  const auto r = refine("--image " + (kitti360() / "image_2" / "000000.png").string() +
+                        " --cloud " + (kitti360() / "velodyne" / "000000.bin").string() +
+                        " --calib " + calib.string() + " --out " + out.string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("000000.png: the calibration's principal point (1e+09, "));
+  EXPECT_THAT(r.output, HasSubstr("lies outside the 1408x376 px image"));
   EXPECT_FALSE(fs::exists(out));
 }
 

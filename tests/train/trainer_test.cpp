@@ -260,6 +260,30 @@ TEST(CheckpointCheckTest, WeightsOfAnotherShapeThanTheEmbeddedConfigAreRefused) 
   }
 }
 
+TEST(CheckpointCheckTest, WeightsWithNaNAreRefusedNamingTheTensor) {
+  at::set_num_threads(1);
+  const auto cfg = tiny_config();
+  model::CalibNet net(cfg.model);
+  {
+    torch::NoGradGuard no_grad;
+    net->named_parameters()[net->named_parameters().keys().back()].fill_(NAN);
+  }
+  torch::serialize::OutputArchive archive, model_archive;
+  net->save(model_archive);
+  archive.write(model::kCheckpointModelKey, model_archive);
+  archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
+  const fs::path path = testutil::temp_dir() / "cknan.pt";
+  archive.save_to(path.string());
+  try {
+    model::load_trained_model(path, torch::kCPU);
+    FAIL() << "expected FormatError";
+  } catch (const FormatError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr(path.string() + ": weight '" +
+                                               net->named_parameters().keys().back() +
+                                               "' holds NaN or infinite values"));
+  }
+}
+
 TEST(CheckpointCheckTest, OptimizerStateOfAnotherShapeThanItsParameterIsRefusedOnResume) {
   at::set_num_threads(1);
   const auto cfg = tiny_config();

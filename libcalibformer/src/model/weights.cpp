@@ -186,6 +186,11 @@ void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& mode
           ", expected ", want.dtype, " ", c10::IntArrayRef(want.sizes), ")"));
     }
     require_inside_storage(t, c10::str("weight '", name, "'"), path);
+    if (t.is_floating_point() && !torch::isfinite(t).all().item<bool>()) {
+      throw FormatError(c10::str(path.string(), ": weight '", name,
+                                 "' holds NaN or infinite values, expected finite weights (a "
+                                 "training run that diverged?)"));
+    }
   }
 }
 

@@ -338,6 +338,12 @@ FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
   const cv::Mat rgb = read_checked_image(source.image, options.max_image_side, &reason);
   Scan scan;
   if (!rgb.empty()) read_scan(source, source.cloud, options.lidar.min_range_m, &scan, &reason);
+  if (reason.empty() && !(K(0, 2) >= 0.0 && K(0, 2) <= rgb.cols && K(1, 2) >= 0.0 &&
+                           K(1, 2) <= rgb.rows)) {
+    reason = c10::str(source.image.string(), ": the calibration's principal point (", K(0, 2),
+                      ", ", K(1, 2), ") px lies outside the ", rgb.cols, "x", rgb.rows,
+                      " px image; expected the calibration of this camera's rectified images");
+  }
   if (reason.empty()) {
     const int64_t seen = points_in_view(scan, T_start, K, rgb.cols, rgb.rows);
     if (seen < options.min_points_in_view) {
