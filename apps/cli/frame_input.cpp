@@ -138,8 +138,9 @@ void add_frame_options(CLI::App* cmd, FrameOptions* o) {
 }
 
 FrameRequest resolve_frames(const FrameOptions& a) {
-  if (a.sequence.empty() == (a.image.empty() || a.cloud.empty()) ||
-      (!a.sequence.empty() && (!a.image.empty() || !a.cloud.empty()))) {
+  const bool one_frame = !a.image.empty() && !a.cloud.empty();
+  const bool a_frame_flag = !a.image.empty() || !a.cloud.empty();
+  if (a.sequence.empty() ? !one_frame : a_frame_flag) {
     throw ConfigError("give either --sequence DIR or both --image IMG and --cloud BIN");
   }
   if (a.sequence.empty() && !a.frames.empty()) throw ConfigError("--frames needs --sequence");

@@ -17,6 +17,7 @@
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/schedule.h"
 #include "calibformer/train/trainer.h"
+#include "data/thrown_message.h"
 #include "testutil/kitti_tree.h"
 #include "testutil/temp_files.h"
 
@@ -237,6 +238,17 @@ TEST(CheckpointCheckTest, ArchivesThatAreNotCheckpointsAreRefusedBeforeLibTorchR
   EXPECT_THROW(load_model(testutil::temp_dir() / "ckcheck" / "dir.pt", torch::kCPU), IoError);
 }
 
+/// A checkpoint of `net`'s weights alone, with `cfg` embedded as its config (whether or not
+/// they fit it).
+void save_weights_with_config(model::CalibNet& net, const config::CalibConfig& cfg,
+                              const fs::path& path) {
+  torch::serialize::OutputArchive archive, model_archive;
+  net->save(model_archive);
+  archive.write(model::kCheckpointModelKey, model_archive);
+  archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
+  archive.save_to(path.string());
+}
+
 TEST(CheckpointCheckTest, WeightsOfAnotherShapeThanTheEmbeddedConfigAreRefused) {
   at::set_num_threads(1);
   // Module::load would rebind each parameter to the file's tensor, whatever its shape.
@@ -244,20 +256,13 @@ TEST(CheckpointCheckTest, WeightsOfAnotherShapeThanTheEmbeddedConfigAreRefused) 
   auto other = cfg;
   other.model.head.hidden_dim = cfg.model.head.hidden_dim * 2;
   model::CalibNet net(other.model);
-  torch::serialize::OutputArchive archive, model_archive;
-  net->save(model_archive);
-  archive.write(model::kCheckpointModelKey, model_archive);
-  archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
   const fs::path path = testutil::temp_dir() / "ckshape.pt";
-  archive.save_to(path.string());
-  try {
-    model::load_trained_model(path, torch::kCPU);
-    FAIL() << "expected FormatError";
-  } catch (const FormatError& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr(path.string()));
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("the weights do not fit the embedded config"));
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("head"));
-  }
+  save_weights_with_config(net, cfg, path);
+  const std::string msg =
+      testutil::thrown_message<FormatError>([&] { model::load_trained_model(path, torch::kCPU); });
+  EXPECT_THAT(msg, ::testing::HasSubstr(path.string()));
+  EXPECT_THAT(msg, ::testing::HasSubstr("the weights do not fit the embedded config"));
+  EXPECT_THAT(msg, ::testing::HasSubstr("head"));
 }
 
 TEST(CheckpointCheckTest, WeightsWithNaNAreRefusedNamingTheTensor) {
@@ -268,20 +273,12 @@ TEST(CheckpointCheckTest, WeightsWithNaNAreRefusedNamingTheTensor) {
     torch::NoGradGuard no_grad;
     net->named_parameters()[net->named_parameters().keys().back()].fill_(NAN);
   }
-  torch::serialize::OutputArchive archive, model_archive;
-  net->save(model_archive);
-  archive.write(model::kCheckpointModelKey, model_archive);
-  archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
   const fs::path path = testutil::temp_dir() / "cknan.pt";
-  archive.save_to(path.string());
-  try {
-    model::load_trained_model(path, torch::kCPU);
-    FAIL() << "expected FormatError";
-  } catch (const FormatError& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr(path.string() + ": weight '" +
-                                               net->named_parameters().keys().back() +
-                                               "' holds NaN or infinite values"));
-  }
+  save_weights_with_config(net, cfg, path);
+  EXPECT_THAT(
+      testutil::thrown_message<FormatError>([&] { model::load_trained_model(path, torch::kCPU); }),
+      ::testing::HasSubstr(path.string() + ": weight '" + net->named_parameters().keys().back() +
+                           "' holds NaN or infinite values"));
 }
 
 TEST(CheckpointCheckTest, OptimizerStateOfAnotherShapeThanItsParameterIsRefusedOnResume) {

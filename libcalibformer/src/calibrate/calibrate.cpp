@@ -221,13 +221,12 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
       score = fused.score;
       network_taken = true;
       // The standard error of the fused mean; unknown from a single inlier.
-      const double root_n = std::sqrt(static_cast<double>(last_fusion.inliers));
-      result.sigma_translation_m = last_fusion.inliers > 1
-                                       ? Eigen::Vector3d(last_fusion.spread_translation_m / root_n)
-                                       : Eigen::Vector3d::Constant(NAN);
-      result.sigma_rotation_rad = last_fusion.inliers > 1
-                                      ? Eigen::Vector3d(last_fusion.spread_rotation_rad / root_n)
-                                      : Eigen::Vector3d::Constant(NAN);
+      const auto standard_error = [&](const Eigen::Vector3d& spread) -> Eigen::Vector3d {
+        if (last_fusion.inliers <= 1) return Eigen::Vector3d::Constant(NAN);
+        return spread / std::sqrt(static_cast<double>(last_fusion.inliers));
+      };
+      result.sigma_translation_m = standard_error(last_fusion.spread_translation_m);
+      result.sigma_rotation_rad = standard_error(last_fusion.spread_rotation_rad);
     }
   }
   if (options.refine) {

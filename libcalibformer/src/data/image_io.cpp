@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -74,10 +75,10 @@ cv::Size jpeg_size(const std::string& bytes) {
   return {0, 0};
 }
 
-/// Refuses, before decoding, a file that is not a PNG or JPEG or whose header claims more than
-/// kMaxImageSide per side or kMaxImagePixels in all, so a hostile header costs no memory.
-void check_image_header(const std::string& bytes, const fs::path& path) {
-  cv::Size size{0, 0};
+/// The size a PNG's IHDR or a JPEG's first start-of-frame claims ({0, 0} for a JPEG without a
+/// complete one); nullopt for a file that is neither. @throws FormatError naming `path` for a
+/// bad PNG header or a PNG side beyond kMaxImageSide.
+std::optional<cv::Size> claimed_size(const std::string& bytes, const fs::path& path) {
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
   if (bytes.size() >= kPngHeaderBytes &&
       std::equal(kPngSignature.begin(), kPngSignature.end(), b)) {
@@ -86,13 +87,21 @@ void check_image_header(const std::string& bytes, const fs::path& path) {
       throw FormatError(c10::str(path.string(), ": the PNG header claims ", width, "x", height,
                                  " pixels, expected at most ", kMaxImageSide, " per side"));
     }
-    size = {static_cast<int>(width), static_cast<int>(height)};
-  } else if (bytes.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) {
-    size = jpeg_size(bytes);
-  } else {
+    return cv::Size{static_cast<int>(width), static_cast<int>(height)};
+  }
+  if (bytes.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return jpeg_size(bytes);
+  return std::nullopt;
+}
+
+/// Refuses, before decoding, a file that is not a PNG or JPEG or whose header claims more than
+/// kMaxImageSide per side or kMaxImagePixels in all, so a hostile header costs no memory.
+void check_image_header(const std::string& bytes, const fs::path& path) {
+  const std::optional<cv::Size> claimed = claimed_size(bytes, path);
+  if (!claimed) {
     throw FormatError(c10::str(path.string(), ": not a PNG or JPEG file (", bytes.size(),
                                " bytes, unknown signature)"));
   }
+  const cv::Size size = *claimed;
   if (size.width > kMaxImageSide || size.height > kMaxImageSide ||
       static_cast<int64_t>(size.width) * size.height > kMaxImagePixels) {
     throw FormatError(c10::str(path.string(), ": the header claims ", size.width, "x",
@@ -145,18 +154,12 @@ void write_image_rgb(const fs::path& path, const cv::Mat& rgb) {
 cv::Size read_image_size(const fs::path& path) {
   check_exists(path);
   const std::string bytes = core::read_file(path, kMaxImageFileBytes, "image");
-  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
-  cv::Size size{0, 0};
-  if (bytes.size() >= kPngHeaderBytes &&
-      std::equal(kPngSignature.begin(), kPngSignature.end(), b)) {
-    return read_png_size(path);
-  }
-  if (bytes.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) size = jpeg_size(bytes);
-  if (size.width <= 0 || size.height <= 0) {
+  const std::optional<cv::Size> size = claimed_size(bytes, path);
+  if (!size || size->width <= 0 || size->height <= 0) {
     throw FormatError(c10::str(path.string(), ": no image size in its header (", bytes.size(),
                                " bytes), expected a PNG or JPEG file"));
   }
-  return size;
+  return *size;
 }
 
 cv::Size read_png_size(const fs::path& path) {

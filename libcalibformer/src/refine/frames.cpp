@@ -274,27 +274,36 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
   // A frame's time: its line of times.txt, in order when there is one a frame, else by the
   // frame number that its name is (a folder holding every 10th frame of a sequence, with the
   // sequence's times.txt); without times.txt the frame number (or position) times period_s.
-  bool numbered = true;
+  // Each frame's number: the number its name is, or its position where some name is not one.
+  std::vector<int64_t> numbers;
   for (const auto& name : names) {
-    numbered = numbered && !name.empty() && name.size() <= 9 &&
-               name.find_first_not_of("0123456789") == std::string::npos;
+    if (name.empty() || name.size() > 9 ||
+        name.find_first_not_of("0123456789") != std::string::npos) {
+      numbers.clear();
+      break;
+    }
+    numbers.push_back(std::stoll(name));
+  }
+  const bool numbered = !numbers.empty();
+  if (!numbered) {
+    for (int64_t i = 0; i < n; ++i) numbers.push_back(i);
   }
   const fs::path times_path = sequence / "times.txt";
   if (!times.empty() && times.size() != names.size()) {
-    const int64_t last = numbered ? std::stoll(names.back()) : 0;
-    if (!numbered || last >= static_cast<int64_t>(times.size())) {
+    const auto last = static_cast<size_t>(
+        std::max_element(numbers.begin(), numbers.end()) - numbers.begin());  // n > 0 here
+    if (!numbered || numbers[last] >= static_cast<int64_t>(times.size())) {
       throw ConfigError(c10::str(
           times_path.string(), ": ", times.size(), " times for ", names.size(), " frames",
-          numbered ? c10::str(" numbered up to ", names.back()) : std::string(" not numbered"),
+          numbered ? c10::str(" numbered up to ", names[last]) : std::string(" not numbered"),
           "; expected one line a frame, or a line for every frame number"));
     }
   }
   auto time_of = [&](int64_t i) {
     const auto k = static_cast<size_t>(i);
     if (times.size() == names.size()) return times[k];
-    const double number = numbered ? static_cast<double>(std::stoll(names[k]))
-                                   : static_cast<double>(i);
-    return times.empty() ? number * period_s : times[static_cast<size_t>(number)];
+    return times.empty() ? static_cast<double>(numbers[k]) * period_s
+                         : times[static_cast<size_t>(numbers[k])];
   };
   std::vector<FrameSource> out;
   for (int64_t k = 0; k < count; ++k) {

@@ -19,6 +19,7 @@ namespace calibformer::refine {
 namespace {
 
 bool uses_edges(Objective o) { return o != Objective::kNid; }
+bool uses_nid(Objective o) { return o != Objective::kEdges; }
 
 /// Ceres' thread count: the requested one, at most the hardware's (Ceres bounds it so itself,
 /// with a warning on every solve).
@@ -26,7 +27,6 @@ int ceres_threads(int requested) {
   const int hardware = static_cast<int>(std::thread::hardware_concurrency());
   return hardware > 0 ? std::min(requested, hardware) : requested;
 }
-bool uses_nid(Objective o) { return o != Objective::kEdges; }
 
 /// One frame's terms at one level: the returns visible at T_current, in the camera frame of
 /// T_start (the optimiser's points).
@@ -69,18 +69,15 @@ FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
   return terms;
 }
 
-/// Whether some frame has an edge sample that the camera sees at T.
+/// Whether some frame has an edge sample that the camera sees at T (visibility does not depend
+/// on the level, so the first one stands for all).
 bool edge_samples_in_view(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
-                          const VisibilityOptions& visibility) {
-  for (const RefineFrame& frame : frames) {
-    if (frame.lidar.edges.empty()) continue;
-    const DepthBuffer depth(frame.lidar.points, T, frame.K, frame.image.width,
-                            frame.image.height, visibility);
-    for (const EdgeSample& e : frame.lidar.edges) {
-      if (depth.visible(T * e.point.cast<double>())) return true;
-    }
-  }
-  return false;
+                          const SolveOptions& options, const VisibilityOptions& visibility) {
+  return std::any_of(frames.begin(), frames.end(), [&](const RefineFrame& frame) {
+    return !frame.lidar.edges.empty() &&
+           !build_terms(frame, frame.image.levels.front(), T, T, options, visibility, true, false)
+                .edge_points.empty();
+  });
 }
 
 class ProgressCallback : public ceres::IterationCallback {
@@ -318,7 +315,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   // `edges` goes on to fail naming the missing terms.
   result.edge_search = options.objective == Objective::kEdges ||
                        (uses_edges(options.objective) &&
-                        edge_samples_in_view(frames, T_start, visibility));
+                        edge_samples_in_view(frames, T_start, options, visibility));
   // A search's outcome (one edge search, one full-objective run, or a round's best): the
   // update, its score, the stages that reached it and the covariance of its last stage.
   struct Candidate {
