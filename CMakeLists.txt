@@ -10,6 +10,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 string(COMPARE EQUAL "${CMAKE_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}" CALIBFORMER_TOP_LEVEL)
+option(CALIBFORMER_WITH_TORCH
+       "Build the network half (LibTorch); OFF builds the geometric commands and their tests only"
+       ON)
 option(CALIBFORMER_BUILD_TESTS "Build the tests" ${CALIBFORMER_TOP_LEVEL})
 option(CALIBFORMER_BUILD_APPS "Build the calibformer command" ON)
 option(CALIBFORMER_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
@@ -27,7 +30,9 @@ include(CalibformerWarnings)
 include(CalibformerCcache)
 include(CalibformerFuzzing)
 
-find_package(Torch REQUIRED)
+if(CALIBFORMER_WITH_TORCH)
+  find_package(Torch REQUIRED)
+endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 include(CalibformerOpenCV)
 find_package(yaml-cpp REQUIRED)

@@ -3,15 +3,16 @@
 #   make test  - set up, build, and run the test suite (all labels but gpu), then the parser
 #                tests under the sanitizers
 BUILD_DIR ?= build
+NOTORCH_DIR ?= build-notorch
 BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 SHARED_DIR ?= $(abspath $(CURDIR)/../shared)
 CMAKE_ARGS ?=
-GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
+GENERATOR = $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 BIN := $(BUILD_DIR)/bin/calibformer
 FUZZ_SECONDS ?= 60
 
-.PHONY: all setup configure build test demo bench fuzz clean
+.PHONY: all setup configure build build-notorch test demo bench fuzz clean
 
 all: build
 
@@ -28,9 +29,19 @@ build: configure
 	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS); \
 	  echo "build: $$(( $$(date +%s) - start )) s" >&2
 
-# The suite, then the parser unit tests again under ASan + UBSan (a second build folder).
-test: build
-	@cd $(BUILD_DIR) && ctest -j $(JOBS) -LE gpu --output-on-failure --timeout 600
+# The torch-free geometric core alone (CALIBFORMER_WITH_TORCH=OFF): its own build folder, so that
+# it stays buildable without LibTorch.
+build-notorch: setup
+	@cmake -S . -B $(NOTORCH_DIR) $(GENERATOR) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) \
+	  -DCALIBFORMER_WITH_TORCH=OFF -DCALIBFORMER_SHARED_DIR=$(SHARED_DIR) $(CMAKE_ARGS) >/dev/null
+	@start=$$(date +%s); cmake --build $(NOTORCH_DIR) -j $(JOBS); \
+	  echo "build (torch-free): $$(( $$(date +%s) - start )) s" >&2
+
+# The torch-free build and its tests (every test that needs no LibTorch), then the full build
+# and the tests that need LibTorch, then the parser tests under ASan + UBSan (torch-free).
+test: build-notorch build
+	@cd $(NOTORCH_DIR) && ctest -j $(JOBS) -LE gpu --output-on-failure --timeout 600
+	@cd $(BUILD_DIR) && ctest -j $(JOBS) -L torch -LE gpu --output-on-failure --timeout 600
 	@SHARED_DIR=$(SHARED_DIR) JOBS=$(JOBS) bash scripts/sanitize.sh parsers
 
 # The demo builds only the command it runs (no test executables).

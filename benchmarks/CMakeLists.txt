@@ -8,7 +8,7 @@ calibformer_set_warnings(model_benchmark)
 
 # --- projection benchmark ---
 add_executable(projection_benchmark projection_benchmark.cpp)
-target_link_libraries(projection_benchmark PRIVATE calibformer::data)
+target_link_libraries(projection_benchmark PRIVATE calibformer::dataset)
 calibformer_set_warnings(projection_benchmark)
 
 # --- synth benchmark ---
@@ -24,7 +24,7 @@ calibformer_set_warnings(loader_benchmark)
 
 # --- flow-solve noise study (docs/evaluation.md "Flow solve") ---
 add_executable(flow_noise_study flow_noise_study.cpp)
-target_link_libraries(flow_noise_study PRIVATE calibformer::data)
+target_link_libraries(flow_noise_study PRIVATE calibformer::dataset)
 calibformer_set_warnings(flow_noise_study)
 
 # --- refinement targets (docs/refine.md) ---

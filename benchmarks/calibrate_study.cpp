@@ -11,8 +11,8 @@
 // --bound-r-deg do (default 30,3).
 // CKPTS is a comma-separated cascade. Mean is the paper-format Mean averaged over trials; success
 // is an L2 error under 2 cm and a geodesic angle under 0.1 deg.
-#include <c10/util/StringUtil.h>
 
+#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,9 +25,9 @@
 #include <vector>
 
 #include "calibformer/calibrate/calibrate.h"
-#include "calibformer/core/device.h"
+#include "calibformer/tensor/device.h"
 #include "calibformer/core/order_stats.h"
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 
@@ -68,7 +68,7 @@ struct Totals {
 void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequence,
                const geometry::Pose& dT, bool deskew, bool refine_on, Totals& totals,
                double elevation_deg = 0.0) {
-  const auto calib = data::read_kitti_calib(sequence / "calib.txt");
+  const auto calib = io::read_kitti_calib(sequence / "calib.txt");
   const geometry::Pose T_gt = calib.T_cam_lidar, T_start = dT * T_gt;
   const auto t0 = Clock::now();
   refine::SequenceSelection selection;
@@ -141,7 +141,7 @@ void print(const std::string& what, const Totals& t) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  core::set_num_threads(2);
+  tensor::set_num_threads(2);
   const std::string mode = argc > 1 ? argv[1] : "";
   try {
     if (mode == "drives" && argc >= 7) {

@@ -1,7 +1,7 @@
 // How precise must the correlation's flow be for the flow solve to calibrate? (docs/evaluation.md
 // "Flow solve"). On the test frames of DATA (their scans, calibrations, the fixed deviations),
 // the true calibration flow of every frame gets i.i.d. Gaussian noise of sigma cells per axis and
-// cell, and geometry::solve_correction_from_flow fits the correction from the identity. Prints,
+// cell, and tensor::solve_correction_from_flow fits the correction from the identity. Prints,
 // per sigma, the paper-format translation and rotation means and their ratio to the initial
 // deviation's (the identity prediction), measured in the same run.
 //
@@ -15,10 +15,12 @@
 
 #include <torch/torch.h>
 
-#include "calibformer/data/kitti_dataset.h"
-#include "calibformer/data/perturbation_file.h"
-#include "calibformer/data/velodyne_io.h"
-#include "calibformer/geometry/flow_solve.h"
+#include "calibformer/dataset/scan_tensor.h"
+#include "calibformer/tensor/lidar_image.h"
+#include "calibformer/dataset/kitti_dataset.h"
+#include "calibformer/io/perturbation_file.h"
+#include "calibformer/io/velodyne_io.h"
+#include "calibformer/tensor/flow_solve.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/pose_error.h"
 
@@ -37,10 +39,10 @@ int main(int argc, char** argv) {
     geometry::InputGeometry input;
     input.net_width = argc > 6 ? std::atoll(argv[5]) : 256;
     input.net_height = argc > 6 ? std::atoll(argv[6]) : 128;
-    const auto split = data::split_preset("synthetic", root);
-    const auto dataset = data::KittiDataset::odometry(root, split.test);
+    const auto split = dataset::split_preset("synthetic", root);
+    const auto dataset = dataset::KittiDataset::odometry(root, split.test);
     const auto n = std::min<size_t>(dataset.size(), static_cast<size_t>(frames));
-    const auto dT = data::deviations_for_frames(data::read_deviations(argv[2]), n, argv[2]);
+    const auto dT = io::deviations_for_frames(io::read_deviations(argv[2]), n, argv[2]);
     std::printf("%zu frames of %s, stride %lld at %lldx%lld\n", n, root.c_str(),
                 static_cast<long long>(stride), static_cast<long long>(input.net_width),
                 static_cast<long long>(input.net_height));
@@ -51,15 +53,15 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < n; ++i) {
       const auto& seq = dataset.sequence_of(i);
       const auto spec = geometry::network_lidar_spec(input, seq.calib.K, seq.width, seq.height);
-      const auto scan = data::read_velodyne_bin(dataset.scan_path(i));
+      const auto scan = dataset::points_tensor(io::read_velodyne_bin(dataset.scan_path(i)));
       const geometry::Pose T_gt = seq.calib.T_cam_lidar, T_init = dT[i] * T_gt;
       initial.push_back(geometry::pose_error(T_init, T_gt));
-      const auto truth = geometry::calibration_flow(scan, T_init, T_gt, spec, stride);
+      const auto truth = tensor::calibration_flow(scan, T_init, T_gt, spec, stride);
       const auto weight = (truth[2] > 0).to(torch::kFloat32);
       for (size_t k = 0; k < std::size(sigmas); ++k) {
         const auto flow = truth.slice(0, 0, 2) + sigmas[k] * torch::randn({2, truth.size(1),
                                                                            truth.size(2)});
-        const auto r = geometry::solve_correction_from_flow(
+        const auto r = tensor::solve_correction_from_flow(
             scan, T_init, spec, stride, flow, weight, geometry::Pose::Identity(), {});
         solved[k].push_back(geometry::pose_error(r.T_corr * T_init, T_gt));
       }

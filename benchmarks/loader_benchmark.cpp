@@ -10,9 +10,9 @@
 #include <torch/optim/adam.h>
 
 #include "calibformer/config/config_io.h"
-#include "calibformer/core/device.h"
-#include "calibformer/data/loader.h"
-#include "calibformer/geometry/se3.h"
+#include "calibformer/tensor/device.h"
+#include "calibformer/dataset/loader.h"
+#include "calibformer/tensor/se3.h"
 #include "calibformer/model/calib_net.h"
 #include "calibformer/train/losses.h"
 
@@ -27,23 +27,23 @@ int main(int argc, char** argv) {
   const int batches = argc > 3 ? std::stoi(argv[3]) : 6;
   auto cfg = config::load_config(config_path);
   config::apply_override(cfg, "train.batch_size=4");
-  const auto split = data::split_preset("synthetic", argv[1]);
-  const auto ds = data::KittiDataset::odometry(argv[1], split.train);
-  data::SampleOptions so;
-  so.input = data::input_geometry(cfg.input);
+  const auto split = dataset::split_preset("synthetic", argv[1]);
+  const auto ds = dataset::KittiDataset::odometry(argv[1], split.train);
+  dataset::SampleOptions so;
+  so.input = dataset::input_geometry(cfg.input);
   so.num_loss_points = cfg.loss.num_points;
-  const data::SampleMaker maker(&ds, so);
-  data::LoaderOptions lo;
+  const dataset::SampleMaker maker(&ds, so);
+  dataset::LoaderOptions lo;
   lo.batch_size = cfg.train.batch_size;
   lo.num_workers = static_cast<int>(cfg.train.num_workers);
-  data::BatchLoader loader(&maker, lo);
+  dataset::BatchLoader loader(&maker, lo);
   const int n = static_cast<int>(std::min<int64_t>(batches, loader.batches_per_epoch()));
 
-  core::tune_allocator();
-  core::set_num_threads(std::nullopt);
-  core::set_onednn(core::OneDnn::kAuto);  // as `calibformer train` does
+  tensor::tune_allocator();
+  tensor::set_num_threads(std::nullopt);
+  tensor::set_onednn(tensor::OneDnn::kAuto);  // as `calibformer train` does
   loader.start_epoch(0);
-  data::Batch b;
+  dataset::Batch b;
   auto t0 = Clock::now();
   for (int i = 0; i < n && loader.next(&b); ++i) {}
   const double load_s = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   net->train();
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.train.lr));
   const auto t_gt = b.target.narrow(1, 0, 3).select(2, 3);
-  const auto q_gt = geometry::matrix_to_quaternion(b.target.narrow(1, 0, 3).narrow(2, 0, 3));
+  const auto q_gt = tensor::matrix_to_quaternion(b.target.narrow(1, 0, 3).narrow(2, 0, 3));
   const auto step = [&] {
     opt.zero_grad();
     const auto out = net->forward(b.camera, b.lidar);

@@ -13,7 +13,7 @@
 #include <torch/nn.h>
 
 #include "calibformer/config/config_io.h"
-#include "calibformer/core/device.h"
+#include "calibformer/tensor/device.h"
 #include "calibformer/model/calib_net.h"
 #include "calibformer/model/deform_conv.h"
 #include "calibformer/model/flops.h"
@@ -111,9 +111,9 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  core::tune_allocator();
-  const bool onednn_on = core::set_onednn(core::parse_onednn(onednn));
-  core::set_num_threads(threads > 0 ? std::optional<int>(threads) : std::nullopt);
+  tensor::tune_allocator();
+  const bool onednn_on = tensor::set_onednn(tensor::parse_onednn(onednn));
+  tensor::set_num_threads(threads > 0 ? std::optional<int>(threads) : std::nullopt);
   if (device_name == "cuda" && !torch::cuda::is_available()) {
     std::fprintf(stderr, "CUDA not available\n");
     return 1;

@@ -9,9 +9,11 @@
 
 #include <ATen/Parallel.h>
 
+#include "calibformer/dataset/scan_tensor.h"
+#include "calibformer/tensor/lidar_image.h"
 #include "calibformer/core/keyed_rng.h"
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
 
@@ -39,8 +41,8 @@ int main(int argc, char** argv) {
   geometry::Pose T = geometry::Pose::Identity();
   T.linear() << 0, -1, 0, 0, 0, -1, 1, 0, 0;
   if (argc >= 3) {
-    points = data::read_velodyne_bin(argv[1]);
-    const auto calib = data::read_kitti_calib(argv[2]);
+    points = dataset::points_tensor(io::read_velodyne_bin(argv[1]));
+    const auto calib = io::read_kitti_calib(argv[2]);
     K = calib.K;
     T = calib.T_cam_lidar;
   } else {  // a synthetic 360-degree scan with 120k points
@@ -64,7 +66,7 @@ int main(int argc, char** argv) {
   const int reps = 50;
   const double proj_ms = best_ms([&] { geometry::project_lidar_image(p, n, T, spec, out.data()); }, reps);
   const double copy_ms = best_ms([&] { std::memcpy(copy.data(), p, copy.size() * sizeof(float)); }, reps);
-  const double tensor_ms = best_ms([&] { geometry::project_lidar_image_tensor(points, T, spec); }, 10);
+  const double tensor_ms = best_ms([&] { tensor::project_lidar_image_tensor(points, T, spec); }, 10);
   std::printf("device: cpu, 1 thread\n");
   std::printf("Projection/N%ld_512x256: %.3f ms per scan, %.1f Mpoints/s (target <= 1 ms)\n",
               static_cast<long>(n), proj_ms, static_cast<double>(n) / proj_ms / 1e3);

@@ -20,6 +20,7 @@
 // all its frames together. Mean is the paper-format Mean (mean of the per-axis absolute
 // errors) over trials; success is an L2 translation error under 2 cm and a geodesic angle under
 // 0.1 deg. Every table also gives the start's figures, measured in the same run, as reference.
+#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -30,16 +31,15 @@
 #include <string>
 #include <vector>
 
-#include <c10/util/StringUtil.h>
 #include <opencv2/imgproc.hpp>
 
-#include "calibformer/core/device.h"
+#include "calibformer/tensor/device.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/keyed_rng.h"
 #include "calibformer/core/order_stats.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/frames.h"
@@ -64,7 +64,7 @@ struct Range {
 
 struct Drive {
   std::string name;
-  data::KittiCalib calib;
+  io::KittiCalib calib;
   std::vector<refine::RefineFrame> frames;
   std::vector<refine::FrameSource> sources;  ///< the source of each of `frames`
   refine::ImageFeatureOptions image;  ///< the options the frames' features were computed with
@@ -136,7 +136,7 @@ void apply_edge_weight_knobs(std::vector<refine::RefineFrame>* frames) {
 Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   Drive d;
   d.name = sequence.string();
-  d.calib = data::read_kitti_calib(sequence / "calib.txt");
+  d.calib = io::read_kitti_calib(sequence / "calib.txt");
   std::vector<refine::RejectedFrame> rejected;
   refine::SequenceSelection selection;
   selection.max_frames = max_frames;
@@ -168,7 +168,7 @@ void deskew_forward(double speed_m_s, refine::Scan* scan) {
 Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path& calib) {
   Drive d;
   d.name = cloud.stem().string();
-  d.calib = data::read_kitti_calib(calib);
+  d.calib = io::read_kitti_calib(calib);
   refine::PrepareOptions prepare;
   prepare.deskew = false;
   apply_knobs(&prepare);
@@ -334,7 +334,7 @@ double naive_score(const std::vector<refine::RefineFrame>& frames,
 
 /// The camera's base maps of a drive's frame (read again: a frame keeps only its levels).
 refine::ImageBase image_base(const Drive& drive, size_t frame) {
-  return refine::compute_image_base(data::read_image_rgb(drive.sources.at(frame).image),
+  return refine::compute_image_base(io::read_image_rgb(drive.sources.at(frame).image),
                                     drive.image);
 }
 
@@ -393,7 +393,7 @@ void write_basin_plot(const std::string& path, const std::vector<std::pair<std::
     s.colour_rgb = colours[c % 4];
     series.push_back(s);
   }
-  data::write_image_rgb(path, viz::plot_series("success [%] vs initial deviation",
+  io::write_image_rgb(path, viz::plot_series("success [%] vs initial deviation",
                                                "per-axis bound t [cm], r = t / 10 [deg]", series,
                                                false, cv::Size(900, 420)));
 }
@@ -723,7 +723,7 @@ int edge_image(const fs::path& sequence, int frame, const std::string& out, doub
     cv::circle(rgb, c, 1, colour, cv::FILLED);
     ++drawn;
   }
-  data::write_image_rgb(out, rgb);
+  io::write_image_rgb(out, rgb);
   std::printf("%s: %d edge samples drawn (of %zu)\n", out.c_str(), drawn, f.lidar.edges.size());
   return 0;
 }
@@ -833,7 +833,7 @@ int edge_gain(const fs::path& sequence, int frame, const fs::path& pose_json, co
               int level) {
   const Drive drive = load_drive(sequence, true, 40);
   const auto& f = drive.frames.at(static_cast<size_t>(frame));
-  const geometry::Pose T_other = data::read_pose_json(pose_json);
+  const geometry::Pose T_other = io::read_pose_json(pose_json);
   const auto& L = f.image.levels.at(static_cast<size_t>(level));
   cv::Mat grey8, rgb;
   const refine::ImageBase base = image_base(drive, static_cast<size_t>(frame));
@@ -858,7 +858,7 @@ int edge_gain(const fs::path& sequence, int frame, const fs::path& pose_json, co
     const int level8 = static_cast<int>(std::min(255.0, 80.0 + 400.0 * std::fabs(g)));
     cv::circle(rgb, a, 2, g > 0 ? cv::Scalar(0, level8, 0) : cv::Scalar(level8, 0, 0), cv::FILLED);
   }
-  data::write_image_rgb(out, rgb);
+  io::write_image_rgb(out, rgb);
   std::printf("gain: left half %.2f, right half %.2f; vertical %.2f, horizontal %.2f, reflectance %.2f\n",
               gain_left, gain_right, gain_by_kind[0], gain_by_kind[1], gain_by_kind[2]);
   return 0;
@@ -871,7 +871,7 @@ int edge_gain(const fs::path& sequence, int frame, const fs::path& pose_json, co
 int ground_cone(const std::vector<fs::path>& scans) {
   std::vector<double> angles;
   for (const auto& path : scans) {
-    const auto rows = data::read_scan(path);
+    const auto rows = io::read_scan(path);
     const float* p = rows.data_ptr<float>();
     std::vector<Eigen::Vector3d> ground;
     for (int64_t i = 0; i < rows.size(0); ++i, p += 4) {
@@ -903,7 +903,7 @@ int ground_cone(const std::vector<fs::path>& scans) {
 /// de-skewing it for that forward speed, which shows what a motion-compensated scan gives).
 int seam_step(const std::vector<fs::path>& scans) {
   for (const auto& path : scans) {
-    const auto rows = data::read_scan(path).contiguous();
+    const auto rows = io::read_scan(path).contiguous();
     refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
     if (const auto v = knob("assumed_speed"); !v.empty()) {
       deskew_forward(std::atof(v.c_str()), &scan);
@@ -923,7 +923,7 @@ int compensate(const fs::path& sequence, const fs::path& out) {
   prepare.threads = 2;
   std::vector<refine::RejectedFrame> rejected;
   const auto sources = refine::list_sequence_frames(sequence, {}, 0.1, &rejected);
-  const auto calib = data::read_kitti_calib(sequence / "calib.txt");
+  const auto calib = io::read_kitti_calib(sequence / "calib.txt");
   const auto prepared = refine::prepare_frames(sources, calib.K, calib.T_cam_lidar, prepare);
   fs::create_directories(out / "image_2");
   fs::create_directories(out / "velodyne");
@@ -951,7 +951,7 @@ int compensate(const fs::path& sequence, const fs::path& out) {
 /// Then the parts, in a second pass that keeps no map: what the first pass costs beyond their
 /// sum is memory fresh to the process (the kept maps are 60 bytes a pixel).
 int features_timing(const fs::path& sequence) {
-  const auto calib = data::read_kitti_calib(sequence / "calib.txt");
+  const auto calib = io::read_kitti_calib(sequence / "calib.txt");
   std::vector<refine::RejectedFrame> rejected;
   const auto sources = refine::list_sequence_frames(sequence, {}, 0.1, &rejected);
   refine::PrepareOptions options;
@@ -965,7 +965,7 @@ int features_timing(const fs::path& sequence) {
   std::array<double, kParts> t{};
   for (const auto& s : sources) {
     auto t0 = Clock::now();
-    const cv::Mat rgb = data::read_image_rgb(s.image);
+    const cv::Mat rgb = io::read_image_rgb(s.image);
     t[kImage] += since(t0);
     t0 = Clock::now();
     const auto rows = refine::read_source_scan(s, s.cloud);
@@ -1017,7 +1017,7 @@ int features_timing(const fs::path& sequence) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  core::tune_allocator();  // as every command does
+  tensor::tune_allocator();  // as every command does
   if (argc < 3) {
     std::fprintf(stderr, "usage: %s synthetic ROOT [DRIVES] [OUT] | kitti360 SEQUENCE [OUT] | "
                  "object FRAME_DIR...\n", argv[0]);

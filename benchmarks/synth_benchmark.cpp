@@ -47,7 +47,7 @@ void BM_Camera(benchmark::State& state) {
   const synth::SceneSnapshot snap(seq.world().scene, 0.0);
   int64_t frames = 0;
   for (auto _ : state) {
-    const auto img = synth::render_camera(snap, seq.T_world_camera(0), seq.K(), cfg.camera,
+    const auto img = synth::render_camera(snap, seq.T_world_camera(0), seq.camera(), cfg.camera,
                                           seq.key(0), true, cfg.threads);
     benchmark::DoNotOptimize(img.rgb.data());
     ++frames;

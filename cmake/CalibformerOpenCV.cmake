@@ -14,3 +14,14 @@ else()
   endforeach()
   target_include_directories(calibformer_opencv SYSTEM INTERFACE ${CALIBFORMER_OPENCV_INCLUDE})
 endif()
+
+# calib3d and ccalib (omnidir), for the tests that check the camera models against OpenCV's
+# projectPoints; the library itself never links them.
+add_library(calibformer_opencv_calib INTERFACE IMPORTED)
+target_link_libraries(calibformer_opencv_calib INTERFACE calibformer_opencv)
+foreach(_m calib3d ccalib features2d flann)
+  find_library(CALIBFORMER_OPENCV_${_m} NAMES opencv_${_m})
+  if(CALIBFORMER_OPENCV_${_m})
+    target_link_libraries(calibformer_opencv_calib INTERFACE ${CALIBFORMER_OPENCV_${_m}})
+  endif()
+endforeach()

@@ -1,17 +1,33 @@
 include(GoogleTest)
-# calibformer_add_test(<name> LABEL <unit|integration|slow|gpu> SOURCES <files...> LIBS <targets...>)
-# One executable per call; each test case runs as its own process under CTest.
+# calibformer_add_test(<name> [LABEL <unit|integration|slow|gpu>] [TORCH] SOURCES <files...>
+#                      LIBS <targets...>)
+# One executable per call; each test case runs as its own process under CTest. TORCH: the test
+# uses LibTorch (its main applies the command's oneDNN setting; its label gets the suffix
+# _torch); without it the test builds in the torch-free configuration too.
 function(calibformer_add_test name)
-  cmake_parse_arguments(ARG "" "LABEL" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "TORCH" "LABEL" "SOURCES;LIBS" ${ARGN})
   if(NOT ARG_LABEL)
     set(ARG_LABEL unit)
   endif()
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} calibformer_testutil calibformer_test_main GTest::gmock)
-  target_precompile_headers(${name} REUSE_FROM calibformer_testutil)
+  if(ARG_TORCH)
+    target_link_libraries(${name} PRIVATE ${ARG_LIBS} calibformer_testutil_torch
+        calibformer_test_main_torch GTest::gmock)
+    target_precompile_headers(${name} REUSE_FROM calibformer_testutil_torch)
+  else()
+    target_link_libraries(${name} PRIVATE ${ARG_LIBS} calibformer_testutil calibformer_test_main
+        GTest::gmock)
+    target_precompile_headers(${name} REUSE_FROM calibformer_testutil)
+  endif()
   calibformer_set_warnings(${name})
+  # One label a test (gtest_discover_tests cannot pass a list): a LibTorch test's carries the
+  # suffix _torch, so `ctest -L torch` selects them and `-L unit`, `-LE gpu` still match.
+  set(_label ${ARG_LABEL})
+  if(ARG_TORCH)
+    set(_label ${ARG_LABEL}_torch)
+  endif()
   gtest_discover_tests(${name}
       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-      PROPERTIES LABELS ${ARG_LABEL}
+      PROPERTIES LABELS ${_label}
       DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -5,7 +5,7 @@ add_library(calibformer_fuzz_targets STATIC
     targets/target_util.cpp targets/calib_targets.cpp targets/data_targets.cpp
     targets/config_target.cpp)
 target_include_directories(calibformer_fuzz_targets PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/targets)
-target_link_libraries(calibformer_fuzz_targets PUBLIC calibformer::data calibformer::config)
+target_link_libraries(calibformer_fuzz_targets PUBLIC calibformer::io calibformer::config)
 calibformer_set_warnings(calibformer_fuzz_targets)
 
 # calibformer_add_fuzzer(<name> [SOURCES <extra target sources>] [LIBS <targets>]): fuzz_<name>.
@@ -28,15 +28,18 @@ calibformer_add_fuzzer(perturbations)
 calibformer_add_fuzzer(pose_json)
 calibformer_add_fuzzer(config)
 calibformer_add_fuzzer(image_header)
-calibformer_add_fuzzer(checkpoint SOURCES targets/checkpoint_target.cpp LIBS calibformer::model)
-
-# Writes a checkpoint-shaped seed (scripts/fuzz_seeds.sh runs it when it is built).
-add_executable(make_checkpoint_seed make_checkpoint_seed.cpp)
-target_link_libraries(make_checkpoint_seed PRIVATE calibformer::model)
-set_target_properties(make_checkpoint_seed PROPERTIES
-    RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
-calibformer_set_warnings(make_checkpoint_seed)
+set(_fuzz_extra)
+if(CALIBFORMER_WITH_TORCH)
+  calibformer_add_fuzzer(checkpoint SOURCES targets/checkpoint_target.cpp LIBS calibformer::model)
+  # Writes a checkpoint-shaped seed (scripts/fuzz_seeds.sh runs it when it is built).
+  add_executable(make_checkpoint_seed make_checkpoint_seed.cpp)
+  target_link_libraries(make_checkpoint_seed PRIVATE calibformer::model)
+  set_target_properties(make_checkpoint_seed PROPERTIES
+      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+  calibformer_set_warnings(make_checkpoint_seed)
+  set(_fuzz_extra make_checkpoint_seed)
+endif()
 
 # `cmake --build build-fuzz --target fuzzers` builds them all (and only what they need).
 get_property(_fuzzers GLOBAL PROPERTY CALIBFORMER_FUZZERS)
-add_custom_target(fuzzers DEPENDS ${_fuzzers} make_checkpoint_seed)
+add_custom_target(fuzzers DEPENDS ${_fuzzers} ${_fuzz_extra})

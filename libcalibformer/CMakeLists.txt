@@ -12,39 +12,45 @@ function(calibformer_add_module name)
   calibformer_set_warnings(calibformer_${name})
 endfunction()
 
+# ---- torch-free modules: the geometric core (CALIBFORMER_WITH_TORCH=OFF builds only these) ----
 calibformer_add_module(core
-    SOURCES src/core/device.cpp src/core/file_util.cpp src/core/keyed_rng.cpp src/core/progress.cpp
-            src/core/zip_check.cpp
-    DEPS torch
-    PRIVATE_DEPS ZLIB::ZLIB
-    PCH <torch/types.h>)
+    SOURCES src/core/file_util.cpp src/core/keyed_rng.cpp src/core/progress.cpp
+            src/core/zip_check.cpp src/core/threads.cpp
+    PRIVATE_DEPS ZLIB::ZLIB)
+
+# Lens models (camera.h); Ceres for its Jet type only (header-only use).
+calibformer_add_module(camera
+    SOURCES src/camera/camera.cpp
+    DEPS calibformer::core Eigen3::Eigen
+    PRIVATE_DEPS Ceres::ceres)
 
 calibformer_add_module(geometry
-    SOURCES src/geometry/pose.cpp src/geometry/se3.cpp src/geometry/perturbation.cpp
-            src/geometry/pose_error.cpp src/geometry/lidar_image.cpp
-            src/geometry/input_geometry.cpp src/geometry/flow_solve.cpp
+    SOURCES src/geometry/pose.cpp src/geometry/perturbation.cpp src/geometry/pose_error.cpp
+            src/geometry/lidar_image.cpp src/geometry/input_geometry.cpp
     DEPS calibformer::core Eigen3::Eigen
-    PCH <torch/types.h> <Eigen/Dense>)
+    PCH <Eigen/Dense>)
 
-calibformer_add_module(viz
-    SOURCES src/viz/overlay.cpp src/viz/plot.cpp
-    DEPS calibformer::geometry calibformer_opencv)
-
-# --- data (KITTI input/output) ---
-calibformer_add_module(data
-    SOURCES src/data/velodyne_io.cpp src/data/image_io.cpp src/data/kitti_text.cpp
-            src/data/kitti_calib.cpp src/data/calib_writer.cpp src/data/kitti_sequence.cpp
-            src/data/network_input.cpp src/data/perturbation_file.cpp src/data/kitti_dataset.cpp
-            src/data/sample.cpp src/data/loader.cpp src/data/raw_drives.cpp
-    DEPS calibformer::geometry calibformer::config calibformer_opencv nlohmann_json::nlohmann_json
-    PCH <torch/types.h> <Eigen/Dense>)
-
-# --- config ---
 calibformer_add_module(config
     SOURCES src/config/model_config.cpp src/config/calib_config.cpp src/config/config_io.cpp
             src/config/train_config.cpp
     DEPS calibformer::core
     PRIVATE_DEPS yaml-cpp)
+
+# Readers and writers of calibrations, scans, images, poses and JSON.
+calibformer_add_module(io
+    SOURCES src/io/velodyne_io.cpp src/io/image_io.cpp src/io/kitti_text.cpp
+            src/io/kitti_calib.cpp src/io/calib_writer.cpp src/io/kitti_sequence.cpp
+            src/io/perturbation_file.cpp src/io/pinhole_view.cpp src/io/camera_calib.cpp
+            src/io/calib_yaml.cpp src/io/ros_calib.cpp src/io/opencv_calib.cpp
+            src/io/kalibr_calib.cpp src/io/kitti360_calib.cpp src/io/rig.cpp
+    DEPS calibformer::geometry calibformer::camera calibformer_opencv
+         nlohmann_json::nlohmann_json
+    PRIVATE_DEPS yaml-cpp
+    PCH <Eigen/Dense>)
+
+calibformer_add_module(viz
+    SOURCES src/viz/overlay.cpp src/viz/plot.cpp
+    DEPS calibformer::geometry calibformer::camera calibformer_opencv)
 
 # --- synth (synthetic KITTI-layout sequences) ---
 calibformer_add_module(synth
@@ -54,23 +60,49 @@ calibformer_add_module(synth
             src/synth/street_objects.cpp src/synth/street_vehicles.cpp
             src/synth/camera_sim.cpp src/synth/lidar_sim.cpp src/synth/kitti_rig.cpp
             src/synth/synth_config.cpp src/synth/synth_sequence.cpp src/synth/dataset_writer.cpp
-    DEPS calibformer::data calibformer::geometry calibformer::core Eigen3::Eigen
+    DEPS calibformer::io calibformer::geometry calibformer::core Eigen3::Eigen
     PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
     PCH <Eigen/Dense>)
 
-# --- model ---
+# --- refine (geometric refinement; needs no network) ---
+calibformer_add_module(refine
+    SOURCES src/refine/update.cpp src/refine/image_features.cpp src/refine/scan.cpp
+            src/refine/lidar_features.cpp src/refine/visibility.cpp src/refine/motion.cpp
+            src/refine/objectives.cpp src/refine/refiner.cpp src/refine/frames.cpp
+            src/refine/report.cpp src/refine/covariance.cpp
+    DEPS calibformer::io calibformer::geometry calibformer::core calibformer::viz Ceres::ceres
+    PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
+    PCH <Eigen/Dense> <ceres/ceres.h>)
+
+if(CALIBFORMER_WITH_TORCH)
+# ---- torch modules: the network, its data and everything that runs it ----
+# Geometry on tensors (batched SE(3), the LiDAR image and calibration flow, the flow solve) and
+# the device choice.
+calibformer_add_module(tensor
+    SOURCES src/tensor/device.cpp src/tensor/se3.cpp src/tensor/lidar_image.cpp
+            src/tensor/flow_solve.cpp
+    DEPS calibformer::geometry calibformer::core torch
+    PCH <torch/types.h> <Eigen/Dense>)
+
+# Samples, loaders and network inputs.
+calibformer_add_module(dataset
+    SOURCES src/dataset/kitti_dataset.cpp src/dataset/sample.cpp src/dataset/loader.cpp
+            src/dataset/network_input.cpp src/dataset/raw_drives.cpp src/dataset/scan_tensor.cpp
+    DEPS calibformer::io calibformer::tensor calibformer::config calibformer_opencv
+    PCH <torch/types.h> <Eigen/Dense>)
+
 calibformer_add_module(model
     SOURCES src/model/flops.cpp src/model/resnet.cpp src/model/deform_conv.cpp
             src/model/dla_up.cpp src/model/correlation.cpp src/model/dense_block.cpp
             src/model/swin.cpp src/model/pose_decoder.cpp src/model/pose_head.cpp
             src/model/calib_net.cpp src/model/model_info.cpp src/model/weights.cpp
-    DEPS calibformer::geometry calibformer::config
+    DEPS calibformer::tensor calibformer::config
     PCH <torch/nn.h>)
 
 calibformer_add_module(train
     SOURCES src/train/losses.cpp src/train/checkpoint.cpp src/train/schedule.cpp
             src/train/training_log.cpp src/train/trainer.cpp src/train/distributed.cpp
-    DEPS calibformer::model calibformer::geometry calibformer::data calibformer::viz
+    DEPS calibformer::model calibformer::tensor calibformer::dataset calibformer::viz
     PCH <torch/types.h>)
 # Data parallel on CUDA through NCCL (src/train/distributed.cpp); off by default because official
 # LibTorch does not ship nccl.h. Without it, CUDA runs communicate with Gloo via host memory.
@@ -83,21 +115,16 @@ if(CALIBFORMER_USE_NCCL)
   target_compile_definitions(calibformer_train PRIVATE CALIBFORMER_USE_NCCL)
 endif()
 
-# --- refine (geometric refinement; needs no network) ---
-calibformer_add_module(refine
-    SOURCES src/refine/update.cpp src/refine/image_features.cpp src/refine/scan.cpp
-            src/refine/lidar_features.cpp src/refine/visibility.cpp src/refine/motion.cpp
-            src/refine/objectives.cpp src/refine/refiner.cpp src/refine/frames.cpp
-            src/refine/report.cpp src/refine/covariance.cpp
-    DEPS calibformer::data calibformer::geometry calibformer::core calibformer::viz Ceres::ceres
-    PRIVATE_DEPS nlohmann_json::nlohmann_json
-    PCH <Eigen/Dense> <ceres/ceres.h>)
+# --- inference (the network stage per frame: passes, hypotheses, flow solve; no Ceres) ---
+calibformer_add_module(inference
+    SOURCES src/inference/network_stage.cpp
+    DEPS calibformer::model calibformer::dataset calibformer::tensor
+    PCH <torch/types.h> <Eigen/Dense>)
 
 # --- calibrate (network cascade, fusion, refinement, score; no ground truth, no trainer) ---
 calibformer_add_module(calibrate
-    SOURCES src/calibrate/network_stage.cpp src/calibrate/fusion.cpp src/calibrate/calibrate.cpp
-            src/calibrate/report.cpp
-    DEPS calibformer::model calibformer::data calibformer::geometry calibformer::refine
+    SOURCES src/calibrate/fusion.cpp src/calibrate/calibrate.cpp src/calibrate/report.cpp
+    DEPS calibformer::inference calibformer::dataset calibformer::geometry calibformer::refine
     PRIVATE_DEPS nlohmann_json::nlohmann_json
     PCH <torch/types.h> <Eigen/Dense>)
 
@@ -105,10 +132,11 @@ calibformer_add_module(calibrate
 calibformer_add_module(eval
     SOURCES src/eval/evaluator.cpp src/eval/report.cpp src/eval/table.cpp src/eval/figures.cpp
             src/eval/paper_tables.cpp
-    DEPS calibformer::calibrate calibformer::data calibformer::model calibformer::geometry
+    DEPS calibformer::inference calibformer::dataset calibformer::model calibformer::geometry
          calibformer::viz
     PRIVATE_DEPS nlohmann_json::nlohmann_json calibformer_opencv
     PCH <torch/types.h> <Eigen/Dense>)
+endif()
 
 # Umbrella target for apps, tests and benchmarks.
 add_library(calibformer_all INTERFACE)

@@ -17,12 +17,15 @@ export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=1:detect_stac
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$supp/ubsan.supp"
 start=$(date +%s)
+# The parser tests build on the torch-free modules alone (CALIBFORMER_WITH_TORCH=OFF).
+with_torch=ON
+if [ "$mode" = parsers ]; then with_torch=OFF; build=${SAN_DIR:-build-sanitize-parsers}; fi
 cmake -S . -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCALIBFORMER_SANITIZE=ON \
-  -DCALIBFORMER_SHARED_DIR="$shared" >/dev/null
+  -DCALIBFORMER_WITH_TORCH=$with_torch -DCALIBFORMER_SHARED_DIR="$shared" >/dev/null
 case "$mode" in
   parsers)
-    targets=(data_tests config_tests fuzz_replay_tests)
+    targets=(io_tests config_tests fuzz_replay_tests camera_tests)
     cmake --build "$build" -j "$jobs" --target "${targets[@]}"
     built=$(date +%s)
     for t in "${targets[@]}"; do

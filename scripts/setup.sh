@@ -6,6 +6,7 @@ PACKAGES=(
   libtorch-dev libopenblas0-openmp libgloo-dev
   libeigen3-dev libceres-dev libnanoflann-dev zlib1g-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  libopencv-calib3d-dev libopencv-contrib-dev
   libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )

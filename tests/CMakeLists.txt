@@ -1,13 +1,13 @@
-# Test helpers shared by every test executable (namespace calibformer::testutil).
-add_library(calibformer_testutil STATIC testutil/temp_files.cpp testutil/kitti_tree.cpp
-    testutil/processes.cpp)
+# Test helpers shared by every test executable (namespace calibformer::testutil). The torch-free
+# ones serve the geometric core's tests, which build without LibTorch.
+add_library(calibformer_testutil STATIC testutil/temp_files.cpp testutil/processes.cpp)
 target_include_directories(calibformer_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(calibformer_testutil PUBLIC calibformer::data GTest::gmock GTest::gtest)
+target_link_libraries(calibformer_testutil PUBLIC calibformer::io GTest::gmock GTest::gtest)
 target_compile_definitions(calibformer_testutil PUBLIC
     CALIBFORMER_SHARED_DIR="${CALIBFORMER_SHARED_DIR}"
     CALIBFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_precompile_headers(calibformer_testutil PUBLIC
-    <torch/types.h> <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
+    <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
 calibformer_set_warnings(calibformer_testutil)
 # Synthetic and real drives prepared for the refinement (the refine and calibrate tests).
 add_library(calibformer_testutil_drive STATIC testutil/refine_drive.cpp)
@@ -19,27 +19,35 @@ add_library(calibformer_test_main OBJECT testutil/test_main.cpp)
 target_link_libraries(calibformer_test_main PUBLIC calibformer_testutil)
 target_precompile_headers(calibformer_test_main REUSE_FROM calibformer_testutil)
 calibformer_set_warnings(calibformer_test_main)
+if(CALIBFORMER_WITH_TORCH)
+  add_library(calibformer_testutil_torch STATIC testutil/kitti_tree.cpp)
+  target_link_libraries(calibformer_testutil_torch PUBLIC calibformer_testutil calibformer::dataset)
+  target_precompile_headers(calibformer_testutil_torch PUBLIC
+      <torch/types.h> <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
+  calibformer_set_warnings(calibformer_testutil_torch)
+  add_library(calibformer_test_main_torch OBJECT testutil/test_main.cpp)
+  target_link_libraries(calibformer_test_main_torch PUBLIC calibformer_testutil_torch)
+  target_compile_definitions(calibformer_test_main_torch PRIVATE CALIBFORMER_TEST_WITH_TORCH)
+  target_precompile_headers(calibformer_test_main_torch REUSE_FROM calibformer_testutil_torch)
+  calibformer_set_warnings(calibformer_test_main_torch)
+endif()
 
+# ---- the geometric core (torch-free) ----
 calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
-    core/progress_test.cpp core/device_test.cpp core/order_stats_test.cpp
-    core/temp_files_test.cpp
+    core/progress_test.cpp core/order_stats_test.cpp core/temp_files_test.cpp
     LIBS calibformer::core)
+calibformer_add_test(camera_tests SOURCES camera/camera_test.cpp
+    LIBS calibformer::camera Ceres::ceres calibformer_opencv_calib)
 calibformer_add_test(geometry_tests
-    SOURCES geometry/pose_test.cpp geometry/se3_test.cpp geometry/perturbation_test.cpp
-            geometry/pose_error_test.cpp geometry/lidar_image_test.cpp geometry/flow_solve_test.cpp
+    SOURCES geometry/pose_test.cpp geometry/perturbation_test.cpp geometry/pose_error_test.cpp
     LIBS calibformer::geometry)
-
-# --- data tests ---
-calibformer_add_test(data_tests
-    SOURCES data/velodyne_io_test.cpp data/image_io_test.cpp data/kitti_calib_test.cpp
-            data/calib_writer_test.cpp data/kitti_sequence_test.cpp
-            data/dataset_test.cpp data/network_image_test.cpp data/hostile_input_test.cpp
-    LIBS calibformer::data)
-calibformer_add_test(data_integration_tests LABEL integration
-    SOURCES data/kitti_integration_test.cpp
-    LIBS calibformer::data)
-
-# --- synth tests ---
+calibformer_add_test(io_tests
+    SOURCES io/velodyne_io_test.cpp io/image_io_test.cpp io/kitti_calib_test.cpp
+            io/calib_writer_test.cpp io/kitti_sequence_test.cpp io/hostile_input_test.cpp
+            io/camera_calib_test.cpp io/rig_test.cpp io/pinhole_view_test.cpp
+    LIBS calibformer::io calibformer::config)
+calibformer_add_test(config_tests SOURCES config/config_test.cpp config/coverage_test.cpp
+    LIBS calibformer::config)
 calibformer_add_test(synth_tests
     SOURCES synth/bvh_test.cpp synth/kitti_rig_test.cpp synth/synth_config_test.cpp
             synth/sensor_sim_test.cpp
@@ -47,79 +55,6 @@ calibformer_add_test(synth_tests
 calibformer_add_test(synth_integration_tests LABEL integration
     SOURCES synth/dataset_writer_test.cpp synth/consistency_test.cpp
     LIBS calibformer::synth)
-
-# --- model tests ---
-calibformer_add_test(config_tests SOURCES config/config_test.cpp config/coverage_test.cpp
-    LIBS calibformer::config)
-calibformer_add_test(model_tests
-    SOURCES model/deform_conv_test.cpp model/correlation_test.cpp model/swin_test.cpp
-            model/resnet_test.cpp model/dla_up_test.cpp model/calib_net_test.cpp
-            train/losses_test.cpp
-    LIBS calibformer::model calibformer::train)
-calibformer_add_test(model_slow_tests LABEL slow
-    SOURCES model/calib_net_slow_test.cpp
-    LIBS calibformer::model calibformer::train)
-
-calibformer_add_test(geometry_gpu_tests LABEL gpu
-    SOURCES geometry/lidar_image_gpu_test.cpp
-    LIBS calibformer::geometry)
-calibformer_add_test(geometry_integration_tests LABEL integration
-    SOURCES geometry/projection_integration_test.cpp
-    LIBS calibformer::data)
-
-# --- train tests ---
-calibformer_add_test(trainer_tests SOURCES train/trainer_test.cpp LIBS calibformer::train)
-# Data parallel: the gtest launches ranks of distributed_worker (a test-only program) over loopback.
-add_executable(distributed_worker train/distributed_worker.cpp)
-target_link_libraries(distributed_worker PRIVATE calibformer::train)
-calibformer_set_warnings(distributed_worker)
-calibformer_add_test(distributed_tests LABEL integration
-    SOURCES train/distributed_test.cpp
-    LIBS calibformer::train)
-target_compile_definitions(distributed_tests PRIVATE
-    CALIBFORMER_DISTRIBUTED_WORKER="$<TARGET_FILE:distributed_worker>")
-add_dependencies(distributed_tests distributed_worker)
-
-# Tiny synthetic set -> training -> checkpoint -> evaluator (issue 5's end-to-end check).
-calibformer_add_test(train_end_to_end_tests LABEL integration
-    SOURCES train/end_to_end_test.cpp
-    LIBS calibformer::synth calibformer::train calibformer::eval)
-
-# --- calibrate tests ---
-calibformer_add_test(calibrate_tests
-    SOURCES calibrate/fusion_test.cpp
-    LIBS calibformer::calibrate)
-calibformer_add_test(calibrate_integration_tests LABEL integration
-    SOURCES calibrate/refine_origins_test.cpp
-    LIBS calibformer::calibrate calibformer_testutil_drive)
-
-# --- eval tests ---
-calibformer_add_test(eval_tests
-    SOURCES eval/report_test.cpp eval/evaluator_test.cpp
-    LIBS calibformer::eval calibformer::calibrate calibformer::train nlohmann_json::nlohmann_json)
-
-# --- cli tests ---
-if(CALIBFORMER_BUILD_APPS)
-  calibformer_add_test(cli_tests LABEL integration
-      SOURCES cli/project_cli_test.cpp cli/train_distributed_cli_test.cpp cli/refine_cli_test.cpp
-              cli/calibrate_cli_test.cpp cli/flags_cli_test.cpp
-      LIBS nlohmann_json::nlohmann_json)
-  target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
-  add_dependencies(cli_tests calibformer)
-  # Kills (SIGKILL) and full disks (RLIMIT_FSIZE) of the real command (docs/reliability.md).
-  calibformer_add_test(reliability_tests LABEL integration
-      SOURCES cli/reliability_cli_test.cpp
-      LIBS calibformer::train calibformer::data)
-  target_compile_definitions(reliability_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
-  add_dependencies(reliability_tests calibformer)
-  # scripts/reproduce_paper.sh end to end on tiny KITTI-layout data (tests/scripts/).
-  add_test(NAME ReproducePaperScript
-      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/reproduce_paper_test.sh
-              $<TARGET_FILE:calibformer> ${PROJECT_SOURCE_DIR} ${CALIBFORMER_SHARED_DIR})
-  set_tests_properties(ReproducePaperScript PROPERTIES LABELS integration TIMEOUT 900)
-endif()
-
-# --- refine tests ---
 calibformer_add_test(refine_tests
     SOURCES refine/motion_test.cpp refine/image_features_test.cpp refine/lidar_features_test.cpp
             refine/objectives_test.cpp refine/refiner_test.cpp refine/visibility_test.cpp
@@ -128,12 +63,109 @@ calibformer_add_test(refine_tests
 calibformer_add_test(refine_integration_tests LABEL integration
     SOURCES refine/refine_integration_test.cpp
     LIBS calibformer::refine calibformer_testutil_drive)
-
-# --- fuzz replay (issue 18): fuzz/regressions/ through the fuzz targets' bodies, no libFuzzer ---
+# Fuzz replay: fuzz/regressions/ through the fuzz targets' bodies, no libFuzzer.
 set(_fuzz_targets ${PROJECT_SOURCE_DIR}/fuzz/targets)
 calibformer_add_test(fuzz_replay_tests
     SOURCES fuzz/replay_test.cpp ${_fuzz_targets}/target_util.cpp
             ${_fuzz_targets}/calib_targets.cpp ${_fuzz_targets}/data_targets.cpp
-            ${_fuzz_targets}/config_target.cpp ${_fuzz_targets}/checkpoint_target.cpp
-    LIBS calibformer::data calibformer::config calibformer::model)
+            ${_fuzz_targets}/config_target.cpp
+    LIBS calibformer::io calibformer::config)
 target_include_directories(fuzz_replay_tests PRIVATE ${_fuzz_targets})
+
+if(CALIBFORMER_BUILD_APPS)
+  calibformer_add_test(cli_geometry_tests LABEL integration
+      SOURCES cli/project_cli_test.cpp cli/refine_cli_test.cpp cli/camera_cli_test.cpp
+      LIBS calibformer::synth nlohmann_json::nlohmann_json)
+  target_compile_definitions(cli_geometry_tests PRIVATE
+      CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
+  add_dependencies(cli_geometry_tests calibformer)
+endif()
+
+if(NOT CALIBFORMER_WITH_TORCH)
+  return()
+endif()
+
+# ---- the network half (LibTorch) ----
+calibformer_add_test(tensor_tests TORCH
+    SOURCES tensor/se3_test.cpp tensor/lidar_image_test.cpp tensor/flow_solve_test.cpp
+            tensor/device_test.cpp
+    LIBS calibformer::tensor)
+calibformer_add_test(tensor_gpu_tests LABEL gpu TORCH
+    SOURCES tensor/lidar_image_gpu_test.cpp
+    LIBS calibformer::tensor)
+calibformer_add_test(tensor_integration_tests LABEL integration TORCH
+    SOURCES geometry/projection_integration_test.cpp
+    LIBS calibformer::tensor calibformer::dataset)
+calibformer_add_test(dataset_tests TORCH
+    SOURCES dataset/dataset_test.cpp dataset/network_image_test.cpp
+    LIBS calibformer::dataset)
+calibformer_add_test(dataset_integration_tests LABEL integration TORCH
+    SOURCES dataset/kitti_integration_test.cpp
+    LIBS calibformer::dataset)
+calibformer_add_test(checkpoint_replay_tests TORCH
+    SOURCES fuzz/checkpoint_replay_test.cpp ${_fuzz_targets}/target_util.cpp
+            ${_fuzz_targets}/checkpoint_target.cpp
+    LIBS calibformer::model)
+target_include_directories(checkpoint_replay_tests PRIVATE ${_fuzz_targets})
+
+# --- model tests ---
+calibformer_add_test(model_tests TORCH
+    SOURCES model/deform_conv_test.cpp model/correlation_test.cpp model/swin_test.cpp
+            model/resnet_test.cpp model/dla_up_test.cpp model/calib_net_test.cpp
+            train/losses_test.cpp
+    LIBS calibformer::model calibformer::train)
+calibformer_add_test(model_slow_tests LABEL slow TORCH
+    SOURCES model/calib_net_slow_test.cpp
+    LIBS calibformer::model calibformer::train)
+
+# --- train tests ---
+calibformer_add_test(trainer_tests TORCH SOURCES train/trainer_test.cpp LIBS calibformer::train)
+# Data parallel: the gtest launches ranks of distributed_worker (a test-only program) over loopback.
+add_executable(distributed_worker train/distributed_worker.cpp)
+target_link_libraries(distributed_worker PRIVATE calibformer::train calibformer_testutil_torch)
+calibformer_set_warnings(distributed_worker)
+calibformer_add_test(distributed_tests LABEL integration TORCH
+    SOURCES train/distributed_test.cpp
+    LIBS calibformer::train)
+target_compile_definitions(distributed_tests PRIVATE
+    CALIBFORMER_DISTRIBUTED_WORKER="$<TARGET_FILE:distributed_worker>")
+add_dependencies(distributed_tests distributed_worker)
+
+# Tiny synthetic set -> training -> checkpoint -> evaluator (issue 5's end-to-end check).
+calibformer_add_test(train_end_to_end_tests LABEL integration TORCH
+    SOURCES train/end_to_end_test.cpp
+    LIBS calibformer::synth calibformer::train calibformer::eval)
+
+# --- calibrate tests ---
+calibformer_add_test(calibrate_tests TORCH
+    SOURCES calibrate/fusion_test.cpp
+    LIBS calibformer::calibrate)
+calibformer_add_test(calibrate_integration_tests LABEL integration TORCH
+    SOURCES calibrate/refine_origins_test.cpp
+    LIBS calibformer::calibrate calibformer_testutil_drive)
+
+# --- eval tests ---
+calibformer_add_test(eval_tests TORCH
+    SOURCES eval/report_test.cpp eval/evaluator_test.cpp
+    LIBS calibformer::eval calibformer::calibrate calibformer::train nlohmann_json::nlohmann_json)
+
+# --- cli tests ---
+if(CALIBFORMER_BUILD_APPS)
+  calibformer_add_test(cli_tests LABEL integration TORCH
+      SOURCES cli/train_distributed_cli_test.cpp cli/calibrate_cli_test.cpp cli/flags_cli_test.cpp
+      LIBS calibformer::dataset nlohmann_json::nlohmann_json)
+  target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
+  add_dependencies(cli_tests calibformer)
+  # Kills (SIGKILL) and full disks (RLIMIT_FSIZE) of the real command (docs/reliability.md).
+  calibformer_add_test(reliability_tests LABEL integration TORCH
+      SOURCES cli/reliability_cli_test.cpp
+      LIBS calibformer::train calibformer::dataset)
+  target_compile_definitions(reliability_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
+  add_dependencies(reliability_tests calibformer)
+  # scripts/reproduce_paper.sh end to end on tiny KITTI-layout data (tests/scripts/).
+  add_test(NAME ReproducePaperScript
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/reproduce_paper_test.sh
+              $<TARGET_FILE:calibformer> ${PROJECT_SOURCE_DIR} ${CALIBFORMER_SHARED_DIR})
+  set_tests_properties(ReproducePaperScript PROPERTIES LABELS integration_torch TIMEOUT 900)
+endif()
+

@@ -1,7 +1,18 @@
-add_executable(calibformer main.cpp cmd_project.cpp cmd_synth.cpp cmd_model_info.cpp cmd_train.cpp
-    cmd_eval.cpp cmd_perturbations.cpp cmd_tables.cpp cmd_refine.cpp cmd_calibrate.cpp
-    frame_input.cpp)
-target_link_libraries(calibformer PRIVATE calibformer::calibformer CLI11::CLI11)
-target_precompile_headers(calibformer PRIVATE <torch/types.h> <Eigen/Dense> <CLI/CLI.hpp>)
+# The calibformer command. Without LibTorch (CALIBFORMER_WITH_TORCH=OFF) it has the geometric
+# commands only: project, synth, perturbations, refine.
+set(_cli_sources main.cpp cmd_project.cpp cmd_synth.cpp cmd_perturbations.cpp cmd_refine.cpp
+    frame_input.cpp rig_runner.cpp)
+if(CALIBFORMER_WITH_TORCH)
+  list(APPEND _cli_sources cmd_model_info.cpp cmd_train.cpp cmd_eval.cpp cmd_tables.cpp
+       cmd_calibrate.cpp)
+endif()
+add_executable(calibformer ${_cli_sources})
+target_link_libraries(calibformer PRIVATE calibformer::calibformer CLI11::CLI11 Threads::Threads)
+if(CALIBFORMER_WITH_TORCH)
+  target_compile_definitions(calibformer PRIVATE CALIBFORMER_WITH_TORCH)
+  target_precompile_headers(calibformer PRIVATE <torch/types.h> <Eigen/Dense> <CLI/CLI.hpp>)
+else()
+  target_precompile_headers(calibformer PRIVATE <Eigen/Dense> <CLI/CLI.hpp>)
+endif()
 calibformer_set_warnings(calibformer)
 set_target_properties(calibformer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -1,6 +1,7 @@
 /// `calibformer calibrate`: from a rough extrinsic and a drive to a checked T_cam_lidar — the
 /// network cascade, fusion over frames, geometric refinement and the alignment score
 /// (docs/calibrate.md).
+#include <c10/util/StringUtil.h>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -9,10 +10,9 @@
 #include <sstream>
 #include <string>
 
-#include <c10/util/StringUtil.h>
 
 #include "calibformer/calibrate/report.h"
-#include "calibformer/core/device.h"
+#include "calibformer/tensor/device.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
@@ -86,12 +86,12 @@ class StageProgress {
 void run_calibrate(const CalibrateArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   const int threads = apply_common_options(a.common);
-  const torch::Device device = core::parse_device(a.device);
+  const torch::Device device = tensor::parse_device(a.device);
   calibrate::CalibrateOptions options;
   options.refine = parse_on_off("--refine", a.refine);
-  if (a.iterations < 1 || a.iterations > calibrate::NetworkStageOptions::kMaxIterations) {
+  if (a.iterations < 1 || a.iterations > inference::NetworkStageOptions::kMaxIterations) {
     throw ConfigError(c10::str("--iterations ", a.iterations, ": expected 1 to ",
-                               calibrate::NetworkStageOptions::kMaxIterations));
+                               inference::NetworkStageOptions::kMaxIterations));
   }
   if (a.batch_size < 1 || a.batch_size > 4096) {
     throw ConfigError(c10::str("--batch-size ", a.batch_size, ": expected 1 to 4096"));
@@ -122,7 +122,7 @@ void run_calibrate(const CalibrateArgs& a) {
   StageProgress progress;
   run.result = calibrate::calibrate_extrinsic(
       stages, refine::used_sources(request.sources, rr.prepared), rr.prepared.frames,
-      rr.calib.K, begin.T_cam_lidar, options, std::ref(progress));
+      rr.camera, begin.T_cam_lidar, options, std::ref(progress));
   progress.finish("done");
   refine::release_features(&rr.prepared);
   for (const auto& w : run.result.warnings) {

@@ -1,7 +1,7 @@
 /// `calibformer eval`: evaluate a checkpoint on a test split with fixed deviations and write
 /// metrics.json, per_frame.csv, table.md, histograms and overlays (docs/evaluation.md).
-#include <c10/util/StringUtil.h>
 
+#include <c10/util/StringUtil.h>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -11,11 +11,11 @@
 #include <vector>
 
 #include "calibformer/config/config_io.h"
-#include "calibformer/core/device.h"
+#include "calibformer/tensor/device.h"
 #include "calibformer/core/error.h"
-#include "calibformer/data/kitti_dataset.h"
-#include "calibformer/data/perturbation_file.h"
-#include "calibformer/data/sample.h"
+#include "calibformer/dataset/kitti_dataset.h"
+#include "calibformer/io/perturbation_file.h"
+#include "calibformer/dataset/sample.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/report.h"
 #include "calibformer/model/weights.h"
@@ -38,11 +38,11 @@ struct EvalArgs {
 };
 
 /// The test (or validation) dataset of a preset, and a description for the report.
-data::KittiDataset open_split(const EvalArgs& a, double val_fraction, std::string* description) {
+dataset::KittiDataset open_split(const EvalArgs& a, double val_fraction, std::string* description) {
   if (a.split != "test" && a.split != "val") {
     throw ConfigError(c10::str("--split = ", a.split, ", expected test or val"));
   }
-  return data::open_split(a.data, a.preset, a.split, val_fraction, description);
+  return dataset::open_split(a.data, a.preset, a.split, val_fraction, description);
 }
 
 std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
@@ -51,22 +51,22 @@ std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
                                             std::string* source) {
   if (!a.perturbations.empty()) {
     *source = a.perturbations;
-    return data::deviations_for_frames(data::read_deviations(a.perturbations), frames,
+    return io::deviations_for_frames(io::read_deviations(a.perturbations), frames,
                                        a.perturbations);
   }
   geometry::PerturbationRange range;
   range.max_translation_m = run.max_translation_m;
   range.max_rotation_rad = run.max_rotation_deg * M_PI / 180.0;
-  const auto rows = data::generate_deviations(static_cast<int64_t>(frames), range, a.seed);
+  const auto rows = io::generate_deviations(static_cast<int64_t>(frames), range, a.seed);
   const fs::path path = fs::path(a.out) / "perturbations.csv";
-  data::write_deviations(path, rows);
+  io::write_deviations(path, rows);
   *source = c10::str(path.string(), " (generated, seed ", a.seed, ")");
-  return data::deviations_for_frames(rows, frames, path.string());
+  return io::deviations_for_frames(rows, frames, path.string());
 }
 
 void run_eval(const EvalArgs& a) {
   apply_common_options(a.common);
-  const torch::Device device = core::parse_device(a.device);
+  const torch::Device device = tensor::parse_device(a.device);
   auto loaded = model::load_trained_model(a.checkpoint, device);
   eval::RunInfo run;
   auto dataset = open_split(a, loaded.config.data.val_fraction, &run.dataset_description);
@@ -77,7 +77,7 @@ void run_eval(const EvalArgs& a) {
   run.max_rotation_deg = a.max_r_deg.value_or(loaded.config.data.max_rotation_deg);
 
   eval::EvalOptions o;
-  o.input = data::input_geometry(loaded.config.input);
+  o.input = dataset::input_geometry(loaded.config.input);
   o.batch_size = a.batch_size;
   o.iterations = a.iterations;
   o.image_offset = a.image_offset;

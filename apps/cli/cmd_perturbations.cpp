@@ -4,10 +4,10 @@
 #include <memory>
 #include <string>
 
-#include <c10/util/StringUtil.h>
 
+#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
-#include "calibformer/data/perturbation_file.h"
+#include "calibformer/io/perturbation_file.h"
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -23,14 +23,14 @@ struct PerturbationArgs {
 
 void run_perturbations(const PerturbationArgs& a) {
   apply_common_options(a.common);
-  if (a.frames > data::kMaxDeviations) {
-    throw ConfigError(c10::str("--frames ", a.frames, ": expected 1 to ", data::kMaxDeviations,
+  if (a.frames > io::kMaxDeviations) {
+    throw ConfigError(str("--frames ", a.frames, ": expected 1 to ", io::kMaxDeviations,
                                " (frame names have six digits)"));
   }
   geometry::PerturbationRange range;
   range.max_translation_m = a.max_t_cm / 100.0;
   range.max_rotation_rad = a.max_r_deg * M_PI / 180.0;
-  data::write_deviations(a.out, data::generate_deviations(a.frames, range, a.seed));
+  io::write_deviations(a.out, io::generate_deviations(a.frames, range, a.seed));
   std::fprintf(stderr, "%ld deviations (+-%g cm, +-%g deg, seed %lu) written to %s\n",
                static_cast<long>(a.frames), a.max_t_cm, a.max_r_deg,
                static_cast<unsigned long>(a.seed), a.out.c_str());

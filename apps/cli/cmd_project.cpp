@@ -7,12 +7,15 @@
 #include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/core/str.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/camera_calib.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
 #include "calibformer/viz/overlay.h"
+#include "frame_input.h"
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -33,22 +36,56 @@ nlohmann::json pose_json(const geometry::Pose& p) {
   return rows;
 }
 
+/// The calibration's camera for an image of cols x rows px and its extrinsic: a KITTI file's
+/// pinhole, or a camera file's lens (tied to its image size). @throws ConfigError when a camera
+/// file holds no extrinsic and no --init is given; FormatError for an image of another size.
+std::pair<camera::Camera, geometry::Pose> read_calibration(const ProjectArgs& a, int cols,
+                                                           int rows) {
+  if (is_kitti_calib(a.calib)) {
+    const io::KittiCalib calib = io::read_kitti_calib(a.calib);
+    return {camera::Camera::pinhole(calib.K, cols, rows), calib.T_cam_lidar};
+  }
+  const io::CameraCalib calib = io::read_camera_calib(a.calib);
+  io::check_image_size(calib, a.calib, cols, rows, a.image);
+  if (!calib.T_cam_lidar && a.start.init.empty()) {
+    throw ConfigError(str(a.calib, ": the ", io::to_string(calib.format),
+                          " calibration holds no T_cam_lidar: give it with --init FILE"));
+  }
+  return {calib.camera, calib.T_cam_lidar.value_or(geometry::Pose::Identity())};
+}
+
+/// Points in the image: through the lens for a lens model; for a pinhole, by the LiDAR image's
+/// pixel-centre rule and by the naive rectangle rule.
+std::pair<int64_t, int64_t> points_in_image(const camera::Camera& camera, const float* pts,
+                                            int64_t n, const geometry::Pose& T) {
+  if (camera.is_pinhole()) {
+    const auto spec = geometry::full_image_spec(camera.K(), camera.width(), camera.height());
+    return {geometry::count_points_in_image(pts, n, T, spec),
+            geometry::count_points_in_rectangle(pts, n, T, spec)};
+  }
+  int64_t in = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = T * Eigen::Vector3d(pts[4 * i], pts[4 * i + 1], pts[4 * i + 2]);
+    Eigen::Vector2d uv;
+    if (p.norm() <= 80.0 && camera.project_to_image(p, &uv)) ++in;
+  }
+  return {in, in};
+}
+
 void run_project(const ProjectArgs& a) {
   apply_common_options(a.common);
-  const data::KittiCalib calib = data::read_kitti_calib(a.calib);
-  const auto points = data::read_velodyne_bin(a.cloud);
-  const cv::Mat rgb = data::read_image_rgb(a.image);
+  const auto points = io::read_velodyne_bin(a.cloud);
+  const cv::Mat rgb = io::read_image_rgb(a.image);
+  const auto [camera, T_calib] = read_calibration(a, rgb.cols, rgb.rows);
 
-  const StartPose start = resolve_start(a.start, calib.T_cam_lidar);
+  const StartPose start = resolve_start(a.start, T_calib);
   const geometry::Pose& T_cam_lidar = start.T_cam_lidar;
 
-  const auto* pts = points.data_ptr<float>();
-  const int64_t n = points.size(0);
-  const auto spec = geometry::full_image_spec(calib.K, rgb.cols, rgb.rows);
-  const int64_t in_image = geometry::count_points_in_image(pts, n, T_cam_lidar, spec);
-  const int64_t in_rectangle = geometry::count_points_in_rectangle(pts, n, T_cam_lidar, spec);
-  const cv::Mat overlay = viz::draw_lidar_overlay(rgb, pts, n, calib.K, T_cam_lidar);
-  data::write_image_rgb(a.out, overlay);
+  const auto* pts = points.data();
+  const int64_t n = points.size();
+  const auto [in_image, in_rectangle] = points_in_image(camera, pts, n, T_cam_lidar);
+  const cv::Mat overlay = viz::draw_lidar_overlay(rgb, pts, n, camera, T_cam_lidar);
+  io::write_image_rgb(a.out, overlay);
 
   if (a.json) {
     nlohmann::json j;
@@ -75,7 +112,8 @@ void register_project(CLI::App& app) {
   cmd->add_option("--image", args->image, "Camera image (PNG/JPEG)")->required();
   cmd->add_option("--cloud", args->cloud, "Velodyne scan (.bin)")->required();
   cmd->add_option("--calib", args->calib,
-                  "KITTI calibration: odometry calib.txt, object calib, or raw calib folder")
+                  "Calibration: KITTI (odometry calib.txt, object calib, raw calib folder) or a "
+                  "camera file (ROS, OpenCV, Kalibr, KITTI-360; docs/camera_files.md)")
       ->required();
   add_start_options(cmd, &args->start);
   cmd->add_option("--out", args->out, "Output overlay PNG")->required();

@@ -7,16 +7,17 @@
 #include <optional>
 #include <string>
 
-#include <c10/util/StringUtil.h>
 
+#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/refine/report.h"
 #include "commands.h"
 #include "frame_input.h"
+#include "rig_runner.h"
 
 namespace calibformer::cli {
 namespace {
@@ -31,6 +32,8 @@ struct RefineArgs {
   bool force = false;
 };
 
+void run_refine_rig(const RefineArgs& a, int threads);
+
 refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   refine::SolveOptions o;
   o.objective = refine::parse_objective(a.objective);
@@ -41,39 +44,73 @@ refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   return o;
 }
 
-void run_refine(const RefineArgs& a) {
-  const auto start = std::chrono::steady_clock::now();
-  const int threads = apply_common_options(a.common);
+/// Prepares and refines one camera's frames; with `progress` false no progress bars are drawn
+/// (the cameras of a rig run in parallel).
+refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& a,
+                                 const StartOptions& start, int threads, bool progress) {
+  const auto t0 = std::chrono::steady_clock::now();
   refine::RefineRun run;
   run.solve = solve_options(a, threads);
   refine::PrepareOptions prepare;
   apply_deskew_mode(a.deskew, &prepare);
   const std::optional<bool> translation = parse_auto_on_off("--translation", a.translation);
-  core::OutputFolder out(a.out, a.force);
   prepare.threads = threads;
   const StartPose begin =
-      prepare_run(resolve_frames(a.frames), a.start, a.gt, prepare, "refine", &run);
-  const geometry::Pose& T_start = begin.T_cam_lidar;
+      prepare_run(request, start, a.gt, prepare, "refine", &run, progress);
   run.solve.estimate_translation =
       translation.value_or(run.prepared.frames.size() >= refine::kMinFramesForTranslation);
-
   const int64_t stages = static_cast<int64_t>(prepare.image.edge_widths_px.size());
-  core::ProgressBar refine_bar("refine", stages * run.solve.max_iterations_per_stage, "it");
+  std::optional<core::ProgressBar> bar;
+  if (progress) bar.emplace("refine", stages * run.solve.max_iterations_per_stage, "it");
   run.result = refine::refine_extrinsic(
-      run.prepared.frames, T_start, run.solve, refine::VisibilityOptions{},
+      run.prepared.frames, begin.T_cam_lidar, run.solve, refine::VisibilityOptions{},
       [&](int stage, int iteration) {
-        refine_bar.update(stage * run.solve.max_iterations_per_stage + iteration,
-                          c10::str("stage ", stage + 1, "/", stages));
+        if (bar) {
+          bar->update(stage * run.solve.max_iterations_per_stage + iteration,
+                      str("stage ", stage + 1, "/", stages));
+        }
       });
-  refine_bar.finish(run.result.kept_start ? "start kept" : "refined");
+  if (bar) bar->finish(run.result.kept_start ? "start kept" : "refined");
   refine::release_features(&run.prepared);
-  run.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  run.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+void run_refine(const RefineArgs& a) {
+  const int threads = apply_common_options(a.common);
+  if (!a.frames.rig.empty()) return run_refine_rig(a, threads);
+  core::OutputFolder out(a.out, a.force);
+  const refine::RefineRun run =
+      refine_request(resolve_frames(a.frames), a, a.start, threads, true);
   const auto result = refine::refine_result_json(run);
   refine::write_refine_outputs(out.staging(), run, result);
   out.commit();
-  std::fprintf(stderr, "score %.4f -> %.4f%s; wrote %s/{calib.txt,result.json,report.md}\n",
+  std::fprintf(stderr, "score %.4f -> %.4f%s; wrote %s/{%s,result.json,report.md}\n",
                run.result.score_before.value, run.result.score_refined.value,
-               run.result.kept_start ? " (worse: the start is kept)" : "", a.out.c_str());
+               run.result.kept_start ? " (worse: the start is kept)" : "", a.out.c_str(),
+               run.camera_file ? run.calib_file.filename().c_str() : "calib.txt");
+}
+
+void run_refine_rig(const RefineArgs& a, int threads) {
+  if (!a.gt.empty()) throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
+  const io::Rig rig = io::read_rig(a.frames.rig);
+  core::OutputFolder out(a.out, a.force);
+  RigRunner runner(rig, a.frames, threads);
+  runner.run([&](const FrameRequest& request, size_t index, int camera_threads) {
+    StartOptions start = a.start;
+    start.seed += index;  // each camera its own deviation
+    CameraRun c;
+    c.run = refine_request(request, a, start, camera_threads, false);
+    c.result = refine::refine_result_json(c.run);
+    c.write = [run = c.run, result = c.result](const std::filesystem::path& dir) {
+      refine::write_refine_outputs(dir, run, result);
+    };
+    return c;
+  });
+  const bool all_ok = runner.write_outputs(out.staging(), "refine");
+  out.commit();
+  runner.print_summary(a.out);
+  if (!all_ok) throw Error(runner.failure_message());
 }
 
 }  // namespace

@@ -3,8 +3,11 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/camera/camera.h"
+#include "calibformer/core/error.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/synth_config.h"
 #include "commands.h"
@@ -19,15 +22,40 @@ struct SynthArgs {
   synth::SynthConfig config;
   double spread_t_cm = 5.0;
   double spread_r_deg = 2.0;
+  std::string camera_model = camera::to_string(camera::LensModel::kPinhole);
+  std::vector<std::string> rig_cameras;  ///< NAME:MODEL:YAW_DEG
   bool quiet = false;
 };
+
+/// NAME:MODEL:YAW_DEG. @throws ConfigError naming --rig-camera.
+synth::RigCameraConfig parse_rig_camera(const std::string& spec) {
+  const auto first = spec.find(':'), second = spec.find(':', first + 1);
+  if (first == std::string::npos || second == std::string::npos) {
+    throw ConfigError("--rig-camera " + spec + ": expected NAME:MODEL:YAW_DEG, e.g. left:equidistant:-90");
+  }
+  synth::RigCameraConfig r;
+  r.name = spec.substr(0, first);
+  try {
+    r.lens = camera::parse_lens_model(spec.substr(first + 1, second - first - 1));
+    r.yaw_rad = std::stod(spec.substr(second + 1)) * M_PI / 180.0;
+  } catch (const std::exception& e) {
+    throw ConfigError("--rig-camera " + spec + ": " + e.what());
+  }
+  return r;
+}
 
 void run_synth(SynthArgs& a) {
   synth::SynthConfig cfg = a.config;
   cfg.threads = apply_common_options(a.common);
   cfg.mount_spread_m = a.spread_t_cm / 100.0;
   cfg.mount_spread_rad = a.spread_r_deg * M_PI / 180.0;
-  if (!a.mount.empty()) cfg.mount = data::read_pose_json(a.mount);
+  if (!a.mount.empty()) cfg.mount = io::read_pose_json(a.mount);
+  try {
+    cfg.camera.lens = camera::parse_lens_model(a.camera_model);
+  } catch (const ConfigError& e) {
+    throw ConfigError(std::string("--camera-model: ") + e.what());
+  }
+  for (const auto& spec : a.rig_cameras) cfg.rig_cameras.push_back(parse_rig_camera(spec));
   cfg.validate();
   const synth::SynthSummary s = synth::write_synth_dataset(cfg, a.out, !a.quiet);
   const double rate = s.seconds > 0 ? static_cast<double>(s.frames_rendered) / s.seconds : 0.0;
@@ -69,6 +97,15 @@ void register_synth(CLI::App& app) {
                   "sequence")
       ->excludes(spread_t)
       ->excludes(spread_r);
+  cmd->add_option("--camera-model", args->camera_model,
+                  "Lens of camera 2: pinhole, radtan, equidistant, omni or double_sphere "
+                  "(docs/synth.md \"Lens models\"; a lens model's calibration is written to "
+                  "sequences/NN/camchain.yaml)")
+      ->capture_default_str();
+  cmd->add_option("--rig-camera", args->rig_cameras,
+                  "A further camera NAME:MODEL:YAW_DEG (repeatable): camera 2 turned by YAW "
+                  "about its vertical axis (positive: to the right), images in image_NAME/; "
+                  "each sequence then holds rig.yaml with every camera and their pairs");
   cmd->add_flag("--quiet", args->quiet, "No progress bar");
   add_common_options(cmd, &args->common);
   cmd->callback([args]() { run_synth(*args); });

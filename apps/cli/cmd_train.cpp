@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibformer/config/config_io.h"
-#include "calibformer/core/device.h"
+#include "calibformer/tensor/device.h"
 #include "calibformer/train/trainer.h"
 #include "commands.h"
 
@@ -37,7 +37,7 @@ void run_train(const TrainArgs& a) {
   o.resume = a.resume;
   o.max_minutes = a.max_minutes;
   if (a.max_steps != 0) o.max_steps = a.max_steps;  // 0: no limit; < 0 is refused
-  o.device = core::parse_device(a.device);
+  o.device = tensor::parse_device(a.device);
   o.distributed = a.distributed;
   o.train_perturbations = a.perturbations;
   const auto s = train::run_training(cfg, o);

@@ -14,7 +14,7 @@ namespace calibformer::cli {
 /// Flags every computing command shares.
 struct CommonOptions {
   std::optional<int> threads;  ///< --threads N (default: the hardware's core count)
-  std::string onednn = "auto";  ///< --onednn auto|on|off (core::set_onednn)
+  std::string onednn = "auto";  ///< --onednn auto|on|off (tensor::set_onednn)
 };
 
 /// Where a command starts from: the calibration file's extrinsic, --init, or --perturb-*.

@@ -5,12 +5,13 @@
 #include <cmath>
 #include <cstdio>
 
-#include <c10/util/StringUtil.h>
 
+#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/velodyne_io.h"
 
 namespace calibformer::cli {
 namespace {
@@ -23,28 +24,15 @@ constexpr double kMaxElevationOffsetDeg = 2.0;
 /// --lidar-elevation-offset-deg in radians. @throws ConfigError naming the flag.
 double elevation_offset_rad(double deg) {
   if (!std::isfinite(deg) || std::fabs(deg) > kMaxElevationOffsetDeg) {
-    throw ConfigError(c10::str("--lidar-elevation-offset-deg ", deg, ": expected a value within +-",
+    throw ConfigError(str("--lidar-elevation-offset-deg ", deg, ": expected a value within +-",
                                kMaxElevationOffsetDeg, " deg (KITTI HDL-64E scans: 0.205)"));
   }
   return deg * M_PI / 180.0;
 }
 
-/// Frames whose features fit the memory budget. A prepared frame keeps ~50 bytes a pixel; 64 are
-/// counted, for the temporaries of the frames being prepared (docs/refine.md).
-int64_t frames_in_budget(const std::filesystem::path& first_image) {
-  constexpr double kBudgetBytes = 3.5e9, kBytesPerPixel = 64.0;
-  try {
-    const cv::Size size = data::read_image_size(first_image);
-    const double per_frame = kBytesPerPixel * size.width * size.height;
-    return std::max<int64_t>(1, static_cast<int64_t>(kBudgetBytes / per_frame));
-  } catch (const Error&) {
-    return kMaxFrames;  // not an image or unreadable: the frame's own check reports it
-  }
-}
-
 std::vector<refine::FrameSource> frame_sources(const FrameOptions& a,
                                                std::vector<refine::RejectedFrame>* rejected) {
-  const auto format = data::parse_cloud_format(a.cloud_format);
+  const auto format = io::parse_cloud_format(a.cloud_format);
   const double elevation = elevation_offset_rad(a.lidar_elevation_offset_deg);
   if (a.sequence.empty()) {
     refine::FrameSource one{std::filesystem::path(a.cloud).stem().string(), a.image, a.cloud, {},
@@ -56,7 +44,7 @@ std::vector<refine::FrameSource> frame_sources(const FrameOptions& a,
   refine::SequenceSelection selection;
   if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
   if (a.max_frames < 1 || a.max_frames > kMaxFrames) {
-    throw ConfigError(c10::str("--max-frames ", a.max_frames, ": expected 1 to ", kMaxFrames,
+    throw ConfigError(str("--max-frames ", a.max_frames, ": expected 1 to ", kMaxFrames,
                                " (a 1408 x 376 frame holds ~25 MB of features; docs/refine.md)"));
   }
   selection.max_frames = a.max_frames;
@@ -80,16 +68,29 @@ std::vector<refine::FrameSource> frame_sources(const FrameOptions& a,
 }
 }  // namespace
 
+/// Frames whose features fit the memory budget. A prepared frame keeps ~50 bytes a pixel; 64 are
+/// counted, for the temporaries of the frames being prepared (docs/refine.md).
+int64_t frames_in_budget(const std::filesystem::path& first_image) {
+  constexpr double kBudgetBytes = 3.5e9, kBytesPerPixel = 64.0;
+  try {
+    const cv::Size size = io::read_image_size(first_image);
+    const double per_frame = kBytesPerPixel * size.width * size.height;
+    return std::max<int64_t>(1, static_cast<int64_t>(kBudgetBytes / per_frame));
+  } catch (const Error&) {
+    return kMaxFrames;  // not an image or unreadable: the frame's own check reports it
+  }
+}
+
 bool parse_on_off(const std::string& flag, const std::string& value) {
   if (value == "on") return true;
   if (value == "off") return false;
-  throw ConfigError(c10::str(flag, " ", value, ": expected on or off"));
+  throw ConfigError(str(flag, " ", value, ": expected on or off"));
 }
 
 std::optional<bool> parse_auto_on_off(const std::string& flag, const std::string& value) {
   if (value == "auto") return std::nullopt;
   if (value == "on" || value == "off") return value == "on";
-  throw ConfigError(c10::str(flag, " ", value, ": expected auto, on or off"));
+  throw ConfigError(str(flag, " ", value, ": expected auto, on or off"));
 }
 
 void apply_deskew_mode(const std::string& value, refine::PrepareOptions* prepare) {
@@ -133,11 +134,61 @@ void add_frame_options(CLI::App* cmd, FrameOptions* o) {
                   "Raise every LiDAR return's elevation by this angle before use (default 0; "
                   "KITTI's HDL-64E scans: 0.205, docs/refine.md)");
   cmd->add_option("--calib", o->calib,
-                  "Calibration: odometry calib.txt, object calib or raw calib folder "
-                  "(default with --sequence: DIR/calib.txt)");
+                  "Calibration: KITTI (odometry calib.txt, object calib or raw calib folder; "
+                  "default with --sequence: DIR/calib.txt) or a camera file (ROS, OpenCV, "
+                  "Kalibr, KITTI-360; docs/camera_files.md)");
+  cmd->add_option("--rig", o->rig,
+                  "rig.yaml: calibrate every camera of the rig against its LiDAR in one run "
+                  "(docs/camera_files.md; excludes --sequence, --image, --cloud, --calib)");
 }
 
+bool is_kitti_calib(const std::filesystem::path& path) {
+  if (std::filesystem::is_directory(path)) return true;
+  std::string text;
+  try {
+    text = core::read_file(path, core::kMaxSmallTextBytes, "calibration");
+  } catch (const Error&) {
+    return true;  // the KITTI reader names the problem
+  }
+  for (const char* key : {"Tr:", "Tr_velo_to_cam", "Tr_velo_cam", "P_rect_02"}) {
+    if (text.find(key) != std::string::npos) return true;
+  }
+  return false;
+}
+
+namespace {
+/// The request's calibration from a camera file: its camera, and a KITTI calibration of its K
+/// and T_cam_lidar (identity when it holds none) for what reads one.
+void read_camera_file(const std::filesystem::path& path, FrameRequest* r) {
+  io::CameraCalib c = io::read_camera_calib(path);
+  std::array<io::Matrix34d, 4> P;
+  for (auto& p : P) p << c.camera.K(), Eigen::Vector3d::Zero();
+  r->calib = io::make_kitti_calib(P, Eigen::Matrix3d::Identity(),
+                                  c.T_cam_lidar.value_or(geometry::Pose::Identity()),
+                                  io::CalibFormat::kOdometry);
+  r->camera = c.camera;
+  r->camera_file = std::move(c);
+}
+}  // namespace
+
+namespace {
+/// A lens model is tied to its image size: the first frame's image must have it (the others
+/// are checked as they are prepared). @throws FormatError naming both files and sizes.
+void check_first_image(const FrameRequest& r) {
+  if (r.camera.is_pinhole() || r.sources.empty()) return;
+  cv::Size size;
+  try {
+    size = io::read_image_size(r.sources.front().image);
+  } catch (const Error&) {
+    return;  // that frame is rejected naming its image
+  }
+  io::check_image_size(*r.camera_file, r.calib_path, size.width, size.height,
+                       r.sources.front().image);
+}
+}  // namespace
+
 FrameRequest resolve_frames(const FrameOptions& a) {
+  if (!a.rig.empty()) throw ConfigError("--rig: internal error, use resolve_rig_frames");
   const bool one_frame = !a.image.empty() && !a.cloud.empty();
   const bool a_frame_flag = !a.image.empty() || !a.cloud.empty();
   if (a.sequence.empty() ? !one_frame : a_frame_flag) {
@@ -145,45 +196,102 @@ FrameRequest resolve_frames(const FrameOptions& a) {
   }
   if (a.sequence.empty() && !a.frames.empty()) throw ConfigError("--frames needs --sequence");
   if (!a.sequence.empty() && !std::filesystem::is_directory(a.sequence)) {
-    throw ConfigError(c10::str("--sequence '", a.sequence, "': no such folder (expected a KITTI "
+    throw ConfigError(str("--sequence '", a.sequence, "': no such folder (expected a KITTI "
                                "odometry sequence with image_2/, velodyne/ and calib.txt)"));
   }
   const std::string calib_path =
       a.calib.empty() && !a.sequence.empty() ? a.sequence + "/calib.txt" : a.calib;
   if (calib_path.empty()) throw ConfigError("--calib is required with --image and --cloud");
   FrameRequest r;
-  r.calib = data::read_kitti_calib(calib_path);
+  r.calib_path = calib_path;
   r.sources = frame_sources(a, &r.rejected);
+  if (is_kitti_calib(calib_path)) {
+    r.calib = io::read_kitti_calib(calib_path);
+    r.camera = refine::pinhole_for_sources(r.calib.K, r.sources);
+  } else {
+    read_camera_file(calib_path, &r);
+    check_first_image(r);
+  }
   return r;
+}
+
+std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& a, const io::Rig& rig,
+                                             int64_t budget_frames) {
+  if (!a.sequence.empty() || !a.image.empty() || !a.cloud.empty() || !a.calib.empty()) {
+    throw ConfigError("--rig names the frames and calibrations: give no --sequence, --image, "
+                      "--cloud or --calib with it");
+  }
+  refine::SequenceSelection selection;
+  if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
+  selection.max_frames = std::min(a.max_frames, std::max<int64_t>(1, budget_frames));
+  const auto format = io::parse_cloud_format(rig.lidar.format);
+  const std::filesystem::path times = rig.lidar.scans.parent_path() / "times.txt";
+  std::vector<FrameRequest> requests;
+  for (const auto& cam : rig.cameras) {
+    FrameRequest r;
+    r.sources = refine::list_folder_frames(cam.images, rig.lidar.scans, times, selection,
+                                           refine::ScanTiming{}.period_s, &r.rejected);
+    for (auto& s : r.sources) {
+      s.cloud_format = format;
+      s.elevation_offset_rad = rig.lidar.elevation_offset_rad;
+    }
+    r.camera = cam.calib.camera;
+    r.camera_file = cam.calib;
+    if (!cam.calib_file.empty()) {
+      r.calib_path = cam.calib_file;  // written back in its format, under its name
+    } else {
+      r.calib_path = a.rig;
+      r.camera_file->format = io::CameraCalibFormat::kRig;  // inline: rig.yaml alone
+    }
+    r.camera_file->name = cam.name;
+    std::array<io::Matrix34d, 4> P;
+    for (auto& p : P) p << cam.calib.camera.K(), Eigen::Vector3d::Zero();
+    r.calib = io::make_kitti_calib(P, Eigen::Matrix3d::Identity(), *cam.calib.T_cam_lidar,
+                                   io::CalibFormat::kOdometry);
+    check_first_image(r);
+    requests.push_back(std::move(r));
+  }
+  return requests;
 }
 
 StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
                       const std::string& gt, const refine::PrepareOptions& options,
-                      const std::string& command, refine::RefineRun* run) {
+                      const std::string& command, refine::RefineRun* run, bool progress) {
   run->calib = request.calib;
+  run->camera = request.camera;
+  run->camera_file = request.camera_file;
+  run->calib_file = request.calib_path;
+  if (request.camera_file && !request.camera_file->T_cam_lidar && start.init.empty()) {
+    throw ConfigError(str(request.calib_path.string(), ": the ",
+                          io::to_string(request.camera_file->format),
+                          " calibration holds no T_cam_lidar: give the start with --init FILE"));
+  }
   const StartPose begin = resolve_start(start, run->calib.T_cam_lidar);
   run->start_source = begin.source;
   if (begin.perturbed) {
     run->T_gt = run->calib.T_cam_lidar;
     run->perturbation = {start.perturb_t_cm, start.perturb_r_deg, start.seed};
   }
-  if (!gt.empty()) run->T_gt = data::read_kitti_calib(gt).T_cam_lidar;
+  if (!gt.empty()) run->T_gt = io::read_kitti_calib(gt).T_cam_lidar;
   run->sources = request.sources;
   run->deskew = options.deskew;
   run->keep_compensated = options.keep_compensated;
   const auto t0 = std::chrono::steady_clock::now();
-  core::ProgressBar bar("frames", static_cast<int64_t>(request.sources.size()), "frame");
-  auto prepared = refine::prepare_frames(request.sources, request.calib.K, begin.T_cam_lidar,
-                                         options, [&](int64_t done) { bar.update(done); });
+  std::optional<core::ProgressBar> bar;
+  if (progress) bar.emplace("frames", static_cast<int64_t>(request.sources.size()), "frame");
+  auto prepared = refine::prepare_frames(request.sources, request.camera, begin.T_cam_lidar,
+                                         options, [&](int64_t done) {
+                                           if (bar) bar->update(done);
+                                         });
   prepared.rejected.insert(prepared.rejected.begin(), request.rejected.begin(),
                            request.rejected.end());
-  bar.finish(c10::str(prepared.frames.size(), " used"));
+  if (bar) bar->finish(str(prepared.frames.size(), " used"));
   for (const auto& f : prepared.rejected) {
     std::fprintf(stderr, "calibformer %s: warning: frame %s skipped: %s\n", command.c_str(),
                  f.name.c_str(), f.reason.c_str());
   }
   if (prepared.frames.empty()) {
-    throw Error(c10::str("no usable frame (", prepared.rejected.size(),
+    throw Error(str("no usable frame (", prepared.rejected.size(),
                          " rejected, reasons above); nothing written"));
   }
   run->prepared = std::move(prepared);

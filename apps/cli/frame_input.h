@@ -7,7 +7,10 @@
 
 #include <CLI/CLI.hpp>
 
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/camera/camera.h"
+#include "calibformer/io/camera_calib.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/rig.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/refine/report.h"
 #include "commands.h"
@@ -18,27 +21,52 @@ namespace calibformer::cli {
 /// --lidar-elevation-offset-deg.
 struct FrameOptions {
   std::string sequence, frames, image, cloud, calib, cloud_format = "auto";
+  std::string rig;  ///< --rig FILE: every camera of a rig.yaml (io/rig.h)
   int64_t max_frames = 40;
   double lidar_elevation_offset_deg = 0.0;
 };
 
 void add_frame_options(CLI::App* cmd, FrameOptions* options);
 
-/// The calibration and the frames asked for. @throws ConfigError for contradicting flags.
+/// Whether `path` is a KITTI calibration (a raw calibration folder, or a text with KITTI's keys:
+/// Tr, Tr_velo_to_cam, Tr_velo_cam or P_rect_02); anything else is read as a camera file.
+bool is_kitti_calib(const std::filesystem::path& path);
+
+/// The calibration and the frames asked for. @throws ConfigError for contradicting flags;
+/// IoError / FormatError naming the calibration file and its key.
 struct FrameRequest {
-  data::KittiCalib calib;
+  /// The KITTI calibration, or for a camera file one made of its K and T_cam_lidar (the
+  /// identity when the file holds none).
+  io::KittiCalib calib;
+  camera::Camera camera;  ///< the camera the frames were taken with
+  /// The input calibration when it is a camera file (ROS, OpenCV, Kalibr, KITTI-360;
+  /// io/camera_calib.h): the result is written back in its format.
+  std::optional<io::CameraCalib> camera_file;
+  std::filesystem::path calib_path;
   std::vector<refine::FrameSource> sources;
   std::vector<refine::RejectedFrame> rejected;  ///< frames the listing rejected
 };
 FrameRequest resolve_frames(const FrameOptions& options);
 
+/// One request a camera of the rig `options.rig` names (its images folder and the rig's scans,
+/// paired by file name; times from times.txt beside the scans folder where there is one), each
+/// listing at most `max_frames` frames and at most `budget_frames`. The rig's scan format and
+/// elevation offset apply. @throws ConfigError for flags --rig excludes; IoError /
+/// FormatError naming the rig file and key.
+std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& options, const io::Rig& rig,
+                                             int64_t budget_frames);
+
+/// Frames of `first_image`'s size that fit the 3.5 GB feature budget.
+int64_t frames_in_budget(const std::filesystem::path& first_image);
+
 /// Fills `run` with the request's calibration and frames, the start (--init / --perturb-*),
 /// the truth (the calibration when perturbed, or --gt) and the frames prepared at the start with
 /// a progress bar, warning about each rejected one (`command` names the warnings).
 /// @throws ConfigError for a bad start; Error when no frame is usable (exit 1; nothing written).
+/// `progress` false: no progress bar (cameras prepared in parallel), warnings still printed.
 StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
                       const std::string& gt, const refine::PrepareOptions& options,
-                      const std::string& command, refine::RefineRun* run);
+                      const std::string& command, refine::RefineRun* run, bool progress = true);
 
 /// "on" | "off". @throws ConfigError naming the flag.
 bool parse_on_off(const std::string& flag, const std::string& value);

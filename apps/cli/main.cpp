@@ -3,12 +3,16 @@
 #include <cstdio>
 #include <exception>
 
+#ifdef CALIBFORMER_WITH_TORCH
 #include <c10/util/Exception.h>
-#include <c10/util/StringUtil.h>
 
-#include "calibformer/core/device.h"
+#include "calibformer/tensor/device.h"
+#endif
+
 #include "calibformer/core/error.h"
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/core/str.h"
+#include "calibformer/core/threads.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/perturbation.h"
 #include "commands.h"
 
@@ -39,7 +43,7 @@ StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_cal
   StartPose start{T_calib, "calibration file", false};
   if (!options.init.empty()) {
     try {
-      start.T_cam_lidar = data::read_pose_json(options.init);
+      start.T_cam_lidar = io::read_pose_json(options.init);
     } catch (const Error& e) {
       throw ConfigError(std::string("--init: ") + e.what());
     }
@@ -64,7 +68,7 @@ StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_cal
 void check_flag_range(const char* flag, double value, double lo, double hi, bool lo_included) {
   const bool above_lo = lo_included ? value >= lo : value > lo;
   if (!(above_lo && value <= hi)) {
-    throw ConfigError(c10::str(flag, " ", value, ": expected a value in ", lo_included ? "[" : "(",
+    throw ConfigError(str(flag, " ", value, ": expected a value in ", lo_included ? "[" : "(",
                                lo, ", ", hi, "]"));
   }
 }
@@ -79,8 +83,15 @@ CLI::Validator non_negative_seed() {
 
 int apply_common_options(const CommonOptions& options) {
   core::tune_allocator();
-  core::set_onednn(core::parse_onednn(options.onednn));
-  return core::set_num_threads(options.threads);
+#ifdef CALIBFORMER_WITH_TORCH
+  tensor::set_onednn(tensor::parse_onednn(options.onednn));
+  return tensor::set_num_threads(options.threads);
+#else
+  if (options.onednn != "auto" && options.onednn != "on" && options.onednn != "off") {
+    throw ConfigError("--onednn " + options.onednn + ": expected auto, on or off");
+  }
+  return core::resolve_num_threads(options.threads);
+#endif
 }
 
 }  // namespace calibformer::cli
@@ -91,13 +102,15 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   cli::register_project(app);
   cli::register_synth(app);
+  cli::register_perturbations(app);
+  cli::register_refine(app);
+#ifdef CALIBFORMER_WITH_TORCH
   cli::register_model_info(app);
   cli::register_train(app);
   cli::register_eval(app);
-  cli::register_perturbations(app);
   cli::register_tables(app);
-  cli::register_refine(app);
   cli::register_calibrate(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -111,9 +124,11 @@ int main(int argc, char** argv) {
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "calibformer: configuration error: %s\n", e.what());
     return 2;
+#ifdef CALIBFORMER_WITH_TORCH
   } catch (const c10::Error& e) {
     std::fprintf(stderr, "calibformer: %s\n", e.what_without_backtrace());
     return 1;
+#endif
   } catch (const std::exception& e) {
     std::fprintf(stderr, "calibformer: %s\n", e.what());
     return 1;

@@ -1,7 +1,7 @@
 // Fuzz targets of the KITTI calibration readers and the pose JSON reader (fuzz_targets.h).
 #include <filesystem>
 
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/pose.h"
 #include "fuzz_targets.h"
 #include "target_util.h"
@@ -11,7 +11,7 @@ namespace fs = std::filesystem;
 
 namespace {
 /// What every reader promises of an accepted calibration: finite numbers throughout.
-void check_calib(const data::KittiCalib& calib, const char* call) {
+void check_calib(const io::KittiCalib& calib, const char* call) {
   bool finite = calib.K.allFinite() && calib.R0_rect.allFinite() &&
                 calib.Tr_velo_to_cam.matrix().allFinite() && calib.T_cam_lidar.matrix().allFinite();
   for (const auto& p : calib.P) finite = finite && p.allFinite();
@@ -28,15 +28,15 @@ void read_calib(const char* call, Reader&& reader, const fs::path& path) {
 void odometry_calib(const uint8_t* data, size_t size) {
   static const fs::path path = scratch_dir("odometry_calib") / "calib.txt";
   write_bytes(path, as_text(data, size));
-  read_calib("read_kitti_odometry_calib", data::read_kitti_odometry_calib, path);
-  read_calib("read_kitti_calib", data::read_kitti_calib, path);
+  read_calib("read_kitti_odometry_calib", io::read_kitti_odometry_calib, path);
+  read_calib("read_kitti_calib", io::read_kitti_calib, path);
 }
 
 void object_calib(const uint8_t* data, size_t size) {
   static const fs::path path = scratch_dir("object_calib") / "000000.txt";
   write_bytes(path, as_text(data, size));
-  read_calib("read_kitti_object_calib", data::read_kitti_object_calib, path);
-  read_calib("read_kitti_calib", data::read_kitti_calib, path);
+  read_calib("read_kitti_object_calib", io::read_kitti_object_calib, path);
+  read_calib("read_kitti_calib", io::read_kitti_calib, path);
 }
 
 void raw_calib(const uint8_t* data, size_t size) {
@@ -48,8 +48,8 @@ void raw_calib(const uint8_t* data, size_t size) {
   } else {
     remove_file(folder / "calib_velo_to_cam.txt");
   }
-  read_calib("read_kitti_raw_calib", data::read_kitti_raw_calib, folder);
-  read_calib("read_kitti_calib(calib_cam_to_cam.txt)", data::read_kitti_calib,
+  read_calib("read_kitti_raw_calib", io::read_kitti_raw_calib, folder);
+  read_calib("read_kitti_calib(calib_cam_to_cam.txt)", io::read_kitti_calib,
              folder / "calib_cam_to_cam.txt");
 }
 
@@ -57,7 +57,7 @@ void pose_json(const uint8_t* data, size_t size) {
   static const fs::path path = scratch_dir("pose_json") / "pose.json";
   write_bytes(path, as_text(data, size));
   expect_calibformer_errors("read_pose_json", [&] {
-    const geometry::Pose pose = data::read_pose_json(path);
+    const geometry::Pose pose = io::read_pose_json(path);
     expect_result(pose.matrix().allFinite(), "read_pose_json", "returned a non-finite pose");
   });
 }

@@ -8,8 +8,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/dataset/scan_tensor.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "testutil/processes.h"
@@ -60,7 +61,7 @@ TEST(CalibrateCliTest, FromFiveCentimetresEndsTwiceCloserWithEveryOutput) {
                         "overlay_result.png", "overlay_truth.png"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
-  const auto calib = data::read_kitti_calib(out / "calib.txt");
+  const auto calib = io::read_kitti_calib(out / "calib.txt");
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
   for (const char* key : {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg",
                           "score_before", "score_after", "kept_start", "frames_used",
@@ -78,10 +79,10 @@ TEST(CalibrateCliTest, FromFiveCentimetresEndsTwiceCloserWithEveryOutput) {
         << stage["name"];
   }
   EXPECT_TRUE(j["stages"][2].contains("spread_cm"));
-  const geometry::Pose T = data::read_pose_json(out / "result.json");
+  const geometry::Pose T = io::read_pose_json(out / "result.json");
   EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   // The truth is the sequence's calibration; the start is the same seeded deviation of it.
-  const auto truth = data::read_kitti_calib(held_out() / "calib.txt").T_cam_lidar;
+  const auto truth = io::read_kitti_calib(held_out() / "calib.txt").T_cam_lidar;
   geometry::PerturbationRange range;
   range.max_translation_m = 0.05;
   range.max_rotation_rad = 0.5 * M_PI / 180.0;
@@ -128,8 +129,8 @@ TEST(CalibrateCliTest, AFusedEstimateBeyondTheCheckpointsTrainingRangeIsNotTaken
   ASSERT_EQ(j["stages"].size(), 3u);
   EXPECT_TRUE(j["stages"][2]["kept_previous"].get<bool>());
   EXPECT_TRUE(j["kept_start"].get<bool>());  // nothing was taken: the start is the result
-  const auto calib = data::read_kitti_calib(out / "calib.txt");
-  const auto T_start = data::read_kitti_calib(held_out() / "calib.txt").T_cam_lidar;
+  const auto calib = io::read_kitti_calib(out / "calib.txt");
+  const auto T_start = io::read_kitti_calib(held_out() / "calib.txt").T_cam_lidar;
   geometry::PerturbationRange range;
   range.max_translation_m = 0.05;
   range.max_rotation_rad = 0.5 * M_PI / 180.0;
@@ -189,7 +190,8 @@ TEST(CalibrateCliTest, StagesWithContradictingInputSizesExitTwo) {
 TEST(CalibrateCliTest, ANuscenesFileReadAsKittiIsRejectedNamingTheFormat) {
   // A nuScenes .pcd.bin of the held-out frame's returns (20-byte records, 8 points a multiple of
   // 4 so that the size also fits 16-byte records).
-  const auto scan = data::read_velodyne_bin(held_out() / "velodyne" / "000000.bin");
+  const auto scan =
+      dataset::points_tensor(io::read_velodyne_bin(held_out() / "velodyne" / "000000.bin"));
   const int64_t n = scan.size(0) / 4 * 4;
   const fs::path cloud = testutil::temp_dir() / "frame.pcd.bin";
   {

@@ -1,4 +1,5 @@
 // End-to-end tests of `calibformer refine`: outputs, bad frames, exit codes and messages.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -11,9 +12,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
@@ -47,31 +48,38 @@ fs::path sequence_with_bad_frames() {
   fs::copy_file(image, seq / "image_2" / "000003.png");
   std::ofstream(seq / "velodyne" / "000003.bin", std::ios::binary) << std::string(100, '\1');
   fs::copy_file(cloud, seq / "velodyne" / "000004.bin");
-  data::write_image_rgb(seq / "image_2" / "000005.png", cv::Mat::zeros(376, 1408, CV_8UC3));
+  io::write_image_rgb(seq / "image_2" / "000005.png", cv::Mat::zeros(376, 1408, CV_8UC3));
   fs::copy_file(cloud, seq / "velodyne" / "000005.bin");
   fs::copy_file(image, seq / "image_2" / "000006.png");
-  auto behind = data::read_velodyne_bin(cloud);
-  behind.select(1, 0).abs_().neg_();  // every return behind the car
-  data::write_velodyne_bin(seq / "velodyne" / "000006.bin", behind);
-  data::write_image_rgb(seq / "image_2" / "000007.png",
+  auto behind = io::read_velodyne_bin(cloud);
+  for (int64_t i = 0; i < behind.size(); ++i) {  // every return behind the car
+    behind.data()[4 * i] = -std::fabs(behind.data()[4 * i]);
+  }
+  io::write_velodyne_bin(seq / "velodyne" / "000006.bin", behind);
+  io::write_image_rgb(seq / "image_2" / "000007.png",
                         cv::Mat(376, 1408, CV_8UC3, cv::Scalar::all(255)));
   fs::copy_file(cloud, seq / "velodyne" / "000007.bin");
   cv::Mat other;
-  cv::resize(data::read_image_rgb(image), other, cv::Size(1241, 376));
-  data::write_image_rgb(seq / "image_2" / "000008.png", other);
+  cv::resize(io::read_image_rgb(image), other, cv::Size(1241, 376));
+  io::write_image_rgb(seq / "image_2" / "000008.png", other);
   fs::copy_file(cloud, seq / "velodyne" / "000008.bin");
   // 000009: every return at one point; 000010: the scan in millimetres.
   for (const char* n : {"000009", "000010"}) {
     fs::copy_file(image, seq / "image_2" / (std::string(n) + ".png"));
   }
-  auto one_point = data::read_velodyne_bin(cloud);
-  one_point.select(1, 0).fill_(8.0f);
-  one_point.select(1, 1).fill_(0.5f);
-  one_point.select(1, 2).fill_(-1.0f);
-  data::write_velodyne_bin(seq / "velodyne" / "000009.bin", one_point);
-  auto millimetres = data::read_velodyne_bin(cloud);
-  millimetres.narrow(1, 0, 3).mul_(1000.0f);
-  data::write_velodyne_bin(seq / "velodyne" / "000010.bin", millimetres);
+  auto one_point = io::read_velodyne_bin(cloud);
+  for (int64_t i = 0; i < one_point.size(); ++i) {
+    float* p = one_point.data() + 4 * i;
+    p[0] = 8.0f;
+    p[1] = 0.5f;
+    p[2] = -1.0f;
+  }
+  io::write_velodyne_bin(seq / "velodyne" / "000009.bin", one_point);
+  auto millimetres = io::read_velodyne_bin(cloud);
+  for (int64_t i = 0; i < millimetres.size(); ++i) {
+    for (int c = 0; c < 3; ++c) millimetres.data()[4 * i + c] *= 1000.0f;
+  }
+  io::write_velodyne_bin(seq / "velodyne" / "000010.bin", millimetres);
   return seq;
 }
 
@@ -99,8 +107,8 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
   // calib.txt reads back in the input's (odometry) format with the result's extrinsic.
-  const auto calib = data::read_kitti_calib(out / "calib.txt");
-  EXPECT_EQ(calib.format, data::CalibFormat::kOdometry);
+  const auto calib = io::read_kitti_calib(out / "calib.txt");
+  EXPECT_EQ(calib.format, io::CalibFormat::kOdometry);
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
   for (const char* key : {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg",
                           "score_before", "score_after", "kept_start", "frames_used",
@@ -113,7 +121,7 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_DOUBLE_EQ(j["perturbation"]["r_deg"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 30.0);
   EXPECT_DOUBLE_EQ(j["bounds"]["r_deg"].get<double>(), 3.0);
-  const geometry::Pose T = data::read_pose_json(out / "result.json");  // valid as --init
+  const geometry::Pose T = io::read_pose_json(out / "result.json");  // valid as --init
   EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_EQ(j["frames_used"].size(), 3u);
   EXPECT_EQ(j["frames_rejected"].size(), 8u);
@@ -155,9 +163,9 @@ TEST(RefineCliTest, TheBoundFlagsLimitTheChange) {
   EXPECT_DOUBLE_EQ(j["bounds"]["r_deg"].get<double>(), 0.05);
   ASSERT_FALSE(j["kept_start"].get<bool>()) << "the result must differ from the start";
   EXPECT_TRUE(j["at_bound"].get<bool>());
-  const geometry::Pose T = data::read_pose_json(out / "result.json");
+  const geometry::Pose T = io::read_pose_json(out / "result.json");
   const fs::path start = testutil::write_temp_file("bounded_start.json", j["start"].dump());
-  const geometry::Pose T_start = data::read_pose_json(start);
+  const geometry::Pose T_start = io::read_pose_json(start);
   // T = exp(xi) * T_start: the rotation part of xi is the turn from the start's rotation.
   const Eigen::AngleAxisd turn(T.linear() * T_start.linear().transpose());
   const Eigen::Vector3d phi_deg = turn.angle() * turn.axis() * 180.0 / M_PI;
@@ -167,7 +175,7 @@ TEST(RefineCliTest, TheBoundFlagsLimitTheChange) {
 
 TEST(RefineCliTest, NoUsableFrameExitsOneAndWritesNothing) {
   const fs::path black = testutil::temp_dir() / "black.png";
-  data::write_image_rgb(black, cv::Mat::zeros(376, 1408, CV_8UC3));
+  io::write_image_rgb(black, cv::Mat::zeros(376, 1408, CV_8UC3));
   const fs::path out = testutil::temp_dir() / "never";
   const auto r = refine("--image " + black.string() + " --cloud " +
                         (kitti360() / "velodyne" / "000000.bin").string() + " --calib " +

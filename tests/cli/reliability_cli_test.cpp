@@ -17,8 +17,8 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/perturbation_file.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/perturbation_file.h"
 #include "calibformer/train/checkpoint.h"
 #include "testutil/kitti_tree.h"
 #include "testutil/processes.h"
@@ -65,8 +65,8 @@ const TrainSetup& train_setup() {
     TrainSetup out;
     out.data = testutil::make_kitti_tree("reliability", 3, 4, 128, 64);
     out.deviations = testutil::temp_dir() / "reliability_deviations.csv";
-    data::write_deviations(out.deviations,
-                           data::generate_deviations(16, geometry::PerturbationRange{0.1, 0.05}, 7));
+    io::write_deviations(out.deviations,
+                           io::generate_deviations(16, geometry::PerturbationRange{0.1, 0.05}, 7));
     return out;
   }();
   return s;
@@ -272,7 +272,7 @@ TEST(FullDiskTest, EvalReportsFailNamingTheFileWithNothingHalfWritten) {
   for (const auto& [name, bytes] : partial) {
     ASSERT_TRUE(whole.count(name)) << name;
     if (fs::path(name).extension() == ".png") {
-      EXPECT_NO_THROW(data::read_image_rgb(out / name)) << name;
+      EXPECT_NO_THROW(io::read_image_rgb(out / name)) << name;
     } else {
       EXPECT_TRUE(!bytes.empty() && bytes.back() == '\n') << name << " is cut short";
     }

@@ -1,4 +1,5 @@
 // End-to-end: a tiny CalibNet checkpoint evaluated on a tiny KITTI tree, writing every report file.
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/eval/evaluator.h"
 
 #include <gmock/gmock.h>
@@ -12,12 +13,12 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/network_input.h"
-#include "calibformer/data/kitti_dataset.h"
-#include "calibformer/data/perturbation_file.h"
-#include "calibformer/data/sample.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/dataset/network_input.h"
+#include "calibformer/dataset/kitti_dataset.h"
+#include "calibformer/io/perturbation_file.h"
+#include "calibformer/dataset/sample.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/eval/report.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose.h"
@@ -41,11 +42,11 @@ fs::path make_tree(const std::string& name, int frames, const std::string& seq =
     char stem[16];
     std::snprintf(stem, sizeof(stem), "%06d", f);
     cv::Mat img(64, 128, CV_8UC3, cv::Scalar(20 * f + red, 100, 200));
-    data::write_image_rgb(dir / "image_2" / (std::string(stem) + ".png"), img);
+    io::write_image_rgb(dir / "image_2" / (std::string(stem) + ".png"), img);
     auto pts = torch::rand({500, 4});
     pts.select(1, 0).mul_(30).add_(5);
     pts.select(1, 1).mul_(10).add_(-5);
-    data::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), pts);
+    io::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), dataset::point_cloud(pts));
   }
   return testutil::temp_dir() / name;
 }
@@ -54,7 +55,7 @@ fs::path make_tree(const std::string& name, int frames, const std::string& seq =
 /// over the 128x64 image at depths of 4-30 m (the real calibration's K has its principal point
 /// far outside such a small image, so make_tree's scans mostly miss it).
 void put_scans_in_view(const fs::path& root, const std::string& seq, int frames) {
-  const auto ds = data::KittiDataset::odometry(root, {seq});
+  const auto ds = dataset::KittiDataset::odometry(root, {seq});
   const auto& calib = ds.sequence_of(0).calib;
   const geometry::Pose lidar_from_camera = calib.T_cam_lidar.inverse();
   const Eigen::Matrix3d K_inv = calib.K.inverse();
@@ -73,18 +74,17 @@ void put_scans_in_view(const fs::path& root, const std::string& seq, int frames)
     }
     char stem[16];
     std::snprintf(stem, sizeof(stem), "%06d", f);
-    data::write_velodyne_bin(root / "sequences" / seq / "velodyne" / (std::string(stem) + ".bin"),
-                             pts);
+    io::write_velodyne_bin(root / "sequences" / seq / "velodyne" / (std::string(stem) + ".bin"), dataset::point_cloud(pts));
   }
 }
 
 /// Evaluates `loaded` on `dataset` with the default options, changed by `set(options)`.
 template <typename Set>
 std::vector<FrameResult> evaluate(const train::LoadedModel& loaded,
-                                  const data::KittiDataset& dataset,
+                                  const dataset::KittiDataset& dataset,
                                   const std::vector<geometry::Pose>& dT, const Set& set) {
   EvalOptions options;
-  options.input = data::input_geometry(loaded.config.input);
+  options.input = dataset::input_geometry(loaded.config.input);
   set(options);
   return Evaluator(loaded.net, options).run(dataset, dT);
 }
@@ -104,17 +104,17 @@ fs::path make_checkpoint() {
 
 TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   const auto root = make_tree("kitti", 3);
-  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  const auto dataset = dataset::KittiDataset::odometry(root, {"00"});
   auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
 
   geometry::PerturbationRange range;                         // (+-0.5 m, +-5 deg)
-  const auto rows = data::generate_deviations(5, range, 1);  // extra rows are ignored
+  const auto rows = io::generate_deviations(5, range, 1);  // extra rows are ignored
   EvalOptions options;
-  options.input = data::input_geometry(loaded.config.input);
+  options.input = dataset::input_geometry(loaded.config.input);
   options.batch_size = 2;  // 3 frames: one full and one partial batch
   options.iterations = 2;
   Evaluator evaluator(loaded.net, options);
-  const auto frames = evaluator.run(dataset, data::deviations_for_frames(rows, dataset.size(), "rows"));
+  const auto frames = evaluator.run(dataset, io::deviations_for_frames(rows, dataset.size(), "rows"));
   ASSERT_EQ(frames.size(), 3u);
   for (size_t i = 0; i < frames.size(); ++i) {
     EXPECT_EQ(frames[i].index, static_cast<int64_t>(i));
@@ -143,16 +143,16 @@ TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   EXPECT_EQ(j["frames"].get<int>(), 3);
   EXPECT_GT(j["initial"]["translation_cm"]["mean"].get<double>(), 0.0);
   EXPECT_THAT(core::read_file(out / "table.md"), HasSubstr("CalibFormer (paper)"));
-  const cv::Mat strip = data::read_image_rgb(out / "overlay_00_000000.png");
+  const cv::Mat strip = io::read_image_rgb(out / "overlay_00_000000.png");
   EXPECT_EQ(strip.cols, 3 * 128);
 }
 
 TEST(EvaluatorTest, ImageOffsetPairsEachScanWithALaterImage) {
   const auto root = make_tree("offset", 3);  // frame f's image has colour (20 f, 100, 200)
-  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  const auto dataset = dataset::KittiDataset::odometry(root, {"00"});
   auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
-  const auto rows = data::generate_deviations(3, geometry::PerturbationRange{}, 2);
-  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const auto rows = io::generate_deviations(3, geometry::PerturbationRange{}, 2);
+  const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const auto run_with = [&](int64_t offset) {
     return evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.image_offset = offset; });
   };
@@ -173,10 +173,10 @@ TEST(EvaluatorTest, ImageSequenceOffsetPairsEachScanWithAnotherSequencesImage) {
   }
   const auto root = testutil::temp_dir() / "seq_offset";
   auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
-  const auto rows = data::generate_deviations(4, geometry::PerturbationRange{}, 3);
+  const auto rows = io::generate_deviations(4, geometry::PerturbationRange{}, 3);
   const auto run_with = [&](const std::vector<std::string>& seqs, int64_t seq_offset) {
-    const auto dataset = data::KittiDataset::odometry(root, seqs);
-    return evaluate(loaded, dataset, data::deviations_for_frames(rows, dataset.size(), "rows"),
+    const auto dataset = dataset::KittiDataset::odometry(root, seqs);
+    return evaluate(loaded, dataset, io::deviations_for_frames(rows, dataset.size(), "rows"),
                     [&](EvalOptions& o) { o.image_sequence_offset = seq_offset; });
   };
   // 00 <-> 01 swap identical images: nothing may change.
@@ -202,14 +202,14 @@ TEST(EvaluatorTest, ImageSequenceOffsetPairsEachScanWithAnotherSequencesImage) {
 TEST(EvaluatorTest, FlowSolveCorrectsTheNetworksEstimateAndIsTimed) {
   const auto root = make_tree("flow_solve", 2);
   put_scans_in_view(root, "00", 2);
-  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  const auto dataset = dataset::KittiDataset::odometry(root, {"00"});
   auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
   // Small deviations: the tiny model's window (d = 2 cells of 8 px) must hold the true flow.
   geometry::PerturbationRange range;
   range.max_translation_m = 0.05;
   range.max_rotation_rad = 0.5 * M_PI / 180.0;
-  const auto rows = data::generate_deviations(2, range, 4);
-  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const auto rows = io::generate_deviations(2, range, 4);
+  const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const auto run_with = [&](FlowSolve mode) {
     return evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.flow_solve = mode; });
   };
@@ -236,10 +236,10 @@ TEST(EvaluatorTest, FlowSolveCorrectsTheNetworksEstimateAndIsTimed) {
 TEST(EvaluatorTest, HypothesesAverageTheEstimatesFromDeviatedStartingPoints) {
   const auto root = make_tree("hypotheses", 2);
   put_scans_in_view(root, "00", 2);
-  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  const auto dataset = dataset::KittiDataset::odometry(root, {"00"});
   auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
-  const auto rows = data::generate_deviations(2, geometry::PerturbationRange{}, 5);
-  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const auto rows = io::generate_deviations(2, geometry::PerturbationRange{}, 5);
+  const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const int64_t K = 3;
   const auto several = evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.hypotheses = K; });
   // By hand: hypothesis k of frame i starts from delta_ik * T_init = (delta_ik * dT_i) * T_gt, so
@@ -274,30 +274,30 @@ TEST(EvaluatorTest, HypothesesAverageTheEstimatesFromDeviatedStartingPoints) {
 }
 
 TEST(EvaluatorTest, ScoresExactlyWhatTheNetworkStageEstimates) {
-  // Evaluation has no inference loop of its own: its T_est are calibrate::NetworkStage's, bit
+  // Evaluation has no inference loop of its own: its T_est are inference::NetworkStage's, bit
   // for bit, for the frames and starts it builds.
   const auto root = make_tree("stage", 3);
   put_scans_in_view(root, "00", 3);
-  const auto dataset = data::KittiDataset::odometry(root, {"00"});
+  const auto dataset = dataset::KittiDataset::odometry(root, {"00"});
   auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
-  const auto rows = data::generate_deviations(3, geometry::PerturbationRange{}, 9);
-  const auto dT = data::deviations_for_frames(rows, dataset.size(), "rows");
+  const auto rows = io::generate_deviations(3, geometry::PerturbationRange{}, 9);
+  const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const auto evaluated = evaluate(loaded, dataset, dT, [](EvalOptions& o) {
     o.iterations = 2;
     o.hypotheses = 2;
   });
-  calibrate::NetworkStageOptions so;
+  inference::NetworkStageOptions so;
   so.iterations = 2;
   so.hypotheses = 2;
-  calibrate::NetworkStage stage(loaded.net, so);
-  std::vector<calibrate::NetworkFrame> frames;
+  inference::NetworkStage stage(loaded.net, so);
+  std::vector<inference::NetworkFrame> frames;
   std::vector<geometry::Pose> starts;
   for (size_t i = 0; i < dataset.size(); ++i) {
     const auto& seq = dataset.sequence_of(i);
-    const auto image = data::read_network_image(dataset.image_path(i), seq.calib.K,
-                                                data::input_geometry(loaded.config.input));
-    frames.push_back(calibrate::load_network_frame(
-        image, data::read_velodyne_bin(dataset.scan_path(i)), i, torch::kCPU));
+    const auto image = dataset::read_network_image(dataset.image_path(i), seq.calib.K,
+                                                dataset::input_geometry(loaded.config.input));
+    frames.push_back(inference::load_network_frame(
+        image, dataset::points_tensor(io::read_velodyne_bin(dataset.scan_path(i))), i, torch::kCPU));
     starts.push_back(dT[i] * seq.calib.T_cam_lidar);
   }
   const auto estimates = stage.run(frames, starts);
@@ -350,7 +350,7 @@ TEST(EvaluatorTest, RejectsBadOptions) {
   options.flow_solve_options.iterations = 1;
   options.hypotheses = 0;
   EXPECT_THROW(options.validate(), ConfigError);
-  options.hypotheses = calibrate::NetworkStageOptions::kMaxHypotheses + 1;
+  options.hypotheses = inference::NetworkStageOptions::kMaxHypotheses + 1;
   EXPECT_THROW(options.validate(), ConfigError);
   options.hypotheses = 2;
   options.hypothesis_range.max_translation_m = -0.1;

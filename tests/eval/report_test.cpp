@@ -13,11 +13,11 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/raw_drives.h"
+#include "calibformer/dataset/raw_drives.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/figures.h"
 #include "calibformer/eval/paper_tables.h"
-#include "data/thrown_message.h"
+#include "io/thrown_message.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer::eval {
@@ -149,10 +149,10 @@ TEST(ReportTest, TableHasThePaperRowsOfTheMatchingDeviation) {
 }
 
 TEST(DeviationLookupTest, RejectsTooFewRowsNamingFileAndCounts) {
-  std::vector<data::Deviation> rows(3);
+  std::vector<io::Deviation> rows(3);
   for (int i = 0; i < 3; ++i) rows[static_cast<size_t>(i)].frame = i;
   try {
-    data::deviations_for_frames(rows, 5, "configs/perturbations/x.csv");
+    io::deviations_for_frames(rows, 5, "configs/perturbations/x.csv");
     FAIL() << "expected FormatError";
   } catch (const FormatError& e) {
     EXPECT_THAT(e.what(), HasSubstr("configs/perturbations/x.csv"));
@@ -160,9 +160,9 @@ TEST(DeviationLookupTest, RejectsTooFewRowsNamingFileAndCounts) {
     EXPECT_THAT(e.what(), HasSubstr("5 frames"));
   }
   rows[2].dT.translation() = Eigen::Vector3d(0.1, 0, 0);
-  const auto dT = data::deviations_for_frames(rows, 3, "x.csv");  // exact count is fine
+  const auto dT = io::deviations_for_frames(rows, 3, "x.csv");  // exact count is fine
   EXPECT_DOUBLE_EQ(dT[2].translation().x(), 0.1);
-  EXPECT_EQ(data::deviations_for_frames(rows, 2, "x.csv").size(), 2u);  // extra rows are ignored
+  EXPECT_EQ(io::deviations_for_frames(rows, 2, "x.csv").size(), 2u);  // extra rows are ignored
 }
 
 TEST(FiguresTest, EvenlySpacedAndHistogram) {
@@ -182,9 +182,9 @@ TEST(RawDrivesTest, ListsDrivesOfTheDayWithoutExcluded) {
     std::filesystem::create_directories(root / "2011_09_26" / d);
   }
   core::write_file_atomic(root / "2011_09_26" / "calib_cam_to_cam.txt", "");
-  EXPECT_EQ(data::raw_generalisation_drives(root),
+  EXPECT_EQ(dataset::raw_generalisation_drives(root),
             (std::vector<std::string>{"2011_09_26_drive_0001", "2011_09_26_drive_0005"}));
-  EXPECT_THROW(data::list_raw_drives(root, "2011_10_03"), IoError);
+  EXPECT_THROW(dataset::list_raw_drives(root, "2011_10_03"), IoError);
 }
 
 namespace {

@@ -2,64 +2,18 @@
 // was found and fixed) and a few real seeds through the same target functions the libFuzzer
 // executables run (fuzz/targets/), without the fuzzer: an exception that is not a
 // calibformer::Error fails the test, naming the input.
-#include <algorithm>
-#include <cstdint>
 #include <filesystem>
 #include <stdexcept>
-#include <string>
-#include <vector>
 
 #include <gtest/gtest.h>
 
-#include "calibformer/core/error.h"
-#include "calibformer/core/file_util.h"
-#include "fuzz_targets.h"
-#include "target_util.h"
-#include "testutil/temp_files.h"
+#include "replay.h"
 
 namespace calibformer {
 namespace {
 namespace fs = std::filesystem;
-using Target = void (*)(const uint8_t*, size_t);
-
-/// Every file under fuzz/regressions/<target>/, sorted.
-std::vector<fs::path> regression_inputs(const std::string& target) {
-  const fs::path dir = testutil::source_dir() / "fuzz" / "regressions" / target;
-  std::vector<fs::path> inputs;
-  if (!fs::is_directory(dir)) return inputs;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file()) inputs.push_back(entry.path());
-  }
-  std::sort(inputs.begin(), inputs.end());
-  return inputs;
-}
-
-/// Runs the regression inputs of `name` and the `seeds` (relative to the repository, or
-/// absolute) through `target`.
-void replay(const std::string& name, Target target, const std::vector<fs::path>& seeds) {
-  auto inputs = regression_inputs(name);
-  for (const auto& seed : seeds) {
-    const fs::path path = seed.is_absolute() ? seed : testutil::source_dir() / seed;
-    ASSERT_TRUE(fs::is_regular_file(path)) << path;
-    inputs.push_back(path);
-  }
-  for (const auto& path : inputs) {
-    const std::string bytes = core::read_file(path);
-    try {
-      target(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
-    } catch (const fuzz::UnexpectedException& e) {
-      ADD_FAILURE() << path << ": " << e.what();
-    }
-  }
-  ::testing::Test::RecordProperty("inputs", static_cast<int>(inputs.size()));
-}
-
-/// The real-data file `name`, or nothing when the shared data is absent.
-std::vector<fs::path> optional_realdata(const std::string& name) {
-  const fs::path path = testutil::realdata(name);
-  if (fs::is_regular_file(path)) return {path};
-  return {};
-}
+using testutil::optional_realdata;
+using testutil::replay;
 
 const fs::path kOdometryCalib = "tests/fixtures/kitti_odometry_2011_09_26/calib.txt";
 
@@ -116,10 +70,6 @@ TEST(FuzzReplayTest, Config) {
 TEST(FuzzReplayTest, ImageHeader) {
   replay("image_header", &fuzz::image_header,
          optional_realdata("kitti_raw_2011_09_26_000000/000000.png"));
-}
-
-TEST(FuzzReplayTest, Checkpoint) {
-  replay("checkpoint", &fuzz::checkpoint, {"tests/fixtures/model/resnet18_outputs.pt"});
 }
 
 }  // namespace

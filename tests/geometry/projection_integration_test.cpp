@@ -7,25 +7,29 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/network_input.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/dataset/network_input.h"
+#include "calibformer/dataset/scan_tensor.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
+#include "calibformer/tensor/lidar_image.h"
 #include "testutil/temp_files.h"
 
-namespace calibformer::geometry {
+namespace calibformer::tensor {
+using namespace calibformer::geometry;  // NOLINT(google-build-using-namespace): the tests name both
 namespace {
 
 struct Frame {
-  data::KittiCalib calib;
+  io::KittiCalib calib;
   torch::Tensor points;
 };
 
 Frame load_object_000001() {
   const auto dir = testutil::realdata("kitti_object_000001");
-  return {data::read_kitti_calib(dir / "000001.txt"), data::read_velodyne_bin(dir / "000001.bin")};
+  return {io::read_kitti_calib(dir / "000001.txt"),
+          dataset::points_tensor(io::read_velodyne_bin(dir / "000001.bin"))};
 }
 
 /// Reference z-buffer straight from the KITTI formula, u ~ P2 * R0_rect * Tr * X (std::map).
@@ -92,7 +96,7 @@ TEST(ProjectionIntegrationTest, NetworkInputKeepsPointsOnTheirImageContent) {
                                                                  {8, 9}, {873, 123}}) {  // none on a .5 boundary
     cv::Mat img(static_cast<int>(h), static_cast<int>(w), CV_8UC3, cv::Scalar(0, 0, 0));
     img(cv::Rect(pu - 2, pv - 2, 5, 5)).setTo(cv::Scalar(255, 255, 255));
-    const cv::Mat net = data::pad_and_resize(img, g);
+    const cv::Mat net = dataset::pad_and_resize(img, g);
     double sx = 0, sy = 0, sw = 0;
     for (int y = 0; y < net.rows; ++y)
       for (int x = 0; x < net.cols; ++x) {
@@ -143,4 +147,4 @@ TEST(ProjectionIntegrationTest, PaddingDropsPointsBeyondTheImage) {
   EXPECT_GT((img[0] > 0).sum().item<int64_t>(), 8000);
 }
 
-}  // namespace calibformer::geometry
+}  // namespace calibformer::tensor

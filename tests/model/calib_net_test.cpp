@@ -12,7 +12,7 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/model/flops.h"
 #include "calibformer/model/model_info.h"
-#include "testutil/matchers.h"
+#include "testutil/tensor_matchers.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer::model {

@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 #include <torch/nn.h>
 
-#include "testutil/matchers.h"
+#include "testutil/tensor_matchers.h"
 
 namespace calibformer::model {
 namespace {

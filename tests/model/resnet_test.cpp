@@ -11,7 +11,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/model/flops.h"
-#include "testutil/matchers.h"
+#include "testutil/tensor_matchers.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer::model {

@@ -32,7 +32,9 @@ refine::ImageLevel smooth_level() {
 refine::FrameTerms random_terms(const refine::ImageLevel& level, int n) {
   refine::FrameTerms t;
   t.level = &level;
-  t.K << 100, 0, 80, 0, 100, 60, 0, 0, 1;
+  Eigen::Matrix3d K;
+  K << 100, 0, 80, 0, 100, 60, 0, 0, 1;
+  t.camera = camera::Camera::pinhole(K, level.grey.cols, level.grey.rows);
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int i = 0; i < n; ++i) {
@@ -117,7 +119,9 @@ TEST(ObjectivesTest, EdgeAlignmentIsTheWeightedMeanField) {
   level.edge_field[1] = cv::Mat(10, 10, CV_32F, cv::Scalar(0.75));
   refine::FrameTerms t;
   t.level = &level;
-  t.K << 10, 0, 5, 0, 10, 5, 0, 0, 1;
+  Eigen::Matrix3d K;
+  K << 10, 0, 5, 0, 10, 5, 0, 0, 1;
+  t.camera = camera::Camera::pinhole(K, 10, 10);
   t.edge_points = {{0, 0, 5}, {0.1, 0.1, 5}, {100, 0, 1}};  // the last leaves the image
   t.edge_weights = {1.0, 3.0, 5.0};
   t.edge_orientation = {0, 1, 0};

@@ -5,8 +5,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/core/check.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/frames.h"
@@ -78,6 +79,9 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_LT(after.geodesic_deg, 0.1);
   EXPECT_FALSE(r.kept_start);
   EXPECT_GT(r.score_after.value, r.score_before.value);
+  EXPECT_GT(r.solves, r.restarts);  // every search runs a solve a stage
+  EXPECT_EQ(r.failed_solves, 0);
+  EXPECT_TRUE(r.solve_failure.empty());
   // 8 frames are below kFewFrames: two rounds, each with 7 starts and 24 hops from the best
   // result (12 at each of two distances), then the full objective from 1 to 3 distinct
   // candidates, over all four stages and over the finest two.
@@ -91,6 +95,23 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
     EXPECT_LT(r.sigma_translation_m[i], 0.05);
     EXPECT_LT(r.sigma_rotation_rad[i], 0.2 * M_PI / 180.0);
   }
+}
+
+TEST(RefineIntegrationTest, FisheyeDriveFromFiveCentimetresEndsUnderOneCentimetre) {
+  // A 180-deg equidistant lens: LiDAR points project through the lens, and the edges are
+  // taken on the raw, distorted image.
+  static const Loaded drive =
+      testutil::synthetic_drive("fisheye_drive", 8, 41, camera::LensModel::kEquidistant);
+  ASSERT_EQ(drive.camera.model(), camera::LensModel::kEquidistant);
+  ASSERT_EQ(drive.prepared.frames.size(), 8U);
+  EXPECT_EQ(drive.prepared.frames.front().camera, drive.camera);
+  const auto [r, before, after] =
+      refine_drive(drive, deviation(5, 0.5, 3) * drive.calib.T_cam_lidar);
+  EXPECT_GT(before.translation_l2_cm, 2.0);
+  EXPECT_LT(after.translation_l2_cm, 1.0);
+  EXPECT_LT(after.geodesic_deg, 0.1);
+  EXPECT_FALSE(r.kept_start);
+  EXPECT_EQ(r.failed_solves, 0);
 }
 
 TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds) {
@@ -261,7 +282,7 @@ TEST(RefineIntegrationTest, WithoutEdgeSamplesBothRunsNidAloneAndEdgesFails) {
   try {
     refine::refine_extrinsic(frames, T_start, options, {});
     ADD_FAILURE() << "expected an error: no edge sample to align";
-  } catch (const c10::Error& e) {
+  } catch (const InvalidArgument& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("no frame has a visible edge sample"));
   }
 }
@@ -402,8 +423,8 @@ TEST(RefineIntegrationTest, RealScansSplitIntoTheirSixtyFourRings) {
        {kitti360_sequence() / "velodyne" / "000000.bin",
         testutil::realdata("kitti_object_000001") / "000001.bin",
         testutil::realdata("kitti_object_000004") / "000004.bin"}) {
-    const auto rows = data::read_velodyne_bin(path);
-    const auto scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 1.5);
+    const auto rows = io::read_velodyne_bin(path);
+    const auto scan = refine::make_scan(rows.data(), rows.size(), 1.5);
     EXPECT_EQ(scan.num_rings(), 64) << path;
     EXPECT_EQ(scan.direction, 1) << path;  // stored in increasing azimuth
   }

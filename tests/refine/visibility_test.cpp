@@ -22,7 +22,8 @@ TEST(VisibilityTest, PointsBehindANearerSurfaceAreHidden) {
     for (float y = -0.5F; y <= 0.5F; y += 0.02F) points.emplace_back(x, y, 5.0F);
   }
   const refine::VisibilityOptions options;
-  const refine::DepthBuffer depth(points, geometry::Pose::Identity(), K, 100, 80, options);
+  const refine::DepthBuffer depth(points, geometry::Pose::Identity(),
+                                  camera::Camera::pinhole(K, 100, 80), 100, 80, options);
   EXPECT_TRUE(depth.visible({0.0, 0.0, 5.0}));     // on the board
   EXPECT_FALSE(depth.visible({0.0, 0.0, 10.0}));   // the wall behind it
   EXPECT_TRUE(depth.visible({3.0, 0.0, 10.0}));    // the wall beside it
@@ -37,11 +38,11 @@ TEST(VisibilityTest, ProjectionFollowsThePixelCentreConvention) {
   Eigen::Matrix3d K;
   K << 100, 0, 50, 0, 100, 40, 0, 0, 1;
   double u = 0.0, v = 0.0;
-  EXPECT_TRUE(refine::project_point(K, 100, 80, {0.0, 0.0, 2.0}, &u, &v));
+  EXPECT_TRUE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80, {0.0, 0.0, 2.0}, &u, &v));
   EXPECT_DOUBLE_EQ(u, 50.0);
   EXPECT_DOUBLE_EQ(v, 40.0);
-  EXPECT_TRUE(refine::project_point(K, 100, 80, {-1.004, 0.0, 2.0}, &u, &v));   // u = -0.2
-  EXPECT_FALSE(refine::project_point(K, 100, 80, {-1.012, 0.0, 2.0}, &u, &v));  // u = -0.6
+  EXPECT_TRUE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80, {-1.004, 0.0, 2.0}, &u, &v));   // u = -0.2
+  EXPECT_FALSE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80, {-1.012, 0.0, 2.0}, &u, &v));  // u = -0.6
 }
 
 TEST(VisibilityTest, RejectsBadOptions) {

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/synth_sequence.h"
 #include "testutil/temp_files.h"
@@ -50,18 +50,18 @@ Consistency check_frame(const SynthSequence& seq,
                         const SynthConfig& cfg,
                         const fs::path& seq_dir,
                         int64_t frame) {
-  const data::KittiCalib calib = data::read_kitti_calib(seq_dir / "calib.txt");
-  const auto points = data::read_velodyne_bin(seq_dir / "velodyne" / (frame_name(frame) + ".bin"));
+  const io::KittiCalib calib = io::read_kitti_calib(seq_dir / "calib.txt");
+  const auto points = io::read_velodyne_bin(seq_dir / "velodyne" / (frame_name(frame) + ".bin"));
   const SceneSnapshot snap(seq.world().scene, seq.time(frame));
   const geometry::Pose T_world_camera = seq.T_world_camera(frame);
   const CameraImage img =
-      render_camera(snap, T_world_camera, seq.K(), cfg.camera, seq.key(frame), false, 2);
+      render_camera(snap, T_world_camera, seq.camera(), cfg.camera, seq.key(frame), false, 2);
   const geometry::Pose T_world_lidar = seq.T_world_lidar(frame);
   const Eigen::Vector3d centre = T_world_camera.translation();
-  const auto acc = points.accessor<float, 2>();
+  const float* acc = points.data();
   Consistency c;
-  for (int64_t i = 0; i < points.size(0); ++i) {
-    const Eigen::Vector3d p_lidar(acc[i][0], acc[i][1], acc[i][2]);
+  for (int64_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d p_lidar(acc[4 * i], acc[4 * i + 1], acc[4 * i + 2]);
     const Eigen::Vector3d p_cam = calib.T_cam_lidar * p_lidar;
     if (p_cam.z() < 1.0) continue;
     const Eigen::Vector3d uvw = calib.K * p_cam;

@@ -8,10 +8,10 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/kitti_sequence.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/kitti_sequence.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/kitti_rig.h"
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
@@ -69,22 +69,22 @@ TEST(DatasetWriterTest, WritesTheKittiOdometryLayout) {
   EXPECT_EQ(manifest["seed"], 11);
   for (int s = 0; s < 2; ++s) {
     const fs::path seq = out / "sequences" / sequence_name(s);
-    const data::KittiCalib calib = data::read_kitti_calib(seq / "calib.txt");
+    const io::KittiCalib calib = io::read_kitti_calib(seq / "calib.txt");
     const geometry::Pose mount = geometry::pose_from_matrix(
         json_matrix(manifest["sequences"][static_cast<size_t>(s)]["T_cam_lidar"]));
     EXPECT_THAT(calib.T_cam_lidar, IsNearPose(mount, 1e-9));
     EXPECT_LT((calib.K - scaled_intrinsics(256, 96)).cwiseAbs().maxCoeff(), 1e-9);
-    EXPECT_EQ(data::read_kitti_times(seq / "times.txt").size(), 3u);
-    const auto poses = data::read_kitti_poses(out / "poses" / (sequence_name(s) + ".txt"));
+    EXPECT_EQ(io::read_kitti_times(seq / "times.txt").size(), 3u);
+    const auto poses = io::read_kitti_poses(out / "poses" / (sequence_name(s) + ".txt"));
     ASSERT_EQ(poses.size(), 3u);
     EXPECT_THAT(poses[0], IsNearPose(geometry::Pose::Identity(), 1e-12));
     EXPECT_GT(poses[2].translation().z(), 0.3);  // camera z is forward: the car drives ahead
     for (int f = 0; f < 3; ++f) {
-      const cv::Mat img = data::read_image_rgb(seq / "image_2" / (frame_name(f) + ".png"));
+      const cv::Mat img = io::read_image_rgb(seq / "image_2" / (frame_name(f) + ".png"));
       EXPECT_EQ(img.cols, 256);
       EXPECT_EQ(img.rows, 96);
-      const auto points = data::read_velodyne_bin(seq / "velodyne" / (frame_name(f) + ".bin"));
-      EXPECT_GT(points.size(0), 64 * 256 / 2);
+      const auto points = io::read_velodyne_bin(seq / "velodyne" / (frame_name(f) + ".bin"));
+      EXPECT_GT(points.size(), 64 * 256 / 2);
     }
   }
   const geometry::Pose m0 =
@@ -148,7 +148,7 @@ TEST(DatasetWriterTest, ExplicitMountIsUsedForEverySequence) {
   const fs::path out = testutil::temp_dir() / "explicit";
   write_synth_dataset(cfg, out, false);
   for (const char* s : {"00", "01"}) {
-    const auto calib = data::read_kitti_calib(out / "sequences" / s / "calib.txt");
+    const auto calib = io::read_kitti_calib(out / "sequences" / s / "calib.txt");
     EXPECT_THAT(calib.T_cam_lidar, IsNearPose(mount, 1e-9));
   }
 }

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/io/kitti_calib.h"
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
 
@@ -16,7 +16,7 @@ using testutil::IsNearPose;
 TEST(KittiRigTest, EmbeddedMountEqualsTheReaderOnTheRealFiles) {
   const auto folder = testutil::realdata("kitti_raw_2011_09_26_000000");
   if (!std::filesystem::exists(folder)) GTEST_SKIP() << "no " << folder;
-  const data::KittiCalib calib = data::read_kitti_calib(folder);
+  const io::KittiCalib calib = io::read_kitti_calib(folder);
   EXPECT_THAT(kitti_2011_09_26_T_cam_lidar(), IsNearPose(calib.T_cam_lidar, 1e-9));
   const auto P = kitti_2011_09_26_projections();
   for (size_t i = 0; i < 4; ++i) EXPECT_LT((P[i] - calib.P[i]).cwiseAbs().maxCoeff(), 1e-9);
@@ -40,11 +40,11 @@ TEST(KittiRigTest, CalibTxtRoundTripGivesTheMount) {
       geometry::rotation_from_euler(Eigen::Vector3d(0.03, -0.02, 0.01)) * mount.linear();
   mount.translation() += Eigen::Vector3d(0.04, -0.03, 0.05);
   for (const auto& size : {std::pair<int64_t, int64_t>{1241, 376}, {416, 128}}) {
-    const data::KittiCalib calib = make_synth_calib(size.first, size.second, mount);
+    const io::KittiCalib calib = make_synth_calib(size.first, size.second, mount);
     EXPECT_THAT(calib.T_cam_lidar, IsNearPose(mount, 1e-12));
     const auto path = testutil::write_temp_file("calib_" + std::to_string(size.first) + ".txt",
-                                                data::format_kitti_odometry_calib(calib));
-    const data::KittiCalib back = data::read_kitti_calib(path);
+                                                io::format_kitti_odometry_calib(calib));
+    const io::KittiCalib back = io::read_kitti_calib(path);
     EXPECT_THAT(back.T_cam_lidar, IsNearPose(mount, 1e-9));
     EXPECT_LT((back.K - scaled_intrinsics(size.first, size.second)).cwiseAbs().maxCoeff(), 1e-9);
   }

@@ -59,7 +59,10 @@ TEST(CameraSimTest, DepthBufferOfTheGroundPlane) {
   cfg.width = 200;
   cfg.height = 100;
   const Eigen::Matrix3d K = scaled_intrinsics(cfg.width, cfg.height);
-  const CameraImage img = render_camera(snap, level_camera(1.65), K, cfg, {}, false, 2);
+  const CameraImage img = render_camera(snap, level_camera(1.65),
+                                        camera::Camera::pinhole(K, static_cast<int>(cfg.width),
+                                                                static_cast<int>(cfg.height)),
+                                        cfg, {}, false, 2);
   int checked = 0;
   for (int64_t v = 0; v < cfg.height; ++v) {
     const double dv = static_cast<double>(v) - K(1, 2);
@@ -84,9 +87,9 @@ TEST(CameraSimTest, ColourIsDeterministicAcrossThreads) {
   const SynthSequence seq(cfg, 0);
   const SceneSnapshot snap(seq.world().scene, seq.time(1));
   const auto a =
-      render_camera(snap, seq.T_world_camera(1), seq.K(), cfg.camera, seq.key(1), true, 1);
+      render_camera(snap, seq.T_world_camera(1), seq.camera(), cfg.camera, seq.key(1), true, 1);
   const auto b =
-      render_camera(snap, seq.T_world_camera(1), seq.K(), cfg.camera, seq.key(1), true, 3);
+      render_camera(snap, seq.T_world_camera(1), seq.camera(), cfg.camera, seq.key(1), true, 3);
   EXPECT_EQ(a.rgb, b.rgb);
   EXPECT_EQ(a.depth, b.depth);
   const double mean = std::accumulate(a.rgb.begin(), a.rgb.end(), 0.0) / a.rgb.size();

@@ -5,9 +5,10 @@
 #include <opencv2/imgproc.hpp>
 #include <torch/types.h>
 
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/velodyne_io.h"
 #include "testutil/temp_files.h"
 
 namespace calibformer::testutil {
@@ -36,12 +37,12 @@ fs::path make_kitti_tree(const std::string& name, int sequences, int frames, int
         cv::rectangle(img, cv::Rect(x, y, width / 8, height / 4), cv::Scalar(v, 255 - v, v / 2),
                       cv::FILLED);
       }
-      data::write_image_rgb(dir / "image_2" / (std::string(stem) + ".png"), img);
+      io::write_image_rgb(dir / "image_2" / (std::string(stem) + ".png"), img);
       auto pts = torch::rand({2000, 4});
       pts.select(1, 0).mul_(30).add_(5);
       pts.select(1, 1).mul_(20).add_(-10);
       pts.select(1, 2).mul_(3).add_(-1.5);
-      data::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), pts);
+      io::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), dataset::point_cloud(pts));
     }
   }
   return root;

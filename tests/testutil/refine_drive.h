@@ -6,13 +6,15 @@
 #include <string>
 #include <utility>
 
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/camera/camera.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/refine/frames.h"
 
 namespace calibformer::testutil {
 
 struct PreparedDrive {
-  data::KittiCalib calib;           ///< the sequence's calib.txt (its extrinsic is the truth)
+  io::KittiCalib calib;           ///< the sequence's calib.txt (its extrinsic is the truth)
+  camera::Camera camera;          ///< the frames' camera (camchain.yaml's lens where there is one)
   refine::PreparedFrames prepared;  ///< its frames, ready for refine_extrinsic
 };
 
@@ -26,6 +28,7 @@ PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
 
 /// A small synthetic drive (one sequence of `frames` frames, `seed`; instantaneous scans, so
 /// no de-skewing) rendered under temp_dir() / name and prepared.
-PreparedDrive synthetic_drive(const std::string& name, int frames = 8, uint64_t seed = 41);
+PreparedDrive synthetic_drive(const std::string& name, int frames = 8, uint64_t seed = 41,
+                              camera::LensModel lens = camera::LensModel::kPinhole);
 
 }  // namespace calibformer::testutil

@@ -7,12 +7,16 @@
 
 #include <gtest/gtest.h>
 
-#include "calibformer/core/device.h"
 #include "testutil/temp_files.h"
+#ifdef CALIBFORMER_TEST_WITH_TORCH
+#include "calibformer/tensor/device.h"
+#endif
 
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
-  calibformer::core::set_onednn(calibformer::core::OneDnn::kAuto);
+#ifdef CALIBFORMER_TEST_WITH_TORCH
+  calibformer::tensor::set_onednn(calibformer::tensor::OneDnn::kAuto);
+#endif
   const int rc = RUN_ALL_TESTS();
   const char* keep = std::getenv("CALIBFORMER_KEEP_TEST_FILES");
   const bool asked = keep != nullptr && *keep != '\0' && std::string(keep) != "0";

@@ -8,9 +8,9 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/config/config_io.h"
-#include "calibformer/data/kitti_dataset.h"
-#include "calibformer/data/perturbation_file.h"
-#include "calibformer/data/sample.h"
+#include "calibformer/dataset/kitti_dataset.h"
+#include "calibformer/io/perturbation_file.h"
+#include "calibformer/dataset/sample.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/synth/dataset_writer.h"
@@ -37,12 +37,12 @@ TEST(EndToEndTest, TinyRunOnFixedDeviationsBeatsTheIdentityByAFifth) {
   sc.threads = 2;
   synth::write_synth_dataset(sc, root, false);
 
-  const auto split = data::split_preset("synthetic", root);
-  const auto train_set = data::KittiDataset::odometry(root, split.train);
+  const auto split = dataset::split_preset("synthetic", root);
+  const auto train_set = dataset::KittiDataset::odometry(root, split.train);
   ASSERT_EQ(train_set.size(), 4u);
   geometry::PerturbationRange range;  // the paper's +-0.5 m / +-5 deg
   const fs::path csv = testutil::temp_dir() / "train_deviations.csv";
-  data::write_deviations(csv, data::generate_deviations(4, range, 17));
+  io::write_deviations(csv, io::generate_deviations(4, range, 17));
 
   auto cfg = config::load_config(testutil::source_dir() / "configs" / "tiny.yaml");
   for (const char* s : {"train.batch_size=4", "train.epochs=40", "train.num_workers=2",
@@ -61,11 +61,11 @@ TEST(EndToEndTest, TinyRunOnFixedDeviationsBeatsTheIdentityByAFifth) {
 
   auto loaded = load_model(o.out_dir / "last.pt", torch::kCPU);
   eval::EvalOptions eo;
-  eo.input = data::input_geometry(loaded.config.input);
+  eo.input = dataset::input_geometry(loaded.config.input);
   eo.batch_size = 4;
   eval::Evaluator evaluator(loaded.net, eo);
   const auto frames = evaluator.run(
-      train_set, data::deviations_for_frames(data::read_deviations(csv), train_set.size(), csv.string()));
+      train_set, io::deviations_for_frames(io::read_deviations(csv), train_set.size(), csv.string()));
   const auto initial = summary_of(frames, false), model = summary_of(frames, true);
   EXPECT_LE(model.translation_l2_mean_cm, 0.8 * initial.translation_l2_mean_cm)
       << "initial " << initial.translation_l2_mean_cm << " cm";

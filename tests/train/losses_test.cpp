@@ -5,9 +5,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "calibformer/geometry/se3.h"
+#include "calibformer/tensor/se3.h"
 #include "calibformer/model/calib_net.h"
-#include "testutil/matchers.h"
+#include "testutil/tensor_matchers.h"
 
 namespace calibformer::train {
 namespace {
@@ -22,11 +22,11 @@ torch::Tensor axis_quat(double angle, double ax, double ay, double az) {
 }
 
 TEST(LossTest, PerfectPredictionRecoversExtrinsicExactly) {
-  const auto T_cam_lidar = geometry::se3_from_tq(torch::tensor({{0.27, -0.08, -0.12}}, kF64),
+  const auto T_cam_lidar = tensor::se3_from_tq(torch::tensor({{0.27, -0.08, -0.12}}, kF64),
                                                  axis_quat(1.2, 0.3, -1.0, 0.2).unsqueeze(0));
-  const auto T_delta = geometry::se3_from_tq(torch::tensor({{0.4, -0.3, 0.2}}, kF64),
+  const auto T_delta = tensor::se3_from_tq(torch::tensor({{0.4, -0.3, 0.2}}, kF64),
                                              axis_quat(0.08, 1.0, 0.5, -0.3).unsqueeze(0));
-  const auto T_init = geometry::se3_compose(T_delta, T_cam_lidar);
+  const auto T_init = tensor::se3_compose(T_delta, T_cam_lidar);
   const auto T_pred = T_delta;  // the network predicts the ground-truth deviation
   EXPECT_THAT(model::correct_extrinsic(T_pred, T_init), IsCloseTensor(T_cam_lidar, 0.0, 1e-12));
 }

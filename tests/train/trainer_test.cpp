@@ -17,7 +17,7 @@
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/schedule.h"
 #include "calibformer/train/trainer.h"
-#include "data/thrown_message.h"
+#include "io/thrown_message.h"
 #include "testutil/kitti_tree.h"
 #include "testutil/temp_files.h"
 

@@ -1,14 +1,15 @@
 #include "calibformer/calibrate/calibrate.h"
 
-#include <c10/util/StringUtil.h>
 
+#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/core/error.h"
-#include "calibformer/data/network_input.h"
-#include "calibformer/data/sample.h"
+#include "calibformer/dataset/network_input.h"
+#include "calibformer/dataset/sample.h"
 #include "calibformer/refine/update.h"
 
 namespace calibformer::calibrate {
@@ -31,18 +32,18 @@ bool same_input(const geometry::InputGeometry& a, const geometry::InputGeometry&
 }
 
 /// The network inputs of every frame (read once, shared by the stages).
-std::vector<NetworkFrame> load_frames(const std::vector<refine::FrameSource>& sources,
-                                      const Eigen::Matrix3d& K,
+std::vector<inference::NetworkFrame> load_frames(const std::vector<refine::FrameSource>& sources,
+                                      const camera::Camera& camera,
                                       const geometry::InputGeometry& input,
                                       const torch::Device& device) {
-  std::vector<NetworkFrame> frames;
+  std::vector<inference::NetworkFrame> frames;
   frames.reserve(sources.size());
   for (size_t i = 0; i < sources.size(); ++i) {
     const auto& s = sources[i];
     try {
-      const auto image = data::read_network_image(s.image, K, input);
-      const auto scan = refine::read_source_scan(s, s.cloud);
-      frames.push_back(load_network_frame(image, scan, static_cast<uint64_t>(i), device));
+      const auto image = dataset::read_network_image(s.image, camera, input);
+      const auto scan = dataset::points_tensor(refine::read_source_scan(s, s.cloud));
+      frames.push_back(inference::load_network_frame(image, scan, static_cast<uint64_t>(i), device));
     } catch (const Error& e) {
       throw FormatError(c10::str("frame ", s.name, ": ", e.what()));
     }
@@ -87,9 +88,9 @@ void decide(StageOutcome& stage, const geometry::Pose& T_before, const refine::S
 
 geometry::InputGeometry cascade_input(const std::vector<model::TrainedModel>& stages) {
   TORCH_CHECK(!stages.empty(), "cascade_input: no network stage");
-  const auto first = data::input_geometry(stages.front().config.input);
+  const auto first = dataset::input_geometry(stages.front().config.input);
   for (size_t i = 1; i < stages.size(); ++i) {
-    const auto g = data::input_geometry(stages[i].config.input);
+    const auto g = dataset::input_geometry(stages[i].config.input);
     if (!same_input(g, first)) {
       throw ConfigError(c10::str(
           "--checkpoint: stage ", i + 1, " (", stages[i].path.string(), ") takes input ",
@@ -143,7 +144,8 @@ RefinedOrigins refine_from_origins(const std::vector<refine::RefineFrame>& frame
 CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
                                     const std::vector<refine::FrameSource>& sources,
                                     const std::vector<refine::RefineFrame>& frames,
-                                    const Eigen::Matrix3d& K, const geometry::Pose& T_start,
+                                    const camera::Camera& camera,
+                                    const geometry::Pose& T_start,
                                     const CalibrateOptions& options,
                                     const CalibrateProgress& progress) {
   options.validate();
@@ -167,21 +169,21 @@ CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
 
   const auto input = stages.empty() ? geometry::InputGeometry{} : cascade_input(stages);
   const auto network_frames =
-      stages.empty() ? std::vector<NetworkFrame>{}
-                     : load_frames(sources, K, input, options.network.device);
+      stages.empty() ? std::vector<inference::NetworkFrame>{}
+                     : load_frames(sources, camera, input, options.network.device);
   const auto n = static_cast<int64_t>(network_frames.size());
   FusionResult last_fusion;
   bool network_taken = false;
   for (size_t k = 0; k < stages.size(); ++k) {
     const auto t0 = Clock::now();
     const std::string label = c10::str("network ", k + 1);
-    NetworkStage stage(stages[k].net, options.network);
+    inference::NetworkStage stage(stages[k].net, options.network);
     StageOutcome net;
     net.name = label;
     net.checkpoint = stages[k].path.string();
     for (int64_t begin = 0; begin < n; begin += options.batch_size) {
       const int64_t end = std::min(n, begin + options.batch_size);
-      const std::vector<NetworkFrame> batch(network_frames.begin() + begin,
+      const std::vector<inference::NetworkFrame> batch(network_frames.begin() + begin,
                                             network_frames.begin() + end);
       const auto estimates =
           stage.run(batch, std::vector<geometry::Pose>(batch.size(), T), nullptr);

@@ -1,7 +1,7 @@
 #include "calibformer/calibrate/fusion.h"
 
-#include <c10/util/Exception.h>
 #include <c10/util/StringUtil.h>
+#include <c10/util/Exception.h>
 
 #include <algorithm>
 #include <cmath>

@@ -1,11 +1,11 @@
 #include "calibformer/calibrate/report.h"
 
-#include <c10/util/StringUtil.h>
 
+#include <c10/util/StringUtil.h>
 #include <cmath>
 
-#include "calibformer/data/json_rows.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/io/json_rows.h"
 
 namespace calibformer::calibrate {
 namespace {
@@ -30,13 +30,13 @@ ordered_json axes_deg(const Eigen::Vector3d& v_rad) {
 }
 
 ordered_json errors_of(const geometry::Pose& T, const geometry::Pose& T_gt) {
-  return data::error_summary_json(geometry::summarize_errors({geometry::pose_error(T, T_gt)}));
+  return io::error_summary_json(geometry::summarize_errors({geometry::pose_error(T, T_gt)}));
 }
 
 ordered_json stage_json(const StageOutcome& s, const std::optional<geometry::Pose>& T_gt) {
   ordered_json j;
   j["name"] = s.name;
-  j["T_cam_lidar"] = data::json_rows(s.T_estimate.matrix());
+  j["T_cam_lidar"] = io::json_rows(s.T_estimate.matrix());
   j["t_m"] = {s.T_estimate.translation().x(), s.T_estimate.translation().y(),
               s.T_estimate.translation().z()};
   const Eigen::Vector3d e = geometry::euler_from_rotation(s.T_estimate.linear()) * kRadToDeg;
@@ -62,7 +62,7 @@ ordered_json stage_json(const StageOutcome& s, const std::optional<geometry::Pos
     if (!s.frame_estimates.empty()) {
       std::vector<geometry::PoseError> per_frame;
       for (const auto& T : s.frame_estimates) per_frame.push_back(geometry::pose_error(T, *T_gt));
-      j["frame_errors"] = data::error_summary_json(geometry::summarize_errors(per_frame));
+      j["frame_errors"] = io::error_summary_json(geometry::summarize_errors(per_frame));
     }
   }
   return j;

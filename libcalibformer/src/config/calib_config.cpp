@@ -2,6 +2,8 @@
 
 #include "validate_util.h"
 
+#include "calibformer/core/str.h"
+
 namespace calibformer::config {
 
 using detail::require_at_least;
@@ -37,7 +39,7 @@ void CalibConfig::validate() const {
     const int64_t w = model.swin.window_size;
     const int64_t map_w = input.net_width / stride, map_h = input.net_height / stride;
     if (map_w % w != 0 || map_h % w != 0) {
-      throw ConfigError(c10::str("model.swin.window_size = ", w, " does not divide the ", map_w,
+      throw ConfigError(str("model.swin.window_size = ", w, " does not divide the ", map_w,
                                  "x", map_h, " feature map (input.net_width x net_height / ",
                                  stride, ")"));
     }

@@ -7,11 +7,11 @@
 #include <sstream>
 #include <vector>
 
-#include <c10/util/StringUtil.h>
 #include <yaml-cpp/yaml.h>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::config {
 namespace {
@@ -39,7 +39,7 @@ Field bind_enum(const std::string& key, E& ref, const std::map<std::string, E>& 
             if (it == names.end()) {
               std::string options;
               for (const auto& kv : names) options += (options.empty() ? "" : " | ") + kv.first;
-              throw ConfigError(c10::str(key, " = ", s, ", expected ", options));
+              throw ConfigError(str(key, " = ", s, ", expected ", options));
             }
             *p = it->second;
           },
@@ -135,13 +135,13 @@ void set_field(const std::vector<Field>& fields, const std::string& key, const Y
     try {
       f.set(value);
     } catch (const ConfigError& e) {
-      throw ConfigError(c10::str(origin, ": ", e.what()));
+      throw ConfigError(str(origin, ": ", e.what()));
     } catch (const YAML::Exception& e) {
-      throw ConfigError(c10::str(origin, ": ", key, ": cannot parse value: ", e.msg));
+      throw ConfigError(str(origin, ": ", key, ": cannot parse value: ", e.msg));
     }
     return;
   }
-  throw ConfigError(c10::str(origin, ": unknown key '", key, "'"));
+  throw ConfigError(str(origin, ": unknown key '", key, "'"));
 }
 
 /// Deepest mapping apply_node enters; configs nest 2 (model.backbone.widths is a leaf).
@@ -152,26 +152,26 @@ constexpr std::ptrdiff_t kMaxMapDepth = 8;
 void apply_node(const std::vector<Field>& fields, const YAML::Node& node,
                 const std::string& prefix, const std::string& origin) {
   if (!node.IsMap()) {
-    throw ConfigError(c10::str(origin, ": '", prefix.empty() ? "<root>" : prefix,
+    throw ConfigError(str(origin, ": '", prefix.empty() ? "<root>" : prefix,
                                "' must be a mapping"));
   }
   std::set<std::string> seen;
   for (const auto& kv : node) {
     if (!kv.first.IsScalar()) {
-      throw ConfigError(c10::str(origin, ": a key under '", prefix.empty() ? "<root>" : prefix,
+      throw ConfigError(str(origin, ": a key under '", prefix.empty() ? "<root>" : prefix,
                                  "' is not a name"));
     }
     const auto name = kv.first.Scalar();
     const auto key = prefix.empty() ? name : prefix + "." + name;
     // yaml-cpp keeps repeated keys; with aliases, 3 KB of them made 10^6 set_field calls.
     if (!seen.insert(name).second) {
-      throw ConfigError(c10::str(origin, ": key '", key, "' appears twice, expected once"));
+      throw ConfigError(str(origin, ": key '", key, "' appears twice, expected once"));
     }
     if (prefix.empty() && name == "base") continue;
     if (kv.second.IsMap()) {
       // `&a {x: *a}` (a YAML alias to the map that holds it) would nest forever.
       if (std::count(key.begin(), key.end(), '.') >= kMaxMapDepth) {
-        throw ConfigError(c10::str(origin, ": unknown key '", key, "' (mappings nested deeper ",
+        throw ConfigError(str(origin, ": unknown key '", key, "' (mappings nested deeper ",
                                    "than ", kMaxMapDepth, " levels, expected at most 2)"));
       }
       apply_node(fields, kv.second, key, origin);
@@ -208,7 +208,7 @@ void check_flow_depth(const std::string& text, const std::string& origin) {
       quote = c;
     } else if (c == '[' || c == '{') {
       if (++depth > kMaxFlowDepth) {
-        throw ConfigError(c10::str(origin, ":", line, ": collections nested deeper than ",
+        throw ConfigError(str(origin, ":", line, ": collections nested deeper than ",
                                    kMaxFlowDepth, " levels, expected a calibformer config"));
       }
     } else if ((c == ']' || c == '}') && depth > 0) {
@@ -223,7 +223,7 @@ YAML::Node parse_yaml(const std::string& text, const std::string& origin) {
   try {
     return YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw ConfigError(c10::str(origin, ":", e.mark.line + 1, ": ", e.msg));
+    throw ConfigError(str(origin, ":", e.mark.line + 1, ": ", e.msg));
   }
 }
 
@@ -237,18 +237,18 @@ CalibConfig load_recursive(const std::filesystem::path& path,
     if (open != canonical) continue;
     std::string loop;
     for (const auto& p : chain) loop += p.string() + " -> ";
-    throw ConfigError(c10::str(path.string(), ": `base:` loop (", loop, canonical.string(),
+    throw ConfigError(str(path.string(), ": `base:` loop (", loop, canonical.string(),
                                "), expected a chain that ends"));
   }
   if (chain.size() >= 16) {
-    throw ConfigError(c10::str(path.string(), ": `base:` chain deeper than 16"));
+    throw ConfigError(str(path.string(), ": `base:` chain deeper than 16"));
   }
   chain.push_back(canonical);
   // The error_code overload: a name too long for the file system must not throw
   // std::filesystem::filesystem_error past the config errors.
   if (!std::filesystem::is_regular_file(path, ec)) {
-    throw IoError(c10::str("cannot open config '", path.string(), "'",
-                           ec ? c10::str(" (", ec.message(), ")") : std::string()));
+    throw IoError(str("cannot open config '", path.string(), "'",
+                           ec ? str(" (", ec.message(), ")") : std::string()));
   }
   const YAML::Node root =
       parse_yaml(core::read_file(path, core::kMaxSmallTextBytes, "config"), path.string());
@@ -257,13 +257,13 @@ CalibConfig load_recursive(const std::filesystem::path& path,
   if (root.IsMap() && root["base"]) {
     const YAML::Node base_node = root["base"];
     if (!base_node.IsScalar()) {
-      throw ConfigError(c10::str(path.string(), ": base: expected a file name"));
+      throw ConfigError(str(path.string(), ": base: expected a file name"));
     }
     const auto base = path.parent_path() / base_node.Scalar();
     try {
       cfg = load_recursive(base, chain);
     } catch (const IoError& e) {
-      throw IoError(c10::str(path.string(), ": base: ", e.what()));
+      throw IoError(str(path.string(), ": base: ", e.what()));
     }
   }
   apply_node(fields_of(cfg), root, "", path.string());
@@ -285,7 +285,7 @@ CalibConfig load_config(const std::filesystem::path& path) {
   try {
     cfg.validate();
   } catch (const ConfigError& e) {
-    throw ConfigError(c10::str(path.string(), ": ", e.what()));
+    throw ConfigError(str(path.string(), ": ", e.what()));
   }
   return cfg;
 }
@@ -293,7 +293,7 @@ CalibConfig load_config(const std::filesystem::path& path) {
 CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin) {
   CalibConfig cfg;
   if (yaml.size() > core::kMaxSmallTextBytes) {
-    throw ConfigError(c10::str(origin, ": ", yaml.size(), " bytes of config, expected at most ",
+    throw ConfigError(str(origin, ": ", yaml.size(), " bytes of config, expected at most ",
                                core::kMaxSmallTextBytes));
   }
   const YAML::Node root = parse_yaml(yaml, origin);
@@ -304,13 +304,13 @@ CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin)
 void apply_override(CalibConfig& cfg, const std::string& assignment) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
-    throw ConfigError(c10::str("--set '", assignment, "': expected KEY=VALUE"));
+    throw ConfigError(str("--set '", assignment, "': expected KEY=VALUE"));
   }
   YAML::Node value;
   try {
     value = YAML::Load(assignment.substr(eq + 1));
   } catch (const YAML::Exception& e) {
-    throw ConfigError(c10::str("--set '", assignment, "': ", e.msg));
+    throw ConfigError(str("--set '", assignment, "': ", e.msg));
   }
   set_field(fields_of(cfg), assignment.substr(0, eq), value, "--set");
 }

@@ -2,6 +2,8 @@
 
 #include "validate_util.h"
 
+#include "calibformer/core/str.h"
+
 namespace calibformer::config {
 
 using detail::require_at_least;
@@ -9,11 +11,11 @@ using detail::require_in;
 
 void BackboneConfig::validate() const {
   if (widths.size() != 4) {
-    throw ConfigError(c10::str("model.backbone.widths has ", widths.size(),
+    throw ConfigError(str("model.backbone.widths has ", widths.size(),
                                " entries, expected 4 (layer1..layer4)"));
   }
   for (size_t i = 0; i < widths.size(); ++i) {
-    require_in(c10::str("model.backbone.widths[", i, "]"), widths[i], int64_t{1}, int64_t{4096});
+    require_in(str("model.backbone.widths[", i, "]"), widths[i], int64_t{1}, int64_t{4096});
   }
   require_in("model.backbone.camera_channels", camera_channels, int64_t{1}, int64_t{64});
   require_in("model.backbone.lidar_channels", lidar_channels, int64_t{1}, int64_t{64});
@@ -23,7 +25,7 @@ void DlaConfig::validate() const {
   if (upsampling_rate != 1 && upsampling_rate != 2 && upsampling_rate != 4 &&
       upsampling_rate != 8) {
     throw ConfigError(
-        c10::str("model.dla.upsampling_rate = ", upsampling_rate, ", expected 1, 2, 4 or 8"));
+        str("model.dla.upsampling_rate = ", upsampling_rate, ", expected 1, 2, 4 or 8"));
   }
   require_in("model.dla.out_channels", out_channels, int64_t{1}, int64_t{4096});
   require_in("model.dla.deformable_groups", deformable_groups, int64_t{1}, int64_t{64});

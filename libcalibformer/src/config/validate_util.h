@@ -5,8 +5,8 @@
 #include <string>
 #include <type_traits>
 
-#include <c10/util/StringUtil.h>
 
+#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
 
 namespace calibformer::config::detail {
@@ -14,14 +14,14 @@ namespace calibformer::config::detail {
 /// `.inf` parses as a double: a bound from below alone would let it through.
 inline void require_finite(const std::string& field, double value) {
   if (!std::isfinite(value)) {
-    throw ConfigError(c10::str(field, " = ", value, ", expected a finite number"));
+    throw ConfigError(str(field, " = ", value, ", expected a finite number"));
   }
 }
 
 template <typename T>
 void require_at_least(const std::string& field, T value, T min) {
   if constexpr (std::is_floating_point_v<T>) require_finite(field, value);
-  if (!(value >= min)) throw ConfigError(c10::str(field, " = ", value, ", expected >= ", min));
+  if (!(value >= min)) throw ConfigError(str(field, " = ", value, ", expected >= ", min));
 }
 
 /// value in [min, max]: the upper bounds keep a hostile config (e.g. one embedded in a
@@ -29,19 +29,19 @@ void require_at_least(const std::string& field, T value, T min) {
 template <typename T>
 void require_in(const std::string& field, T value, T min, T max) {
   if (!(value >= min && value <= max)) {
-    throw ConfigError(c10::str(field, " = ", value, ", expected in [", min, ", ", max, "]"));
+    throw ConfigError(str(field, " = ", value, ", expected in [", min, ", ", max, "]"));
   }
 }
 
 inline void require_positive(const std::string& field, double value) {
   require_finite(field, value);
-  if (!(value > 0)) throw ConfigError(c10::str(field, " = ", value, ", expected > 0"));
+  if (!(value > 0)) throw ConfigError(str(field, " = ", value, ", expected > 0"));
 }
 
 inline void require_divisible(const std::string& field, int64_t value, int64_t divisor,
                               const std::string& what) {
   if (divisor <= 0 || value % divisor != 0) {
-    throw ConfigError(c10::str(field, " = ", value, ", expected a multiple of ", what, " (",
+    throw ConfigError(str(field, " = ", value, ", expected a multiple of ", what, " (",
                                divisor, ")"));
   }
 }

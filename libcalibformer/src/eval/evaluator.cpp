@@ -1,20 +1,22 @@
 #include "calibformer/eval/evaluator.h"
 
-#include <c10/util/StringUtil.h>
 
+#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <vector>
 
+#include "calibformer/dataset/scan_tensor.h"
+#include "calibformer/tensor/lidar_image.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/progress.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/network_input.h"
-#include "calibformer/data/velodyne_io.h"
-#include "calibformer/geometry/lidar_image.h"
+#include "calibformer/dataset/network_input.h"
 #include "calibformer/geometry/input_geometry.h"
+#include "calibformer/geometry/lidar_image.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/model/correlation.h"
 
 namespace calibformer::eval {
@@ -27,7 +29,7 @@ double ms_since(Clock::time_point start) {
 
 /// The frame's network inputs: its image (or the offset one, eval --image-offset) fitted to the
 /// network, and its scan, projected as its own sequence's camera sees it.
-calibrate::NetworkFrame load_frame(const data::KittiDataset& ds, size_t i, const EvalOptions& o) {
+inference::NetworkFrame load_frame(const dataset::KittiDataset& ds, size_t i, const EvalOptions& o) {
   const auto& seq = ds.sequence_of(i);
   try {
     const auto offset = static_cast<size_t>(o.image_offset);
@@ -35,13 +37,14 @@ calibrate::NetworkFrame load_frame(const data::KittiDataset& ds, size_t i, const
     // A swapped image may come from a sequence of another size: its size is not checked, and
     // the spec stays the scan's own sequence's.
     const bool swapped = offset > 0 || sequence_offset > 0;
-    auto image = data::read_network_image(ds.image_path(i, offset, sequence_offset), seq.calib.K,
+    auto image = dataset::read_network_image(ds.image_path(i, offset, sequence_offset), seq.calib.K,
                                           o.input, swapped ? 0 : seq.width,
                                           swapped ? 0 : seq.height);
     if (swapped) {
       image.spec = geometry::fitted_lidar_spec(o.input, seq.calib.K, seq.width, seq.height);
     }
-    return calibrate::load_network_frame(image, data::read_velodyne_bin(ds.scan_path(i)),
+    return inference::load_network_frame(image,
+                                         dataset::points_tensor(io::read_velodyne_bin(ds.scan_path(i))),
                                          static_cast<uint64_t>(i), o.device);
   } catch (const Error& e) {
     throw FormatError(c10::str("frame ", ds.frame_name(i), ": ", e.what()));
@@ -83,9 +86,9 @@ void EvalOptions::validate() const {
   network_stage().validate();
 }
 
-calibrate::NetworkStageOptions EvalOptions::network_stage() const { return *this; }
+inference::NetworkStageOptions EvalOptions::network_stage() const { return *this; }
 
-void EvalOptions::validate_for(const data::KittiDataset& dataset) const {
+void EvalOptions::validate_for(const dataset::KittiDataset& dataset) const {
   validate();
   const auto num_sequences = static_cast<int64_t>(dataset.sequences().size());
   if (image_sequence_offset > 0 &&
@@ -102,7 +105,7 @@ Evaluator::Evaluator(model::CalibNet net, EvalOptions options)
     : stage_(std::move(net), (options.validate(), options.network_stage())),
       options_(std::move(options)) {}
 
-std::vector<FrameResult> Evaluator::run(const data::KittiDataset& dataset,
+std::vector<FrameResult> Evaluator::run(const dataset::KittiDataset& dataset,
                                         const std::vector<geometry::Pose>& dT) {
   size_t n = dataset.size();
   if (options_.max_frames > 0) n = std::min(n, static_cast<size_t>(options_.max_frames));
@@ -123,13 +126,13 @@ std::vector<FrameResult> Evaluator::run(const data::KittiDataset& dataset,
   return results;
 }
 
-void Evaluator::run_batch(const data::KittiDataset& dataset,
+void Evaluator::run_batch(const dataset::KittiDataset& dataset,
                           const std::vector<geometry::Pose>& dT,
                           size_t begin,
                           size_t end,
                           std::vector<FrameResult>& results) {
   const auto batch_start = Clock::now();
-  std::vector<calibrate::NetworkFrame> inputs;
+  std::vector<inference::NetworkFrame> inputs;
   std::vector<geometry::Pose> starts;
   for (size_t i = begin; i < end; ++i) {
     FrameResult& r = results[i];
@@ -158,7 +161,7 @@ void Evaluator::run_batch(const data::KittiDataset& dataset,
     r.initial = geometry::pose_error(r.T_init, r.T_gt);
     r.model = geometry::pose_error(r.T_est, r.T_gt);
     const auto& in = inputs[i - begin];
-    const auto truth = geometry::calibration_flow(in.scan_cpu, r.T_init, r.T_gt, in.spec, stride);
+    const auto truth = tensor::calibration_flow(in.scan_cpu, r.T_init, r.T_gt, in.spec, stride);
     r.match = compare_flow(first_flow[static_cast<int64_t>(i - begin)], truth, d);
   }
 }

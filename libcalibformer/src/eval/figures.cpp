@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/viz/overlay.h"
 
 namespace calibformer::eval {
@@ -91,13 +91,13 @@ std::vector<size_t> evenly_spaced(size_t size, size_t count) {
   return out;
 }
 
-cv::Mat draw_qualitative(const data::KittiDataset& dataset, const FrameResult& frame) {
+cv::Mat draw_qualitative(const dataset::KittiDataset& dataset, const FrameResult& frame) {
   const auto i = static_cast<size_t>(frame.index);
-  const cv::Mat rgb = data::read_image_rgb(dataset.image_path(i));
-  const auto scan = data::read_velodyne_bin(dataset.scan_path(i));
+  const cv::Mat rgb = io::read_image_rgb(dataset.image_path(i));
+  const auto scan = io::read_velodyne_bin(dataset.scan_path(i));
   const Eigen::Matrix3d& K = dataset.sequence_of(i).calib.K;
   const auto draw = [&](const geometry::Pose& T, const std::string& label) {
-    cv::Mat m = viz::draw_lidar_overlay(rgb, scan.data_ptr<float>(), scan.size(0), K, T);
+    cv::Mat m = viz::draw_lidar_overlay(rgb, scan.data(), scan.size(), K, T);
     viz::draw_label(m, label);
     return m;
   };

@@ -1,7 +1,7 @@
 #include "calibformer/eval/paper_tables.h"
 
-#include <c10/util/StringUtil.h>
 
+#include <c10/util/StringUtil.h>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -10,7 +10,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/json_rows.h"
+#include "calibformer/io/json_rows.h"
 #include "paper_rows_impl.h"
 
 namespace calibformer::eval {
@@ -49,7 +49,7 @@ double number(const json& j, const char* key, const std::string& where, const fs
   const json& v = field(j, key, where, file);
   if (!v.is_number()) {
     throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ",
-                               data::json_excerpt(v),
+                               io::json_excerpt(v),
                                ", expected a number"));
   }
   return v.get<double>();
@@ -59,7 +59,7 @@ std::string text(const json& j, const char* key, const std::string& where, const
   const json& v = field(j, key, where, file);
   if (!v.is_string()) {
     throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ",
-                               data::json_excerpt(v),
+                               io::json_excerpt(v),
                                ", expected a string"));
   }
   return v.get<std::string>();

@@ -6,8 +6,8 @@
 #include <string>
 
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/json_rows.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/json_rows.h"
 #include "calibformer/eval/figures.h"
 
 namespace calibformer::eval {
@@ -23,7 +23,7 @@ std::vector<geometry::PoseError> errors_of(const std::vector<FrameResult>& frame
 
 ordered_json metrics_block(const Metrics& m, const RunInfo* run) {
   const auto& s = m.summary;
-  ordered_json j = data::error_summary_json(s);
+  ordered_json j = io::error_summary_json(s);
   j["success_rate"] = {{"1cm_0.1deg", m.success_1cm_01deg},
                        {"2cm_0.2deg", m.success_2cm_02deg},
                        {"5cm_0.5deg", m.success_5cm_05deg}};
@@ -85,13 +85,13 @@ void write_histograms(const std::filesystem::path& out_dir,
     const cv::Mat bottom = draw_histogram(model, style);
     cv::Mat both;
     cv::vconcat(top, bottom, both);
-    data::write_image_rgb(out_dir / k.file, both);
+    io::write_image_rgb(out_dir / k.file, both);
   }
 }
 
 void write_overlays(const std::filesystem::path& out_dir,
                     const std::vector<FrameResult>& frames,
-                    const data::KittiDataset& dataset,
+                    const dataset::KittiDataset& dataset,
                     int64_t count) {
   if (count <= 0) return;
   for (const size_t i : evenly_spaced(frames.size(), static_cast<size_t>(count))) {
@@ -99,7 +99,7 @@ void write_overlays(const std::filesystem::path& out_dir,
     for (char& c : name) {
       if (c == '/') c = '_';
     }
-    data::write_image_rgb(out_dir / ("overlay_" + name + ".png"),
+    io::write_image_rgb(out_dir / ("overlay_" + name + ".png"),
                           draw_qualitative(dataset, frames[i]));
   }
 }
@@ -182,7 +182,7 @@ std::string per_frame_csv(const std::vector<FrameResult>& frames) {
 void write_report(const std::filesystem::path& out_dir,
                   const std::vector<FrameResult>& frames,
                   const RunInfo& run,
-                  const data::KittiDataset& dataset,
+                  const dataset::KittiDataset& dataset,
                   const ReportOptions& options) {
   core::write_file_atomic(out_dir / "metrics.json", metrics_json(frames, run));
   core::write_file_atomic(out_dir / "per_frame.csv", per_frame_csv(frames));

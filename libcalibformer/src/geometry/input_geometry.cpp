@@ -1,24 +1,24 @@
 #include "calibformer/geometry/input_geometry.h"
 
-#include <c10/util/StringUtil.h>
 
 #include <algorithm>
 #include <cmath>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::geometry {
 
 void InputGeometry::validate() const {
   const auto positive = [](const char* name, int64_t v) {
-    if (v <= 0) throw ConfigError(c10::str("input.", name, " = ", v, ", expected > 0"));
+    if (v <= 0) throw ConfigError(str("input.", name, " = ", v, ", expected > 0"));
   };
   positive("pad_width", pad_width);
   positive("pad_height", pad_height);
   positive("net_width", net_width);
   positive("net_height", net_height);
   if (!(max_depth_m > 0)) {
-    throw ConfigError(c10::str("input.max_depth_m = ", max_depth_m, ", expected > 0"));
+    throw ConfigError(str("input.max_depth_m = ", max_depth_m, ", expected > 0"));
   }
 }
 
@@ -35,7 +35,7 @@ Eigen::Matrix3d scale_intrinsics(const Eigen::Matrix3d& K, double sx, double sy)
 FittedImage fit_image(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
                       int64_t height) {
   if (width <= 0 || height <= 0) {
-    throw ConfigError(c10::str("image of ", width, "x", height, " px, expected a positive size"));
+    throw ConfigError(str("image of ", width, "x", height, " px, expected a positive size"));
   }
   FittedImage out;
   out.width = width;
@@ -57,7 +57,7 @@ FittedImage fit_image(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t 
 LidarImageSpec network_lidar_spec(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
                                   int64_t height) {
   if (width > g.pad_width || height > g.pad_height) {
-    throw ConfigError(c10::str("image of ", width, "x", height, " px is larger than the padded "
+    throw ConfigError(str("image of ", width, "x", height, " px is larger than the padded "
                                "input size ", g.pad_width, "x", g.pad_height));
   }
   const double sx = static_cast<double>(g.net_width) / static_cast<double>(g.pad_width);

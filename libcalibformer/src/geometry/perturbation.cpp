@@ -2,20 +2,20 @@
 
 #include <cmath>
 
-#include <c10/util/StringUtil.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::geometry {
 
 void PerturbationRange::validate() const {
   if (!std::isfinite(max_translation_m) || max_translation_m < 0 ||
       max_translation_m > kMaxTranslationM) {
-    throw ConfigError(c10::str("perturbation.max_translation_m = ", max_translation_m,
+    throw ConfigError(str("perturbation.max_translation_m = ", max_translation_m,
                                ", expected a value in [0, ", kMaxTranslationM, "] m"));
   }
   if (!std::isfinite(max_rotation_rad) || max_rotation_rad < 0 || max_rotation_rad > M_PI) {
-    throw ConfigError(c10::str("perturbation.max_rotation = ", max_rotation_rad * 180.0 / M_PI,
+    throw ConfigError(str("perturbation.max_rotation = ", max_rotation_rad * 180.0 / M_PI,
                                " deg, expected a value in [0, 180] deg"));
   }
 }

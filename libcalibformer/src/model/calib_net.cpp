@@ -2,7 +2,7 @@
 
 #include <torch/nn/functional/activation.h>
 
-#include "calibformer/geometry/se3.h"
+#include "calibformer/tensor/se3.h"
 #include "calibformer/model/flops.h"
 
 namespace calibformer::model {
@@ -147,7 +147,7 @@ torch::Tensor CalibNetImpl::regress_features(const torch::Tensor& camera,
 }
 
 torch::Tensor prediction_to_pose(const PoseOutput& prediction) {
-  return geometry::se3_from_tq(prediction.translation, prediction.rotation);
+  return tensor::se3_from_tq(prediction.translation, prediction.rotation);
 }
 
 torch::Tensor correct_extrinsic(const torch::Tensor& T_pred, const torch::Tensor& T_init) {
@@ -155,7 +155,7 @@ torch::Tensor correct_extrinsic(const torch::Tensor& T_pred, const torch::Tensor
                   T_init.sizes() == T_pred.sizes(),
               "correct_extrinsic: expected equal [..., 4, 4], got ", T_pred.sizes(), " and ",
               T_init.sizes());
-  return geometry::se3_compose(geometry::se3_inverse(T_pred), T_init);
+  return tensor::se3_compose(tensor::se3_inverse(T_pred), T_init);
 }
 
 }  // namespace calibformer::model

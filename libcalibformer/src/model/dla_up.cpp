@@ -1,8 +1,8 @@
 #include "calibformer/model/dla_up.h"
 
+#include <c10/util/StringUtil.h>
 #include <cmath>
 
-#include <c10/util/StringUtil.h>
 #include <torch/nn/modules/activation.h>
 #include <torch/nn/modules/batchnorm.h>
 

@@ -1,10 +1,10 @@
 #include "calibformer/model/resnet.h"
 
+#include <c10/util/StringUtil.h>
 #include <fstream>
 #include <iterator>
 #include <set>
 
-#include <c10/util/StringUtil.h>
 #include <torch/nn/functional/activation.h>
 #include <torch/nn/functional/pooling.h>
 #include <torch/serialize.h>

@@ -1,10 +1,10 @@
 #include "calibformer/model/weights.h"
 
+#include <c10/util/StringUtil.h>
 #include <cstring>
 #include <utility>
 #include <vector>
 
-#include <c10/util/StringUtil.h>
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"

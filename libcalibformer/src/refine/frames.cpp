@@ -12,14 +12,14 @@
 #include <system_error>
 #include <thread>
 
-#include <c10/util/Exception.h>
-#include <c10/util/StringUtil.h>
 #include <opencv2/imgproc.hpp>
 
+#include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/kitti_sequence.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/core/str.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_sequence.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/refine/visibility.h"
 
 namespace calibformer::refine {
@@ -54,16 +54,16 @@ std::map<std::string, fs::path> files_by_stem(const fs::path& dir, bool (*keep)(
 cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reason) {
   try {
     if (path.extension() == ".png") {
-      const cv::Size size = data::read_png_size(path);
+      const cv::Size size = io::read_png_size(path);
       if (size.width > max_side || size.height > max_side) {
-        *reason = c10::str(path.string(), ": image is ", size.width, "x", size.height,
+        *reason = str(path.string(), ": image is ", size.width, "x", size.height,
                            " px, larger than the ", max_side, "x", max_side, " px accepted");
         return {};
       }
     }
-    cv::Mat rgb = data::read_image_rgb(path);
+    cv::Mat rgb = io::read_image_rgb(path);
     if (rgb.cols > max_side || rgb.rows > max_side) {
-      *reason = c10::str(path.string(), ": image is ", rgb.cols, "x", rgb.rows,
+      *reason = str(path.string(), ": image is ", rgb.cols, "x", rgb.rows,
                          " px, larger than the ", max_side, "x", max_side, " px accepted");
       return {};
     }
@@ -73,11 +73,11 @@ cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reas
     double min_value = 0.0, max_value = 0.0;
     cv::minMaxLoc(rgb.reshape(1), &min_value, &max_value);
     if (max_value < kMinContrast) {
-      *reason = c10::str(path.string(), ": all-black image (brightest value ", max_value, ")");
+      *reason = str(path.string(), ": all-black image (brightest value ", max_value, ")");
       return {};
     }
     if (max_value - min_value < kMinContrast) {
-      *reason = c10::str(path.string(), ": uniform image (every value within ", min_value, " to ",
+      *reason = str(path.string(), ": uniform image (every value within ", min_value, " to ",
                          max_value, "): nothing to align");
       return {};
     }
@@ -97,12 +97,12 @@ bool read_scan(const FrameSource& source, const fs::path& path, double min_range
                std::string* reason) {
   try {
     const auto rows = read_source_scan(source, path);
-    *scan = make_scan(rows.data_ptr<float>(), rows.size(0), min_range_m);
+    *scan = make_scan(rows.data(), rows.size(), min_range_m);
     // A sweep spans metres to tens of metres; returns all within a metre are not one.
     Eigen::AlignedBox3f box;
     for (const auto& p : scan->points) box.extend(p);
     if (!scan->points.empty() && box.sizes().maxCoeff() < kMinSweepExtentM) {
-      *reason = c10::str(path.string(), ": all ", scan->points.size(), " returns lie within a ",
+      *reason = str(path.string(), ": all ", scan->points.size(), " returns lie within a ",
                          box.sizes().maxCoeff(), " m box, expected a LiDAR sweep (at least ",
                          kMinSweepExtentM, " m across)");
       return false;
@@ -114,14 +114,31 @@ bool read_scan(const FrameSource& source, const fs::path& path, double min_range
   }
 }
 
-int64_t points_in_view(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
-                       int width, int height) {
+int64_t points_in_view(const Scan& scan, const geometry::Pose& T, const camera::Camera& camera) {
   int64_t n = 0;
   for (const auto& p : scan.points) {
     double u = 0.0, v = 0.0;
-    if (project_point(K, width, height, T * p.cast<double>(), &u, &v)) ++n;
+    if (project_point(camera, camera.width(), camera.height(), T * p.cast<double>(), &u, &v)) ++n;
   }
   return n;
+}
+
+/// Why `camera` cannot describe an image of cols x rows px; empty when it can. A pinhole (a
+/// rectified camera's calibration, which names no image size) takes the image's size; a lens
+/// model is tied to the size it was calibrated at, and its principal point must lie in it.
+std::string camera_mismatch(const camera::Camera& camera, const fs::path& image, int cols,
+                            int rows) {
+  if (!camera.is_pinhole() && (camera.width() != cols || camera.height() != rows)) {
+    return str(image.string(), ": image is ", cols, "x", rows, " px, but the ",
+               camera::to_string(camera.model()), " calibration is for ", camera.width(), "x",
+               camera.height(), " px images: expected the calibration of this camera");
+  }
+  if (!(camera.cx() >= 0.0 && camera.cx() <= cols && camera.cy() >= 0.0 && camera.cy() <= rows)) {
+    return str(image.string(), ": the calibration's principal point (", camera.cx(), ", ",
+               camera.cy(), ") px lies outside the ", cols, "x", rows,
+               " px image; expected the calibration of this camera's images");
+  }
+  return {};
 }
 
 /// A scan is taken for motion-compensated when the step across its seam is nearer to the step
@@ -165,8 +182,8 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
   for (int round = 0; round < 2; ++round) {
     try {
       icp = icp_point_to_plane(neighbour.points, scan.points, T, options.icp);
-    } catch (const c10::Error& e) {
-      m.note = std::string("ICP failed: ") + e.what_without_backtrace();
+    } catch (const InvalidArgument& e) {
+      m.note = std::string("ICP failed: ") + e.what();
       scan = raw;
       return m;
     }
@@ -182,7 +199,7 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
       scan = raw;
       m.compensated = true;
       set_velocity(velocity, icp, &m);
-      m.note = c10::str("already motion-compensated: its range steps by ", m.seam_step_m,
+      m.note = str("already motion-compensated: its range steps by ", m.seam_step_m,
                         " m where the sweep starts and ends, as de-skewing would make it (",
                         m.deskew_step_m, " m); left as stored");
       return m;
@@ -197,27 +214,27 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
 
 }  // namespace
 
-torch::Tensor read_source_scan(const FrameSource& source, const fs::path& cloud) {
-  auto rows = data::read_scan(cloud, source.cloud_format);
-  data::raise_elevation(rows, source.elevation_offset_rad);
+io::PointCloud read_source_scan(const FrameSource& source, const fs::path& cloud) {
+  auto rows = io::read_scan(cloud, source.cloud_format);
+  io::raise_elevation(rows, source.elevation_offset_rad);
   return rows;
 }
 
 void write_scan(const fs::path& path, const Scan& scan) {
-  auto rows = torch::empty({static_cast<int64_t>(scan.points.size()), 4}, torch::kFloat32);
-  auto a = rows.accessor<float, 2>();
+  io::PointCloud rows;
+  rows.rows.resize(4 * scan.points.size());
+  float* a = rows.data();
   for (size_t i = 0; i < scan.points.size(); ++i) {
-    const auto n = static_cast<int64_t>(i);
-    for (int c = 0; c < 3; ++c) a[n][c] = scan.points[i][c];
-    a[n][3] = scan.reflectance[i];
+    for (size_t c = 0; c < 3; ++c) a[4 * i + c] = scan.points[i][static_cast<Eigen::Index>(c)];
+    a[4 * i + 3] = scan.reflectance[i];
   }
-  data::write_velodyne_bin(path, rows);
+  io::write_velodyne_bin(path, rows);
 }
 
 void write_compensated_scan(const fs::path& cloud, const fs::path& out, const Vector6d& velocity,
                             const ScanTiming& timing) {
-  const auto rows = data::read_scan(cloud).contiguous();
-  Scan scan = make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+  const auto rows = io::read_scan(cloud);
+  Scan scan = make_scan(rows.data(), rows.size(), 0.0);
   deskew_scan(scan, velocity, timing);
   write_scan(out, scan);
 }
@@ -236,7 +253,7 @@ std::pair<int64_t, int64_t> parse_frame_range(const std::string& text) {
   }
   if (colon == std::string::npos || used_a != colon || used_b != text.size() - colon - 1 ||
       a < 0 || b <= a) {
-    throw ConfigError(c10::str("--frames ", text, ": expected A:B with 0 <= A < B (0-based, B "
+    throw ConfigError(str("--frames ", text, ": expected A:B with 0 <= A < B (0-based, B "
                                "excluded)"));
   }
   return {a, b};
@@ -249,11 +266,26 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
   const fs::path image_dir = sequence / "image_2", cloud_dir = sequence / "velodyne";
   for (const auto& d : {sequence, image_dir, cloud_dir}) {
     if (!fs::is_directory(d)) {
-      throw IoError(c10::str("--sequence: '", d.string(),
+      throw IoError(str("--sequence: '", d.string(),
                              "' is not a folder (expected a KITTI odometry sequence with "
                              "image_2/ and velodyne/)"));
     }
   }
+  return list_folder_frames(image_dir, cloud_dir, sequence / "times.txt", selection, period_s,
+                            rejected);
+}
+
+std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs::path& cloud_dir,
+                                            const fs::path& times_path,
+                                            const SequenceSelection& selection, double period_s,
+                                            std::vector<RejectedFrame>* rejected) {
+  for (const auto& d : {image_dir, cloud_dir}) {
+    if (!fs::is_directory(d)) {
+      throw IoError(str("'", d.string(), "' is not a folder (expected a folder of ",
+                        d == image_dir ? "images" : "scans", ")"));
+    }
+  }
+  const fs::path& sequence = image_dir;  // named in the messages below
   const auto images = files_by_stem(image_dir, is_image);
   const auto clouds = files_by_stem(cloud_dir, [](const fs::path& p) { return p.extension() == ".bin"; });
   std::vector<std::string> names;
@@ -263,12 +295,12 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
   }
   std::sort(names.begin(), names.end());
   std::vector<double> times;
-  if (fs::exists(sequence / "times.txt")) times = data::read_kitti_times(sequence / "times.txt");
+  if (!times_path.empty() && fs::exists(times_path)) times = io::read_kitti_times(times_path);
   const auto n = static_cast<int64_t>(names.size());
   const auto [begin, end] = selection.range.value_or(std::make_pair(int64_t{0}, n));
   if (n == 0 || end > n) {
-    throw ConfigError(c10::str("--frames ", begin, ":", end, ": the sequence '", sequence.string(),
-                               "' has ", n, " frames"));
+    throw ConfigError(str("--frames ", begin, ":", end, ": '", sequence.string(), "' has ", n,
+                          " frames"));
   }
   const int64_t count = std::min(end - begin, selection.max_frames);
   // A frame's time: its line of times.txt, in order when there is one a frame, else by the
@@ -288,14 +320,13 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
   if (!numbered) {
     for (int64_t i = 0; i < n; ++i) numbers.push_back(i);
   }
-  const fs::path times_path = sequence / "times.txt";
   if (!times.empty() && times.size() != names.size()) {
     const auto last = static_cast<size_t>(
         std::max_element(numbers.begin(), numbers.end()) - numbers.begin());  // n > 0 here
     if (!numbered || numbers[last] >= static_cast<int64_t>(times.size())) {
-      throw ConfigError(c10::str(
+      throw ConfigError(str(
           times_path.string(), ": ", times.size(), " times for ", names.size(), " frames",
-          numbered ? c10::str(" numbered up to ", names[last]) : std::string(" not numbered"),
+          numbered ? str(" numbered up to ", names[last]) : std::string(" not numbered"),
           "; expected one line a frame, or a line for every frame number"));
     }
   }
@@ -312,7 +343,7 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
     if (!images.count(name) || !clouds.count(name)) {
       const fs::path missing = images.count(name) ? cloud_dir / (name + ".bin")
                                                   : image_dir / (name + ".png");
-      rejected->push_back({name, c10::str("missing ", missing.string())});
+      rejected->push_back({name, str("missing ", missing.string())});
       continue;
     }
     FrameSource s{name, images.at(name), clouds.at(name), {}, 0.0};
@@ -339,7 +370,7 @@ struct FrameOutcome {
   double features_s = 0.0, motion_s = 0.0;
 };
 
-FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
+FrameOutcome prepare_frame(const FrameSource& source, const camera::Camera& calibrated,
                            const geometry::Pose& T_start, const PrepareOptions& options) {
   FrameOutcome out;
   auto t0 = Clock::now();
@@ -347,16 +378,15 @@ FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
   const cv::Mat rgb = read_checked_image(source.image, options.max_image_side, &reason);
   Scan scan;
   if (!rgb.empty()) read_scan(source, source.cloud, options.lidar.min_range_m, &scan, &reason);
-  if (reason.empty() && !(K(0, 2) >= 0.0 && K(0, 2) <= rgb.cols && K(1, 2) >= 0.0 &&
-                           K(1, 2) <= rgb.rows)) {
-    reason = c10::str(source.image.string(), ": the calibration's principal point (", K(0, 2),
-                      ", ", K(1, 2), ") px lies outside the ", rgb.cols, "x", rgb.rows,
-                      " px image; expected the calibration of this camera's rectified images");
-  }
+  if (reason.empty()) reason = camera_mismatch(calibrated, source.image, rgb.cols, rgb.rows);
+  const camera::Camera camera =
+      reason.empty() && calibrated.is_pinhole()
+          ? camera::Camera::pinhole(calibrated.K(), rgb.cols, rgb.rows)
+          : calibrated;
   if (reason.empty()) {
-    const int64_t seen = points_in_view(scan, T_start, K, rgb.cols, rgb.rows);
+    const int64_t seen = points_in_view(scan, T_start, camera);
     if (seen < options.min_points_in_view) {
-      reason = c10::str(source.cloud.string(), ": ", seen, " LiDAR points in view of ",
+      reason = str(source.cloud.string(), ": ", seen, " LiDAR points in view of ",
                         source.image.string(), " (expected at least ", options.min_points_in_view,
                         ")");
     }
@@ -374,10 +404,9 @@ FrameOutcome prepare_frame(const FrameSource& source, const Eigen::Matrix3d& K,
   t0 = Clock::now();
   RefineFrame frame;
   frame.name = source.name;
-  frame.K = K;
+  frame.camera = camera;
   frame.image = compute_image_features(rgb, options.image);
-  frame.lidar = extract_lidar_features(scan, view_mask(scan, T_start, K, rgb.cols, rgb.rows),
-                                       options.lidar);
+  frame.lidar = extract_lidar_features(scan, view_mask(scan, T_start, camera), options.lidar);
   out.features_s += seconds_since(t0);
   out.frame = std::move(frame);
   return out;
@@ -410,7 +439,7 @@ void reject_other_image_sizes(std::vector<FrameOutcome>* outcomes) {
     const cv::Size size = size_of(*o.frame);
     if (size == common) continue;
     o.rejected = RejectedFrame{o.frame->name,
-                               c10::str("image is ", size.width, "x", size.height,
+                               str("image is ", size.width, "x", size.height,
                                         " px, the other frames' ", common.width, "x",
                                         common.height, " px: one calibration describes one camera")};
     o.frame.reset();
@@ -420,18 +449,42 @@ void reject_other_image_sizes(std::vector<FrameOutcome>* outcomes) {
 
 }  // namespace
 
-std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
-                               int width, int height) {
+std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T,
+                               const camera::Camera& camera) {
+  const int width = camera.width(), height = camera.height();
   const double margin_u = 0.2 * width, margin_v = 0.2 * height;
   std::vector<uint8_t> mask(scan.points.size(), 0);
   for (size_t i = 0; i < scan.points.size(); ++i) {
     const Eigen::Vector3d p = T * scan.points[i].cast<double>();
-    if (p.z() < 0.3) continue;
-    const double u = (K(0, 0) * p.x() + K(0, 1) * p.y()) / p.z() + K(0, 2);
-    const double v = K(1, 1) * p.y() / p.z() + K(1, 2);
+    double u = 0.0, v = 0.0;
+    if (camera.is_pinhole()) {
+      if (p.z() < 0.3) continue;
+      u = (camera.fx() * p.x() + camera.skew() * p.y()) / p.z() + camera.cx();
+      v = camera.fy() * p.y() / p.z() + camera.cy();
+    } else {
+      double uv[2];
+      if (p.norm() < 0.3 || !camera.project(p.data(), uv)) continue;
+      u = uv[0];
+      v = uv[1];
+    }
     mask[i] = u > -margin_u && u < width + margin_u && v > -margin_v && v < height + margin_v;
   }
   return mask;
+}
+
+camera::Camera pinhole_for_sources(const Eigen::Matrix3d& K,
+                                   const std::vector<FrameSource>& sources) {
+  for (const auto& s : sources) {
+    try {
+      const cv::Size size = io::read_image_size(s.image);
+      if (size.width > 0 && size.height > 0) {
+        return camera::Camera::pinhole(K, size.width, size.height);
+      }
+    } catch (const Error&) {
+      // this frame's image is rejected when it is prepared; try the next
+    }
+  }
+  return camera::Camera::pinhole(K, 1, 1);
 }
 
 void release_features(PreparedFrames* prepared) {
@@ -441,12 +494,12 @@ void release_features(PreparedFrames* prepared) {
   }
 }
 
-PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
+PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const camera::Camera& camera,
                               const geometry::Pose& T_start, const PrepareOptions& options,
                               const std::function<void(int64_t)>& progress) {
   options.image.validate();
   options.lidar.validate();
-  TORCH_CHECK(options.threads >= 1, "prepare_frames: threads = ", options.threads);
+  CALIBFORMER_CHECK(options.threads >= 1, "prepare_frames: threads = ", options.threads);
   std::vector<FrameOutcome> outcomes(sources.size());
   std::atomic<size_t> next{0};
   std::atomic<int64_t> done{0};
@@ -455,7 +508,7 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eig
   auto work = [&] {
     try {
       for (size_t i = next++; i < sources.size(); i = next++) {
-        outcomes[i] = prepare_frame(sources[i], K, T_start, options);
+        outcomes[i] = prepare_frame(sources[i], camera, T_start, options);
         const int64_t n = ++done;
         const std::lock_guard<std::mutex> lock(progress_mutex);
         if (progress) progress(n);
@@ -496,7 +549,7 @@ std::vector<FrameSource> used_sources(const std::vector<FrameSource>& sources,
   for (const auto& f : prepared.frames) {
     const auto it = std::find_if(sources.begin(), sources.end(),
                                  [&](const FrameSource& s) { return s.name == f.name; });
-    TORCH_CHECK(it != sources.end(), "prepared frame ", f.name, " has no source");
+    CALIBFORMER_CHECK(it != sources.end(), "prepared frame ", f.name, " has no source");
     out.push_back(*it);
   }
   return out;

@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
-#include <c10/util/Exception.h>
-#include <c10/util/StringUtil.h>
 #include <opencv2/imgproc.hpp>
 
+#include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::refine {
 namespace {
@@ -70,25 +70,25 @@ void ImageFeatureOptions::validate() const {
   }
   for (size_t i = 0; i < edge_widths_px.size(); ++i) {
     if (!(edge_widths_px[i] > 0.0) || !std::isfinite(edge_widths_px[i])) {
-      throw ConfigError(c10::str("refine.edge_widths_px[", i, "] = ", edge_widths_px[i],
+      throw ConfigError(str("refine.edge_widths_px[", i, "] = ", edge_widths_px[i],
                                  ", expected a finite width > 0 px"));
     }
   }
   if (!(pre_blur_sigma_px >= 0.0) || !(field_smoothing_px >= 0.0) || !(grey_blur_ratio >= 0.0)) {
-    throw ConfigError(c10::str("refine blur: pre_blur_sigma_px = ", pre_blur_sigma_px,
+    throw ConfigError(str("refine blur: pre_blur_sigma_px = ", pre_blur_sigma_px,
                                ", field_smoothing_px = ", field_smoothing_px,
                                ", grey_blur_ratio = ", grey_blur_ratio, ", expected >= 0"));
   }
   if (!(edge_percentile > 0.0 && edge_percentile < 1.0)) {
     throw ConfigError(
-        c10::str("refine.edge_percentile = ", edge_percentile, ", expected in (0, 1)"));
+        str("refine.edge_percentile = ", edge_percentile, ", expected in (0, 1)"));
   }
 }
 
 cv::Mat inverse_distance_transform(const cv::Mat& edge, double decay) {
-  TORCH_CHECK(edge.type() == CV_32FC1 && edge.isContinuous(),
+  CALIBFORMER_CHECK(edge.type() == CV_32FC1 && edge.isContinuous(),
               "inverse_distance_transform: expected a continuous CV_32FC1 map");
-  TORCH_CHECK(decay > 0.0 && decay < 1.0, "inverse_distance_transform: decay = ", decay,
+  CALIBFORMER_CHECK(decay > 0.0 && decay < 1.0, "inverse_distance_transform: decay = ", decay,
               ", expected in (0, 1)");
   cv::Mat field = edge.clone();
   const auto gamma = static_cast<float>(decay);
@@ -113,7 +113,7 @@ void edge_strength(const cv::Mat& grey, double pre_blur_sigma_px, double percent
 }
 
 ImageBase compute_image_base(const cv::Mat& rgb, const ImageFeatureOptions& options) {
-  TORCH_CHECK(rgb.type() == CV_8UC3, "compute_image_base: expected an 8-bit RGB image");
+  CALIBFORMER_CHECK(rgb.type() == CV_8UC3, "compute_image_base: expected an 8-bit RGB image");
   ImageBase base;
   cv::Mat luma;
   cv::cvtColor(rgb, luma, cv::COLOR_RGB2GRAY);
@@ -126,7 +126,7 @@ ImageBase compute_image_base(const cv::Mat& rgb, const ImageFeatureOptions& opti
 
 ImageFeatures compute_image_features(const cv::Mat& rgb, const ImageFeatureOptions& options) {
   options.validate();
-  TORCH_CHECK(rgb.type() == CV_8UC3, "compute_image_features: expected an 8-bit RGB image");
+  CALIBFORMER_CHECK(rgb.type() == CV_8UC3, "compute_image_features: expected an 8-bit RGB image");
   ImageFeatures f;
   f.width = rgb.cols;
   f.height = rgb.rows;

@@ -4,11 +4,11 @@
 #include <cmath>
 #include <numeric>
 
-#include <c10/util/Exception.h>
-#include <c10/util/StringUtil.h>
 
+#include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/order_stats.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::refine {
 namespace {
@@ -133,7 +133,7 @@ int64_t nearest_in_azimuth(const RingIndex& ring, double a) {
 
 void LidarFeatureOptions::validate() const {
   auto check = [](bool ok, const char* field, double value, const char* expected) {
-    if (!ok) throw ConfigError(c10::str("refine.", field, " = ", value, ", expected ", expected));
+    if (!ok) throw ConfigError(str("refine.", field, " = ", value, ", expected ", expected));
   };
   check(min_range_m >= 0.0 && std::isfinite(min_range_m), "min_range_m", min_range_m, ">= 0");
   check(min_jump_m > 0.0 && std::isfinite(min_jump_m), "min_jump_m", min_jump_m, "> 0");
@@ -238,7 +238,7 @@ std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
 LidarFeatures extract_lidar_features(const Scan& scan, const std::vector<uint8_t>& in_view,
                                      const LidarFeatureOptions& options) {
   options.validate();
-  TORCH_CHECK(in_view.empty() || in_view.size() == scan.points.size(),
+  CALIBFORMER_CHECK(in_view.empty() || in_view.size() == scan.points.size(),
               "extract_lidar_features: ", in_view.size(), " view flags for ",
               scan.points.size(), " returns");
   LidarFeatures f;

@@ -4,12 +4,12 @@
 #include <cmath>
 #include <unordered_map>
 
-#include <c10/util/Exception.h>
 #include <nanoflann.hpp>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "calibformer/core/check.h"
 #include "calibformer/core/order_stats.h"
 
 namespace calibformer::refine {
@@ -117,7 +117,7 @@ void deskew_scan(Scan& scan, const Vector6d& velocity, const ScanTiming& timing)
 }
 
 Vector6d velocity_from_motion(const geometry::Pose& T_a_b, double dt_s) {
-  TORCH_CHECK(dt_s > 0.0, "velocity_from_motion: dt = ", dt_s, " s, expected > 0");
+  CALIBFORMER_CHECK(dt_s > 0.0, "velocity_from_motion: dt = ", dt_s, " s, expected > 0");
   Vector6d v;
   v.head<3>() = T_a_b.translation() / dt_s;
   v.tail<3>() = geometry::axis_angle_from_rotation(T_a_b.linear()) / dt_s;
@@ -168,7 +168,7 @@ IcpResult icp_point_to_plane(const std::vector<Eigen::Vector3f>& source,
                              const geometry::Pose& init, const IcpOptions& options) {
   Cloud tgt{voxel_centroids(target, options)};
   const std::vector<Eigen::Vector3f> src = voxel_centroids(source, options);
-  TORCH_CHECK(src.size() >= 100 && tgt.points.size() >= 100,
+  CALIBFORMER_CHECK(src.size() >= 100 && tgt.points.size() >= 100,
               "icp_point_to_plane: too few points after voxel reduction (source ", src.size(),
               ", target ", tgt.points.size(), ", expected >= 100)");
   KdTree tree(3, tgt, nanoflann::KDTreeSingleIndexAdaptorParams(10));

@@ -1,10 +1,10 @@
 #include "calibformer/refine/objectives.h"
 
 #include <ceres/autodiff_cost_function.h>
-#include <c10/util/Exception.h>
-#include <c10/util/StringUtil.h>
 
+#include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 #include "objectives_impl.h"
 
 namespace calibformer::refine {
@@ -13,7 +13,7 @@ Objective parse_objective(const std::string& name) {
   if (name == "edges") return Objective::kEdges;
   if (name == "nid") return Objective::kNid;
   if (name == "both") return Objective::kBoth;
-  throw ConfigError(c10::str("--objective ", name, ": expected edges, nid or both"));
+  throw ConfigError(str("--objective ", name, ": expected edges, nid or both"));
 }
 
 std::string objective_name(Objective objective) {
@@ -26,7 +26,7 @@ std::string objective_name(Objective objective) {
 }
 
 std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale) {
-  TORCH_CHECK(terms.level != nullptr && !terms.edge_points.empty(),
+  CALIBFORMER_CHECK(terms.level != nullptr && !terms.edge_points.empty(),
               "make_edge_cost: a frame needs its level and at least one edge sample");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::EdgeFunctor, ceres::DYNAMIC, 6>>(
       new detail::EdgeFunctor(terms, scale), static_cast<int>(terms.edge_points.size()));
@@ -34,9 +34,9 @@ std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, dou
 
 std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms, int bins,
                                                    double scale) {
-  TORCH_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
+  CALIBFORMER_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
               "make_nid_cost: a frame needs its level and one intensity per point");
-  TORCH_CHECK(bins >= 2, "make_nid_cost: bins = ", bins, ", expected >= 2");
+  CALIBFORMER_CHECK(bins >= 2, "make_nid_cost: bins = ", bins, ", expected >= 2");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::NidFunctor, 1, 6>>(
       new detail::NidFunctor(terms, bins, scale));
 }
@@ -51,7 +51,7 @@ double edge_alignment(const FrameTerms& terms) {
   for (size_t i = 0; i < terms.edge_points.size(); ++i) {
     const Eigen::Vector3d p = detail::update_point(xi, terms.edge_points[i]);
     double u = 0.0, v = 0.0, f = 0.0;
-    if (!detail::project(terms.K, terms.level->grey.cols, terms.level->grey.rows, p, &u, &v)) {
+    if (!detail::project(terms.camera, terms.level->grey.cols, terms.level->grey.rows, p, &u, &v)) {
       continue;
     }
     fields[terms.edge_orientation[i]].Evaluate(v, u, &f);

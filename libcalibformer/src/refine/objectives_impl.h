@@ -22,13 +22,23 @@ double real_part(const ceres::Jet<T, N>& x) {
   return x.a;
 }
 
-/// Projects a camera-frame point; false when behind the camera or outside the image.
+/// Projects a camera-frame point through the frame's lens model; false when it lies outside the
+/// model's field of view (for a pinhole: depth <= 1 mm) or its pixel outside the image. A pinhole
+/// projects with K's own arithmetic, (fx x + skew y) / z + cx.
 template <typename T>
-bool project(const Eigen::Matrix3d& K, int width, int height, const Eigen::Matrix<T, 3, 1>& p,
-             T* u, T* v) {
-  if (!(real_part(p.z()) > 1e-3)) return false;
-  *u = (K(0, 0) * p.x() + K(0, 1) * p.y()) / p.z() + K(0, 2);
-  *v = K(1, 1) * p.y() / p.z() + K(1, 2);
+bool project(const camera::Camera& camera, int width, int height,
+             const Eigen::Matrix<T, 3, 1>& p, T* u, T* v) {
+  if (camera.is_pinhole()) {
+    if (!(real_part(p.z()) > 1e-3)) return false;
+    *u = (camera.fx() * p.x() + camera.skew() * p.y()) / p.z() + camera.cx();
+    *v = camera.fy() * p.y() / p.z() + camera.cy();
+  } else {
+    if (!(real_part(p.squaredNorm()) > 1e-6)) return false;
+    T uv[2];
+    if (!camera.project(p.data(), uv)) return false;
+    *u = uv[0];
+    *v = uv[1];
+  }
   const double ur = real_part(*u), vr = real_part(*v);
   return ur >= -0.5 && ur < width - 0.5 && vr >= -0.5 && vr < height - 0.5;
 }
@@ -64,7 +74,7 @@ class EdgeFunctor {
     for (size_t i = 0; i < terms_.edge_points.size(); ++i) {
       const Eigen::Matrix<T, 3, 1> p = update_point(xi, terms_.edge_points[i]);
       T u, v, f;
-      if (project(terms_.K, width, height, p, &u, &v)) {
+      if (project(terms_.camera, width, height, p, &u, &v)) {
         fields_[terms_.edge_orientation[i]].Evaluate(v, u, &f);
         residuals[i] = sqrt_weights_[i] * (1.0 - f);
       } else {
@@ -115,7 +125,7 @@ class NidFunctor {
     for (size_t i = 0; i < terms_.nid_points.size(); ++i) {
       const Eigen::Matrix<T, 3, 1> p = update_point(xi, terms_.nid_points[i]);
       T u, v, g;
-      if (!project(terms_.K, width, height, p, &u, &v)) continue;
+      if (!project(terms_.camera, width, height, p, &u, &v)) continue;
       grey_.Evaluate(v, u, &g);
       T wg[4];
       const int first = spline_weights(T(g * double(bins_) - 0.5), wg);

@@ -5,13 +5,13 @@
 #include <cmath>
 #include <thread>
 
-#include <c10/util/Exception.h>
-#include <c10/util/StringUtil.h>
 #include <ceres/manifold.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 
+#include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 #include "calibformer/refine/covariance.h"
 #include "calibformer/refine/update.h"
 
@@ -34,11 +34,11 @@ FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
                        const geometry::Pose& T_start, const geometry::Pose& T_current,
                        const SolveOptions& options, const VisibilityOptions& visibility,
                        bool with_edges, bool with_nid) {
-  const DepthBuffer depth(frame.lidar.points, T_current, frame.K, frame.image.width,
+  const DepthBuffer depth(frame.lidar.points, T_current, frame.camera, frame.image.width,
                           frame.image.height, visibility);
   FrameTerms terms;
   terms.level = &level;
-  terms.K = frame.K;
+  terms.camera = frame.camera;
   // With the translation held, near samples count less (SolveOptions::held_translation_near_m).
   const double near_m = options.estimate_translation ? 0.0 : options.held_translation_near_m;
   if (with_edges) {
@@ -127,7 +127,7 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
       out.report.nid_points += static_cast<int64_t>(t.nid_points.size());
     }
   }
-  TORCH_CHECK(residuals > 0, "refine: no frame has a visible edge sample or return to align");
+  CALIBFORMER_CHECK(residuals > 0, "refine: no frame has a visible edge sample or return to align");
   for (int i = 0; i < 6; ++i) {
     const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
     problem.SetParameterLowerBound(xi, i, -bound);
@@ -149,7 +149,17 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
   solver.callbacks.push_back(&callback);
   ceres::Solver::Summary summary;
   const auto start = std::chrono::steady_clock::now();
+  Vector6d before;
+  std::copy(xi, xi + 6, before.data());
   ceres::Solve(solver, &problem, &summary);
+  out.report.termination = ceres::TerminationTypeToString(summary.termination_type);
+  out.report.usable = summary.IsSolutionUsable();
+  if (!out.report.usable) {
+    // Never take an unusable solve's parameters: the stage ends where it began.
+    std::copy(before.data(), before.data() + 6, xi);
+    out.report.message = summary.message;
+    with_covariance = false;
+  }
   out.report.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   out.report.iterations = static_cast<int>(summary.iterations.size()) - 1;
@@ -166,7 +176,7 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
 
 void SolveOptions::validate() const {
   auto check = [](bool ok, const std::string& field, double value, const char* expected) {
-    if (!ok) throw ConfigError(c10::str("refine.", field, " = ", value, ", expected ", expected));
+    if (!ok) throw ConfigError(str("refine.", field, " = ", value, ", expected ", expected));
   };
   check(bound_translation_m > 0.0 && bound_translation_m <= 5.0, "bound_translation_m",
         bound_translation_m, "in (0, 5] m");
@@ -299,6 +309,16 @@ std::vector<Vector6d> hop_points(const Vector6d& centre, const SolveOptions& opt
   return points;
 }
 
+/// Counts the solves of `stages` and their failures into `result`.
+void tally_solves(const std::vector<StageReport>& stages, RefineResult* result) {
+  for (const auto& s : stages) {
+    ++result->solves;
+    if (s.usable) continue;
+    ++result->failed_solves;
+    if (result->solve_failure.empty()) result->solve_failure = s.termination + ": " + s.message;
+  }
+}
+
 }  // namespace
 
 RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
@@ -307,7 +327,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
                               const RefineProgress& progress) {
   options.validate();
   visibility.validate();
-  TORCH_CHECK(!frames.empty(), "refine_extrinsic: no frames");
+  CALIBFORMER_CHECK(!frames.empty(), "refine_extrinsic: no frames");
   RefineResult result;
   result.T_start = T_start;
   result.score_before = alignment_score(frames, T_start, options, visibility);
@@ -345,6 +365,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
         Candidate c{xi, Score{}, earlier};
         const auto stages = run_stages(frames, T_start, options, Objective::kEdges, visibility,
                                        c.xi.data(), last_pass, progress, &c.covariance, first);
+        tally_solves(stages, &result);
         c.stages.insert(c.stages.end(), stages.begin(), stages.end());
         c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
         ++result.restarts;
@@ -406,6 +427,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
           Candidate c{start, Score{}, {}};
           c.stages = run_stages(frames, T_start, options, options.objective, visibility,
                                 c.xi.data(), true, progress, &c.covariance, first);
+          tally_solves(c.stages, &result);
           c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
           ++result.full_runs;
           if (c.score.value > best_full.score.value) best_full = std::move(c);

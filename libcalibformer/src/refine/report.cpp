@@ -3,13 +3,14 @@
 #include <cmath>
 #include <cstdio>
 
-#include <c10/util/StringUtil.h>
 
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/json_rows.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/core/str.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/rig.h"
+#include "calibformer/io/json_rows.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/viz/overlay.h"
 
 namespace calibformer::refine {
@@ -21,7 +22,7 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 
 ordered_json pose_keys(const geometry::Pose& T) {
   ordered_json j;
-  j["T_cam_lidar"] = data::json_rows(T.matrix());
+  j["T_cam_lidar"] = io::json_rows(T.matrix());
   j["t_m"] = {T.translation().x(), T.translation().y(), T.translation().z()};
   const Eigen::Vector4d q = geometry::quaternion_from_rotation(T.linear());
   j["q_wxyz"] = {q[0], q[1], q[2], q[3]};
@@ -35,10 +36,10 @@ ordered_json score_json(const Score& s) {
 }
 
 ordered_json errors_json(const geometry::Pose& T, const geometry::Pose& T_gt) {
-  return data::error_summary_json(geometry::summarize_errors({geometry::pose_error(T, T_gt)}));
+  return io::error_summary_json(geometry::summarize_errors({geometry::pose_error(T, T_gt)}));
 }
 
-std::string fixed(double v, int digits) { return c10::str(std::round(v * std::pow(10, digits)) / std::pow(10, digits)); }
+std::string fixed(double v, int digits) { return str(std::round(v * std::pow(10, digits)) / std::pow(10, digits)); }
 
 /// --deskew as given: auto, on or off.
 std::string deskew_mode_name(const RefineRun& run) {
@@ -68,17 +69,16 @@ std::vector<std::pair<std::string, std::string>> write_overlays(
   std::vector<std::pair<std::string, std::string>> written;
   const FrameSource* frame = overlay_frame(run);
   if (frame == nullptr) return written;
-  const cv::Mat rgb = data::read_image_rgb(frame->image);
+  const cv::Mat rgb = io::read_image_rgb(frame->image);
   const auto scan = read_source_scan(*frame, frame->cloud);
   std::vector<std::pair<std::string, geometry::Pose>> poses = {
       {"start", run.result.T_start}, {"result", run.result.T_cam_lidar}};
   if (run.T_gt) poses.emplace_back("truth", *run.T_gt);
   for (const auto& [tag, T] : poses) {
-    cv::Mat overlay = viz::draw_lidar_overlay(rgb, scan.data_ptr<float>(), scan.size(0),
-                                              run.calib.K, T);
-    viz::draw_label(overlay, c10::str(frame->name, ": ", tag));
+    cv::Mat overlay = viz::draw_lidar_overlay(rgb, scan.data(), scan.size(), run.camera, T);
+    viz::draw_label(overlay, str(frame->name, ": ", tag));
     const std::string name = "overlay_" + tag + ".png";
-    data::write_image_rgb(dir / name, overlay);
+    io::write_image_rgb(dir / name, overlay);
     written.emplace_back(tag, name);
   }
   return written;
@@ -88,7 +88,7 @@ std::string report_markdown(const RefineRun& run,
                             const std::vector<std::pair<std::string, std::string>>& overlays) {
   const RefineResult& r = run.result;
   std::string md = "# Refinement of T_cam_lidar\n\n";
-  md += c10::str("Objective `", objective_name(run.solve.objective), "`, ",
+  md += str("Objective `", objective_name(run.solve.objective), "`, ",
                  run.prepared.frames.size(), " frames used, ", run.prepared.rejected.size(),
                  " rejected; start from the ", run.start_source, ".\n\n");
   if (run.solve.objective == Objective::kBoth && r.full_runs > 0 && !r.edge_search) {
@@ -96,23 +96,23 @@ std::string report_markdown(const RefineRun& run,
           "objective was NID, from the start alone.\n\n";
   }
   if (const double e = elevation_offset_deg(run); e != 0.0) {
-    md += c10::str("Every LiDAR return's elevation was raised by ", e,
+    md += str("Every LiDAR return's elevation was raised by ", e,
                    " deg before use (`--lidar-elevation-offset-deg`): the result holds for scans "
                    "corrected so.\n\n");
   }
   int64_t compensated = 0;
   for (const auto& m : run.prepared.motion) compensated += m.compensated;
   if (compensated > 0) {
-    md += c10::str(compensated, " of ", run.prepared.motion.size(),
+    md += str(compensated, " of ", run.prepared.motion.size(),
                    " scans were already motion-compensated (their range steps where the sweep "
                    "starts and ends, as de-skewing would make it) and were used as stored "
                    "(`--deskew auto`; `result.json` \"deskew\").\n\n");
   }
   md += "| | score | edge alignment | NID |\n|---|---|---|---|\n";
-  md += c10::str("| start | ", fixed(r.score_before.value, 4), " | ",
+  md += str("| start | ", fixed(r.score_before.value, 4), " | ",
                  fixed(r.score_before.edge_alignment, 4), " | ", fixed(r.score_before.nid, 4),
                  " |\n");
-  md += c10::str("| refined | ", fixed(r.score_refined.value, 4), " | ",
+  md += str("| refined | ", fixed(r.score_refined.value, 4), " | ",
                  fixed(r.score_refined.edge_alignment, 4), " | ", fixed(r.score_refined.nid, 4),
                  " |\n\n");
   md += r.kept_start ? "**The refined score is worse than the start's: the start is kept.**\n\n"
@@ -120,7 +120,7 @@ std::string report_markdown(const RefineRun& run,
   const auto sigma = [](double v, double scale, int digits) {
     return std::isfinite(v) ? fixed(v * scale, digits) : std::string("-");
   };
-  md += c10::str("1-sigma: ", sigma(r.sigma_translation_m.x(), 100, 2), " / ",
+  md += str("1-sigma: ", sigma(r.sigma_translation_m.x(), 100, 2), " / ",
                  sigma(r.sigma_translation_m.y(), 100, 2), " / ",
                  sigma(r.sigma_translation_m.z(), 100, 2), " cm (x / y / z), ",
                  sigma(r.sigma_rotation_rad.x(), kRadToDeg, 3), " / ",
@@ -134,31 +134,35 @@ std::string report_markdown(const RefineRun& run,
     const auto before = geometry::pose_error(r.T_start, *run.T_gt);
     const auto after = geometry::pose_error(r.T_cam_lidar, *run.T_gt);
     md += "| errors against the truth | translation [cm] | rotation [deg] |\n|---|---|---|\n";
-    md += c10::str("| start | ", fixed(before.translation_l2_cm, 2), " | ",
+    md += str("| start | ", fixed(before.translation_l2_cm, 2), " | ",
                    fixed(before.geodesic_deg, 3), " |\n");
-    md += c10::str("| result | ", fixed(after.translation_l2_cm, 2), " | ",
+    md += str("| result | ", fixed(after.translation_l2_cm, 2), " | ",
                    fixed(after.geodesic_deg, 3), " |\n\n");
   }
   md += "| stage | edge width [px] | iterations | time [s] | edge samples | NID points |\n";
   md += "|---|---|---|---|---|---|\n";
   for (size_t i = 0; i < r.stages.size(); ++i) {
     const auto& s = r.stages[i];
-    md += c10::str("| ", i + 1, " | ", s.edge_width_px, " | ", s.iterations, " | ",
+    md += str("| ", i + 1, " | ", s.edge_width_px, " | ", s.iterations, " | ",
                    fixed(s.seconds, 2), " | ", s.edge_samples, " | ", s.nid_points, " |\n");
+  }
+  if (r.failed_solves > 0) {
+    md += str("\n**", r.failed_solves, " of ", r.solves, " solver runs failed** and were not taken "
+              "(their stages end where they began): ", r.solve_failure, "\n");
   }
   if (!run.prepared.rejected.empty()) {
     md += "\nRejected frames:\n\n";
     for (const auto& f : run.prepared.rejected) md += "- " + f.name + ": " + f.reason + "\n";
   }
   md += "\n";
-  for (const auto& [tag, file] : overlays) md += c10::str("![", tag, "](", file, ")\n\n");
+  for (const auto& [tag, file] : overlays) md += str("![", tag, "](", file, ")\n\n");
   return md;
 }
 
 }  // namespace
 
-std::string output_calib_format(const data::KittiCalib& calib) {
-  return calib.format == data::CalibFormat::kObject ? "object" : "odometry";
+std::string output_calib_format(const io::KittiCalib& calib) {
+  return calib.format == io::CalibFormat::kObject ? "object" : "odometry";
 }
 
 ordered_json refine_result_json(const RefineRun& run) {
@@ -210,9 +214,14 @@ ordered_json refine_result_json(const RefineRun& run) {
     stages.push_back({{"edge_width_px", s.edge_width_px}, {"iterations", s.iterations},
                       {"seconds", s.seconds}, {"cost_start", s.cost_start},
                       {"cost_end", s.cost_end}, {"edge_samples", s.edge_samples},
-                      {"nid_points", s.nid_points}});
+                      {"nid_points", s.nid_points}, {"termination", s.termination},
+                      {"usable", s.usable}});
   }
   j["refine_stages"] = stages;
+  j["solver"] = {{"solves", r.solves},
+                 {"failed", r.failed_solves},
+                 {"first_failure", r.solve_failure.empty() ? ordered_json(nullptr)
+                                                           : ordered_json(r.solve_failure)}};
   j["edge_search"] = r.edge_search;
   j["restarts"] = r.restarts;
   j["full_runs"] = r.full_runs;
@@ -236,6 +245,47 @@ ordered_json refine_result_json(const RefineRun& run) {
   return j;
 }
 
+io::Rig result_rig(const RefineRun& run, const geometry::Pose& T_cam_lidar) {
+  io::Rig rig;
+  io::RigCamera cam;
+  cam.name = run.camera_file && !run.camera_file->name.empty() ? run.camera_file->name : "cam0";
+  if (!run.sources.empty()) cam.images = fs::absolute(run.sources.front().image).parent_path();
+  cam.calib.camera = run.camera;
+  cam.calib.T_cam_lidar = T_cam_lidar;
+  cam.calib.format = io::CameraCalibFormat::kRig;
+  cam.calib.name = cam.name;
+  rig.cameras.push_back(cam);
+  if (!run.sources.empty()) {
+    const FrameSource& s = run.sources.front();
+    rig.lidar.scans = fs::absolute(s.cloud).parent_path();
+    rig.lidar.format = io::to_string(s.cloud_format);
+    rig.lidar.elevation_offset_rad = s.elevation_offset_rad;
+  }
+  return rig;
+}
+
+std::vector<std::string> write_result_calibrations(const fs::path& dir, const RefineRun& run,
+                                                   const geometry::Pose& T_cam_lidar) {
+  std::vector<std::string> written;
+  const auto format = run.camera_file ? run.camera_file->format : io::CameraCalibFormat::kRig;
+  if (run.camera_file && format == io::CameraCalibFormat::kRig) {
+    // a camera given inline in a rig.yaml: rig.yaml alone holds it
+  } else if (run.camera_file && format != io::CameraCalibFormat::kKitti360Perspective) {
+    io::CameraCalib out = *run.camera_file;
+    out.T_cam_lidar = T_cam_lidar;
+    const std::string name = run.calib_file.filename().string();
+    io::write_camera_calib(dir / name, out);
+    written.push_back(name);
+  } else {
+    io::write_calib(dir / "calib.txt", io::with_extrinsic(run.calib, T_cam_lidar),
+                    output_calib_format(run.calib));
+    written.push_back("calib.txt");
+  }
+  io::write_rig(dir / "rig.yaml", result_rig(run, T_cam_lidar));
+  written.push_back("rig.yaml");
+  return written;
+}
+
 void write_refine_outputs(const fs::path& dir, const RefineRun& run, const ordered_json& result,
                           const std::string& preamble) {
   const auto overlays = write_overlays(dir, run);
@@ -243,8 +293,7 @@ void write_refine_outputs(const fs::path& dir, const RefineRun& run, const order
   if (!preamble.empty()) md = preamble + "#" + md;  // the refinement becomes a section
   core::write_file_atomic(dir / "report.md", md);
   core::write_file_atomic(dir / "result.json", result.dump(2) + "\n");
-  data::write_calib(dir / "calib.txt", data::with_extrinsic(run.calib, run.result.T_cam_lidar),
-                    output_calib_format(run.calib));
+  write_result_calibrations(dir, run, run.result.T_cam_lidar);
 }
 
 }  // namespace calibformer::refine

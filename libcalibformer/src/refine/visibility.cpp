@@ -4,9 +4,9 @@
 #include <cmath>
 #include <limits>
 
-#include <c10/util/StringUtil.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::refine {
 
@@ -31,7 +31,7 @@ void min_filter(const std::vector<float>& in, int lines, int length, int k, int 
 
 void VisibilityOptions::validate() const {
   auto check = [](bool ok, const char* field, double value, const char* expected) {
-    if (!ok) throw ConfigError(c10::str("refine.", field, " = ", value, ", expected ", expected));
+    if (!ok) throw ConfigError(str("refine.", field, " = ", value, ", expected ", expected));
   };
   check(cell_px >= 1.0 && cell_px <= 64.0, "occlusion_cell_px", cell_px, "in [1, 64]");
   check(window_cells >= 0 && window_cells <= 8, "occlusion_window_cells", window_cells,
@@ -44,18 +44,32 @@ void VisibilityOptions::validate() const {
         "max_depth_m", max_depth_m, "> min_depth_m > 0");
 }
 
-bool project_point(const Eigen::Matrix3d& K, int width, int height, const Eigen::Vector3d& p,
+bool project_point(const camera::Camera& camera, int width, int height, const Eigen::Vector3d& p,
                    double* u, double* v) {
-  if (!(p.z() > 0.0)) return false;
-  *u = (K(0, 0) * p.x() + K(0, 1) * p.y()) / p.z() + K(0, 2);
-  *v = K(1, 1) * p.y() / p.z() + K(1, 2);
+  if (camera.is_pinhole()) {
+    if (!(p.z() > 0.0)) return false;
+    *u = (camera.fx() * p.x() + camera.skew() * p.y()) / p.z() + camera.cx();
+    *v = camera.fy() * p.y() / p.z() + camera.cy();
+  } else {
+    double uv[2];
+    if (!camera.project(p.data(), uv)) return false;
+    *u = uv[0];
+    *v = uv[1];
+  }
   return *u >= -0.5 && *u < width - 0.5 && *v >= -0.5 && *v < height - 0.5;
 }
 
+namespace {
+/// The depth the z-buffer compares: z for a pinhole, the range for the wide lens models.
+double depth_of(const camera::Camera& camera, const Eigen::Vector3d& p) {
+  return camera.is_pinhole() ? p.z() : p.norm();
+}
+}  // namespace
+
 DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
-                         const geometry::Pose& T_cam_lidar, const Eigen::Matrix3d& K, int width,
+                         const geometry::Pose& T_cam_lidar, const camera::Camera& camera, int width,
                          int height, const VisibilityOptions& options)
-    : K_(K),
+    : camera_(camera),
       width_(width),
       height_(height),
       cols_(static_cast<int>(std::ceil(width / options.cell_px))),
@@ -68,12 +82,13 @@ DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
   for (const auto& p : points) {
     const Eigen::Vector3d q = R * p.cast<double>() + t;
     double u = 0.0, v = 0.0;
-    if (q.z() < options.min_depth_m || q.z() > options.max_depth_m) continue;
-    if (!project_point(K, width, height, q, &u, &v)) continue;
+    const double depth = depth_of(camera, q);
+    if (depth < options.min_depth_m || depth > options.max_depth_m) continue;
+    if (!project_point(camera, width, height, q, &u, &v)) continue;
     const int c = std::min(cols_ - 1, static_cast<int>((u + 0.5) / options.cell_px));
     const int r = std::min(rows_ - 1, static_cast<int>((v + 0.5) / options.cell_px));
     float& cell = cells[static_cast<size_t>(r) * static_cast<size_t>(cols_) + static_cast<size_t>(c)];
-    cell = std::min(cell, static_cast<float>(q.z()));
+    cell = std::min(cell, static_cast<float>(depth));
   }
   // Separable min filter over the window: along rows, then along columns.
   std::vector<float> horizontal(cells.size(), kEmpty);
@@ -84,13 +99,14 @@ DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
 
 bool DepthBuffer::visible(const Eigen::Vector3d& p) const {
   double u = 0.0, v = 0.0;
-  if (p.z() < options_.min_depth_m || p.z() > options_.max_depth_m) return false;
-  if (!project_point(K_, width_, height_, p, &u, &v)) return false;
+  const double depth = depth_of(camera_, p);
+  if (depth < options_.min_depth_m || depth > options_.max_depth_m) return false;
+  if (!project_point(camera_, width_, height_, p, &u, &v)) return false;
   const int c = std::min(cols_ - 1, static_cast<int>((u + 0.5) / options_.cell_px));
   const int r = std::min(rows_ - 1, static_cast<int>((v + 0.5) / options_.cell_px));
   const double nearest = nearest_[static_cast<size_t>(r * cols_ + c)];
   if (!std::isfinite(nearest)) return true;
-  return p.z() <= (1.0 + options_.relative_tolerance) * nearest + options_.absolute_tolerance_m;
+  return depth <= (1.0 + options_.relative_tolerance) * nearest + options_.absolute_tolerance_m;
 }
 
 }  // namespace calibformer::refine

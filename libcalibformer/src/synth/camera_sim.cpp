@@ -112,8 +112,10 @@ void develop_row(const std::vector<Vec3>& radiance,
   }
 }
 
-/// The camera's rays: pixel (u, v) looks along R * normalise(K^-1 (u, v, 1)).
+/// The camera's rays: pixel (u, v) looks along R * normalise(K^-1 (u, v, 1)) for a pinhole,
+/// along R * camera.unproject(u, v) for the other lens models.
 struct PixelRays {
+  const camera::Camera* camera;
   Eigen::Matrix3d K_inv;
   Eigen::Matrix3f R;  ///< camera -> world rotation
   Vec3 origin;        ///< camera centre in the world [m]
@@ -129,8 +131,13 @@ void trace_row(const SceneSnapshot& snapshot,
                Vec3* radiance) {
   const Lighting& L = snapshot.scene().lighting;
   for (int64_t u = 0; u < img->width; ++u) {
-    const Eigen::Vector3d d =
+    Eigen::Vector3d d =
         rays.K_inv * Eigen::Vector3d(static_cast<double>(u), static_cast<double>(v), 1.0);
+    if (!rays.camera->is_pinhole() &&
+        !rays.camera->unproject(Eigen::Vector2d(static_cast<double>(u), static_cast<double>(v)),
+                                &d)) {
+      continue;  // no ray: black, depth 0, sky surface
+    }
     const Vec3 d_cam = d.normalized().cast<float>();
     const Ray ray{rays.origin, (rays.R * d_cam).normalized()};
     const auto i = static_cast<size_t>(v * img->width + u);
@@ -170,7 +177,7 @@ Vec3 sky_radiance(const Lighting& L, const Vec3& dir) {
 
 CameraImage render_camera(const SceneSnapshot& snapshot,
                           const geometry::Pose& T_world_camera,
-                          const Eigen::Matrix3d& K,
+                          const camera::Camera& camera,
                           const CameraConfig& cfg,
                           const FrameKey& key,
                           bool colour,
@@ -181,8 +188,9 @@ CameraImage render_camera(const SceneSnapshot& snapshot,
   const auto n = static_cast<size_t>(cfg.width * cfg.height);
   img.depth.assign(n, 0.0f);
   img.surface.assign(n, CameraImage::kSkySurface);
-  std::vector<Vec3> radiance(colour ? n : 0);
-  const PixelRays rays{K.inverse(), T_world_camera.linear().cast<float>(),
+  std::vector<Vec3> radiance(colour ? n : 0, Vec3::Zero());
+  const Eigen::Matrix3d K = camera.K();
+  const PixelRays rays{&camera, K.inverse(), T_world_camera.linear().cast<float>(),
                        T_world_camera.translation().cast<float>(), static_cast<float>(K(0, 0))};
   detail::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
     trace_row(snapshot, rays, v, colour, &img, colour ? radiance.data() : nullptr);

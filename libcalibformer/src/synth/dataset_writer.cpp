@@ -1,7 +1,5 @@
 #include "calibformer/synth/dataset_writer.h"
 
-#include <c10/util/StringUtil.h>
-#include <torch/types.h>
 
 #include <chrono>
 #include <cstdio>
@@ -13,17 +11,20 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
-#include "calibformer/data/image_io.h"
-#include "calibformer/data/json_rows.h"
-#include "calibformer/data/kitti_calib.h"
-#include "calibformer/data/kitti_sequence.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/core/str.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/camera_calib.h"
+#include "calibformer/io/json_rows.h"
+#include "calibformer/io/rig.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/kitti_sequence.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/kitti_rig.h"
 #include "calibformer/synth/synth_sequence.h"
 
 namespace calibformer::synth {
 namespace fs = std::filesystem;
-using data::json_rows;
+using io::json_rows;
 
 namespace {
 
@@ -49,43 +50,93 @@ nlohmann::ordered_json lidar_json(const LidarConfig& l) {
 
 struct FramePaths {
   fs::path image, velodyne;
+  std::vector<fs::path> rig_images;  ///< image_NAME/ of each rig camera
 };
 
-FramePaths frame_paths(const fs::path& seq_dir, int64_t frame) {
-  return {seq_dir / "image_2" / (frame_name(frame) + ".png"),
-          seq_dir / "velodyne" / (frame_name(frame) + ".bin")};
+FramePaths frame_paths(const SynthConfig& cfg, const fs::path& seq_dir, int64_t frame) {
+  FramePaths paths{seq_dir / "image_2" / (frame_name(frame) + ".png"),
+                   seq_dir / "velodyne" / (frame_name(frame) + ".bin"),
+                   {}};
+  for (const auto& r : cfg.rig_cameras) {
+    paths.rig_images.push_back(seq_dir / ("image_" + r.name) / (frame_name(frame) + ".png"));
+  }
+  return paths;
 }
 
-/// Both files of a frame exist (each was renamed into place only once complete).
-bool frame_complete(const fs::path& seq_dir, int64_t frame) {
-  const FramePaths paths = frame_paths(seq_dir, frame);
-  return fs::exists(paths.image) && fs::exists(paths.velodyne);
+/// Every file of a frame exists (each was renamed into place only once complete).
+bool frame_complete(const SynthConfig& cfg, const fs::path& seq_dir, int64_t frame) {
+  const FramePaths paths = frame_paths(cfg, seq_dir, frame);
+  bool complete = fs::exists(paths.image) && fs::exists(paths.velodyne);
+  for (const auto& p : paths.rig_images) complete = complete && fs::exists(p);
+  return complete;
+}
+
+/// The rig of a sequence with rig cameras: camera 2 as "front" (image_2), each rig camera
+/// (image_NAME), the LiDAR (velodyne), and every rig camera's pose from the front camera.
+io::Rig synth_rig(const SynthConfig& cfg, const SynthSequence& seq, const fs::path& seq_dir) {
+  io::Rig rig;
+  const auto add = [&](const std::string& name, const std::string& folder,
+                       const camera::Camera& lens, const geometry::Pose& T_cam_lidar) {
+    io::RigCamera c;
+    c.name = name;
+    c.images = seq_dir / folder;
+    c.calib.camera = lens;
+    c.calib.T_cam_lidar = T_cam_lidar;
+    c.calib.format = io::CameraCalibFormat::kRig;
+    c.calib.name = name;
+    rig.cameras.push_back(c);
+  };
+  add("front", "image_2", seq.camera(), seq.T_cam_lidar());
+  for (size_t i = 0; i < cfg.rig_cameras.size(); ++i) {
+    const std::string& name = cfg.rig_cameras[i].name;
+    add(name, "image_" + name, seq.rig_camera(i), seq.T_rig_cam(i) * seq.T_cam_lidar());
+    rig.pairs.push_back({"front", name, seq.T_rig_cam(i)});
+  }
+  rig.lidar.scans = seq_dir / "velodyne";
+  rig.lidar.format = "kitti";
+  return rig;
 }
 
 /// calib.txt, times.txt and poses/NN.txt: cheap and deterministic, so rewritten on every run.
 void write_sequence_files(const SynthConfig& cfg, const SynthSequence& seq, const fs::path& out) {
   const fs::path seq_dir = out / "sequences" / sequence_name(seq.index());
-  const data::KittiCalib calib =
+  const io::KittiCalib calib =
       make_synth_calib(cfg.camera.width, cfg.camera.height, seq.T_cam_lidar());
-  core::write_file_atomic(seq_dir / "calib.txt", data::format_kitti_odometry_calib(calib));
+  core::write_file_atomic(seq_dir / "calib.txt", io::format_kitti_odometry_calib(calib));
+  if (!seq.camera().is_pinhole()) {
+    // The lens and the mount in a file the readers know. calib.txt keeps the KITTI layout
+    // readable, but its P2 is the pinhole default's: it does not describe these images.
+    io::CameraCalib lens;
+    lens.camera = seq.camera();
+    lens.T_cam_lidar = seq.T_cam_lidar();
+    lens.format = io::CameraCalibFormat::kKalibr;
+    lens.name = "cam0";
+    io::write_kalibr_camchain(seq_dir / "camchain.yaml", std::vector<io::CameraCalib>{lens});
+  }
   std::vector<double> times;
   std::vector<geometry::Pose> poses;
   for (int64_t f = 0; f < cfg.num_frames; ++f) {
     times.push_back(seq.time(f));
     poses.push_back(seq.kitti_pose(f));
   }
-  data::write_kitti_times(seq_dir / "times.txt", times);
-  data::write_kitti_poses(out / "poses" / (sequence_name(seq.index()) + ".txt"), poses);
+  io::write_kitti_times(seq_dir / "times.txt", times);
+  io::write_kitti_poses(out / "poses" / (sequence_name(seq.index()) + ".txt"), poses);
+  if (!cfg.rig_cameras.empty()) io::write_rig(seq_dir / "rig.yaml", synth_rig(cfg, seq, seq_dir));
 }
 
 void write_frame(const SynthFrame& frame, const FramePaths& paths) {
+  for (size_t i = 0; i < paths.rig_images.size(); ++i) {
+    const CameraImage& img = frame.rig_images[i];
+    const cv::Mat rgb(static_cast<int>(img.height), static_cast<int>(img.width), CV_8UC3,
+                      const_cast<uint8_t*>(img.rgb.data()));
+    io::write_image_rgb(paths.rig_images[i], rgb);
+  }
   const LidarScan& scan = frame.scan;
-  auto points = torch::from_blob(const_cast<float*>(scan.points.data()), {scan.num_points(), 4},
-                                 torch::kFloat32);
-  data::write_velodyne_bin(paths.velodyne, points);
+  io::write_velodyne_bin(paths.velodyne,
+                         io::PointCloud::from_rows(scan.points.data(), scan.num_points()));
   const cv::Mat rgb(static_cast<int>(frame.image.height), static_cast<int>(frame.image.width),
                     CV_8UC3, const_cast<uint8_t*>(frame.image.rgb.data()));
-  data::write_image_rgb(paths.image, rgb);
+  io::write_image_rgb(paths.image, rgb);
 }
 
 /// Removes temporaries that a killed run left next to its frame files.
@@ -99,7 +150,7 @@ void check_or_write_manifest(const fs::path& out, const std::string& manifest) {
   const fs::path path = out / "synth.json";
   if (fs::exists(path)) {
     if (core::read_file(path, core::kMaxSmallTextBytes, "synth manifest") != manifest) {
-      throw ConfigError(c10::str("synth --out ", out.string(), ": ", path.string(),
+      throw ConfigError(str("synth --out ", out.string(), ": ", path.string(),
                                  " describes a different dataset (other seed or parameters); "
                                  "expected the same parameters to resume, or an empty folder"));
     }
@@ -140,6 +191,26 @@ std::string format_synth_json(const SynthConfig& config) {
                  {"read_noise_dn", c.read_noise_dn},
                  {"shot_noise", c.shot_noise},
                  {"vignetting", c.vignetting}};
+  if (c.lens != camera::LensModel::kPinhole) {
+    // Written for lens models only, so that a pinhole set keeps the manifest of earlier builds.
+    const camera::Camera cam = synth_camera(c.lens, c.width, c.height);
+    j["camera"]["lens"] = {{"model", camera::to_string(cam.model())},
+                           {"intrinsics", {cam.fx(), cam.fy(), cam.cx(), cam.cy()}},
+                           {"coeffs", cam.coeffs()},
+                           {"calibration", "camchain.yaml (Kalibr, with T_cam_lidar)"}};
+    j["camera"]["K"] = json_rows(cam.K());
+  }
+  if (!config.rig_cameras.empty()) {
+    // Written for rigs only, so that a one-camera set keeps the manifest of earlier builds.
+    nlohmann::ordered_json rig = nlohmann::ordered_json::array();
+    for (const auto& r : config.rig_cameras) {
+      rig.push_back({{"name", r.name},
+                     {"images", "image_" + r.name},
+                     {"lens", camera::to_string(r.lens)},
+                     {"yaw_deg", deg(r.yaw_rad)}});
+    }
+    j["rig_cameras"] = rig;
+  }
   j["lidar"] = lidar_json(config.lidar);
   j["mount"] = {
       {"convention", "T_cam_lidar: LiDAR -> rectified camera 2, p_cam = T_cam_lidar * p_lidar"},
@@ -170,7 +241,7 @@ SynthSummary write_synth_dataset(const SynthConfig& config,
   int64_t to_render = 0;  // the bar counts only frames still missing, so rate and ETA are real
   for (int64_t s = 0; s < config.num_sequences; ++s) {
     for (int64_t f = 0; f < config.num_frames; ++f) {
-      to_render += frame_complete(out_dir / "sequences" / sequence_name(s), f) ? 0 : 1;
+      to_render += frame_complete(config, out_dir / "sequences" / sequence_name(s), f) ? 0 : 1;
     }
   }
   core::ProgressBar bar("synth", to_render, "frames");
@@ -181,7 +252,7 @@ SynthSummary write_synth_dataset(const SynthConfig& config,
     remove_stale_temporaries(seq_dir);
     write_sequence_files(config, seq, out_dir);
     for (int64_t f = 0; f < config.num_frames; ++f) {
-      if (frame_complete(seq_dir, f)) {
+      if (frame_complete(config, seq_dir, f)) {
         ++summary.frames_skipped;
         continue;
       }
@@ -189,7 +260,7 @@ SynthSummary write_synth_dataset(const SynthConfig& config,
       summary.points_written += frame->scan.num_points();
       ++summary.frames_rendered;
       if (pending.valid()) pending.get();
-      pending = std::async(std::launch::async, [frame, paths = frame_paths(seq_dir, f)]() {
+      pending = std::async(std::launch::async, [frame, paths = frame_paths(config, seq_dir, f)]() {
         write_frame(*frame, paths);
       });
       if (progress) bar.update(summary.frames_rendered, "sequence " + sequence_name(s));
@@ -199,7 +270,7 @@ SynthSummary write_synth_dataset(const SynthConfig& config,
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (progress) {
     bar.finish(
-        c10::str(summary.frames_rendered, " rendered, ", summary.frames_skipped, " already there"));
+        str(summary.frames_rendered, " rendered, ", summary.frames_skipped, " already there"));
   }
   return summary;
 }

@@ -1,17 +1,17 @@
 #include "calibformer/synth/synth_config.h"
 
-#include <c10/util/StringUtil.h>
 
 #include <string>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::synth {
 namespace {
 
 template <typename T>
 void require(bool ok, const std::string& field, T value, const std::string& constraint) {
-  if (!ok) throw ConfigError(c10::str(field, " = ", value, ", expected ", constraint));
+  if (!ok) throw ConfigError(str(field, " = ", value, ", expected ", constraint));
 }
 
 }  // namespace
@@ -65,6 +65,19 @@ void SynthConfig::validate() const {
     require(geometry::orthonormality_error(m.topLeftCorner<3, 3>()) < 1e-6 &&
                 m.topLeftCorner<3, 3>().determinant() > 0,
             "synth.mount", "(not a rotation)", "a rotation with |R R^T - I| < 1e-6, det R = +1");
+  }
+  for (size_t i = 0; i < rig_cameras.size(); ++i) {
+    const auto& r = rig_cameras[i];
+    const std::string field = str("synth.rig_cameras[", i, "]");
+    require(!r.name.empty() && r.name != "front" &&
+                r.name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") ==
+                    std::string::npos,
+            field + ".name", r.name, "a name of [a-z0-9_], not \"front\"");
+    require(std::isfinite(r.yaw_rad) && std::fabs(r.yaw_rad) <= M_PI, field + ".yaw_rad",
+            r.yaw_rad, "in [-pi, pi]");
+    for (size_t j = 0; j < i; ++j) {
+      require(rig_cameras[j].name != r.name, field + ".name", r.name, "a name of its own");
+    }
   }
   camera.validate();
   lidar.validate();

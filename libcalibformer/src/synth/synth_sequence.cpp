@@ -26,7 +26,14 @@ SynthSequence::SynthSequence(const SynthConfig& config, int64_t sequence)
   world_ = generate_street(config_.seed, static_cast<uint64_t>(sequence), duration);
   T_cam_lidar_ = sample_mount(config_, sequence);
   T_cam2_cam0_ = T_cam2_cam0(config_.camera.width, config_.camera.height);
-  K_ = scaled_intrinsics(config_.camera.width, config_.camera.height);
+  camera_ = synth_camera(config_.camera.lens, config_.camera.width, config_.camera.height);
+  K_ = camera_.K();
+  for (const auto& r : config_.rig_cameras) {
+    rig_lenses_.push_back(synth_camera(r.lens, config_.camera.width, config_.camera.height));
+    geometry::Pose T = geometry::Pose::Identity();  // turned about the camera's own y axis
+    T.linear() = Eigen::AngleAxisd(-r.yaw_rad, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    T_rig_cam_.push_back(T);
+  }
 }
 
 double SynthSequence::time(int64_t frame) const {
@@ -55,10 +62,17 @@ FrameKey SynthSequence::key(int64_t frame) const {
 SynthFrame SynthSequence::render(int64_t frame, bool colour) const {
   const SceneSnapshot snapshot(world_.scene, time(frame));
   SynthFrame out;
-  out.image = render_camera(snapshot, T_world_camera(frame), K_, config_.camera, key(frame), colour,
+  out.image = render_camera(snapshot, T_world_camera(frame), camera_, config_.camera, key(frame), colour,
                             config_.threads);
   out.scan =
       simulate_lidar(snapshot, T_world_lidar(frame), config_.lidar, key(frame), config_.threads);
+  for (size_t i = 0; i < rig_lenses_.size(); ++i) {
+    FrameKey k = key(frame);
+    k.frame += static_cast<uint64_t>(i + 1) << 32;  // the rig camera's own noise
+    out.rig_images.push_back(render_camera(snapshot, T_world_camera(frame) * T_rig_cam_[i].inverse(),
+                                           rig_lenses_[i], config_.camera, k, colour,
+                                           config_.threads));
+  }
   return out;
 }
 

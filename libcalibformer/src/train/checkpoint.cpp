@@ -1,5 +1,6 @@
 #include "calibformer/train/checkpoint.h"
 
+#include <c10/util/StringUtil.h>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -7,7 +8,6 @@
 #include <type_traits>
 
 #include <ATen/CPUGeneratorImpl.h>
-#include <c10/util/StringUtil.h>
 #include <torch/serialize.h>
 
 #include "calibformer/config/config_io.h"

@@ -2,6 +2,7 @@
 // and 2.x (official builds), so every version guard for it lives here.
 #include "calibformer/train/distributed.h"
 
+#include <c10/util/StringUtil.h>
 #include <chrono>
 #include <cstdint>
 #include <exception>
@@ -20,7 +21,6 @@
 #endif
 
 #include <c10/util/Exception.h>
-#include <c10/util/StringUtil.h>
 #include <torch/csrc/distributed/c10d/FileStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>

@@ -1,6 +1,6 @@
 #include "calibformer/train/losses.h"
 
-#include "calibformer/geometry/se3.h"
+#include "calibformer/tensor/se3.h"
 
 namespace calibformer::train {
 namespace {
@@ -15,8 +15,8 @@ torch::Tensor quaternion_angular_distance(const torch::Tensor& q_gt, const torch
   TORCH_CHECK(q_gt.size(-1) == 4 && q_pred.size(-1) == 4,
               "quaternion_angular_distance: expected [..., 4] (w, x, y, z), got ", q_gt.sizes(),
               " and ", q_pred.sizes());
-  const auto d = geometry::quaternion_multiply(
-      safe_normalize(q_gt), geometry::quaternion_conjugate(safe_normalize(q_pred)));
+  const auto d = tensor::quaternion_multiply(
+      safe_normalize(q_gt), tensor::quaternion_conjugate(safe_normalize(q_pred)));
   const auto re = d.select(-1, 0).abs();
   const auto im = d.narrow(-1, 1, 3).pow(2).sum(-1).clamp_min(1e-24).sqrt();
   return 2.0 * torch::atan2(im, re);
@@ -31,8 +31,8 @@ torch::Tensor point_distance_loss(const torch::Tensor& T_gt, const torch::Tensor
   TORCH_CHECK(points.dim() == 3 && points.size(0) == T_gt.size(0) && points.size(2) == 3,
               "point_distance_loss: expected points [", T_gt.size(0), ", N, 3], got ",
               points.sizes());
-  const auto T = geometry::se3_compose(geometry::se3_inverse(T_gt), T_pred);
-  const auto diff = geometry::se3_apply(T, points) - points;
+  const auto T = tensor::se3_compose(tensor::se3_inverse(T_gt), T_pred);
+  const auto diff = tensor::se3_apply(T, points) - points;
   return diff.pow(2).sum(-1).clamp_min(1e-24).sqrt().mean();
 }
 
@@ -51,8 +51,8 @@ LossTerms calib_loss(const config::LossConfig& cfg, const torch::Tensor& t_pred,
   // Eq. (7)
   terms.rotation = quaternion_angular_distance(q_gt, q_pred).mean();
   // Eq. (8)
-  const auto T_gt = geometry::se3_from_tq(t_gt, q_gt);
-  const auto T_pred = geometry::se3_from_tq(t_pred, q_pred);
+  const auto T_gt = tensor::se3_from_tq(t_gt, q_gt);
+  const auto T_pred = tensor::se3_from_tq(t_pred, q_pred);
   terms.points = point_distance_loss(T_gt, T_pred, points);
   terms.match = torch::zeros({}, terms.points.options());
   terms.total = cfg.lambda_t * terms.translation + cfg.lambda_r * terms.rotation +

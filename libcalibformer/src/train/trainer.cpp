@@ -1,10 +1,10 @@
 #include "calibformer/train/trainer.h"
 
+#include <c10/util/StringUtil.h>
 #include <chrono>
 #include <cmath>
 #include <optional>
 
-#include <c10/util/StringUtil.h>
 #include <torch/nn/utils/clip_grad.h>
 #include <torch/optim/adam.h>
 #include <torch/version.h>
@@ -14,11 +14,11 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
-#include "calibformer/data/loader.h"
-#include "calibformer/data/perturbation_file.h"
+#include "calibformer/dataset/loader.h"
 #include "calibformer/geometry/pose_error.h"
-#include "calibformer/geometry/se3.h"
+#include "calibformer/io/perturbation_file.h"
 #include "calibformer/model/calib_net.h"
+#include "calibformer/tensor/se3.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/distributed.h"
 #include "calibformer/train/losses.h"
@@ -31,9 +31,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr uint64_t kValidationEpochKey = 0xFA11DA7Eull;  // fixed: same val deviations every time
 
-data::SampleOptions sample_options(const config::CalibConfig& cfg, bool training) {
-  data::SampleOptions o;
-  o.input = data::input_geometry(cfg.input);
+dataset::SampleOptions sample_options(const config::CalibConfig& cfg, bool training) {
+  dataset::SampleOptions o;
+  o.input = dataset::input_geometry(cfg.input);
   o.deviation.max_translation_m = cfg.data.max_translation_m;
   o.deviation.max_rotation_rad = cfg.data.max_rotation_deg * M_PI / 180.0;
   o.deviation.kind = cfg.data.sampler == "axis_angle" ? geometry::PerturbationKind::kAxisAngle
@@ -49,25 +49,25 @@ data::SampleOptions sample_options(const config::CalibConfig& cfg, bool training
 }
 
 struct Datasets {
-  data::KittiDataset train, val;
+  dataset::KittiDataset train, val;
 };
 
 Datasets build_datasets(const config::CalibConfig& cfg, const TrainRunOptions& o) {
-  const auto split = data::split_preset(o.preset, o.data_root);
+  const auto split = dataset::split_preset(o.preset, o.data_root);
   if (split.train.empty()) {
     throw ConfigError(c10::str("--preset ", o.preset, ": no training sequences under '",
                                o.data_root.string(), "'"));
   }
   const double vf = cfg.data.val_fraction;
-  Datasets d{data::open_split(o.data_root, o.preset, "train", vf), {}};
+  Datasets d{dataset::open_split(o.data_root, o.preset, "train", vf), {}};
   if (split.val_is_slice || !split.val.empty()) {
-    d.val = data::open_split(o.data_root, o.preset, "val", vf);
+    d.val = dataset::open_split(o.data_root, o.preset, "val", vf);
   }
   return d;
 }
 
 /// Mean translation L2 [cm] and geodesic [deg] of the model on (at most max_frames) val frames.
-std::pair<double, double> validate(model::CalibNet& net, const data::SampleMaker& maker,
+std::pair<double, double> validate(model::CalibNet& net, const dataset::SampleMaker& maker,
                                    int64_t max_frames, int64_t batch_size,
                                    const torch::Device& device) {
   const auto n = static_cast<int64_t>(maker.dataset().size());
@@ -77,17 +77,17 @@ std::pair<double, double> validate(model::CalibNet& net, const data::SampleMaker
   net->eval();
   std::vector<geometry::PoseError> errors;
   for (int64_t begin = 0; begin < count; begin += batch_size) {
-    std::vector<data::Sample> samples;
+    std::vector<dataset::Sample> samples;
     for (int64_t k = begin; k < std::min(count, begin + batch_size); ++k) {
       samples.push_back(maker.make(static_cast<size_t>(k * n / count), kValidationEpochKey));
     }
-    const auto batch = data::collate(samples).to(device);
+    const auto batch = dataset::collate(samples).to(device);
     const auto out = net->forward(batch.camera, batch.lidar);
     const auto T_est = model::correct_extrinsic(model::prediction_to_pose(out).to(torch::kFloat64),
                                                 batch.T_init).cpu();
     for (int64_t b = 0; b < T_est.size(0); ++b) {
-      errors.push_back(geometry::pose_error(geometry::pose_from_tensor(T_est[b]),
-                                            geometry::pose_from_tensor(batch.T_cam_lidar[b].cpu())));
+      errors.push_back(geometry::pose_error(tensor::pose_from_tensor(T_est[b]),
+                                            tensor::pose_from_tensor(batch.T_cam_lidar[b].cpu())));
     }
   }
   net->train();
@@ -146,9 +146,9 @@ void check_same_start(const TrainState& s, Communicator& comm, const fs::path& l
 }
 /// The forward pass and the loss of one batch (under autocast when train.amp is on).
 LossTerms forward_loss(model::CalibNet& net, const config::CalibConfig& cfg,
-                       const data::Batch& batch) {
+                       const dataset::Batch& batch) {
   const auto t_gt = batch.target.narrow(1, 0, 3).select(2, 3);
-  const auto q_gt = geometry::matrix_to_quaternion(batch.target.narrow(1, 0, 3).narrow(2, 0, 3));
+  const auto q_gt = tensor::matrix_to_quaternion(batch.target.narrow(1, 0, 3).narrow(2, 0, 3));
   detail::AutocastGuard autocast(cfg.train.amp);
   const auto out = net->forward(batch.camera, batch.lidar);
   LossTerms loss = calib_loss(cfg.loss, out.translation.to(torch::kFloat32),
@@ -227,18 +227,18 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   auto train_options = sample_options(cfg, true);
   if (!o.train_perturbations.empty()) {
     train_options.fixed_deviations = std::make_shared<const std::vector<geometry::Pose>>(
-        data::deviations_for_frames(data::read_deviations(o.train_perturbations), ds.train.size(),
+        io::deviations_for_frames(io::read_deviations(o.train_perturbations), ds.train.size(),
                                     o.train_perturbations.string()));
   }
-  const data::SampleMaker train_maker(&ds.train, train_options);
-  const data::SampleMaker val_maker(&ds.val, sample_options(cfg, false));
-  data::LoaderOptions lo;
+  const dataset::SampleMaker train_maker(&ds.train, train_options);
+  const dataset::SampleMaker val_maker(&ds.val, sample_options(cfg, false));
+  dataset::LoaderOptions lo;
   lo.batch_size = cfg.train.batch_size / world;  // the ranks' batches of a step = one global batch
   lo.num_workers = static_cast<int>(cfg.train.num_workers);
   lo.prefetch = cfg.train.prefetch;
   lo.rank = o.distributed.rank;
   lo.world_size = world;
-  data::BatchLoader loader(&train_maker, lo);
+  dataset::BatchLoader loader(&train_maker, lo);
   const int64_t per_epoch = loader.batches_per_epoch();
   if (per_epoch == 0) {
     throw ConfigError(c10::str("train.batch_size = ", cfg.train.batch_size, " exceeds the ",
@@ -294,7 +294,7 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   bool stop = o.max_steps && state.step >= *o.max_steps;
   while (state.epoch < cfg.train.epochs && !stop) {
     loader.start_epoch(static_cast<uint64_t>(state.epoch), state.batch_in_epoch);
-    data::Batch cpu_batch;
+    dataset::Batch cpu_batch;
     while (!stop && loader.next(&cpu_batch)) {
       const auto batch = cpu_batch.to(o.device);
       state.lr = learning_rate_at(cfg.train, state.step, total_steps, per_epoch);

@@ -4,7 +4,7 @@
 #include <sstream>
 
 #include "calibformer/core/file_util.h"
-#include "calibformer/data/image_io.h"
+#include "calibformer/io/image_io.h"
 #include "calibformer/viz/plot.h"
 
 namespace calibformer::train::detail {
@@ -62,7 +62,7 @@ void TrainingLog::flush() const {
   const cv::Mat bottom = viz::plot_series("validation error", "step", {val_t, val_r}, true);
   cv::Mat both;
   cv::vconcat(top, bottom, both);
-  data::write_image_rgb(dir_ / "curves.png", both);
+  io::write_image_rgb(dir_ / "curves.png", both);
 }
 
 }  // namespace calibformer::train::detail

@@ -20,14 +20,30 @@ cv::Vec3b depth_colour(double depth_m, const OverlayOptions& options) {
   return {ramp(r), ramp(g), ramp(b)};
 }
 
+namespace {
+struct Dot {
+  double depth;
+  cv::Point pixel;
+};
+
+/// Draws the dots far to near, so near ones stay on top.
+void draw_dots(std::vector<Dot> dots, const OverlayOptions& options, cv::Mat* out) {
+  std::sort(dots.begin(), dots.end(), [](const Dot& a, const Dot& b) { return a.depth > b.depth; });
+  for (const auto& d : dots) {
+    const cv::Vec3b c = depth_colour(d.depth, options);
+    if (options.radius_px <= 0) {
+      out->at<cv::Vec3b>(d.pixel) = c;
+    } else {
+      cv::circle(*out, d.pixel, options.radius_px, cv::Scalar(c[0], c[1], c[2]), cv::FILLED);
+    }
+  }
+}
+}  // namespace
+
 cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_points,
                            const Eigen::Matrix3d& K, const geometry::Pose& T_cam_lidar,
                            const OverlayOptions& options) {
   cv::Mat out = rgb.clone();
-  struct Dot {
-    double depth;
-    cv::Point pixel;
-  };
   std::vector<Dot> dots;
   const Eigen::Matrix3d r = T_cam_lidar.linear();
   const Eigen::Vector3d t = T_cam_lidar.translation();
@@ -40,15 +56,29 @@ cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_
     if (!(u >= 0 && u < out.cols && v >= 0 && v < out.rows)) continue;
     dots.push_back({c.z(), cv::Point(static_cast<int>(u), static_cast<int>(v))});
   }
-  std::sort(dots.begin(), dots.end(), [](const Dot& a, const Dot& b) { return a.depth > b.depth; });
-  for (const auto& d : dots) {
-    const cv::Vec3b c = depth_colour(d.depth, options);
-    if (options.radius_px <= 0) {
-      out.at<cv::Vec3b>(d.pixel) = c;
-    } else {
-      cv::circle(out, d.pixel, options.radius_px, cv::Scalar(c[0], c[1], c[2]), cv::FILLED);
-    }
+  draw_dots(std::move(dots), options, &out);
+  return out;
+}
+
+cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_points,
+                           const camera::Camera& camera, const geometry::Pose& T_cam_lidar,
+                           const OverlayOptions& options) {
+  if (camera.is_pinhole()) {
+    return draw_lidar_overlay(rgb, points, num_points, camera.K(), T_cam_lidar, options);
   }
+  cv::Mat out = rgb.clone();
+  std::vector<Dot> dots;
+  for (int64_t i = 0; i < num_points; ++i) {
+    const Eigen::Vector3d p(points[4 * i], points[4 * i + 1], points[4 * i + 2]);
+    const Eigen::Vector3d c = T_cam_lidar * p;
+    const double range = c.norm();
+    double uv[2];
+    if (!(range > 0.0 && range <= options.max_depth_m) || !camera.project(c.data(), uv)) continue;
+    const double u = std::floor(uv[0] + 0.5), v = std::floor(uv[1] + 0.5);
+    if (!(u >= 0 && u < out.cols && v >= 0 && v < out.rows)) continue;
+    dots.push_back({range, cv::Point(static_cast<int>(u), static_cast<int>(v))});
+  }
+  draw_dots(std::move(dots), options, &out);
   return out;
 }
 

@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "calibformer/calibrate/fusion.h"
-#include "calibformer/calibrate/network_stage.h"
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/inference/network_stage.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/model/weights.h"
 #include "calibformer/refine/frames.h"
 #include "calibformer/refine/refiner.h"
@@ -29,8 +29,8 @@ geometry::InputGeometry cascade_input(const std::vector<model::TrainedModel>& st
 
 struct CalibrateOptions {
   /// Per network stage: passes until the update is below 0.5 cm and 0.05 deg, at most 5.
-  NetworkStageOptions network = [] {
-    NetworkStageOptions o;
+  inference::NetworkStageOptions network = [] {
+    inference::NetworkStageOptions o;
     o.iterations = 5;
     o.min_update_m = 0.005;
     o.min_update_rad = 0.05 * M_PI / 180.0;
@@ -106,12 +106,14 @@ RefinedOrigins refine_from_origins(const std::vector<refine::RefineFrame>& frame
                                    const CalibrateProgress& progress = {});
 
 /// Runs the pipeline on prepared frames. `sources` and `frames` hold the same frames in the same
-/// order (refine::prepare_frames' used frames); `K` is the calibration's camera matrix.
+/// order (refine::prepare_frames' used frames); `camera` is the calibration's camera (for
+/// the network a lens model is seen through its virtual pinhole, io/pinhole_view.h).
 /// @throws ConfigError for bad options; IoError / FormatError for an unreadable frame.
 CalibrateResult calibrate_extrinsic(std::vector<model::TrainedModel>& stages,
                                     const std::vector<refine::FrameSource>& sources,
                                     const std::vector<refine::RefineFrame>& frames,
-                                    const Eigen::Matrix3d& K, const geometry::Pose& T_start,
+                                    const camera::Camera& camera,
+                                    const geometry::Pose& T_start,
                                     const CalibrateOptions& options,
                                     const CalibrateProgress& progress = {});
 

@@ -2,18 +2,18 @@
 /// @file Evaluation of a trained CalibNet on a test split with fixed deviations (paper Sec. IV-C):
 /// per frame the initial error (T_init vs T_gt), the model's error (T_est = T_pred^-1 * T_init vs
 /// T_gt) and the latency of the projection, the network and the whole frame. The estimates are
-/// calibrate::NetworkStage's, per frame and without fusion; evaluation only scores them.
+/// inference::NetworkStage's, per frame and without fusion; evaluation only scores them.
 #include <torch/types.h>
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "calibformer/calibrate/network_stage.h"
+#include "calibformer/inference/network_stage.h"
 #include "calibformer/config/calib_config.h"
-#include "calibformer/data/kitti_dataset.h"
-#include "calibformer/data/perturbation_file.h"
-#include "calibformer/geometry/flow_solve.h"
+#include "calibformer/dataset/kitti_dataset.h"
+#include "calibformer/io/perturbation_file.h"
+#include "calibformer/tensor/flow_solve.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
@@ -22,16 +22,16 @@
 namespace calibformer::eval {
 
 // The network stage's options, under the names evaluation has always used.
-using calibrate::default_hypothesis_range;
-using calibrate::FlowSolve;
-using calibrate::kHypothesisSeed;
-using calibrate::parse_flow_solve;
-using calibrate::to_string;
+using inference::default_hypothesis_range;
+using inference::FlowSolve;
+using inference::kHypothesisSeed;
+using inference::parse_flow_solve;
+using inference::to_string;
 
 /// The network stage's options (iterations: passes with T_est fed back as the next T_init, run
 /// in full: the minimum update stays 0; flow_solve; hypotheses, docs/evaluation.md "Hypotheses";
 /// device), plus evaluation's own.
-struct EvalOptions : calibrate::NetworkStageOptions {
+struct EvalOptions : inference::NetworkStageOptions {
   geometry::InputGeometry input;  ///< must match the checkpoint's input config
   int64_t batch_size = 8;         ///< frames per forward pass
   int64_t max_frames = 0;         ///< evaluate only the first N frames; 0 = all
@@ -48,15 +48,15 @@ struct EvalOptions : calibrate::NetworkStageOptions {
   /// @throws ConfigError naming the field.
   void validate() const;
   /// The network stage's share of these options.
-  calibrate::NetworkStageOptions network_stage() const;
+  inference::NetworkStageOptions network_stage() const;
   /// validate(), and image_sequence_offset against the dataset (run() calls it too).
   /// @throws ConfigError when the offset is > 0 and the dataset has < 2 sequences or the offset
   /// is a multiple of their number (every scan would keep its own sequence's images).
-  void validate_for(const data::KittiDataset& dataset) const;
+  void validate_for(const dataset::KittiDataset& dataset) const;
 };
 
 /// How well the correlation matches (docs/evaluation.md "Matching quality"): its flow per cell
-/// (model::correlation_cell_flow) against the true calibration flow (geometry::calibration_flow
+/// (model::correlation_cell_flow) against the true calibration flow (tensor::calibration_flow
 /// from T_init to T_gt), over the cells that hold points and whose true flow lies inside the
 /// window (the cells the matching loss trains). A correlation that matches nothing scores
 /// error ~ truth; a perfect one error 0.
@@ -67,7 +67,7 @@ struct FlowMatch {
 };
 
 /// @param measured [3, h, w] flow x, flow y [cells], confidence (model::correlation_cell_flow)
-/// @param truth [3, h, w] flow x, flow y [cells], point count (geometry::calibration_flow)
+/// @param truth [3, h, w] flow x, flow y [cells], point count (tensor::calibration_flow)
 FlowMatch compare_flow(const torch::Tensor& measured, const torch::Tensor& truth,
                        int64_t max_displacement);
 
@@ -93,20 +93,20 @@ class Evaluator {
   Evaluator(model::CalibNet net, EvalOptions options);
 
   /// Runs the model over the dataset (photometric augmentation off). `dT` holds one deviation
-  /// per evaluated frame (see data::deviations_for_frames); T_init = dT * T_gt.
+  /// per evaluated frame (see io::deviations_for_frames); T_init = dT * T_gt.
   /// @throws IoError / FormatError with the frame's name.
-  std::vector<FrameResult> run(const data::KittiDataset& dataset,
+  std::vector<FrameResult> run(const dataset::KittiDataset& dataset,
                                const std::vector<geometry::Pose>& dT);
 
   const EvalOptions& options() const { return options_; }
 
  private:
-  void run_batch(const data::KittiDataset& dataset,
+  void run_batch(const dataset::KittiDataset& dataset,
                  const std::vector<geometry::Pose>& dT,
                  size_t begin,
                  size_t end,
                  std::vector<FrameResult>& results);
-  calibrate::NetworkStage stage_;
+  inference::NetworkStage stage_;
   EvalOptions options_;
 };
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "calibformer/data/kitti_dataset.h"
+#include "calibformer/dataset/kitti_dataset.h"
 #include "calibformer/eval/evaluator.h"
 
 namespace calibformer::eval {
@@ -26,6 +26,6 @@ std::vector<size_t> evenly_spaced(size_t size, size_t count);
 
 /// Three labelled overlays of `frame` side by side: T_init | T_est | T_gt (CV_8UC3 RGB).
 /// @throws IoError / FormatError when the image or scan cannot be read.
-cv::Mat draw_qualitative(const data::KittiDataset& dataset, const FrameResult& frame);
+cv::Mat draw_qualitative(const dataset::KittiDataset& dataset, const FrameResult& frame);
 
 }  // namespace calibformer::eval

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "calibformer/data/kitti_dataset.h"
+#include "calibformer/dataset/kitti_dataset.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/geometry/pose_error.h"
 
@@ -76,7 +76,7 @@ struct ReportOptions {
 void write_report(const std::filesystem::path& out_dir,
                   const std::vector<FrameResult>& frames,
                   const RunInfo& run,
-                  const data::KittiDataset& dataset,
+                  const dataset::KittiDataset& dataset,
                   const ReportOptions& options = {});
 
 }  // namespace calibformer::eval

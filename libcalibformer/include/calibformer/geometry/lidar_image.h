@@ -7,7 +7,6 @@
 /// depth > max_depth, non-finite coordinates, or outside the valid region are dropped.
 #include <cstdint>
 
-#include <torch/types.h>
 
 #include "calibformer/geometry/pose.h"
 
@@ -30,14 +29,6 @@ struct LidarImageSpec {
 void project_lidar_image(const float* points, int64_t num_points, const Pose& T_cam_lidar,
                          const LidarImageSpec& spec, float* out);
 
-/// Same on tensors: points [N, 4] float32 (any device) -> [2, H, W] float32 on that device.
-torch::Tensor project_lidar_image(const torch::Tensor& points, const Pose& T_cam_lidar,
-                                  const LidarImageSpec& spec);
-
-/// Tensor z-buffer implementation (used on CUDA; tested equal to the CPU loop).
-torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose& T_cam_lidar,
-                                         const LidarImageSpec& spec);
-
 /// Counts points with depth in (0, max_depth] that fall in the image (before any z-buffer).
 int64_t count_points_in_image(const float* points, int64_t num_points, const Pose& T_cam_lidar,
                               const LidarImageSpec& spec);
@@ -47,17 +38,5 @@ int64_t count_points_in_image(const float* points, int64_t num_points, const Pos
 /// sitting at i + 0.5, so it differs from count_points_in_image on the border by half a pixel).
 int64_t count_points_in_rectangle(const float* points, int64_t num_points, const Pose& T_cam_lidar,
                                   const LidarImageSpec& spec);
-
-/// The calibration flow on the grid of a feature map of stride `stride` (the target of the
-/// auxiliary matching loss, docs/training.md): a point that lands in LiDAR-image pixel p under
-/// `T_init` belongs to cell floor(p / stride); its flow is where it lands under `T_cam_lidar`
-/// minus where it lands under `T_init`, in cells (continuous projections, before any z-buffer).
-/// Points kept as project_lidar_image keeps them under T_init, with depth > 0 under T_cam_lidar.
-/// @param points [N, 4] float32 (LiDAR frame) on the CPU
-/// @return [3, ceil(H / stride), ceil(W / stride)] float32: mean flow x, mean flow y [cells], and
-///         the number of points in the cell (0: no flow).
-torch::Tensor calibration_flow(const torch::Tensor& points, const Pose& T_init,
-                               const Pose& T_cam_lidar, const LidarImageSpec& spec,
-                               int64_t stride);
 
 }  // namespace calibformer::geometry

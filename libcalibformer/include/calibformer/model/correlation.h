@@ -29,7 +29,7 @@ torch::Tensor windowed_correlation(const torch::Tensor& query,
 torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num_heads,
                                         int64_t max_displacement);
 
-/// The correlation read as a measured calibration flow (for geometry::solve_correction_from_flow):
+/// The correlation read as a measured calibration flow (for tensor::solve_correction_from_flow):
 /// per cell the heads' expected displacements (correlation_flow_features) averaged with their
 /// peaks as weights, in cells, and the mean peak as the cell's confidence.
 /// @return [B, 3, H, W]: flow x, flow y [cells], confidence in (0, 1]

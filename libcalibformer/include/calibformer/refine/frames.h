@@ -11,7 +11,8 @@
 #include <utility>
 #include <vector>
 
-#include "calibformer/data/velodyne_io.h"
+#include "calibformer/io/velodyne_io.h"
+#include "calibformer/camera/camera.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/refine/motion.h"
 #include "calibformer/refine/refiner.h"
@@ -24,13 +25,13 @@ struct FrameSource {
   std::filesystem::path cloud;              ///< KITTI .bin or nuScenes .pcd.bin scan
   std::filesystem::path neighbour_cloud;    ///< a consecutive scan for the ego-motion; empty: none
   double neighbour_dt_s = 0.0;              ///< its time minus this scan's [s]
-  data::CloudFormat cloud_format = data::CloudFormat::kAuto;  ///< of both scans
-  double elevation_offset_rad = 0.0;  ///< added to every return's elevation (data::raise_elevation)
+  io::CloudFormat cloud_format = io::CloudFormat::kAuto;  ///< of both scans
+  double elevation_offset_rad = 0.0;  ///< added to every return's elevation (io::raise_elevation)
 };
 
 /// Reads `cloud` (the source's scan or its neighbour) in the source's format, with its elevation
 /// correction. @throws IoError / FormatError.
-torch::Tensor read_source_scan(const FrameSource& source, const std::filesystem::path& cloud);
+io::PointCloud read_source_scan(const FrameSource& source, const std::filesystem::path& cloud);
 
 /// Writes `scan` as KITTI 16-byte records (x, y, z, reflectance), atomically: the inverse of
 /// make_scan, e.g. for a de-skewed copy of a scan. @throws IoError.
@@ -67,6 +68,15 @@ std::vector<FrameSource> list_sequence_frames(const std::filesystem::path& seque
                                               const SequenceSelection& selection,
                                               double period_s,
                                               std::vector<RejectedFrame>* rejected);
+
+/// The frames of an image folder and a scan folder (a rig's camera and its LiDAR), paired by
+/// file name, with their times from `times_path` where it exists: list_sequence_frames' rules.
+/// @throws IoError when a folder is missing; ConfigError as list_sequence_frames.
+std::vector<FrameSource> list_folder_frames(const std::filesystem::path& images,
+                                            const std::filesystem::path& scans,
+                                            const std::filesystem::path& times_path,
+                                            const SequenceSelection& selection, double period_s,
+                                            std::vector<RejectedFrame>* rejected);
 
 struct PrepareOptions {
   ImageFeatureOptions image;
@@ -106,11 +116,20 @@ struct PreparedFrames {
 /// of the camera that project into the image at T widened by 20 % of its size on every side
 /// (the refinement's bounds move points by less). prepare_frames extracts the LiDAR features of
 /// these returns alone.
-std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T, const Eigen::Matrix3d& K,
-                               int width, int height);
+std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T,
+                               const camera::Camera& camera);
+
+/// The pinhole camera of a rectified calibration's K (which names no image size) at the size of
+/// the first source image whose header reads (1 x 1 when none does: every frame is then
+/// rejected for its image anyway). prepare_frames gives each frame its own image's size.
+camera::Camera pinhole_for_sources(const Eigen::Matrix3d& K,
+                                   const std::vector<FrameSource>& sources);
 
 /// Reads, checks and prepares every frame; rejected frames are listed with their reason.
-PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eigen::Matrix3d& K,
+/// `camera`: the calibration's camera. A pinhole takes each image's size (a rectified camera's
+/// K names none); any other lens model is tied to its image size, and a frame of another size
+/// is rejected naming both.
+PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const camera::Camera& camera,
                               const geometry::Pose& T_start, const PrepareOptions& options,
                               const std::function<void(int64_t done)>& progress = {});
 
@@ -118,7 +137,7 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const Eig
 /// command calls it once the refinement is done, before the report reads an image again.
 void release_features(PreparedFrames* prepared);
 
-/// The sources of the prepared (used) frames, in their order. @throws c10::Error when a
+/// The sources of the prepared (used) frames, in their order. @throws InvalidArgument when a
 /// prepared frame has no source.
 std::vector<FrameSource> used_sources(const std::vector<FrameSource>& sources,
                                       const PreparedFrames& prepared);

@@ -62,7 +62,7 @@ struct IcpResult {
 };
 
 /// Aligns `source` to `target` (both LiDAR frames) starting from `init`.
-/// @throws std::invalid_argument (c10::Error) when either scan has fewer than 100 usable points.
+/// @throws InvalidArgument when either scan has fewer than 100 usable points.
 IcpResult icp_point_to_plane(const std::vector<Eigen::Vector3f>& source,
                              const std::vector<Eigen::Vector3f>& target,
                              const geometry::Pose& init, const IcpOptions& options);

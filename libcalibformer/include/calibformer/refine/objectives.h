@@ -23,6 +23,7 @@
 #include <ceres/cost_function.h>
 #include <Eigen/Core>
 
+#include "calibformer/camera/camera.h"
 #include "calibformer/refine/image_features.h"
 
 namespace calibformer::refine {
@@ -36,7 +37,7 @@ std::string objective_name(Objective objective);
 /// What one frame contributes to one stage: camera-frame points (of T_start) and the maps.
 struct FrameTerms {
   const ImageLevel* level = nullptr;  ///< the stage's edge field and grey image
-  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  camera::Camera camera;  ///< the frame's lens, intrinsics and image size
   std::vector<Eigen::Vector3d> edge_points;  ///< visible edge samples
   std::vector<double> edge_weights;
   std::vector<uint8_t> edge_orientation;     ///< EdgeOrientation: index of the edge field

@@ -102,7 +102,7 @@ struct SolveOptions {
 /// One frame, ready to refine: its camera features and LiDAR features.
 struct RefineFrame {
   std::string name;
-  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  camera::Camera camera;  ///< lens, intrinsics and the image's size
   ImageFeatures image;
   LidarFeatures lidar;
 };
@@ -115,6 +115,12 @@ struct StageReport {
   double cost_end = 0.0;
   int64_t edge_samples = 0;  ///< visible edge samples over all frames
   int64_t nid_points = 0;
+  /// Ceres' termination type ("CONVERGENCE", "NO_CONVERGENCE", "FAILURE", "USER_FAILURE").
+  std::string termination;
+  /// Summary::IsSolutionUsable(). An unusable solve leaves the update where the stage began
+  /// (its result is never taken) and gives no covariance; `message` says why it failed.
+  bool usable = true;
+  std::string message;
 };
 
 struct Score {
@@ -143,6 +149,9 @@ struct RefineResult {
   int restarts = 0;       ///< edge searches run (one per starting point)
   int full_runs = 0;      ///< runs of the full objective (two per candidate by default)
   int rounds = 0;         ///< rounds of the search run (SolveOptions::rounds)
+  int solves = 0;         ///< Ceres solves run, over every search and candidate
+  int failed_solves = 0;  ///< of those, the unusable ones (their updates were not taken)
+  std::string solve_failure;  ///< the first failed solve's Ceres message; empty when none
   double search_seconds = 0.0;  ///< time of the edge searches from all starting points
   double full_seconds = 0.0;    ///< time of the full-objective runs (all candidates)
 };
@@ -156,7 +165,7 @@ Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Po
 /// Called after every Ceres iteration with (stage, iteration) for progress display.
 using RefineProgress = std::function<void(int stage, int iteration)>;
 
-/// Refines T_start over the frames. @throws ConfigError for bad options; c10::Error when no
+/// Refines T_start over the frames. @throws ConfigError for bad options; InvalidArgument when no
 /// frame has a usable term.
 RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
                               const geometry::Pose& T_start, const SolveOptions& options,

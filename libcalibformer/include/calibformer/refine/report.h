@@ -8,7 +8,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/camera/camera.h"
+#include "calibformer/io/camera_calib.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/rig.h"
 #include "calibformer/refine/frames.h"
 #include "calibformer/refine/refiner.h"
 
@@ -16,7 +19,11 @@ namespace calibformer::refine {
 
 /// Everything a refinement's outputs say.
 struct RefineRun {
-  data::KittiCalib calib;                 ///< the input calibration (format, projections)
+  io::KittiCalib calib;                 ///< the input calibration (format, projections)
+  camera::Camera camera;                ///< the frames' camera (a pinhole for KITTI files)
+  /// The input when it was a camera file: the result is written in its format too.
+  std::optional<io::CameraCalib> camera_file;
+  std::filesystem::path calib_file;     ///< the input calibration's path
   std::string start_source;               ///< where T_start came from, in words
   std::optional<geometry::Pose> T_gt;     ///< the truth, when known
   /// With --perturb-*: the deviation's per-axis range and seed, to repeat the trial.
@@ -40,9 +47,21 @@ nlohmann::ordered_json refine_result_json(const RefineRun& run);
 
 /// The calibration file of the result, in the input's format (a raw calibration folder is
 /// written in the odometry format): "odometry" or "object".
-std::string output_calib_format(const data::KittiCalib& calib);
+std::string output_calib_format(const io::KittiCalib& calib);
 
-/// Writes calib.txt, result.json (`result`), report.md and the overlay PNGs into `dir`. A
+/// The result as a one-camera rig (io/rig.h): the run's camera inline with T_cam_lidar, the
+/// first frame's image and scan folders, its scan format and elevation offset.
+io::Rig result_rig(const RefineRun& run, const geometry::Pose& T_cam_lidar);
+
+/// Writes the result's calibration into `dir`: in the input's format (calib.txt for a KITTI
+/// file or a KITTI-360 perspective.txt; a camera file under its own name, with T_cam_lidar) and
+/// always as rig.yaml. Returns the file names written.
+std::vector<std::string> write_result_calibrations(const std::filesystem::path& dir,
+                                                   const RefineRun& run,
+                                                   const geometry::Pose& T_cam_lidar);
+
+/// Writes the calibration files (write_result_calibrations), result.json (`result`),
+/// report.md and the overlay PNGs into `dir`. A
 /// non-empty `preamble` (markdown with its own title) heads report.md, and the refinement's
 /// report follows as its section.
 void write_refine_outputs(const std::filesystem::path& dir, const RefineRun& run,

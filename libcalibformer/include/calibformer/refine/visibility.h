@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 
+#include "calibformer/camera/camera.h"
 #include "calibformer/geometry/pose.h"
 
 namespace calibformer::refine {
@@ -27,23 +28,27 @@ struct VisibilityOptions {
   void validate() const;
 };
 
-/// Projection of camera-frame points with K into a width x height image (pixel centres at
-/// integer coordinates): false when behind the camera or outside [-0.5, size - 0.5).
-bool project_point(const Eigen::Matrix3d& K, int width, int height, const Eigen::Vector3d& p,
+/// Projection of a camera-frame point through the camera into a width x height image (pixel
+/// centres at integer coordinates): false when outside the lens model's field of view (a
+/// pinhole: z <= 0) or outside [-0.5, size - 0.5). A pinhole projects with K's own arithmetic.
+bool project_point(const camera::Camera& camera, int width, int height, const Eigen::Vector3d& p,
                    double* u, double* v);
 
 class DepthBuffer {
  public:
-  /// Projects every point (LiDAR frame) with T_cam_lidar and K.
+  /// Projects every point (LiDAR frame) with T_cam_lidar through the camera. The depth of a
+  /// point is its z for a pinhole and its range for the other lens models (whose view reaches
+  /// beside and behind the image plane).
   DepthBuffer(const std::vector<Eigen::Vector3f>& points, const geometry::Pose& T_cam_lidar,
-              const Eigen::Matrix3d& K, int width, int height, const VisibilityOptions& options);
+              const camera::Camera& camera, int width, int height,
+              const VisibilityOptions& options);
 
   /// Whether a camera-frame point lies in the image, within the depth range, and in front of
   /// (or on) the nearest surface around its pixel.
   bool visible(const Eigen::Vector3d& p_cam) const;
 
  private:
-  Eigen::Matrix3d K_;
+  camera::Camera camera_;
   int width_, height_, cols_, rows_;
   VisibilityOptions options_;
   std::vector<float> nearest_;  ///< min depth over each cell's window, rows_ x cols_

@@ -33,12 +33,15 @@ struct CameraImage {
 /// Surface id of a hit: one value per primitive face (ground included), for edge tests.
 int32_t surface_id(const Hit& hit);
 
-/// Renders camera 2 at T_world_camera (camera frame: x right, y down, z forward).
-/// @param K intrinsics [px] for cfg.width x cfg.height
+/// Renders camera 2 at T_world_camera (camera frame: x right, y down, z forward). A pinhole's
+/// pixel (u, v) looks along normalise(K^-1 (u, v, 1)); any other lens model's along
+/// camera.unproject(u, v), and a pixel without a ray (beyond a fisheye's image circle) stays
+/// black, with depth 0 and the sky's surface id.
+/// @param camera the lens, for cfg.width x cfg.height
 /// @param colour false renders only depth and surface ids (no shading, no noise)
 CameraImage render_camera(const SceneSnapshot& snapshot,
                           const geometry::Pose& T_world_camera,
-                          const Eigen::Matrix3d& K,
+                          const camera::Camera& camera,
                           const CameraConfig& cfg,
                           const FrameKey& key,
                           bool colour,

@@ -4,7 +4,8 @@
 #include <array>
 #include <cstdint>
 
-#include "calibformer/data/kitti_calib.h"
+#include "calibformer/camera/camera.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/pose.h"
 
 namespace calibformer::synth {
@@ -13,7 +14,7 @@ constexpr int64_t kKittiWidth = 1241;  ///< KITTI odometry image size the defaul
 constexpr int64_t kKittiHeight = 376;
 
 /// P_rect_00 .. P_rect_03 of KITTI raw 2011_09_26 (calib_cam_to_cam.txt), 3x4 [px].
-std::array<data::Matrix34d, 4> kitti_2011_09_26_projections();
+std::array<io::Matrix34d, 4> kitti_2011_09_26_projections();
 
 /// T_cam_lidar (LiDAR -> rectified camera 2) of KITTI raw 2011_09_26:
 /// [I | K^-1 P_rect_02[:, 3]] * R_rect_00 * [R | T]. Embedded constants; see kitti_rig.cpp.
@@ -22,10 +23,22 @@ geometry::Pose kitti_2011_09_26_T_cam_lidar();
 /// Projections for an image of width x height: P' = diag(sx, sy, 1) * P with
 /// sx = width / 1241, sy = height / 376 (exactly KITTI's P at the default size). The stereo
 /// baselines K^-1 P[:, 3] are unchanged.
-std::array<data::Matrix34d, 4> scaled_projections(int64_t width, int64_t height);
+std::array<io::Matrix34d, 4> scaled_projections(int64_t width, int64_t height);
 
 /// Camera 2 intrinsics K = P2'[:, :3] for the image size.
 Eigen::Matrix3d scaled_intrinsics(int64_t width, int64_t height);
+
+/// The synthetic camera 2 of `lens` at width x height (docs/synth.md "Lens models"):
+/// - pinhole: scaled_intrinsics;
+/// - radtan: the same K with KITTI 2011_09_26's unrectified camera 2 distortion (k1 -0.3691,
+///   k2 0.1969, p1 1.353e-3, p2 5.678e-4, k3 -0.0677);
+/// - equidistant: 180 deg across the width (f = width / pi), k1..k4 = (0.02, -0.005, 0.001, 0);
+/// - omni: Mei's model with xi = 1, 180 deg across the width (f = xi * width / 2 without
+///   distortion), k1 = -0.02, k2 = 0.005, p1 = p2 = 0;
+/// - double_sphere: xi = -0.2, alpha = 0.59 (Usenko et al.'s fitted lens), 180 deg across the
+///   width.
+/// Square pixels, the principal point at the image centre for the fisheye models.
+camera::Camera synth_camera(camera::LensModel lens, int64_t width, int64_t height);
 
 /// T_cam2_cam0 = [I | K^-1 P2[:, 3]]: rectified camera 0 -> rectified camera 2.
 geometry::Pose T_cam2_cam0(int64_t width, int64_t height);
@@ -33,6 +46,6 @@ geometry::Pose T_cam2_cam0(int64_t width, int64_t height);
 /// The odometry calibration of a synthetic sequence: P0..P3 scaled, and
 /// Tr = T_cam0_lidar = [I | K^-1 P2[:, 3]]^-1 * T_cam_lidar, so that every KITTI reader gives back
 /// T_cam_lidar.
-data::KittiCalib make_synth_calib(int64_t width, int64_t height, const geometry::Pose& T_cam_lidar);
+io::KittiCalib make_synth_calib(int64_t width, int64_t height, const geometry::Pose& T_cam_lidar);
 
 }  // namespace calibformer::synth

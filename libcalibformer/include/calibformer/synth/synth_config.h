@@ -8,16 +8,22 @@
 #include <cmath>
 #include <cstdint>
 #include <optional>
+#include <string>
+#include <vector>
 
+#include "calibformer/camera/camera.h"
 #include "calibformer/geometry/pose.h"
 
 namespace calibformer::synth {
 
 /// Pinhole camera 2 (image_2). Intrinsics are KITTI 2011_09_26's P_rect_02, scaled by
 /// width / 1241 and height / 376 when the size differs from the default.
+/// With a lens model other than pinhole the camera is synth_camera()'s lens of that model
+/// (kitti_rig.h), rendered through its unprojection, one ray per pixel.
 struct CameraConfig {
   int64_t width = 1241;        ///< [px]
   int64_t height = 376;        ///< [px]
+  camera::LensModel lens = camera::LensModel::kPinhole;  ///< `--camera-model`
   double read_noise_dn = 1.8;  ///< sensor read noise, standard deviation [8-bit DN]
   double shot_noise = 0.12;    ///< shot noise: sigma = shot_noise * sqrt(DN)
   double vignetting = 0.22;    ///< brightness loss in the image corners, in [0, 1)
@@ -45,6 +51,15 @@ struct LidarConfig {
   void validate() const;
 };
 
+/// A further camera of a synthetic rig (`calibformer synth --rig-camera NAME:MODEL:YAW_DEG`):
+/// camera 2 turned by `yaw_rad` about its own vertical (y) axis, with camera 2's size and the
+/// lens synth_camera() gives `lens`. Its images go to image_NAME/.
+struct RigCameraConfig {
+  std::string name;                                      ///< [a-z0-9_], not "front"
+  camera::LensModel lens = camera::LensModel::kPinhole;
+  double yaw_rad = 0.0;  ///< positive turns it to the right (camera x), in [-pi, pi]
+};
+
 /// The whole dataset. The true T_cam_lidar of sequence s is dT_s * T_base with dT_s drawn by
 /// geometry::sample_perturbation (Euler, per-axis bounds) from KeyedRng(seed, {tag, s}), unless
 /// `mount` fixes it for every sequence.
@@ -59,6 +74,8 @@ struct SynthConfig {
   double mount_spread_rad = 2.0 * M_PI / 180.0;  ///< per-axis Euler bound [rad]
   std::optional<geometry::Pose> mount;  ///< explicit T_cam_lidar (LiDAR -> rectified camera 2)
   int threads = 1;                      ///< worker threads; never changes the output bytes
+  /// Further cameras of a rig; each sequence then holds rig.yaml (camera 2 is "front").
+  std::vector<RigCameraConfig> rig_cameras;
   /// @throws ConfigError e.g. "synth.num_frames = 0, expected >= 1".
   void validate() const;
 };

@@ -20,6 +20,7 @@ geometry::Pose sample_mount(const SynthConfig& config, int64_t sequence);
 struct SynthFrame {
   CameraImage image;
   LidarScan scan;
+  std::vector<CameraImage> rig_images;  ///< one per config.rig_cameras, in their order
 };
 
 /// Everything that defines sequence `sequence` of a dataset. Cheap to build (no rendering).
@@ -33,6 +34,11 @@ class SynthSequence {
   const SynthWorld& world() const { return world_; }
   const geometry::Pose& T_cam_lidar() const { return T_cam_lidar_; }
   const Eigen::Matrix3d& K() const { return K_; }
+  /// Camera 2: synth_camera(config.camera.lens, width, height); its K() is K().
+  const camera::Camera& camera() const { return camera_; }
+  /// Rig camera i (config.rig_cameras[i]): its lens and T_cami_cam (camera 2 -> camera i).
+  const camera::Camera& rig_camera(size_t i) const { return rig_lenses_[i]; }
+  const geometry::Pose& T_rig_cam(size_t i) const { return T_rig_cam_[i]; }
   /// Capture time of a frame [s] (frame / frame_rate).
   double time(int64_t frame) const;
   geometry::Pose T_world_lidar(int64_t frame) const;
@@ -51,6 +57,9 @@ class SynthSequence {
   geometry::Pose T_cam_lidar_;
   geometry::Pose T_cam2_cam0_;
   Eigen::Matrix3d K_;
+  camera::Camera camera_;
+  std::vector<camera::Camera> rig_lenses_;
+  std::vector<geometry::Pose> T_rig_cam_;
 };
 
 }  // namespace calibformer::synth

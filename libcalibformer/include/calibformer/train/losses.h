@@ -43,7 +43,7 @@ LossTerms calib_loss(const config::LossConfig& cfg,
 /// Mean over heads and over the cells that have a flow inside the window.
 /// @param correlation [B, heads * D * D, H, W], D = 2 d + 1, channel (head, dy + d, dx + d)
 ///        comparing LiDAR cell (y, x) with camera cell (y + dy, x + dx)
-/// @param flow [B, 3, H, W] geometry::calibration_flow (x, y in cells, point count)
+/// @param flow [B, 3, H, W] tensor::calibration_flow (x, y in cells, point count)
 /// @return scalar (0 when no cell has a flow in the window)
 torch::Tensor correlation_match_loss(const torch::Tensor& correlation, int64_t num_heads,
                                      int64_t max_displacement, const torch::Tensor& flow);

@@ -9,7 +9,7 @@
 #include <torch/types.h>
 
 #include "calibformer/config/calib_config.h"
-#include "calibformer/data/kitti_dataset.h"
+#include "calibformer/dataset/kitti_dataset.h"
 #include "calibformer/train/distributed.h"
 
 namespace calibformer::train {
@@ -17,7 +17,7 @@ namespace calibformer::train {
 struct TrainRunOptions {
   std::filesystem::path data_root;   ///< KITTI odometry-layout root
   std::filesystem::path out_dir;     ///< run folder: last.pt, best.pt, log.csv, curves.png, config.yaml
-  std::string preset = "synthetic";  ///< split preset (data::split_preset)
+  std::string preset = "synthetic";  ///< split preset (dataset::split_preset)
   bool resume = false;               ///< continue from out_dir/last.pt when it exists
   double max_minutes = 0.0;          ///< stop (with a checkpoint) after this wall time; 0 = no limit
   std::optional<int64_t> max_steps;  ///< stop after this many optimiser steps (tests, benchmarks)

@@ -1,0 +1,138 @@
+// End-to-end tests of lens models, camera files and rigs through `calibformer refine`: a
+// two-camera --rig run, and the bad inputs of camera files and rigs (message, exit code,
+// nothing written).
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "calibformer/core/file_util.h"
+#include "calibformer/io/rig.h"
+#include "testutil/processes.h"
+#include "testutil/temp_files.h"
+
+namespace calibformer {
+namespace {
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+testutil::ProcessResult calibformer(const std::string& args) {
+  return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " " + args);
+}
+
+/// A small synthetic rig, written once per process: the front pinhole camera and a fisheye
+/// turned 60 deg to the right, 3 frames of 480 x 144 px.
+fs::path small_rig() {
+  static const fs::path root = [] {
+    const fs::path out = testutil::temp_dir() / "small_rig";
+    const auto r = calibformer("synth --sequences 1 --frames 3 --width 480 --height 144 --seed 4 "
+                               "--rig-camera right:equidistant:60 --quiet --threads 2 --out " +
+                               out.string());
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return out / "sequences" / "00";
+  }();
+  return root;
+}
+
+void write_text(const fs::path& path, const std::string& text) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path) << text;
+}
+
+TEST(CameraCliTest, ARigRunCalibratesEveryCameraAndChecksTheirPair) {
+  const fs::path out = testutil::temp_dir() / "rig_out";
+  const auto r = calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
+                             " --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2 --deskew off"
+                             " --threads 2 --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* camera : {"front", "right"}) {
+    EXPECT_TRUE(fs::exists(out / camera / "result.json")) << camera;
+    EXPECT_TRUE(fs::exists(out / camera / "rig.yaml")) << camera;
+  }
+  const auto j = nlohmann::json::parse(core::read_file(out / "result.json"));
+  ASSERT_EQ(j["cameras"].size(), 2U);
+  for (const auto& c : j["cameras"]) {
+    EXPECT_EQ(c["status"], "ok") << c.dump();
+    // Each camera started 3 cm / 0.3 deg off on some axis; the result is nearer the truth.
+    EXPECT_LT(c["errors"]["result_rotation_deg"].get<double>(),
+              c["errors"]["start_rotation_deg"].get<double>())
+        << c.dump();
+  }
+  ASSERT_EQ(j["pairs"].size(), 1U);
+  EXPECT_EQ(j["pairs"][0]["from"], "front");
+  EXPECT_EQ(j["pairs"][0]["to"], "right");
+  EXPECT_LT(j["pairs"][0]["rotation_deg"].get<double>(), 0.5);
+  // The written rig holds both cameras with their refined extrinsics, the lenses inline.
+  const io::Rig rig = io::read_rig(out / "rig.yaml");
+  ASSERT_EQ(rig.cameras.size(), 2U);
+  EXPECT_EQ(rig.cameras[1].calib.camera.model(), camera::LensModel::kEquidistant);
+  const std::string report = core::read_file(out / "report.md");
+  EXPECT_THAT(report, HasSubstr("| [right](right/report.md) | equidistant | 3 |"));
+  EXPECT_THAT(report, HasSubstr("Calibrated pairs"));
+}
+
+TEST(CameraCliTest, AFisheyeCalibrationOfAnotherImageSizeIsRefusedNamingBoth) {
+  // The rig's fisheye calibration (480 x 144) given for a KITTI-360 image (1408 x 376).
+  const fs::path calib = testutil::temp_dir() / "fisheye.yaml";
+  write_text(calib,
+             "cam0:\n  camera_model: pinhole\n  intrinsics: [152.8, 152.8, 239.5, 71.5]\n"
+             "  distortion_model: equidistant\n  distortion_coeffs: [0.02, -0.005, 0.001, 0]\n"
+             "  resolution: [480, 144]\n");
+  const fs::path seq = testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
+  const fs::path out = testutil::temp_dir() / "never_size";
+  const auto r = calibformer("refine --image " + (seq / "image_2" / "000000.png").string() +
+                             " --cloud " + (seq / "velodyne" / "000000.bin").string() +
+                             " --calib " + calib.string() +
+                             " --init /dev/null --out " + out.string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.output, HasSubstr(calib.string()));
+  EXPECT_THAT(r.output, HasSubstr("1408x376"));
+  EXPECT_THAT(r.output, HasSubstr("480x144"));
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(CameraCliTest, BadCameraFilesAndRigsExitNonZeroNamingTheFileAndKey) {
+  const fs::path image = small_rig() / "image_2" / "000000.png";
+  const fs::path cloud = small_rig() / "velodyne" / "000000.bin";
+  struct Case {
+    std::string name, file, text;
+    std::vector<std::string> expected;  ///< substrings of the message
+    bool rig;
+  };
+  const std::vector<Case> cases = {
+      {"unknown distortion model", "ros.yaml",
+       "image_width: 480\nimage_height: 144\ncamera_name: c\ncamera_matrix:\n  rows: 3\n"
+       "  cols: 3\n  data: [300, 0, 240, 0, 300, 72, 0, 0, 1]\ndistortion_model: fisheye62\n"
+       "distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: [0, 0, 0, 0]\n",
+       {"distortion_model", "fisheye62", "plumb_bob"}, false},
+      {"coefficients of the wrong count", "kalibr.yaml",
+       "cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 240, 72]\n"
+       "  distortion_model: radtan\n  distortion_coeffs: [0.1, 0.01, 0.001]\n"
+       "  resolution: [480, 144]\n",
+       {"distortion_coeffs", "3"}, false},
+      {"a rig camera without an extrinsic", "rig.yaml",
+       "cameras:\n  - name: front\n    images: " + (small_rig() / "image_2").string() +
+           "\n    model: pinhole\n    size: [480, 144]\n    intrinsics: [300, 300, 240, 72]\n"
+           "lidar:\n  scans: " + (small_rig() / "velodyne").string() + "\n",
+       {"front", "T_cam_lidar"}, true},
+  };
+  for (const auto& c : cases) {
+    const fs::path file = testutil::temp_dir() / "bad_camera" / c.file;
+    write_text(file, c.text);
+    const fs::path out = testutil::temp_dir() / ("never_" + std::to_string(&c - cases.data()));
+    const std::string frames = c.rig ? "--rig " + file.string()
+                                     : "--image " + image.string() + " --cloud " +
+                                           cloud.string() + " --calib " + file.string();
+    const auto r = calibformer("refine " + frames + " --out " + out.string());
+    EXPECT_NE(r.exit_code, 0) << c.name;
+    EXPECT_THAT(r.output, HasSubstr(file.string())) << c.name;
+    for (const auto& e : c.expected) EXPECT_THAT(r.output, HasSubstr(e)) << c.name;
+    EXPECT_FALSE(fs::exists(out)) << c.name;
+  }
+}
+
+}  // namespace
+}  // namespace calibformer
