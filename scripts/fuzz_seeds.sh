@@ -36,6 +36,12 @@ if [ ! -d "$real" ]; then
 fi
 shopt -s nullglob globstar
 
+# --- camera files and rigs ---
+seed_files camera_calib "$root"/tests/fixtures/calib/*.yaml "$root"/tests/fixtures/calib/*.yml \
+    "$root"/tests/fixtures/calib/*.xml "$real"/kitti360_*/perspective.txt
+seed_files rig "$root"/tests/fixtures/calib/*.yaml
+printf 'cameras:\n  - name: front\n    images: image_2\n    model: equidistant\n    size: [640, 480]\n    intrinsics: [200, 200, 320, 240]\n    coeffs: [0.01, 0, 0, 0]\n    T_cam_lidar: [[0,-1,0,0],[0,0,-1,0],[1,0,0,0],[0,0,0,1]]\nlidar:\n  scans: velodyne\n  format: auto\n  elevation_offset_deg: 0\npairs:\n  - {from: front, to: front, T_to_from: [[1,0,0,0],[0,1,0,0],[0,0,1,0.5],[0,0,0,1]]}\n' | seed rig
+
 # --- calibration ---
 seed_files odometry_calib "$root"/tests/fixtures/kitti_odometry_*/calib.txt \
     "$real"/kitti360_*/sequences/*/calib.txt

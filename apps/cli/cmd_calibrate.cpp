@@ -18,6 +18,7 @@
 #include "calibformer/core/progress.h"
 #include "commands.h"
 #include "frame_input.h"
+#include "rig_runner.h"
 
 namespace calibformer::cli {
 namespace {
@@ -83,10 +84,9 @@ class StageProgress {
   std::unique_ptr<core::ProgressBar> bar_;
 };
 
-void run_calibrate(const CalibrateArgs& a) {
-  const auto start = std::chrono::steady_clock::now();
-  const int threads = apply_common_options(a.common);
-  const torch::Device device = tensor::parse_device(a.device);
+/// The pipeline's options from the flags. @throws ConfigError naming a bad flag.
+calibrate::CalibrateOptions calibrate_options(const CalibrateArgs& a, const torch::Device& device,
+                                              int threads) {
   calibrate::CalibrateOptions options;
   options.refine = parse_on_off("--refine", a.refine);
   if (a.iterations < 1 || a.iterations > inference::NetworkStageOptions::kMaxIterations) {
@@ -104,38 +104,92 @@ void run_calibrate(const CalibrateArgs& a) {
   apply_bound_options(a.bounds, &options.solve);
   options.solve.threads = threads;
   options.validate();
+  return options;
+}
+
+/// Runs the pipeline on one camera's frames with `loaded` network stages, or with its own copy
+/// when `loaded` is null (so that the cameras of a rig can run at once); `progress` false draws
+/// no bars.
+calibrate::CalibrateRun calibrate_request(const FrameRequest& request, const CalibrateArgs& a,
+                                          const StartOptions& start_options, int threads,
+                                          bool progress,
+                                          std::vector<model::TrainedModel>* loaded) {
+  const auto start = std::chrono::steady_clock::now();
+  const torch::Device device = tensor::parse_device(a.device);
+  calibrate::CalibrateOptions options = calibrate_options(a, device, threads);
   refine::PrepareOptions prepare;
   apply_deskew_mode(a.deskew, &prepare);
   calibrate::CalibrateRun run;
   run.checkpoints = split_list(a.checkpoints);
   run.device = device.str();
-  auto stages = load_stages(run.checkpoints, device);
-  core::OutputFolder out(a.out, a.force);
-  const FrameRequest request = resolve_frames(a.frames);
+  std::vector<model::TrainedModel> own;
+  if (loaded == nullptr) own = load_stages(run.checkpoints, device);
+  std::vector<model::TrainedModel>& stages = loaded != nullptr ? *loaded : own;
   auto& rr = run.refine_run;
   prepare.threads = threads;
-  const StartPose begin = prepare_run(request, a.start, a.gt, prepare, "calibrate", &rr);
+  const StartPose begin =
+      prepare_run(request, start_options, a.gt, prepare, "calibrate", &rr, progress);
   options.solve.estimate_translation =
       rr.prepared.frames.size() >= refine::kMinFramesForTranslation;
   rr.solve = options.solve;
-
-  StageProgress progress;
+  StageProgress bars;
+  const calibrate::CalibrateProgress report =
+      progress ? calibrate::CalibrateProgress(std::ref(bars)) : calibrate::CalibrateProgress{};
   run.result = calibrate::calibrate_extrinsic(
       stages, refine::used_sources(request.sources, rr.prepared), rr.prepared.frames,
-      rr.camera, begin.T_cam_lidar, options, std::ref(progress));
-  progress.finish("done");
+      rr.camera, begin.T_cam_lidar, options, report);
+  bars.finish("done");
   refine::release_features(&rr.prepared);
   for (const auto& w : run.result.warnings) {
     std::fprintf(stderr, "calibformer calibrate: warning: %s\n", w.c_str());
   }
   rr.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   calibrate::summarise_into_refine_run(run);
+  return run;
+}
+
+void run_calibrate_rig(const CalibrateArgs& a, int threads) {
+  if (!a.gt.empty()) throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
+  const torch::Device device = tensor::parse_device(a.device);
+  calibrate_options(a, device, threads);  // bad flags fail before any work
+  load_stages(split_list(a.checkpoints), device);
+  const io::Rig rig = io::read_rig(a.frames.rig);
+  core::OutputFolder out(a.out, a.force);
+  RigRunner runner(rig, a.frames, threads);
+  runner.run([&](const FrameRequest& request, size_t index, int camera_threads) {
+    StartOptions start = a.start;
+    start.seed += index;  // each camera its own deviation
+    auto run = std::make_shared<calibrate::CalibrateRun>(
+        calibrate_request(request, a, start, camera_threads, false, nullptr));
+    CameraRun c;
+    c.run = run->refine_run;
+    c.write = [run](const std::filesystem::path& dir) {
+      calibrate::write_calibrate_outputs(dir, *run);
+    };
+    return c;
+  });
+  const bool all_ok = runner.write_outputs(out.staging(), "calibrate");
+  out.commit();
+  runner.print_summary(a.out);
+  if (!all_ok) throw Error(runner.failure_message());
+}
+
+void run_calibrate(const CalibrateArgs& a) {
+  const int threads = apply_common_options(a.common);
+  if (!a.frames.rig.empty()) return run_calibrate_rig(a, threads);
+  const torch::Device device = tensor::parse_device(a.device);
+  calibrate_options(a, device, threads);  // bad flags fail before the checkpoints load
+  auto stages = load_stages(split_list(a.checkpoints), device);
+  core::OutputFolder out(a.out, a.force);
+  const calibrate::CalibrateRun run =
+      calibrate_request(resolve_frames(a.frames), a, a.start, threads, true, &stages);
+  const auto& rr = run.refine_run;
   calibrate::write_calibrate_outputs(out.staging(), run);
   out.commit();
-  std::fprintf(stderr, "score %.4f -> %.4f%s; wrote %s/{calib.txt,result.json,report.md}\n",
+  std::fprintf(stderr, "score %.4f -> %.4f%s; wrote %s/{%s,result.json,report.md}\n",
                rr.result.score_before.value, rr.result.score_after.value,
                rr.result.kept_start ? " (no stage improved it: the start is kept)" : "",
-               a.out.c_str());
+               a.out.c_str(), rr.camera_file ? rr.calib_file.filename().c_str() : "calib.txt");
 }
 
 }  // namespace

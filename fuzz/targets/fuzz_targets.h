@@ -39,6 +39,12 @@ void poses_times(const uint8_t* data, size_t size);
 void perturbations(const uint8_t* data, size_t size);
 /// read_pose_json.
 void pose_json(const uint8_t* data, size_t size);
+/// read_camera_calib (every camera file format, detected from the content), then
+/// read_kalibr_camchain and read_kitti360_perspective (camera 01) on the same file; an accepted
+/// camera must round-trip a pixel through unproject and project.
+void camera_calib(const uint8_t* data, size_t size);
+/// read_rig on rig.yaml (whose camera folders and calib: files need not exist).
+void rig(const uint8_t* data, size_t size);
 /// load_config on a.yaml of up to three files a.yaml, b.yaml, c.yaml (split at
 /// kFileSeparator, so a `base:` chain can be found), and config_from_yaml on the whole input.
 void config(const uint8_t* data, size_t size);

@@ -51,6 +51,31 @@ const Setup& setup() {
 
 fs::path held_out() { return setup().data / "sequences" / "01"; }
 
+TEST(CalibrateCliTest, ARigRunTakesEveryCameraThroughTheNetworkAndTheRefinement) {
+  // A front pinhole and a fisheye turned 60 deg right: the network sees the fisheye through
+  // its virtual pinhole, the refinement through its lens.
+  const fs::path data = testutil::temp_dir() / "calibrate_rig";
+  auto r = run("synth --out " + data.string() + " --sequences 1 --frames 3 --width 480 "
+               "--height 144 --seed 5 --rig-camera right:equidistant:60 --quiet --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const fs::path out = testutil::temp_dir() / "calibrated_rig";
+  r = run("calibrate --checkpoint " + setup().checkpoint.string() + " --rig " +
+          (data / "sequences" / "00" / "rig.yaml").string() +
+          " --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 3 --deskew off --threads 2 --out " +
+          out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
+  ASSERT_EQ(j["cameras"].size(), 2u);
+  for (const auto& c : j["cameras"]) EXPECT_EQ(c["status"], "ok") << c.dump();
+  for (const char* camera : {"front", "right"}) {
+    const auto cj = nlohmann::json::parse(std::ifstream(out / camera / "result.json"));
+    ASSERT_GE(cj["stages"].size(), 3u) << camera;
+    EXPECT_EQ(cj["stages"][1]["name"], "network 1") << camera;
+  }
+  EXPECT_EQ(j["pairs"].size(), 1u);
+  EXPECT_TRUE(fs::exists(out / "rig.yaml"));
+}
+
 TEST(CalibrateCliTest, FromFiveCentimetresEndsTwiceCloserWithEveryOutput) {
   const fs::path out = testutil::temp_dir() / "calibrated";
   const auto r = run("calibrate --checkpoint " + setup().checkpoint.string() + " --sequence " +

@@ -63,6 +63,20 @@ TEST(FuzzReplayTest, PoseJson) {
   replay("pose_json", &fuzz::pose_json, {"configs/mounts/held_out_high_pitched.json"});
 }
 
+TEST(FuzzReplayTest, CameraCalib) {
+  replay("camera_calib", &fuzz::camera_calib,
+         {"tests/fixtures/calib/ros_camera_info_manager_test_calibration.yaml",
+          "tests/fixtures/calib/opencv_out_camera_data.yml",
+          "tests/fixtures/calib/opencv_out_camera_data.xml",
+          "tests/fixtures/calib/kalibr_wiki_camchain.yaml",
+          "tests/fixtures/calib/kalibr_ds_camchain.yaml",
+          "tests/fixtures/calib/kitti360_image_02.yaml"});
+}
+
+TEST(FuzzReplayTest, Rig) {
+  replay("rig", &fuzz::rig, {"tests/fixtures/calib/rig_two_cameras.yaml"});
+}
+
 TEST(FuzzReplayTest, Config) {
   replay("config", &fuzz::config, {"configs/tiny.yaml", "configs/cascade/stage2_t10cm_r1deg.yaml"});
 }
