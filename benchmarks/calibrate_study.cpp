@@ -79,7 +79,8 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
   refine::PrepareOptions prepare;
   prepare.deskew = deskew;
   prepare.threads = 2;
-  const auto prepared = refine::prepare_frames(sources, calib.K, T_start, prepare);
+  const camera::Camera camera = refine::pinhole_for_sources(calib.K, sources);
+  const auto prepared = refine::prepare_frames(sources, camera, T_start, prepare);
   calibrate::CalibrateOptions o;
   o.refine = refine_on;
   o.solve.threads = 2;
@@ -95,7 +96,7 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
   }
   const auto r =
       calibrate::calibrate_extrinsic(cascade, refine::used_sources(sources, prepared),
-                                     prepared.frames, calib.K, T_start, o);
+                                     prepared.frames, camera, T_start, o);
   totals.seconds.push_back(since(t0));
   for (const auto& s : r.stages) {
     std::string key = s.name;

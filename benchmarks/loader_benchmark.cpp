@@ -9,6 +9,7 @@
 #include <torch/nn/utils/clip_grad.h>
 #include <torch/optim/adam.h>
 
+#include "calibformer/core/threads.h"
 #include "calibformer/config/config_io.h"
 #include "calibformer/tensor/device.h"
 #include "calibformer/dataset/loader.h"
@@ -39,7 +40,7 @@ int main(int argc, char** argv) {
   dataset::BatchLoader loader(&maker, lo);
   const int n = static_cast<int>(std::min<int64_t>(batches, loader.batches_per_epoch()));
 
-  tensor::tune_allocator();
+  core::tune_allocator();
   tensor::set_num_threads(std::nullopt);
   tensor::set_onednn(tensor::OneDnn::kAuto);  // as `calibformer train` does
   loader.start_epoch(0);

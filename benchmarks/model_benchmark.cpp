@@ -12,6 +12,7 @@
 #include <torch/cuda.h>
 #include <torch/nn.h>
 
+#include "calibformer/core/threads.h"
 #include "calibformer/config/config_io.h"
 #include "calibformer/tensor/device.h"
 #include "calibformer/model/calib_net.h"
@@ -111,7 +112,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  tensor::tune_allocator();
+  core::tune_allocator();
   const bool onednn_on = tensor::set_onednn(tensor::parse_onednn(onednn));
   tensor::set_num_threads(threads > 0 ? std::optional<int>(threads) : std::nullopt);
   if (device_name == "cuda" && !torch::cuda::is_available()) {

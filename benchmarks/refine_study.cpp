@@ -20,7 +20,6 @@
 // all its frames together. Mean is the paper-format Mean (mean of the per-axis absolute
 // errors) over trials; success is an L2 translation error under 2 cm and a geodesic angle under
 // 0.1 deg. Every table also gives the start's figures, measured in the same run, as reference.
-#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -33,7 +32,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "calibformer/tensor/device.h"
+#include "calibformer/core/str.h"
+#include "calibformer/core/threads.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/keyed_rng.h"
 #include "calibformer/core/order_stats.h"
@@ -148,7 +148,7 @@ Drive load_drive(const fs::path& sequence, bool deskew, int64_t max_frames) {
   prepare.deskew = deskew;
   prepare.threads = 2;
   apply_knobs(&prepare);
-  auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
+  auto prepared = refine::prepare_frames(sources, refine::pinhole_for_sources(d.calib.K, sources), d.calib.T_cam_lidar, prepare);
   d.sources = refine::used_sources(sources, prepared);
   d.frames = std::move(prepared.frames);
   apply_edge_weight_knobs(&d.frames);
@@ -177,15 +177,15 @@ Drive single_frame(const fs::path& image, const fs::path& cloud, const fs::path&
   if (const auto v = knob("assumed_speed"); !v.empty()) {
     // Knob assumed_speed (m/s, LiDAR x): de-skews the single scan for that forward speed
     // (the default time model), written to a temporary scan that the frame then reads.
-    const auto rows = refine::read_source_scan(sources[0], cloud).contiguous();
-    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+    const auto rows = refine::read_source_scan(sources[0], cloud);
+    refine::Scan scan = refine::make_scan(rows.data(), rows.size(), 0.0);
     deskew_forward(std::atof(v.c_str()), &scan);
     const fs::path out = fs::temp_directory_path() / ("refine_study_skew_" + d.name + ".bin");
     refine::write_scan(out, scan);
     sources[0].cloud = out;
     sources[0].elevation_offset_rad = 0.0;  // already applied by read_source_scan
   }
-  auto prepared = refine::prepare_frames(sources, d.calib.K, d.calib.T_cam_lidar, prepare);
+  auto prepared = refine::prepare_frames(sources, refine::pinhole_for_sources(d.calib.K, sources), d.calib.T_cam_lidar, prepare);
   d.sources = refine::used_sources(sources, prepared);
   d.frames = std::move(prepared.frames);
   apply_edge_weight_knobs(&d.frames);
@@ -321,7 +321,7 @@ double naive_score(const std::vector<refine::RefineFrame>& frames,
       if (std::fabs(a.norm() - b.norm()) < 1.0F) continue;
       const auto& p = a.norm() < b.norm() ? a : b;
       double u = 0, v = 0;
-      if (!refine::project_point(frames[f].K, frames[f].image.width, frames[f].image.height,
+      if (!refine::project_point(frames[f].camera, frames[f].image.width, frames[f].image.height,
                                  T * p.cast<double>(), &u, &v)) {
         continue;
       }
@@ -442,7 +442,7 @@ int synthetic_range(const fs::path& root, int drives, double t_cm, double r_deg)
                                deviation({t_cm, r_deg}, 2026, static_cast<uint64_t>(d), 0), options));
   }
   print_header("synthetic");
-  print_row(c10::str("+-", t_cm, " cm / +-", r_deg, " deg"), summarize(trials));
+  print_row(str("+-", t_cm, " cm / +-", r_deg, " deg"), summarize(trials));
   return 0;
 }
 
@@ -479,10 +479,10 @@ int synthetic(const fs::path& root, int drives, const std::string& out) {
                                  drive.calib.T_cam_lidar, dT, options));
     }
     if (drives_rows) {
-      print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 20 frames"),
+      print_row(str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 20 frames"),
                 summarize(trials));
     }
-    print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 1 frame"),
+    print_row(str("+-", range.t_cm, " cm / +-", range.r_deg, " deg, 1 frame"),
               summarize(single));
   }
   if (single_only) return 0;
@@ -498,7 +498,7 @@ int synthetic(const fs::path& root, int drives, const std::string& out) {
     }
     const Summary s = summarize(trials);
     basin.push_back(s.success);
-    print_row(c10::str("+-", range.t_cm, " cm / +-", range.r_deg, " deg"), s);
+    print_row(str("+-", range.t_cm, " cm / +-", range.r_deg, " deg"), s);
   }
   std::printf("\nScore validity, single frames (the truth against a move of 2 cm / 0.2 deg):\n\n"
               "| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
@@ -517,7 +517,7 @@ int synthetic(const fs::path& root, int drives, const std::string& out) {
   print_validity("synthetic single frames, 2 cm / 0.2 deg", {ours / cases, naive / cases}, cases);
   std::printf("\nbasin CSV: %s_basin.csv\n", out.c_str());
   std::string csv = "t_cm,r_deg,success\n";
-  for (size_t i = 0; i < kBasin.size(); ++i) csv += c10::str(kBasin[i].t_cm, ",", kBasin[i].r_deg, ",", basin[i], "\n");
+  for (size_t i = 0; i < kBasin.size(); ++i) csv += str(kBasin[i].t_cm, ",", kBasin[i].r_deg, ",", basin[i], "\n");
   core::write_file_atomic(out + "_basin.csv", csv);
   return 0;
 }
@@ -567,7 +567,7 @@ int kitti360(const fs::path& sequence, const std::string& out) {
       }
       const Summary s = summarize(b);
       basin.push_back(s.success);
-      print_row(c10::str("basin +-", range.t_cm, " cm / +-", range.r_deg, " deg"), s);
+      print_row(str("basin +-", range.t_cm, " cm / +-", range.r_deg, " deg"), s);
     }
     std::printf("\n| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
     const auto maps = naive_maps(drive);
@@ -590,7 +590,7 @@ int kitti360(const fs::path& sequence, const std::string& out) {
     if (basin_only) break;
   }
   std::string csv = "t_cm,r_deg,success\n";
-  for (size_t i = 0; i < basin.size(); ++i) csv += c10::str(kBasin[i].t_cm, ",", kBasin[i].r_deg, ",", basin[i], "\n");
+  for (size_t i = 0; i < basin.size(); ++i) csv += str(kBasin[i].t_cm, ",", kBasin[i].r_deg, ",", basin[i], "\n");
   core::write_file_atomic(out + "_basin.csv", csv);
   return 0;
 }
@@ -656,7 +656,7 @@ int kitti360_range(const fs::path& sequence, double t_cm, double r_deg) {
                : run_trial(drive.frames, drive.calib.T_cam_lidar, dT, options));
   }
   print_header("KITTI-360, de-skewed");
-  print_row(c10::str("+-", t_cm, " cm / +-", r_deg, " deg"), summarize(trials));
+  print_row(str("+-", t_cm, " cm / +-", r_deg, " deg"), summarize(trials));
   return 0;
 }
 
@@ -667,7 +667,7 @@ int validity_only(const fs::path& sequence, bool deskew) {
   std::printf("| case | trials | ours | naive edge score |\n|---|---|---|---|\n");
   const auto maps = naive_maps(drive);
   for (const auto& [t, r] : {std::pair{0.05, 0.5}, std::pair{0.02, 0.2}}) {
-    print_validity(c10::str(drive.frames.size(), " frames, ", t * 100, " cm / ", r, " deg"),
+    print_validity(str(drive.frames.size(), " frames, ", t * 100, " cm / ", r, " deg"),
                    validity(drive.frames, maps, drive.calib.T_cam_lidar, t, r * kDegToRad, 40,
                             options, 360),
                    40);
@@ -713,7 +713,7 @@ int edge_image(const fs::path& sequence, int frame, const std::string& out, doub
   for (const auto& e : f.lidar.edges) {
     const Eigen::Vector3d p = T * e.point.cast<double>();
     if (p.z() < 0.5) continue;
-    const Eigen::Vector3d uv = f.K * p;
+    const Eigen::Vector3d uv = f.camera.K() * p;
     const cv::Point c(static_cast<int>(uv.x() / uv.z()), static_cast<int>(uv.y() / uv.z()));
     if (c.x < 0 || c.y < 0 || c.x >= rgb.cols || c.y >= rgb.rows) continue;
     const cv::Scalar colour = e.reflectance ? cv::Scalar(60, 60, 255)
@@ -760,7 +760,7 @@ int edge_pitch(const fs::path& sequence, bool deskew) {
         for (const auto& e : f.lidar.edges) {
           const Eigen::Vector3d p = T * e.point.cast<double>();
           double u = 0, v = 0;
-          if (!refine::project_point(f.K, f.image.width, f.image.height, p, &u, &v)) continue;
+          if (!refine::project_point(f.camera, f.image.width, f.image.height, p, &u, &v)) continue;
           if (u < 1 || v < 1 || u > f.image.width - 2 || v > f.image.height - 2) continue;
           const cv::Mat& field = L.edge_field[static_cast<int>(e.orientation)];
           const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
@@ -808,7 +808,7 @@ int edge_breakdown(const fs::path& sequence, int a, int b, double dy_cm) {
         for (const auto& e : f.lidar.edges) {
           const Eigen::Vector3d p = T * e.point.cast<double>();
           if (p.z() < 0.5) continue;
-          const Eigen::Vector3d uv = f.K * p;
+          const Eigen::Vector3d uv = f.camera.K() * p;
           const int x = static_cast<int>(std::lround(uv.x() / uv.z()));
           const int y = static_cast<int>(std::lround(uv.y() / uv.z()));
           if (x < 0 || y < 0 || x >= f.image.width || y >= f.image.height) continue;
@@ -843,7 +843,7 @@ int edge_gain(const fs::path& sequence, int frame, const fs::path& pose_json, co
   auto project = [&](const geometry::Pose& T, const refine::EdgeSample& e, cv::Point* c) {
     const Eigen::Vector3d p = T * e.point.cast<double>();
     if (p.z() < 0.5) return false;
-    const Eigen::Vector3d uv = f.K * p;
+    const Eigen::Vector3d uv = f.camera.K() * p;
     *c = cv::Point(static_cast<int>(std::lround(uv.x() / uv.z())), static_cast<int>(std::lround(uv.y() / uv.z())));
     return c->x >= 0 && c->y >= 0 && c->x < rgb.cols && c->y < rgb.rows;
   };
@@ -872,9 +872,9 @@ int ground_cone(const std::vector<fs::path>& scans) {
   std::vector<double> angles;
   for (const auto& path : scans) {
     const auto rows = io::read_scan(path);
-    const float* p = rows.data_ptr<float>();
+    const float* p = rows.data();
     std::vector<Eigen::Vector3d> ground;
-    for (int64_t i = 0; i < rows.size(0); ++i, p += 4) {
+    for (int64_t i = 0; i < rows.size(); ++i, p += 4) {
       if (std::fabs(p[1]) < 2.5f && std::fabs(p[0]) > 4.0f && std::fabs(p[0]) < 30.0f && p[2] < -1.0f) {
         ground.emplace_back(p[0], p[1], p[2]);
       }
@@ -903,8 +903,8 @@ int ground_cone(const std::vector<fs::path>& scans) {
 /// de-skewing it for that forward speed, which shows what a motion-compensated scan gives).
 int seam_step(const std::vector<fs::path>& scans) {
   for (const auto& path : scans) {
-    const auto rows = io::read_scan(path).contiguous();
-    refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0), 0.0);
+    const auto rows = io::read_scan(path);
+    refine::Scan scan = refine::make_scan(rows.data(), rows.size(), 0.0);
     if (const auto v = knob("assumed_speed"); !v.empty()) {
       deskew_forward(std::atof(v.c_str()), &scan);
     }
@@ -924,7 +924,7 @@ int compensate(const fs::path& sequence, const fs::path& out) {
   std::vector<refine::RejectedFrame> rejected;
   const auto sources = refine::list_sequence_frames(sequence, {}, 0.1, &rejected);
   const auto calib = io::read_kitti_calib(sequence / "calib.txt");
-  const auto prepared = refine::prepare_frames(sources, calib.K, calib.T_cam_lidar, prepare);
+  const auto prepared = refine::prepare_frames(sources, refine::pinhole_for_sources(calib.K, sources), calib.T_cam_lidar, prepare);
   fs::create_directories(out / "image_2");
   fs::create_directories(out / "velodyne");
   fs::copy_file(sequence / "calib.txt", out / "calib.txt", fs::copy_options::overwrite_existing);
@@ -957,7 +957,7 @@ int features_timing(const fs::path& sequence) {
   refine::PrepareOptions options;
   options.deskew = false;
   options.threads = 1;
-  const auto prepared = refine::prepare_frames(sources, calib.K, calib.T_cam_lidar, options);
+  const auto prepared = refine::prepare_frames(sources, refine::pinhole_for_sources(calib.K, sources), calib.T_cam_lidar, options);
   enum Part { kImage, kScan, kLuma, kStrength, kFields, kGrey, kLidar, kParts };
   const char* names[kParts] = {"image read",    "scan read, rings", "luma, equalise",
                                "edge strength", "edge fields",      "grey blurs",
@@ -969,7 +969,7 @@ int features_timing(const fs::path& sequence) {
     t[kImage] += since(t0);
     t0 = Clock::now();
     const auto rows = refine::read_source_scan(s, s.cloud);
-    const refine::Scan scan = refine::make_scan(rows.data_ptr<float>(), rows.size(0),
+    const refine::Scan scan = refine::make_scan(rows.data(), rows.size(),
                                                 options.lidar.min_range_m);
     t[kScan] += since(t0);
     t0 = Clock::now();
@@ -999,7 +999,8 @@ int features_timing(const fs::path& sequence) {
     }
     // The returns that can come into view, as prepare_frames marks them.
     t0 = Clock::now();
-    const auto in_view = refine::view_mask(scan, calib.T_cam_lidar, calib.K, rgb.cols, rgb.rows);
+    const auto in_view = refine::view_mask(scan, calib.T_cam_lidar,
+                                             camera::Camera::pinhole(calib.K, rgb.cols, rgb.rows));
     const auto lidar = refine::extract_lidar_features(scan, in_view, options.lidar);
     t[kLidar] += since(t0);
   }
@@ -1017,7 +1018,7 @@ int features_timing(const fs::path& sequence) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  tensor::tune_allocator();  // as every command does
+  core::tune_allocator();  // as every command does
   if (argc < 3) {
     std::fprintf(stderr, "usage: %s synthetic ROOT [DRIVES] [OUT] | kitti360 SEQUENCE [OUT] | "
                  "object FRAME_DIR...\n", argv[0]);

@@ -67,6 +67,11 @@ YAML::Node parse_filestorage(const fs::path& path, const std::string& text) {
   } catch (const cv::Exception& e) {
     throw FormatError(str(path.string(), ": malformed OpenCV FileStorage ", xml ? "XML" : "YAML",
                           " file: ", e.err));
+  } catch (const std::exception& e) {
+    // OpenCV's parser lets other exceptions through on some malformed input (std::length_error
+    // from a string it sizes by a corrupt count).
+    throw FormatError(str(path.string(), ": malformed OpenCV FileStorage ", xml ? "XML" : "YAML",
+                          " file (", e.what(), ")"));
   }
 }
 
@@ -109,7 +114,25 @@ YamlDoc YamlDoc::read(const fs::path& path, const std::string& what) {
   return parse(path, read_text_file(path, what, core::kMaxSmallTextBytes));
 }
 
+namespace {
+/// A calibration file is text: a NUL or another control byte (tab, CR and LF aside) is refused
+/// before any parser sees it (OpenCV's FileStorage crashes on some such input).
+void check_text(const fs::path& path, const std::string& text) {
+  for (size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x20 && c != '\t' && c != '\n' && c != '\r') {
+      throw FormatError(str(path.string(), ": byte ", i, " is the control character ",
+                            static_cast<int>(c), ", expected a text file"));
+    }
+    if (c == 0x7f) {
+      throw FormatError(str(path.string(), ": byte ", i, " is DEL, expected a text file"));
+    }
+  }
+}
+}  // namespace
+
 YamlDoc YamlDoc::parse(const fs::path& path, const std::string& text) {
+  check_text(path, text);
   const bool opencv = is_filestorage_text(text);
   YAML::Node root = opencv ? parse_filestorage(path, text) : parse_yaml(path, text);
   if (!root.IsMap()) {

@@ -62,8 +62,7 @@ camera::Camera synth_camera(camera::LensModel lens, int64_t width, int64_t heigh
     case LensModel::kPinhole: return camera::Camera::pinhole(K, w, h);
     case LensModel::kRadtan:
       return camera::Camera::make(lens, w, h, K(0, 0), K(1, 1), K(0, 2), K(1, 2),
-                                  {-3.691481e-01, 1.968681e-01, 1.353473e-03, 5.677587e-04,
-                                   -6.770705e-02});
+                                  {-3.691481e-01, 1.968681e-01, 1.353473e-03, 5.677587e-04});
     case LensModel::kEquidistant: {
       const double f = static_cast<double>(width) / M_PI;  // theta_d(pi / 2) ~ half the width
       return camera::Camera::make(lens, w, h, f, f, cx, cy, {0.02, -0.005, 0.001, 0.0});

@@ -31,7 +31,8 @@ Eigen::Matrix3d scaled_intrinsics(int64_t width, int64_t height);
 /// The synthetic camera 2 of `lens` at width x height (docs/synth.md "Lens models"):
 /// - pinhole: scaled_intrinsics;
 /// - radtan: the same K with KITTI 2011_09_26's unrectified camera 2 distortion (k1 -0.3691,
-///   k2 0.1969, p1 1.353e-3, p2 5.678e-4, k3 -0.0677);
+///   k2 0.1969, p1 1.353e-3, p2 5.678e-4; its k3 of -0.0677 is left out, so that a Kalibr
+///   camchain, which has no k3, holds the lens);
 /// - equidistant: 180 deg across the width (f = width / pi), k1..k4 = (0.02, -0.005, 0.001, 0);
 /// - omni: Mei's model with xi = 1, 180 deg across the width (f = xi * width / 2 without
 ///   distortion), k1 = -0.02, k2 = 0.005, p1 = p2 = 0;
