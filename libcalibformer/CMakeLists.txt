@@ -41,7 +41,7 @@ calibformer_add_module(io
     SOURCES src/io/velodyne_io.cpp src/io/image_io.cpp src/io/kitti_text.cpp
             src/io/kitti_calib.cpp src/io/calib_writer.cpp src/io/kitti_sequence.cpp
             src/io/perturbation_file.cpp src/io/pinhole_view.cpp src/io/camera_calib.cpp
-            src/io/calib_yaml.cpp src/io/ros_calib.cpp src/io/opencv_calib.cpp
+            src/io/calib_yaml.cpp src/io/opencv_xml.cpp src/io/ros_calib.cpp src/io/opencv_calib.cpp
             src/io/kalibr_calib.cpp src/io/kitti360_calib.cpp src/io/rig.cpp
     DEPS calibformer::geometry calibformer::camera calibformer_opencv
          nlohmann_json::nlohmann_json

@@ -6,7 +6,6 @@
 #include <set>
 #include <utility>
 
-#include <opencv2/core.hpp>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
@@ -34,47 +33,6 @@ bool is_filestorage_text(const std::string& text) {
          starts_with_at(text, begin, "<opencv_storage>");
 }
 
-/// A cv::FileNode tree as YAML nodes; numbers become their exact decimal text.
-YAML::Node from_file_node(const cv::FileNode& node) {
-  if (node.isMap()) {
-    YAML::Node map(YAML::NodeType::Map);
-    for (const cv::FileNode& child : node) map[child.name()] = from_file_node(child);
-    return map;
-  }
-  if (node.isSeq()) {
-    YAML::Node seq(YAML::NodeType::Sequence);
-    for (const cv::FileNode& child : node) seq.push_back(from_file_node(child));
-    return seq;
-  }
-  if (node.isInt()) return YAML::Node(std::to_string(static_cast<int>(node)));
-  if (node.isReal()) return YAML::Node(format_number(static_cast<double>(node)));
-  if (node.isString()) return YAML::Node(static_cast<std::string>(node));
-  return YAML::Node(YAML::NodeType::Null);
-}
-
-YAML::Node parse_filestorage(const fs::path& path, const std::string& text) {
-  const std::size_t begin = text.find_first_not_of(" \t\r\n");
-  const bool xml = text[begin] == '<';
-  // FileStorage recognises XML by its <?xml ...?> line, which some files leave out.
-  const std::string input =
-      starts_with_at(text, begin, "<opencv_storage>") ? "<?xml version=\"1.0\"?>\n" + text : text;
-  try {
-    cv::FileStorage storage(input, cv::FileStorage::READ | cv::FileStorage::MEMORY);
-    if (!storage.isOpened()) {
-      throw FormatError(str(path.string(), ": not a readable OpenCV FileStorage file"));
-    }
-    return from_file_node(storage.root());
-  } catch (const cv::Exception& e) {
-    throw FormatError(str(path.string(), ": malformed OpenCV FileStorage ", xml ? "XML" : "YAML",
-                          " file: ", e.err));
-  } catch (const std::exception& e) {
-    // OpenCV's parser lets other exceptions through on some malformed input (std::length_error
-    // from a string it sizes by a corrupt count).
-    throw FormatError(str(path.string(), ": malformed OpenCV FileStorage ", xml ? "XML" : "YAML",
-                          " file (", e.what(), ")"));
-  }
-}
-
 YAML::Node parse_yaml(const fs::path& path, const std::string& text) {
   try {
     return YAML::Load(text);
@@ -82,6 +40,19 @@ YAML::Node parse_yaml(const fs::path& path, const std::string& text) {
     throw FormatError(str(path.string(), ":", e.mark.line + 1, ":", e.mark.column + 1,
                           ": malformed YAML: ", e.msg));
   }
+}
+
+/// OpenCV's FileStorage files, read without OpenCV's parser (it crashes or hangs on some
+/// malformed files): XML by parse_opencv_xml; YAML by yaml-cpp once the "%YAML:1.0" directive
+/// line (which yaml-cpp does not accept) is made a comment, so line numbers stay the file's.
+/// OpenCV's `!!opencv-matrix` tags are kept by yaml-cpp and ignored here: a matrix reads as its
+/// map of rows, cols, dt and data.
+YAML::Node parse_filestorage(const fs::path& path, const std::string& text) {
+  const std::size_t begin = text.find_first_not_of(" \t\r\n");
+  if (text[begin] == '<') return parse_opencv_xml(path, text);
+  std::string yaml = text;
+  yaml[begin] = '#';  // "%YAML:1.0" -> "#YAML:1.0"
+  return parse_yaml(path, yaml);
 }
 
 /// How a node that is not what was expected looks, for messages.

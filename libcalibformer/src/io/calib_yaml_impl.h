@@ -85,6 +85,11 @@ geometry::Pose check_rigid(const Eigen::Matrix4d& m, const std::string& where);
 /// The shortest decimal form of `value` that reads back to the same double ("0.1", "1e-05").
 std::string format_number(double value);
 
+/// An OpenCV FileStorage XML file (`<opencv_storage>`) as the YAML tree cv::FileStorage would
+/// give: our own parser, not OpenCV's (which crashes on some malformed files).
+/// @throws FormatError naming the file and line.
+YAML::Node parse_opencv_xml(const std::filesystem::path& path, const std::string& text);
+
 /// Emits numbers as a flow sequence, each in format_number's form.
 void emit_numbers(YAML::Emitter& out, const std::vector<double>& values);
 /// Emits a matrix as a block sequence of rows (flow sequences), as Kalibr writes T_cn_cnm1.
