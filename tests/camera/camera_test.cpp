@@ -551,7 +551,7 @@ TEST(CameraFactoryTest, RefusesCoefficientsOutOfRange) {
   EXPECT_THAT(config_error_of([] {
                 Camera::make(LensModel::kOmni, 640, 480, 500, 500, 320, 240, {-0.1, 0, 0, 0, 0});
               }),
-              HasSubstr("omni: xi must be >= 0"));
+              HasSubstr("omni: xi must be in [0, 100]"));
   for (const double alpha : {-0.1, 1.0}) {
     EXPECT_THAT(config_error_of([alpha] {
                   Camera::make(LensModel::kDoubleSphere, 640, 480, 500, 500, 320, 240,

@@ -80,10 +80,15 @@ void check_coeff_count(const ModelSpec& spec, size_t count) {
                         spec.expected));
 }
 
+/// Largest omni xi accepted.
+constexpr double kMaxOmniXi = 100.0;
+
 /// Refuses coefficients outside the range where the model is defined.
 void check_coeff_range(LensModel model, const std::vector<double>& c) {
-  if (model == LensModel::kOmni && !(c[0] >= 0)) {
-    throw ConfigError(str("camera model omni: xi must be >= 0, got ", c[0]));
+  // Real mirrors and fisheyes have xi of 0 to a few (KITTI-360's: 2.2); a huge xi cancels the
+  // axis ray's z = (xi + 1) - xi in floating point.
+  if (model == LensModel::kOmni && !(c[0] >= 0 && c[0] <= kMaxOmniXi)) {
+    throw ConfigError(str("camera model omni: xi must be in [0, ", kMaxOmniXi, "], got ", c[0]));
   }
   if (model == LensModel::kDoubleSphere) {
     // xi = -1 puts the second sphere's centre on the first one: md is 0 / 0 on the axis.

@@ -61,9 +61,9 @@ class Camera {
 
   /// Any model. `coeffs` as in the file comment: radtan takes 4, 5 or 8, equidistant 4, omni 5,
   /// double_sphere 2. @throws ConfigError naming the model, the count found and the counts
-  /// expected, or a coefficient out of range (omni xi < 0, double_sphere alpha outside [0, 1)
-  /// or xi outside (-1, 1]), or naming a non-positive size or focal length or a non-finite
-  /// value. Finding the field of view costs up to ~1.5 ms (radtan, omni).
+  /// expected, or a coefficient out of range (omni xi outside [0, 100], double_sphere alpha
+  /// outside [0, 1) or xi outside (-1, 1]), or naming a non-positive size or focal length or a
+  /// non-finite value. Finding the field of view costs up to ~1.5 ms (radtan, omni).
   static Camera make(LensModel model, int width, int height, double fx, double fy, double cx,
                      double cy, const std::vector<double>& coeffs, double skew = 0.0);
 
