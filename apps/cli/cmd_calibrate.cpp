@@ -149,29 +149,21 @@ calibrate::CalibrateRun calibrate_request(const FrameRequest& request, const Cal
 }
 
 void run_calibrate_rig(const CalibrateArgs& a, int threads) {
-  if (!a.gt.empty()) throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
   const torch::Device device = tensor::parse_device(a.device);
   calibrate_options(a, device, threads);  // bad flags fail before any work
   load_stages(split_list(a.checkpoints), device);
-  const io::Rig rig = io::read_rig(a.frames.rig);
-  core::OutputFolder out(a.out, a.force);
-  RigRunner runner(rig, a.frames, threads);
-  runner.run([&](const FrameRequest& request, size_t index, int camera_threads) {
-    StartOptions start = a.start;
-    start.seed += index;  // each camera its own deviation
-    auto run = std::make_shared<calibrate::CalibrateRun>(
-        calibrate_request(request, a, start, camera_threads, false, nullptr));
-    CameraRun c;
-    c.run = run->refine_run;
-    c.write = [run](const std::filesystem::path& dir) {
-      calibrate::write_calibrate_outputs(dir, *run);
-    };
-    return c;
-  });
-  const bool all_ok = runner.write_outputs(out.staging(), "calibrate");
-  out.commit();
-  runner.print_summary(a.out);
-  if (!all_ok) throw Error(runner.failure_message());
+  run_rig_command(
+      a.frames, a.start, a.gt, a.out, a.force, threads, "calibrate",
+      [&](const FrameRequest& request, const StartOptions& start, int camera_threads) {
+        auto run = std::make_shared<calibrate::CalibrateRun>(
+            calibrate_request(request, a, start, camera_threads, false, nullptr));
+        CameraRun c;
+        c.run = run->refine_run;
+        c.write = [run](const std::filesystem::path& dir) {
+          calibrate::write_calibrate_outputs(dir, *run);
+        };
+        return c;
+      });
 }
 
 void run_calibrate(const CalibrateArgs& a) {

@@ -92,25 +92,16 @@ void run_refine(const RefineArgs& a) {
 }
 
 void run_refine_rig(const RefineArgs& a, int threads) {
-  if (!a.gt.empty()) throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
-  const io::Rig rig = io::read_rig(a.frames.rig);
-  core::OutputFolder out(a.out, a.force);
-  RigRunner runner(rig, a.frames, threads);
-  runner.run([&](const FrameRequest& request, size_t index, int camera_threads) {
-    StartOptions start = a.start;
-    start.seed += index;  // each camera its own deviation
-    CameraRun c;
-    c.run = refine_request(request, a, start, camera_threads, false);
-    c.result = refine::refine_result_json(c.run);
-    c.write = [run = c.run, result = c.result](const std::filesystem::path& dir) {
-      refine::write_refine_outputs(dir, run, result);
-    };
-    return c;
-  });
-  const bool all_ok = runner.write_outputs(out.staging(), "refine");
-  out.commit();
-  runner.print_summary(a.out);
-  if (!all_ok) throw Error(runner.failure_message());
+  run_rig_command(a.frames, a.start, a.gt, a.out, a.force, threads, "refine",
+                  [&](const FrameRequest& request, const StartOptions& start, int camera_threads) {
+                    CameraRun c;
+                    c.run = refine_request(request, a, start, camera_threads, false);
+                    c.result = refine::refine_result_json(c.run);
+                    c.write = [run = c.run, result = c.result](const std::filesystem::path& dir) {
+                      refine::write_refine_outputs(dir, run, result);
+                    };
+                    return c;
+                  });
 }
 
 }  // namespace

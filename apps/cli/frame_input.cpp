@@ -157,10 +157,10 @@ bool is_kitti_calib(const std::filesystem::path& path) {
 }
 
 namespace {
-/// The request's calibration from a camera file: its camera, and a KITTI calibration of its K
-/// and T_cam_lidar (identity when it holds none) for what reads one.
-void read_camera_file(const std::filesystem::path& path, FrameRequest* r) {
-  io::CameraCalib c = io::read_camera_calib(path);
+/// A request's camera file as the rest of the run takes it: its camera, the file itself, and
+/// a KITTI calibration of its K and T_cam_lidar (identity when it holds none) for what reads
+/// one (the start, the outputs' calib.txt).
+void set_camera_file(io::CameraCalib c, FrameRequest* r) {
   std::array<io::Matrix34d, 4> P;
   for (auto& p : P) p << c.camera.K(), Eigen::Vector3d::Zero();
   r->calib = io::make_kitti_calib(P, Eigen::Matrix3d::Identity(),
@@ -209,7 +209,7 @@ FrameRequest resolve_frames(const FrameOptions& a) {
     r.calib = io::read_kitti_calib(calib_path);
     r.camera = refine::pinhole_for_sources(r.calib.K, r.sources);
   } else {
-    read_camera_file(calib_path, &r);
+    set_camera_file(io::read_camera_calib(calib_path), &r);
     check_first_image(r);
   }
   return r;
@@ -235,19 +235,15 @@ std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& a, const io::Ri
       s.cloud_format = format;
       s.elevation_offset_rad = rig.lidar.elevation_offset_rad;
     }
-    r.camera = cam.calib.camera;
-    r.camera_file = cam.calib;
+    io::CameraCalib calib = cam.calib;
+    calib.name = cam.name;
     if (!cam.calib_file.empty()) {
       r.calib_path = cam.calib_file;  // written back in its format, under its name
     } else {
       r.calib_path = a.rig;
-      r.camera_file->format = io::CameraCalibFormat::kRig;  // inline: rig.yaml alone
+      calib.format = io::CameraCalibFormat::kRig;  // inline: rig.yaml alone
     }
-    r.camera_file->name = cam.name;
-    std::array<io::Matrix34d, 4> P;
-    for (auto& p : P) p << cam.calib.camera.K(), Eigen::Vector3d::Zero();
-    r.calib = io::make_kitti_calib(P, Eigen::Matrix3d::Identity(), *cam.calib.T_cam_lidar,
-                                   io::CalibFormat::kOdometry);
+    set_camera_file(std::move(calib), &r);
     check_first_image(r);
     requests.push_back(std::move(r));
   }

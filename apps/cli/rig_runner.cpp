@@ -227,4 +227,22 @@ std::string RigRunner::failure_message() const {
   return msg + " (the other cameras' results are written)";
 }
 
+void run_rig_command(const FrameOptions& frames, const StartOptions& start,
+                     const std::string& gt, const std::string& out, bool force, int threads,
+                     const std::string& command, const RigCameraJob& job) {
+  if (!gt.empty()) throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
+  const io::Rig rig = io::read_rig(frames.rig);
+  core::OutputFolder folder(out, force);
+  RigRunner runner(rig, frames, threads);
+  runner.run([&](const FrameRequest& request, size_t index, int camera_threads) {
+    StartOptions camera_start = start;
+    camera_start.seed += index;
+    return job(request, camera_start, camera_threads);
+  });
+  const bool all_ok = runner.write_outputs(folder.staging(), command);
+  folder.commit();
+  runner.print_summary(out);
+  if (!all_ok) throw Error(runner.failure_message());
+}
+
 }  // namespace calibformer::cli

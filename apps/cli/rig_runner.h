@@ -80,4 +80,17 @@ class RigRunner {
   double seconds_ = 0.0;
 };
 
+/// Runs one camera of a rig: its request, its start (--perturb-*'s seed plus the camera's
+/// index, so each camera gets its own deviation), the threads it may use.
+using RigCameraJob =
+    std::function<CameraRun(const FrameRequest&, const StartOptions& start, int threads)>;
+
+/// A command's whole --rig run: reads the rig, runs `job` for every camera (RigRunner), writes
+/// the outputs into `out` as one folder (--force as for one camera), prints the summary, and
+/// then throws Error naming the failed cameras, if any. @throws ConfigError for --gt, which
+/// --rig excludes; IoError / FormatError naming the rig file.
+void run_rig_command(const FrameOptions& frames, const StartOptions& start,
+                     const std::string& gt, const std::string& out, bool force, int threads,
+                     const std::string& command, const RigCameraJob& job);
+
 }  // namespace calibformer::cli

@@ -4,12 +4,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <unistd.h>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -17,6 +15,7 @@
 #include "calibformer/core/error.h"
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
+#include "testutil/temp_files.h"
 
 namespace calibformer {
 namespace {
@@ -29,32 +28,6 @@ using ::testing::HasSubstr;
 using testutil::IsNearPose;
 using testutil::thrown_message;
 
-/// A fresh folder under the system temp dir, removed with the object.
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("calibformer_calib_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path p = path_ / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
 
 fs::path fixture(const std::string& name) {
   return fs::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/calib" / name;
@@ -155,7 +128,7 @@ TEST(CameraCalibTest, RosPlumbBobWithFourCoefficientsIsRefused) {
 }
 
 TEST(CameraCalibTest, RosUnknownDistortionModelNamesKeyValueAndKnownModels) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto path = dir.write(
       "info.yaml", replaced(read_text(fixture("ros_camera_info_manager_test_calibration.yaml")),
                             "plumb_bob", "kannala_brandt"));
@@ -166,7 +139,7 @@ TEST(CameraCalibTest, RosUnknownDistortionModelNamesKeyValueAndKnownModels) {
 }
 
 TEST(CameraCalibTest, RosEquidistantAndRationalPolynomial) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const std::string text = read_text(fixture("ros_camera_info_manager_test_calibration.yaml"));
   const auto fisheye =
       dir.write("fisheye.yaml",
@@ -202,7 +175,7 @@ TEST(CameraCalibTest, OpenCvTutorialYamlAndXml) {
 }
 
 TEST(CameraCalibTest, MalformedXmlNamesTheFile) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto path = dir.write("bad.xml",
                               "<?xml version=\"1.0\"?>\n<opencv_storage>\n<camera_matrix "
                               "type_id=\"opencv-matrix\">\n<rows>3</rows>\n</opencv_storage>\n");
@@ -211,7 +184,7 @@ TEST(CameraCalibTest, MalformedXmlNamesTheFile) {
 }
 
 TEST(CameraCalibTest, MalformedYamlNamesFileAndLine) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto path = dir.write("bad.yaml", "image_width: 640\ncamera_matrix: [1, 2\n");
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_camera_calib(path); }),
               AllOf(HasSubstr(path.string() + ":"), HasSubstr("malformed YAML")));
@@ -258,7 +231,7 @@ TEST(CameraCalibTest, KalibrPinholeEquidistantAndDoubleSphere) {
 }
 
 TEST(CameraCalibTest, KalibrRefusesEucmAndWrongCounts) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const std::string text = read_text(fixture("kalibr_ds_camchain.yaml"));
   const auto eucm =
       dir.write("eucm.yaml", replaced(text, "camera_model: ds", "camera_model: eucm"));
@@ -345,7 +318,7 @@ TEST(CameraCalibTest, Kitti360PerspectiveCamera01AgreesWithCamToPose) {
 }
 
 TEST(CameraCalibTest, Kitti360PerspectiveWithoutVeloFileHasNoExtrinsic) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto path = dir.write("perspective.txt",
                               "S_rect_00: 1408.000000 376.000000\n"
                               "R_rect_00: 1 0 0 0 1 0 0 0 1\n"
@@ -360,7 +333,7 @@ TEST(CameraCalibTest, Kitti360PerspectiveWithoutVeloFileHasNoExtrinsic) {
 }
 
 TEST(CameraCalibTest, UnrecognisedAndMissingFiles) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto path = dir.write("other.yaml", "foo: 1\nbar: [1, 2]\n");
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_camera_calib(path); }),
               AllOf(HasSubstr(path.string()), HasSubstr("ROS camera_info"),
@@ -375,7 +348,7 @@ TEST(CameraCalibTest, UnrecognisedAndMissingFiles) {
 }
 
 TEST(CameraCalibTest, RoundTripsAreExact) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const struct {
     CameraCalibFormat format;
     CameraCalib calib;
@@ -408,7 +381,7 @@ TEST(CameraCalibTest, RoundTripsAreExact) {
 }
 
 TEST(CameraCalibTest, KalibrChainRoundTripKeepsPairs) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   io::KalibrChain chain = io::read_kalibr_camchain(fixture("kalibr_wiki_camchain.yaml"));
   chain.cameras[1].T_cam_lidar = test_pose();
   const auto path = dir / "camchain.yaml";
@@ -421,7 +394,7 @@ TEST(CameraCalibTest, KalibrChainRoundTripKeepsPairs) {
 }
 
 TEST(CameraCalibTest, WritersRefuseWhatTheFormatCannotHold) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto path = dir / "out.yaml";
   auto omni = make_calib(LensModel::kOmni, {0.8, -0.3, 0.1, 5e-4, 6e-4});
   EXPECT_THAT(thrown_message<ConfigError>([&] { io::write_ros_camera_info(path, omni); }),
@@ -445,7 +418,7 @@ TEST(CameraCalibTest, WritersRefuseWhatTheFormatCannotHold) {
 }
 
 TEST(CameraCalibTest, NonRigidTransformIsRefused) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const std::string text = read_text(fixture("kalibr_wiki_camchain.yaml"));
   const auto scaled = dir.write("scaled.yaml", replaced(text, "[ 0.99998854,", "[ 1.01,"));
   EXPECT_THAT(

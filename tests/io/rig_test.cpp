@@ -3,11 +3,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <sstream>
 #include <string>
 
-#include <unistd.h>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -15,6 +13,7 @@
 #include "calibformer/core/error.h"
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
+#include "testutil/temp_files.h"
 
 namespace calibformer {
 namespace {
@@ -26,33 +25,6 @@ using ::testing::Not;
 using testutil::IsNearPose;
 using testutil::thrown_message;
 
-/// A fresh folder under the system temp dir, removed with the object.
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("calibformer_rig_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path p = path_ / name;
-    fs::create_directories(p.parent_path());
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
 
 fs::path fixture(const std::string& name) {
   return fs::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/calib" / name;
@@ -159,7 +131,7 @@ std::string rig_text(const std::string& left, const std::string& extra = "") {
 }
 
 TEST(RigTest, RoundTripKeepsEveryField) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const io::Rig rig = sample_rig(dir / "drive");
   const auto path = dir / "drive/rig.yaml";
   io::write_rig(path, rig);
@@ -171,7 +143,7 @@ TEST(RigTest, RoundTripKeepsEveryField) {
 }
 
 TEST(RigTest, ReadsCalibFilesRelativeToTheRigFolder) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const std::string camchain = read_text(fixture("kalibr_wiki_camchain.yaml"));
   dir.write("drive/calib/camchain.yaml",
             camchain +
@@ -208,7 +180,7 @@ TEST(RigTest, ReadsCalibFilesRelativeToTheRigFolder) {
 }
 
 TEST(RigTest, CameraWithoutExtrinsicIsRefused) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto path = dir.write("rig.yaml", rig_text("    images: image_3\n    calib: calib.yaml\n"));
   dir.write("calib.yaml", read_text(fixture("ros_camera_info_manager_test_calibration.yaml")));
   EXPECT_THAT(
@@ -218,7 +190,7 @@ TEST(RigTest, CameraWithoutExtrinsicIsRefused) {
 }
 
 TEST(RigTest, DuplicateNamesAndUnknownPairCameras) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto twice =
       dir.write("twice.yaml", replaced(rig_text(kInlineLens), "name: left", "name: front"));
   EXPECT_THAT(
@@ -232,7 +204,7 @@ TEST(RigTest, DuplicateNamesAndUnknownPairCameras) {
 }
 
 TEST(RigTest, NonRigidMatricesAreRefused) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto scaled = dir.write(
       "scaled.yaml",
       rig_text("    images: image_3\n    model: pinhole\n    size: [10, 10]\n"
@@ -251,7 +223,7 @@ TEST(RigTest, NonRigidMatricesAreRefused) {
 }
 
 TEST(RigTest, UnknownKeysAndMissingSectionsAreRefused) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   const auto camera_key =
       dir.write("camera_key.yaml", rig_text("    images: image_3\n    modle: pinhole\n"));
   EXPECT_THAT(
@@ -273,7 +245,7 @@ TEST(RigTest, UnknownKeysAndMissingSectionsAreRefused) {
 }
 
 TEST(RigTest, CalibFileAndInlineLensExcludeEachOther) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   dir.write("camchain.yaml", read_text(fixture("kalibr_wiki_camchain.yaml")) +
                                  "  T_cam_lidar: " + kIdentityRows + "\n");
   const auto both_lens = dir.write(
@@ -297,7 +269,7 @@ TEST(RigTest, CalibFileAndInlineLensExcludeEachOther) {
 }
 
 TEST(RigTest, WriteRefusesAnIncompleteRig) {
-  TempDir dir;
+  testutil::ScratchDir dir;
   io::Rig rig = sample_rig(dir / "drive");
   rig.cameras[1].calib.T_cam_lidar.reset();
   const auto path = dir / "rig.yaml";

@@ -54,6 +54,21 @@ fs::path write_temp_file(const std::string& name, const std::string& contents) {
   return p;
 }
 
+ScratchDir::ScratchDir() {
+  static int count = 0;
+  path_ = temp_dir() / ("scratch_" + std::to_string(count++));
+  fs::create_directories(path_);
+}
+
+fs::path ScratchDir::write(const std::string& name, const std::string& text) const {
+  const fs::path p = path_ / name;
+  fs::create_directories(p.parent_path());
+  std::ofstream out(p, std::ios::binary);
+  out.write(text.data(), static_cast<std::streamsize>(text.size()));
+  if (!out) throw std::runtime_error("cannot write test file " + p.string());
+  return p;
+}
+
 fs::path shared_dir() { return fs::path(CALIBFORMER_SHARED_DIR); }
 fs::path realdata(const std::string& name) { return shared_dir() / "realdata" / name; }
 fs::path source_dir() { return fs::path(CALIBFORMER_SOURCE_DIR); }

@@ -12,6 +12,19 @@ std::filesystem::path temp_dir();
 void finish_temp_dir(bool keep);
 /// Writes `contents` to temp_dir() / name and returns the path.
 std::filesystem::path write_temp_file(const std::string& name, const std::string& contents);
+/// A fresh folder of its own under temp_dir(), for one test's files (removed with temp_dir()).
+class ScratchDir {
+ public:
+  ScratchDir();
+  /// Writes `text` to path() / name (making its folders) and returns the path.
+  std::filesystem::path write(const std::string& name, const std::string& text) const;
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
 /// ../shared (CMake setting CALIBFORMER_SHARED_DIR).
 std::filesystem::path shared_dir();
 /// shared_dir() / "realdata" / name
