@@ -43,6 +43,7 @@ calibformer_add_module(io
             src/io/perturbation_file.cpp src/io/pinhole_view.cpp src/io/camera_calib.cpp
             src/io/calib_yaml.cpp src/io/opencv_xml.cpp src/io/ros_calib.cpp src/io/opencv_calib.cpp
             src/io/kalibr_calib.cpp src/io/kitti360_calib.cpp src/io/rig.cpp
+            src/io/cloud_fields.cpp src/io/pcd.cpp src/io/ply.cpp src/io/cloud_writer.cpp
     DEPS calibformer::geometry calibformer::camera calibformer_opencv
          nlohmann_json::nlohmann_json
     PRIVATE_DEPS yaml-cpp
@@ -69,7 +70,8 @@ calibformer_add_module(refine
     SOURCES src/refine/update.cpp src/refine/image_features.cpp src/refine/scan.cpp
             src/refine/lidar_features.cpp src/refine/visibility.cpp src/refine/motion.cpp
             src/refine/objectives.cpp src/refine/refiner.cpp src/refine/frames.cpp
-            src/refine/report.cpp src/refine/covariance.cpp
+            src/refine/report.cpp src/refine/covariance.cpp src/refine/determinacy.cpp
+            src/refine/pairing.cpp src/refine/check.cpp
     DEPS calibformer::io calibformer::geometry calibformer::core calibformer::viz Ceres::ceres
     PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
     PCH <Eigen/Dense> <ceres/ceres.h>)

@@ -16,8 +16,8 @@ build=${FUZZ_BUILD_DIR:-$root/build-fuzz}
 shared=${SHARED_DIR:-$root/../shared}
 seconds=${FUZZ_SECONDS:-60}
 jobs=${JOBS:-$(nproc)}
-read -r -a targets <<<"${FUZZ_TARGETS:-odometry_calib object_calib raw_calib velodyne poses_times \
-perturbations pose_json config image_header camera_calib rig checkpoint}"
+read -r -a targets <<<"${FUZZ_TARGETS:-odometry_calib object_calib raw_calib velodyne point_cloud \
+poses_times perturbations pose_json config image_header camera_calib rig checkpoint}"
 read -r -a extra <<<"${FUZZ_ARGS:-}"
 
 # The dictionary of each target (fuzz/dict/), if any.
@@ -25,6 +25,7 @@ declare -A dict=(
   [odometry_calib]=kitti_calib [object_calib]=kitti_calib [raw_calib]=kitti_calib
   [poses_times]=numbers [perturbations]=csv [pose_json]=json [config]=config
   [image_header]=png [checkpoint]=checkpoint [camera_calib]=yaml [rig]=yaml
+  [point_cloud]=point_cloud
 )
 # More flags of a target: LibTorch's zip reader (miniz) leaks on its error paths. The config
 # target allocates much (yaml-cpp), ASan's allocation bookkeeping tops its profile, and in one

@@ -36,6 +36,9 @@ if [ ! -d "$real" ]; then
 fi
 shopt -s nullglob globstar
 
+# --- point-cloud files ---
+seed_files point_cloud "$root"/tests/fixtures/clouds/*.pcd "$root"/tests/fixtures/clouds/*.ply
+
 # --- camera files and rigs ---
 seed_files camera_calib "$root"/tests/fixtures/calib/*.yaml "$root"/tests/fixtures/calib/*.yml \
     "$root"/tests/fixtures/calib/*.xml "$real"/kitti360_*/perspective.txt

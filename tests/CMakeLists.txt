@@ -45,6 +45,7 @@ calibformer_add_test(io_tests
     SOURCES io/velodyne_io_test.cpp io/image_io_test.cpp io/kitti_calib_test.cpp
             io/calib_writer_test.cpp io/kitti_sequence_test.cpp io/hostile_input_test.cpp
             io/camera_calib_test.cpp io/rig_test.cpp io/pinhole_view_test.cpp
+            io/point_cloud_file_test.cpp
     LIBS calibformer::io calibformer::config)
 calibformer_add_test(config_tests SOURCES config/config_test.cpp config/coverage_test.cpp
     LIBS calibformer::config)
@@ -58,8 +59,9 @@ calibformer_add_test(synth_integration_tests LABEL integration
 calibformer_add_test(refine_tests
     SOURCES refine/motion_test.cpp refine/image_features_test.cpp refine/lidar_features_test.cpp
             refine/objectives_test.cpp refine/refiner_test.cpp refine/visibility_test.cpp
-            refine/frames_test.cpp
-    LIBS calibformer::refine)
+            refine/frames_test.cpp refine/scan_test.cpp refine/determinacy_test.cpp
+            refine/pairing_test.cpp refine/check_test.cpp
+    LIBS calibformer::refine calibformer::synth)
 calibformer_add_test(refine_integration_tests LABEL integration
     SOURCES refine/refine_integration_test.cpp
     LIBS calibformer::refine calibformer_testutil_drive)
@@ -75,6 +77,7 @@ target_include_directories(fuzz_replay_tests PRIVATE ${_fuzz_targets})
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_geometry_tests LABEL integration
       SOURCES cli/project_cli_test.cpp cli/refine_cli_test.cpp cli/camera_cli_test.cpp
+              cli/lidar_cli_test.cpp
       LIBS calibformer::synth nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_geometry_tests PRIVATE
       CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")

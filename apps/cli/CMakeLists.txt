@@ -1,7 +1,7 @@
 # The calibformer command. Without LibTorch (CALIBFORMER_WITH_TORCH=OFF) it has the geometric
 # commands only: project, synth, perturbations, refine.
 set(_cli_sources main.cpp cmd_project.cpp cmd_synth.cpp cmd_perturbations.cpp cmd_refine.cpp
-    frame_input.cpp rig_runner.cpp)
+    cmd_convert.cpp cmd_check.cpp frame_input.cpp rig_runner.cpp)
 if(CALIBFORMER_WITH_TORCH)
   list(APPEND _cli_sources cmd_model_info.cpp cmd_train.cpp cmd_eval.cpp cmd_tables.cpp
        cmd_calibrate.cpp)

@@ -17,21 +17,11 @@
 #include "calibformer/refine/report.h"
 #include "commands.h"
 #include "frame_input.h"
+#include "refine_request.h"
 #include "rig_runner.h"
 
 namespace calibformer::cli {
 namespace {
-
-struct RefineArgs {
-  CommonOptions common;
-  StartOptions start;
-  FrameOptions frames;
-  std::string gt, out;
-  std::string objective = "both", deskew = "auto", translation = "auto", hops = "on";
-  BoundOptions bounds;
-  bool force = false;
-};
-
 void run_refine_rig(const RefineArgs& a, int threads);
 
 refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
@@ -39,13 +29,14 @@ refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   o.objective = refine::parse_objective(a.objective);
   apply_bound_options(a.bounds, &o);
   o.hops = parse_on_off("--hops", a.hops);
+  o.determinacy.enabled = parse_on_off("--determinacy", a.determinacy);
   o.threads = threads;
   o.validate();
   return o;
 }
 
-/// Prepares and refines one camera's frames; with `progress` false no progress bars are drawn
-/// (the cameras of a rig run in parallel).
+}  // namespace
+
 refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& a,
                                  const StartOptions& start, int threads, bool progress) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -70,11 +61,16 @@ refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& 
                       str("stage ", stage + 1, "/", stages));
         }
       });
-  if (bar) bar->finish(run.result.kept_start ? "start kept" : "refined");
+  if (bar) {
+    bar->finish(run.result.kept_start || !run.result.determinacy.determined ? "start kept"
+                                                                             : "refined");
+  }
   refine::release_features(&run.prepared);
   run.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
 }
+
+namespace {
 
 void run_refine(const RefineArgs& a) {
   const int threads = apply_common_options(a.common);
@@ -87,7 +83,7 @@ void run_refine(const RefineArgs& a) {
   out.commit();
   std::fprintf(stderr, "score %.4f -> %.4f%s; wrote %s/{%s,result.json,report.md}\n",
                run.result.score_before.value, run.result.score_refined.value,
-               run.result.kept_start ? " (worse: the start is kept)" : "", a.out.c_str(),
+               refine::outcome_note(run.result), a.out.c_str(),
                run.camera_file ? run.calib_file.filename().c_str() : "calib.txt");
 }
 
@@ -118,6 +114,10 @@ void register_refine(CLI::App& app) {
   cmd->add_option("--translation", a->translation,
                   "auto (default: refined from 3 frames on, kept below), on, off");
   add_bound_options(cmd, &a->bounds);
+  cmd->add_option("--determinacy", a->determinacy,
+                  "on (default): keep the start, and say determined: false, where the frames do "
+                  "not determine the pose (docs/refine.md \"Never quietly worse\"); off: always "
+                  "take the optimiser's estimate when it scores higher");
   cmd->add_option("--hops", a->hops,
                   "on (default): search again from the best edge result moved 6 and 12 cm / "
                   "0.5 and 1 deg along and about each axis (docs/refine.md); off: the seven "

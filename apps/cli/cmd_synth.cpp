@@ -24,6 +24,8 @@ struct SynthArgs {
   double spread_r_deg = 2.0;
   std::string camera_model = camera::to_string(camera::LensModel::kPinhole);
   std::vector<std::string> rig_cameras;  ///< NAME:MODEL:YAW_DEG
+  std::string lidar = "hdl64";
+  std::string point_order = synth::to_string(synth::PointOrder::kRing);
   bool quiet = false;
 };
 
@@ -56,6 +58,8 @@ void run_synth(SynthArgs& a) {
     throw ConfigError(std::string("--camera-model: ") + e.what());
   }
   for (const auto& spec : a.rig_cameras) cfg.rig_cameras.push_back(parse_rig_camera(spec));
+  cfg.lidar = synth::lidar_preset(a.lidar);
+  cfg.lidar.point_order = synth::parse_point_order(a.point_order);
   cfg.validate();
   const synth::SynthSummary s = synth::write_synth_dataset(cfg, a.out, !a.quiet);
   const double rate = s.seconds > 0 ? static_cast<double>(s.frames_rendered) / s.seconds : 0.0;
@@ -106,6 +110,13 @@ void register_synth(CLI::App& app) {
                   "A further camera NAME:MODEL:YAW_DEG (repeatable): camera 2 turned by YAW "
                   "about its vertical axis (positive: to the right), images in image_NAME/; "
                   "each sequence then holds rig.yaml with every camera and their pairs");
+  cmd->add_option("--lidar", args->lidar,
+                  "Simulated LiDAR: vlp16, hdl32, hdl64 or os128 (docs/synth.md \"LiDARs\")")
+      ->capture_default_str();
+  cmd->add_option("--point-order", args->point_order,
+                  "How scans are stored: ring (ring by ring, KITTI's), azimuth (firing order, "
+                  "nuScenes') or shuffled")
+      ->capture_default_str();
   cmd->add_flag("--quiet", args->quiet, "No progress bar");
   add_common_options(cmd, &args->common);
   cmd->callback([args]() { run_synth(*args); });

@@ -58,6 +58,13 @@ void register_eval(CLI::App& app);
 void register_perturbations(CLI::App& app);
 void register_tables(CLI::App& app);
 void register_refine(CLI::App& app);
+void register_convert(CLI::App& app);
+void register_check(CLI::App& app);
+
+/// The exit code main returns after a command that succeeded (0 unless a command sets one,
+/// e.g. check's verdict).
+void set_exit_code(int code);
+int exit_code();
 void register_calibrate(CLI::App& app);
 
 }  // namespace calibformer::cli

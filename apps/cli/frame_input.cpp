@@ -30,10 +30,50 @@ double elevation_offset_rad(double deg) {
   return deg * M_PI / 180.0;
 }
 
-std::vector<refine::FrameSource> frame_sources(const FrameOptions& a,
-                                               std::vector<refine::RejectedFrame>* rejected) {
+/// --frames and --max-frames. @throws ConfigError naming the flag.
+refine::SequenceSelection frame_selection(const FrameOptions& a) {
+  refine::SequenceSelection selection;
+  if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
+  if (a.max_frames < 1 || a.max_frames > kMaxFrames) {
+    throw ConfigError(str("--max-frames ", a.max_frames, ": expected 1 to ", kMaxFrames,
+                          " (a 1408 x 376 frame holds ~25 MB of features; docs/refine.md)"));
+  }
+  selection.max_frames = a.max_frames;
+  return selection;
+}
+
+/// --images DIR --scans DIR: the pairs (refine/pairing.h), reported on stderr.
+std::vector<refine::FrameSource> paired_sources(const FrameOptions& a, FrameRequest* r) {
+  refine::SequenceSelection selection = frame_selection(a);
+  refine::PairingOptions pairing;
+  pairing.max_pair_gap_ms = a.max_pair_gap_ms;
+  refine::PairedFrames paired = refine::pair_folder_frames(a.images, a.scans, selection, pairing);
+  const int64_t budget = frames_in_budget(paired.sources.front().image);
+  if (static_cast<int64_t>(paired.sources.size()) > budget) {
+    selection.max_frames = budget;
+    paired = refine::pair_folder_frames(a.images, a.scans, selection, pairing);
+  }
+  r->pairing = refine::to_string(paired.method);
+  r->largest_pair_gap_ms = paired.largest_gap_s * 1000.0;
+  std::fprintf(stderr, "calibformer: paired %zu frames by %s (largest gap %.1f ms, %zu files "
+               "skipped)\n", paired.sources.size(), r->pairing.c_str(), r->largest_pair_gap_ms,
+               paired.skipped.size());
+  r->rejected.insert(r->rejected.end(), paired.skipped.begin(), paired.skipped.end());
+  return paired.sources;
+}
+
+std::vector<refine::FrameSource> frame_sources(const FrameOptions& a, FrameRequest* r) {
+  std::vector<refine::RejectedFrame>* rejected = &r->rejected;
   const auto format = io::parse_cloud_format(a.cloud_format);
   const double elevation = elevation_offset_rad(a.lidar_elevation_offset_deg);
+  if (!a.images.empty()) {
+    auto sources = paired_sources(a, r);
+    for (auto& s : sources) {
+      s.cloud_format = format;
+      s.elevation_offset_rad = elevation;
+    }
+    return sources;
+  }
   if (a.sequence.empty()) {
     refine::FrameSource one{std::filesystem::path(a.cloud).stem().string(), a.image, a.cloud, {},
                             0.0};
@@ -41,13 +81,7 @@ std::vector<refine::FrameSource> frame_sources(const FrameOptions& a,
     one.elevation_offset_rad = elevation;
     return {one};
   }
-  refine::SequenceSelection selection;
-  if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
-  if (a.max_frames < 1 || a.max_frames > kMaxFrames) {
-    throw ConfigError(str("--max-frames ", a.max_frames, ": expected 1 to ", kMaxFrames,
-                               " (a 1408 x 376 frame holds ~25 MB of features; docs/refine.md)"));
-  }
-  selection.max_frames = a.max_frames;
+  refine::SequenceSelection selection = frame_selection(a);
   auto sources = refine::list_sequence_frames(a.sequence, selection,
                                               refine::ScanTiming{}.period_s, rejected);
   const int64_t budget = sources.empty() ? kMaxFrames : frames_in_budget(sources.front().image);
@@ -126,10 +160,18 @@ void add_frame_options(CLI::App* cmd, FrameOptions* o) {
   cmd->add_option("--frames", o->frames, "Frames A:B of the sequence (0-based, B excluded)");
   cmd->add_option("--max-frames", o->max_frames,
                   "At most this many evenly spaced frames (default 40, at most 60)");
+  cmd->add_option("--images", o->images,
+                  "A folder of images (with --scans): frames paired by the timestamps in the "
+                  "file names, a times.txt in each folder, or sorted index (docs/lidars.md)");
+  cmd->add_option("--scans", o->scans, "A folder of scans (.bin, .pcd.bin, .pcd, .ply)");
+  cmd->add_option("--max-pair-gap-ms", o->max_pair_gap_ms,
+                  "Skip an image whose nearest scan is farther in time (default 50)");
   cmd->add_option("--image", o->image, "One image (with --cloud) instead of a sequence");
-  cmd->add_option("--cloud", o->cloud, "Its LiDAR scan (KITTI .bin or nuScenes .pcd.bin)");
+  cmd->add_option("--cloud", o->cloud,
+                  "Its LiDAR scan (KITTI .bin, nuScenes .pcd.bin, PCD or PLY; docs/lidars.md)");
   cmd->add_option("--cloud-format", o->cloud_format,
-                  "auto (default: nuscenes for *.pcd.bin, kitti otherwise), kitti, nuscenes");
+                  "auto (default: by the name: *.pcd.bin nuscenes, *.pcd pcd, *.ply ply, kitti "
+                  "otherwise), kitti, nuscenes, pcd, ply");
   cmd->add_option("--lidar-elevation-offset-deg", o->lidar_elevation_offset_deg,
                   "Raise every LiDAR return's elevation by this angle before use (default 0; "
                   "KITTI's HDL-64E scans: 0.205, docs/refine.md)");
@@ -191,20 +233,28 @@ FrameRequest resolve_frames(const FrameOptions& a) {
   if (!a.rig.empty()) throw ConfigError("--rig: internal error, use resolve_rig_frames");
   const bool one_frame = !a.image.empty() && !a.cloud.empty();
   const bool a_frame_flag = !a.image.empty() || !a.cloud.empty();
-  if (a.sequence.empty() ? !one_frame : a_frame_flag) {
-    throw ConfigError("give either --sequence DIR or both --image IMG and --cloud BIN");
+  const bool folders = !a.images.empty() && !a.scans.empty();
+  const bool a_folder_flag = !a.images.empty() || !a.scans.empty();
+  const int given = (a.sequence.empty() ? 0 : 1) + (a_frame_flag ? 1 : 0) + (a_folder_flag ? 1 : 0);
+  if (given != 1 || (a_frame_flag && !one_frame) || (a_folder_flag && !folders)) {
+    throw ConfigError("give one of --sequence DIR, --images DIR with --scans DIR, or --image IMG "
+                      "with --cloud SCAN");
   }
-  if (a.sequence.empty() && !a.frames.empty()) throw ConfigError("--frames needs --sequence");
+  if (one_frame && !a.frames.empty()) {
+    throw ConfigError("--frames needs --sequence or --images/--scans");
+  }
   if (!a.sequence.empty() && !std::filesystem::is_directory(a.sequence)) {
     throw ConfigError(str("--sequence '", a.sequence, "': no such folder (expected a KITTI "
                                "odometry sequence with image_2/, velodyne/ and calib.txt)"));
   }
   const std::string calib_path =
       a.calib.empty() && !a.sequence.empty() ? a.sequence + "/calib.txt" : a.calib;
-  if (calib_path.empty()) throw ConfigError("--calib is required with --image and --cloud");
+  if (calib_path.empty()) {
+    throw ConfigError("--calib is required with --image/--cloud and --images/--scans");
+  }
   FrameRequest r;
   r.calib_path = calib_path;
-  r.sources = frame_sources(a, &r.rejected);
+  r.sources = frame_sources(a, &r);
   if (is_kitti_calib(calib_path)) {
     r.calib = io::read_kitti_calib(calib_path);
     r.camera = refine::pinhole_for_sources(r.calib.K, r.sources);
@@ -217,9 +267,10 @@ FrameRequest resolve_frames(const FrameOptions& a) {
 
 std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& a, const io::Rig& rig,
                                              int64_t budget_frames) {
-  if (!a.sequence.empty() || !a.image.empty() || !a.cloud.empty() || !a.calib.empty()) {
+  if (!a.sequence.empty() || !a.image.empty() || !a.cloud.empty() || !a.calib.empty() ||
+      !a.images.empty() || !a.scans.empty()) {
     throw ConfigError("--rig names the frames and calibrations: give no --sequence, --image, "
-                      "--cloud or --calib with it");
+                      "--cloud, --images, --scans or --calib with it");
   }
   refine::SequenceSelection selection;
   if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
@@ -270,6 +321,8 @@ StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
   }
   if (!gt.empty()) run->T_gt = io::read_kitti_calib(gt).T_cam_lidar;
   run->sources = request.sources;
+  run->pairing = request.pairing;
+  run->largest_pair_gap_ms = request.largest_pair_gap_ms;
   run->deskew = options.deskew;
   run->keep_compensated = options.keep_compensated;
   const auto t0 = std::chrono::steady_clock::now();

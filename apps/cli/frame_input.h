@@ -12,6 +12,7 @@
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/rig.h"
 #include "calibformer/geometry/pose.h"
+#include "calibformer/refine/pairing.h"
 #include "calibformer/refine/report.h"
 #include "commands.h"
 
@@ -21,6 +22,8 @@ namespace calibformer::cli {
 /// --lidar-elevation-offset-deg.
 struct FrameOptions {
   std::string sequence, frames, image, cloud, calib, cloud_format = "auto";
+  std::string images, scans;  ///< --images DIR --scans DIR (refine/pairing.h)
+  double max_pair_gap_ms = refine::PairingOptions{}.max_pair_gap_ms;
   std::string rig;  ///< --rig FILE: every camera of a rig.yaml (io/rig.h)
   int64_t max_frames = 40;
   double lidar_elevation_offset_deg = 0.0;
@@ -45,6 +48,8 @@ struct FrameRequest {
   std::filesystem::path calib_path;
   std::vector<refine::FrameSource> sources;
   std::vector<refine::RejectedFrame> rejected;  ///< frames the listing rejected
+  std::string pairing;  ///< --images/--scans: how they were paired (refine/pairing.h)
+  double largest_pair_gap_ms = 0.0;
 };
 FrameRequest resolve_frames(const FrameOptions& options);
 

@@ -81,6 +81,13 @@ CLI::Validator non_negative_seed() {
       "");
 }
 
+namespace {
+int g_exit_code = 0;
+}  // namespace
+
+void set_exit_code(int code) { g_exit_code = code; }
+int exit_code() { return g_exit_code; }
+
 int apply_common_options(const CommonOptions& options) {
   core::tune_allocator();
 #ifdef CALIBFORMER_WITH_TORCH
@@ -104,6 +111,8 @@ int main(int argc, char** argv) {
   cli::register_synth(app);
   cli::register_perturbations(app);
   cli::register_refine(app);
+  cli::register_convert(app);
+  cli::register_check(app);
 #ifdef CALIBFORMER_WITH_TORCH
   cli::register_model_info(app);
   cli::register_train(app);
@@ -133,5 +142,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "calibformer: %s\n", e.what());
     return 1;
   }
-  return 0;
+  return cli::exit_code();
 }

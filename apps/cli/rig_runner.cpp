@@ -139,6 +139,7 @@ ordered_json RigRunner::summary_json(const std::vector<PairCheck>& pairs) const 
       c["score_start"] = r.score_before.value;
       c["score_result"] = r.score_after.value;
       c["kept_start"] = r.kept_start;
+      c["determined"] = r.determinacy.determined;
       c["errors"] = truth_json(o.camera.run);
     }
     cameras.push_back(c);
@@ -179,7 +180,9 @@ std::string RigRunner::summary_markdown(const std::vector<PairCheck>& pairs,
     md += str("| [", o.name, "](", o.name, "/report.md) | ", lens, " | ",
               run.prepared.frames.size(), " | ", fixed(run.result.score_before.value, 4), " -> ",
               fixed(run.result.score_after.value, 4), " | ", truth, " | ",
-              run.result.kept_start ? "start kept" : "refined", " |\n");
+              run.result.kept_start || !run.result.determinacy.determined ? "start kept"
+                                                                          : "refined",
+              " |\n");
   }
   if (!pairs.empty()) {
     md += "\nCalibrated pairs: the relative pose the two LiDAR calibrations imply, against the "
@@ -212,7 +215,7 @@ void RigRunner::print_summary(const std::string& out) const {
     if (!o.ok) continue;
     const auto& r = o.camera.run.result;
     std::fprintf(stderr, "%s: score %.4f -> %.4f%s\n", o.name.c_str(), r.score_before.value,
-                 r.score_after.value, r.kept_start ? " (worse: the start is kept)" : "");
+                 r.score_after.value, refine::outcome_note(r));
   }
   std::fprintf(stderr, "wrote %s/{report.md,result.json,rig.yaml} and a folder per camera\n",
                out.c_str());

@@ -37,6 +37,25 @@ void velodyne(const uint8_t* data, size_t size) {
   });
 }
 
+void point_cloud(const uint8_t* data, size_t size) {
+  static const fs::path folder = scratch_dir("point_cloud");
+  const fs::path pcd = folder / "x.pcd", ply = folder / "x.ply";
+  write_bytes(pcd, as_text(data, size));
+  write_bytes(ply, as_text(data, size));
+  for (const auto& [path, call] : {std::pair{pcd, "read_pcd"}, std::pair{ply, "read_ply"}}) {
+    expect_calibformer_errors(call, [&, call = call, path = path] {
+      const io::PointCloud c = io::read_scan(path);
+      check_scan(c, call);
+      const auto n = static_cast<size_t>(c.size());
+      expect_result(c.ring.empty() || c.ring.size() == n, call, "returned rings of another size");
+      expect_result(c.time_s.empty() || c.time_s.size() == n, call, "returned times of another size");
+      for (const double t : c.time_s) {
+        expect_result(std::isfinite(t) && t >= 0.0 && t <= 0.5, call, "returned a time outside [0, 0.5] s");
+      }
+    });
+  }
+}
+
 void poses_times(const uint8_t* data, size_t size) {
   static const fs::path path = scratch_dir("poses_times") / "00.txt";
   write_bytes(path, as_text(data, size));

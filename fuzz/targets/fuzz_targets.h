@@ -33,6 +33,8 @@ void object_calib(const uint8_t* data, size_t size);
 void raw_calib(const uint8_t* data, size_t size);
 /// read_scan as KITTI (x.bin) and as nuScenes (x.pcd.bin).
 void velodyne(const uint8_t* data, size_t size);
+/// read_scan of the input as x.pcd and as x.ply (point_cloud_file.h).
+void point_cloud(const uint8_t* data, size_t size);
 /// read_kitti_poses and read_kitti_times on the same file.
 void poses_times(const uint8_t* data, size_t size);
 /// read_deviations, then deviations_for_frames on its rows.

@@ -46,9 +46,14 @@ TEST(RefineFromOriginsTest, TheOriginThatRefinesToTheBetterScoreWinsWhateverItsP
   EXPECT_EQ(r.best, 1u);
   EXPECT_GT(r.runs[1].score.value, r.runs[0].score.value);
   for (size_t i = 0; i < 2; ++i) {
-    EXPECT_TRUE(r.runs[i].T_estimate.isApprox(r.results[i].T_refined));
-    EXPECT_EQ(r.runs[i].score.value, r.results[i].score_refined.value);
+    // An undetermined refinement stands for its origin, unmoved (refine/determinacy.h).
+    const refine::RefineResult& res = r.results[i];
+    const bool determined = res.determinacy.determined;
+    EXPECT_TRUE(r.runs[i].T_estimate.isApprox(determined ? res.T_refined : res.T_start));
+    EXPECT_EQ(r.runs[i].score.value,
+              determined ? res.score_refined.value : res.score_before.value);
   }
+  EXPECT_TRUE(r.results[1].determinacy.determined) << r.results[1].determinacy.reason;
   const auto won = geometry::pose_error(r.runs[1].T_estimate, T_gt);
   const auto lost = geometry::pose_error(r.runs[0].T_estimate, T_gt);
   EXPECT_LT(won.translation_l2_cm, 1.0);

@@ -156,7 +156,8 @@ TEST(RefineCliTest, TheBoundFlagsLimitTheChange) {
                         " --cloud " + (kitti360() / "velodyne" / "000010.bin").string() +
                         " --calib " + (kitti360() / "calib.txt").string() +
                         " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 4 --objective edges"
-                        " --bound-t-cm 2 --bound-r-deg 0.05 --out " + out.string());
+                        " --bound-t-cm 2 --bound-r-deg 0.05 --determinacy off --out " +
+                        out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
   EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 2.0);
@@ -253,7 +254,7 @@ TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
   expect_exit_two(seq + " --init " + nan.string(), nan.string());
   expect_exit_two(seq + " --init /nonexistent/init.json", "/nonexistent/init.json");
   expect_exit_two(seq + " --image " + (kitti360() / "image_2" / "000000.png").string(),
-                  "give either --sequence DIR or both --image IMG and --cloud BIN");
+                  "give one of --sequence DIR, --images DIR with --scans DIR, or --image IMG");
   expect_exit_two("--sequence /nonexistent/seq --out " + out.string(),
                   "--sequence '/nonexistent/seq': no such folder");
   std::string deep = "{\"T_cam_lidar\": " + std::string(100000, '[') + std::string(100000, ']');

@@ -73,6 +73,13 @@ TEST(FuzzReplayTest, CameraCalib) {
           "tests/fixtures/calib/kitti360_image_02.yaml"});
 }
 
+TEST(FuzzReplayTest, PointCloud) {
+  replay("point_cloud", &fuzz::point_cloud,
+         {"tests/fixtures/clouds/binary.pcd", "tests/fixtures/clouds/binary_compressed.pcd",
+          "tests/fixtures/clouds/ascii_reordered.pcd", "tests/fixtures/clouds/binary.ply",
+          "tests/fixtures/clouds/ascii.ply"});
+}
+
 TEST(FuzzReplayTest, Rig) {
   replay("rig", &fuzz::rig, {"tests/fixtures/calib/rig_two_cameras.yaml"});
 }

@@ -27,7 +27,8 @@ std::string bytes_of(const std::vector<float>& values) {
 }
 
 TEST(VelodyneIoTest, WriteReadRoundTrip) {
-  const io::PointCloud points{{1.5f, -2.0f, 0.25f, 0.5f, 10.f, 20.f, -3.f, 1.f}};
+  io::PointCloud points;
+  points.rows = {1.5f, -2.0f, 0.25f, 0.5f, 10.f, 20.f, -3.f, 1.f};
   const auto path = testutil::temp_dir() / "sub" / "scan.bin";
   io::write_velodyne_bin(path, points);
   const auto read = io::read_velodyne_bin(path);
@@ -138,7 +139,7 @@ TEST(ScanFormatTest, NuscenesRecordsReadWithIntensityScaledToOne) {
   EXPECT_EQ(io::resolve_cloud_format(io::CloudFormat::kAuto, "a/b.bin"),
             io::CloudFormat::kKitti);
   EXPECT_EQ(io::parse_cloud_format("nuscenes"), io::CloudFormat::kNuscenes);
-  EXPECT_THROW(io::parse_cloud_format("pcd"), ConfigError);
+  EXPECT_THROW(io::parse_cloud_format("las"), ConfigError);
 }
 
 TEST(ScanFormatTest, NeitherFormatIsEverReadAsTheOther) {

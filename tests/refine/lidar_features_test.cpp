@@ -124,8 +124,13 @@ TEST(LidarFeaturesTest, RingsThatCrossNearTheSensorGiveNoEdgeOnTheRoad) {
   const auto scan = refine::make_scan(rows.data(), static_cast<int64_t>(rows.size() / 4), 0.5);
   ASSERT_EQ(scan.num_rings(), 6);
   auto road_edges = [&](const refine::LidarFeatureOptions& options) {
+    // Pairs across rings up to 1 deg apart, as on a dense sensor: the 1.2 deg pairs stay apart
+    // (their range steps would otherwise mark the road as a grazing surface).
+    refine::SensorGaps gaps = refine::sensor_gaps(scan, options);
+    gaps.across_rings_rad = 1.0 * kDeg;
+    gaps.pairs_across_rings = true;
     int n = 0;
-    for (const auto& e : refine::find_depth_edges(scan, options)) {
+    for (const auto& e : refine::find_depth_edges(scan, options, gaps)) {
       if (e.orientation == refine::EdgeOrientation::kHorizontal && azimuth_deg(e.point) > 0.5) ++n;
     }
     return n;

@@ -130,8 +130,11 @@ RefinedOrigins refine_from_origins(const std::vector<refine::RefineFrame>& frame
         }));
     StageOutcome run;
     run.name = origin.name;
-    run.T_estimate = run.T_after = out.results.back().T_refined;
-    run.score = out.results.back().score_refined;
+    // An undetermined refinement (refine/determinacy.h) stands for its origin, unmoved.
+    const refine::RefineResult& r = out.results.back();
+    const bool determined = r.determinacy.determined;
+    run.T_estimate = run.T_after = determined ? r.T_refined : origin.T;
+    run.score = determined ? r.score_refined : r.score_before;
     run.seconds = seconds_since(t0);
     out.runs.push_back(std::move(run));
     if (out.runs.back().score.value > out.runs[out.best].score.value) {

@@ -9,6 +9,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/io/point_cloud_file.h"
 
 namespace calibformer::io {
 namespace fs = std::filesystem;
@@ -118,13 +119,17 @@ CloudFormat parse_cloud_format(const std::string& name) {
   if (name == "auto") return CloudFormat::kAuto;
   if (name == "kitti") return CloudFormat::kKitti;
   if (name == "nuscenes") return CloudFormat::kNuscenes;
-  throw ConfigError(str("--cloud-format ", name, ": expected auto, kitti or nuscenes"));
+  if (name == "pcd") return CloudFormat::kPcd;
+  if (name == "ply") return CloudFormat::kPly;
+  throw ConfigError(str("--cloud-format ", name, ": expected auto, kitti, nuscenes, pcd or ply"));
 }
 
 std::string to_string(CloudFormat format) {
   switch (format) {
     case CloudFormat::kKitti: return "kitti";
     case CloudFormat::kNuscenes: return "nuscenes";
+    case CloudFormat::kPcd: return "pcd";
+    case CloudFormat::kPly: return "ply";
     case CloudFormat::kAuto: break;
   }
   return "auto";
@@ -132,7 +137,11 @@ std::string to_string(CloudFormat format) {
 
 CloudFormat resolve_cloud_format(CloudFormat format, const fs::path& path) {
   if (format != CloudFormat::kAuto) return format;
-  return has_nuscenes_suffix(path) ? CloudFormat::kNuscenes : CloudFormat::kKitti;
+  if (has_nuscenes_suffix(path)) return CloudFormat::kNuscenes;
+  const std::string ext = path.extension().string();
+  if (ext == ".pcd" || ext == ".PCD") return CloudFormat::kPcd;
+  if (ext == ".ply" || ext == ".PLY") return CloudFormat::kPly;
+  return CloudFormat::kKitti;
 }
 
 PointCloud read_nuscenes_bin(const fs::path& path) {
@@ -150,6 +159,7 @@ PointCloud read_nuscenes_bin(const fs::path& path) {
   read_bytes(path, num_bytes, reinterpret_cast<char*>(raw.data()));
   PointCloud points;
   points.rows.resize(static_cast<size_t>(n * kFloatsPerPoint));
+  points.ring.resize(static_cast<size_t>(n));
   float* a = points.data();
   for (int64_t i = 0; i < n; ++i) {
     const float* r = raw.data() + i * kNuscenesFloats;
@@ -176,12 +186,16 @@ PointCloud read_nuscenes_bin(const fs::path& path) {
     a[4 * i + 1] = r[1];
     a[4 * i + 2] = r[2];
     a[4 * i + 3] = r[3] / 255.0f;
+    points.ring[static_cast<size_t>(i)] = static_cast<int32_t>(r[4]);
   }
   return points;
 }
 
 PointCloud read_scan(const fs::path& path, CloudFormat format) {
-  if (resolve_cloud_format(format, path) == CloudFormat::kNuscenes) return read_nuscenes_bin(path);
+  const CloudFormat resolved = resolve_cloud_format(format, path);
+  if (resolved == CloudFormat::kNuscenes) return read_nuscenes_bin(path);
+  if (resolved == CloudFormat::kPcd) return read_pcd(path);
+  if (resolved == CloudFormat::kPly) return read_ply(path);
   auto points = read_velodyne_bin(path);
   check_kitti_reflectance(points, path);
   return points;

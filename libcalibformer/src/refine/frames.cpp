@@ -97,7 +97,7 @@ bool read_scan(const FrameSource& source, const fs::path& path, double min_range
                std::string* reason) {
   try {
     const auto rows = read_source_scan(source, path);
-    *scan = make_scan(rows.data(), rows.size(), min_range_m);
+    *scan = make_scan(rows, min_range_m);
     // A sweep spans metres to tens of metres; returns all within a metre are not one.
     Eigen::AlignedBox3f box;
     for (const auto& p : scan->points) box.extend(p);
@@ -234,7 +234,7 @@ void write_scan(const fs::path& path, const Scan& scan) {
 void write_compensated_scan(const fs::path& cloud, const fs::path& out, const Vector6d& velocity,
                             const ScanTiming& timing) {
   const auto rows = io::read_scan(cloud);
-  Scan scan = make_scan(rows.data(), rows.size(), 0.0);
+  Scan scan = make_scan(rows, 0.0);
   deskew_scan(scan, velocity, timing);
   write_scan(out, scan);
 }

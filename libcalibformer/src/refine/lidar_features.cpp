@@ -18,7 +18,7 @@ constexpr double kDegToRad = M_PI / 180.0;
 struct EdgeSink {
   const Scan& scan;
   const LidarFeatureOptions& options;
-  double cos_max_gap;
+  double cos_max_gap;  ///< of the pairs it is considering (along a ring or across rings)
   float reflectance_scale;  ///< the scan's 95th reflectance percentile
   const std::vector<uint8_t>& in_view;  ///< empty: every return
   std::vector<EdgeSample>* samples;
@@ -76,24 +76,6 @@ double elevation_of(const Eigen::Vector3f& p) {
                     std::hypot(static_cast<double>(p.x()), static_cast<double>(p.y())));
 }
 
-/// Median elevation of each ring's returns beyond 10 m (near returns carry the lasers'
-/// vertical offsets), or of all its returns when it has none that far.
-std::vector<double> ring_elevations(const Scan& scan) {
-  std::vector<double> out;
-  for (int64_t k = 0; k < scan.num_rings(); ++k) {
-    std::vector<double> far, all;
-    for (int64_t i = scan.ring_begin[k]; i < scan.ring_begin[k + 1]; ++i) {
-      const auto& p = scan.points[static_cast<size_t>(i)];
-      const double e = elevation_of(p);
-      all.push_back(e);
-      if (p.norm() > 10.0F) far.push_back(e);
-    }
-    std::vector<double>& use = far.size() >= 20 ? far : all;
-    out.push_back(core::upper_median(use));
-  }
-  return out;
-}
-
 /// Indices of one ring's returns sorted by azimuth, with the azimuths.
 struct RingIndex {
   std::vector<double> azimuth;
@@ -145,16 +127,55 @@ void LidarFeatureOptions::validate() const {
         reflectance_contrast, ">= 0 (0: no reflectance edges)");
   check(reflectance_weight > 0.0 && reflectance_weight <= 1.0, "reflectance_weight",
         reflectance_weight, "in (0, 1]");
+  check(max_ring_spacing_deg >= 0.0 && max_ring_spacing_deg < 90.0, "max_ring_spacing_deg",
+        max_ring_spacing_deg, "in [0, 90)");
+  check(gap_steps >= 1.0 && gap_steps <= 20.0, "gap_steps", gap_steps, "in [1, 20]");
+  check(gap_steps_across >= 1.0 && gap_steps_across <= 5.0, "gap_steps_across", gap_steps_across,
+        "in [1, 5]");
   check(jump_contrast >= 0.0 && std::isfinite(jump_contrast), "jump_contrast", jump_contrast, ">= 0");
+}
+
+double azimuth_step_rad(const Scan& scan) {
+  std::vector<double> steps;
+  for (int64_t k = 0; k < scan.num_rings(); ++k) {
+    for (int64_t i = scan.ring_begin[k] + 1; i < scan.ring_begin[k + 1]; ++i) {
+      const auto& a = scan.points[static_cast<size_t>(i - 1)];
+      const auto& b = scan.points[static_cast<size_t>(i)];
+      const double d = std::fabs(std::remainder(std::atan2(b.y(), b.x()) - std::atan2(a.y(), a.x()),
+                                                2.0 * M_PI));
+      if (d > 0.0) steps.push_back(d);
+    }
+  }
+  return steps.empty() ? 0.0 : core::upper_median(steps);
+}
+
+SensorGaps sensor_gaps(const Scan& scan, const LidarFeatureOptions& options) {
+  SensorGaps g;
+  g.ring_spacing_rad = ring_spacing_rad(scan);
+  g.azimuth_step_rad = azimuth_step_rad(scan);
+  const double floor = options.max_gap_deg * kDegToRad;
+  g.along_ring_rad = std::max(floor, options.gap_steps * g.azimuth_step_rad);
+  g.across_rings_rad = std::max(floor, options.gap_steps_across * g.ring_spacing_rad);
+  g.coherence_rad =
+      std::max(options.coherence_deg * kDegToRad, options.gap_steps_across * g.ring_spacing_rad);
+  g.pairs_across_rings = options.vertical_edges && scan.num_rings() >= 2 &&
+                         g.ring_spacing_rad <= options.max_ring_spacing_deg * kDegToRad;
+  return g;
 }
 
 std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOptions& options,
                                          const std::vector<uint8_t>& in_view) {
+  return find_depth_edges(scan, options, sensor_gaps(scan, options), in_view);
+}
+
+std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOptions& options,
+                                         const SensorGaps& gaps,
+                                         const std::vector<uint8_t>& in_view) {
   std::vector<EdgeSample> samples;
   std::vector<float> reflectance = scan.reflectance;
   const float reflectance_scale = reflectance.empty() ? 0.0F : core::percentile(reflectance, 0.95);
-  const EdgeSink sink{scan, options, std::cos(options.max_gap_deg * kDegToRad), reflectance_scale,
-                      in_view, &samples};
+  const EdgeSink sink{scan, options, std::cos(gaps.along_ring_rad), reflectance_scale, in_view,
+                      &samples};
   for (int64_t k = 0; k < scan.num_rings(); ++k) {
     const int64_t begin = scan.ring_begin[k], end = scan.ring_begin[k + 1];
     for (int64_t i = begin + 1; i < end; ++i) {
@@ -162,7 +183,9 @@ std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOpt
                     EdgeOrientation::kVertical);
     }
   }
-  if (!options.vertical_edges || scan.num_rings() < 2) return samples;
+  if (!gaps.pairs_across_rings) return samples;
+  const EdgeSink across{scan, options, std::cos(gaps.across_rings_rad), reflectance_scale,
+                        in_view, &samples};
   const std::vector<double> elevation = ring_elevations(scan);
   std::vector<int64_t> order(elevation.size());
   std::iota(order.begin(), order.end(), 0);
@@ -190,7 +213,7 @@ std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOpt
           k + 2 < rings.size()
               ? nearest_in_azimuth(rings[k + 2], azimuth(scan.points[static_cast<size_t>(j)]))
               : -1;
-      sink.consider(i, j, above, below, EdgeOrientation::kHorizontal);
+      across.consider(i, j, above, below, EdgeOrientation::kHorizontal);
     }
   }
   return samples;
@@ -198,6 +221,11 @@ std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOpt
 
 std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
                                        const LidarFeatureOptions& options) {
+  return coherent_edges(samples, options, options.coherence_deg * kDegToRad);
+}
+
+std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
+                                       const LidarFeatureOptions& options, double window) {
   if (options.min_neighbours <= 0) return samples;
   // Sorted by azimuth, neighbours are found in a window of the sorted order.
   std::vector<std::pair<double, size_t>> by_azimuth;
@@ -206,7 +234,6 @@ std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
     by_azimuth.emplace_back(std::atan2(p.y(), p.x()), i);
   }
   std::sort(by_azimuth.begin(), by_azimuth.end());
-  const double window = options.coherence_deg * kDegToRad;
   const double cos_window = std::cos(window);
   std::vector<EdgeSample> out;
   const size_t n = by_azimuth.size();
@@ -242,7 +269,11 @@ LidarFeatures extract_lidar_features(const Scan& scan, const std::vector<uint8_t
               "extract_lidar_features: ", in_view.size(), " view flags for ",
               scan.points.size(), " returns");
   LidarFeatures f;
-  f.edges = coherent_edges(find_depth_edges(scan, options, in_view), options);
+  f.gaps = sensor_gaps(scan, options);
+  f.rings = scan.num_rings();
+  f.ring_source = scan.ring_source;
+  f.edges = coherent_edges(find_depth_edges(scan, options, f.gaps, in_view), options,
+                           f.gaps.coherence_rad);
   std::vector<float> reflectance;
   for (size_t i = 0; i < scan.points.size(); ++i) {
     if (!in_view.empty() && in_view[i] == 0) continue;

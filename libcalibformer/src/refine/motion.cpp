@@ -98,7 +98,35 @@ double sweep_phase(double azimuth, const ScanTiming& timing) {
 
 }  // namespace
 
+namespace {
+
+/// return_times of a scan with per-point times (see motion.h).
+std::vector<double> stored_return_times(const Scan& scan, const ScanTiming& timing) {
+  constexpr double kNearReferenceRad = 2.0 * M_PI / 180.0;
+  std::vector<double> near;
+  for (size_t i = 0; i < scan.points.size(); ++i) {
+    const auto& p = scan.points[i];
+    const double d = std::remainder(std::atan2(p.y(), p.x()) - timing.reference_azimuth_rad,
+                                    2.0 * M_PI);
+    if (std::fabs(d) <= kNearReferenceRad) near.push_back(scan.time_s[i]);
+  }
+  double reference = 0.0;
+  if (!near.empty()) {
+    reference = core::upper_median(near);
+  } else {
+    for (const double t : scan.time_s) reference += t / static_cast<double>(scan.time_s.size());
+  }
+  std::vector<double> times(scan.points.size());
+  for (size_t i = 0; i < times.size(); ++i) times[i] = scan.time_s[i] - reference;
+  return times;
+}
+
+}  // namespace
+
 std::vector<double> return_times(const Scan& scan, const ScanTiming& timing) {
+  if (!scan.time_s.empty() && scan.time_s.size() == scan.points.size()) {
+    return stored_return_times(scan, timing);
+  }
   const double reference = sweep_phase(timing.reference_azimuth_rad, timing);
   std::vector<double> times(scan.points.size());
   for (size_t i = 0; i < scan.points.size(); ++i) {

@@ -35,7 +35,9 @@ FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
                        const SolveOptions& options, const VisibilityOptions& visibility,
                        bool with_edges, bool with_nid) {
   const DepthBuffer depth(frame.lidar.points, T_current, frame.camera, frame.image.width,
-                          frame.image.height, visibility);
+                          frame.image.height,
+                          visibility.for_ring_spacing(frame.lidar.gaps.ring_spacing_rad *
+                                                      frame.camera.fx()));
   FrameTerms terms;
   terms.level = &level;
   terms.camera = frame.camera;
@@ -319,6 +321,36 @@ void tally_solves(const std::vector<StageReport>& stages, RefineResult* result) 
   }
 }
 
+/// Tests whether the frames determine the refined pose (determinacy.h); where they do not, the
+/// start is the result, without an uncertainty.
+void check_determinacy(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
+                       const Vector6d& update, const SolveOptions& options,
+                       const VisibilityOptions& visibility, RefineResult* result) {
+  const DeterminacyOptions& o = options.determinacy;
+  if (!o.enabled || result->kept_start) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  Vector6d bounds;
+  const double probe_t = std::max(options.bound_translation_m, o.probe_t_m);
+  const double probe_r = std::max(options.bound_rotation_rad, o.probe_deg * M_PI / 180.0);
+  bounds << Eigen::Vector3d::Constant(options.estimate_translation ? probe_t : 0.0),
+      Eigen::Vector3d::Constant(probe_r);
+  const auto score_of = [&](const Vector6d& xi) {
+    return alignment_score(frames, apply_update(xi, T_start), options, visibility).value;
+  };
+  const std::vector<double> probes = probe_scores(update, bounds, o.probes, score_of);
+  const int64_t edges = result->stages.empty() ? 0 : result->stages.back().edge_samples;
+  result->determinacy =
+      assess_determinacy(update, result->score_refined.value, edges, uses_edges(options.objective),
+                         probes, result->optima, o);
+  result->determinacy_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (result->determinacy.determined) return;
+  result->T_cam_lidar = T_start;
+  result->score_after = result->score_before;
+  result->sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  result->sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+}
+
 }  // namespace
 
 RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
@@ -368,6 +400,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
         tally_solves(stages, &result);
         c.stages.insert(c.stages.end(), stages.begin(), stages.end());
         c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
+        result.optima.push_back({c.xi, c.score.value});
         ++result.restarts;
         candidates.push_back(std::move(c));
       };
@@ -429,6 +462,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
                                 c.xi.data(), true, progress, &c.covariance, first);
           tally_solves(c.stages, &result);
           c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
+          result.optima.push_back({c.xi, c.score.value});
           ++result.full_runs;
           if (c.score.value > best_full.score.value) best_full = std::move(c);
         }
@@ -467,6 +501,7 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
                                   : Eigen::Vector3d(covariance.diagonal().tail<3>().cwiseSqrt());
   result.T_cam_lidar = result.kept_start ? T_start : result.T_refined;
   result.score_after = result.kept_start ? result.score_before : result.score_refined;
+  check_determinacy(frames, T_start, update, options, visibility, &result);
   return result;
 }
 

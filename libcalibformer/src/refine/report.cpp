@@ -116,7 +116,10 @@ std::string report_markdown(const RefineRun& run,
                  fixed(r.score_refined.edge_alignment, 4), " | ", fixed(r.score_refined.nid, 4),
                  " |\n\n");
   md += r.kept_start ? "**The refined score is worse than the start's: the start is kept.**\n\n"
-                     : "The refined estimate scores higher than the start and is the result.\n\n";
+         : !r.determinacy.determined
+             ? str("**The frames do not determine the pose: the start is kept.** ",
+                   r.determinacy.reason, " (`result.json` \"determinacy\").\n\n")
+             : "The refined estimate scores higher than the start and is the result.\n\n";
   const auto sigma = [](double v, double scale, int digits) {
     return std::isfinite(v) ? fixed(v * scale, digits) : std::string("-");
   };
@@ -126,7 +129,7 @@ std::string report_markdown(const RefineRun& run,
                  sigma(r.sigma_rotation_rad.x(), kRadToDeg, 3), " / ",
                  sigma(r.sigma_rotation_rad.y(), kRadToDeg, 3), " / ",
                  sigma(r.sigma_rotation_rad.z(), kRadToDeg, 3), " deg",
-                 r.kept_start ? " (not known for the kept start)"
+                 r.kept_start || !r.determinacy.determined ? " (not known for the kept start)"
                  : !r.sigma_translation_m.allFinite() ? " (the translation was held, not estimated)"
                                                       : "",
                  ".\n\n");
@@ -159,38 +162,27 @@ std::string report_markdown(const RefineRun& run,
   return md;
 }
 
-}  // namespace
-
-std::string output_calib_format(const io::KittiCalib& calib) {
-  return calib.format == io::CalibFormat::kObject ? "object" : "odometry";
+ordered_json determinacy_json(const RefineResult& r) {
+  const Determinacy& d = r.determinacy;
+  ordered_json j = {{"tested", d.tested}, {"determined", d.determined}, {"reason", d.reason}};
+  if (!d.tested) return j;
+  j["edge_samples"] = d.edge_samples;
+  j["prominence"] = d.prominence;
+  j["relative_height"] = d.relative_height;
+  j["probe_median"] = d.probe_median;
+  j["probe_spread"] = d.probe_spread;
+  if (std::isfinite(d.rival_score)) {
+    j["rival"] = {{"score", d.rival_score},
+                  {"distance_cm", d.rival_distance_m * 100.0},
+                  {"distance_deg", d.rival_distance_deg}};
+  }
+  j["seconds"] = r.determinacy_seconds;
+  return j;
 }
 
-ordered_json refine_result_json(const RefineRun& run) {
-  const RefineResult& r = run.result;
-  ordered_json j = pose_keys(r.T_cam_lidar);
-  j["sigma_cm"] = {{"x", r.sigma_translation_m.x() * 100},
-                   {"y", r.sigma_translation_m.y() * 100},
-                   {"z", r.sigma_translation_m.z() * 100}};
-  j["sigma_deg"] = {{"roll", r.sigma_rotation_rad.x() * kRadToDeg},
-                    {"pitch", r.sigma_rotation_rad.y() * kRadToDeg},
-                    {"yaw", r.sigma_rotation_rad.z() * kRadToDeg}};
-  j["score_before"] = r.score_before.value;
-  j["score_after"] = r.score_after.value;
-  j["kept_start"] = r.kept_start;
-  j["scores"] = {{"start", score_json(r.score_before)},
-                 {"refined", score_json(r.score_refined)}};
-  j["objective"] = objective_name(run.solve.objective);
-  j["translation_refined"] = run.solve.estimate_translation;
-  j["at_bound"] = r.at_bound;
-  j["bounds"] = {{"t_cm", run.solve.bound_translation_m * 100},
-                 {"r_deg", run.solve.bound_rotation_rad * kRadToDeg}};
-  j["start"] = pose_keys(r.T_start);
-  j["start_source"] = run.start_source;
-  if (run.perturbation) {
-    j["perturbation"] = {{"t_cm", run.perturbation->t_cm},
-                         {"r_deg", run.perturbation->r_deg},
-                         {"seed", run.perturbation->seed}};
-  }
+/// The frames used and rejected, and what the de-skewing did to each.
+void add_frame_keys(const RefineRun& run, ordered_json* out) {
+  ordered_json& j = *out;
   ordered_json used = ordered_json::array(), rejected = ordered_json::array();
   for (const auto& f : run.prepared.frames) used.push_back(f.name);
   for (const auto& f : run.prepared.rejected) {
@@ -209,6 +201,65 @@ ordered_json refine_result_json(const RefineRun& run) {
   }
   j["deskew"] = {{"mode", deskew_mode_name(run)}, {"enabled", run.deskew}, {"frames", motion}};
   j["lidar_elevation_offset_deg"] = elevation_offset_deg(run);
+}
+
+/// The errors against the truth, where it is known.
+void add_truth_keys(const RefineRun& run, ordered_json* out) {
+  if (!run.T_gt) return;
+  const RefineResult& r = run.result;
+  ordered_json& j = *out;
+  j["errors_before"] = errors_json(r.T_start, *run.T_gt);
+  j["errors_after"] = errors_json(r.T_cam_lidar, *run.T_gt);
+  // The optimiser's estimate where the result is not it (a kept start, an undetermined pose).
+  if (!r.T_refined.isApprox(r.T_cam_lidar, 0.0)) {
+    j["errors_refined"] = errors_json(r.T_refined, *run.T_gt);
+  }
+}
+
+}  // namespace
+
+const char* outcome_note(const RefineResult& r) {
+  if (r.kept_start) return " (worse: the start is kept)";
+  if (!r.determinacy.determined) return " (not determined: the start is kept)";
+  return "";
+}
+
+std::string output_calib_format(const io::KittiCalib& calib) {
+  return calib.format == io::CalibFormat::kObject ? "object" : "odometry";
+}
+
+ordered_json refine_result_json(const RefineRun& run) {
+  const RefineResult& r = run.result;
+  ordered_json j = pose_keys(r.T_cam_lidar);
+  j["sigma_cm"] = {{"x", r.sigma_translation_m.x() * 100},
+                   {"y", r.sigma_translation_m.y() * 100},
+                   {"z", r.sigma_translation_m.z() * 100}};
+  j["sigma_deg"] = {{"roll", r.sigma_rotation_rad.x() * kRadToDeg},
+                    {"pitch", r.sigma_rotation_rad.y() * kRadToDeg},
+                    {"yaw", r.sigma_rotation_rad.z() * kRadToDeg}};
+  j["score_before"] = r.score_before.value;
+  j["score_after"] = r.score_after.value;
+  j["kept_start"] = r.kept_start;
+  j["determined"] = r.determinacy.determined;
+  j["determinacy"] = determinacy_json(r);
+  j["scores"] = {{"start", score_json(r.score_before)},
+                 {"refined", score_json(r.score_refined)}};
+  j["objective"] = objective_name(run.solve.objective);
+  j["translation_refined"] = run.solve.estimate_translation;
+  j["at_bound"] = r.at_bound;
+  j["bounds"] = {{"t_cm", run.solve.bound_translation_m * 100},
+                 {"r_deg", run.solve.bound_rotation_rad * kRadToDeg}};
+  j["start"] = pose_keys(r.T_start);
+  j["start_source"] = run.start_source;
+  if (!run.pairing.empty()) {
+    j["pairing"] = {{"method", run.pairing}, {"largest_gap_ms", run.largest_pair_gap_ms}};
+  }
+  if (run.perturbation) {
+    j["perturbation"] = {{"t_cm", run.perturbation->t_cm},
+                         {"r_deg", run.perturbation->r_deg},
+                         {"seed", run.perturbation->seed}};
+  }
+  add_frame_keys(run, &j);
   ordered_json stages = ordered_json::array();
   for (const auto& s : r.stages) {
     stages.push_back({{"edge_width_px", s.edge_width_px}, {"iterations", s.iterations},
@@ -238,10 +289,7 @@ ordered_json refine_result_json(const RefineRun& run) {
                     {"refine", r.full_seconds},
                     {"total", run.total_s}};
   j["peak_rss_mb"] = core::peak_rss_mb();
-  if (run.T_gt) {
-    j["errors_before"] = errors_json(r.T_start, *run.T_gt);
-    j["errors_after"] = errors_json(r.T_cam_lidar, *run.T_gt);
-  }
+  add_truth_keys(run, &j);
   return j;
 }
 

@@ -44,6 +44,15 @@ void VisibilityOptions::validate() const {
         "max_depth_m", max_depth_m, "> min_depth_m > 0");
 }
 
+VisibilityOptions VisibilityOptions::for_ring_spacing(double ring_spacing_px) const {
+  constexpr int kMaxWindowCells = 16;
+  VisibilityOptions out = *this;
+  if (!(ring_spacing_px > 0.0) || !std::isfinite(ring_spacing_px)) return out;
+  const double needed = std::ceil(0.5 * ring_spacing_px / cell_px);
+  out.window_cells = std::max(window_cells, static_cast<int>(std::min<double>(needed, kMaxWindowCells)));
+  return out;
+}
+
 bool project_point(const camera::Camera& camera, int width, int height, const Eigen::Vector3d& p,
                    double* u, double* v) {
   if (camera.is_pinhole()) {

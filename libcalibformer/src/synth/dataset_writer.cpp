@@ -34,8 +34,9 @@ constexpr int kFormatVersion = 1;
 double deg(double rad) { return rad * 180.0 / M_PI; }
 
 nlohmann::ordered_json lidar_json(const LidarConfig& l) {
-  return {{"model", "HDL-64E-like spinning LiDAR"},
+  return {{"model", "spinning LiDAR (synth::lidar_preset)"},
           {"beams", l.beams},
+          {"point_order", to_string(l.point_order)},
           {"max_elevation_deg", deg(l.max_elevation_rad)},
           {"block_split_deg", deg(l.block_split_rad)},
           {"min_elevation_deg", deg(l.min_elevation_rad)},

@@ -10,6 +10,7 @@ namespace calibformer::synth {
 namespace {
 
 constexpr uint64_t kLidarTag = 0x4C49444152ULL;  // "LIDAR"
+constexpr uint64_t kOrderTag = 0x4F52444552ULL;  // "ORDER"
 constexpr double kEnergyRange = 20.0;            ///< range normaliser of the return energy [m]
 
 /// One beam's sweep; appends returns to `out`.
@@ -55,6 +56,33 @@ void sweep_beam(const SceneSnapshot& snapshot,
   }
 }
 
+/// The rows of `scan` in `order` (see PointOrder); the azimuth order keeps the beams of one
+/// azimuth top first, as the ring order stores them.
+void reorder_points(LidarScan& scan, PointOrder order, const FrameKey& key) {
+  if (order == PointOrder::kRing) return;
+  const auto n = static_cast<size_t>(scan.num_points());
+  std::vector<size_t> index(n);
+  for (size_t i = 0; i < n; ++i) index[i] = i;
+  if (order == PointOrder::kAzimuth) {
+    std::vector<double> phase(n);  // clockwise from behind, as the beams sweep
+    for (size_t i = 0; i < n; ++i) {
+      phase[i] = M_PI - std::atan2(scan.points[4 * i + 1], scan.points[4 * i]);
+    }
+    std::stable_sort(index.begin(), index.end(), [&](size_t a, size_t b) { return phase[a] < phase[b]; });
+  } else {
+    core::KeyedRng rng(key.seed, {kOrderTag, key.sequence, key.frame});
+    for (size_t i = n; i > 1; --i) {
+      std::swap(index[i - 1], index[static_cast<size_t>(rng.uniform() * static_cast<double>(i)) % i]);
+    }
+  }
+  std::vector<float> out(scan.points.size());
+  for (size_t k = 0; k < n; ++k) {
+    std::copy_n(scan.points.begin() + static_cast<std::ptrdiff_t>(4 * index[k]), 4,
+                out.begin() + static_cast<std::ptrdiff_t>(4 * k));
+  }
+  scan.points = std::move(out);
+}
+
 }  // namespace
 
 std::vector<double> lidar_elevations(const LidarConfig& cfg) {
@@ -92,6 +120,7 @@ LidarScan simulate_lidar(const SceneSnapshot& snapshot,
   for (const auto& b : beams) total += b.size();
   scan.points.reserve(total);
   for (const auto& b : beams) scan.points.insert(scan.points.end(), b.begin(), b.end());
+  reorder_points(scan, cfg.point_order, key);
   return scan;
 }
 

@@ -26,6 +26,52 @@ void CameraConfig::validate() const {
   require(vignetting >= 0 && vignetting < 1, "synth.camera.vignetting", vignetting, "in [0, 1)");
 }
 
+PointOrder parse_point_order(const std::string& name) {
+  if (name == "ring") return PointOrder::kRing;
+  if (name == "azimuth") return PointOrder::kAzimuth;
+  if (name == "shuffled") return PointOrder::kShuffled;
+  throw ConfigError("--point-order " + name + ": expected ring, azimuth or shuffled");
+}
+
+std::string to_string(PointOrder order) {
+  switch (order) {
+    case PointOrder::kAzimuth: return "azimuth";
+    case PointOrder::kShuffled: return "shuffled";
+    case PointOrder::kRing: break;
+  }
+  return "ring";
+}
+
+namespace {
+
+/// `beams` evenly spaced from max_deg down to min_deg, as the two blocks of LidarConfig.
+LidarConfig uniform_lidar(int64_t beams, double max_deg, double min_deg, int64_t columns) {
+  constexpr double kDeg = M_PI / 180.0;
+  LidarConfig c;
+  c.beams = beams;
+  c.columns = columns;
+  const double step = (max_deg - min_deg) / static_cast<double>(beams - 1);
+  c.max_elevation_rad = max_deg * kDeg;
+  c.min_elevation_rad = min_deg * kDeg;
+  c.block_split_rad = (max_deg - step * static_cast<double>(beams / 2 - 1)) * kDeg;
+  return c;
+}
+
+}  // namespace
+
+const std::vector<std::string>& lidar_preset_names() {
+  static const std::vector<std::string> names{"vlp16", "hdl32", "hdl64", "os128"};
+  return names;
+}
+
+LidarConfig lidar_preset(const std::string& name) {
+  if (name == "vlp16") return uniform_lidar(16, 15.0, -15.0, 1800);
+  if (name == "hdl32") return uniform_lidar(32, 10.67, -30.67, 2250);
+  if (name == "hdl64") return LidarConfig{};
+  if (name == "os128") return uniform_lidar(128, 22.5, -22.5, 2048);
+  throw ConfigError("--lidar " + name + ": expected vlp16, hdl32, hdl64 or os128");
+}
+
 void LidarConfig::validate() const {
   require(beams >= 2 && beams <= 1024 && beams % 2 == 0, "synth.lidar.beams", beams,
           "an even number in [2, 1024]");

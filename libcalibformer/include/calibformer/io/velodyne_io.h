@@ -12,16 +12,24 @@
 namespace calibformer::io {
 
 /// A scan as read: N rows of 4 float32 (x, y, z [m] in the LiDAR frame, reflectance in [0, 1]),
-/// in the order the file stores them.
+/// in the order the file stores them, and the per-point channels the file has.
 struct PointCloud {
   std::vector<float> rows;  ///< 4 N values, row-major
+  /// The laser (ring) of each point, where the file stores one (nuScenes, PCD/PLY `ring`);
+  /// empty otherwise. Any numbering: only equality matters.
+  std::vector<int32_t> ring;
+  /// Seconds after the scan's first return, where the file stores per-point times (PCD/PLY);
+  /// empty otherwise.
+  std::vector<double> time_s;
 
   int64_t size() const { return static_cast<int64_t>(rows.size() / 4); }
   const float* data() const { return rows.data(); }
   float* data() { return rows.data(); }
   /// The n x 4 rows starting at `first` (n values * 4 copied).
   static PointCloud from_rows(const float* first, int64_t n) {
-    return PointCloud{std::vector<float>(first, first + 4 * n)};
+    PointCloud cloud;
+    cloud.rows.assign(first, first + 4 * n);
+    return cloud;
   }
 };
 
@@ -40,23 +48,25 @@ constexpr float kMaxCoordinateM = 1000.0f;
 PointCloud read_velodyne_bin(const std::filesystem::path& path);
 
 enum class CloudFormat {
-  kAuto,      ///< nuScenes for a name ending in ".pcd.bin", KITTI otherwise
+  kAuto,      ///< by the name: ".pcd.bin" nuScenes, ".pcd" PCD, ".ply" PLY, KITTI otherwise
   kKitti,
   kNuscenes,
+  kPcd,       ///< point_cloud_file.h
+  kPly,
 };
-/// "auto" | "kitti" | "nuscenes". @throws ConfigError naming --cloud-format.
+/// "auto" | "kitti" | "nuscenes" | "pcd" | "ply". @throws ConfigError naming --cloud-format.
 CloudFormat parse_cloud_format(const std::string& name);
 std::string to_string(CloudFormat format);
 /// kAuto resolved by the file name; the others as they are.
 CloudFormat resolve_cloud_format(CloudFormat format, const std::filesystem::path& path);
 
-/// Reads a nuScenes `.pcd.bin` -> a PointCloud (x, y, z, intensity / 255).
+/// Reads a nuScenes `.pcd.bin` -> a PointCloud (x, y, z, intensity / 255, and its ring).
 /// @throws IoError; FormatError when the size is not a multiple of 20, a value is not finite,
 ///         the intensity lies outside [0, 255] or the ring is not an integer in [0, 255]
 ///         (e.g. a KITTI scan read as nuScenes).
 PointCloud read_nuscenes_bin(const std::filesystem::path& path);
 
-/// Reads a scan of either format. A KITTI read also rejects a file whose "reflectance" lies
+/// Reads a scan of any of the formats. A KITTI read also rejects a file whose "reflectance" lies
 /// outside [0, 1.5] for more than 5 % of its points, which is what a nuScenes file gives when
 /// read with 16-byte records (docs/calibrate.md).
 PointCloud read_scan(const std::filesystem::path& path, CloudFormat format = CloudFormat::kAuto);

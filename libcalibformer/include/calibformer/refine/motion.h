@@ -34,7 +34,10 @@ struct ScanTiming {
   int rotation = -1;                  ///< +1 counter-clockwise, -1 clockwise (seen from above)
 };
 
-/// Time of every return relative to the scan's time stamp [s], in scan order.
+/// Time of every return relative to the scan's time stamp [s], in scan order. A scan with
+/// per-point times (Scan::time_s, from PCD/PLY) uses them, relative to the median time of its
+/// returns within 2 deg of the reference azimuth; others take the time from the azimuth and
+/// `timing`.
 std::vector<double> return_times(const Scan& scan, const ScanTiming& timing);
 
 /// Moves every return to the sensor frame at the time stamp (see the file comment).

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "calibformer/geometry/pose.h"
+#include "calibformer/refine/determinacy.h"
 #include "calibformer/refine/image_features.h"
 #include "calibformer/refine/lidar_features.h"
 #include "calibformer/refine/objectives.h"
@@ -95,6 +96,7 @@ struct SolveOptions {
   /// Two edge search results closer than this in translation and rotation are one candidate.
   double distinct_m = 0.05;
   double distinct_rad = 0.25 * M_PI / 180.0;
+  DeterminacyOptions determinacy;  ///< when the frames are taken to determine the pose
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -154,6 +156,11 @@ struct RefineResult {
   std::string solve_failure;  ///< the first failed solve's Ceres message; empty when none
   double search_seconds = 0.0;  ///< time of the edge searches from all starting points
   double full_seconds = 0.0;    ///< time of the full-objective runs (all candidates)
+  /// Every optimum the search reached (edge searches and full runs), for the determinacy test.
+  std::vector<Optimum> optima;
+  /// Whether the frames determine the pose (determinacy.h); when not, the start is the result.
+  Determinacy determinacy;
+  double determinacy_seconds = 0.0;
 };
 
 /// The alignment score of T over the frames (no ground truth): for `both` the mean of the edge

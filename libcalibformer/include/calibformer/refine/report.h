@@ -17,6 +17,10 @@
 
 namespace calibformer::refine {
 
+/// What became of the refined estimate, for a one-line summary: "" when it is the result,
+/// " (worse: the start is kept)", or " (not determined: the start is kept)".
+const char* outcome_note(const RefineResult& result);
+
 /// Everything a refinement's outputs say.
 struct RefineRun {
   io::KittiCalib calib;                 ///< the input calibration (format, projections)
@@ -25,6 +29,9 @@ struct RefineRun {
   std::optional<io::CameraCalib> camera_file;
   std::filesystem::path calib_file;     ///< the input calibration's path
   std::string start_source;               ///< where T_start came from, in words
+  /// --images/--scans: how the frames were paired and the largest image-scan gap [ms].
+  std::string pairing;
+  double largest_pair_gap_ms = 0.0;
   std::optional<geometry::Pose> T_gt;     ///< the truth, when known
   /// With --perturb-*: the deviation's per-axis range and seed, to repeat the trial.
   struct Perturbation {

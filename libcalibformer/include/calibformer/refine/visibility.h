@@ -6,7 +6,9 @@
 /// the nearest depth per cell, and a point is visible when its depth is at most
 /// (1 + relative_tolerance) * d + absolute_tolerance_m, d the nearest depth in the
 /// (2 * window_cells + 1)^2 cells around it. The window bridges the gaps between the sparse
-/// returns of a nearer surface (HDL-64E: ~0.4 deg between beams, 4-5 px at f = 550-720 px).
+/// returns of a nearer surface (HDL-64E: ~0.4 deg between beams, 4-5 px at f = 550-720 px); for
+/// sparser sensors it widens to reach half the ring spacing in the image (for_ring_spacing:
+/// a VLP-16's 2 deg are 25 px at f = 720 px, a window of 4 cells).
 #include <cstdint>
 #include <vector>
 
@@ -26,6 +28,8 @@ struct VisibilityOptions {
   double max_depth_m = 80.0;          ///< farther points are not used [m]
   /// @throws ConfigError naming the field.
   void validate() const;
+  /// These options with the window widened, where needed, to reach half of `ring_spacing_px`.
+  VisibilityOptions for_ring_spacing(double ring_spacing_px) const;
 };
 
 /// Projection of a camera-frame point through the camera into a width x height image (pixel

@@ -12,8 +12,9 @@
 
 namespace calibformer::synth {
 
-/// A scan in the LiDAR frame (x forward, y left, z up), ordered beam by beam (top beam first),
-/// each beam sweeping from azimuth +180 deg (behind) clockwise seen from above, as KITTI's.
+/// A scan in the LiDAR frame (x forward, y left, z up), by default ordered beam by beam (top beam
+/// first), each beam sweeping from azimuth +180 deg (behind) clockwise seen from above, as
+/// KITTI's; LidarConfig::point_order can store it in azimuth order or shuffled.
 struct LidarScan {
   std::vector<float> points;  ///< [N, 4] rows (x, y, z [m], reflectance in [0, 1])
   int64_t num_rays = 0;       ///< beams * columns

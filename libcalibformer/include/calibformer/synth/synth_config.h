@@ -31,9 +31,16 @@ struct CameraConfig {
   void validate() const;
 };
 
-/// Spinning 64-beam LiDAR modelled on the Velodyne HDL-64E (KITTI's): two blocks of beams,
+/// How a simulated scan is stored: ring by ring (KITTI's order), in firing (azimuth) order with
+/// the beams of one azimuth together (nuScenes' order), or shuffled. Only the order differs.
+enum class PointOrder : uint8_t { kRing = 0, kAzimuth = 1, kShuffled = 2 };
+/// "ring" | "azimuth" | "shuffled". @throws ConfigError naming --point-order.
+PointOrder parse_point_order(const std::string& name);
+std::string to_string(PointOrder order);
+
+/// Spinning LiDAR; the defaults model the Velodyne HDL-64E (KITTI's): two blocks of beams,
 /// the upper half evenly from max_elevation to block_split, the lower half from just below
-/// block_split to min_elevation.
+/// block_split to min_elevation. lidar_preset() gives the other sensors.
 struct LidarConfig {
   int64_t beams = 64;
   double max_elevation_rad = 2.0 * M_PI / 180.0;
@@ -47,9 +54,21 @@ struct LidarConfig {
   double detection_energy = 2e-4;  ///< weak-return scale: P(detect) = 1 - exp(-E / this), with
                                    ///< E = reflectance * cos(incidence) / (range / 20 m)^2
   double beam_divergence_rad = 0.002;
+  PointOrder point_order = PointOrder::kRing;
   /// @throws ConfigError naming the field.
   void validate() const;
 };
+
+/// The sensors of `calibformer synth --lidar` (docs/synth.md "LiDARs"), at 10 Hz:
+/// - vlp16: Velodyne VLP-16, 16 beams every 2 deg over +-15 deg, 1800 columns (0.2 deg);
+/// - hdl32: Velodyne HDL-32E, 32 beams every 1.33 deg from +10.67 to -30.67 deg, 2250 columns
+///   (0.16 deg);
+/// - hdl64: Velodyne HDL-64E, LidarConfig's defaults (KITTI);
+/// - os128: Ouster OS1-128, 128 beams evenly over +-22.5 deg (0.354 deg), 2048 columns.
+/// The others keep the HDL-64E's range, noise and dropout.
+LidarConfig lidar_preset(const std::string& name);
+/// The names lidar_preset takes.
+const std::vector<std::string>& lidar_preset_names();
 
 /// A further camera of a synthetic rig (`calibformer synth --rig-camera NAME:MODEL:YAW_DEG`):
 /// camera 2 turned by `yaw_rad` about its own vertical (y) axis, with camera 2's size and the

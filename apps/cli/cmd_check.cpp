@@ -1,0 +1,121 @@
+/// `calibformer check`: is an existing calibration still right? (docs/check.md)
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
+#include "calibformer/core/str.h"
+#include "calibformer/refine/check.h"
+#include "commands.h"
+#include "refine_request.h"
+
+namespace calibformer::cli {
+namespace {
+using nlohmann::ordered_json;
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+struct CheckArgs {
+  RefineArgs refine;
+  refine::CheckOptions check;
+};
+
+ordered_json axes_cm(const Eigen::Vector3d& t) {
+  return {{"x", t.x() * 100.0}, {"y", t.y() * 100.0}, {"z", t.z() * 100.0}};
+}
+ordered_json axes_deg(const Eigen::Vector3d& r) {
+  return {{"roll", r.x() * kRadToDeg}, {"pitch", r.y() * kRadToDeg}, {"yaw", r.z() * kRadToDeg}};
+}
+
+ordered_json check_json(const refine::CheckResult& c, const refine::RefineRun& run,
+                        const refine::CheckOptions& o) {
+  ordered_json j;
+  j["verdict"] = refine::to_string(c.verdict);
+  j["reason"] = c.reason;
+  j["deviation_cm"] = axes_cm(c.deviation_t_m);
+  j["deviation_deg"] = axes_deg(c.deviation_r_rad);
+  j["deviation_norm_cm"] = c.deviation_t_norm_m * 100.0;
+  j["deviation_geodesic_deg"] = c.deviation_r_geodesic_rad * kRadToDeg;
+  j["sigma_cm"] = axes_cm(c.sigma_t_m);
+  j["sigma_deg"] = axes_deg(c.sigma_r_rad);
+  j["translation_checked"] = c.translation_checked;
+  j["score_calibration"] = run.result.score_before.value;
+  j["score_best"] = run.result.score_refined.value;
+  j["score_margin"] = c.score_margin;
+  j["thresholds"] = {{"drift_t_cm", o.drift_t_cm}, {"drift_r_deg", o.drift_r_deg},
+                     {"max_sigma_share", o.max_sigma_share}};
+  j["frames_used"] = run.prepared.frames.size();
+  j["seconds"] = run.total_s;
+  j["refinement"] = "refine/result.json";
+  return j;
+}
+
+std::string check_report(const refine::CheckResult& c, const refine::RefineRun& run) {
+  std::string md = str("# Calibration check: **", refine::to_string(c.verdict), "**\n\n", c.reason,
+                       ".\n\n", run.prepared.frames.size(), " frames; the refinement from the "
+                       "calibration is in [refine/](refine/report.md).\n\n");
+  md += "| | x [cm] | y [cm] | z [cm] | roll [deg] | pitch [deg] | yaw [deg] |\n"
+        "|---|---|---|---|---|---|---|\n";
+  const auto row = [](const char* name, const Eigen::Vector3d& t, const Eigen::Vector3d& r) {
+    return str("| ", name, " | ", t.x() * 100, " | ", t.y() * 100, " | ", t.z() * 100, " | ",
+               r.x() * kRadToDeg, " | ", r.y() * kRadToDeg, " | ", r.z() * kRadToDeg, " |\n");
+  };
+  md += row("deviation", c.deviation_t_m, c.deviation_r_rad);
+  md += row("1-sigma", c.sigma_t_m, c.sigma_r_rad);
+  md += str("\nScore at the calibration ", run.result.score_before.value, ", at the best "
+            "alignment ", run.result.score_refined.value, " (margin ", c.score_margin, ").\n\n");
+  md += "![the calibration](refine/overlay_start.png)\n\n![the best alignment](refine/overlay_result.png)\n";
+  return md;
+}
+
+void run_check(const CheckArgs& a) {
+  const int threads = apply_common_options(a.refine.common);
+  a.check.validate();
+  if (!a.refine.frames.rig.empty()) {
+    throw ConfigError("check --rig: not supported yet; check each camera with --images/--scans");
+  }
+  core::OutputFolder out(a.refine.out, a.refine.force, "check.json");
+  refine::RefineRun run;
+  try {
+    const FrameRequest request = resolve_frames(a.refine.frames);
+    run = refine_request(request, a.refine, a.refine.start, threads, true);
+  } catch (const ConfigError&) {
+    throw;
+  } catch (const Error& e) {
+    throw ConfigError(e.what());  // unreadable or unusable input: exit 2, as check promises
+  }
+  const refine::CheckResult c = assess_check(run.result, run.solve.estimate_translation, a.check);
+  const auto result = refine::refine_result_json(run);
+  refine::write_refine_outputs(out.staging() / "refine", run, result);
+  core::write_file_atomic(out.staging() / "check.json", check_json(c, run, a.check).dump(2) + "\n");
+  core::write_file_atomic(out.staging() / "report.md", check_report(c, run));
+  out.commit();
+  std::fprintf(stderr, "%s: %s; wrote %s/{check.json,report.md}\n", refine::to_string(c.verdict),
+               c.reason.c_str(), a.refine.out.c_str());
+  set_exit_code(refine::exit_code(c.verdict));
+}
+
+}  // namespace
+
+void register_check(CLI::App& app) {
+  auto a = std::make_shared<CheckArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "check", "Is a calibration still right? Verdict ok (exit 0), drifted (3) or undetermined "
+               "(4), with no ground truth (docs/check.md)");
+  add_frame_options(cmd, &a->refine.frames);
+  cmd->add_option("--init", a->refine.start.init,
+                  "JSON file with the T_cam_lidar to check instead of the calibration's");
+  cmd->add_option("--drift-t-cm", a->check.drift_t_cm,
+                  "A larger translation deviation (norm) is a drift [cm]")->capture_default_str();
+  cmd->add_option("--drift-r-deg", a->check.drift_r_deg,
+                  "A larger rotation deviation (geodesic) is a drift [deg]")->capture_default_str();
+  cmd->add_option("--deskew", a->refine.deskew, kDeskewHelp);
+  cmd->add_option("--out", a->refine.out, "Output folder")->required();
+  cmd->add_flag("--force", a->refine.force, "Replace an existing output folder");
+  add_common_options(cmd, &a->refine.common);
+  cmd->callback([a]() { run_check(*a); });
+}
+
+}  // namespace calibformer::cli

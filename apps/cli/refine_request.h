@@ -1,0 +1,27 @@
+#pragma once
+/// @file The flags of a refinement and one camera's run, shared by `refine` and `check`.
+#include <string>
+
+#include "calibformer/refine/report.h"
+#include "commands.h"
+#include "frame_input.h"
+
+namespace calibformer::cli {
+
+struct RefineArgs {
+  CommonOptions common;
+  StartOptions start;
+  FrameOptions frames;
+  std::string gt, out;
+  std::string objective = "both", deskew = "auto", translation = "auto", hops = "on";
+  std::string determinacy = "on";
+  BoundOptions bounds;
+  bool force = false;
+};
+
+/// Prepares and refines one camera's frames from `start`; with `progress` false no progress
+/// bars are drawn (the cameras of a rig run in parallel).
+refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& a,
+                                 const StartOptions& start, int threads, bool progress);
+
+}  // namespace calibformer::cli

@@ -1,0 +1,71 @@
+// The verdict of `calibformer check` from a refinement started at the calibration.
+#include "calibformer/refine/check.h"
+
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "calibformer/geometry/pose.h"
+
+namespace calibformer {
+namespace {
+using ::testing::HasSubstr;
+constexpr double kDeg = M_PI / 180.0;
+
+/// A determined refinement that moved the start by t [m] along x and r [rad] about y.
+refine::RefineResult moved_by(double t, double r, double sigma_deg = 0.03, double sigma_cm = 0.5) {
+  refine::RefineResult res;
+  res.T_start = geometry::Pose::Identity();
+  res.T_refined = geometry::Pose::Identity();
+  res.T_refined.linear() = geometry::rotation_from_euler(Eigen::Vector3d(0, r, 0));
+  res.T_refined.translation() = Eigen::Vector3d(t, 0, 0);
+  res.score_before.value = 0.17;
+  res.score_refined.value = 0.19;
+  res.sigma_rotation_rad = Eigen::Vector3d::Constant(sigma_deg * kDeg);
+  res.sigma_translation_m = Eigen::Vector3d::Constant(sigma_cm / 100.0);
+  return res;
+}
+
+TEST(CheckTest, ASmallDeviationIsOk) {
+  const auto c = refine::assess_check(moved_by(0.02, 0.2 * kDeg), true, {});
+  EXPECT_EQ(c.verdict, refine::Verdict::kOk) << c.reason;
+  EXPECT_NEAR(c.deviation_t_m.x(), 0.02, 1e-12);
+  EXPECT_NEAR(c.deviation_r_rad.y(), 0.2 * kDeg, 1e-12);
+  EXPECT_NEAR(c.score_margin, 0.02, 1e-12);
+  EXPECT_EQ(refine::exit_code(c.verdict), 0);
+}
+
+TEST(CheckTest, ARotationOrTranslationBeyondItsThresholdIsADrift) {
+  const auto r = refine::assess_check(moved_by(0.0, 0.5 * kDeg), true, {});
+  EXPECT_EQ(r.verdict, refine::Verdict::kDrifted);
+  EXPECT_THAT(r.reason, HasSubstr("0.5 deg from the calibration"));
+  EXPECT_EQ(refine::exit_code(r.verdict), 3);
+  EXPECT_EQ(refine::assess_check(moved_by(0.05, 0.0), true, {}).verdict, refine::Verdict::kDrifted);
+  // A held translation is not judged.
+  EXPECT_EQ(refine::assess_check(moved_by(0.05, 0.0), false, {}).verdict, refine::Verdict::kOk);
+}
+
+TEST(CheckTest, CoarseEvidenceOrAnUndeterminedPoseIsUndetermined) {
+  const auto coarse = refine::assess_check(moved_by(0.0, 0.5 * kDeg, 0.3), true, {});
+  EXPECT_EQ(coarse.verdict, refine::Verdict::kUndetermined);
+  EXPECT_THAT(coarse.reason, HasSubstr("cannot tell a drift"));
+  EXPECT_EQ(refine::exit_code(coarse.verdict), 4);
+  auto res = moved_by(0.0, 0.5 * kDeg);
+  res.determinacy.determined = false;
+  res.determinacy.reason = "too few LiDAR edge samples";
+  const auto und = refine::assess_check(res, true, {});
+  EXPECT_EQ(und.verdict, refine::Verdict::kUndetermined);
+  EXPECT_THAT(und.reason, HasSubstr("too few LiDAR edge samples"));
+}
+
+TEST(CheckTest, AKeptStartIsOk) {
+  auto res = moved_by(0.1, 1.0 * kDeg);
+  res.kept_start = true;
+  const auto c = refine::assess_check(res, true, {});
+  EXPECT_EQ(c.verdict, refine::Verdict::kOk);
+  EXPECT_EQ(c.deviation_t_norm_m, 0.0);
+}
+
+}  // namespace
+}  // namespace calibformer

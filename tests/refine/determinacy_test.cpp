@@ -1,0 +1,107 @@
+// The determinacy test: evidence, prominence of the peak, and rival optima.
+#include "calibformer/refine/determinacy.h"
+
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "calibformer/core/error.h"
+
+namespace calibformer {
+namespace {
+
+using refine::Optimum;
+using refine::Vector6d;
+
+/// Probe scores centred on `median` with a spread of about `spread`.
+std::vector<double> probes_around(double median, double spread) {
+  std::vector<double> p;
+  for (int k = -16; k <= 16; ++k) p.push_back(median + spread * k / 11.0);
+  return p;
+}
+
+TEST(DeterminacyTest, AProminentUniquePeakIsDetermined) {
+  const refine::DeterminacyOptions options;
+  const Vector6d xi = Vector6d::Zero();
+  const std::vector<Optimum> optima = {{Vector6d::Constant(0.001), 0.29},  // the same optimum
+                                       {Vector6d::Constant(0.2), 0.15}};   // a far, low one
+  const auto d = refine::assess_determinacy(xi, 0.3, 500, true, probes_around(0.1, 0.02), optima,
+                                            options);
+  EXPECT_TRUE(d.determined) << d.reason;
+  EXPECT_GT(d.prominence, 5.0);
+  EXPECT_NEAR(d.rival_score, 0.15, 1e-12);
+}
+
+TEST(DeterminacyTest, AFlatScoreIsNotDetermined) {
+  refine::DeterminacyOptions options;
+  const auto d = refine::assess_determinacy(Vector6d::Zero(), 0.101, 500, true,
+                                            probes_around(0.1, 0.02), {}, options);
+  EXPECT_FALSE(d.determined);
+  EXPECT_THAT(d.reason, ::testing::HasSubstr("peak is low"));
+  // High above the probes' median, but within their spread.
+  options.min_relative_height = 0.0;
+  const auto wide = refine::assess_determinacy(Vector6d::Zero(), 0.2, 500, true,
+                                               probes_around(0.1, 0.2), {}, options);
+  EXPECT_FALSE(wide.determined);
+  EXPECT_THAT(wide.reason, ::testing::HasSubstr("does not stand out"));
+}
+
+TEST(DeterminacyTest, ALowLocalMaximumIsNotDetermined) {
+  // A far start's local maximum: 40 % above the probes, well outside their spread.
+  const auto d = refine::assess_determinacy(Vector6d::Zero(), 0.14, 5000, true,
+                                            probes_around(0.1, 0.005), {},
+                                            refine::DeterminacyOptions{});
+  EXPECT_FALSE(d.determined);
+  EXPECT_NEAR(d.relative_height, 0.4, 1e-9);
+}
+
+TEST(DeterminacyTest, AFarRivalThatScoresAlikeLeavesThePoseUndetermined) {
+  Vector6d far = Vector6d::Zero();
+  far[4] = 2.0 * M_PI / 180.0;  // 2 deg away
+  refine::DeterminacyOptions options;
+  EXPECT_TRUE(refine::assess_determinacy(Vector6d::Zero(), 0.3, 500, true, probes_around(0.1, 0.02),
+                                         {{far, 0.29}}, options)
+                  .determined);  // off by default
+  options.rival_share = 0.25;
+  const auto d = refine::assess_determinacy(Vector6d::Zero(), 0.3, 500, true,
+                                            probes_around(0.1, 0.02), {{far, 0.29}}, options);
+  EXPECT_FALSE(d.determined);
+  EXPECT_THAT(d.reason, ::testing::HasSubstr("another optimum"));
+  EXPECT_NEAR(d.rival_distance_deg, 2.0, 1e-9);
+}
+
+TEST(DeterminacyTest, TooFewEdgeSamplesAreNoEvidence) {
+  const auto d = refine::assess_determinacy(Vector6d::Zero(), 0.3, 20, true,
+                                            probes_around(0.1, 0.02), {}, refine::DeterminacyOptions{});
+  EXPECT_FALSE(d.determined);
+  EXPECT_THAT(d.reason, ::testing::HasSubstr("too few LiDAR edge samples"));
+  // NID alone needs no edge samples.
+  EXPECT_TRUE(refine::assess_determinacy(Vector6d::Zero(), 0.3, 0, false, probes_around(0.1, 0.02),
+                                         {}, refine::DeterminacyOptions{})
+                  .determined);
+}
+
+TEST(DeterminacyTest, ProbesAreSeededAndWithinTheBounds) {
+  Vector6d bounds;
+  bounds << 0.3, 0.3, 0.3, 0.05, 0.05, 0.05;
+  std::vector<Vector6d> seen;
+  const auto score_of = [&](const Vector6d& xi) {
+    seen.push_back(xi);
+    return xi.norm();
+  };
+  const auto a = refine::probe_scores(Vector6d::Zero(), bounds, 16, score_of);
+  ASSERT_EQ(seen.size(), 16u);
+  for (const auto& xi : seen) EXPECT_TRUE((xi.cwiseAbs().array() <= bounds.array()).all());
+  EXPECT_EQ(refine::probe_scores(Vector6d::Zero(), bounds, 16, score_of), a);
+}
+
+TEST(DeterminacyTest, OptionsNameTheField) {
+  refine::DeterminacyOptions o;
+  o.probes = 2;
+  EXPECT_THAT([&] { o.validate(); },
+              ::testing::ThrowsMessage<ConfigError>(::testing::HasSubstr("determinacy.probes")));
+}
+
+}  // namespace
+}  // namespace calibformer
