@@ -17,17 +17,6 @@ import subprocess
 import sys
 
 
-def read_kitti_tr(path):
-    """T_cam_lidar of a KITTI odometry calib.txt (Tr, with P2's x offset ignored: KITTI-360's
-    and synth's P2 have none)."""
-    for line in open(path):
-        key, _, rest = line.partition(':')
-        if key.strip() in ('Tr', 'Tr_velo_to_cam'):
-            v = [float(x) for x in rest.split()]
-            return [v[0:4], v[4:8], v[8:12], [0.0, 0.0, 0.0, 1.0]]
-    raise SystemExit(f'{path}: no Tr')
-
-
 def rotation(axis, angle):
     x, y, z = axis
     c, s, C = math.cos(angle), math.sin(angle), 1 - math.cos(angle)
@@ -67,8 +56,8 @@ def main():
     args, extra = p.parse_known_args()
     extra = [e for e in extra if e != '--']
     calib = args.calib or os.path.join(args.sequence, 'calib.txt')
-    T = read_kitti_tr(calib)
     os.makedirs(args.out, exist_ok=True)
+    T = None  # the calibration's T_cam_lidar as calibformer reads it (the first, unmoved check)
     rows = []
     for move in args.moves.split(','):
         t_cm, r_deg = (float(x) for x in move.split(':'))
@@ -76,15 +65,22 @@ def main():
         seconds = []
         for trial in range(args.trials):
             rng = random.Random(1000 * trial + int(10 * t_cm) + int(1000 * r_deg))
-            init = os.path.join(args.out, f'init_{t_cm}_{r_deg}_{trial}.json')
-            json.dump({'T_cam_lidar': moved(T, t_cm, r_deg, rng)}, open(init, 'w'))
             out = os.path.join(args.out, f'check_{t_cm}_{r_deg}_{trial}')
-            cmd = [args.bin, 'check', '--sequence', args.sequence, '--calib', calib, '--init', init,
+            cmd = [args.bin, 'check', '--sequence', args.sequence, '--calib', calib,
                    '--out', out, '--force', '--threads', args.threads] + extra
+            if T is None:
+                if t_cm != 0 or r_deg != 0:
+                    sys.exit('the first move must be 0:0 (it reads the calibration)')
+            else:
+                init = os.path.join(args.out, f'init_{t_cm}_{r_deg}_{trial}.json')
+                json.dump({'T_cam_lidar': moved(T, t_cm, r_deg, rng)}, open(init, 'w'))
+                cmd += ['--init', init]
             rc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode
             if rc not in (0, 3, 4):
                 sys.exit(f'{" ".join(cmd)}: exit {rc}')
             j = json.load(open(os.path.join(out, 'check.json')))
+            if T is None:
+                T = json.load(open(os.path.join(out, 'refine', 'result.json')))['start']['T_cam_lidar']
             counts[j['verdict']] += 1
             seconds.append(j['seconds'])
             if trial > 0 and t_cm == 0 and r_deg == 0:

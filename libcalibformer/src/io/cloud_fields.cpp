@@ -98,7 +98,7 @@ FieldChoice choose_fields(const std::vector<FieldSpec>& fields, const fs::path& 
 CloudBuilder::CloudBuilder(const fs::path& path, const FieldChoice& choice,
                            const std::vector<FieldSpec>& fields, int64_t expected_points)
     : path_(path), choice_(choice), fields_(fields) {
-  const auto n = static_cast<size_t>(std::min<int64_t>(expected_points, kMaxScanPoints));
+  const auto n = static_cast<size_t>(std::clamp<int64_t>(expected_points, 0, kMaxScanPoints));
   rows_.reserve(4 * n);
   intensity_.reserve(n);
 }

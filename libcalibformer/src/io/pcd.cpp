@@ -92,6 +92,11 @@ void finish_fields(PcdHeader& h, const fs::path& path) {
     f.offset = offset;
     offset += static_cast<size_t>(f.size) * static_cast<size_t>(f.count);
   }
+  constexpr size_t kMaxRecordBytes = size_t{1} << 16;
+  if (offset > kMaxRecordBytes) {
+    throw FormatError(str(path.string(), ": ", offset, " bytes a point (SIZE x COUNT over ",
+                          h.fields.size(), " FIELDS), expected at most ", kMaxRecordBytes));
+  }
   h.record_bytes = offset;
 }
 
@@ -134,6 +139,13 @@ PcdHeader parse_header(const std::string& file, const fs::path& path) {
     if (header_line(h, w, &width, &height, str(path.string(), ":", line))) {
       h.body = std::min(pos, file.size());
       finish_fields(h, path);
+      for (const int64_t v : {width, height, h.points}) {
+        if (v > kMaxScanPoints) {
+          throw FormatError(str(path.string(), ": WIDTH ", width, ", HEIGHT ", height,
+                                ", POINTS ", h.points, ": expected at most ", kMaxScanPoints,
+                                " points in one scan"));
+        }
+      }
       if (h.points < 0) h.points = width * height;
       if (width >= 0 && width * height != h.points) {
         throw FormatError(str(path.string(), ": WIDTH x HEIGHT = ", width, " x ", height,
