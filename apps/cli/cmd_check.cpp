@@ -18,6 +18,7 @@ using nlohmann::ordered_json;
 constexpr double kRadToDeg = 180.0 / M_PI;
 
 struct CheckArgs {
+  CheckArgs() { refine.hops = "off"; }  // starting at a calibration, the seven starts suffice
   RefineArgs refine;
   refine::CheckOptions check;
 };
@@ -112,6 +113,10 @@ void register_check(CLI::App& app) {
   cmd->add_option("--drift-r-deg", a->check.drift_r_deg,
                   "A larger rotation deviation (geodesic) is a drift [deg]")->capture_default_str();
   cmd->add_option("--deskew", a->refine.deskew, kDeskewHelp);
+  cmd->add_option("--hops", a->refine.hops,
+                  "off (default): the refinement's edge search from its seven starts alone; on: "
+                  "also hops from its best result (docs/refine.md), for far drifts")
+      ->capture_default_str();
   cmd->add_option("--out", a->refine.out, "Output folder")->required();
   cmd->add_flag("--force", a->refine.force, "Replace an existing output folder");
   add_common_options(cmd, &a->refine.common);
