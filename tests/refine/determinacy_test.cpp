@@ -6,7 +6,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
+
 #include "calibformer/core/error.h"
+#include "calibformer/refine/refiner.h"
 
 namespace calibformer {
 namespace {
@@ -94,6 +97,42 @@ TEST(DeterminacyTest, ProbesAreSeededAndWithinTheBounds) {
   ASSERT_EQ(seen.size(), 16u);
   for (const auto& xi : seen) EXPECT_TRUE((xi.cwiseAbs().array() <= bounds.array()).all());
   EXPECT_EQ(refine::probe_scores(Vector6d::Zero(), bounds, 16, score_of), a);
+}
+
+TEST(DeterminacyTest, AFlatFeaturelessSceneIsNotDetermined) {
+  // A flat wall 10 m ahead, of one reflectance, seen by a camera whose image is noise on grey:
+  // no edge anywhere, and nothing the NID can lock on to.
+  refine::Scan scan;
+  for (int k = 0; k < 16; ++k) {
+    for (int j = 0; j < 400; ++j) {
+      const double az = (-20.0 + 0.1 * j) * M_PI / 180.0, el = (-8.0 + k) * M_PI / 180.0;
+      const double r = 10.0 / (std::cos(az) * std::cos(el));
+      scan.points.emplace_back(r * std::cos(el) * std::cos(az), r * std::cos(el) * std::sin(az),
+                               r * std::sin(el));
+      scan.reflectance.push_back(0.5F);
+    }
+  }
+  refine::split_rings(scan);
+  cv::Mat rgb(376, 1241, CV_8UC3);
+  cv::randn(rgb, cv::Scalar::all(128), cv::Scalar::all(2));
+  Eigen::Matrix3d K;
+  K << 720, 0, 620, 0, 720, 188, 0, 0, 1;
+  refine::RefineFrame frame;
+  frame.name = "flat";
+  frame.camera = camera::Camera::pinhole(K, rgb.cols, rgb.rows);
+  frame.image = refine::compute_image_features(rgb, refine::ImageFeatureOptions{});
+  frame.lidar = refine::extract_lidar_features(scan, {}, refine::LidarFeatureOptions{});
+  ASSERT_TRUE(frame.lidar.edges.empty());
+  // LiDAR x forward -> camera z forward.
+  geometry::Pose T = geometry::Pose::Identity();
+  T.linear() << 0, -1, 0, 0, 0, -1, 1, 0, 0;
+  refine::SolveOptions options;
+  options.threads = 1;
+  const auto r = refine::refine_extrinsic({frame}, T, options, refine::VisibilityOptions{});
+  EXPECT_FALSE(r.determinacy.determined);
+  EXPECT_THAT(r.determinacy.reason, ::testing::HasSubstr("too few LiDAR edge samples"));
+  EXPECT_TRUE(r.T_cam_lidar.isApprox(T));  // the start is kept
+  EXPECT_FALSE(r.sigma_rotation_rad.allFinite());
 }
 
 TEST(DeterminacyTest, OptionsNameTheField) {
