@@ -23,24 +23,17 @@ struct CheckArgs {
   refine::CheckOptions check;
 };
 
-ordered_json axes_cm(const Eigen::Vector3d& t) {
-  return {{"x", t.x() * 100.0}, {"y", t.y() * 100.0}, {"z", t.z() * 100.0}};
-}
-ordered_json axes_deg(const Eigen::Vector3d& r) {
-  return {{"roll", r.x() * kRadToDeg}, {"pitch", r.y() * kRadToDeg}, {"yaw", r.z() * kRadToDeg}};
-}
-
 ordered_json check_json(const refine::CheckResult& c, const refine::RefineRun& run,
                         const refine::CheckOptions& o) {
   ordered_json j;
   j["verdict"] = refine::to_string(c.verdict);
   j["reason"] = c.reason;
-  j["deviation_cm"] = axes_cm(c.deviation_t_m);
-  j["deviation_deg"] = axes_deg(c.deviation_r_rad);
+  j["deviation_cm"] = refine::axes_cm(c.deviation_t_m);
+  j["deviation_deg"] = refine::axes_deg(c.deviation_r_rad);
   j["deviation_norm_cm"] = c.deviation_t_norm_m * 100.0;
   j["deviation_geodesic_deg"] = c.deviation_r_geodesic_rad * kRadToDeg;
-  j["sigma_cm"] = axes_cm(c.sigma_t_m);
-  j["sigma_deg"] = axes_deg(c.sigma_r_rad);
+  j["sigma_cm"] = refine::axes_cm(c.sigma_t_m);
+  j["sigma_deg"] = refine::axes_deg(c.sigma_r_rad);
   j["translation_checked"] = c.translation_checked;
   j["score_calibration"] = run.result.score_before.value;
   j["score_best"] = run.result.score_refined.value;

@@ -23,11 +23,6 @@ struct ConvertArgs {
   bool force = false;
 };
 
-bool is_scan(const fs::path& p) {
-  const std::string e = p.extension().string();
-  return e == ".bin" || e == ".pcd" || e == ".ply";
-}
-
 /// Writes one scan in the target format under `dir`.
 void convert_one(const fs::path& scan, const fs::path& dir, const ConvertArgs& a) {
   const io::PointCloud cloud = io::read_scan(scan, io::parse_cloud_format(a.cloud_format));
@@ -51,7 +46,7 @@ void run_convert(const ConvertArgs& a) {
   }
   std::vector<fs::path> scans;
   for (const auto& e : fs::directory_iterator(a.scans)) {
-    if (e.is_regular_file() && is_scan(e.path())) scans.push_back(e.path());
+    if (e.is_regular_file() && refine::is_scan_file(e.path())) scans.push_back(e.path());
   }
   std::sort(scans.begin(), scans.end());
   if (scans.empty()) throw ConfigError(str("--scans '", a.scans, "': no .bin, .pcd or .ply file"));

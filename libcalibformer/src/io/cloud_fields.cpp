@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <sstream>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
@@ -66,6 +67,13 @@ std::string read_cloud_file(const fs::path& path) {
     throw IoError(str("cannot read point cloud '", path.string(), "': short read"));
   }
   return data;
+}
+
+std::vector<std::string> words(const std::string& line) {
+  std::istringstream in(line);
+  std::vector<std::string> out;
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
 }
 
 bool valid_type(char type, int size) {

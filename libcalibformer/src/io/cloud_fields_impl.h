@@ -29,6 +29,9 @@ struct FieldChoice {
 /// @throws IoError; FormatError when larger.
 std::string read_cloud_file(const std::filesystem::path& path);
 
+/// The whitespace-separated words of a header line.
+std::vector<std::string> words(const std::string& line);
+
 /// Whether (type, size) is a numeric type of PCD/PLY.
 bool valid_type(char type, int size);
 

@@ -26,13 +26,6 @@ struct PcdHeader {
   size_t body = 0;  ///< offset of the body in the file
 };
 
-std::vector<std::string> words(const std::string& line) {
-  std::istringstream in(line);
-  std::vector<std::string> out;
-  for (std::string w; in >> w;) out.push_back(w);
-  return out;
-}
-
 int64_t parse_count(const std::string& text, const std::string& what) {
   size_t used = 0;
   long long v = -1;
@@ -134,7 +127,7 @@ PcdHeader parse_header(const std::string& file, const fs::path& path) {
     const size_t end = std::min(file.find('\n', pos), file.size());
     const std::string text = file.substr(pos, end - pos);
     pos = end + 1;
-    const auto w = words(text);
+    const auto w = detail::words(text);
     if (w.empty() || w[0][0] == '#') continue;
     if (header_line(h, w, &width, &height, str(path.string(), ":", line))) {
       h.body = std::min(pos, file.size());

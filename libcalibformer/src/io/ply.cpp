@@ -53,13 +53,6 @@ FieldSpec spec_of(const std::string& type, const std::string& name, const std::s
   return {name, t, size, 1, 0};
 }
 
-std::vector<std::string> words(const std::string& line) {
-  std::istringstream in(line);
-  std::vector<std::string> out;
-  for (std::string w; in >> w;) out.push_back(w);
-  return out;
-}
-
 /// Adds one header line to h; true at end_header.
 bool header_line(PlyHeader& h, const std::vector<std::string>& w, const std::string& where) {
   if (w[0] == "comment" || w[0] == "obj_info") return false;
@@ -104,7 +97,7 @@ PlyHeader parse_header(const std::string& file, const fs::path& path) {
   size_t pos = file.find('\n') + 1;
   for (int line = 2; pos < file.size(); ++line) {
     const size_t end = std::min(file.find('\n', pos), file.size());
-    const auto w = words(file.substr(pos, end - pos));
+    const auto w = detail::words(file.substr(pos, end - pos));
     pos = end + 1;
     if (w.empty()) continue;
     if (header_line(h, w, str(path.string(), ":", line))) {
@@ -163,7 +156,7 @@ class AsciiReader {
         throw FormatError(str(path_.string(), ": the body ends before ", e.name, " ", r, " of ",
                               e.count, ": truncated, or the header's counts are wrong"));
       }
-    } while (words(line).empty());
+    } while (detail::words(line).empty());
     std::istringstream row(line);
     scalars->clear();
     for (const Property& p : e.properties) {
@@ -185,7 +178,7 @@ class AsciiReader {
   bool at_end() {
     std::string line;
     while (std::getline(in_, line)) {
-      if (!words(line).empty()) return false;
+      if (!detail::words(line).empty()) return false;
     }
     return true;
   }

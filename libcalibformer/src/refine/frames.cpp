@@ -20,6 +20,7 @@
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_sequence.h"
 #include "calibformer/io/velodyne_io.h"
+#include "calibformer/refine/pairing.h"
 #include "calibformer/refine/visibility.h"
 
 namespace calibformer::refine {
@@ -30,11 +31,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
-}
-
-bool is_image(const fs::path& p) {
-  const std::string e = p.extension().string();
-  return e == ".png" || e == ".jpg" || e == ".jpeg";
 }
 
 /// Stem -> path of the regular files in `dir` accepted by `keep`. An entry that cannot be
@@ -286,7 +282,7 @@ std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs:
     }
   }
   const fs::path& sequence = image_dir;  // named in the messages below
-  const auto images = files_by_stem(image_dir, is_image);
+  const auto images = files_by_stem(image_dir, is_image_file);
   const auto clouds = files_by_stem(cloud_dir, [](const fs::path& p) { return p.extension() == ".bin"; });
   std::vector<std::string> names;
   for (const auto& [n, p] : images) names.push_back(n);

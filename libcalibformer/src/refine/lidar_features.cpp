@@ -70,12 +70,6 @@ struct EdgeSink {
   }
 };
 
-/// Elevation of a return seen from the sensor's origin [rad].
-double elevation_of(const Eigen::Vector3f& p) {
-  return std::atan2(static_cast<double>(p.z()),
-                    std::hypot(static_cast<double>(p.x()), static_cast<double>(p.y())));
-}
-
 /// Indices of one ring's returns sorted by azimuth, with the azimuths.
 struct RingIndex {
   std::vector<double> azimuth;

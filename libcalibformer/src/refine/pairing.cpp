@@ -23,16 +23,6 @@ bool ends_with(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-bool is_image_file(const fs::path& p) {
-  const std::string n = p.filename().string();
-  return ends_with(n, ".png") || ends_with(n, ".jpg") || ends_with(n, ".jpeg");
-}
-
-bool is_scan_file(const fs::path& p) {
-  const std::string n = p.filename().string();
-  return ends_with(n, ".bin") || ends_with(n, ".pcd") || ends_with(n, ".ply");
-}
-
 /// The folder's frame files, sorted by name. @throws IoError when it is no folder.
 std::vector<fs::path> frame_files(const fs::path& dir, bool (*keep)(const fs::path&),
                                   const char* flag, const char* what) {
@@ -203,6 +193,16 @@ void PairingOptions::validate() const {
   if (!(max_pair_gap_ms > 0.0 && max_pair_gap_ms <= 10000.0)) {
     throw ConfigError(str("--max-pair-gap-ms ", max_pair_gap_ms, ": expected (0, 10000] ms"));
   }
+}
+
+bool is_image_file(const fs::path& p) {
+  const std::string e = p.extension().string();
+  return e == ".png" || e == ".jpg" || e == ".jpeg";
+}
+
+bool is_scan_file(const fs::path& p) {
+  const std::string e = p.extension().string();
+  return e == ".bin" || e == ".pcd" || e == ".ply";
 }
 
 std::string frame_stem(const fs::path& path) {

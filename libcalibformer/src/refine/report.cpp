@@ -218,6 +218,16 @@ void add_truth_keys(const RefineRun& run, ordered_json* out) {
 
 }  // namespace
 
+ordered_json axes_cm(const Eigen::Vector3d& t_m) {
+  return {{"x", t_m.x() * 100}, {"y", t_m.y() * 100}, {"z", t_m.z() * 100}};
+}
+
+ordered_json axes_deg(const Eigen::Vector3d& r_rad) {
+  return {{"roll", r_rad.x() * kRadToDeg},
+          {"pitch", r_rad.y() * kRadToDeg},
+          {"yaw", r_rad.z() * kRadToDeg}};
+}
+
 const char* outcome_note(const RefineResult& r) {
   if (r.kept_start) return " (worse: the start is kept)";
   if (!r.determinacy.determined) return " (not determined: the start is kept)";
@@ -231,12 +241,8 @@ std::string output_calib_format(const io::KittiCalib& calib) {
 ordered_json refine_result_json(const RefineRun& run) {
   const RefineResult& r = run.result;
   ordered_json j = pose_keys(r.T_cam_lidar);
-  j["sigma_cm"] = {{"x", r.sigma_translation_m.x() * 100},
-                   {"y", r.sigma_translation_m.y() * 100},
-                   {"z", r.sigma_translation_m.z() * 100}};
-  j["sigma_deg"] = {{"roll", r.sigma_rotation_rad.x() * kRadToDeg},
-                    {"pitch", r.sigma_rotation_rad.y() * kRadToDeg},
-                    {"yaw", r.sigma_rotation_rad.z() * kRadToDeg}};
+  j["sigma_cm"] = axes_cm(r.sigma_translation_m);
+  j["sigma_deg"] = axes_deg(r.sigma_rotation_rad);
   j["score_before"] = r.score_before.value;
   j["score_after"] = r.score_after.value;
   j["kept_start"] = r.kept_start;

@@ -22,11 +22,6 @@ double wrap_pi(double a) {
 
 double azimuth(const Eigen::Vector3f& p) { return std::atan2(p.y(), p.x()); }
 
-double elevation_of(const Eigen::Vector3f& p) {
-  return std::atan2(static_cast<double>(p.z()),
-                    std::hypot(static_cast<double>(p.x()), static_cast<double>(p.y())));
-}
-
 std::vector<double> elevations(const std::vector<Eigen::Vector3f>& points) {
   std::vector<double> e(points.size());
   for (size_t i = 0; i < points.size(); ++i) e[i] = elevation_of(points[i]);
@@ -230,6 +225,11 @@ std::vector<int32_t> rings_from_elevation(const std::vector<Eigen::Vector3f>& po
     ids[i] = static_cast<int32_t>(k);
   }
   return ids;
+}
+
+double elevation_of(const Eigen::Vector3f& p) {
+  return std::atan2(static_cast<double>(p.z()),
+                    std::hypot(static_cast<double>(p.x()), static_cast<double>(p.y())));
 }
 
 std::vector<double> ring_elevations(const Scan& scan) {

@@ -46,6 +46,10 @@ struct PairedFrames {
 /// The time [s] at the end of a file name's stem (see the file comment), or nullopt.
 std::optional<double> stem_time_s(const std::string& stem);
 
+/// A frame's image (.png, .jpg, .jpeg) or scan (.bin, hence .pcd.bin, .pcd, .ply), by extension.
+bool is_image_file(const std::filesystem::path& path);
+bool is_scan_file(const std::filesystem::path& path);
+
 /// The stem of a frame file: its name without .pcd.bin, .bin, .pcd, .ply, .png, .jpg or .jpeg.
 std::string frame_stem(const std::filesystem::path& path);
 

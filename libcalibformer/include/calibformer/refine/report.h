@@ -17,6 +17,11 @@
 
 namespace calibformer::refine {
 
+/// Per-axis JSON of a camera-frame translation [m] as {"x", "y", "z"} in cm, and of rotation
+/// angles [rad] as {"roll", "pitch", "yaw"} in degrees.
+nlohmann::ordered_json axes_cm(const Eigen::Vector3d& t_m);
+nlohmann::ordered_json axes_deg(const Eigen::Vector3d& r_rad);
+
 /// What became of the refined estimate, for a one-line summary: "" when it is the result,
 /// " (worse: the start is kept)", or " (not determined: the start is kept)".
 const char* outcome_note(const RefineResult& result);

@@ -72,6 +72,9 @@ std::vector<int32_t> rings_from_elevation(const std::vector<Eigen::Vector3f>& po
 /// +180 deg), from one ring id per point; sets ring_begin, direction (-1) and `source`.
 void group_rings(Scan& scan, const std::vector<int32_t>& ring_ids, RingSource source);
 
+/// Elevation of a return seen from the sensor's origin [rad].
+double elevation_of(const Eigen::Vector3f& p);
+
 /// Each ring's elevation [rad]: the median over its returns beyond 10 m (near returns carry the
 /// lasers' vertical offsets), or over all of them when fewer than 20 are that far.
 std::vector<double> ring_elevations(const Scan& scan);
