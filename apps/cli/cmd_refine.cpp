@@ -24,18 +24,35 @@ namespace calibformer::cli {
 namespace {
 void run_refine_rig(const RefineArgs& a, int threads);
 
+/// --sigma: jackknife | step | covariance (docs/refine.md "Uncertainty").
+void apply_sigma_option(const std::string& sigma, refine::UncertaintyOptions* o) {
+  if (sigma.empty()) return;
+  if (sigma != "jackknife" && sigma != "step" && sigma != "covariance") {
+    throw ConfigError(str("--sigma ", sigma, ": expected jackknife, step or covariance"));
+  }
+  o->jackknife = sigma != "covariance";
+  o->resolve = sigma == "jackknife";
+}
+
 refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   refine::SolveOptions o;
   o.objective = refine::parse_objective(a.objective);
   apply_bound_options(a.bounds, &o);
   o.hops = parse_on_off("--hops", a.hops);
   o.determinacy.enabled = parse_on_off("--determinacy", a.determinacy);
+  apply_sigma_option(a.sigma, &o.uncertainty);
   o.threads = threads;
   o.validate();
   return o;
 }
 
 }  // namespace
+
+const char* const kSigmaHelp =
+    "jackknife (default): each axis' 1-sigma from a jackknife over groups of frames (strips of "
+    "the images below 4 frames), each re-solved, with a localisation floor of a quarter pixel; "
+    "step: the jackknife by one Gauss-Newton step a group; covariance: the solver's covariance "
+    "with the floor (docs/refine.md \"Uncertainty\")";
 
 refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& a,
                                  const StartOptions& start, int threads, bool progress) {
@@ -118,6 +135,7 @@ void register_refine(CLI::App& app) {
                   "on (default): keep the start, and say determined: false, where the frames do "
                   "not determine the pose (docs/refine.md \"Never quietly worse\"); off: always "
                   "take the optimiser's estimate when it scores higher");
+  cmd->add_option("--sigma", a->sigma, kSigmaHelp);
   cmd->add_option("--hops", a->hops,
                   "on (default): search again from the best edge result moved 6 and 12 cm / "
                   "0.5 and 1 deg along and about each axis (docs/refine.md); off: the seven "

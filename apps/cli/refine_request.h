@@ -15,9 +15,13 @@ struct RefineArgs {
   std::string gt, out;
   std::string objective = "both", deskew = "auto", translation = "auto", hops = "on";
   std::string determinacy = "on";
+  std::string sigma;  ///< --sigma; empty: UncertaintyOptions' default
   BoundOptions bounds;
   bool force = false;
 };
+
+/// The help of --sigma (refine, check).
+extern const char* const kSigmaHelp;
 
 /// Prepares and refines one camera's frames from `start`; with `progress` false no progress
 /// bars are drawn (the cameras of a rig run in parallel).

@@ -89,12 +89,26 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_EQ(r.restarts, 2 * (7 + 24));
   EXPECT_GE(r.full_runs, 2 * 2);
   EXPECT_LE(r.full_runs, 2 * 6);
-  // The 1-sigma is finite and of the order of the error, not metres.
+  // The 1-sigma is finite and of the order of the error, not metres: per axis a jackknife's
+  // over 8 blocks of the 8 frames, with the localisation floor.
+  EXPECT_TRUE(r.uncertainty.jackknife);
+  EXPECT_EQ(r.uncertainty.grouping, refine::Grouping::kFrames);
+  EXPECT_EQ(r.uncertainty.groups, 8);
   for (int i = 0; i < 3; ++i) {
     EXPECT_GT(r.sigma_translation_m[i], 0.0);
     EXPECT_LT(r.sigma_translation_m[i], 0.05);
     EXPECT_LT(r.sigma_rotation_rad[i], 0.2 * M_PI / 180.0);
+    EXPECT_DOUBLE_EQ(r.sigma_translation_m[i],
+                     std::hypot(r.uncertainty.jackknife_translation_m[i],
+                                r.uncertainty.floor_translation_m));
+    EXPECT_DOUBLE_EQ(r.sigma_rotation_rad[i], std::hypot(r.uncertainty.jackknife_rotation_rad[i],
+                                                         r.uncertainty.floor_rotation_rad));
   }
+  // A quarter pixel at the synthetic camera's focal length, and at the edges' median range.
+  const double fx = drive.prepared.frames.front().camera.fx();
+  EXPECT_DOUBLE_EQ(r.uncertainty.floor_rotation_rad, 0.25 / fx);
+  EXPECT_GT(r.uncertainty.edge_range_m, 2.0);
+  EXPECT_LT(r.uncertainty.edge_range_m, 40.0);
 }
 
 TEST(RefineIntegrationTest, FisheyeDriveFromFiveCentimetresEndsUnderOneCentimetre) {
@@ -237,6 +251,9 @@ TEST(RefineIntegrationTest, NearSamplesCountingLessKeepAHeldTranslationOutOfTheR
   EXPECT_TRUE(weighted.sigma_translation_m.array().isNaN().all()) << weighted.sigma_translation_m;
   EXPECT_TRUE(weighted.sigma_rotation_rad.allFinite()) << weighted.sigma_rotation_rad;
   EXPECT_GT(weighted.sigma_rotation_rad.minCoeff(), 0.0);
+  // Below four frames the jackknife leaves out strips of the images.
+  EXPECT_EQ(weighted.uncertainty.grouping, refine::Grouping::kImageStrips);
+  EXPECT_GE(weighted.uncertainty.groups, 3);
 }
 
 TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {

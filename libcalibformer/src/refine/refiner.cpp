@@ -1,6 +1,7 @@
 #include "calibformer/refine/refiner.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -100,13 +101,13 @@ struct StageOutcome {
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
 };
 
-/// Minimises the stage's objective over xi (in place) within the bounds.
-StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
-                         const SolveOptions& options, int stage, bool with_covariance,
-                         const RefineProgress& progress) {
-  StageOutcome out;
-  ceres::Problem problem;
-  problem.AddParameterBlock(xi, 6);
+/// Adds the stage's residuals to `problem` (xi its parameter block): each frame's edge
+/// residuals, weighted by the total edge weight, and its NID residual; counts the samples into
+/// `report`. Returns the number of residuals.
+int64_t add_stage_residuals(const std::vector<FrameTerms>& terms, double* xi,
+                            const SolveOptions& options, ceres::Problem* problem,
+                            StageReport* report) {
+  problem->AddParameterBlock(xi, 6);
   double total_weight = 0.0;
   int nid_frames = 0;
   for (const auto& t : terms) {
@@ -116,19 +117,29 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
   int64_t residuals = 0;
   for (const auto& t : terms) {
     if (!t.edge_points.empty() && total_weight > 0.0) {
-      problem.AddResidualBlock(make_edge_cost(t, options.edge_weight / total_weight).release(),
-                               nullptr, xi);
+      problem->AddResidualBlock(make_edge_cost(t, options.edge_weight / total_weight).release(),
+                                nullptr, xi);
       residuals += static_cast<int64_t>(t.edge_points.size());
-      out.report.edge_samples += static_cast<int64_t>(t.edge_points.size());
+      report->edge_samples += static_cast<int64_t>(t.edge_points.size());
     }
     if (t.nid_points.size() >= 2) {
-      problem.AddResidualBlock(
+      problem->AddResidualBlock(
           make_nid_cost(t, options.nid_bins, options.nid_weight / nid_frames).release(), nullptr,
           xi);
       residuals += 1;
-      out.report.nid_points += static_cast<int64_t>(t.nid_points.size());
+      report->nid_points += static_cast<int64_t>(t.nid_points.size());
     }
   }
+  return residuals;
+}
+
+/// Minimises the stage's objective over xi (in place) within the bounds.
+StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
+                         const SolveOptions& options, int stage, bool with_covariance,
+                         const RefineProgress& progress) {
+  StageOutcome out;
+  ceres::Problem problem;
+  const int64_t residuals = add_stage_residuals(terms, xi, options, &problem, &out.report);
   CALIBFORMER_CHECK(residuals > 0, "refine: no frame has a visible edge sample or return to align");
   for (int i = 0; i < 6; ++i) {
     const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
@@ -174,6 +185,32 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
   return out;
 }
 
+/// The normal equations H = J^T J, b = J^T r of the stage's problem at xi (every component,
+/// held or not). Zero when the terms give no residual.
+NormalEquations normal_equations(const std::vector<FrameTerms>& terms, const Vector6d& xi,
+                                 const SolveOptions& options) {
+  NormalEquations out;
+  Vector6d x = xi;
+  ceres::Problem problem;
+  StageReport unused;
+  if (add_stage_residuals(terms, x.data(), options, &problem, &unused) == 0) return out;
+  ceres::Problem::EvaluateOptions evaluate;
+  evaluate.num_threads = ceres_threads(options.threads);
+  double cost = 0.0;
+  std::vector<double> gradient;
+  ceres::CRSMatrix J;
+  if (!problem.Evaluate(evaluate, &cost, nullptr, &gradient, &J)) return out;
+  for (int r = 0; r < J.num_rows; ++r) {
+    Vector6d row = Vector6d::Zero();
+    for (int k = J.rows[static_cast<size_t>(r)]; k < J.rows[static_cast<size_t>(r) + 1]; ++k) {
+      row[J.cols[static_cast<size_t>(k)]] = J.values[static_cast<size_t>(k)];
+    }
+    out.H += row * row.transpose();
+  }
+  out.b = Eigen::Map<const Vector6d>(gradient.data());
+  return out;
+}
+
 }  // namespace
 
 void SolveOptions::validate() const {
@@ -208,6 +245,7 @@ void SolveOptions::validate() const {
   check(hop_growth >= 1.0 && hop_growth <= 10.0, "hop_growth", hop_growth, "in [1, 10]");
   check(distinct_m >= 0.0 && std::isfinite(distinct_m), "distinct_m", distinct_m, ">= 0");
   check(distinct_rad >= 0.0 && std::isfinite(distinct_rad), "distinct_rad", distinct_rad, ">= 0");
+  uncertainty.validate();
 }
 
 Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
@@ -319,6 +357,73 @@ void tally_solves(const std::vector<StageReport>& stages, RefineResult* result) 
     ++result->failed_solves;
     if (result->solve_failure.empty()) result->solve_failure = s.termination + ": " + s.message;
   }
+}
+
+/// The jackknife covariance of the update over the finest stage's terms at the result
+/// (uncertainty.h); records its grouping into `u`.
+Matrix6d jackknife_of(const std::vector<FrameTerms>& terms, const Vector6d& update,
+                      const SolveOptions& options, int stage, Uncertainty* u) {
+  const GroupedTerms grouped = terms_without_each_group(terms, options.uncertainty);
+  std::array<bool, 6> free{};
+  for (size_t i = 0; i < 6; ++i) free[i] = i >= 3 || options.estimate_translation;
+  std::vector<Vector6d> steps;
+  for (const auto& kept : grouped.without_group) {
+    const bool any = std::any_of(kept.begin(), kept.end(), [](const FrameTerms& t) {
+      return !t.edge_points.empty() || t.nid_points.size() >= 2;
+    });
+    if (!any) continue;  // the group held every residual
+    if (options.uncertainty.resolve) {
+      Vector6d xi = update;
+      if (solve_stage(kept, xi.data(), options, stage, false, {}).report.usable) {
+        steps.push_back(xi - update);
+      }
+      continue;
+    }
+    steps.push_back(gauss_newton_step(normal_equations(kept, update, options), free));
+  }
+  u->jackknife = true;
+  u->grouping = grouped.grouping;
+  u->groups = static_cast<int>(steps.size());
+  return jackknife_covariance(steps);
+}
+
+/// The 1-sigma of the result (uncertainty.h): the jackknife's with the localisation floor;
+/// not known for a kept start, nor for a held translation.
+void estimate_uncertainty(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
+                          const Vector6d& update, const Matrix6d& covariance,
+                          const SolveOptions& options, const VisibilityOptions& visibility,
+                          RefineResult* result) {
+  if (result->kept_start) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  Uncertainty& u = result->uncertainty;
+  u.covariance_translation_m = covariance.diagonal().head<3>().cwiseSqrt();
+  u.covariance_rotation_rad = covariance.diagonal().tail<3>().cwiseSqrt();
+  // The finest stage's terms at the result.
+  const geometry::Pose T = apply_update(update, T_start);
+  std::vector<FrameTerms> terms;
+  terms.reserve(frames.size());
+  for (const auto& f : frames) {
+    terms.push_back(build_terms(f, f.image.levels.back(), T_start, T, options, visibility,
+                                uses_edges(options.objective), uses_nid(options.objective)));
+  }
+  if (options.uncertainty.jackknife) {
+    const int stage = static_cast<int>(frames.front().image.levels.size()) - 1;
+    const Matrix6d jack = jackknife_of(terms, update, options, stage, &u);
+    u.jackknife_translation_m = jack.diagonal().head<3>().cwiseSqrt();
+    u.jackknife_rotation_rad = jack.diagonal().tail<3>().cwiseSqrt();
+  }
+  const LocalisationFloor floor = localisation_floor(terms, options.uncertainty.floor_px);
+  u.floor_translation_m = floor.translation_m;
+  u.floor_rotation_rad = floor.rotation_rad;
+  u.edge_range_m = floor.range_m;
+  if (!options.estimate_translation) {
+    u.covariance_translation_m = u.jackknife_translation_m = Eigen::Vector3d::Constant(NAN);
+  }
+  result->sigma_translation_m =
+      combined_sigma(u.covariance_translation_m, u.jackknife_translation_m, floor.translation_m);
+  result->sigma_rotation_rad =
+      combined_sigma(u.covariance_rotation_rad, u.jackknife_rotation_rad, floor.rotation_rad);
+  u.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 /// Tests whether the frames determine the refined pose (determinacy.h); where they do not, the
@@ -492,15 +597,9 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
     if (std::fabs(update[i]) >= bound * (1.0 - 1e-6)) result.at_bound = true;
   }
   result.kept_start = result.score_refined.value < result.score_before.value;
-  // The uncertainty of the result: not known for a kept start, nor for a held translation.
-  result.sigma_translation_m = result.kept_start || !options.estimate_translation
-                                   ? Eigen::Vector3d::Constant(NAN)
-                                   : Eigen::Vector3d(covariance.diagonal().head<3>().cwiseSqrt());
-  result.sigma_rotation_rad = result.kept_start
-                                  ? Eigen::Vector3d::Constant(NAN)
-                                  : Eigen::Vector3d(covariance.diagonal().tail<3>().cwiseSqrt());
   result.T_cam_lidar = result.kept_start ? T_start : result.T_refined;
   result.score_after = result.kept_start ? result.score_before : result.score_refined;
+  estimate_uncertainty(frames, T_start, update, covariance, options, visibility, &result);
   check_determinacy(frames, T_start, update, options, visibility, &result);
   return result;
 }

@@ -180,6 +180,25 @@ ordered_json determinacy_json(const RefineResult& r) {
   return j;
 }
 
+/// The estimates behind the 1-sigma (uncertainty.h).
+ordered_json uncertainty_json(const RefineResult& r) {
+  const Uncertainty& u = r.uncertainty;
+  ordered_json j = {{"method", u.jackknife ? "jackknife and floor" : "covariance and floor"},
+                    {"covariance_cm", axes_cm(u.covariance_translation_m)},
+                    {"covariance_deg", axes_deg(u.covariance_rotation_rad)}};
+  if (u.jackknife) {
+    j["jackknife_cm"] = axes_cm(u.jackknife_translation_m);
+    j["jackknife_deg"] = axes_deg(u.jackknife_rotation_rad);
+    j["groups"] = u.groups;
+    j["grouping"] = grouping_name(u.grouping);
+  }
+  j["floor_cm"] = u.floor_translation_m * 100.0;
+  j["floor_deg"] = u.floor_rotation_rad * kRadToDeg;
+  j["edge_range_m"] = u.edge_range_m;
+  j["seconds"] = u.seconds;
+  return j;
+}
+
 /// The frames used and rejected, and what the de-skewing did to each.
 void add_frame_keys(const RefineRun& run, ordered_json* out) {
   ordered_json& j = *out;
@@ -243,6 +262,7 @@ ordered_json refine_result_json(const RefineRun& run) {
   ordered_json j = pose_keys(r.T_cam_lidar);
   j["sigma_cm"] = axes_cm(r.sigma_translation_m);
   j["sigma_deg"] = axes_deg(r.sigma_rotation_rad);
+  j["uncertainty"] = uncertainty_json(r);
   j["score_before"] = r.score_before.value;
   j["score_after"] = r.score_after.value;
   j["kept_start"] = r.kept_start;

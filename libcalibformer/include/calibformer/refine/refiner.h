@@ -15,8 +15,10 @@
 /// winning (SolveOptions::fine_full_stages). Below kFewFrames frames that whole search runs a
 /// second round from its result, with hops twice as far, kept where it scores higher
 /// (SolveOptions::rounds).
-/// The 1-sigma uncertainty is the Gauss-Newton covariance of xi at the solution
-/// (ceres::Covariance), scaled by the residual variance sum r^2 / (m - 6).
+/// The 1-sigma uncertainty is a delete-one-group jackknife over blocks of frames or strips of
+/// the images, with a localisation floor added in quadrature (uncertainty.h); the Gauss-Newton
+/// covariance of xi at the solution (ceres::Covariance, scaled by the residual variance
+/// sum r^2 / (m - 6)) is reported beside it.
 #include <cmath>
 #include <functional>
 #include <string>
@@ -27,6 +29,7 @@
 #include "calibformer/refine/image_features.h"
 #include "calibformer/refine/lidar_features.h"
 #include "calibformer/refine/objectives.h"
+#include "calibformer/refine/uncertainty.h"
 #include "calibformer/refine/visibility.h"
 
 namespace calibformer::refine {
@@ -97,6 +100,7 @@ struct SolveOptions {
   double distinct_m = 0.05;
   double distinct_rad = 0.25 * M_PI / 180.0;
   DeterminacyOptions determinacy;  ///< when the frames are taken to determine the pose
+  UncertaintyOptions uncertainty;  ///< how the 1-sigma is estimated
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -137,9 +141,10 @@ struct RefineResult {
   geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< the result (start if kept)
   bool kept_start = false;  ///< the refined score was worse than the start's
   /// 1-sigma of the result per camera axis; NaN where not known: a kept start, a held
-  /// translation.
+  /// translation, an undetermined pose.
   Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
   Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  Uncertainty uncertainty;  ///< the estimates behind the 1-sigma
   Score score_before;   ///< of T_start
   Score score_refined;  ///< of T_refined
   Score score_after;    ///< of the result (T_cam_lidar)

@@ -1,0 +1,187 @@
+#include "calibformer/refine/uncertainty.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/QR>
+
+#include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
+
+namespace calibformer::refine {
+namespace {
+
+/// A point's key for the image strips: its azimuth in the camera frame (x / z grows left to
+/// right across the image for points in front of the camera).
+double strip_key(const Eigen::Vector3d& p) { return std::atan2(p.x(), p.z()); }
+
+/// The `strips` - 1 inner boundaries that cut `keys` into equal shares.
+std::vector<double> strip_bounds(std::vector<double> keys, int strips) {
+  std::vector<double> bounds;
+  if (keys.empty()) return bounds;
+  std::sort(keys.begin(), keys.end());
+  for (int s = 1; s < strips; ++s) {
+    bounds.push_back(keys[keys.size() * static_cast<size_t>(s) / static_cast<size_t>(strips)]);
+  }
+  return bounds;
+}
+
+int strip_of(double key, const std::vector<double>& bounds) {
+  return static_cast<int>(std::upper_bound(bounds.begin(), bounds.end(), key) - bounds.begin());
+}
+
+/// `terms` without the points of strip `strip` (of `bounds`).
+FrameTerms without_strip(const FrameTerms& terms, const std::vector<double>& bounds, int strip) {
+  FrameTerms out;
+  out.level = terms.level;
+  out.camera = terms.camera;
+  for (size_t i = 0; i < terms.edge_points.size(); ++i) {
+    if (strip_of(strip_key(terms.edge_points[i]), bounds) == strip) continue;
+    out.edge_points.push_back(terms.edge_points[i]);
+    out.edge_weights.push_back(terms.edge_weights[i]);
+    out.edge_orientation.push_back(terms.edge_orientation[i]);
+  }
+  for (size_t i = 0; i < terms.nid_points.size(); ++i) {
+    if (strip_of(strip_key(terms.nid_points[i]), bounds) == strip) continue;
+    out.nid_points.push_back(terms.nid_points[i]);
+    out.nid_intensity.push_back(terms.nid_intensity[i]);
+  }
+  return out;
+}
+
+/// Groups of contiguous frames: frame f is in group f * G / N.
+GroupedTerms frame_groups(const std::vector<FrameTerms>& terms, int groups) {
+  GroupedTerms out;
+  out.grouping = Grouping::kFrames;
+  const size_t n = terms.size();
+  const size_t g_count = std::min(n, static_cast<size_t>(groups));
+  for (size_t g = 0; g < g_count; ++g) {
+    std::vector<FrameTerms> kept;
+    for (size_t f = 0; f < n; ++f) {
+      if (f * g_count / n != g) kept.push_back(terms[f]);
+    }
+    out.without_group.push_back(std::move(kept));
+  }
+  return out;
+}
+
+/// Groups of image strips: each frame cut into ceil(groups / N) strips of equal edge samples
+/// (of its NID returns where it has no edge sample).
+GroupedTerms strip_groups(const std::vector<FrameTerms>& terms, int groups) {
+  GroupedTerms out;
+  out.grouping = Grouping::kImageStrips;
+  const int n = static_cast<int>(terms.size());
+  const int strips = std::max(2, (groups + n - 1) / n);
+  for (size_t f = 0; f < terms.size(); ++f) {
+    const auto& points = terms[f].edge_points.empty() ? terms[f].nid_points : terms[f].edge_points;
+    std::vector<double> keys;
+    keys.reserve(points.size());
+    for (const auto& p : points) keys.push_back(strip_key(p));
+    const std::vector<double> bounds = strip_bounds(std::move(keys), strips);
+    if (bounds.empty()) continue;  // nothing to cut
+    for (int s = 0; s < strips; ++s) {
+      std::vector<FrameTerms> kept = terms;
+      kept[f] = without_strip(terms[f], bounds, s);
+      out.without_group.push_back(std::move(kept));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+void UncertaintyOptions::validate() const {
+  if (groups < 3 || groups > 100) {
+    throw ConfigError(str("refine.uncertainty.groups = ", groups, ", expected in [3, 100]"));
+  }
+  if (!(floor_px >= 0.0 && floor_px <= 10.0)) {
+    throw ConfigError(str("refine.uncertainty.floor_px = ", floor_px, ", expected in [0, 10]"));
+  }
+  if (min_frames_for_frame_groups < 3) {
+    throw ConfigError(str("refine.uncertainty.min_frames_for_frame_groups = ",
+                          min_frames_for_frame_groups, ", expected at least 3"));
+  }
+}
+
+std::string grouping_name(Grouping grouping) {
+  return grouping == Grouping::kFrames ? "frames" : "image strips";
+}
+
+GroupedTerms terms_without_each_group(const std::vector<FrameTerms>& terms,
+                                      const UncertaintyOptions& options) {
+  options.validate();
+  if (terms.size() >= static_cast<size_t>(options.min_frames_for_frame_groups)) {
+    return frame_groups(terms, options.groups);
+  }
+  return strip_groups(terms, options.groups);
+}
+
+Vector6d gauss_newton_step(const NormalEquations& e, const std::array<bool, 6>& free) {
+  std::vector<int> index;
+  for (int i = 0; i < 6; ++i) {
+    if (free[static_cast<size_t>(i)]) index.push_back(i);
+  }
+  Vector6d step = Vector6d::Zero();
+  const auto k = static_cast<Eigen::Index>(index.size());
+  if (k == 0) return step;
+  Eigen::MatrixXd H(k, k);
+  Eigen::VectorXd b(k);
+  for (Eigen::Index r = 0; r < k; ++r) {
+    b[r] = e.b[index[static_cast<size_t>(r)]];
+    for (Eigen::Index c = 0; c < k; ++c) {
+      H(r, c) = e.H(index[static_cast<size_t>(r)], index[static_cast<size_t>(c)]);
+    }
+  }
+  // A pseudo-inverse: a direction the data leaves free moves nothing.
+  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(H);
+  cod.setThreshold(1e-9);
+  const Eigen::VectorXd d = cod.solve(-b);
+  for (Eigen::Index r = 0; r < k; ++r) step[index[static_cast<size_t>(r)]] = d[r];
+  return step;
+}
+
+Matrix6d jackknife_covariance(const std::vector<Vector6d>& steps) {
+  const auto g = static_cast<double>(steps.size());
+  if (steps.size() < 3) return Matrix6d::Constant(NAN);
+  Vector6d mean = Vector6d::Zero();
+  for (const auto& s : steps) mean += s / g;
+  Matrix6d cov = Matrix6d::Zero();
+  for (const auto& s : steps) cov += (s - mean) * (s - mean).transpose();
+  return cov * ((g - 1.0) / g);
+}
+
+LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, double floor_px) {
+  LocalisationFloor out;
+  if (terms.empty()) return out;
+  std::vector<double> ranges;
+  double fx = 0.0;
+  for (const auto& t : terms) {
+    fx += t.camera.fx() / static_cast<double>(terms.size());
+    for (const auto& p : t.edge_points) ranges.push_back(p.norm());
+  }
+  if (ranges.empty()) {
+    for (const auto& t : terms) {
+      for (const auto& p : t.nid_points) ranges.push_back(p.norm());
+    }
+  }
+  if (!ranges.empty()) {
+    auto mid = ranges.begin() + static_cast<std::ptrdiff_t>(ranges.size() / 2);
+    std::nth_element(ranges.begin(), mid, ranges.end());
+    out.range_m = *mid;
+  }
+  out.rotation_rad = floor_px / fx;
+  out.translation_m = floor_px * out.range_m / fx;
+  return out;
+}
+
+Eigen::Vector3d combined_sigma(const Eigen::Vector3d& covariance,
+                               const Eigen::Vector3d& jackknife, double floor) {
+  Eigen::Vector3d out;
+  for (int i = 0; i < 3; ++i) {
+    const double base = std::isnan(jackknife[i]) ? covariance[i] : jackknife[i];
+    out[i] = std::isnan(covariance[i]) ? NAN : std::hypot(base, floor);
+  }
+  return out;
+}
+
+}  // namespace calibformer::refine
