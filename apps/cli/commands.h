@@ -67,4 +67,7 @@ void set_exit_code(int code);
 int exit_code();
 void register_calibrate(CLI::App& app);
 
+/// `v` with `digits` decimals ("%.*f"), for reports.
+std::string fixed(double v, int digits);
+
 }  // namespace calibformer::cli

@@ -13,6 +13,7 @@
 #include "calibformer/core/str.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/geometry/pose_error.h"
+#include "commands.h"
 
 namespace calibformer::cli {
 namespace fs = std::filesystem;
@@ -20,12 +21,6 @@ using nlohmann::ordered_json;
 
 namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
-
-std::string fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  return buf;
-}
 
 /// The per-camera error block of a run with a known truth (--perturb-*), else null.
 ordered_json truth_json(const refine::RefineRun& run) {

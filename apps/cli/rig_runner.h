@@ -63,6 +63,9 @@ class RigRunner {
 
   /// One line per camera on stderr.
   void print_summary(const std::string& out) const;
+  /// Every camera's outcome, in the rig's order (after run()).
+  const std::vector<CameraOutcome>& outcomes() const { return outcomes_; }
+  double seconds() const { return seconds_; }
   /// "camera X failed: ...; ..." for the exit's error.
   std::string failure_message() const;
 

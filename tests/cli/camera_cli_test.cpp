@@ -1,15 +1,18 @@
 // End-to-end tests of lens models, camera files and rigs through `calibformer refine`: a
 // two-camera --rig run, and the bad inputs of camera files and rigs (message, exit code,
 // nothing written).
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "calibformer/core/file_util.h"
+#include "calibformer/geometry/pose.h"
 #include "calibformer/io/rig.h"
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
@@ -72,6 +75,49 @@ TEST(CameraCliTest, ARigRunCalibratesEveryCameraAndChecksTheirPair) {
   const std::string report = core::read_file(out / "report.md");
   EXPECT_THAT(report, HasSubstr("| [right](right/report.md) | equidistant | 3 |"));
   EXPECT_THAT(report, HasSubstr("Calibrated pairs"));
+}
+
+TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {
+  const fs::path ok = testutil::temp_dir() / "rig_check_ok";
+  auto r = calibformer("check --rig " + (small_rig() / "rig.yaml").string() +
+                       " --deskew off --threads 2 --out " + ok.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto j = nlohmann::json::parse(core::read_file(ok / "check.json"));
+  EXPECT_EQ(j["verdict"], "ok");
+  ASSERT_EQ(j["cameras"].size(), 2U);
+  for (const char* camera : {"front", "right"}) {
+    EXPECT_TRUE(fs::exists(ok / camera / "check.json")) << camera;
+    EXPECT_TRUE(fs::exists(ok / camera / "refine" / "result.json")) << camera;
+  }
+  // The right camera's calibration moved by 10 cm along camera x and 1 deg about camera y.
+  io::Rig rig = io::read_rig(small_rig() / "rig.yaml");
+  geometry::Pose dT = geometry::Pose::Identity();
+  dT.linear() = Eigen::AngleAxisd(M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  dT.translation() = Eigen::Vector3d(0.1, 0.0, 0.0);
+  for (auto& cam : rig.cameras) {
+    cam.calib_file.clear();  // inline, as the moved one must be
+    cam.calib.format = io::CameraCalibFormat::kRig;
+  }
+  ASSERT_TRUE(rig.cameras[1].calib.T_cam_lidar.has_value());
+  rig.cameras[1].calib.T_cam_lidar = dT * *rig.cameras[1].calib.T_cam_lidar;
+  const fs::path moved = small_rig() / "rig_moved.yaml";
+  io::write_rig(moved, rig);
+  const fs::path drifted = testutil::temp_dir() / "rig_check_drifted";
+  r = calibformer("check --rig " + moved.string() + " --deskew off --threads 2 --out " +
+                  drifted.string());
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  j = nlohmann::json::parse(core::read_file(drifted / "check.json"));
+  EXPECT_EQ(j["verdict"], "drifted");
+  EXPECT_EQ(j["cameras"][0]["verdict"], "ok") << j.dump();
+  EXPECT_EQ(j["cameras"][1]["verdict"], "drifted") << j.dump();
+  EXPECT_NEAR(j["cameras"][1]["deviation_geodesic_deg"].get<double>(), 1.0, 0.15) << j.dump();
+  EXPECT_THAT(core::read_file(drifted / "report.md"), HasSubstr("| [right](right/report.md) | drifted |"));
+  // --init names one pose, a rig has one a camera: refused, nothing written.
+  const fs::path refused = testutil::temp_dir() / "rig_check_init";
+  r = calibformer("check --rig " + moved.string() + " --init /dev/null --out " + refused.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("--init: not with --rig"));
+  EXPECT_FALSE(fs::exists(refused));
 }
 
 TEST(CameraCliTest, AFisheyeCalibrationOfAnotherImageSizeIsRefusedNamingBoth) {

@@ -59,6 +59,16 @@ TEST(CheckTest, CoarseEvidenceOrAnUndeterminedPoseIsUndetermined) {
   EXPECT_THAT(und.reason, HasSubstr("too few LiDAR edge samples"));
 }
 
+TEST(CheckTest, ARigIsAsBadAsItsWorstCamera) {
+  using refine::Verdict;
+  EXPECT_EQ(refine::rig_verdict({Verdict::kOk, Verdict::kOk}), Verdict::kOk);
+  EXPECT_EQ(refine::rig_verdict({Verdict::kOk, Verdict::kUndetermined}), Verdict::kUndetermined);
+  // A drift seen on one camera is a drift, whatever the others could tell.
+  EXPECT_EQ(refine::rig_verdict({Verdict::kUndetermined, Verdict::kDrifted, Verdict::kOk}),
+            Verdict::kDrifted);
+  EXPECT_EQ(refine::rig_verdict({}), Verdict::kUndetermined);  // no camera to judge by
+}
+
 TEST(CheckTest, AKeptStartIsOk) {
   auto res = moved_by(0.1, 1.0 * kDeg);
   res.kept_start = true;

@@ -1,5 +1,6 @@
 #include "calibformer/refine/check.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "calibformer/core/error.h"
@@ -102,6 +103,15 @@ CheckResult assess_check(const RefineResult& r, bool translation_refined, const 
                  " deg from the calibration, within ", o.drift_t_cm, " cm / ", o.drift_r_deg,
                  " deg");
   return c;
+}
+
+Verdict rig_verdict(const std::vector<Verdict>& cameras) {
+  const auto any = [&](Verdict v) {
+    return std::find(cameras.begin(), cameras.end(), v) != cameras.end();
+  };
+  if (any(Verdict::kDrifted)) return Verdict::kDrifted;
+  if (cameras.empty() || any(Verdict::kUndetermined)) return Verdict::kUndetermined;
+  return Verdict::kOk;
 }
 
 }  // namespace calibformer::refine

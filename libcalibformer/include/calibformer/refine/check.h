@@ -15,6 +15,7 @@
 /// reference calibration: about 0.2 deg (geodesic) and 2-3 cm on real drives (KITTI-360, KITTI
 /// raw), so a drift is called from 0.35 deg or 4 cm (docs/experiments/check.md).
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -48,6 +49,10 @@ struct CheckResult {
   double score_margin = 0.0;  ///< refined score - the checked calibration's
   bool translation_checked = false;
 };
+
+/// A rig's verdict from its cameras': `drifted` where some camera drifted, else `undetermined`
+/// where some camera is (or there is none), else `ok`.
+Verdict rig_verdict(const std::vector<Verdict>& cameras);
 
 /// The verdict on `result`, a refinement started at the calibration checked.
 CheckResult assess_check(const RefineResult& result, bool translation_refined,
