@@ -254,6 +254,10 @@ TEST(RefineIntegrationTest, NearSamplesCountingLessKeepAHeldTranslationOutOfTheR
   // Below four frames the jackknife leaves out strips of the images.
   EXPECT_EQ(weighted.uncertainty.grouping, refine::Grouping::kImageStrips);
   EXPECT_GE(weighted.uncertainty.groups, 3);
+  // Not in the sigma, but reported: how far the held translation's error turns the rotation.
+  EXPECT_DOUBLE_EQ(weighted.uncertainty.held_translation_rad_per_m,
+                   1.0 / weighted.uncertainty.edge_range_m);
+  EXPECT_GT(plain.uncertainty.held_translation_rad_per_m, 0.0);
 }
 
 TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {

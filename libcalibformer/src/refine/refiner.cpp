@@ -418,6 +418,7 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames, const geometry
   u.edge_range_m = floor.range_m;
   if (!options.estimate_translation) {
     u.covariance_translation_m = u.jackknife_translation_m = Eigen::Vector3d::Constant(NAN);
+    u.held_translation_rad_per_m = floor.range_m > 0.0 ? 1.0 / floor.range_m : 0.0;
   }
   result->sigma_translation_m =
       combined_sigma(u.covariance_translation_m, u.jackknife_translation_m, floor.translation_m);

@@ -130,8 +130,12 @@ std::string report_markdown(const RefineRun& run,
                  sigma(r.sigma_rotation_rad.y(), kRadToDeg, 3), " / ",
                  sigma(r.sigma_rotation_rad.z(), kRadToDeg, 3), " deg",
                  r.kept_start || !r.determinacy.determined ? " (not known for the kept start)"
-                 : !r.sigma_translation_m.allFinite() ? " (the translation was held, not estimated)"
-                                                      : "",
+                 : !r.sigma_translation_m.allFinite()
+                     ? str(" (the translation was held, not estimated: each cm of its error turns "
+                           "the rotation by up to ",
+                           fixed(r.uncertainty.held_translation_rad_per_m * kRadToDeg / 100.0, 3),
+                           " deg more)")
+                     : "",
                  ".\n\n");
   if (run.T_gt) {
     const auto before = geometry::pose_error(r.T_start, *run.T_gt);
@@ -195,6 +199,9 @@ ordered_json uncertainty_json(const RefineResult& r) {
   j["floor_cm"] = u.floor_translation_m * 100.0;
   j["floor_deg"] = u.floor_rotation_rad * kRadToDeg;
   j["edge_range_m"] = u.edge_range_m;
+  if (u.held_translation_rad_per_m > 0.0) {
+    j["held_translation_deg_per_cm"] = u.held_translation_rad_per_m * kRadToDeg / 100.0;
+  }
   j["seconds"] = u.seconds;
   return j;
 }

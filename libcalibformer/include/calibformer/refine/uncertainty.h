@@ -22,7 +22,10 @@
 /// median range of the edge samples. The reported 1-sigma of each axis is
 ///   sqrt(jackknife^2 + floor^2)
 /// (the covariance's in place of the jackknife's where the jackknife could not run), and not
-/// known where the covariance is not (no more residuals than unknowns). The covariance alone
+/// known where the covariance is not (no more residuals than unknowns). With the translation
+/// held (below three frames) the rotation's sigma is conditional on it: an error dt of the held
+/// translation turns the rotation by up to about dt / r, which no resampling of the frames can
+/// see; `held_translation_rad_per_m` reports that rate. The covariance alone
 /// is no honest sigma: on synthetic drives it is 5-8 times the error for 16- and 32-beam
 /// scans and half of it for 64-beam ones (docs/experiments/refine_sigma.md).
 #include <array>
@@ -77,6 +80,10 @@ struct Uncertainty {
   double floor_translation_m = 0.0;  ///< the localisation floor (UncertaintyOptions::floor_px)
   double floor_rotation_rad = 0.0;
   double edge_range_m = 0.0;         ///< the median range of the edge samples behind it
+  /// With the translation held: how far an error of the held translation turns the rotation,
+  /// about 1 / edge_range_m [rad per m]. The sigma does not include it (the held translation's
+  /// error is not known to the refinement); 0 when the translation was refined.
+  double held_translation_rad_per_m = 0.0;
   double seconds = 0.0;
 };
 
