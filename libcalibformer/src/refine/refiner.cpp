@@ -457,6 +457,156 @@ void check_determinacy(const std::vector<RefineFrame>& frames, const geometry::P
   result->sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
 }
 
+/// A search's outcome (one edge search, one full-objective run, or a round's best): the update,
+/// its score, the stages that reached it and the covariance of its last stage.
+struct Candidate {
+  Vector6d xi = Vector6d::Zero();
+  Score score;
+  std::vector<StageReport> stages;
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
+};
+
+bool by_score(const Candidate& a, const Candidate& b) { return a.score.value > b.score.value; }
+
+/// The search of refine_extrinsic (refiner.h): rounds of edge searches from several starts and
+/// hops, then the chosen objective from their best distinct results. Every update is one of
+/// T_start, so that the bounds stay those of the start; solves, optima and times are tallied
+/// into the result.
+class Search {
+ public:
+  Search(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
+         const SolveOptions& options, const VisibilityOptions& visibility,
+         const RefineProgress& progress, RefineResult* result)
+      : frames_(frames), T_start_(T_start), options_(options), visibility_(visibility),
+        progress_(progress), result_(*result) {}
+
+  /// One round centred on `centre`, its hops `hop_scale` times hop_m / hop_rad.
+  Candidate round(const Vector6d& centre, double hop_scale) {
+    std::vector<Candidate> candidates;  // the edge search's results, best first
+    if (result_.edge_search) candidates = edge_search(centre, hop_scale);
+    if (options_.objective == Objective::kEdges) return candidates.front();
+    return full_runs(candidates, centre);
+  }
+
+ private:
+  Score score_of(const Vector6d& xi) const {
+    return alignment_score(frames_, apply_update(xi, T_start_), options_, visibility_);
+  }
+
+  /// One edge search from xi over the stages from `first` on, after the `earlier` stages.
+  Candidate search_from(const Vector6d& xi, size_t first, const std::vector<StageReport>& earlier) {
+    Candidate c{xi, Score{}, earlier};
+    const bool last_pass = options_.objective == Objective::kEdges;
+    const auto stages = run_stages(frames_, T_start_, options_, Objective::kEdges, visibility_,
+                                   c.xi.data(), last_pass, progress_, &c.covariance, first);
+    tally_solves(stages, &result_);
+    c.stages.insert(c.stages.end(), stages.begin(), stages.end());
+    c.score = score_of(c.xi);
+    result_.optima.push_back({c.xi, c.score.value});
+    ++result_.restarts;
+    return c;
+  }
+
+  /// The edge alignment is cheap: it is searched from the centre and the centre turned about
+  /// each axis, then from hops around the best result over the finest stages (a hop's stage
+  /// list starts with the coarse stages of the result it hopped from). Best first.
+  std::vector<Candidate> edge_search(const Vector6d& centre, double hop_scale) {
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<Candidate> candidates;
+    for (const Vector6d& xi : restart_points(centre, options_)) {
+      candidates.push_back(search_from(xi, 0, {}));
+    }
+    std::stable_sort(candidates.begin(), candidates.end(), by_score);
+    const size_t first = first_of_finest(frames_.front().image.levels.size(), options_.hop_stages);
+    const Candidate best = candidates.front();
+    const std::vector<StageReport> coarse(
+        best.stages.begin(), best.stages.begin() + static_cast<std::ptrdiff_t>(first));
+    for (const Vector6d& point : hop_points(best.xi, options_, hop_scale)) {
+      candidates.push_back(search_from(point, first, coarse));
+    }
+    std::stable_sort(candidates.begin(), candidates.end(), by_score);
+    result_.search_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return candidates;
+  }
+
+  /// The starts of the full objective: the best distinct edge results (or the centre).
+  std::vector<Vector6d> full_starts(const std::vector<Candidate>& candidates,
+                                    const Vector6d& centre) const {
+    const int wanted = options_.full_candidates > 0 ? options_.full_candidates
+                       : frames_.size() < kFewFrames ? 3
+                                                     : 1;
+    std::vector<Vector6d> from;
+    for (const auto& c : candidates) {
+      if (static_cast<int>(from.size()) >= wanted) break;
+      const bool distinct = std::none_of(from.begin(), from.end(), [&](const Vector6d& f) {
+        const Vector6d d = c.xi - f;
+        return d.head<3>().norm() <= options_.distinct_m &&
+               d.tail<3>().norm() <= options_.distinct_rad;
+      });
+      if (distinct) from.push_back(c.xi);
+    }
+    if (from.empty()) from.push_back(centre);
+    return from;
+  }
+
+  /// The chosen objective from each start over all stages, and over the finest ones alone
+  /// (SolveOptions::fine_full_stages); the run that scores best, with its last covariance.
+  Candidate full_runs(const std::vector<Candidate>& candidates, const Vector6d& centre) {
+    std::vector<size_t> first_stages = {0};
+    const size_t fine_first =
+        first_of_finest(frames_.front().image.levels.size(), options_.fine_full_stages);
+    if (options_.fine_full_stages > 0 && fine_first > 0 && !candidates.empty()) {
+      first_stages.push_back(fine_first);
+    }
+    const auto start = std::chrono::steady_clock::now();
+    Candidate best;
+    best.score.value = -1.0;
+    for (const Vector6d& xi : full_starts(candidates, centre)) {
+      for (const size_t first : first_stages) {
+        Candidate c{xi, Score{}, {}};
+        c.stages = run_stages(frames_, T_start_, options_, options_.objective, visibility_,
+                              c.xi.data(), true, progress_, &c.covariance, first);
+        tally_solves(c.stages, &result_);
+        c.score = score_of(c.xi);
+        result_.optima.push_back({c.xi, c.score.value});
+        ++result_.full_runs;
+        if (c.score.value > best.score.value) best = std::move(c);
+      }
+    }
+    result_.full_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return best;
+  }
+
+  const std::vector<RefineFrame>& frames_;
+  const geometry::Pose& T_start_;
+  const SolveOptions& options_;
+  const VisibilityOptions& visibility_;
+  const RefineProgress& progress_;
+  RefineResult& result_;
+};
+
+/// Takes the search's chosen candidate into `result`: the estimate, whether it is kept, its
+/// uncertainty and whether the frames determine it.
+void take_candidate(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
+                    const Candidate& chosen, const SolveOptions& options,
+                    const VisibilityOptions& visibility, RefineResult* result) {
+  const Vector6d& update = chosen.xi;
+  result->stages = chosen.stages;
+  result->score_refined = chosen.score;
+  result->T_refined = apply_update(update, T_start);
+  for (int i = 0; i < 6; ++i) {
+    const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
+    if (std::fabs(update[i]) >= bound * (1.0 - 1e-6)) result->at_bound = true;
+  }
+  result->kept_start = result->score_refined.value < result->score_before.value;
+  result->T_cam_lidar = result->kept_start ? T_start : result->T_refined;
+  result->score_after = result->kept_start ? result->score_before : result->score_refined;
+  estimate_uncertainty(frames, T_start, update, chosen.covariance, options, visibility, result);
+  check_determinacy(frames, T_start, update, options, visibility, result);
+}
+
 }  // namespace
 
 RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
@@ -474,134 +624,19 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   result.edge_search = options.objective == Objective::kEdges ||
                        (uses_edges(options.objective) &&
                         edge_samples_in_view(frames, T_start, options, visibility));
-  // A search's outcome (one edge search, one full-objective run, or a round's best): the
-  // update, its score, the stages that reached it and the covariance of its last stage.
-  struct Candidate {
-    Vector6d xi = Vector6d::Zero();
-    Score score;
-    std::vector<StageReport> stages;
-    Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
-  };
-  const auto by_score = [](const Candidate& a, const Candidate& b) {
-    return a.score.value > b.score.value;
-  };
-  // One round of the search centred on `centre` (an update of T_start, so that the bounds stay
-  // those of the start): the edge search from the centre and the centre turned about each
-  // axis, its hops, then the full objective from the best distinct edge results.
-  const auto run_round = [&](const Vector6d& centre, double hop_scale) {
-    Candidate round;
-    // The edge search's results, best first: the candidates of the full objective.
-    std::vector<Candidate> candidates;
-    if (result.edge_search) {
-      // The edge alignment is cheap: search it from several starts, which escapes the local
-      // optima a single descent can fall into.
-      const auto search_start = std::chrono::steady_clock::now();
-      const bool last_pass = options.objective == Objective::kEdges;
-      // One edge search from xi over the stages from `first` on, after the `earlier` stages.
-      const auto search = [&](const Vector6d& xi, size_t first,
-                              const std::vector<StageReport>& earlier) {
-        Candidate c{xi, Score{}, earlier};
-        const auto stages = run_stages(frames, T_start, options, Objective::kEdges, visibility,
-                                       c.xi.data(), last_pass, progress, &c.covariance, first);
-        tally_solves(stages, &result);
-        c.stages.insert(c.stages.end(), stages.begin(), stages.end());
-        c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
-        result.optima.push_back({c.xi, c.score.value});
-        ++result.restarts;
-        candidates.push_back(std::move(c));
-      };
-      for (const Vector6d& start : restart_points(centre, options)) search(start, 0, {});
-      std::stable_sort(candidates.begin(), candidates.end(), by_score);
-      // Hops from the best result over the finest stages; a hop's stage list starts with the
-      // coarse stages of the result it hopped from.
-      const size_t levels = frames.front().image.levels.size();
-      const size_t first = first_of_finest(levels, options.hop_stages);
-      const Candidate best_start = candidates.front();
-      const std::vector<StageReport> coarse(
-          best_start.stages.begin(),
-          best_start.stages.begin() + static_cast<std::ptrdiff_t>(first));
-      for (const Vector6d& point : hop_points(best_start.xi, options, hop_scale)) {
-        search(point, first, coarse);
-      }
-      std::stable_sort(candidates.begin(), candidates.end(), by_score);
-      result.search_seconds +=
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - search_start).count();
-      round = candidates.front();  // the result for `edges`
-    }
-    if (options.objective != Objective::kEdges) {
-      // The chosen objective from the best distinct edge results (or from the centre for
-      // `nid`), the one that scores best winning, with the covariance of its last stage.
-      const int wanted = options.full_candidates > 0 ? options.full_candidates
-                         : frames.size() < kFewFrames ? 3
-                                                      : 1;
-      std::vector<Vector6d> from;
-      const auto add_distinct = [&](const Vector6d& xi) {
-        for (const auto& f : from) {
-          const Vector6d d = xi - f;
-          if (d.head<3>().norm() <= options.distinct_m &&
-              d.tail<3>().norm() <= options.distinct_rad) {
-            return;
-          }
-        }
-        from.push_back(xi);
-      };
-      for (const auto& c : candidates) {
-        if (static_cast<int>(from.size()) >= wanted) break;
-        add_distinct(c.xi);
-      }
-      if (from.empty()) from.push_back(centre);
-      Candidate best_full;
-      best_full.score.value = -1.0;
-      // From an edge search result the full objective runs over all stages and again over the
-      // finest ones alone (SolveOptions::fine_full_stages).
-      std::vector<size_t> first_stages = {0};
-      const size_t fine_first =
-          first_of_finest(frames.front().image.levels.size(), options.fine_full_stages);
-      if (options.fine_full_stages > 0 && fine_first > 0 && !candidates.empty()) {
-        first_stages.push_back(fine_first);
-      }
-      const auto full_start = std::chrono::steady_clock::now();
-      for (const Vector6d& start : from) {
-        for (const size_t first : first_stages) {
-          Candidate c{start, Score{}, {}};
-          c.stages = run_stages(frames, T_start, options, options.objective, visibility,
-                                c.xi.data(), true, progress, &c.covariance, first);
-          tally_solves(c.stages, &result);
-          c.score = alignment_score(frames, apply_update(c.xi, T_start), options, visibility);
-          result.optima.push_back({c.xi, c.score.value});
-          ++result.full_runs;
-          if (c.score.value > best_full.score.value) best_full = std::move(c);
-        }
-      }
-      result.full_seconds +=
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - full_start).count();
-      round = std::move(best_full);
-    }
-    return round;
-  };
+  Search search(frames, T_start, options, visibility, progress, &result);
+  // Each round is centred on the previous one's result, its hops hop_growth times as far,
+  // while a round raises the score (SolveOptions::rounds).
   const int rounds = options.rounds > 0 ? options.rounds : frames.size() < kFewFrames ? 2 : 1;
-  Candidate chosen = run_round(Vector6d::Zero(), 1.0);
+  Candidate chosen = search.round(Vector6d::Zero(), 1.0);
   result.rounds = 1;
   while (result.rounds < rounds) {
-    Candidate next = run_round(chosen.xi, std::pow(options.hop_growth, result.rounds));
+    Candidate next = search.round(chosen.xi, std::pow(options.hop_growth, result.rounds));
     ++result.rounds;
     if (next.score.value <= chosen.score.value) break;
     chosen = std::move(next);
   }
-  const Vector6d& update = chosen.xi;
-  const Eigen::Matrix<double, 6, 6>& covariance = chosen.covariance;
-  result.stages = chosen.stages;
-  result.score_refined = chosen.score;
-  result.T_refined = apply_update(update, T_start);
-  for (int i = 0; i < 6; ++i) {
-    const double bound = i < 3 ? options.bound_translation_m : options.bound_rotation_rad;
-    if (std::fabs(update[i]) >= bound * (1.0 - 1e-6)) result.at_bound = true;
-  }
-  result.kept_start = result.score_refined.value < result.score_before.value;
-  result.T_cam_lidar = result.kept_start ? T_start : result.T_refined;
-  result.score_after = result.kept_start ? result.score_before : result.score_refined;
-  estimate_uncertainty(frames, T_start, update, covariance, options, visibility, &result);
-  check_determinacy(frames, T_start, update, options, visibility, &result);
+  take_candidate(frames, T_start, chosen, options, visibility, &result);
   return result;
 }
 
