@@ -41,6 +41,27 @@ ordered_json errors_json(const geometry::Pose& T, const geometry::Pose& T_gt) {
 
 std::string fixed(double v, int digits) { return str(std::round(v * std::pow(10, digits)) / std::pow(10, digits)); }
 
+/// The report's 1-sigma line, saying why a part is not known.
+std::string sigma_line(const RefineResult& r) {
+  const auto sigma = [](double v, double scale, int digits) {
+    return std::isfinite(v) ? fixed(v * scale, digits) : std::string("-");
+  };
+  const std::string note =
+      r.kept_start || !r.determinacy.determined ? " (not known for the kept start)"
+      : !r.sigma_translation_m.allFinite()
+          ? str(" (the translation was held, not estimated: each cm of its error turns the "
+                "rotation by up to ",
+                fixed(r.uncertainty.held_translation_rad_per_m * kRadToDeg / 100.0, 3),
+                " deg more)")
+          : "";
+  return str("1-sigma: ", sigma(r.sigma_translation_m.x(), 100, 2), " / ",
+             sigma(r.sigma_translation_m.y(), 100, 2), " / ",
+             sigma(r.sigma_translation_m.z(), 100, 2), " cm (x / y / z), ",
+             sigma(r.sigma_rotation_rad.x(), kRadToDeg, 3), " / ",
+             sigma(r.sigma_rotation_rad.y(), kRadToDeg, 3), " / ",
+             sigma(r.sigma_rotation_rad.z(), kRadToDeg, 3), " deg", note, ".\n\n");
+}
+
 /// --deskew as given: auto, on or off.
 std::string deskew_mode_name(const RefineRun& run) {
   if (!run.deskew) return "off";
@@ -120,23 +141,7 @@ std::string report_markdown(const RefineRun& run,
              ? str("**The frames do not determine the pose: the start is kept.** ",
                    r.determinacy.reason, " (`result.json` \"determinacy\").\n\n")
              : "The refined estimate scores higher than the start and is the result.\n\n";
-  const auto sigma = [](double v, double scale, int digits) {
-    return std::isfinite(v) ? fixed(v * scale, digits) : std::string("-");
-  };
-  md += str("1-sigma: ", sigma(r.sigma_translation_m.x(), 100, 2), " / ",
-                 sigma(r.sigma_translation_m.y(), 100, 2), " / ",
-                 sigma(r.sigma_translation_m.z(), 100, 2), " cm (x / y / z), ",
-                 sigma(r.sigma_rotation_rad.x(), kRadToDeg, 3), " / ",
-                 sigma(r.sigma_rotation_rad.y(), kRadToDeg, 3), " / ",
-                 sigma(r.sigma_rotation_rad.z(), kRadToDeg, 3), " deg",
-                 r.kept_start || !r.determinacy.determined ? " (not known for the kept start)"
-                 : !r.sigma_translation_m.allFinite()
-                     ? str(" (the translation was held, not estimated: each cm of its error turns "
-                           "the rotation by up to ",
-                           fixed(r.uncertainty.held_translation_rad_per_m * kRadToDeg / 100.0, 3),
-                           " deg more)")
-                     : "",
-                 ".\n\n");
+  md += sigma_line(r);
   if (run.T_gt) {
     const auto before = geometry::pose_error(r.T_start, *run.T_gt);
     const auto after = geometry::pose_error(r.T_cam_lidar, *run.T_gt);
