@@ -271,6 +271,85 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
                             rejected);
 }
 
+namespace {
+
+/// The sorted union of the image and scan names (stems).
+std::vector<std::string> frame_names(const std::map<std::string, fs::path>& images,
+                                     const std::map<std::string, fs::path>& clouds) {
+  std::vector<std::string> names;
+  for (const auto& [n, p] : images) names.push_back(n);
+  for (const auto& [n, p] : clouds) {
+    if (!images.count(n)) names.push_back(n);
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+/// A frame's time: its line of times.txt, in order when there is one a frame, else by the
+/// frame number that its name is (a folder holding every 10th frame of a sequence, with the
+/// sequence's times.txt); without times.txt the frame number (or position) times period_s.
+class FrameClock {
+ public:
+  /// @throws ConfigError naming times_path when its lines fit neither rule.
+  FrameClock(const std::vector<std::string>& names, std::vector<double> times,
+             const fs::path& times_path, double period_s)
+      : times_(std::move(times)), frames_(names.size()), period_s_(period_s) {
+    // Each frame's number: the number its name is, or its position where some name is not one.
+    for (const auto& name : names) {
+      if (name.empty() || name.size() > 9 ||
+          name.find_first_not_of("0123456789") != std::string::npos) {
+        numbers_.clear();
+        break;
+      }
+      numbers_.push_back(std::stoll(name));
+    }
+    const bool numbered = !numbers_.empty();
+    for (int64_t i = 0; !numbered && i < static_cast<int64_t>(names.size()); ++i) {
+      numbers_.push_back(i);
+    }
+    if (times_.empty() || times_.size() == names.size()) return;
+    const auto last = static_cast<size_t>(
+        std::max_element(numbers_.begin(), numbers_.end()) - numbers_.begin());  // names.size() > 0
+    if (!numbered || numbers_[last] >= static_cast<int64_t>(times_.size())) {
+      throw ConfigError(str(
+          times_path.string(), ": ", times_.size(), " times for ", names.size(), " frames",
+          numbered ? str(" numbered up to ", names[last]) : std::string(" not numbered"),
+          "; expected one line a frame, or a line for every frame number"));
+    }
+  }
+
+  double at(int64_t i) const {
+    const auto k = static_cast<size_t>(i);
+    if (times_.size() == frames_) return times_[k];
+    return times_.empty() ? static_cast<double>(numbers_[k]) * period_s_
+                          : times_[static_cast<size_t>(numbers_[k])];
+  }
+
+ private:
+  std::vector<double> times_;
+  size_t frames_;
+  double period_s_;
+  std::vector<int64_t> numbers_;
+};
+
+/// The scan of the frame next to frame i in time (after it, else before it), within 1 s, for
+/// the de-skewing; `s` keeps none where there is none.
+void attach_neighbour(const std::vector<std::string>& names,
+                      const std::map<std::string, fs::path>& clouds, const FrameClock& clock,
+                      int64_t i, FrameSource* s) {
+  const auto n = static_cast<int64_t>(names.size());
+  for (const int64_t j : {i + 1, i - 1}) {
+    if (j < 0 || j >= n || !clouds.count(names[static_cast<size_t>(j)])) continue;
+    const double dt = clock.at(j) - clock.at(i);
+    if (!(std::fabs(dt) > 1e-4 && std::fabs(dt) < 1.0)) continue;
+    s->neighbour_cloud = clouds.at(names[static_cast<size_t>(j)]);
+    s->neighbour_dt_s = dt;
+    return;
+  }
+}
+
+}  // namespace
+
 std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs::path& cloud_dir,
                                             const fs::path& times_path,
                                             const SequenceSelection& selection, double period_s,
@@ -281,57 +360,19 @@ std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs:
                         d == image_dir ? "images" : "scans", ")"));
     }
   }
-  const fs::path& sequence = image_dir;  // named in the messages below
   const auto images = files_by_stem(image_dir, is_image_file);
   const auto clouds = files_by_stem(cloud_dir, [](const fs::path& p) { return p.extension() == ".bin"; });
-  std::vector<std::string> names;
-  for (const auto& [n, p] : images) names.push_back(n);
-  for (const auto& [n, p] : clouds) {
-    if (!images.count(n)) names.push_back(n);
-  }
-  std::sort(names.begin(), names.end());
+  const std::vector<std::string> names = frame_names(images, clouds);
   std::vector<double> times;
   if (!times_path.empty() && fs::exists(times_path)) times = io::read_kitti_times(times_path);
   const auto n = static_cast<int64_t>(names.size());
   const auto [begin, end] = selection.range.value_or(std::make_pair(int64_t{0}, n));
   if (n == 0 || end > n) {
-    throw ConfigError(str("--frames ", begin, ":", end, ": '", sequence.string(), "' has ", n,
+    throw ConfigError(str("--frames ", begin, ":", end, ": '", image_dir.string(), "' has ", n,
                           " frames"));
   }
+  const FrameClock clock(names, std::move(times), times_path, period_s);
   const int64_t count = std::min(end - begin, selection.max_frames);
-  // A frame's time: its line of times.txt, in order when there is one a frame, else by the
-  // frame number that its name is (a folder holding every 10th frame of a sequence, with the
-  // sequence's times.txt); without times.txt the frame number (or position) times period_s.
-  // Each frame's number: the number its name is, or its position where some name is not one.
-  std::vector<int64_t> numbers;
-  for (const auto& name : names) {
-    if (name.empty() || name.size() > 9 ||
-        name.find_first_not_of("0123456789") != std::string::npos) {
-      numbers.clear();
-      break;
-    }
-    numbers.push_back(std::stoll(name));
-  }
-  const bool numbered = !numbers.empty();
-  if (!numbered) {
-    for (int64_t i = 0; i < n; ++i) numbers.push_back(i);
-  }
-  if (!times.empty() && times.size() != names.size()) {
-    const auto last = static_cast<size_t>(
-        std::max_element(numbers.begin(), numbers.end()) - numbers.begin());  // n > 0 here
-    if (!numbered || numbers[last] >= static_cast<int64_t>(times.size())) {
-      throw ConfigError(str(
-          times_path.string(), ": ", times.size(), " times for ", names.size(), " frames",
-          numbered ? str(" numbered up to ", names[last]) : std::string(" not numbered"),
-          "; expected one line a frame, or a line for every frame number"));
-    }
-  }
-  auto time_of = [&](int64_t i) {
-    const auto k = static_cast<size_t>(i);
-    if (times.size() == names.size()) return times[k];
-    return times.empty() ? static_cast<double>(numbers[k]) * period_s
-                         : times[static_cast<size_t>(numbers[k])];
-  };
   std::vector<FrameSource> out;
   for (int64_t k = 0; k < count; ++k) {
     const int64_t i = begin + (k * (end - begin)) / count;
@@ -343,14 +384,7 @@ std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs:
       continue;
     }
     FrameSource s{name, images.at(name), clouds.at(name), {}, 0.0};
-    for (const int64_t j : {i + 1, i - 1}) {
-      if (j < 0 || j >= n || !clouds.count(names[static_cast<size_t>(j)])) continue;
-      const double dt = time_of(j) - time_of(i);
-      if (!(std::fabs(dt) > 1e-4 && std::fabs(dt) < 1.0)) continue;
-      s.neighbour_cloud = clouds.at(names[static_cast<size_t>(j)]);
-      s.neighbour_dt_s = dt;
-      break;
-    }
+    attach_neighbour(names, clouds, clock, i, &s);
     out.push_back(std::move(s));
   }
   return out;
