@@ -20,12 +20,7 @@ using nlohmann::ordered_json;
 constexpr double kRadToDeg = 180.0 / M_PI;
 
 struct CheckArgs {
-  // Starting at a calibration, the seven starts suffice; the one-step jackknife takes 0.3 s
-  // where the re-solved one takes 6 (20 KITTI-360 frames), its sigma 20-30 % larger there.
-  CheckArgs() {
-    refine.hops = "off";
-    refine.sigma = "step";
-  }
+  CheckArgs() { refine.hops = "off"; }  // starting at a calibration, the seven starts suffice
   RefineArgs refine;
   refine::CheckOptions check;
 };
@@ -197,12 +192,7 @@ void register_check(CLI::App& app) {
                   "off (default): the refinement's edge search from its seven starts alone; on: "
                   "also hops from its best result (docs/refine.md), for far drifts")
       ->capture_default_str();
-  cmd->add_option("--sigma", a->refine.sigma,
-                  "step (default): the refinement's 1-sigma by a jackknife of one Gauss-Newton "
-                  "step a group, with the localisation floor; jackknife: each group re-solved "
-                  "(slower, docs/refine.md \"Uncertainty\"); covariance: the covariance with "
-                  "the floor")
-      ->capture_default_str();
+  cmd->add_option("--sigma", a->refine.sigma, kSigmaHelp);
   cmd->add_option("--out", a->refine.out, "Output folder")->required();
   cmd->add_flag("--force", a->refine.force, "Replace an existing output folder");
   add_common_options(cmd, &a->refine.common);
