@@ -12,14 +12,8 @@ start (rotation geodesic or translation norm larger).
 import argparse
 import json
 import os
-import subprocess
-import sys
 
-
-def run(cmd):
-    r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    if r.returncode != 0:
-        sys.exit(f'{" ".join(cmd)}: exit {r.returncode}\n{r.stderr[-2000:]}')
+from studylib import run, synthetic_drives
 
 
 def error(e):
@@ -41,11 +35,7 @@ def main():
     print('| sensor | trials | flagged | worse, of the taken | worse, if all were taken | median rotation error taken [deg] |')
     print('|---|---|---|---|---|---|')
     for sensor in a.sensors.split(','):
-        data = os.path.join(a.out, 'data_' + sensor)
-        if not os.path.exists(os.path.join(data, 'dataset.json')):
-            run([a.bin, 'synth', '--out', data, '--sequences', str(a.drives), '--frames',
-                 str(a.frames), '--seed', str(a.seed), '--lidar', sensor, '--quiet',
-                 '--threads', a.threads])
+        data = synthetic_drives(a.bin, a.out, sensor, a.drives, a.frames, a.seed, a.threads)
         flagged = worse_taken = taken = worse_all = trials = 0
         rot_taken = []
         for d in range(a.drives):

@@ -13,16 +13,10 @@ geodesic) and the mean time.
 import argparse
 import json
 import os
-import subprocess
-import sys
+
+from studylib import run, synthetic_drives
 
 NAMES = {'vlp16': 'VLP-16', 'hdl32': 'HDL-32E', 'hdl64': 'HDL-64E', 'os128': 'OS1-128'}
-
-
-def run(cmd):
-    r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    if r.returncode != 0:
-        sys.exit(f'{" ".join(cmd)}: exit {r.returncode}\n{r.stderr[-2000:]}')
 
 
 def refine_drive(a, sensor, data, d):
@@ -51,10 +45,7 @@ def main():
           'determined | time [s] |')
     print('|---|---|---|---|---|---|---|')
     for sensor in a.sensors.split(','):
-        data = os.path.join(a.out, 'data_' + sensor)
-        if not os.path.exists(os.path.join(data, 'synth.json')):
-            run([a.bin, 'synth', '--out', data, '--sequences', str(a.drives), '--frames', '20',
-                 '--seed', str(a.seed), '--lidar', sensor, '--quiet', '--threads', a.threads])
+        data = synthetic_drives(a.bin, a.out, sensor, a.drives, 20, a.seed, a.threads)
         rows = []
         for d in range(a.drives):
             j = refine_drive(a, sensor, data, d)

@@ -18,17 +18,11 @@ import argparse
 import json
 import math
 import os
-import subprocess
-import sys
+
+from studylib import run, synthetic_drives
 
 T_AXES = ['x', 'y', 'z']
 R_AXES = ['roll', 'pitch', 'yaw']
-
-
-def run(cmd):
-    r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    if r.returncode != 0:
-        sys.exit(f'{" ".join(cmd)}: exit {r.returncode}\n{r.stderr[-2000:]}')
 
 
 def signed_residual(result, truth):
@@ -85,10 +79,7 @@ def synthetic(a):
           'median sigma | sigma / error |')
     print('|---|---|---|---|---|---|---|---|')
     for sensor in a.sensors.split(','):
-        data = os.path.join(a.out, 'data_' + sensor)
-        if not os.path.exists(os.path.join(data, 'synth.json')):
-            run([a.bin, 'synth', '--out', data, '--sequences', str(a.drives), '--frames', '20',
-                 '--seed', str(a.seed), '--lidar', sensor, '--quiet', '--threads', a.threads])
+        data = synthetic_drives(a.bin, a.out, sensor, a.drives, 20, a.seed, a.threads)
         rows = []
         for d in range(a.drives):
             seq = os.path.join(data, 'sequences', f'{d:02d}')
