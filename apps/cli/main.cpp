@@ -86,13 +86,13 @@ int g_exit_code = 0;
 }  // namespace
 
 void set_exit_code(int code) { g_exit_code = code; }
+int exit_code() { return g_exit_code; }
 
 std::string fixed(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
   return buf;
 }
-int exit_code() { return g_exit_code; }
 
 int apply_common_options(const CommonOptions& options) {
   core::tune_allocator();

@@ -428,7 +428,7 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames, const geometry
 }
 
 /// Tests whether the frames determine the refined pose (determinacy.h); where they do not, the
-/// start is the result, without an uncertainty.
+/// start is the result.
 void check_determinacy(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
                        const Vector6d& update, const SolveOptions& options,
                        const VisibilityOptions& visibility, RefineResult* result) {
@@ -453,8 +453,6 @@ void check_determinacy(const std::vector<RefineFrame>& frames, const geometry::P
   if (result->determinacy.determined) return;
   result->T_cam_lidar = T_start;
   result->score_after = result->score_before;
-  result->sigma_translation_m = Eigen::Vector3d::Constant(NAN);
-  result->sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
 }
 
 /// A search's outcome (one edge search, one full-objective run, or a round's best): the update,
@@ -587,8 +585,8 @@ class Search {
   RefineResult& result_;
 };
 
-/// Takes the search's chosen candidate into `result`: the estimate, whether it is kept, its
-/// uncertainty and whether the frames determine it.
+/// Takes the search's chosen candidate into `result`: the estimate, whether it is kept, whether
+/// the frames determine it and, where they do, its uncertainty.
 void take_candidate(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
                     const Candidate& chosen, const SolveOptions& options,
                     const VisibilityOptions& visibility, RefineResult* result) {
@@ -603,8 +601,11 @@ void take_candidate(const std::vector<RefineFrame>& frames, const geometry::Pose
   result->kept_start = result->score_refined.value < result->score_before.value;
   result->T_cam_lidar = result->kept_start ? T_start : result->T_refined;
   result->score_after = result->kept_start ? result->score_before : result->score_refined;
-  estimate_uncertainty(frames, T_start, update, chosen.covariance, options, visibility, result);
   check_determinacy(frames, T_start, update, options, visibility, result);
+  // A kept start or an undetermined pose has no uncertainty: its jackknife is not run.
+  if (result->determinacy.determined) {
+    estimate_uncertainty(frames, T_start, update, chosen.covariance, options, visibility, result);
+  }
 }
 
 }  // namespace

@@ -41,6 +41,22 @@ ordered_json errors_json(const geometry::Pose& T, const geometry::Pose& T_gt) {
 
 std::string fixed(double v, int digits) { return str(std::round(v * std::pow(10, digits)) / std::pow(10, digits)); }
 
+/// The report's score table and which estimate is the result.
+std::string scores_and_outcome(const RefineResult& r) {
+  std::string md = "| | score | edge alignment | NID |\n|---|---|---|---|\n";
+  md += str("| start | ", fixed(r.score_before.value, 4), " | ",
+            fixed(r.score_before.edge_alignment, 4), " | ", fixed(r.score_before.nid, 4), " |\n");
+  md += str("| refined | ", fixed(r.score_refined.value, 4), " | ",
+            fixed(r.score_refined.edge_alignment, 4), " | ", fixed(r.score_refined.nid, 4),
+            " |\n\n");
+  md += r.kept_start ? "**The refined score is worse than the start's: the start is kept.**\n\n"
+        : !r.determinacy.determined
+            ? str("**The frames do not determine the pose: the start is kept.** ",
+                  r.determinacy.reason, " (`result.json` \"determinacy\").\n\n")
+            : "The refined estimate scores higher than the start and is the result.\n\n";
+  return md;
+}
+
 /// The report's 1-sigma line, saying why a part is not known.
 std::string sigma_line(const RefineResult& r) {
   const auto sigma = [](double v, double scale, int digits) {
@@ -129,18 +145,7 @@ std::string report_markdown(const RefineRun& run,
                    "starts and ends, as de-skewing would make it) and were used as stored "
                    "(`--deskew auto`; `result.json` \"deskew\").\n\n");
   }
-  md += "| | score | edge alignment | NID |\n|---|---|---|---|\n";
-  md += str("| start | ", fixed(r.score_before.value, 4), " | ",
-                 fixed(r.score_before.edge_alignment, 4), " | ", fixed(r.score_before.nid, 4),
-                 " |\n");
-  md += str("| refined | ", fixed(r.score_refined.value, 4), " | ",
-                 fixed(r.score_refined.edge_alignment, 4), " | ", fixed(r.score_refined.nid, 4),
-                 " |\n\n");
-  md += r.kept_start ? "**The refined score is worse than the start's: the start is kept.**\n\n"
-         : !r.determinacy.determined
-             ? str("**The frames do not determine the pose: the start is kept.** ",
-                   r.determinacy.reason, " (`result.json` \"determinacy\").\n\n")
-             : "The refined estimate scores higher than the start and is the result.\n\n";
+  md += scores_and_outcome(r);
   md += sigma_line(r);
   if (run.T_gt) {
     const auto before = geometry::pose_error(r.T_start, *run.T_gt);
