@@ -15,7 +15,7 @@ endfunction()
 # ---- torch-free modules: the geometric core (CALIBFORMER_WITH_TORCH=OFF builds only these) ----
 calibformer_add_module(core
     SOURCES src/core/file_util.cpp src/core/keyed_rng.cpp src/core/progress.cpp
-            src/core/zip_check.cpp src/core/threads.cpp
+            src/core/zip_check.cpp src/core/threads.cpp src/core/sha256.cpp
     PRIVATE_DEPS ZLIB::ZLIB)
 
 # Lens models (camera.h); Ceres for its Jet type only (header-only use).
@@ -61,6 +61,7 @@ calibformer_add_module(synth
             src/synth/street_objects.cpp src/synth/street_vehicles.cpp
             src/synth/camera_sim.cpp src/synth/lidar_sim.cpp src/synth/kitti_rig.cpp
             src/synth/synth_config.cpp src/synth/synth_sequence.cpp src/synth/dataset_writer.cpp
+            src/synth/randomise.cpp
     DEPS calibformer::io calibformer::geometry calibformer::core Eigen3::Eigen
     PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
     PCH <Eigen/Dense>)
@@ -99,13 +100,17 @@ calibformer_add_module(model
             src/model/dla_up.cpp src/model/correlation.cpp src/model/dense_block.cpp
             src/model/swin.cpp src/model/pose_decoder.cpp src/model/pose_head.cpp
             src/model/calib_net.cpp src/model/model_info.cpp src/model/weights.cpp
+            src/model/shipped.cpp
     DEPS calibformer::tensor calibformer::config
+    PRIVATE_DEPS nlohmann_json::nlohmann_json
     PCH <torch/nn.h>)
 
 calibformer_add_module(train
     SOURCES src/train/losses.cpp src/train/checkpoint.cpp src/train/schedule.cpp
             src/train/training_log.cpp src/train/trainer.cpp src/train/distributed.cpp
+            src/train/export_model.cpp src/train/adapt.cpp
     DEPS calibformer::model calibformer::tensor calibformer::dataset calibformer::viz
+    PRIVATE_DEPS nlohmann_json::nlohmann_json
     PCH <torch/types.h>)
 # Data parallel on CUDA through NCCL (src/train/distributed.cpp); off by default because official
 # LibTorch does not ship nccl.h. Without it, CUDA runs communicate with Gloo via host memory.

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Part of `make demo`: `calibformer calibrate` with the demo's checkpoint, appended to
-# demo/report.md:
+# Part of `make demo`: `calibformer calibrate` with the shipped generalist (models/generalist.pt,
+# docs/models.md; DEMO_CALIBRATE_CHECKPOINT=demo/run/best.pt uses the demo's own short training
+# run instead), appended to demo/report.md:
 #   1. three held-out synthetic drives (new scenes and mounts), each from one fixed deviation of
 #      +-25 cm / +-2.5 deg;
 #   2. one held-out drive whose mount lies outside the training spread (camera 20 cm higher and
@@ -15,7 +16,10 @@ BIN=${1:-build/bin/calibformer}
 SHARED=${2:-../shared}
 OUT=${DEMO_OUT:-demo}
 DEVICE=${DEMO_DEVICE:-cpu}
-ckpt="$OUT/run/best.pt"; [ -f "$ckpt" ] || ckpt="$OUT/run/last.pt"
+network=()  # no --checkpoint: calibrate uses the shipped model and says so in result.json
+if [ -n "${DEMO_CALIBRATE_CHECKPOINT:-}" ]; then network=(--checkpoint "$DEMO_CALIBRATE_CHECKPOINT"); fi
+model_label="the shipped generalist (\`models/generalist.pt\`, docs/models.md)"
+[ -n "${DEMO_CALIBRATE_CHECKPOINT:-}" ] && model_label="\`$DEMO_CALIBRATE_CHECKPOINT\`"
 t0=$(date +%s)
 echo "demo: [5/5] calibrate: held-out synthetic drives, a held-out mount, KITTI-360" >&2
 "$BIN" synth --out "$OUT/heldout" --sequences 3 --frames 20 --seed 7 --quiet
@@ -48,7 +52,7 @@ row() {  # row LABEL DIR
 
 calibrate() {  # calibrate OUTDIR ARGS...
   local dir="$1"; shift
-  "$BIN" calibrate --checkpoint "$ckpt" --device "$DEVICE" --out "$dir" --force "$@" 2>"$dir.log"
+  "$BIN" calibrate "${network[@]}" --device "$DEVICE" --out "$dir" --force "$@" 2>"$dir.log"
 }
 
 rows=()
@@ -73,13 +77,14 @@ t1=$(date +%s)
   echo
   echo "## Calibration (\`calibformer calibrate\`, docs/calibrate.md)"
   echo
-  echo "The demo's checkpoint as the only network stage, then fusion over the frames and the"
+  echo "Network: $model_label, not the short training run above, which shows training only."
+  echo "It is the only network stage, then fusion over the frames and the"
   echo "geometric refinement. Errors are the L2 translation and the geodesic rotation against the"
   echo "truth; a stage whose alignment score is worse than the one before it is not taken, and when"
   echo "the network's estimate is taken the refinement also runs from the start, the better-scoring"
-  echo "of the two refined estimates going on. The network trained for minutes on a few drives is"
-  echo "far from the paper's: where it does not help, the score rejects it and the refinement does"
-  echo "the work."
+  echo "of the two refined estimates going on. A network trained for two hours on a CPU is far"
+  echo "from the paper's: where it does not help, the score rejects it and the refinement does the"
+  echo "work."
   echo
   echo "| drive, start | start | network | fused | refined from the fused | refined from the start | result | start kept |"
   echo "|---|---|---|---|---|---|---|---|"

@@ -35,6 +35,7 @@ endif()
 # ---- the geometric core (torch-free) ----
 calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
     core/progress_test.cpp core/order_stats_test.cpp core/temp_files_test.cpp
+    core/sha256_test.cpp
     LIBS calibformer::core)
 calibformer_add_test(camera_tests SOURCES camera/camera_test.cpp
     LIBS calibformer::camera Ceres::ceres calibformer_opencv_calib)
@@ -51,7 +52,7 @@ calibformer_add_test(config_tests SOURCES config/config_test.cpp config/coverage
     LIBS calibformer::config)
 calibformer_add_test(synth_tests
     SOURCES synth/bvh_test.cpp synth/kitti_rig_test.cpp synth/synth_config_test.cpp
-            synth/sensor_sim_test.cpp
+            synth/sensor_sim_test.cpp synth/randomise_test.cpp
     LIBS calibformer::synth)
 calibformer_add_test(synth_integration_tests LABEL integration
     SOURCES synth/dataset_writer_test.cpp synth/consistency_test.cpp
@@ -77,7 +78,7 @@ target_include_directories(fuzz_replay_tests PRIVATE ${_fuzz_targets})
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_geometry_tests LABEL integration
       SOURCES cli/project_cli_test.cpp cli/refine_cli_test.cpp cli/camera_cli_test.cpp
-              cli/lidar_cli_test.cpp
+              cli/lidar_cli_test.cpp cli/synth_cli_test.cpp
       LIBS calibformer::synth nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_geometry_tests PRIVATE
       CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
@@ -121,6 +122,10 @@ calibformer_add_test(model_slow_tests LABEL slow TORCH
     SOURCES model/calib_net_slow_test.cpp
     LIBS calibformer::model calibformer::train)
 
+# Shipped models: export, verified loading, float16 weights (model/shipped.h, train/export_model.h).
+calibformer_add_test(shipped_model_tests TORCH SOURCES model/shipped_test.cpp
+    LIBS calibformer::train nlohmann_json::nlohmann_json)
+
 # --- train tests ---
 calibformer_add_test(trainer_tests TORCH SOURCES train/trainer_test.cpp LIBS calibformer::train)
 # Data parallel: the gtest launches ranks of distributed_worker (a test-only program) over loopback.
@@ -159,6 +164,13 @@ if(CALIBFORMER_BUILD_APPS)
       LIBS calibformer::dataset nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)
+  # Shipped models (export-model, calibrate's default network) and `calibformer adapt`.
+  calibformer_add_test(models_cli_tests LABEL integration TORCH
+      SOURCES cli/shipped_model_cli_test.cpp cli/adapt_cli_test.cpp
+      LIBS calibformer::train nlohmann_json::nlohmann_json)
+  target_compile_definitions(models_cli_tests PRIVATE
+      CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
+  add_dependencies(models_cli_tests calibformer)
   # Kills (SIGKILL) and full disks (RLIMIT_FSIZE) of the real command (docs/reliability.md).
   calibformer_add_test(reliability_tests LABEL integration TORCH
       SOURCES cli/reliability_cli_test.cpp

@@ -19,6 +19,7 @@
 #include "commands.h"
 #include "frame_input.h"
 #include "rig_runner.h"
+#include "shipped_models.h"
 
 namespace calibformer::cli {
 namespace {
@@ -59,6 +60,28 @@ std::vector<model::TrainedModel> load_stages(const std::vector<std::string>& pat
   }
   calibrate::cascade_input(stages);  // contradicting input sizes are refused before any work
   return stages;
+}
+
+/// The network stages and where they came from: --checkpoint's, or the shipped default model.
+struct Network {
+  std::vector<model::TrainedModel> stages;
+  std::vector<std::string> checkpoints;
+  calibrate::NetworkSource source;
+};
+
+/// @throws ConfigError for a checkpoint that does not load, or no / a damaged shipped model.
+Network load_network(const CalibrateArgs& a, const torch::Device& device) {
+  Network n;
+  if (!a.checkpoints.empty()) {
+    n.checkpoints = split_list(a.checkpoints);
+    n.stages = load_stages(n.checkpoints, device);
+    return n;
+  }
+  model::ShippedModel shipped = load_default_model(device, "calibrate");
+  n.checkpoints = {shipped.model.path.string()};
+  n.source = {true, shipped.manifest.sha256};
+  n.stages.push_back(std::move(shipped.model));
+  return n;
 }
 
 /// One bar per stage; the network stages count frames, the refinement Ceres iterations.
@@ -107,24 +130,24 @@ calibrate::CalibrateOptions calibrate_options(const CalibrateArgs& a, const torc
   return options;
 }
 
-/// Runs the pipeline on one camera's frames with `loaded` network stages, or with its own copy
-/// when `loaded` is null (so that the cameras of a rig can run at once); `progress` false draws
+/// Runs the pipeline on one camera's frames with `network`'s stages, or with its own copy of
+/// them when `own_copy` (so that the cameras of a rig can run at once); `progress` false draws
 /// no bars.
 calibrate::CalibrateRun calibrate_request(const FrameRequest& request, const CalibrateArgs& a,
                                           const StartOptions& start_options, int threads,
-                                          bool progress,
-                                          std::vector<model::TrainedModel>* loaded) {
+                                          bool progress, Network& network, bool own_copy) {
   const auto start = std::chrono::steady_clock::now();
   const torch::Device device = tensor::parse_device(a.device);
   calibrate::CalibrateOptions options = calibrate_options(a, device, threads);
   refine::PrepareOptions prepare;
   apply_deskew_mode(a.deskew, &prepare);
   calibrate::CalibrateRun run;
-  run.checkpoints = split_list(a.checkpoints);
+  run.checkpoints = network.checkpoints;
+  run.network = network.source;
   run.device = device.str();
   std::vector<model::TrainedModel> own;
-  if (loaded == nullptr) own = load_stages(run.checkpoints, device);
-  std::vector<model::TrainedModel>& stages = loaded != nullptr ? *loaded : own;
+  if (own_copy) own = load_stages(run.checkpoints, device);
+  std::vector<model::TrainedModel>& stages = own_copy ? own : network.stages;
   auto& rr = run.refine_run;
   prepare.threads = threads;
   const StartPose begin =
@@ -151,12 +174,12 @@ calibrate::CalibrateRun calibrate_request(const FrameRequest& request, const Cal
 void run_calibrate_rig(const CalibrateArgs& a, int threads) {
   const torch::Device device = tensor::parse_device(a.device);
   calibrate_options(a, device, threads);  // bad flags fail before any work
-  load_stages(split_list(a.checkpoints), device);
+  Network network = load_network(a, device);
   run_rig_command(
       a.frames, a.start, a.gt, a.out, a.force, threads, "calibrate",
       [&](const FrameRequest& request, const StartOptions& start, int camera_threads) {
         auto run = std::make_shared<calibrate::CalibrateRun>(
-            calibrate_request(request, a, start, camera_threads, false, nullptr));
+            calibrate_request(request, a, start, camera_threads, false, network, true));
         CameraRun c;
         c.run = run->refine_run;
         c.write = [run](const std::filesystem::path& dir) {
@@ -171,10 +194,10 @@ void run_calibrate(const CalibrateArgs& a) {
   if (!a.frames.rig.empty()) return run_calibrate_rig(a, threads);
   const torch::Device device = tensor::parse_device(a.device);
   calibrate_options(a, device, threads);  // bad flags fail before the checkpoints load
-  auto stages = load_stages(split_list(a.checkpoints), device);
+  Network network = load_network(a, device);
   core::OutputFolder out(a.out, a.force);
   const calibrate::CalibrateRun run =
-      calibrate_request(resolve_frames(a.frames), a, a.start, threads, true, &stages);
+      calibrate_request(resolve_frames(a.frames), a, a.start, threads, true, network, false);
   const auto& rr = run.refine_run;
   calibrate::write_calibrate_outputs(out.staging(), run);
   out.commit();
@@ -194,8 +217,9 @@ void register_calibrate(CLI::App& app) {
       "geometric refinement, alignment score (no ground truth)");
   cmd->add_option("--checkpoint", a->checkpoints,
                   "Checkpoint(s) of the network cascade, comma-separated: CKPT[,CKPT2,...], "
-                  "each a stage trained for a smaller range than the one before")
-      ->required();
+                  "each a stage trained for a smaller range than the one before (default: the "
+                  "shipped model generalist.pt in $CALIBFORMER_MODELS_DIR or the source tree's "
+                  "models/, verified; docs/models.md)");
   add_frame_options(cmd, &a->frames);
   add_start_options(cmd, &a->start);
   cmd->add_option("--gt", a->gt, "Calibration file holding the true extrinsic");

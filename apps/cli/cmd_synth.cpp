@@ -5,11 +5,18 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "calibformer/camera/camera.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
+#include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/synth_config.h"
+#include "calibformer/synth/synth_sequence.h"
+#include "calibformer/viz/overlay.h"
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -27,7 +34,61 @@ struct SynthArgs {
   std::string lidar = "hdl64";
   std::string point_order = synth::to_string(synth::PointOrder::kRing);
   bool quiet = false;
+  bool randomise_lenses = false;
+  std::string contact_sheet;  ///< PNG: one frame of each sequence with its points
 };
+
+constexpr int kSheetTileWidth = 320;  ///< [px], 16:9 tiles, each image letterboxed in
+constexpr int kSheetTileHeight = 180;
+constexpr int kSheetColumns = 4;
+constexpr int64_t kSheetMaxSequences = 16;
+
+/// `image` scaled to fit a tile, centred on black.
+cv::Mat letterbox(const cv::Mat& image) {
+  const double s = std::min(static_cast<double>(kSheetTileWidth) / image.cols,
+                            static_cast<double>(kSheetTileHeight) / image.rows);
+  cv::Mat scaled;
+  cv::resize(image, scaled, cv::Size(std::max(1, static_cast<int>(image.cols * s)),
+                                     std::max(1, static_cast<int>(image.rows * s))),
+             0, 0, cv::INTER_AREA);
+  cv::Mat tile(kSheetTileHeight, kSheetTileWidth, CV_8UC3, cv::Scalar(0, 0, 0));
+  scaled.copyTo(tile(cv::Rect((kSheetTileWidth - scaled.cols) / 2,
+                              (kSheetTileHeight - scaled.rows) / 2, scaled.cols, scaled.rows)));
+  return tile;
+}
+
+/// The middle frame of each sequence (at most 16) read back from the written files, its points
+/// projected with the sequence's true mount and coloured by depth, labelled with the rig; cut to
+/// 5 bits a channel to keep the file small.
+void write_contact_sheet(const synth::SynthConfig& cfg, const std::string& out,
+                         const std::string& path) {
+  const int64_t frame = cfg.num_frames / 2;
+  std::vector<cv::Mat> tiles;
+  for (int64_t s = 0; s < std::min(cfg.num_sequences, kSheetMaxSequences); ++s) {
+    const synth::SynthSequence seq(cfg, s);
+    const std::string dir = out + "/sequences/" + synth::sequence_name(s);
+    const cv::Mat rgb = io::read_image_rgb(dir + "/image_2/" + synth::frame_name(frame) + ".png");
+    const io::PointCloud cloud =
+        io::read_velodyne_bin(dir + "/velodyne/" + synth::frame_name(frame) + ".bin");
+    cv::Mat overlay =
+        viz::draw_lidar_overlay(rgb, cloud.data(), cloud.size(), seq.camera(), seq.T_cam_lidar());
+    cv::Mat tile = letterbox(overlay);
+    std::string label = str(synth::sequence_name(s), ": ", rgb.cols, "x", rgb.rows);
+    if (seq.draw()) {
+      const synth::RigDraw& d = *seq.draw();
+      label += str(" ", camera::to_string(seq.camera().model()), " hfov ",
+                        static_cast<int>(std::lround(d.hfov_rad * 180 / M_PI)), " ", d.lidar_name,
+                        " heading ", static_cast<int>(std::lround(d.heading_rad * 180 / M_PI)));
+    }
+    viz::draw_label(tile, label);
+    tiles.push_back(tile);
+  }
+  cv::Mat sheet = viz::tile_images(tiles, kSheetColumns);
+  sheet &= cv::Scalar(0xF8, 0xF8, 0xF8);  // 5 bits a channel: a third of the file
+  io::write_image_rgb(path, sheet);
+  std::printf("wrote %s: frame %ld of %zu sequences\n", path.c_str(), static_cast<long>(frame),
+              tiles.size());
+}
 
 /// NAME:MODEL:YAW_DEG. @throws ConfigError naming --rig-camera.
 synth::RigCameraConfig parse_rig_camera(const std::string& spec) {
@@ -60,6 +121,12 @@ void run_synth(SynthArgs& a) {
   for (const auto& spec : a.rig_cameras) cfg.rig_cameras.push_back(parse_rig_camera(spec));
   cfg.lidar = synth::lidar_preset(a.lidar);
   cfg.lidar.point_order = synth::parse_point_order(a.point_order);
+  if (a.randomise_lenses) {
+    cfg.randomise.enabled = true;
+    using camera::LensModel;
+    cfg.randomise.lenses = {LensModel::kPinhole, LensModel::kRadtan, LensModel::kEquidistant,
+                            LensModel::kOmni, LensModel::kDoubleSphere};
+  }
   cfg.validate();
   const synth::SynthSummary s = synth::write_synth_dataset(cfg, a.out, !a.quiet);
   const double rate = s.seconds > 0 ? static_cast<double>(s.frames_rendered) / s.seconds : 0.0;
@@ -71,6 +138,7 @@ void run_synth(SynthArgs& a) {
       s.frames_rendered > 0
           ? static_cast<double>(s.points_written) / static_cast<double>(s.frames_rendered)
           : 0.0);
+  if (!a.contact_sheet.empty()) write_contact_sheet(cfg, a.out, a.contact_sheet);
 }
 
 }  // namespace
@@ -87,6 +155,10 @@ void register_synth(CLI::App& app) {
   cmd->add_option("--seed", args->config.seed, "Random seed")
       ->capture_default_str()
       ->check(non_negative_seed());
+  cmd->add_option("--frame-rate-hz", args->config.frame_rate_hz,
+                  "Frames per second of the drive (a lower rate spreads the frames along a longer "
+                  "street)")
+      ->capture_default_str();
   cmd->add_option("--width", args->config.camera.width, "Image width [px]")->capture_default_str();
   cmd->add_option("--height", args->config.camera.height, "Image height [px]")
       ->capture_default_str();
@@ -117,6 +189,15 @@ void register_synth(CLI::App& app) {
                   "How scans are stored: ring (ring by ring, KITTI's), azimuth (firing order, "
                   "nuScenes') or shuffled")
       ->capture_default_str();
+  cmd->add_flag("--randomise", args->config.randomise.enabled,
+                "Domain randomisation: each sequence draws its own camera, LiDAR, mount and scene "
+                "style (docs/synth.md); replaces --width/--height/--lidar/--mount-spread-*");
+  cmd->add_flag("--randomise-lenses", args->randomise_lenses,
+                "--randomise, drawing the lens model too (writes camchain.yaml; the training "
+                "loader reads pinhole calib.txt only)");
+  cmd->add_option("--contact-sheet", args->contact_sheet,
+                  "Also write this PNG: the middle frame of each sequence (at most 16) with its "
+                  "points, labelled with its rig");
   cmd->add_flag("--quiet", args->quiet, "No progress bar");
   add_common_options(cmd, &args->common);
   cmd->callback([args]() { run_synth(*args); });

@@ -70,7 +70,7 @@ void register_train(CLI::App& app) {
   cmd->add_option("--config", a->config, "YAML config (configs/*.yaml)")->required();
   cmd->add_option("--data", a->data, "KITTI odometry-layout root (sequences/NN/...)")->required();
   cmd->add_option("--out", a->out, "Run folder: checkpoints, log.csv, curves.png")->required();
-  cmd->add_option("--preset", a->preset, "Split preset: synthetic | paper | by-day");
+  cmd->add_option("--preset", a->preset, "Split preset: synthetic | paper | by-day | adapt");
   cmd->add_flag("--resume", a->resume, "Continue from OUT/last.pt when it exists");
   cmd->add_option("--max-minutes", a->max_minutes,
                   "Stop (with a checkpoint) after M minutes (default 0: no limit)");

@@ -66,6 +66,8 @@ void register_check(CLI::App& app);
 void set_exit_code(int code);
 int exit_code();
 void register_calibrate(CLI::App& app);
+void register_export_model(CLI::App& app);
+void register_adapt(CLI::App& app);
 
 /// `v` with `digits` decimals ("%.*f"), for reports.
 std::string fixed(double v, int digits);

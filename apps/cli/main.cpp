@@ -125,6 +125,8 @@ int main(int argc, char** argv) {
   cli::register_eval(app);
   cli::register_tables(app);
   cli::register_calibrate(app);
+  cli::register_export_model(app);
+  cli::register_adapt(app);
 #endif
   try {
     app.parse(argc, argv);

@@ -167,6 +167,37 @@ TEST(ConfigIoTest, SaveLoadRoundTrip) {
   EXPECT_EQ(back.model.encoder, EncoderType::kNone);
 }
 
+TEST(ConfigIoTest, AnOverlayFileAppliesOverAConfigAndRefusesBase) {
+  CalibConfig cfg;
+  cfg.model.d_model = 32;
+  apply_config_file(cfg, testutil::source_dir() / "configs" / "adapt.yaml");
+  EXPECT_DOUBLE_EQ(cfg.train.lr, 5e-5);
+  EXPECT_EQ(cfg.train.epochs, 10);
+  EXPECT_EQ(cfg.model.d_model, 32);  // untouched
+  EXPECT_NO_THROW(cfg.validate());
+  const auto with_base = testutil::write_temp_file("overlay_base.yaml", "base: paper.yaml\n");
+  try {
+    apply_config_file(cfg, with_base);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(with_base.string()));
+    EXPECT_THAT(e.what(), HasSubstr("base: is not allowed"));
+  }
+  EXPECT_THROW(apply_config_file(cfg, testutil::write_temp_file("overlay_bad.yaml",
+                                                                "train:\n  lrr: 1\n")),
+               ConfigError);
+}
+
+TEST(ConfigIoTest, DifferingKeysNameEachChangedFieldInOrder) {
+  CalibConfig a, b;
+  EXPECT_TRUE(differing_keys(a, b).empty());
+  b.model.d_model = 64;
+  b.train.lr = 1e-4;
+  b.model.backbone.widths = {8, 16, 32, 64};
+  EXPECT_EQ(differing_keys(a, b),
+            (std::vector<std::string>{"model.d_model", "model.backbone.widths", "train.lr"}));
+}
+
 TEST(ConfigIoTest, ShippedConfigsLoad) {
   const auto root = testutil::source_dir() / "configs";
   for (const auto* name : {"paper.yaml", "cpu.yaml", "tiny.yaml", "ablation/all_modules.yaml",

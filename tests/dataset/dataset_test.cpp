@@ -109,6 +109,27 @@ TEST(KittiDatasetTest, SplitPresets) {
   EXPECT_THROW(split_preset("nope", root), ConfigError);
 }
 
+TEST(KittiDatasetTest, TheAdaptPresetTrainsOnEveryFrameAndValidatesOnASliceOfThem) {
+  const auto root = make_tree("adapt_preset", 1, 10);
+  const auto split = split_preset("adapt", root);
+  EXPECT_EQ(split.train, std::vector<std::string>{"00"});
+  EXPECT_TRUE(split.test.empty());
+  EXPECT_EQ(open_split(root, "adapt", "train", 0.2).size(), 10u);
+  const auto val = open_split(root, "adapt", "val", 0.2);
+  ASSERT_EQ(val.size(), 2u);
+  EXPECT_EQ(val.frame_name(0), "00/000008");
+}
+
+TEST(KittiDatasetTest, ASequenceFolderIsIndexedByItself) {
+  const auto root = make_tree("folder", 1, 3);
+  const auto ds = KittiDataset::folder(root / "sequences" / "00");
+  EXPECT_EQ(ds.size(), 3u);
+  EXPECT_EQ(ds.sequences().front().name, "00");
+  EXPECT_EQ(ds.scan_path(2), root / "sequences/00/velodyne/000002.bin");
+  fs::remove(root / "sequences/00/calib.txt");
+  EXPECT_THROW(KittiDataset::folder(root / "sequences" / "00"), IoError);
+}
+
 TEST(SampleTest, SampleShapesTargetsAndDeterminism) {
   const auto root = make_tree("samples", 1, 2);
   const auto ds = KittiDataset::odometry(root, {"00"});

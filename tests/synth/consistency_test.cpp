@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/dataset_writer.h"
@@ -47,7 +48,6 @@ double interpolated_depth(const CameraImage& img, double u, double v, bool* same
 }
 
 Consistency check_frame(const SynthSequence& seq,
-                        const SynthConfig& cfg,
                         const fs::path& seq_dir,
                         int64_t frame) {
   const io::KittiCalib calib = io::read_kitti_calib(seq_dir / "calib.txt");
@@ -55,7 +55,8 @@ Consistency check_frame(const SynthSequence& seq,
   const SceneSnapshot snap(seq.world().scene, seq.time(frame));
   const geometry::Pose T_world_camera = seq.T_world_camera(frame);
   const CameraImage img =
-      render_camera(snap, T_world_camera, seq.camera(), cfg.camera, seq.key(frame), false, 2);
+      render_camera(snap, T_world_camera, seq.camera(), seq.camera_config(), seq.key(frame), false,
+                    2);
   const geometry::Pose T_world_lidar = seq.T_world_lidar(frame);
   const Eigen::Vector3d centre = T_world_camera.translation();
   const float* acc = points.data();
@@ -103,7 +104,7 @@ TEST(ConsistencyTest, LidarLandsOnTheCameraDepthThroughTheWrittenCalibration) {
   for (int64_t s = 0; s < cfg.num_sequences; ++s) {
     const SynthSequence seq(cfg, s);
     for (int64_t f = 0; f < cfg.num_frames; ++f) {
-      const Consistency c = check_frame(seq, cfg, out / "sequences" / sequence_name(s), f);
+      const Consistency c = check_frame(seq, out / "sequences" / sequence_name(s), f);
       const double visible = static_cast<double>(c.in_image - c.occluded);
       const double fraction = static_cast<double>(c.agree) / static_cast<double>(c.checked);
       std::printf(
@@ -118,6 +119,41 @@ TEST(ConsistencyTest, LidarLandsOnTheCameraDepthThroughTheWrittenCalibration) {
     }
   }
   fs::remove_all(out);  // 4 full-size frames, about 10 MB
+}
+
+/// Randomised rigs at every size of the randomisation and both ends of its field of view, each
+/// turned and offset as drawn: the written calib.txt (its K and T_cam_lidar) agrees with the
+/// rendered depth.
+TEST(ConsistencyTest, RandomisedRigsOfEverySizeAndFieldOfViewAgreeWithTheirCalibration) {
+  const RandomiseConfig defaults;
+  for (const auto& size : defaults.sizes) {
+    for (const double hfov : {defaults.min_hfov_rad, defaults.max_hfov_rad}) {
+      SynthConfig cfg;
+      cfg.num_sequences = 1;
+      cfg.num_frames = 1;
+      cfg.seed = static_cast<uint64_t>(size[0] + size[1]);
+      cfg.threads = 2;
+      cfg.randomise.enabled = true;
+      cfg.randomise.sizes = {size};
+      cfg.randomise.min_hfov_rad = cfg.randomise.max_hfov_rad = hfov;
+      cfg.randomise.lidars = {"os128"};  // the densest fan: points on every view
+      const fs::path out = testutil::temp_dir() / "consistency_randomised";
+      fs::remove_all(out);
+      write_synth_dataset(cfg, out, false);
+      const SynthSequence seq(cfg, 0);
+      const Consistency c = check_frame(seq, out / "sequences" / "00", 0);
+      const double fraction = static_cast<double>(c.agree) / static_cast<double>(c.checked);
+      std::printf("%ldx%ld hfov %.0f deg heading %.0f deg: %ld checked, %.4f within 3 cm\n",
+                  static_cast<long>(size[0]), static_cast<long>(size[1]), hfov / M_PI * 180.0,
+                  seq.draw()->heading_rad / M_PI * 180.0, static_cast<long>(c.checked), fraction);
+      EXPECT_GT(c.checked, 1000);
+      EXPECT_GE(fraction, 0.95);
+      const cv::Mat img = io::read_image_rgb(out / "sequences" / "00" / "image_2" / "000000.png");
+      EXPECT_EQ(img.cols, size[0]);
+      EXPECT_EQ(img.rows, size[1]);
+      fs::remove_all(out);
+    }
+  }
 }
 
 }  // namespace

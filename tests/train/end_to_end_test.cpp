@@ -3,17 +3,20 @@
 // memorisation check, not generalisation): it catches any disagreement between how training
 // builds T_init / the target and how the evaluator corrects T_init (a wrong side or a missing
 // inverse makes the error grow instead of shrink), and a loss or optimiser that does not learn.
+#include <cmath>
 #include <filesystem>
 
 #include <gtest/gtest.h>
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/dataset/kitti_dataset.h"
+#include "calibformer/dataset/loader.h"
 #include "calibformer/io/perturbation_file.h"
 #include "calibformer/dataset/sample.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/synth/dataset_writer.h"
+#include "calibformer/synth/randomise.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/trainer.h"
 #include "testutil/temp_files.h"
@@ -74,6 +77,64 @@ TEST(EndToEndTest, TinyRunOnFixedDeviationsBeatsTheIdentityByAFifth) {
   std::printf("tiny end-to-end: %.2f cm / %.3f deg (identity %.2f cm / %.3f deg)\n",
               model.translation_l2_mean_cm, model.geodesic_mean_deg,
               initial.translation_l2_mean_cm, initial.geodesic_mean_deg);
+}
+
+/// A randomised set of 4 sequences x 2 frames whose two training sequences (00, 01) differ in
+/// image size: the first seed from 1 on that draws them so.
+synth::SynthConfig mixed_size_config() {
+  synth::SynthConfig sc;
+  sc.num_sequences = 4;  // preset "synthetic": 00 and 01 train, 02 validates, 03 tests
+  sc.num_frames = 2;
+  sc.threads = 2;
+  sc.randomise.enabled = true;
+  sc.randomise.sizes = {{160, 120}, {256, 72}};
+  for (sc.seed = 1; sc.seed < 100; ++sc.seed) {
+    if (synth::draw_rig(sc, 0).camera.width != synth::draw_rig(sc, 1).camera.width) break;
+  }
+  return sc;
+}
+
+TEST(EndToEndTest, RandomisedRigsTrainInMixedSizeBatchesOfOneInputShape) {
+  const synth::SynthConfig sc = mixed_size_config();
+  const fs::path root = testutil::temp_dir() / "synth_randomised";
+  synth::write_synth_dataset(sc, root, false);
+  const auto split = dataset::split_preset("synthetic", root);
+  const auto train_set = dataset::KittiDataset::odometry(root, split.train);
+  ASSERT_EQ(train_set.size(), 4u);
+  ASSERT_NE(train_set.sequences()[0].width, train_set.sequences()[1].width);
+
+  auto cfg = config::load_config(testutil::source_dir() / "configs" / "tiny.yaml");
+  for (const char* s : {"train.batch_size=4", "train.num_workers=2", "train.warmup_steps=0",
+                        "train.checkpoint_every_steps=0", "train.val_every_epochs=1000",
+                        "loss.num_points=256", "loss.lambda_match=1.0"}) {
+    config::apply_override(cfg, s);
+  }
+  // One batch holds all four frames, two of each size, in the network's one input shape.
+  dataset::SampleOptions so;
+  so.input = dataset::input_geometry(cfg.input);
+  so.num_loss_points = 256;
+  const dataset::SampleMaker maker(&train_set, so);
+  dataset::LoaderOptions lo;
+  lo.batch_size = 4;
+  lo.shuffle = false;
+  dataset::BatchLoader loader(&maker, lo);
+  loader.start_epoch(0);
+  dataset::Batch batch;
+  ASSERT_TRUE(loader.next(&batch));
+  EXPECT_EQ(batch.camera.sizes(),
+            (std::vector<int64_t>{4, 3, cfg.input.net_height, cfg.input.net_width}));
+  EXPECT_EQ(batch.lidar.sizes(),
+            (std::vector<int64_t>{4, 2, cfg.input.net_height, cfg.input.net_width}));
+  EXPECT_TRUE(torch::isfinite(batch.camera).all().item<bool>());
+
+  TrainRunOptions o;  // and the trainer takes them, with the matching loss on
+  o.data_root = root;
+  o.out_dir = testutil::temp_dir() / "run_randomised";
+  o.progress = false;
+  o.max_steps = 3;
+  const auto trained = run_training(cfg, o);
+  EXPECT_EQ(trained.steps, 3);
+  EXPECT_TRUE(std::isfinite(trained.last_loss));
 }
 
 }  // namespace

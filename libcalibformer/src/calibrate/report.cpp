@@ -113,6 +113,12 @@ nlohmann::ordered_json calibrate_result_json(const CalibrateRun& run) {
   ordered_json j = refine::refine_result_json(run.refine_run);
   j["refine"] = run.result.refinement.has_value();
   j["checkpoints"] = run.checkpoints;
+  std::string joined;
+  for (const auto& c : run.checkpoints) joined += (joined.empty() ? "" : ",") + c;
+  j["network"] = {{"checkpoint", joined},
+                  {"shipped", run.network.shipped},
+                  {"sha256", run.network.shipped ? ordered_json(run.network.sha256)
+                                                 : ordered_json(nullptr)}};
   j["device"] = run.device;
   ordered_json stages = ordered_json::array();
   double network_s = 0.0, fusion_s = 0.0;

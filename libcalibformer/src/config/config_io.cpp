@@ -301,6 +301,37 @@ CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin)
   return cfg;
 }
 
+void apply_config_file(CalibConfig& cfg, const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw IoError(str("cannot open config '", path.string(), "'",
+                      ec ? str(" (", ec.message(), ")") : std::string()));
+  }
+  const YAML::Node root =
+      parse_yaml(core::read_file(path, core::kMaxSmallTextBytes, "config"), path.string());
+  if (root.IsNull()) return;
+  if (root.IsMap() && root["base"]) {
+    throw ConfigError(str(path.string(), ": base: is not allowed here, expected keys that apply "
+                          "over an existing config"));
+  }
+  apply_node(fields_of(cfg), root, "", path.string());
+}
+
+std::vector<std::string> differing_keys(const CalibConfig& a, const CalibConfig& b) {
+  CalibConfig ca = a, cb = b;  // fields_of binds mutable references
+  const auto fa = fields_of(ca), fb = fields_of(cb);
+  const auto text = [](const YAML::Node& node) {
+    YAML::Emitter out;
+    out << YAML::Flow << node;
+    return std::string(out.c_str());
+  };
+  std::vector<std::string> keys;
+  for (size_t i = 0; i < fa.size() && i < fb.size(); ++i) {
+    if (text(fa[i].get()) != text(fb[i].get())) keys.push_back(fa[i].key);
+  }
+  return keys;
+}
+
 void apply_override(CalibConfig& cfg, const std::string& assignment) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {

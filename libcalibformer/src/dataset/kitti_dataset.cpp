@@ -72,9 +72,28 @@ KittiDataset KittiDataset::odometry(const fs::path& root, const std::vector<std:
     const fs::path dir = root / "sequences" / name;
     s.image_dir = dir / "image_2";
     s.scan_dir = dir / "velodyne";
+    if (fs::exists(dir / "camchain.yaml")) {
+      // calibformer synth writes one for a lens model, whose images calib.txt's P2 does not
+      // describe; the network's loader reads the pinhole calib.txt only.
+      throw ConfigError(c10::str((dir / "camchain.yaml").string(),
+                                 ": a lens-model camera; the network's loader reads pinhole "
+                                 "sequences (calib.txt) only: expected no camchain.yaml"));
+    }
     s.calib = io::read_kitti_calib(dir / "calib.txt");
     ds.add_sequence(std::move(s));
   }
+  return ds;
+}
+
+KittiDataset KittiDataset::folder(const fs::path& dir) {
+  KittiDataset ds;
+  SequenceInfo s;
+  const fs::path named = dir.filename().empty() ? dir.parent_path() : dir;  // "DRIVE/" too
+  s.name = named.filename().string();
+  s.image_dir = dir / "image_2";
+  s.scan_dir = dir / "velodyne";
+  s.calib = io::read_kitti_calib(dir / "calib.txt");
+  ds.add_sequence(std::move(s));
   return ds;
 }
 
@@ -168,8 +187,14 @@ SplitSequences split_preset(const std::string& preset, const fs::path& root) {
       else if (i + n_test + 1 == n && n > 2) s.val.push_back(all[i]);
       else s.train.push_back(all[i]);
     }
+  } else if (preset == "adapt") {
+    s.train = all;
+    s.val = all;
+    s.val_is_slice = true;
+    s.val_in_train = true;
   } else {
-    throw ConfigError(c10::str("--preset ", preset, ": expected paper, by-day or synthetic"));
+    throw ConfigError(
+        c10::str("--preset ", preset, ": expected paper, by-day, synthetic or adapt"));
   }
   return s;
 }
@@ -200,7 +225,7 @@ KittiDataset open_split(const fs::path& root, const std::string& preset, const s
     if (slice && split == "val") {
       text += c10::str(" (last ", val_fraction * 100, "% of each)");
       ds = ds.slice_fraction(1.0 - val_fraction, 1.0);
-    } else if (slice) {
+    } else if (slice && !s.val_in_train) {
       ds = ds.slice_fraction(0.0, 1.0 - val_fraction);
     }
   }

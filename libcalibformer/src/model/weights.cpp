@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include <torch/nn/module.h>
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
@@ -42,6 +43,65 @@ void require_inside_storage(const torch::Tensor& t, const std::string& what, con
                              t.strides(), " at offset ", t.storage_offset(), " in a storage of ",
                              t.has_storage() ? t.storage().nbytes() : 0,
                              " bytes, expected a tensor inside its storage"));
+}
+
+/// One tensor of a module (a parameter or a buffer) and what the file holds for it.
+struct StoredTensor {
+  std::string name;       ///< dotted, as named_parameters() names it
+  torch::Tensor target;   ///< the module's tensor
+  torch::Tensor stored;   ///< the file's; undefined when the entry is absent
+};
+
+/// Reads a module's entries as Module::save wrote them (its own parameters and buffers, then
+/// each child in a nested archive of its name), without binding anything yet.
+void read_module_entries(torch::nn::Module& module, torch::serialize::InputArchive& archive,
+                         const std::string& prefix, const fs::path& path,
+                         std::vector<StoredTensor>* out) {
+  const auto read = [&](const std::string& key, const torch::Tensor& target, bool is_buffer) {
+    StoredTensor e{prefix + key, target, {}};
+    try {
+      archive.try_read(key, e.stored, is_buffer);
+    } catch (const c10::Error& err) {
+      throw FormatError(c10::str(path.string(), ": entry '", e.name, "' is not a tensor (",
+                                 err.what_without_backtrace(), ")"));
+    }
+    out->push_back(std::move(e));
+  };
+  for (const auto& p : module.named_parameters(/*recurse=*/false)) read(p.key(), p.value(), false);
+  for (const auto& b : module.named_buffers(/*recurse=*/false)) read(b.key(), b.value(), true);
+  for (const auto& child : module.named_children()) {
+    if (!child.value()->is_serializable()) continue;
+    torch::serialize::InputArchive child_archive;
+    if (!archive.try_read(child.key(), child_archive)) {
+      throw FormatError(c10::str(path.string(), ": the weights do not fit the embedded config ",
+                                 "(entry '", prefix, child.key(), "' is absent)"));
+    }
+    read_module_entries(*child.value(), child_archive, prefix + child.key() + ".", path, out);
+  }
+}
+
+/// The file's tensor for `e.target`, checked: inside its storage, the target's shape, its dtype
+/// (float16 for a float32 target is cast: shipped models store half weights) and finite.
+/// @throws FormatError naming the path and the entry.
+torch::Tensor checked_weight(const StoredTensor& e, const fs::path& path) {
+  const torch::Tensor& t = e.stored;
+  if (t.defined()) require_inside_storage(t, c10::str("weight '", e.name, "'"), path);
+  const bool half_for_float =
+      t.defined() && t.scalar_type() == torch::kHalf && e.target.scalar_type() == torch::kFloat;
+  if (!t.defined() || t.sizes() != e.target.sizes() ||
+      (t.scalar_type() != e.target.scalar_type() && !half_for_float)) {
+    throw FormatError(c10::str(
+        path.string(), ": the weights do not fit the embedded config (entry '", e.name, "' is ",
+        t.defined() ? c10::str(t.scalar_type(), " ", t.sizes()) : std::string("absent"),
+        ", expected ", e.target.scalar_type(), " ", e.target.sizes(), ")"));
+  }
+  const torch::Tensor value = half_for_float ? t.to(torch::kFloat) : t;
+  if (value.is_floating_point() && !torch::isfinite(value).all().item<bool>()) {
+    throw FormatError(c10::str(path.string(), ": weight '", e.name,
+                               "' holds NaN or infinite values, expected finite weights (a "
+                               "training run that diverged?)"));
+  }
+  return value;
 }
 }  // namespace
 
@@ -126,8 +186,8 @@ std::string tensor_to_text(const torch::Tensor& t) {
                      static_cast<size_t>(c.numel()));
 }
 
-config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archive,
-                                           const fs::path& path) {
+std::string read_checkpoint_config_text(torch::serialize::InputArchive& archive,
+                                        const fs::path& path) {
   const auto t = read_checkpoint_tensor(archive, kCheckpointConfigKey, path);
   if (t.scalar_type() != torch::kUInt8 || t.dim() != 1 || !t.device().is_cpu()) {
     throw FormatError(c10::str(path.string(), ": the embedded config is not a uint8 text tensor"));
@@ -136,8 +196,12 @@ config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archi
     throw FormatError(c10::str(path.string(), ": the embedded config is ", t.numel(),
                                " bytes, expected at most ", core::kMaxSmallTextBytes));
   }
+  return tensor_to_text(t);
+}
+
+config::CalibConfig parse_checkpoint_config(const std::string& text, const fs::path& path) {
   const std::string origin = path.string() + " (embedded config)";
-  auto cfg = config::config_from_yaml(tensor_to_text(t), origin);
+  auto cfg = config::config_from_yaml(text, origin);
   try {
     cfg.validate();
   } catch (const ConfigError& e) {
@@ -146,59 +210,25 @@ config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archi
   return cfg;
 }
 
+config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archive,
+                                           const fs::path& path) {
+  return parse_checkpoint_config(read_checkpoint_config_text(archive, path), path);
+}
+
 void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& model_archive,
                              const fs::path& path) {
-  // Module::load rebinds each tensor in place, so the expected shapes are copied, not kept.
-  const auto named_tensors = [&net] {
-    std::vector<std::pair<std::string, torch::Tensor>> out;
-    for (const auto& p : net->named_parameters()) out.emplace_back(p.key(), p.value());
-    for (const auto& b : net->named_buffers()) out.emplace_back(b.key(), b.value());
-    return out;
-  };
-  struct Expected {
-    std::string name;
-    std::vector<int64_t> sizes;
-    torch::Dtype dtype;
-  };
-  std::vector<Expected> expected;
-  for (const auto& [name, t] : named_tensors()) {
-    expected.push_back({name, t.sizes().vec(), t.scalar_type()});
-  }
-  try {
-    net->load(model_archive);
-  } catch (const c10::Error& e) {
-    throw FormatError(c10::str(path.string(), ": the weights do not fit the embedded config (",
-                               e.what_without_backtrace(), ")"));
-  }
-  const auto loaded = named_tensors();
-  if (loaded.size() != expected.size()) {
-    throw FormatError(c10::str(path.string(), ": ", loaded.size(), " weight tensors, expected ",
-                               expected.size()));
-  }
-  for (size_t i = 0; i < loaded.size(); ++i) {
-    const auto& [name, t] = loaded[i];
-    const auto& want = expected[i];
-    if (name != want.name || !t.defined() || t.sizes().vec() != want.sizes ||
-        t.scalar_type() != want.dtype) {
-      throw FormatError(c10::str(
-          path.string(), ": the weights do not fit the embedded config (entry '", want.name,
-          "' is ", t.defined() ? c10::str(t.scalar_type(), " ", t.sizes()) : std::string("absent"),
-          ", expected ", want.dtype, " ", c10::IntArrayRef(want.sizes), ")"));
-    }
-    require_inside_storage(t, c10::str("weight '", name, "'"), path);
-    if (t.is_floating_point() && !torch::isfinite(t).all().item<bool>()) {
-      throw FormatError(c10::str(path.string(), ": weight '", name,
-                                 "' holds NaN or infinite values, expected finite weights (a "
-                                 "training run that diverged?)"));
-    }
-  }
+  std::vector<StoredTensor> entries;
+  read_module_entries(*net, model_archive, "", path, &entries);
+  torch::NoGradGuard no_grad;
+  for (const auto& e : entries) e.target.copy_(checked_weight(e, path));
 }
 
 TrainedModel load_trained_model(const fs::path& path, const torch::Device& device) {
   auto archive = open_checkpoint(path);
   TrainedModel out;
   out.path = path;
-  out.config = read_checkpoint_config(archive, path);
+  out.config_text = read_checkpoint_config_text(archive, path);
+  out.config = parse_checkpoint_config(out.config_text, path);
   out.net = CalibNet(out.config.model);
   torch::serialize::InputArchive model_archive;
   if (!archive.try_read(kCheckpointModelKey, model_archive)) {

@@ -31,6 +31,15 @@ ordered_json pose_keys(const geometry::Pose& T) {
   return j;
 }
 
+/// The frames' camera: lens model, image size, K and the model's coefficients.
+ordered_json camera_json(const camera::Camera& c) {
+  return {{"model", camera::to_string(c.model())},
+          {"width", c.width()},
+          {"height", c.height()},
+          {"K", {{c.fx(), c.skew(), c.cx()}, {0.0, c.fy(), c.cy()}, {0.0, 0.0, 1.0}}},
+          {"coeffs", c.coeffs()}};
+}
+
 ordered_json score_json(const Score& s) {
   return {{"value", s.value}, {"edge_alignment", s.edge_alignment}, {"nid", s.nid}};
 }
@@ -294,6 +303,7 @@ ordered_json refine_result_json(const RefineRun& run) {
                  {"r_deg", run.solve.bound_rotation_rad * kRadToDeg}};
   j["start"] = pose_keys(r.T_start);
   j["start_source"] = run.start_source;
+  j["camera"] = camera_json(run.camera);
   if (!run.pairing.empty()) {
     j["pairing"] = {{"method", run.pairing}, {"largest_gap_ms", run.largest_pair_gap_ms}};
   }

@@ -76,7 +76,7 @@ float fast_normal(core::KeyedRng& rng) {
   return (sum / 65536.0f - 2.0f) * 1.7320508f;
 }
 
-/// Mild blur (half a 3x3 binomial), vignetting, exposure, tone curve, gamma, noise -> 8 bit.
+/// Blur (cfg.blur of a 3x3 binomial mixed in), vignetting, exposure, tone curve, gamma, noise -> 8 bit.
 void develop_row(const std::vector<Vec3>& radiance,
                  int64_t v,
                  const CameraConfig& cfg,
@@ -89,6 +89,7 @@ void develop_row(const std::vector<Vec3>& radiance,
   const float cx = 0.5f * static_cast<float>(w - 1), cy = 0.5f * static_cast<float>(h - 1);
   const float inv_r2 = 1.0f / (cx * cx + cy * cy);
   const float weights[3] = {0.25f, 0.5f, 0.25f};
+  const auto b = static_cast<float>(cfg.blur);
   static const ToneTable tone;
   for (int64_t u = 0; u < w; ++u) {
     Vec3 blur = Vec3::Zero();
@@ -99,7 +100,7 @@ void develop_row(const std::vector<Vec3>& radiance,
         blur += radiance[static_cast<size_t>(vv * w + uu)] * (weights[dv + 1] * weights[du + 1]);
       }
     }
-    const Vec3 x = 0.5f * (blur + radiance[static_cast<size_t>(v * w + u)]);
+    const Vec3 x = b * blur + (1.0f - b) * radiance[static_cast<size_t>(v * w + u)];
     const float du = static_cast<float>(u) - cx, dv = static_cast<float>(v) - cy;
     const float vig = 1.0f - static_cast<float>(cfg.vignetting) * (du * du + dv * dv) * inv_r2;
     for (int c = 0; c < 3; ++c) {

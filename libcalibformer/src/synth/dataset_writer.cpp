@@ -20,6 +20,7 @@
 #include "calibformer/io/kitti_sequence.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/kitti_rig.h"
+#include "calibformer/synth/randomise.h"
 #include "calibformer/synth/synth_sequence.h"
 
 namespace calibformer::synth {
@@ -47,6 +48,76 @@ nlohmann::ordered_json lidar_json(const LidarConfig& l) {
           {"dropout", l.dropout},
           {"detection_energy", l.detection_energy},
           {"beam_divergence_rad", l.beam_divergence_rad}};
+}
+
+nlohmann::ordered_json range_json(const std::array<double, 2>& r) { return {r[0], r[1]}; }
+
+/// The ranges of a randomised dataset, in the manifest.
+nlohmann::ordered_json randomise_json(const RandomiseConfig& r) {
+  nlohmann::ordered_json sizes = nlohmann::ordered_json::array();
+  for (const auto& s : r.sizes) sizes.push_back({s[0], s[1]});
+  std::vector<std::string> lenses;
+  for (const auto lens : r.lenses) lenses.push_back(camera::to_string(lens));
+  return {{"sizes", sizes},
+          {"hfov_deg", {deg(r.min_hfov_rad), deg(r.max_hfov_rad)}},
+          {"principal_point_spread", r.principal_point_spread},
+          {"lenses", lenses},
+          {"headings_deg", {0.0, 90.0, 180.0, -90.0}},
+          {"view_jitter_deg", deg(r.view_jitter_rad)},
+          {"max_pitch_deg", deg(r.max_pitch_rad)},
+          {"max_roll_deg", deg(r.max_roll_rad)},
+          {"max_offset_m", r.max_offset_m},
+          {"offset_z_m", {r.min_offset_z_m, r.max_offset_z_m}},
+          {"lidars", r.lidars},
+          {"exposure_gain", range_json(r.exposure_gain)},
+          {"sun_gain", range_json(r.sun_gain)},
+          {"sky_gain", range_json(r.sky_gain)},
+          {"albedo_gain", range_json(r.albedo_gain)},
+          {"reflectance_gain", range_json(r.reflectance_gain)},
+          {"read_noise_dn", range_json(r.read_noise_dn)},
+          {"shot_noise", range_json(r.shot_noise)},
+          {"blur", range_json(r.blur)},
+          {"vignetting", range_json(r.vignetting)}};
+}
+
+/// One sequence's randomised rig, in the manifest.
+nlohmann::ordered_json rig_draw_json(const RigDraw& d) {
+  const camera::Camera cam = synth_camera(d.camera);
+  const Eigen::Vector3d centre = -(d.T_cam_lidar.linear().transpose() * d.T_cam_lidar.translation());
+  return {{"width", d.camera.width},
+          {"height", d.camera.height},
+          {"lens", camera::to_string(cam.model())},
+          {"K", json_rows(cam.K())},
+          {"hfov_deg", deg(d.hfov_rad)},
+          {"lidar", d.lidar_name},
+          {"heading_deg", deg(d.heading_rad)},
+          {"camera_centre_in_lidar_m", {centre.x(), centre.y(), centre.z()}},
+          {"read_noise_dn", d.camera.read_noise_dn},
+          {"shot_noise", d.camera.shot_noise},
+          {"blur", d.camera.blur},
+          {"vignetting", d.camera.vignetting},
+          {"exposure_gain", d.exposure_gain},
+          {"sun_gain", d.sun_gain},
+          {"sky_gain", d.sky_gain},
+          {"albedo_gain", {d.style.albedo_gain.x(), d.style.albedo_gain.y(), d.style.albedo_gain.z()}},
+          {"reflectance_gain", d.style.reflectance_gain}};
+}
+
+/// Each sequence's true mount, and its rig when randomised.
+nlohmann::ordered_json sequences_json(const SynthConfig& config) {
+  nlohmann::ordered_json seqs = nlohmann::ordered_json::array();
+  for (int64_t s = 0; s < config.num_sequences; ++s) {
+    if (config.randomise.enabled) {
+      const RigDraw d = draw_rig(config, s);
+      seqs.push_back({{"sequence", sequence_name(s)},
+                      {"T_cam_lidar", json_rows(d.T_cam_lidar.matrix())},
+                      {"rig", rig_draw_json(d)}});
+      continue;
+    }
+    seqs.push_back({{"sequence", sequence_name(s)},
+                    {"T_cam_lidar", json_rows(sample_mount(config, s).matrix())}});
+  }
+  return seqs;
 }
 
 struct FramePaths {
@@ -101,8 +172,10 @@ io::Rig synth_rig(const SynthConfig& cfg, const SynthSequence& seq, const fs::pa
 /// calib.txt, times.txt and poses/NN.txt: cheap and deterministic, so rewritten on every run.
 void write_sequence_files(const SynthConfig& cfg, const SynthSequence& seq, const fs::path& out) {
   const fs::path seq_dir = out / "sequences" / sequence_name(seq.index());
-  const io::KittiCalib calib =
-      make_synth_calib(cfg.camera.width, cfg.camera.height, seq.T_cam_lidar());
+  const CameraConfig& camera = seq.camera_config();
+  const io::KittiCalib calib = camera.K ? make_synth_calib(*camera.K, seq.T_cam_lidar())
+                                        : make_synth_calib(camera.width, camera.height,
+                                                           seq.T_cam_lidar());
   core::write_file_atomic(seq_dir / "calib.txt", io::format_kitti_odometry_calib(calib));
   if (!seq.camera().is_pinhole()) {
     // The lens and the mount in a file the readers know. calib.txt keeps the KITTI layout
@@ -213,6 +286,10 @@ std::string format_synth_json(const SynthConfig& config) {
     j["rig_cameras"] = rig;
   }
   j["lidar"] = lidar_json(config.lidar);
+  if (config.randomise.enabled) {
+    j["camera"] = "randomised per sequence: sequences[].rig";
+    j["lidar"] = "randomised per sequence: sequences[].rig";
+  }
   j["mount"] = {
       {"convention", "T_cam_lidar: LiDAR -> rectified camera 2, p_cam = T_cam_lidar * p_lidar"},
       {"explicit", config.mount.has_value()},
@@ -221,12 +298,8 @@ std::string format_synth_json(const SynthConfig& config) {
       {"sampler", "T = dT * T_base, dT = geometry::sample_perturbation (Euler uniform)"},
       {"spread_t_cm", config.mount_spread_m * 100.0},
       {"spread_r_deg", deg(config.mount_spread_rad)}};
-  nlohmann::ordered_json seqs = nlohmann::ordered_json::array();
-  for (int64_t s = 0; s < config.num_sequences; ++s) {
-    seqs.push_back({{"sequence", sequence_name(s)},
-                    {"T_cam_lidar", json_rows(sample_mount(config, s).matrix())}});
-  }
-  j["sequences"] = seqs;
+  if (config.randomise.enabled) j["randomise"] = randomise_json(config.randomise);
+  j["sequences"] = sequences_json(config);
   return j.dump(2) + "\n";
 }
 

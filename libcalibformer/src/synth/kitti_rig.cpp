@@ -82,6 +82,36 @@ camera::Camera synth_camera(camera::LensModel lens, int64_t width, int64_t heigh
   return camera::Camera::pinhole(K, w, h);
 }
 
+camera::Camera synth_camera(const CameraConfig& cfg) {
+  if (cfg.K && cfg.lens == camera::LensModel::kPinhole) {
+    return camera::Camera::pinhole(*cfg.K, static_cast<int>(cfg.width), static_cast<int>(cfg.height));
+  }
+  return synth_camera(cfg.lens, cfg.width, cfg.height);
+}
+
+std::array<io::Matrix34d, 4> projections_with(const Eigen::Matrix3d& K) {
+  std::array<io::Matrix34d, 4> P = kitti_2011_09_26_projections();
+  for (auto& p : P) {
+    const Eigen::Vector3d b = p.leftCols<3>().inverse() * p.col(3);
+    p.leftCols<3>() = K;
+    p.col(3) = K * b;
+  }
+  return P;
+}
+
+geometry::Pose T_cam2_cam0_baseline() {
+  const io::Matrix34d P2 = kitti_2011_09_26_projections()[2];
+  geometry::Pose T = geometry::Pose::Identity();
+  T.translation() = P2.leftCols<3>().inverse() * P2.col(3);
+  return T;
+}
+
+io::KittiCalib make_synth_calib(const Eigen::Matrix3d& K, const geometry::Pose& T_cam_lidar) {
+  const geometry::Pose Tr = T_cam2_cam0_baseline().inverse() * T_cam_lidar;
+  return io::make_kitti_calib(projections_with(K), Eigen::Matrix3d::Identity(), Tr,
+                              io::CalibFormat::kOdometry);
+}
+
 geometry::Pose T_cam2_cam0(int64_t width, int64_t height) {
   const io::Matrix34d P2 = scaled_projections(width, height)[2];
   geometry::Pose T = geometry::Pose::Identity();

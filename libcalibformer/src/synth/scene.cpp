@@ -52,6 +52,16 @@ const Primitive& SceneSnapshot::primitive(int32_t index) const {
 }
 
 SurfaceSample SceneSnapshot::surface(const Ray& ray, const Hit& hit, float footprint) const {
+  SurfaceSample s = unstyled_surface(ray, hit, footprint);
+  const SurfaceStyle& style = scene_->style;
+  if (style.identity()) return s;
+  s.albedo = s.albedo.cwiseProduct(style.albedo_gain).cwiseMin(1.0f);
+  s.reflectance = std::min(1.0f, s.reflectance * style.reflectance_gain);
+  return s;
+}
+
+SurfaceSample SceneSnapshot::unstyled_surface(const Ray& ray, const Hit& hit,
+                                              float footprint) const {
   const Vec3 p = ray.origin + hit.t * ray.dir;
   const RoadLayout& road = scene_->road;
   if (hit.primitive == kGroundPrimitive) return sample_ground(road, p.x(), p.y(), false, footprint);

@@ -24,6 +24,61 @@ void CameraConfig::validate() const {
   require(std::isfinite(shot_noise) && shot_noise >= 0, "synth.camera.shot_noise", shot_noise,
           ">= 0");
   require(vignetting >= 0 && vignetting < 1, "synth.camera.vignetting", vignetting, "in [0, 1)");
+  require(blur >= 0 && blur <= 1, "synth.camera.blur", blur, "in [0, 1]");
+  if (K) {
+    const Eigen::Matrix3d& k = *K;
+    require(k.allFinite() && k(0, 0) > 0 && k(1, 1) > 0 && k(2, 2) == 1.0 && k(1, 0) == 0 &&
+                k(2, 0) == 0 && k(2, 1) == 0,
+            "synth.camera.K", "(not a pinhole matrix)",
+            "finite, fx, fy > 0, [0 0 1] as its last row and 0 below the diagonal");
+  }
+}
+
+namespace {
+
+void require_range(const std::array<double, 2>& r, const std::string& field, double lo,
+                   double hi) {
+  require(std::isfinite(r[0]) && std::isfinite(r[1]) && r[0] >= lo && r[0] <= r[1] && r[1] <= hi,
+          field, str("[", r[0], ", ", r[1], "]"), str("lo <= hi within [", lo, ", ", hi, "]"));
+}
+
+}  // namespace
+
+void RandomiseConfig::validate() const {
+  const std::string f = "synth.randomise.";
+  require(!sizes.empty(), f + "sizes", "(empty)", "at least one size");
+  for (const auto& s : sizes) {
+    require(s[0] >= 16 && s[0] <= 8192 && s[1] >= 16 && s[1] <= 8192, f + "sizes",
+            str(s[0], "x", s[1]), "sizes in [16, 8192]");
+  }
+  require(min_hfov_rad >= 0.1 && min_hfov_rad <= max_hfov_rad && max_hfov_rad < 3.0,
+          f + "hfov_rad", str("[", min_hfov_rad, ", ", max_hfov_rad, "]"),
+          "0.1 <= min <= max < 3.0 (a pinhole's field of view)");
+  require(principal_point_spread >= 0 && principal_point_spread < 0.5,
+          f + "principal_point_spread", principal_point_spread, "in [0, 0.5)");
+  require(!lenses.empty(), f + "lenses", "(empty)", "at least one lens model");
+  require(view_jitter_rad >= 0 && view_jitter_rad <= M_PI / 4, f + "view_jitter_rad",
+          view_jitter_rad, "in [0, pi/4]");
+  require(max_pitch_rad >= 0 && max_pitch_rad <= 0.5, f + "max_pitch_rad", max_pitch_rad,
+          "in [0, 0.5]");
+  require(max_roll_rad >= 0 && max_roll_rad <= 0.5, f + "max_roll_rad", max_roll_rad,
+          "in [0, 0.5]");
+  require(max_offset_m >= 0 && max_offset_m <= 5, f + "max_offset_m", max_offset_m, "in [0, 5]");
+  require(min_offset_z_m <= 0 && max_offset_z_m >= 0 && min_offset_z_m > -1.7 &&
+              max_offset_z_m <= max_offset_m,
+          f + "offset_z_m", str("[", min_offset_z_m, ", ", max_offset_z_m, "]"),
+          "min in (-1.7, 0] (above the ground), max in [0, max_offset_m]");
+  require(!lidars.empty(), f + "lidars", "(empty)", "at least one lidar_preset name");
+  for (const auto& name : lidars) lidar_preset(name);  // throws naming --lidar
+  require_range(exposure_gain, f + "exposure_gain", 0.05, 20.0);
+  require_range(sun_gain, f + "sun_gain", 0.0, 20.0);
+  require_range(sky_gain, f + "sky_gain", 0.0, 20.0);
+  require_range(albedo_gain, f + "albedo_gain", 0.0, 5.0);
+  require_range(reflectance_gain, f + "reflectance_gain", 0.0, 10.0);
+  require_range(read_noise_dn, f + "read_noise_dn", 0.0, 50.0);
+  require_range(shot_noise, f + "shot_noise", 0.0, 5.0);
+  require_range(blur, f + "blur", 0.0, 1.0);
+  require_range(vignetting, f + "vignetting", 0.0, 0.99);
 }
 
 PointOrder parse_point_order(const std::string& name) {
@@ -127,6 +182,11 @@ void SynthConfig::validate() const {
   }
   camera.validate();
   lidar.validate();
+  if (randomise.enabled) {
+    randomise.validate();
+    require(!mount && rig_cameras.empty(), "synth.randomise", "with --mount or --rig-camera",
+            "either randomised rigs or an explicit mount / rig, not both");
+  }
 }
 
 }  // namespace calibformer::synth

@@ -3,6 +3,7 @@
 #include "calibformer/core/keyed_rng.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/synth/kitti_rig.h"
+#include "calibformer/synth/randomise.h"
 
 namespace calibformer::synth {
 namespace {
@@ -24,9 +25,16 @@ SynthSequence::SynthSequence(const SynthConfig& config, int64_t sequence)
   config_.validate();
   const double duration = static_cast<double>(config_.num_frames) / config_.frame_rate_hz;
   world_ = generate_street(config_.seed, static_cast<uint64_t>(sequence), duration);
-  T_cam_lidar_ = sample_mount(config_, sequence);
-  T_cam2_cam0_ = T_cam2_cam0(config_.camera.width, config_.camera.height);
-  camera_ = synth_camera(config_.camera.lens, config_.camera.width, config_.camera.height);
+  if (config_.randomise.enabled) {
+    draw_ = draw_rig(config_, sequence);
+    config_.camera = draw_->camera;
+    config_.lidar = draw_->lidar;
+    apply_style(*draw_, &world_.scene);
+  }
+  T_cam_lidar_ = draw_ ? draw_->T_cam_lidar : sample_mount(config_, sequence);
+  T_cam2_cam0_ = config_.camera.K ? T_cam2_cam0_baseline()
+                                  : T_cam2_cam0(config_.camera.width, config_.camera.height);
+  camera_ = synth_camera(config_.camera);
   K_ = camera_.K();
   for (const auto& r : config_.rig_cameras) {
     rig_lenses_.push_back(synth_camera(r.lens, config_.camera.width, config_.camera.height));

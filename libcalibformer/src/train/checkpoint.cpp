@@ -19,14 +19,16 @@ namespace calibformer::train {
 namespace fs = std::filesystem;
 namespace {
 constexpr int64_t kFormatVersion = 1;
+}  // namespace
 
-torch::Tensor state_tensor(const TrainState& s) {
+torch::Tensor state_to_tensor(const TrainState& s) {
   return torch::tensor({static_cast<double>(s.step), static_cast<double>(s.epoch),
                         static_cast<double>(s.batch_in_epoch), s.lr, s.loss_scale, s.best_score,
                         s.elapsed_s, static_cast<double>(kFormatVersion)},
                        torch::kFloat64);
 }
 
+namespace {
 TrainState state_from(const torch::Tensor& t, const fs::path& path) {
   if (t.numel() != 8 || t[7].item<double>() != static_cast<double>(kFormatVersion)) {
     throw FormatError(c10::str(path.string(), ": unsupported checkpoint state (format version)"));
@@ -81,21 +83,8 @@ void check_adam_state(torch::optim::Adam& optimizer, const fs::path& path) {
 
 }  // namespace
 
-void save_checkpoint(const fs::path& path, model::CalibNet& net, torch::optim::Adam* optimizer,
-                     const TrainState& state, const config::CalibConfig& cfg) {
+void write_checkpoint_archive(const fs::path& path, torch::serialize::OutputArchive& archive) {
   core::write_atomic_with(path, [&](const fs::path& tmp) {
-    torch::serialize::OutputArchive archive;
-    torch::serialize::OutputArchive model_archive;
-    net->save(model_archive);
-    archive.write(model::kCheckpointModelKey, model_archive);
-    if (optimizer) {
-      torch::serialize::OutputArchive optim_archive;
-      optimizer->save(optim_archive);
-      archive.write("optimizer", optim_archive);
-    }
-    archive.write(model::kCheckpointStateKey, state_tensor(state));
-    archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
-    archive.write("cpu_rng_state", at::detail::getDefaultCPUGenerator().get_state());
     // Written through core::FileWriter, so a full disk or a size limit is reported with its
     // cause and the checkpoint's name (LibTorch's own file writer only says "write failed").
     // A failed write is remembered and the rest of the archive discarded, but reported to
@@ -124,12 +113,34 @@ void save_checkpoint(const fs::path& path, model::CalibNet& net, torch::optim::A
   });
 }
 
+void save_checkpoint(const fs::path& path, model::CalibNet& net, torch::optim::Adam* optimizer,
+                     const TrainState& state, const config::CalibConfig& cfg,
+                     const std::string& metadata) {
+  torch::serialize::OutputArchive archive;
+  torch::serialize::OutputArchive model_archive;
+  net->save(model_archive);
+  archive.write(model::kCheckpointModelKey, model_archive);
+  if (optimizer) {
+    torch::serialize::OutputArchive optim_archive;
+    optimizer->save(optim_archive);
+    archive.write("optimizer", optim_archive);
+  }
+  archive.write(model::kCheckpointStateKey, state_to_tensor(state));
+  archive.write(model::kCheckpointConfigKey, model::text_to_tensor(config::config_to_yaml(cfg)));
+  if (!metadata.empty()) {
+    archive.write(model::kCheckpointMetadataKey, model::text_to_tensor(metadata));
+  }
+  archive.write("cpu_rng_state", at::detail::getDefaultCPUGenerator().get_state());
+  write_checkpoint_archive(path, archive);
+}
+
 LoadedModel load_model(const fs::path& path, const torch::Device& device) {
   auto trained = model::load_trained_model(path, device);
   auto archive = model::open_checkpoint(path);
   LoadedModel out;
   out.net = trained.net;
   out.config = std::move(trained.config);
+  out.config_text = std::move(trained.config_text);
   out.state = state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path),
                          path);
   return out;

@@ -18,6 +18,7 @@
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/perturbation_file.h"
 #include "calibformer/model/calib_net.h"
+#include "calibformer/model/weights.h"
 #include "calibformer/tensor/se3.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/distributed.h"
@@ -64,6 +65,17 @@ Datasets build_datasets(const config::CalibConfig& cfg, const TrainRunOptions& o
     d.val = dataset::open_split(o.data_root, o.preset, "val", vf);
   }
   return d;
+}
+
+/// Starts `net` from the weights of checkpoint `path` (TrainRunOptions::init_weights).
+/// @throws IoError, FormatError naming the checkpoint.
+void load_init_weights(model::CalibNet& net, const fs::path& path) {
+  auto archive = model::open_checkpoint(path);
+  torch::serialize::InputArchive model_archive;
+  if (!archive.try_read(model::kCheckpointModelKey, model_archive)) {
+    throw FormatError(c10::str(path.string(), ": checkpoint has no model (init_weights)"));
+  }
+  model::load_checkpoint_weights(net, model_archive, path);
 }
 
 /// Mean translation L2 [cm] and geodesic [deg] of the model on (at most max_frames) val frames.
@@ -264,6 +276,8 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   if (o.resume && fs::exists(last)) {
     load_training_state(last, net, optimizer, &state);
     net->to(o.device);
+  } else if (!o.init_weights.empty()) {
+    load_init_weights(net, o.init_weights);
   }
   check_same_start(state, *comm, last);
   broadcast_module_(*net, *comm);
@@ -282,7 +296,7 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
   const auto save = [&](const fs::path& path) {
     state.loss_scale = scaler.scale();
     state.elapsed_s = elapsed();
-    if (writer) save_checkpoint(path, net, &optimizer, state, cfg);
+    if (writer) save_checkpoint(path, net, &optimizer, state, cfg, o.checkpoint_metadata);
   };
   const bool show_progress = o.progress && writer;
   core::ProgressBar bar("train", total_steps, "step", state.step);

@@ -12,12 +12,19 @@
 
 namespace calibformer::calibrate {
 
+/// Where the network stages came from (result.json "network").
+struct NetworkSource {
+  bool shipped = false;  ///< the shipped default model (docs/models.md), verified when loaded
+  std::string sha256;    ///< the shipped model's, as verified against its manifest; else empty
+};
+
 /// Everything a calibration's outputs say. `refine_run` carries the input, the frames, the
 /// start (its result.T_start) and the truth, as for `refine`.
 struct CalibrateRun {
   refine::RefineRun refine_run;
   CalibrateResult result;
   std::vector<std::string> checkpoints;
+  NetworkSource network;
   std::string device;
 };
 
@@ -25,7 +32,8 @@ struct CalibrateRun {
 /// sigma), so that refine's keys describe the whole pipeline.
 void summarise_into_refine_run(CalibrateRun& run);
 
-/// result.json's object: refine's keys, plus `stages`, `checkpoints`, `warnings`.
+/// result.json's object: refine's keys, plus `stages`, `checkpoints`, `network` {checkpoint
+/// (the stages' paths, comma-separated), shipped, sha256 (null unless shipped)}, `warnings`.
 nlohmann::ordered_json calibrate_result_json(const CalibrateRun& run);
 
 /// Writes calib.txt, result.json, report.md and overlays into `dir`.

@@ -2,6 +2,7 @@
 /// @file YAML loading and saving of CalibConfig. The only code that parses configs.
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "calibformer/config/calib_config.h"
 
@@ -20,6 +21,15 @@ CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin 
 /// Applies one "--set" override "model.swin.depth=4" (value parsed as YAML). Not validated.
 /// @throws ConfigError on a malformed override, an unknown key or a bad value.
 void apply_override(CalibConfig& cfg, const std::string& assignment);
+
+/// Applies the keys of a YAML file over `cfg` (an overlay: e.g. configs/adapt.yaml over a
+/// checkpoint's config). Not validated.
+/// @throws IoError when it cannot be read; ConfigError for a `base:` key, an unknown key or a
+///         bad value (naming the file and the dotted key).
+void apply_config_file(CalibConfig& cfg, const std::filesystem::path& path);
+
+/// The dotted keys ("model.d_model") whose values differ between `a` and `b`, in config order.
+std::vector<std::string> differing_keys(const CalibConfig& a, const CalibConfig& b);
 
 /// The whole config as YAML text (every field, so it reproduces the run).
 std::string config_to_yaml(const CalibConfig& cfg);

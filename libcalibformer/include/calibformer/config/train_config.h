@@ -14,7 +14,7 @@ struct DataConfig {
   double brightness = 0.2;         ///< jitter factor bounds, each in [0, 1)
   double contrast = 0.2;
   double saturation = 0.2;
-  double val_fraction = 0.1;       ///< "paper" preset: last fraction of each train sequence
+  double val_fraction = 0.1;       ///< "paper", "adapt": validation = last share of each sequence
   int64_t max_val_frames = 512;    ///< validation frames used per evaluation (evenly spaced)
   void validate() const;
 };

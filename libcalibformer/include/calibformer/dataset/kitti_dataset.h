@@ -32,6 +32,9 @@ class KittiDataset {
   /// @throws IoError / FormatError naming the file, before any training starts.
   static KittiDataset odometry(const std::filesystem::path& root,
                                const std::vector<std::string>& sequences);
+  /// One odometry-layout sequence folder `dir` ({image_2, velodyne, calib.txt}), named by the
+  /// folder's name (a drive of the user's rig, `calibformer adapt`).
+  static KittiDataset folder(const std::filesystem::path& dir);
   /// Raw layout: root/DATE/DATE_drive_XXXX_sync for each drive name "DATE_drive_XXXX".
   static KittiDataset raw(const std::filesystem::path& root, const std::vector<std::string>& drives);
 
@@ -63,17 +66,22 @@ class KittiDataset {
 ///   the caller with slice_fraction, never from 00);
 /// - "by-day": sequences grouped by identical calib.txt (one group per recording day); test = the
 ///   day of 00, validation = the day of 03, train = the other days;
-/// - "synthetic": every sequence found; the last 20% (at least one) test, the one before validation.
+/// - "synthetic": every sequence found; the last 20% (at least one) test, the one before
+///   validation;
+/// - "adapt": every sequence found trains, whole; validation is the last val_fraction of each,
+///   frames that also train (`calibformer adapt`: one drive, no held-out frames); no test.
 struct SplitSequences {
   std::vector<std::string> train, val, test;
-  bool val_is_slice = false;  ///< "paper": val = last 10% of each train sequence
+  bool val_is_slice = false;  ///< "paper", "adapt": val = last val_fraction of each train sequence
+  bool val_in_train = false;  ///< "adapt": the val slice is not carved out of train
 };
 /// @throws ConfigError for an unknown preset, IoError when the root has no sequences folder.
 SplitSequences split_preset(const std::string& preset, const std::filesystem::path& root);
 
 /// One split of a preset as a dataset, the one place that carves it (train, eval and the
 /// benchmarks read it here): "train", "val" or "test" of split_preset(preset, root), where the
-/// "paper" preset's val is the last val_fraction of each train sequence and its train the rest;
+/// "paper" preset's val is the last val_fraction of each train sequence and its train the rest
+/// ("adapt": train is every frame);
 /// preset "raw" is the KITTI raw generalisation test (dataset::raw_generalisation_drives), with a
 /// test split only. `description` (optional) receives a line for reports.
 /// @throws ConfigError for an unknown preset or split; IoError when the root lacks the data.

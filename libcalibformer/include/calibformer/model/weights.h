@@ -18,11 +18,14 @@ namespace calibformer::model {
 inline constexpr const char* kCheckpointModelKey = "model";
 inline constexpr const char* kCheckpointConfigKey = "calibformer_config";
 inline constexpr const char* kCheckpointStateKey = "calibformer_state";
+/// Optional text about the run (adapt writes its adapt.json here); absent in most checkpoints.
+inline constexpr const char* kCheckpointMetadataKey = "calibformer_metadata";
 
 /// A network rebuilt from a checkpoint's own config, in eval mode on its device.
 struct TrainedModel {
   CalibNet net{nullptr};
   config::CalibConfig config;
+  std::string config_text;  ///< the embedded config's YAML as stored
   std::filesystem::path path;
 };
 
@@ -44,14 +47,25 @@ torch::Tensor read_checkpoint_tensor(torch::serialize::InputArchive& archive,
 /// The config YAML a checkpoint carries as a uint8 tensor, and back.
 torch::Tensor text_to_tensor(const std::string& text);
 std::string tensor_to_text(const torch::Tensor& t);
-/// The effective config embedded in a checkpoint (at most core::kMaxSmallTextBytes of YAML),
-/// parsed and validated before any network is built. @throws FormatError.
+/// The YAML text of the config embedded in a checkpoint (at most core::kMaxSmallTextBytes), as
+/// stored. @throws FormatError.
+std::string read_checkpoint_config_text(torch::serialize::InputArchive& archive,
+                                        const std::filesystem::path& path);
+/// Parses and validates an embedded config's text; errors name `path` (embedded config).
+/// @throws FormatError.
+config::CalibConfig parse_checkpoint_config(const std::string& text,
+                                            const std::filesystem::path& path);
+/// The effective config embedded in a checkpoint, parsed and validated before any network is
+/// built. @throws FormatError.
 config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archive,
                                            const std::filesystem::path& path);
-/// Loads `net`'s parameters and buffers from a checkpoint's model archive. LibTorch's
-/// Module::load takes each tensor's shape from the file (it rebinds the parameter), so this
-/// checks afterwards that every parameter and buffer kept the name, shape and dtype the config
-/// built, and lies inside its storage. @throws FormatError naming the path and the entry.
+/// Loads `net`'s parameters and buffers from a checkpoint's model archive (the layout
+/// Module::save writes). Every file tensor is checked before it is read (it must lie inside its
+/// storage, LibTorch's unpickler does not check that), must have its parameter's name and
+/// shape, and its dtype: a float16 tensor for a float32 parameter (a shipped model,
+/// docs/models.md) is accepted and cast to float32, any other dtype mismatch is refused. Values
+/// are copied into the existing tensors, so an optimiser holding them stays bound.
+/// @throws FormatError naming the path and the entry (absent, other shape or dtype, NaN/Inf).
 void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& model_archive,
                              const std::filesystem::path& path);
 

@@ -7,6 +7,7 @@
 #include "calibformer/camera/camera.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/pose.h"
+#include "calibformer/synth/synth_config.h"
 
 namespace calibformer::synth {
 
@@ -40,6 +41,20 @@ Eigen::Matrix3d scaled_intrinsics(int64_t width, int64_t height);
 ///   width.
 /// Square pixels, the principal point at the image centre for the fisheye models.
 camera::Camera synth_camera(camera::LensModel lens, int64_t width, int64_t height);
+
+/// The camera of a config: a pinhole of cfg.K when set, else synth_camera(cfg.lens, size).
+camera::Camera synth_camera(const CameraConfig& cfg);
+
+/// Projections of a camera with intrinsics K that keeps KITTI's stereo baselines:
+/// P_i = K [I | b_i], b_i = K_kitti^-1 P_kitti_i[:, 3].
+std::array<io::Matrix34d, 4> projections_with(const Eigen::Matrix3d& K);
+
+/// The odometry calibration of a sequence whose camera 2 has intrinsics K (projections_with),
+/// Tr = [I | b_2]^-1 * T_cam_lidar.
+io::KittiCalib make_synth_calib(const Eigen::Matrix3d& K, const geometry::Pose& T_cam_lidar);
+
+/// [I | b_2]: rectified camera 0 -> rectified camera 2 for projections_with.
+geometry::Pose T_cam2_cam0_baseline();
 
 /// T_cam2_cam0 = [I | K^-1 P2[:, 3]]: rectified camera 0 -> rectified camera 2.
 geometry::Pose T_cam2_cam0(int64_t width, int64_t height);

@@ -29,10 +29,19 @@ struct MovingObject {
   Vec3 velocity = Vec3::Zero();  ///< [m/s]
 };
 
+/// Appearance gains of every surface of a sequence (domain randomisation); identity by default.
+/// Albedo is clamped to [0, 1] per channel, reflectance to [0, 1].
+struct SurfaceStyle {
+  Vec3 albedo_gain{1.0f, 1.0f, 1.0f};
+  float reflectance_gain = 1.0f;
+  bool identity() const { return albedo_gain == Vec3::Ones() && reflectance_gain == 1.0f; }
+};
+
 /// Everything the generator makes for one sequence.
 struct Scene {
   RoadLayout road;
   Lighting lighting;
+  SurfaceStyle style;
   std::vector<Material> materials;
   std::vector<Primitive> static_primitives;
   std::vector<MovingObject> movers;
@@ -48,8 +57,11 @@ class SceneSnapshot {
   bool intersect(const Ray& ray, float t_max, Hit* hit) const;
   /// Any hit with t in [kRayEpsilon, t_max].
   bool occluded(const Ray& ray, float t_max) const;
-  /// Material sample at a hit of `ray`; footprint [m] is the sensor's spot size there.
+  /// Material sample at a hit of `ray`, with the scene's style; footprint [m] is the sensor's
+  /// spot size there.
   SurfaceSample surface(const Ray& ray, const Hit& hit, float footprint) const;
+  /// The material sample before the scene's style.
+  SurfaceSample unstyled_surface(const Ray& ray, const Hit& hit, float footprint) const;
   /// The primitive of a hit index (not the ground).
   const Primitive& primitive(int32_t index) const;
 

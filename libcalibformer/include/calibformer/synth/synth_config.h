@@ -5,6 +5,7 @@
 ///   cfg.num_sequences = 1; cfg.num_frames = 3; cfg.camera.width = 416; cfg.camera.height = 128;
 ///   cfg.validate();
 ///   synth::write_synth_dataset(cfg, "/tmp/synth");
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -27,6 +28,9 @@ struct CameraConfig {
   double read_noise_dn = 1.8;  ///< sensor read noise, standard deviation [8-bit DN]
   double shot_noise = 0.12;    ///< shot noise: sigma = shot_noise * sqrt(DN)
   double vignetting = 0.22;    ///< brightness loss in the image corners, in [0, 1)
+  double blur = 0.5;           ///< weight of the 3x3 binomial blur mixed into each pixel, [0, 1]
+  /// Explicit pinhole intrinsics (domain randomisation); unset: KITTI's, scaled to the size.
+  std::optional<Eigen::Matrix3d> K;
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -79,6 +83,47 @@ struct RigCameraConfig {
   double yaw_rad = 0.0;  ///< positive turns it to the right (camera x), in [-pi, pi]
 };
 
+/// Domain randomisation (`calibformer synth --randomise`, docs/synth.md "Domain randomisation"):
+/// each sequence draws its own rig and scene style from these ranges, keyed on (seed, sequence).
+/// Off by default, so that a seed gives the bytes it always gave.
+struct RandomiseConfig {
+  bool enabled = false;
+  // Cameras: a pinhole of a drawn size, horizontal field of view and principal point.
+  std::vector<std::array<int64_t, 2>> sizes = {
+      {640, 480}, {1241, 376}, {1280, 720}, {1408, 376}, {1600, 900}, {1920, 1080}};
+  double min_hfov_rad = 40.0 * M_PI / 180.0;
+  double max_hfov_rad = 110.0 * M_PI / 180.0;
+  double principal_point_spread = 0.15;  ///< cx, cy within +-this x (width, height) of the centre
+  /// Lens models drawn from (uniformly). A model other than pinhole keeps synth_camera()'s lens
+  /// of that model (its own field of view) and writes camchain.yaml, which the training loader
+  /// does not read: the default is pinhole only.
+  std::vector<camera::LensModel> lenses = {camera::LensModel::kPinhole};
+  // Mounts: the camera looks forwards, left, right or backwards (equally likely), turned by up to
+  // view_jitter_rad more, pitched and rolled; its centre lies in the LiDAR frame inside
+  // [-max_offset, max_offset] on x and y and [min_offset_z, max_offset_z] on z, within
+  // max_offset_m of the LiDAR.
+  double view_jitter_rad = 20.0 * M_PI / 180.0;
+  double max_pitch_rad = 10.0 * M_PI / 180.0;
+  double max_roll_rad = 5.0 * M_PI / 180.0;
+  double max_offset_m = 1.5;
+  double min_offset_z_m = -1.0;  ///< the camera stays above 0.73 m (LiDAR at 1.73 m)
+  double max_offset_z_m = 0.3;
+  // LiDARs: one of lidar_preset()'s sensors (beams and vertical field of view).
+  std::vector<std::string> lidars = {"vlp16", "hdl32", "hdl64", "os128"};
+  // Scenes and image formation: each drawn uniformly in [lo, hi].
+  std::array<double, 2> exposure_gain = {0.6, 1.6};     ///< on top of the street's own exposure
+  std::array<double, 2> sun_gain = {0.5, 1.5};          ///< direct sunlight
+  std::array<double, 2> sky_gain = {0.6, 1.4};          ///< sky colour and ambient light
+  std::array<double, 2> albedo_gain = {0.7, 1.3};       ///< per colour channel, every surface
+  std::array<double, 2> reflectance_gain = {0.5, 1.5};  ///< LiDAR reflectance, clamped to 1
+  std::array<double, 2> read_noise_dn = {0.5, 4.0};
+  std::array<double, 2> shot_noise = {0.05, 0.3};
+  std::array<double, 2> blur = {0.0, 1.0};
+  std::array<double, 2> vignetting = {0.0, 0.45};
+  /// @throws ConfigError naming the field.
+  void validate() const;
+};
+
 /// The whole dataset. The true T_cam_lidar of sequence s is dT_s * T_base with dT_s drawn by
 /// geometry::sample_perturbation (Euler, per-axis bounds) from KeyedRng(seed, {tag, s}), unless
 /// `mount` fixes it for every sequence.
@@ -95,6 +140,8 @@ struct SynthConfig {
   int threads = 1;                      ///< worker threads; never changes the output bytes
   /// Further cameras of a rig; each sequence then holds rig.yaml (camera 2 is "front").
   std::vector<RigCameraConfig> rig_cameras;
+  /// Per-sequence rigs and scene styles (replaces camera, lidar and the mount sampling).
+  RandomiseConfig randomise;
   /// @throws ConfigError e.g. "synth.num_frames = 0, expected >= 1".
   void validate() const;
 };

@@ -2,10 +2,12 @@
 /// @file One synthetic sequence: its street, ego path, true LiDAR mount and per-frame sensor
 /// poses, and the rendering of a frame (camera image + depth, LiDAR scan).
 #include <cstdint>
+#include <optional>
 
 #include "calibformer/geometry/pose.h"
 #include "calibformer/synth/camera_sim.h"
 #include "calibformer/synth/lidar_sim.h"
+#include "calibformer/synth/randomise.h"
 #include "calibformer/synth/street_generator.h"
 #include "calibformer/synth/synth_config.h"
 
@@ -34,7 +36,12 @@ class SynthSequence {
   const SynthWorld& world() const { return world_; }
   const geometry::Pose& T_cam_lidar() const { return T_cam_lidar_; }
   const Eigen::Matrix3d& K() const { return K_; }
-  /// Camera 2: synth_camera(config.camera.lens, width, height); its K() is K().
+  /// The sequence's camera and LiDAR: the config's, or its randomised draw's.
+  const CameraConfig& camera_config() const { return config_.camera; }
+  const LidarConfig& lidar_config() const { return config_.lidar; }
+  /// The randomised draw (config.randomise.enabled), else empty.
+  const std::optional<RigDraw>& draw() const { return draw_; }
+  /// Camera 2: synth_camera(camera_config()); its K() is K().
   const camera::Camera& camera() const { return camera_; }
   /// Rig camera i (config.rig_cameras[i]): its lens and T_cami_cam (camera 2 -> camera i).
   const camera::Camera& rig_camera(size_t i) const { return rig_lenses_[i]; }
@@ -51,8 +58,9 @@ class SynthSequence {
   SynthFrame render(int64_t frame, bool colour = true) const;
 
  private:
-  SynthConfig config_;
+  SynthConfig config_;  ///< with the draw's camera and LiDAR when randomised
   int64_t sequence_;
+  std::optional<RigDraw> draw_;
   SynthWorld world_;
   geometry::Pose T_cam_lidar_;
   geometry::Pose T_cam2_cam0_;

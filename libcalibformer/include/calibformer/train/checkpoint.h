@@ -6,6 +6,7 @@
 #include <string>
 
 #include <torch/optim/adam.h>
+#include <torch/serialize/output-archive.h>
 
 #include "calibformer/config/calib_config.h"
 #include "calibformer/model/calib_net.h"
@@ -22,16 +23,26 @@ struct TrainState {
   double elapsed_s = 0.0;      ///< training wall time so far
 };
 
-/// Writes model (+ optimiser when given) and state. The CPU RNG state is saved too.
+/// Writes model (+ optimiser when given) and state. The CPU RNG state is saved too, and a
+/// non-empty `metadata` text (e.g. adapt's adapt.json) under model::kCheckpointMetadataKey.
 /// @throws IoError when the file cannot be written; the old file stays intact.
 void save_checkpoint(const std::filesystem::path& path, model::CalibNet& net,
                      torch::optim::Adam* optimizer, const TrainState& state,
-                     const config::CalibConfig& cfg);
+                     const config::CalibConfig& cfg, const std::string& metadata = "");
+
+/// Writes an archive to `path` atomically (temporary + rename), naming `path` and the cause
+/// (errno) when a write fails. @throws IoError; the old file stays intact.
+void write_checkpoint_archive(const std::filesystem::path& path,
+                              torch::serialize::OutputArchive& archive);
+
+/// The state entry (model::kCheckpointStateKey) as save_checkpoint writes it.
+torch::Tensor state_to_tensor(const TrainState& state);
 
 /// A model rebuilt from a checkpoint's own config.
 struct LoadedModel {
   model::CalibNet net{nullptr};
   config::CalibConfig config;
+  std::string config_text;  ///< the embedded config's YAML as stored
   TrainState state;
 };
 

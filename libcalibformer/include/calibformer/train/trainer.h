@@ -26,6 +26,12 @@ struct TrainRunOptions {
   /// Optional perturbation CSV (frame = training-split index): train on these fixed deviations
   /// instead of fresh ones each epoch. For memorisation checks only (docs/training.md).
   std::filesystem::path train_perturbations;
+  /// Optional checkpoint whose weights start the run (fine-tuning, `calibformer adapt`), loaded
+  /// before step 0 when the run does not resume from out_dir/last.pt. Its weights must fit
+  /// cfg.model (checked by name and shape; float16 weights are cast to float32).
+  std::filesystem::path init_weights;
+  /// Optional text written into every checkpoint of the run (model::kCheckpointMetadataKey).
+  std::string checkpoint_metadata;
   /// Data parallel: train.batch_size is the global batch, each rank takes batch_size /
   /// world_size of it; only rank 0 writes into out_dir. world_size 1 = one process.
   DistributedOptions distributed;
