@@ -34,6 +34,7 @@ import sys
 
 SHARED = os.environ.get('SHARED_DIR', os.path.join(os.path.dirname(__file__), '..', '..', 'shared'))
 KITTI360 = os.path.join(SHARED, 'realdata', 'kitti360_seq_3030-3049', 'sequences', '00')
+SHIPPED = os.path.join(os.path.dirname(__file__), '..', 'models', 'generalist.pt')
 AXES_T = ('x', 'y', 'z')
 AXES_R = ('roll', 'pitch', 'yaw')
 
@@ -81,10 +82,10 @@ def fmt(t, r):
     return ' / '.join(f'{v:.2f}' for v in t) + ' cm; ' + ' / '.join(f'{v:.3f}' for v in r) + ' deg'
 
 
-def network_trials(args, name, frame_args, t_cm, r_deg, trials):
+def network_trials(args, name, frame_args, t_cm, r_deg, trials, first_seed=0):
     """Network stage alone: per trial the fused errors, the per-frame means and the time."""
     rows = []
-    for trial in range(trials):
+    for trial in range(first_seed, first_seed + trials):
         out = os.path.join(args.out, name, str(trial))
         result = calibrate(args, out, frame_args + ['--perturb-t-cm', str(t_cm), '--perturb-r-deg',
                                                     str(r_deg), '--seed', str(trial),
@@ -96,27 +97,34 @@ def network_trials(args, name, frame_args, t_cm, r_deg, trials):
                      'frames': axis_errors(network['frame_errors']) if 'frame_errors' in network
                      else axis_errors(network['errors']),
                      'basin': in_basin(fused['errors']),
+                     'median': (network.get('frame_errors', network['errors'])['translation_cm']['median'],
+                                network.get('frame_errors', network['errors'])['rotation_deg']['median']),
                      'seconds': result['timings_s']['network']})
     return rows
 
 
 def print_network(rows, label):
+    """One row; per-frame medians (L2 cm, geodesic deg) are the means of the trials' medians."""
     basin = sum(r['basin'] for r in rows)
     start, fused, frames = (axis_means([r[k] for r in rows]) for k in ('start', 'fused', 'frames'))
+    med = [mean([r['median'][i] for r in rows]) for i in range(2)]
     print(f'| {label} | {len(rows)} | {basin / len(rows):.0%} | {fmt(*start)} | {fmt(*fused)} | '
-          f'{fmt(*frames)} | {mean([r["seconds"] for r in rows]):.1f} |', flush=True)
+          f'{fmt(*frames)} | {med[0]:.2f} cm / {med[1]:.3f} deg | '
+          f'{mean([r["seconds"] for r in rows]):.1f} |', flush=True)
 
 
 def part_kitti360(args):
     print('| data | trials | fused in basin | start mean | fused mean | per-frame mean | '
-          'network s |\n|---|---|---|---|---|---|---|')
-    print_network(network_trials(args, 'kitti360', ['--sequence', KITTI360], 50, 5, args.trials),
-                  'KITTI-360, +-50 cm / +-5 deg')
+          'per-frame median | network s |\n|---|---|---|---|---|---|---|---|')
+    frames = ['--frames', args.frames] if args.frames else []
+    label = f'KITTI-360{" frames " + args.frames if args.frames else ""}, +-50 cm / +-5 deg'
+    print_network(network_trials(args, 'kitti360', ['--sequence', KITTI360] + frames, 50, 5,
+                                 args.trials), label)
 
 
 def part_objects(args):
-    print('| frame | trials | in basin | start mean | estimate mean | - | network s |\n'
-          '|---|---|---|---|---|---|---|')
+    print('| frame | trials | in basin | start mean | estimate mean | - | - | network s |\n'
+          '|---|---|---|---|---|---|---|---|')
     for i in range(6):
         d = os.path.join(SHARED, 'realdata', f'kitti_object_{i:06d}')
         frame = ['--image', os.path.join(d, f'{i:06d}.png'), '--cloud',
@@ -180,10 +188,10 @@ def sequences(args):
 
 def part_synthetic(args):
     print('| data | trials | fused in basin | start mean | fused mean | per-frame mean | '
-          'network s |\n|---|---|---|---|---|---|---|')
+          'per-frame median | network s |\n|---|---|---|---|---|---|---|---|')
     rows = []
     for i, seq in enumerate(sequences(args)):
-        rows += network_trials(args, f'synthetic_{i}', ['--sequence', seq], 50, 5, 1)
+        rows += network_trials(args, f'synthetic_{i}', ['--sequence', seq], 50, 5, 1, i)
     print_network(rows, 'held-out randomised drives, +-50 cm / +-5 deg')
     start, frames = axis_means([r['start'] for r in rows]), axis_means([r['frames'] for r in rows])
     ratios = [f / s for f, s in zip(frames[0] + frames[1], start[0] + start[1])]
@@ -213,8 +221,7 @@ def eval_means(args, out, extra):
     cmd = [args.bin, 'eval', '--data', root, '--preset', 'synthetic', '--split', 'test',
            '--max-t-cm', '50', '--max-r-deg', '5', '--overlays', '0', '--out', out,
            '--threads', args.threads] + extra
-    if args.model:
-        cmd += ['--checkpoint', args.model]
+    cmd += ['--checkpoint', args.model or SHIPPED]  # eval has no default model
     r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     if r.returncode != 0:
         sys.exit(f'{" ".join(cmd)}: exit {r.returncode}\n{r.stderr[-2000:]}')
@@ -249,6 +256,7 @@ def main():
     p.add_argument('--model', default=None, help='checkpoint (default: the shipped model)')
     p.add_argument('--trials', type=int, default=20)
     p.add_argument('--data', default=None)
+    p.add_argument('--frames', default=None, help='kitti360: frames A:B of the drive')
     p.add_argument('--threads', default=str(os.cpu_count()))
     args = p.parse_args()
     os.makedirs(args.out, exist_ok=True)

@@ -145,6 +145,31 @@ TEST(ShippedModelTest, ADamagedCopyIsRefusedNamingTheFileAndBothHashes) {
               HasSubstr("bytes, expected " + std::to_string(done.info.bytes)));
 }
 
+/// The committed models/generalist.pt: it verifies (size, sha256, config equal to the
+/// generalist.yaml beside it), loads as float32, runs, and a damaged copy of it is refused.
+TEST(ShippedModelTest, TheShippedGeneralistVerifiesLoadsAndRuns) {
+  const fs::path model = testutil::source_dir() / "models" / "generalist.pt";
+  ShippedModel shipped = load_shipped_model(model, torch::kCPU);
+  EXPECT_EQ(shipped.manifest.dtype, "float16");
+  EXPECT_LE(shipped.manifest.bytes, 30u * 1000 * 1000);  // the size the project ships at most
+  const auto& input = shipped.model.config.input;
+  torch::NoGradGuard no_grad;
+  const auto out = shipped.model.net->forward(torch::zeros({1, 3, input.net_height, input.net_width}),
+                                              torch::zeros({1, 2, input.net_height, input.net_width}));
+  EXPECT_TRUE(torch::isfinite(out.translation).all().item<bool>());
+  for (const auto& p : shipped.model.net->parameters()) EXPECT_EQ(p.dtype(), torch::kFloat32);
+
+  const testutil::ScratchDir dir;
+  const fs::path copy = copy_shipped(model, dir / "damaged");
+  {
+    std::fstream f(copy, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(copy) / 3));
+    f.put('\x5a');
+  }
+  EXPECT_THAT(testutil::thrown_message<FormatError>([&] { load_shipped_model(copy, torch::kCPU); }),
+              HasSubstr("expected " + shipped.manifest.sha256));
+}
+
 TEST(ShippedModelTest, AConfigFileThatDiffersFromTheEmbeddedConfigIsRefused) {
   const testutil::ScratchDir dir;
   const auto done = train::export_model(training_checkpoint(dir.path()), dir / "tiny.pt", {});
