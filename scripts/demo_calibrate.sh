@@ -83,8 +83,8 @@ t1=$(date +%s)
   echo "truth; a stage whose alignment score is worse than the one before it is not taken, and when"
   echo "the network's estimate is taken the refinement also runs from the start, the better-scoring"
   echo "of the two refined estimates going on. A network trained for two hours on a CPU is far"
-  echo "from the paper's: where it does not help, the score rejects it and the refinement does the"
-  echo "work."
+  echo "from the paper's (docs/experiments/network_generalist.md): the refinement does the work, and"
+  echo "the score, not the truth, decides which estimate goes on."
   echo
   echo "| drive, start | start | network | fused | refined from the fused | refined from the start | result | start kept |"
   echo "|---|---|---|---|---|---|---|---|"
