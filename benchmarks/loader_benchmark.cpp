@@ -1,5 +1,5 @@
 // Loader samples/s next to training samples/s of a config, measured in the same run.
-// Target (issue 5): the loader at least 3x faster than training.
+// Target: the loader at least 3x faster than training.
 // Usage: loader_benchmark DATA_ROOT [CONFIG=configs/cpu.yaml] [BATCHES=6]
 #include <chrono>
 #include <cstdio>

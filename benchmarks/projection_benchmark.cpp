@@ -1,6 +1,6 @@
 // Projection of a 120k-point scan into the 512x256 network LiDAR image on one core.
 // Prints ms per scan, points/s, and the ratio to a memcpy of the scan measured in the same run.
-// Target (issue 2): <= 1 ms per scan. Usage: projection_benchmark [scan.bin calib.txt]
+// Target: <= 1 ms per scan. Usage: projection_benchmark [scan.bin calib.txt]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

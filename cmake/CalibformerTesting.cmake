@@ -1,13 +1,29 @@
 include(GoogleTest)
-# calibformer_add_test(<name> [LABEL <unit|integration|slow|gpu>] [TORCH] SOURCES <files...>
-#                      LIBS <targets...>)
+# The timeout of one test case of a label, in seconds, for a 2-core machine running two tests at
+# once: a unit test takes under 5 s (unit tests are what `make test-fast` runs), an integration
+# test under 70 s, a slow one a few minutes. A test that needs longer says so (TIMEOUT).
+function(calibformer_label_timeout label out)
+  if(label STREQUAL "unit")
+    set(${out} 60 PARENT_SCOPE)
+  elseif(label STREQUAL "slow")
+    set(${out} 1200 PARENT_SCOPE)
+  else()
+    set(${out} 300 PARENT_SCOPE)
+  endif()
+endfunction()
+
+# calibformer_add_test(<name> [LABEL <unit|integration|slow|gpu>] [TORCH] [TIMEOUT <s>]
+#                      SOURCES <files...> LIBS <targets...>)
 # One executable per call; each test case runs as its own process under CTest. TORCH: the test
 # uses LibTorch (its main applies the command's oneDNN setting; its label gets the suffix
 # _torch); without it the test builds in the torch-free configuration too.
 function(calibformer_add_test name)
-  cmake_parse_arguments(ARG "TORCH" "LABEL" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "TORCH" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
   if(NOT ARG_LABEL)
     set(ARG_LABEL unit)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    calibformer_label_timeout(${ARG_LABEL} ARG_TIMEOUT)
   endif()
   add_executable(${name} ${ARG_SOURCES})
   if(ARG_TORCH)
@@ -28,6 +44,6 @@ function(calibformer_add_test name)
   endif()
   gtest_discover_tests(${name}
       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-      PROPERTIES LABELS ${_label}
+      PROPERTIES LABELS ${_label} TIMEOUT ${ARG_TIMEOUT}
       DISCOVERY_TIMEOUT 60)
 endfunction()

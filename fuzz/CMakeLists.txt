@@ -1,4 +1,4 @@
-# libFuzzer targets (issue 18): one executable per reader of a user's file. The target bodies
+# libFuzzer targets: one executable per reader of a user's file. The target bodies
 # (targets/) are shared with the replay test (tests/fuzz/replay_test.cpp); the library they
 # call is instrumented by cmake/CalibformerFuzzing.cmake. Run them with `make fuzz`.
 add_library(calibformer_fuzz_targets STATIC

@@ -40,13 +40,16 @@ row() {  # row LABEL DIR
           s = substr(text, RSTART, RLENGTH); sub(/.*"geodesic_mean": /, "", s); geo = s }
         return sprintf("%.2f cm / %.3f deg", l2, geo) }
       NR == 1 { i = index($0, "\"errors_after\""); if (i) printf "result=%s;", errors(substr($0, i)) }
-      NR > 1 { split($0, a, "\""); printf "%s=%s;", a[1], errors($0) }' "$json")
+      NR > 1 { split($0, a, "\""); name = a[1]
+               # a lone refinement that started from the start is listed as one from the start
+               if (name == "refine" && $0 ~ /"origin": "start"/) name = "refine from start"
+               printf "%s=%s;", name, errors($0) }' "$json")
   stage() { echo "$cells" | tr ';' '\n' | grep "^$1=" | cut -d= -f2 || true; }
   local from_start
   from_start=$(stage 'refine from start')
   local kept="yes"
   grep -q '"kept_start": false' "$json" && kept="no"
-  echo "| $1 | $(stage start) | $(stage 'network 1') | $(stage 'fusion 1') | $(stage refine) |" \
+  echo "| $1 | $(stage start) | $(stage 'network 1') | $(stage 'fusion 1') | ${fused_refined:--} |" \
     "${from_start:--} | **$(stage result)** | $kept |"
 }
 
@@ -86,7 +89,7 @@ t1=$(date +%s)
   echo "from the paper's (docs/experiments/network_generalist.md): the refinement does the work, and"
   echo "the score, not the truth, decides which estimate goes on."
   echo
-  echo "| drive, start | start | network | fused | refined from the fused | refined from the start | result | start kept |"
+  echo "| drive, start | start | network | fused | refined from the fused estimate | refined from the start | result | start kept |"
   echo "|---|---|---|---|---|---|---|---|"
   for r in "${rows[@]}"; do echo "$r"; done
   echo

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds and runs the libFuzzer targets (issue 18; `make fuzz`). Configures FUZZ_BUILD_DIR with
+# Builds and runs the libFuzzer targets (`make fuzz`). Configures FUZZ_BUILD_DIR with
 # clang-14 and CALIBFORMER_BUILD_FUZZERS=ON, builds only the fuzz targets, makes the seed corpus
 # (scripts/fuzz_seeds.sh) and runs each target for FUZZ_SECONDS on its persistent corpus
 # BUILD_DIR/corpus/<target> (the seeds are read too), crash inputs going to

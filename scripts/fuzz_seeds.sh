@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds the seed corpus of the fuzz targets (issue 18) from real files: the test fixtures,
+# Builds the seed corpus of the fuzz targets from real files: the test fixtures,
 # configs/ and the read-only real data (SHARED_DIR/realdata, see its SOURCES.md). Nothing is
 # copied into the repository: the seeds go to OUT/<target>/, named by content hash (so
 # identical files collapse). Big files are cut: scans to 65520 bytes (a multiple of both the

@@ -2,7 +2,7 @@
 # Installs the Debian packages calibformer needs. Idempotent: quiet and fast when all are present.
 set -euo pipefail
 PACKAGES=(
-  cmake g++ make ninja-build ccache pkg-config clang-14 libclang-rt-14-dev
+  cmake g++ make ninja-build ccache pkg-config clang-14 libclang-rt-14-dev clang-format
   libtorch-dev libopenblas0-openmp libgloo-dev
   libeigen3-dev libceres-dev libnanoflann-dev zlib1g-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev

@@ -78,8 +78,8 @@ target_include_directories(fuzz_replay_tests PRIVATE ${_fuzz_targets})
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_geometry_tests LABEL integration
       SOURCES cli/project_cli_test.cpp cli/refine_cli_test.cpp cli/camera_cli_test.cpp
-              cli/lidar_cli_test.cpp cli/synth_cli_test.cpp
-      LIBS calibformer::synth nlohmann_json::nlohmann_json)
+              cli/lidar_cli_test.cpp cli/synth_cli_test.cpp cli/help_defaults_cli_test.cpp
+      LIBS calibformer::synth calibformer::refine nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_geometry_tests PRIVATE
       CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_geometry_tests calibformer)
@@ -139,14 +139,14 @@ target_compile_definitions(distributed_tests PRIVATE
     CALIBFORMER_DISTRIBUTED_WORKER="$<TARGET_FILE:distributed_worker>")
 add_dependencies(distributed_tests distributed_worker)
 
-# Tiny synthetic set -> training -> checkpoint -> evaluator (issue 5's end-to-end check).
+# Tiny synthetic set -> training -> checkpoint -> evaluator: the end-to-end check of training.
 calibformer_add_test(train_end_to_end_tests LABEL integration TORCH
     SOURCES train/end_to_end_test.cpp
     LIBS calibformer::synth calibformer::train calibformer::eval)
 
 # --- calibrate tests ---
 calibformer_add_test(calibrate_tests TORCH
-    SOURCES calibrate/fusion_test.cpp
+    SOURCES calibrate/fusion_test.cpp calibrate/accept_stage_test.cpp
     LIBS calibformer::calibrate)
 calibformer_add_test(calibrate_integration_tests LABEL integration TORCH
     SOURCES calibrate/refine_origins_test.cpp

@@ -1,10 +1,10 @@
 # The calibformer command. Without LibTorch (CALIBFORMER_WITH_TORCH=OFF) it has the geometric
-# commands only: project, synth, perturbations, refine.
+# commands only: project, synth, perturbations, refine, convert, check.
 set(_cli_sources main.cpp cmd_project.cpp cmd_synth.cpp cmd_perturbations.cpp cmd_refine.cpp
     cmd_convert.cpp cmd_check.cpp frame_input.cpp rig_runner.cpp)
 if(CALIBFORMER_WITH_TORCH)
   list(APPEND _cli_sources cmd_model_info.cpp cmd_train.cpp cmd_eval.cpp cmd_tables.cpp
-       cmd_calibrate.cpp cmd_export_model.cpp cmd_adapt.cpp shipped_models.cpp)
+       cmd_calibrate.cpp cmd_export_model.cpp cmd_adapt.cpp shipped_models.cpp run_control.cpp)
 endif()
 add_executable(calibformer ${_cli_sources})
 target_link_libraries(calibformer PRIVATE calibformer::calibformer CLI11::CLI11 Threads::Threads)

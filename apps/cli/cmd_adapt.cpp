@@ -13,6 +13,7 @@
 #include "calibformer/tensor/device.h"
 #include "calibformer/train/adapt.h"
 #include "commands.h"
+#include "run_control.h"
 #include "shipped_models.h"
 
 #ifndef CALIBFORMER_SOURCE_CONFIGS_DIR
@@ -25,12 +26,10 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 
 struct AdaptArgs {
   CommonOptions common;
-  std::string data, labels, checkpoint, out, device = "cpu";
+  std::string data, labels, checkpoint, out;
   std::string config = std::string(CALIBFORMER_SOURCE_CONFIGS_DIR) + "/adapt.yaml";
   std::vector<std::string> overrides;
-  bool resume = false;
-  double max_minutes = 0.0;
-  int64_t max_steps = 0;
+  RunControlOptions run;
   double max_sigma_cm = train::AdaptOptions{}.max_sigma_translation_m * 100.0;
   double max_sigma_deg = train::AdaptOptions{}.max_sigma_rotation_rad * kRadToDeg;
   double min_score = train::AdaptOptions{}.min_score;
@@ -65,10 +64,7 @@ void run_adapt(const AdaptArgs& a) {
   o.checks.max_sigma_rotation_rad = a.max_sigma_deg / kRadToDeg;
   o.checks.min_score = a.min_score;
   o.train.out_dir = a.out;
-  o.train.resume = a.resume;
-  o.train.max_minutes = a.max_minutes;
-  if (a.max_steps != 0) o.train.max_steps = a.max_steps;  // 0: no limit; < 0 is refused
-  o.train.device = tensor::parse_device(a.device);
+  apply_run_control_options(a.run, &o.train);
   // Bad thresholds fail before the network loads.
   check_flag_range("--max-sigma-cm", a.max_sigma_cm, 0.0, 100.0, false);
   check_flag_range("--max-sigma-deg", a.max_sigma_deg, 0.0, 10.0, false);
@@ -117,12 +113,7 @@ void register_adapt(CLI::App& app) {
                   "source tree's configs/adapt.yaml)");
   cmd->add_option("--set", a->overrides,
                   "Config override key=value (repeatable; not model.*, input.*)");
-  cmd->add_flag("--resume", a->resume, "Continue from OUT/last.pt when it exists");
-  cmd->add_option("--max-minutes", a->max_minutes,
-                  "Stop (with a checkpoint) after M minutes (default 0: no limit)");
-  cmd->add_option("--max-steps", a->max_steps,
-                  "Stop (with a checkpoint) once the run has made N steps in all");
-  cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
+  add_run_control_options(cmd, &a->run);
   cmd->add_option("--max-sigma-cm", a->max_sigma_cm,
                   "Refuse a label whose 1-sigma exceeds this on a translation axis [cm]")
       ->capture_default_str();

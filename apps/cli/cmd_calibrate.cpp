@@ -32,7 +32,8 @@ struct CalibrateArgs {
   BoundOptions bounds;
   std::string checkpoints, gt, out, device = "cpu", refine = "on", objective = "both",
                            deskew = "auto", hops = "on";
-  int64_t iterations = 5, batch_size = 8;
+  int64_t iterations = calibrate::CalibrateOptions{}.network.iterations;
+  int64_t batch_size = calibrate::CalibrateOptions{}.batch_size;
   bool force = false;
 };
 
@@ -232,9 +233,11 @@ void register_calibrate(CLI::App& app) {
   cmd->add_option("--deskew", a->deskew, kDeskewHelp);
   add_bound_options(cmd, &a->bounds);
   cmd->add_option("--iterations", a->iterations,
-                  "Most network passes per frame and stage (default 5; a frame stops earlier "
-                  "when its update is below 0.5 cm and 0.05 deg)");
-  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
+                  "Most network passes per frame and stage (a frame stops earlier "
+                  "when its update is below 0.5 cm and 0.05 deg)")
+      ->capture_default_str();
+  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass")
+      ->capture_default_str();
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->add_flag("--force", a->force, "Replace an existing output folder");

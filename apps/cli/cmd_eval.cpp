@@ -64,46 +64,37 @@ std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
   return io::deviations_for_frames(rows, frames, path.string());
 }
 
-void run_eval(const EvalArgs& a) {
-  apply_common_options(a.common);
-  const torch::Device device = tensor::parse_device(a.device);
-  auto loaded = model::load_trained_model(a.checkpoint, device);
-  eval::RunInfo run;
-  auto dataset = open_split(a, loaded.config.data.val_fraction, &run.dataset_description);
-  size_t frames = dataset.size();
-  if (a.frames > 0) frames = std::min(frames, static_cast<size_t>(a.frames));
-  if (frames == 0) throw IoError(c10::str(a.data, ": the ", a.split, " split has no frames"));
-  run.max_translation_m = a.max_t_cm ? *a.max_t_cm / 100.0 : loaded.config.data.max_translation_m;
-  run.max_rotation_deg = a.max_r_deg.value_or(loaded.config.data.max_rotation_deg);
-
+eval::EvalOptions eval_options(const EvalArgs& a, const model::TrainedModel& loaded,
+                               size_t frames, const torch::Device& device) {
   eval::EvalOptions o;
   o.input = dataset::input_geometry(loaded.config.input);
   o.batch_size = a.batch_size;
-  o.iterations = a.iterations;
+  o.network.iterations = a.iterations;
   o.image_offset = a.image_offset;
   o.image_sequence_offset = a.image_sequence_offset;
-  o.flow_solve = eval::parse_flow_solve(a.flow_solve);
-  o.hypotheses = a.hypotheses;
-  o.hypothesis_range.max_translation_m = a.hypothesis_t_cm / 100.0;
-  o.hypothesis_range.max_rotation_rad = a.hypothesis_r_deg * M_PI / 180.0;
+  o.network.flow_solve = eval::parse_flow_solve(a.flow_solve);
+  o.network.hypotheses = a.hypotheses;
+  o.network.hypothesis_range.max_translation_m = a.hypothesis_t_cm / 100.0;
+  o.network.hypothesis_range.max_rotation_rad = a.hypothesis_r_deg * M_PI / 180.0;
   o.max_frames = static_cast<int64_t>(frames);
-  o.device = device;
+  o.network.device = device;
   o.progress = true;
-  o.validate_for(dataset);  // before anything is written to --out
-  const auto dT = test_deviations(a, frames, run, &run.perturbations);
-  eval::Evaluator evaluator(loaded.net, o);
-  const auto results = evaluator.run(dataset, dT);
+  return o;
+}
 
+/// The run's description in the report: what was evaluated, and how.
+void describe_run(const EvalArgs& a, const model::TrainedModel& loaded,
+                  const eval::EvalOptions& o, eval::RunInfo& run) {
   run.checkpoint = a.checkpoint;
   run.data = a.data;
   run.preset = a.preset;
   run.split = a.split;
-  run.device = device.str();
+  run.device = o.network.device.str();
   run.config_yaml = config::config_to_yaml(loaded.config);
   run.iterations = a.iterations;
   run.image_offset = a.image_offset;
   run.image_sequence_offset = a.image_sequence_offset;
-  run.flow_solve = eval::to_string(o.flow_solve);
+  run.flow_solve = eval::to_string(o.network.flow_solve);
   run.hypotheses = a.hypotheses;
   if (a.hypotheses > 1) {
     run.hypothesis_t_cm = a.hypothesis_t_cm;
@@ -115,6 +106,25 @@ void run_eval(const EvalArgs& a) {
   run.cell_height_px = static_cast<double>(run.feature_stride * o.input.pad_height) /
                        static_cast<double>(o.input.net_height);
   run.batch_size = a.batch_size;
+}
+
+void run_eval(const EvalArgs& a) {
+  apply_common_options(a.common);
+  const torch::Device device = tensor::parse_device(a.device);
+  auto loaded = model::load_trained_model(a.checkpoint, device);
+  eval::RunInfo run;
+  auto dataset = open_split(a, loaded.config.data.val_fraction, &run.dataset_description);
+  size_t frames = dataset.size();
+  if (a.frames > 0) frames = std::min(frames, static_cast<size_t>(a.frames));
+  if (frames == 0) throw IoError(c10::str(a.data, ": the ", a.split, " split has no frames"));
+  run.max_translation_m = a.max_t_cm ? *a.max_t_cm / 100.0 : loaded.config.data.max_translation_m;
+  run.max_rotation_deg = a.max_r_deg.value_or(loaded.config.data.max_rotation_deg);
+  const eval::EvalOptions o = eval_options(a, loaded, frames, device);
+  o.validate_for(dataset);  // before anything is written to --out
+  const auto dT = test_deviations(a, frames, run, &run.perturbations);
+  eval::Evaluator evaluator(loaded.net, o);
+  const auto results = evaluator.run(dataset, dT);
+  describe_run(a, loaded, o, run);
   eval::ReportOptions report;
   report.num_overlays = a.overlays;
   eval::write_report(a.out, results, run, dataset, report);

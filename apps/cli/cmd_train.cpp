@@ -10,18 +10,17 @@
 #include "calibformer/tensor/device.h"
 #include "calibformer/train/trainer.h"
 #include "commands.h"
+#include "run_control.h"
 
 namespace calibformer::cli {
 namespace {
 
 struct TrainArgs {
   CommonOptions common;
-  std::string config, data, out, device = "cpu", preset = "synthetic";
+  std::string config, data, out, preset = "synthetic";
   std::vector<std::string> overrides;
   std::string perturbations;
-  bool resume = false;
-  double max_minutes = 0.0;
-  int64_t max_steps = 0;
+  RunControlOptions run;
   train::DistributedOptions distributed;
 };
 
@@ -34,10 +33,7 @@ void run_train(const TrainArgs& a) {
   o.data_root = a.data;
   o.out_dir = a.out;
   o.preset = a.preset;
-  o.resume = a.resume;
-  o.max_minutes = a.max_minutes;
-  if (a.max_steps != 0) o.max_steps = a.max_steps;  // 0: no limit; < 0 is refused
-  o.device = tensor::parse_device(a.device);
+  apply_run_control_options(a.run, &o);
   o.distributed = a.distributed;
   o.train_perturbations = a.perturbations;
   const auto s = train::run_training(cfg, o);
@@ -71,11 +67,7 @@ void register_train(CLI::App& app) {
   cmd->add_option("--data", a->data, "KITTI odometry-layout root (sequences/NN/...)")->required();
   cmd->add_option("--out", a->out, "Run folder: checkpoints, log.csv, curves.png")->required();
   cmd->add_option("--preset", a->preset, "Split preset: synthetic | paper | by-day | adapt");
-  cmd->add_flag("--resume", a->resume, "Continue from OUT/last.pt when it exists");
-  cmd->add_option("--max-minutes", a->max_minutes,
-                  "Stop (with a checkpoint) after M minutes (default 0: no limit)");
-  cmd->add_option("--max-steps", a->max_steps, "Stop (with a checkpoint) once the run has made N steps in all, resumes included (a run resumed at N trains nothing)");
-  cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
+  add_run_control_options(cmd, &a->run);
   cmd->add_option("--set", a->overrides, "Config override key=value (repeatable)");
   cmd->add_option("--perturbations", a->perturbations,
                   "Train on the fixed deviations of this CSV (row frame = training index) instead "

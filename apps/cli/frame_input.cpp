@@ -140,10 +140,12 @@ const char* const kDeskewHelp =
 
 void add_bound_options(CLI::App* cmd, BoundOptions* o) {
   cmd->add_option("--bound-t-cm", o->t_cm,
-                  "Largest change of the translation per axis [cm] (default 30, at most 500)");
+                  "Largest change of the translation per axis [cm] (at most 500)")
+      ->capture_default_str();
   cmd->add_option("--bound-r-deg", o->r_deg,
-                  "Largest change of the rotation per axis [deg] (default 3, at most 45; "
-                  "docs/refine.md, 'How far off may the start be')");
+                  "Largest change of the rotation per axis [deg] (at most 45; "
+                  "docs/refine.md, 'How far off may the start be')")
+      ->capture_default_str();
 }
 
 void apply_bound_options(const BoundOptions& o, refine::SolveOptions* solve) {
@@ -159,13 +161,15 @@ void add_frame_options(CLI::App* cmd, FrameOptions* o) {
                   "KITTI odometry sequence folder (image_2/, velodyne/, calib.txt)");
   cmd->add_option("--frames", o->frames, "Frames A:B of the sequence (0-based, B excluded)");
   cmd->add_option("--max-frames", o->max_frames,
-                  "At most this many evenly spaced frames (default 40, at most 60)");
+                  str("At most this many evenly spaced frames (at most ", kMaxFrames, ")"))
+      ->capture_default_str();
   cmd->add_option("--images", o->images,
                   "A folder of images (with --scans): frames paired by the timestamps in the "
                   "file names, a times.txt in each folder, or sorted index (docs/lidars.md)");
   cmd->add_option("--scans", o->scans, "A folder of scans (.bin, .pcd.bin, .pcd, .ply)");
   cmd->add_option("--max-pair-gap-ms", o->max_pair_gap_ms,
-                  "Skip an image whose nearest scan is farther in time (default 50)");
+                  "Skip an image whose nearest scan is farther in time")
+      ->capture_default_str();
   cmd->add_option("--image", o->image, "One image (with --cloud) instead of a sequence");
   cmd->add_option("--cloud", o->cloud,
                   "Its LiDAR scan (KITTI .bin, nuScenes .pcd.bin, PCD or PLY; docs/lidars.md)");
@@ -323,8 +327,7 @@ StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
   run->sources = request.sources;
   run->pairing = request.pairing;
   run->largest_pair_gap_ms = request.largest_pair_gap_ms;
-  run->deskew = options.deskew;
-  run->keep_compensated = options.keep_compensated;
+  run->prepare = options;
   const auto t0 = std::chrono::steady_clock::now();
   std::optional<core::ProgressBar> bar;
   if (progress) bar.emplace("frames", static_cast<int64_t>(request.sources.size()), "frame");

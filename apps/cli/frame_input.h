@@ -25,7 +25,7 @@ struct FrameOptions {
   std::string images, scans;  ///< --images DIR --scans DIR (refine/pairing.h)
   double max_pair_gap_ms = refine::PairingOptions{}.max_pair_gap_ms;
   std::string rig;  ///< --rig FILE: every camera of a rig.yaml (io/rig.h)
-  int64_t max_frames = 40;
+  int64_t max_frames = refine::SequenceSelection{}.max_frames;
   double lidar_elevation_offset_deg = 0.0;
 };
 
@@ -87,8 +87,10 @@ void apply_deskew_mode(const std::string& value, refine::PrepareOptions* prepare
 extern const char* const kDeskewHelp;
 
 /// --bound-t-cm / --bound-r-deg: the largest change of the refinement per axis.
+/// Their defaults are refine::SolveOptions', in the flags' units.
 struct BoundOptions {
-  double t_cm = 30.0, r_deg = 3.0;
+  double t_cm = refine::SolveOptions{}.bound_translation_m * 100.0;
+  double r_deg = refine::SolveOptions{}.bound_rotation_rad * 180.0 / M_PI;
 };
 
 void add_bound_options(CLI::App* cmd, BoundOptions* options);

@@ -1,5 +1,5 @@
 #pragma once
-/// @file The fuzz targets (issue 18): one function per reader of a user's file. Each writes the
+/// @file The fuzz targets: one function per reader of a user's file. Each writes the
 /// input bytes to files in a per-process scratch folder and calls the real reader(s).
 /// Success and any calibformer::Error (IoError, FormatError, ConfigError) are accepted
 /// outcomes; any other exception escaping a reader is a bug in our error handling and is

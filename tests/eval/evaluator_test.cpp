@@ -112,7 +112,7 @@ TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   EvalOptions options;
   options.input = dataset::input_geometry(loaded.config.input);
   options.batch_size = 2;  // 3 frames: one full and one partial batch
-  options.iterations = 2;
+  options.network.iterations = 2;
   Evaluator evaluator(loaded.net, options);
   const auto frames = evaluator.run(dataset, io::deviations_for_frames(rows, dataset.size(), "rows"));
   ASSERT_EQ(frames.size(), 3u);
@@ -211,7 +211,7 @@ TEST(EvaluatorTest, FlowSolveCorrectsTheNetworksEstimateAndIsTimed) {
   const auto rows = io::generate_deviations(2, range, 4);
   const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const auto run_with = [&](FlowSolve mode) {
-    return evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.flow_solve = mode; });
+    return evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.network.flow_solve = mode; });
   };
   const auto off = run_with(FlowSolve::kOff), pose = run_with(FlowSolve::kPose),
              translation = run_with(FlowSolve::kTranslation);
@@ -241,7 +241,7 @@ TEST(EvaluatorTest, HypothesesAverageTheEstimatesFromDeviatedStartingPoints) {
   const auto rows = io::generate_deviations(2, geometry::PerturbationRange{}, 5);
   const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const int64_t K = 3;
-  const auto several = evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.hypotheses = K; });
+  const auto several = evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.network.hypotheses = K; });
   // By hand: hypothesis k of frame i starts from delta_ik * T_init = (delta_ik * dT_i) * T_gt, so
   // a single-estimate run with the deviations delta_ik * dT_i gives its estimate.
   std::vector<std::vector<geometry::Pose>> estimates(dT.size());
@@ -283,8 +283,8 @@ TEST(EvaluatorTest, ScoresExactlyWhatTheNetworkStageEstimates) {
   const auto rows = io::generate_deviations(3, geometry::PerturbationRange{}, 9);
   const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const auto evaluated = evaluate(loaded, dataset, dT, [](EvalOptions& o) {
-    o.iterations = 2;
-    o.hypotheses = 2;
+    o.network.iterations = 2;
+    o.network.hypotheses = 2;
   });
   inference::NetworkStageOptions so;
   so.iterations = 2;
@@ -334,30 +334,30 @@ TEST(EvaluatorTest, RejectsBadOptions) {
   options.batch_size = 0;
   EXPECT_THROW(options.validate(), ConfigError);
   options.batch_size = 1;
-  options.iterations = 0;
+  options.network.iterations = 0;
   EXPECT_THROW(options.validate(), ConfigError);
-  options.iterations = 1000000;  // a typo, days of passes
+  options.network.iterations = 1000000;  // a typo, days of passes
   EXPECT_THROW(options.validate(), ConfigError);
-  options.iterations = 1;
+  options.network.iterations = 1;
   options.image_offset = -1;
   EXPECT_THROW(options.validate(), ConfigError);
   options.image_offset = 0;
   options.image_sequence_offset = -1;
   EXPECT_THROW(options.validate(), ConfigError);
   options.image_sequence_offset = 0;
-  options.flow_solve_options.iterations = 0;
+  options.network.flow_solve_options.iterations = 0;
   EXPECT_THROW(options.validate(), ConfigError);
-  options.flow_solve_options.iterations = 1;
-  options.hypotheses = 0;
+  options.network.flow_solve_options.iterations = 1;
+  options.network.hypotheses = 0;
   EXPECT_THROW(options.validate(), ConfigError);
-  options.hypotheses = inference::NetworkStageOptions::kMaxHypotheses + 1;
+  options.network.hypotheses = inference::NetworkStageOptions::kMaxHypotheses + 1;
   EXPECT_THROW(options.validate(), ConfigError);
-  options.hypotheses = 2;
-  options.hypothesis_range.max_translation_m = -0.1;
+  options.network.hypotheses = 2;
+  options.network.hypothesis_range.max_translation_m = -0.1;
   EXPECT_THROW(options.validate(), ConfigError);
-  options.hypothesis_range = default_hypothesis_range();
+  options.network.hypothesis_range = default_hypothesis_range();
   options.validate();
-  options.flow_solve = FlowSolve::kPose;  // the solve refines one estimate
+  options.network.flow_solve = FlowSolve::kPose;  // the solve refines one estimate
   EXPECT_THROW(options.validate(), ConfigError);
 }
 

@@ -32,7 +32,7 @@ inline std::vector<std::filesystem::path> regression_inputs(const std::string& t
 }
 
 /// Runs the regression inputs of `name` and the `seeds` (relative to the repository, or
-/// absolute) through `target`.
+/// absolute, e.g. testutil::realdata()) through `target`; fails when there is none.
 inline void replay(const std::string& name, Target target, 
                    const std::vector<std::filesystem::path>& seeds) {
   auto inputs = regression_inputs(name);
@@ -50,13 +50,8 @@ inline void replay(const std::string& name, Target target,
     }
   }
   ::testing::Test::RecordProperty("inputs", static_cast<int>(inputs.size()));
-}
-
-/// The real-data file `name`, or nothing when the shared data is absent.
-inline std::vector<std::filesystem::path> optional_realdata(const std::string& name) {
-  const fs::path path = testutil::realdata(name);
-  if (fs::is_regular_file(path)) return {path};
-  return {};
+  // A replay of nothing checks nothing.
+  EXPECT_FALSE(inputs.empty()) << name << ": no input to replay";
 }
 
 }  // namespace calibformer::testutil

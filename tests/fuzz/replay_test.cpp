@@ -12,7 +12,6 @@
 namespace calibformer {
 namespace {
 namespace fs = std::filesystem;
-using testutil::optional_realdata;
 using testutil::replay;
 
 const fs::path kOdometryCalib = "tests/fixtures/kitti_odometry_2011_09_26/calib.txt";
@@ -40,18 +39,18 @@ TEST(FuzzReplayTest, OdometryCalib) {
 }
 
 TEST(FuzzReplayTest, ObjectCalib) {
-  replay("object_calib", &fuzz::object_calib, optional_realdata("kitti_object_000000/000000.txt"));
+  replay("object_calib", &fuzz::object_calib, {testutil::realdata("kitti_object_000000/000000.txt")});
 }
 
 TEST(FuzzReplayTest, RawCalib) { replay("raw_calib", &fuzz::raw_calib, {kOdometryCalib}); }
 
 TEST(FuzzReplayTest, Velodyne) {
-  replay("velodyne", &fuzz::velodyne, optional_realdata("kitti_object_000008_reduced/000008.bin"));
+  replay("velodyne", &fuzz::velodyne, {testutil::realdata("kitti_object_000008_reduced/000008.bin")});
 }
 
 TEST(FuzzReplayTest, PosesTimes) {
   replay("poses_times", &fuzz::poses_times,
-         optional_realdata("kitti360_seq_3030-3049/sequences/00/times.txt"));
+         {testutil::realdata("kitti360_seq_3030-3049/sequences/00/times.txt")});
 }
 
 TEST(FuzzReplayTest, Perturbations) {
@@ -90,7 +89,7 @@ TEST(FuzzReplayTest, Config) {
 
 TEST(FuzzReplayTest, ImageHeader) {
   replay("image_header", &fuzz::image_header,
-         optional_realdata("kitti_raw_2011_09_26_000000/000000.png"));
+         {testutil::realdata("kitti_raw_2011_09_26_000000/000000.png")});
 }
 
 }  // namespace

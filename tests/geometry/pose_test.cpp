@@ -94,7 +94,7 @@ TEST(PoseTest, AveragePosesIsTheCentreOfSymmetricPairs) {
   const Pose centre = pose_from_rt(rotation_from_euler({4 * kDeg, -3 * kDeg, 2 * kDeg}),
                                    Eigen::Vector3d(0.3, -0.1, 0.2));
   std::vector<Pose> poses;
-  for (const Eigen::Vector3d& axis :
+  for (const Eigen::Vector3d axis :
        {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()}) {
     for (const double sign : {1.0, -1.0}) {
       poses.push_back(centre * pose_from_rt(rotation_from_axis_angle(sign * 2 * kDeg * axis),

@@ -33,9 +33,7 @@ fs::path fixture(const std::string& name) {
   return fs::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/calib" / name;
 }
 
-fs::path kitti360_dir() {
-  return fs::path(CALIBFORMER_SHARED_DIR) / "realdata/kitti360_seq_3030-3049";
-}
+fs::path kitti360_dir() { return testutil::realdata("kitti360_seq_3030-3049"); }
 
 std::string read_text(const fs::path& path) {
   std::ifstream in(path);
@@ -277,7 +275,6 @@ TEST(CameraCalibTest, CheckImageSizeNamesBothFilesAndSizes) {
 
 TEST(CameraCalibTest, Kitti360PerspectiveMatchesDerivedObjectCalibration) {
   const fs::path dir = kitti360_dir();
-  if (!fs::exists(dir / "perspective.txt")) GTEST_SKIP() << "no " << dir;
   const CameraCalib calib = io::read_camera_calib(dir / "perspective.txt");
   EXPECT_EQ(calib.format, CameraCalibFormat::kKitti360Perspective);
   EXPECT_EQ(calib.name, "image_00");
@@ -300,7 +297,6 @@ TEST(CameraCalibTest, Kitti360PerspectiveMatchesDerivedObjectCalibration) {
 
 TEST(CameraCalibTest, Kitti360PerspectiveCamera01AgreesWithCamToPose) {
   const fs::path dir = kitti360_dir();
-  if (!fs::exists(dir / "perspective.txt")) GTEST_SKIP() << "no " << dir;
   const CameraCalib calib = io::read_kitti360_perspective(dir / "perspective.txt", "01");
   EXPECT_EQ(calib.name, "image_01");
   // kitti360Scripts' route: R_rect_01 * T_cam1_pose * T_pose_cam0 * T_cam0_velo.

@@ -15,7 +15,6 @@ using testutil::IsNearPose;
 
 TEST(KittiRigTest, EmbeddedMountEqualsTheReaderOnTheRealFiles) {
   const auto folder = testutil::realdata("kitti_raw_2011_09_26_000000");
-  if (!std::filesystem::exists(folder)) GTEST_SKIP() << "no " << folder;
   const io::KittiCalib calib = io::read_kitti_calib(folder);
   EXPECT_THAT(kitti_2011_09_26_T_cam_lidar(), IsNearPose(calib.T_cam_lidar, 1e-9));
   const auto P = kitti_2011_09_26_projections();

@@ -27,7 +27,8 @@ class ScratchDir {
 
 /// ../shared (CMake setting CALIBFORMER_SHARED_DIR).
 std::filesystem::path shared_dir();
-/// shared_dir() / "realdata" / name
+/// shared_dir() / "realdata" / name. A test that needs the shared data fails without it:
+/// @throws std::runtime_error naming the path and the setting CALIBFORMER_SHARED_DIR.
 std::filesystem::path realdata(const std::string& name);
 /// The repository root (for tests/fixtures and configs).
 std::filesystem::path source_dir();

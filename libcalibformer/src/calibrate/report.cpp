@@ -44,6 +44,7 @@ ordered_json stage_json(const StageOutcome& s, const std::optional<geometry::Pos
   j["score"] = {{"value", s.score.value}, {"edge_alignment", s.score.edge_alignment},
                 {"nid", s.score.nid}};
   if (!is_network(s)) j["kept_previous"] = s.kept_previous;
+  if (!s.origin.empty()) j["origin"] = s.origin;
   j["seconds"] = s.seconds;
   if (!s.checkpoint.empty()) j["checkpoint"] = s.checkpoint;
   if (!s.frame_estimates.empty()) {
@@ -75,7 +76,9 @@ std::string stage_table(const CalibrateRun& run) {
              : "\n|---|---|---|---|---|---|\n";
   for (const auto& s : run.result.stages) {
     const bool spread = s.name != "start" && !is_refine_stage(s.name);
-    md += c10::str("| ", s.name, " | ", fixed(s.score.value, 4), " | ",
+    const bool named_origin = s.origin.empty() || s.name.find(s.origin) != std::string::npos;
+    md += c10::str("| ", s.name, named_origin ? "" : c10::str(" (from ", s.origin, ")"), " | ",
+                   fixed(s.score.value, 4), " | ",
                    is_network(s) ? "(fused below)" : (s.kept_previous ? "no" : "yes"), " | ", fixed(s.seconds, 2), " | ",
                    spread ? fixed(s.spread_translation_m.norm() * 100, 2) : "", " | ",
                    spread ? fixed(s.spread_rotation_rad.norm() * kRadToDeg, 3) : "", " |");

@@ -176,13 +176,9 @@ void apply_zip64_extra(const unsigned char* extra, std::size_t n, std::uint64_t*
 }
 }  // namespace
 
-std::vector<ZipEntry> check_zip_archive(const fs::path& path, const ZipLimits& limits) {
-  Reader r(path);
-  if (r.size() > limits.max_file_bytes) {
-    r.fail("the file is " + std::to_string(r.size()) + " bytes, expected at most " +
-           std::to_string(limits.max_file_bytes));
-  }
-  const Directory d = find_directory(r);
+namespace {
+/// The directory's limits: entries and size. @throws through r.fail.
+void check_directory_limits(const Directory& d, const ZipLimits& limits, Reader& r) {
   if (d.entries == 0) r.fail("an empty archive");
   if (d.entries > limits.max_entries) {
     r.fail(std::to_string(d.entries) + " entries, expected at most " +
@@ -192,68 +188,114 @@ std::vector<ZipEntry> check_zip_archive(const fs::path& path, const ZipLimits& l
     r.fail("a central directory of " + std::to_string(d.size) + " bytes, expected at most " +
            std::to_string(limits.max_directory_bytes));
   }
+}
+
+/// One central directory entry, as read from it.
+struct CentralEntry {
+  ZipEntry entry;  ///< its name; size and stored size from the directory
+  std::uint64_t method = 0, local = 0, crc = 0;
+  std::size_t name_len = 0, bytes = 0;  ///< the name's length; the record's length
+};
+
+/// Entry `i` of the directory at `pos`, with its zip64 sizes. @throws through r.fail.
+CentralEntry read_central_entry(const std::vector<unsigned char>& dir, std::size_t pos,
+                                std::uint64_t i, Reader& r) {
+  if (pos + kCentralBytes > dir.size() || le(&dir[pos], 4) != kCentralSignature) {
+    r.fail("directory entry " + std::to_string(i) + " is missing or truncated");
+  }
+  const unsigned char* c = &dir[pos];
+  CentralEntry ce;
+  ce.method = le(c + 10, 2);
+  ce.crc = le(c + 16, 4);
+  std::uint64_t compressed = le(c + 20, 4), uncompressed = le(c + 24, 4);
+  ce.name_len = le(c + 28, 2);
+  const std::size_t extra_len = le(c + 30, 2), comment_len = le(c + 32, 2);
+  ce.local = le(c + 42, 4);
+  ce.bytes = kCentralBytes + ce.name_len + extra_len + comment_len;
+  if (pos + ce.bytes > dir.size()) {
+    r.fail("directory entry " + std::to_string(i) + " runs past the directory");
+  }
+  ce.entry.name.assign(reinterpret_cast<const char*>(c + kCentralBytes), ce.name_len);
+  apply_zip64_extra(c + kCentralBytes + ce.name_len, extra_len, &uncompressed, &compressed,
+                    &ce.local, r);
+  if (ce.entry.name.empty() || ce.entry.name.find('\0') != std::string::npos) {
+    r.fail("directory entry " + std::to_string(i) + " has no valid name");
+  }
+  ce.entry.size = uncompressed;
+  ce.entry.stored_size = compressed;
+  return ce;
+}
+
+/// The entry's compression: stored or deflated, within the limits.
+void check_method(const CentralEntry& ce, const ZipLimits& limits, Reader& r) {
+  const ZipEntry& e = ce.entry;
+  // LibTorch stores tensors and pickles, and deflates only the TorchScript code entries.
+  if (ce.method == 0 && e.stored_size != e.size) {
+    r.fail("stored entry '" + e.name + "' has " + std::to_string(e.stored_size) +
+           " bytes in the file but " + std::to_string(e.size) + " unpacked");
+  }
+  if (ce.method != 0 && ce.method != 8) {
+    r.fail("entry '" + e.name + "' uses compression method " + std::to_string(ce.method) +
+           ", expected 0 (stored) or 8 (deflate)");
+  }
+  if (ce.method == 8 && e.size > limits.max_deflated_entry_bytes) {
+    r.fail("deflated entry '" + e.name + "' unpacks to " + std::to_string(e.size) +
+           " bytes, expected at most " + std::to_string(limits.max_deflated_entry_bytes));
+  }
+}
+
+/// The local header must agree with the directory, and the data must end before the
+/// directory; sets the entry's data offset.
+void locate_data(CentralEntry& ce, const Directory& d, Reader& r) {
+  ZipEntry& e = ce.entry;
+  const auto lh = r.read(ce.local, kLocalBytes);
+  if (le(lh.data(), 4) != kLocalSignature || le(&lh[26], 2) != ce.name_len) {
+    r.fail("entry '" + e.name + "' has no matching local header at offset " +
+           std::to_string(ce.local));
+  }
+  const auto local_name = r.read(ce.local + kLocalBytes, ce.name_len);
+  if (std::memcmp(local_name.data(), e.name.data(), ce.name_len) != 0) {
+    r.fail("entry '" + e.name + "': the local header names another entry");
+  }
+  e.data_offset = ce.local + kLocalBytes + ce.name_len + le(&lh[28], 2);
+  if (e.data_offset > d.offset || e.stored_size > d.offset - e.data_offset) {
+    r.fail("entry '" + e.name + "' (" + std::to_string(e.stored_size) + " bytes at offset " +
+           std::to_string(e.data_offset) + ") runs past the data area");
+  }
+}
+
+/// LibTorch 1.13 never checks the CRC-32; a damaged entry would reach its unpickler or its
+/// TorchScript parser (whose crashes on damaged input are upstream issues,
+/// docs/reliability.md).
+void check_crc(const CentralEntry& ce, Reader& r) {
+  const ZipEntry& e = ce.entry;
+  const std::uint64_t crc =
+      ce.method == 0 ? stored_crc(r, e.data_offset, e.size) : deflated_crc(r, e, e.name);
+  if (crc != ce.crc) {
+    r.fail("entry '" + e.name + "' is damaged (CRC-32 " + std::to_string(crc) +
+           ", the directory says " + std::to_string(ce.crc) + ")");
+  }
+}
+}  // namespace
+
+std::vector<ZipEntry> check_zip_archive(const fs::path& path, const ZipLimits& limits) {
+  Reader r(path);
+  if (r.size() > limits.max_file_bytes) {
+    r.fail("the file is " + std::to_string(r.size()) + " bytes, expected at most " +
+           std::to_string(limits.max_file_bytes));
+  }
+  const Directory d = find_directory(r);
+  check_directory_limits(d, limits, r);
   const auto dir = r.read(d.offset, d.size);
   std::vector<ZipEntry> entries;
   std::size_t pos = 0;
   for (std::uint64_t i = 0; i < d.entries; ++i) {
-    if (pos + kCentralBytes > dir.size() || le(&dir[pos], 4) != kCentralSignature) {
-      r.fail("directory entry " + std::to_string(i) + " is missing or truncated");
-    }
-    const unsigned char* c = &dir[pos];
-    const std::uint64_t method = le(c + 10, 2);
-    std::uint64_t compressed = le(c + 20, 4), uncompressed = le(c + 24, 4);
-    const std::size_t name_len = le(c + 28, 2), extra_len = le(c + 30, 2), comment_len = le(c + 32, 2);
-    std::uint64_t local = le(c + 42, 4);
-    if (pos + kCentralBytes + name_len + extra_len + comment_len > dir.size()) {
-      r.fail("directory entry " + std::to_string(i) + " runs past the directory");
-    }
-    ZipEntry e;
-    e.name.assign(reinterpret_cast<const char*>(c + kCentralBytes), name_len);
-    apply_zip64_extra(c + kCentralBytes + name_len, extra_len, &uncompressed, &compressed, &local, r);
-    if (e.name.empty() || e.name.find('\0') != std::string::npos) {
-      r.fail("directory entry " + std::to_string(i) + " has no valid name");
-    }
-    // LibTorch stores tensors and pickles, and deflates only the TorchScript code entries.
-    if (method == 0 && compressed != uncompressed) {
-      r.fail("stored entry '" + e.name + "' has " + std::to_string(compressed) +
-             " bytes in the file but " + std::to_string(uncompressed) + " unpacked");
-    }
-    if (method != 0 && method != 8) {
-      r.fail("entry '" + e.name + "' uses compression method " + std::to_string(method) +
-             ", expected 0 (stored) or 8 (deflate)");
-    }
-    if (method == 8 && uncompressed > limits.max_deflated_entry_bytes) {
-      r.fail("deflated entry '" + e.name + "' unpacks to " + std::to_string(uncompressed) +
-             " bytes, expected at most " + std::to_string(limits.max_deflated_entry_bytes));
-    }
-    // The local header must agree with the directory, and the data must end before it.
-    const auto lh = r.read(local, kLocalBytes);
-    if (le(lh.data(), 4) != kLocalSignature || le(&lh[26], 2) != name_len) {
-      r.fail("entry '" + e.name + "' has no matching local header at offset " + std::to_string(local));
-    }
-    const auto local_name = r.read(local + kLocalBytes, name_len);
-    if (std::memcmp(local_name.data(), e.name.data(), name_len) != 0) {
-      r.fail("entry '" + e.name + "': the local header names another entry");
-    }
-    e.size = uncompressed;
-    e.stored_size = compressed;
-    e.data_offset = local + kLocalBytes + name_len + le(&lh[28], 2);
-    if (e.data_offset > d.offset || e.stored_size > d.offset - e.data_offset) {
-      r.fail("entry '" + e.name + "' (" + std::to_string(e.stored_size) + " bytes at offset " +
-             std::to_string(e.data_offset) + ") runs past the data area");
-    }
-    // LibTorch 1.13 never checks the CRC-32; a damaged entry would reach its unpickler or its
-    // TorchScript parser (whose crashes on damaged input are upstream issues,
-    // docs/reliability.md).
-    const std::uint64_t expected = le(c + 16, 4);
-    const std::uint64_t crc =
-        method == 0 ? stored_crc(r, e.data_offset, e.size) : deflated_crc(r, e, e.name);
-    if (crc != expected) {
-      r.fail("entry '" + e.name + "' is damaged (CRC-32 " + std::to_string(crc) +
-             ", the directory says " + std::to_string(expected) + ")");
-    }
-    entries.push_back(std::move(e));
-    pos += kCentralBytes + name_len + extra_len + comment_len;
+    CentralEntry ce = read_central_entry(dir, pos, i, r);
+    check_method(ce, limits, r);
+    locate_data(ce, d, r);
+    check_crc(ce, r);
+    entries.push_back(std::move(ce.entry));
+    pos += ce.bytes;
   }
   return entries;
 }

@@ -45,7 +45,7 @@ inference::NetworkFrame load_frame(const dataset::KittiDataset& ds, size_t i, co
     }
     return inference::load_network_frame(image,
                                          dataset::points_tensor(io::read_velodyne_bin(ds.scan_path(i))),
-                                         static_cast<uint64_t>(i), o.device);
+                                         static_cast<uint64_t>(i), o.network.device);
   } catch (const Error& e) {
     throw FormatError(c10::str("frame ", ds.frame_name(i), ": ", e.what()));
   }
@@ -83,10 +83,8 @@ void EvalOptions::validate() const {
     throw ConfigError(c10::str("eval.image_sequence_offset = ", image_sequence_offset,
                                ", expected >= 0"));
   }
-  network_stage().validate();
+  network.validate();
 }
-
-inference::NetworkStageOptions EvalOptions::network_stage() const { return *this; }
 
 void EvalOptions::validate_for(const dataset::KittiDataset& dataset) const {
   validate();
@@ -102,7 +100,7 @@ void EvalOptions::validate_for(const dataset::KittiDataset& dataset) const {
 }
 
 Evaluator::Evaluator(model::CalibNet net, EvalOptions options)
-    : stage_(std::move(net), (options.validate(), options.network_stage())),
+    : stage_(std::move(net), (options.validate(), options.network)),
       options_(std::move(options)) {}
 
 std::vector<FrameResult> Evaluator::run(const dataset::KittiDataset& dataset,

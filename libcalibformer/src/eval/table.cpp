@@ -25,34 +25,29 @@ std::string our_row(const std::string& method, const geometry::ErrorSummary& s) 
 std::string paper_row(const paper::Row& r) {
   return std::string("| ") + r.method + paper::cells_markdown(r) + " |\n";
 }
-}  // namespace
 
-std::string table_markdown(const std::vector<FrameResult>& frames,
-                           const RunInfo& run,
-                           const std::string& model_name) {
+/// The paper's rows for the run's deviation setting, and where they come from (none: nullptr).
+const std::vector<paper::Row>* paper_rows(const RunInfo& run, std::string* source) {
   const bool dev05 = near(run.max_translation_m, 0.5) && near(run.max_rotation_deg, 5.0);
   const bool dev025 = near(run.max_translation_m, 0.25) && near(run.max_rotation_deg, 10.0);
-  const std::vector<paper::Row>* rows = nullptr;
-  std::string paper_source;
   if (dev05 && run.preset == "raw") {
-    rows = &paper::kTable4Raw;
-    paper_source = "Table IV of the paper (KITTI raw 2011_09_26, trained on odometry)";
-  } else if (dev05) {
-    rows = &paper::kTable1Dev05;
-    paper_source = "Table I of the paper, lower half (KITTI odometry)";
-  } else if (dev025) {
-    rows = &paper::kTable1Dev025;
-    paper_source = "Table I of the paper, upper half (KITTI odometry)";
+    *source = "Table IV of the paper (KITTI raw 2011_09_26, trained on odometry)";
+    return &paper::kTable4Raw;
   }
-  char dev[96];
-  std::snprintf(dev, sizeof(dev), "(+-%g m, +-%g deg)", run.max_translation_m,
-                run.max_rotation_deg);
-  std::string out = "Deviation " + std::string(dev) + ". Our rows were measured on " +
-                    run.dataset_description + " (" + std::to_string(frames.size()) +
-                    " frames, preset " + run.preset + ", split " + run.split + ", " +
-                    std::to_string(run.iterations) + " iteration(s), checkpoint " + run.checkpoint +
-                    "). ";
-  const Metrics model = compute_metrics(frames, false);
+  if (dev05) {
+    *source = "Table I of the paper, lower half (KITTI odometry)";
+    return &paper::kTable1Dev05;
+  }
+  if (dev025) {
+    *source = "Table I of the paper, upper half (KITTI odometry)";
+    return &paper::kTable1Dev025;
+  }
+  return nullptr;
+}
+
+/// The sentences on how the estimates were made: matching, flow solve, hypotheses.
+std::string method_notes(const RunInfo& run, const Metrics& model) {
+  std::string out;
   if (model.match_frames > 0) {
     char match[200];
     std::snprintf(match, sizeof(match),
@@ -76,15 +71,39 @@ std::string table_markdown(const std::vector<FrameResult>& frames,
                   run.hypothesis_r_deg, static_cast<long long>(run.hypotheses));
     out += hyp;
   }
+  return out;
+}
+
+/// The camera-use check's warning that its rows are not accuracy ("" for an accuracy run).
+std::string camera_use_note(const RunInfo& run) {
   if (run.image_sequence_offset > 0) {
-    out += "Camera-use check: each scan was paired with an image of the sequence " +
+    return "Camera-use check: each scan was paired with an image of the sequence " +
            std::to_string(run.image_sequence_offset) + " place(s) later in the split (" +
-           std::to_string(run.image_offset) +
-           " frames on), so these rows are not accuracy. ";
-  } else if (run.image_offset > 0) {
-    out += "Camera-use check: each scan was paired with the image " +
+           std::to_string(run.image_offset) + " frames on), so these rows are not accuracy. ";
+  }
+  if (run.image_offset > 0) {
+    return "Camera-use check: each scan was paired with the image " +
            std::to_string(run.image_offset) + " frames later, so these rows are not accuracy. ";
   }
+  return "";
+}
+}  // namespace
+
+std::string table_markdown(const std::vector<FrameResult>& frames,
+                           const RunInfo& run,
+                           const std::string& model_name) {
+  std::string paper_source;
+  const std::vector<paper::Row>* rows = paper_rows(run, &paper_source);
+  char dev[96];
+  std::snprintf(dev, sizeof(dev), "(+-%g m, +-%g deg)", run.max_translation_m,
+                run.max_rotation_deg);
+  std::string out = "Deviation " + std::string(dev) + ". Our rows were measured on " +
+                    run.dataset_description + " (" + std::to_string(frames.size()) +
+                    " frames, preset " + run.preset + ", split " + run.split + ", " +
+                    std::to_string(run.iterations) + " iteration(s), checkpoint " + run.checkpoint +
+                    "). ";
+  const Metrics model = compute_metrics(frames, false);
+  out += method_notes(run, model) + camera_use_note(run);
   out += rows ? "Rows marked (paper) are copied from " + paper_source +
                     " and were not measured here.\n\n"
               : "The paper reports no results for this deviation setting.\n\n";

@@ -156,16 +156,18 @@ std::vector<NetworkEstimate> NetworkStage::run(const std::vector<NetworkFrame>& 
   return out;
 }
 
-void NetworkStage::pass(const std::vector<NetworkFrame>& frames, const torch::Tensor& camera,
-                        const std::vector<size_t>& active, int64_t it,
-                        std::vector<NetworkEstimate>& out, torch::Tensor* correlation) {
-  const auto& o = options_;
-  const int64_t K = o.hypotheses;
-  const auto batch = static_cast<double>(active.size());
-  const auto& mc = net_->config();
-  const int64_t d = mc.correlation.max_displacement, stride = mc.feature_stride();
+namespace {
+/// The projected LiDAR images and T_init tensors of a pass: `K` hypotheses per active frame.
+struct PassInputs {
   std::vector<torch::Tensor> lidars, inits;
-  std::vector<geometry::Pose> pass_init;  // this pass's T_init per frame
+  std::vector<geometry::Pose> pass_init;  ///< this pass's T_init per frame
+};
+
+PassInputs project_hypotheses(const std::vector<NetworkFrame>& frames,
+                              const std::vector<size_t>& active, int64_t it,
+                              const NetworkStageOptions& o, std::vector<NetworkEstimate>& out) {
+  const int64_t K = o.hypotheses;
+  PassInputs in_pass;
   for (size_t i : active) {
     sync_device(o.device);
     const auto start = Clock::now();
@@ -177,23 +179,20 @@ void NetworkStage::pass(const std::vector<NetworkFrame>& frames, const torch::Te
                  : geometry::sample_perturbation(o.hypothesis_range, kHypothesisSeed, in.key,
                                                  static_cast<uint64_t>(it * K + k)) *
                        out[i].T_est;
-      lidars.push_back(tensor::project_lidar_image(in.scan, T_start, in.spec));
-      inits.push_back(tensor::pose_to_tensor(T_start, torch::kFloat64));
+      in_pass.lidars.push_back(tensor::project_lidar_image(in.scan, T_start, in.spec));
+      in_pass.inits.push_back(tensor::pose_to_tensor(T_start, torch::kFloat64));
     }
     sync_device(o.device);
     out[i].projection_ms += ms_since(start);
-    pass_init.push_back(out[i].T_est);
+    in_pass.pass_init.push_back(out[i].T_est);
   }
-  const auto start = Clock::now();
-  CorrelationGrabber grab;
-  const auto T_pred =
-      model::prediction_to_pose(net_->forward_observed(camera, torch::stack(lidars), &grab))
-          .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
-  const double network_ms = ms_since(start) / batch;
-  TORCH_CHECK(grab.f_corr.defined(), "NetworkStage: the model reported no correlation volume");
-  // Hypothesis 0 of every frame, whose T_init is the frame's T_est.
-  if (correlation) *correlation = grab.f_corr.slice(0, 0, grab.f_corr.size(0), K);
-  const auto T_est = model::correct_extrinsic(T_pred, torch::stack(inits));  // Eq. (10)
+  return in_pass;
+}
+
+/// Each active frame's estimate from its `K` rows of T_est: the row itself, or the mean of its
+/// hypotheses.
+void take_estimates(const torch::Tensor& T_est, int64_t K, const std::vector<size_t>& active,
+                    double network_ms, std::vector<NetworkEstimate>& out) {
   for (size_t a = 0; a < active.size(); ++a) {
     NetworkEstimate& e = out[active[a]];
     e.network_ms += network_ms;
@@ -206,9 +205,16 @@ void NetworkStage::pass(const std::vector<NetworkFrame>& frames, const torch::Te
     for (int64_t k = 0; k < K; ++k) estimates.push_back(tensor::pose_from_tensor(T_est[row + k]));
     e.T_est = geometry::average_poses(estimates);
   }
-  if (o.flow_solve == FlowSolve::kOff) return;
+}
+
+/// The flow solve: each active frame's correction re-solved from the correlation volume's flow.
+void flow_solve_pass(const std::vector<NetworkFrame>& frames, const std::vector<size_t>& active,
+                     const torch::Tensor& f_corr, const PassInputs& in_pass,
+                     const config::ModelConfig& mc, const NetworkStageOptions& o,
+                     std::vector<NetworkEstimate>& out) {
   const auto solve_start = Clock::now();
-  const auto cell_flow = model::correlation_cell_flow(grab.f_corr, mc.correlation_heads(), d)
+  const int64_t d = mc.correlation.max_displacement, stride = mc.feature_stride();
+  const auto cell_flow = model::correlation_cell_flow(f_corr, mc.correlation_heads(), d)
                              .to(torch::kCPU, torch::kFloat64);
   auto so = o.flow_solve_options;
   so.solve_rotation = o.flow_solve == FlowSolve::kPose;
@@ -218,15 +224,36 @@ void NetworkStage::pass(const std::vector<NetworkFrame>& frames, const torch::Te
     const auto f = cell_flow[static_cast<int64_t>(a)];
     const auto inside = (f[0].abs() < d) & (f[1].abs() < d);
     const auto weight = torch::where(inside, f[2], torch::zeros_like(f[2]));
-    const geometry::Pose& T_init = pass_init[a];
+    const geometry::Pose& T_init = in_pass.pass_init[a];
     // Gauss-Newton starts from the network's correction T_pred^-1 = T_est * T_init^-1.
     const auto r = tensor::solve_correction_from_flow(in.scan_cpu, T_init, in.spec, stride,
                                                         f.slice(0, 0, 2), weight,
                                                         e.T_est * T_init.inverse(), so);
     e.T_est = r.T_corr * T_init;
   }
-  const double solve_ms = ms_since(solve_start) / batch;
+  const double solve_ms = ms_since(solve_start) / static_cast<double>(active.size());
   for (size_t i : active) out[i].solve_ms += solve_ms;
+}
+}  // namespace
+
+void NetworkStage::pass(const std::vector<NetworkFrame>& frames, const torch::Tensor& camera,
+                        const std::vector<size_t>& active, int64_t it,
+                        std::vector<NetworkEstimate>& out, torch::Tensor* correlation) {
+  const int64_t K = options_.hypotheses;
+  const PassInputs in_pass = project_hypotheses(frames, active, it, options_, out);
+  const auto start = Clock::now();
+  CorrelationGrabber grab;
+  const auto T_pred = model::prediction_to_pose(
+                          net_->forward_observed(camera, torch::stack(in_pass.lidars), &grab))
+                          .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
+  const double network_ms = ms_since(start) / static_cast<double>(active.size());
+  TORCH_CHECK(grab.f_corr.defined(), "NetworkStage: the model reported no correlation volume");
+  // Hypothesis 0 of every frame, whose T_init is the frame's T_est.
+  if (correlation) *correlation = grab.f_corr.slice(0, 0, grab.f_corr.size(0), K);
+  const auto T_est = model::correct_extrinsic(T_pred, torch::stack(in_pass.inits));  // Eq. (10)
+  take_estimates(T_est, K, active, network_ms, out);
+  if (options_.flow_solve == FlowSolve::kOff) return;
+  flow_solve_pass(frames, active, grab.f_corr, in_pass, net_->config(), options_, out);
 }
 
 }  // namespace calibformer::inference

@@ -89,8 +89,8 @@ std::string sigma_line(const RefineResult& r) {
 
 /// --deskew as given: auto, on or off.
 std::string deskew_mode_name(const RefineRun& run) {
-  if (!run.deskew) return "off";
-  return run.keep_compensated ? "auto" : "on";
+  if (!run.prepare.deskew) return "off";
+  return run.prepare.keep_compensated ? "auto" : "on";
 }
 
 /// The elevation correction the scans were read with [deg] (one for all frames of a run).
@@ -244,7 +244,7 @@ void add_frame_keys(const RefineRun& run, ordered_json* out) {
                       {"seam_step_m", metres(m.seam_step_m)},
                       {"deskew_step_m", metres(m.deskew_step_m)}, {"note", m.note}});
   }
-  j["deskew"] = {{"mode", deskew_mode_name(run)}, {"enabled", run.deskew}, {"frames", motion}};
+  j["deskew"] = {{"mode", deskew_mode_name(run)}, {"enabled", run.prepare.deskew}, {"frames", motion}};
   j["lidar_elevation_offset_deg"] = elevation_offset_deg(run);
 }
 
@@ -261,6 +261,37 @@ void add_truth_keys(const RefineRun& run, ordered_json* out) {
   }
 }
 
+/// How the solve went: its stages, solver counts, search, and timings.
+void add_solver_keys(const RefineRun& run, ordered_json* out) {
+  const RefineResult& r = run.result;
+  ordered_json& j = *out;
+  ordered_json stages = ordered_json::array();
+  int iterations = 0;
+  for (const auto& s : r.stages) {
+    stages.push_back({{"edge_width_px", s.edge_width_px}, {"iterations", s.iterations},
+                      {"seconds", s.seconds}, {"cost_start", s.cost_start},
+                      {"cost_end", s.cost_end}, {"edge_samples", s.edge_samples},
+                      {"nid_points", s.nid_points}, {"termination", s.termination},
+                      {"usable", s.usable}});
+    iterations += s.iterations;
+  }
+  j["refine_stages"] = stages;
+  j["solver"] = {{"solves", r.solves},
+                 {"failed", r.failed_solves},
+                 {"first_failure", r.solve_failure.empty() ? ordered_json(nullptr)
+                                                           : ordered_json(r.solve_failure)}};
+  j["edge_search"] = r.edge_search;
+  j["restarts"] = r.restarts;
+  j["full_runs"] = r.full_runs;
+  j["rounds"] = r.rounds;
+  j["iterations"] = iterations;
+  j["timings_s"] = {{"features", run.prepared.features_s},
+                    {"motion", run.prepared.motion_s},
+                    {"prepare_wall", run.prepare_s},
+                    {"edge_search", r.search_seconds},
+                    {"refine", r.full_seconds},
+                    {"total", run.total_s}};
+}
 }  // namespace
 
 ordered_json axes_cm(const Eigen::Vector3d& t_m) {
@@ -313,34 +344,7 @@ ordered_json refine_result_json(const RefineRun& run) {
                          {"seed", run.perturbation->seed}};
   }
   add_frame_keys(run, &j);
-  ordered_json stages = ordered_json::array();
-  for (const auto& s : r.stages) {
-    stages.push_back({{"edge_width_px", s.edge_width_px}, {"iterations", s.iterations},
-                      {"seconds", s.seconds}, {"cost_start", s.cost_start},
-                      {"cost_end", s.cost_end}, {"edge_samples", s.edge_samples},
-                      {"nid_points", s.nid_points}, {"termination", s.termination},
-                      {"usable", s.usable}});
-  }
-  j["refine_stages"] = stages;
-  j["solver"] = {{"solves", r.solves},
-                 {"failed", r.failed_solves},
-                 {"first_failure", r.solve_failure.empty() ? ordered_json(nullptr)
-                                                           : ordered_json(r.solve_failure)}};
-  j["edge_search"] = r.edge_search;
-  j["restarts"] = r.restarts;
-  j["full_runs"] = r.full_runs;
-  j["rounds"] = r.rounds;
-  j["iterations"] = [&] {
-    int n = 0;
-    for (const auto& s : r.stages) n += s.iterations;
-    return n;
-  }();
-  j["timings_s"] = {{"features", run.prepared.features_s},
-                    {"motion", run.prepared.motion_s},
-                    {"prepare_wall", run.prepare_s},
-                    {"edge_search", r.search_seconds},
-                    {"refine", r.full_seconds},
-                    {"total", run.total_s}};
+  add_solver_keys(run, &j);
   j["peak_rss_mb"] = core::peak_rss_mb();
   add_truth_keys(run, &j);
   return j;

@@ -216,9 +216,9 @@ double validation_score(double translation_l2_cm, double geodesic_deg) {
   return translation_l2_cm + 10.0 * geodesic_deg;
 }
 
-TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptions& o) {
-  config::CalibConfig cfg = cfg_in;
-  cfg.validate();
+namespace {
+/// The run options that the config's validate() cannot check. @throws ConfigError.
+void check_run_options(const config::CalibConfig& cfg, const TrainRunOptions& o) {
   o.distributed.validate();
   if (!std::isfinite(o.max_minutes) || o.max_minutes < 0) {
     throw ConfigError(c10::str("--max-minutes ", o.max_minutes,
@@ -235,142 +235,225 @@ TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptio
     throw ConfigError(c10::str("train.batch_size = ", cfg.train.batch_size,
                                " (the global batch) is not divisible by --world-size ", world));
   }
-  const Datasets ds = build_datasets(cfg, o);
-  auto train_options = sample_options(cfg, true);
+}
+
+/// The training samples' options: random deviations, or the fixed ones of --perturbations.
+dataset::SampleOptions train_sample_options(const config::CalibConfig& cfg,
+                                            const TrainRunOptions& o, size_t frames) {
+  auto options = sample_options(cfg, true);
   if (!o.train_perturbations.empty()) {
-    train_options.fixed_deviations = std::make_shared<const std::vector<geometry::Pose>>(
-        io::deviations_for_frames(io::read_deviations(o.train_perturbations), ds.train.size(),
-                                    o.train_perturbations.string()));
+    options.fixed_deviations = std::make_shared<const std::vector<geometry::Pose>>(
+        io::deviations_for_frames(io::read_deviations(o.train_perturbations), frames,
+                                  o.train_perturbations.string()));
   }
-  const dataset::SampleMaker train_maker(&ds.train, train_options);
-  const dataset::SampleMaker val_maker(&ds.val, sample_options(cfg, false));
+  return options;
+}
+
+/// This rank's loader: its share of each global batch.
+dataset::LoaderOptions loader_options(const config::CalibConfig& cfg, const TrainRunOptions& o) {
   dataset::LoaderOptions lo;
-  lo.batch_size = cfg.train.batch_size / world;  // the ranks' batches of a step = one global batch
+  lo.batch_size = cfg.train.batch_size / o.distributed.world_size;
   lo.num_workers = static_cast<int>(cfg.train.num_workers);
   lo.prefetch = cfg.train.prefetch;
   lo.rank = o.distributed.rank;
-  lo.world_size = world;
-  dataset::BatchLoader loader(&train_maker, lo);
+  lo.world_size = o.distributed.world_size;
+  return lo;
+}
+
+/// The model at its seeded initialisation, on the device, in training mode.
+model::CalibNet seeded_model(const config::CalibConfig& cfg, const torch::Device& device) {
+  torch::manual_seed(static_cast<uint64_t>(cfg.train.seed));
+  model::CalibNet net(cfg.model);
+  net->to(device);
+  net->train();
+  return net;
+}
+
+/// One training run: the model, its optimiser and state, and the outputs rank 0 writes.
+class TrainingRun {
+ public:
+  TrainingRun(const config::CalibConfig& cfg, const TrainRunOptions& o,
+              std::shared_ptr<Communicator> comm, int64_t per_epoch);
+  /// Trains until the epochs, the step budget or the time limit end it.
+  TrainSummary run(dataset::BatchLoader& loader, const dataset::SampleMaker& val_maker);
+
+ private:
+  void start();
+  void step(const dataset::Batch& batch);
+  void end_epoch(const dataset::SampleMaker& val_maker);
+  double elapsed() const {
+    return elapsed_before_ + std::chrono::duration<double>(Clock::now() - start_time_).count();
+  }
+  void save(const fs::path& path);
+
+  const config::CalibConfig& cfg_;
+  const TrainRunOptions& o_;
+  const std::shared_ptr<Communicator> comm_;
+  const int world_;
+  const bool writer_;  // rank 0 writes every output file
+  const int64_t per_epoch_, total_steps_;
+  const fs::path last_, best_;
+  model::CalibNet net_;
+  torch::optim::Adam optimizer_;
+  TrainState state_;
+  std::optional<detail::TrainingLog> log_;
+  LossScaler scaler_;
+  TrainSummary summary_;
+  Clock::time_point start_time_, rate_start_;
+  double elapsed_before_ = 0.0;
+  int64_t samples_done_ = 0;
+  bool stop_ = false;
+};
+
+TrainingRun::TrainingRun(const config::CalibConfig& cfg, const TrainRunOptions& o,
+                         std::shared_ptr<Communicator> comm, int64_t per_epoch)
+    : cfg_(cfg),
+      o_(o),
+      comm_(std::move(comm)),
+      world_(o.distributed.world_size),
+      writer_(comm_->rank() == 0),
+      per_epoch_(per_epoch),
+      total_steps_(per_epoch * cfg.train.epochs),
+      last_(o.out_dir / "last.pt"),
+      best_(o.out_dir / "best.pt"),
+      net_(seeded_model(cfg, o.device)),
+      optimizer_(net_->parameters(), torch::optim::AdamOptions(cfg.train.lr)
+                                         .weight_decay(cfg.train.weight_decay)) {
+  start();
+}
+
+/// The run's start: fresh, resumed from last.pt, or from other weights; the same on every rank.
+void TrainingRun::start() {
+  state_.lr = learning_rate_at(cfg_.train, 0, total_steps_, per_epoch_);
+  if (writer_) {
+    fs::create_directories(o_.out_dir);
+    core::remove_stale_temporaries(o_.out_dir);  // a killed run's half-written files
+  }
+  if (o_.resume && fs::exists(last_)) {
+    load_training_state(last_, net_, optimizer_, &state_);
+    net_->to(o_.device);
+  } else if (!o_.init_weights.empty()) {
+    load_init_weights(net_, o_.init_weights);
+  }
+  check_same_start(state_, *comm_, last_);
+  broadcast_module_(*net_, *comm_);
+  if (world_ > 1) {  // per-rank randomness (dropout); one process keeps the resumed RNG state
+    torch::manual_seed(
+        static_cast<uint64_t>(cfg_.train.seed + comm_->rank() + world_ * state_.step));
+  }
+  if (writer_) config::save_config(cfg_, o_.out_dir / "config.yaml");
+  if (writer_) log_.emplace(o_.out_dir, state_.step, o_.resume);
+  scaler_ = LossScaler(state_.loss_scale);
+  elapsed_before_ = state_.elapsed_s;
+}
+
+void TrainingRun::save(const fs::path& path) {
+  state_.loss_scale = scaler_.scale();
+  state_.elapsed_s = elapsed();
+  if (writer_) save_checkpoint(path, net_, &optimizer_, state_, cfg_, o_.checkpoint_metadata);
+}
+
+TrainSummary TrainingRun::run(dataset::BatchLoader& loader, const dataset::SampleMaker& val_maker) {
+  start_time_ = Clock::now();
+  const bool show_progress = o_.progress && writer_;
+  core::ProgressBar bar("train", total_steps_, "step", state_.step);
+  if (o_.max_minutes > 0) bar.set_time_limit(60.0 * o_.max_minutes - elapsed_before_);
+  rate_start_ = Clock::now();
+  // A run resumed at (or past) its step budget trains nothing and rewrites nothing.
+  stop_ = o_.max_steps && state_.step >= *o_.max_steps;
+  while (state_.epoch < cfg_.train.epochs && !stop_) {
+    loader.start_epoch(static_cast<uint64_t>(state_.epoch), state_.batch_in_epoch);
+    dataset::Batch cpu_batch;
+    while (!stop_ && loader.next(&cpu_batch)) {
+      step(cpu_batch.to(o_.device));
+      if (show_progress) {
+        bar.update(state_.step, c10::str("epoch ", state_.epoch, " loss ", summary_.last_loss, " ",
+                                         static_cast<int>(summary_.samples_per_s * 10) / 10.0,
+                                         " samples/s"));
+      }
+      if (stop_ || (cfg_.train.checkpoint_every_steps > 0 &&
+                    state_.step % cfg_.train.checkpoint_every_steps == 0)) {
+        average_buffers_(*net_, *comm_);
+        save(last_);
+        if (log_) log_->flush();
+      }
+    }
+    if (stop_) break;
+    end_epoch(val_maker);
+  }
+  if (show_progress) bar.finish(c10::str("loss ", summary_.last_loss));
+  summary_.steps = state_.step;
+  summary_.epochs_done = state_.epoch;
+  summary_.best_score = state_.best_score;
+  return summary_;
+}
+
+/// One optimiser step on `batch`, its log line, and whether the run stops after it.
+void TrainingRun::step(const dataset::Batch& batch) {
+  state_.lr = learning_rate_at(cfg_.train, state_.step, total_steps_, per_epoch_);
+  set_lr(optimizer_, state_.lr);
+  optimizer_.zero_grad();
+  const LossTerms loss = forward_loss(net_, cfg_, batch);
+  const StepLoss step_loss = global_loss(loss, *comm_);
+  if (!step_loss.finite) {
+    throw Error(c10::str("training stopped: the loss is ", step_loss.total, " at step ",
+                         state_.step, " (epoch ", state_.epoch, "); the last good checkpoint is '",
+                         last_.string(), "'. Lower train.lr or enable gradient clipping."));
+  }
+  backward_and_step(loss, cfg_.train, net_->parameters(), scaler_, *comm_, optimizer_);
+  ++state_.step;
+  ++state_.batch_in_epoch;
+  samples_done_ += batch.camera.size(0) * world_;
+  summary_.samples_per_s =
+      static_cast<double>(samples_done_) /
+      std::max(1e-9, std::chrono::duration<double>(Clock::now() - rate_start_).count());
+  summary_.last_loss = step_loss.total;
+  if (log_) {
+    log_->add({state_.step, state_.epoch, state_.lr, step_loss.total, step_loss.translation,
+               step_loss.rotation, step_loss.points, summary_.samples_per_s, -1, -1,
+               step_loss.match});
+  }
+  // Rank 0's clock decides, so every rank stops at the same step.
+  const bool out_of_time =
+      any_rank(writer_ && o_.max_minutes > 0 && elapsed() > 60.0 * o_.max_minutes, *comm_);
+  const bool out_of_steps = o_.max_steps && state_.step >= *o_.max_steps;
+  stop_ = out_of_time || out_of_steps;
+  summary_.stopped_by_time = out_of_time;
+}
+
+/// The end of an epoch: reconciled statistics, validation when due, and last.pt.
+void TrainingRun::end_epoch(const dataset::SampleMaker& val_maker) {
+  ++state_.epoch;
+  state_.batch_in_epoch = 0;
+  average_buffers_(*net_, *comm_);  // validation and checkpoints see the reconciled statistics
+  if (state_.epoch % cfg_.train.val_every_epochs == 0 || state_.epoch == cfg_.train.epochs) {
+    if (writer_) {  // rank 0 validates; the others wait at the barrier
+      const auto [t_cm, r_deg] = validate(net_, val_maker, cfg_.data.max_val_frames,
+                                          cfg_.train.batch_size, o_.device);
+      record_validation(t_cm, r_deg, state_, summary_, *log_, [&] { save(best_); });
+    }
+    comm_->barrier();
+  }
+  save(last_);
+  if (log_) log_->flush();
+}
+}  // namespace
+
+TrainSummary run_training(const config::CalibConfig& cfg_in, const TrainRunOptions& o) {
+  config::CalibConfig cfg = cfg_in;
+  cfg.validate();
+  check_run_options(cfg, o);
+  const Datasets ds = build_datasets(cfg, o);
+  const dataset::SampleMaker train_maker(&ds.train, train_sample_options(cfg, o, ds.train.size()));
+  const dataset::SampleMaker val_maker(&ds.val, sample_options(cfg, false));
+  dataset::BatchLoader loader(&train_maker, loader_options(cfg, o));
   const int64_t per_epoch = loader.batches_per_epoch();
   if (per_epoch == 0) {
     throw ConfigError(c10::str("train.batch_size = ", cfg.train.batch_size, " exceeds the ",
                                ds.train.size(), " training frames"));
   }
-  const int64_t total_steps = per_epoch * cfg.train.epochs;
-  const auto comm = Communicator::create(o.distributed, o.device);
-  const bool writer = comm->rank() == 0;  // rank 0 writes every output file
-
-  torch::manual_seed(static_cast<uint64_t>(cfg.train.seed));
-  model::CalibNet net(cfg.model);
-  net->to(o.device);
-  net->train();
-  torch::optim::Adam optimizer(net->parameters(),
-                               torch::optim::AdamOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay));
-  TrainState state;
-  state.lr = learning_rate_at(cfg.train, 0, total_steps, per_epoch);
-  const fs::path last = o.out_dir / "last.pt", best = o.out_dir / "best.pt";
-  if (writer) {
-    fs::create_directories(o.out_dir);
-    core::remove_stale_temporaries(o.out_dir);  // a killed run's half-written files
-  }
-  if (o.resume && fs::exists(last)) {
-    load_training_state(last, net, optimizer, &state);
-    net->to(o.device);
-  } else if (!o.init_weights.empty()) {
-    load_init_weights(net, o.init_weights);
-  }
-  check_same_start(state, *comm, last);
-  broadcast_module_(*net, *comm);
-  if (world > 1) {  // per-rank randomness (dropout); one process keeps the resumed RNG state
-    torch::manual_seed(static_cast<uint64_t>(cfg.train.seed + comm->rank() + world * state.step));
-  }
-  if (writer) config::save_config(cfg, o.out_dir / "config.yaml");
-  std::optional<detail::TrainingLog> log;
-  if (writer) log.emplace(o.out_dir, state.step, o.resume);
-  LossScaler scaler(state.loss_scale);
-
-  TrainSummary summary;
-  const auto start = Clock::now();
-  const double elapsed_before = state.elapsed_s;
-  const auto elapsed = [&] { return elapsed_before + std::chrono::duration<double>(Clock::now() - start).count(); };
-  const auto save = [&](const fs::path& path) {
-    state.loss_scale = scaler.scale();
-    state.elapsed_s = elapsed();
-    if (writer) save_checkpoint(path, net, &optimizer, state, cfg, o.checkpoint_metadata);
-  };
-  const bool show_progress = o.progress && writer;
-  core::ProgressBar bar("train", total_steps, "step", state.step);
-  if (o.max_minutes > 0) bar.set_time_limit(60.0 * o.max_minutes - elapsed_before);
-  const auto params = net->parameters();
-  int64_t samples_done = 0;
-  const auto t_rate = Clock::now();
-  // A run resumed at (or past) its step budget trains nothing and rewrites nothing.
-  bool stop = o.max_steps && state.step >= *o.max_steps;
-  while (state.epoch < cfg.train.epochs && !stop) {
-    loader.start_epoch(static_cast<uint64_t>(state.epoch), state.batch_in_epoch);
-    dataset::Batch cpu_batch;
-    while (!stop && loader.next(&cpu_batch)) {
-      const auto batch = cpu_batch.to(o.device);
-      state.lr = learning_rate_at(cfg.train, state.step, total_steps, per_epoch);
-      set_lr(optimizer, state.lr);
-      optimizer.zero_grad();
-      const LossTerms loss = forward_loss(net, cfg, batch);
-      const StepLoss step_loss = global_loss(loss, *comm);
-      if (!step_loss.finite) {
-        throw Error(c10::str("training stopped: the loss is ", step_loss.total, " at step ",
-                             state.step, " (epoch ", state.epoch,
-                             "); the last good checkpoint is '", last.string(),
-                             "'. Lower train.lr or enable gradient clipping."));
-      }
-      backward_and_step(loss, cfg.train, params, scaler, *comm, optimizer);
-      ++state.step;
-      ++state.batch_in_epoch;
-      samples_done += batch.camera.size(0) * world;
-      summary.samples_per_s = static_cast<double>(samples_done) /
-                              std::max(1e-9, std::chrono::duration<double>(Clock::now() - t_rate).count());
-      summary.last_loss = step_loss.total;
-      if (log) {
-        log->add({state.step, state.epoch, state.lr, step_loss.total, step_loss.translation,
-                  step_loss.rotation, step_loss.points, summary.samples_per_s, -1, -1,
-                  step_loss.match});
-      }
-      if (show_progress) {
-        bar.update(state.step, c10::str("epoch ", state.epoch, " loss ", step_loss.total, " ",
-                                        static_cast<int>(summary.samples_per_s * 10) / 10.0, " samples/s"));
-      }
-      // Rank 0's clock decides, so every rank stops at the same step.
-      const bool out_of_time =
-          any_rank(writer && o.max_minutes > 0 && elapsed() > 60.0 * o.max_minutes, *comm);
-      const bool out_of_steps = o.max_steps && state.step >= *o.max_steps;
-      stop = out_of_time || out_of_steps;
-      summary.stopped_by_time = out_of_time;
-      if (stop || (cfg.train.checkpoint_every_steps > 0 &&
-                   state.step % cfg.train.checkpoint_every_steps == 0)) {
-        average_buffers_(*net, *comm);
-        save(last);
-        if (log) log->flush();
-      }
-    }
-    if (stop) break;
-    ++state.epoch;
-    state.batch_in_epoch = 0;
-    average_buffers_(*net, *comm);  // validation and checkpoints see the reconciled statistics
-    if (state.epoch % cfg.train.val_every_epochs == 0 || state.epoch == cfg.train.epochs) {
-      if (writer) {  // rank 0 validates; the others wait at the barrier
-        const auto [t_cm, r_deg] = validate(net, val_maker, cfg.data.max_val_frames,
-                                            cfg.train.batch_size, o.device);
-        record_validation(t_cm, r_deg, state, summary, *log, [&] { save(best); });
-      }
-      comm->barrier();
-    }
-    save(last);
-    if (log) log->flush();
-  }
-  if (show_progress) bar.finish(c10::str("loss ", summary.last_loss));
-  summary.steps = state.step;
-  summary.epochs_done = state.epoch;
-  summary.best_score = state.best_score;
-  return summary;
+  TrainingRun run(cfg, o, Communicator::create(o.distributed, o.device), per_epoch);
+  return run.run(loader, val_maker);
 }
 
 }  // namespace calibformer::train

@@ -62,6 +62,8 @@ struct StageOutcome {
   Eigen::Vector3d spread_rotation_rad = Eigen::Vector3d::Zero();
   std::vector<std::string> outlier_frames;  ///< fusion: the frames flagged as outliers
   std::string checkpoint;     ///< network stages
+  /// Refinement stages: the stage whose estimate it started from ("start", "fusion 1", ...).
+  std::string origin;
 };
 
 struct CalibrateResult {
@@ -83,11 +85,43 @@ using CalibrateProgress = std::function<void(const std::string& stage, int64_t d
 /// refinement run: "refine" or "refine from start".
 bool is_refine_stage(const std::string& name);
 
-/// A starting point of the refinement, and the stage name its run is reported under.
+/// A starting point of the refinement, the stage name its run is reported under, and the stage
+/// whose estimate it is (StageOutcome::origin).
 struct Origin {
   std::string name;
   geometry::Pose T = geometry::Pose::Identity();
+  std::string from;
 };
+
+/// Whether a stage's estimate goes on (`taken`), and why not: the report's warnings.
+struct Acceptance {
+  bool taken = true;
+  std::vector<std::string> reasons;
+};
+
+/// The acceptance rule of every judged stage (a network stage is judged by its fusion): the
+/// estimate is taken when its score is at least `current`, the score of the estimate it would
+/// replace, and `beyond_range` (beyond_training_range()) is empty.
+Acceptance accept_stage(const std::string& name, double score, double current,
+                        const std::string& beyond_range = "");
+
+/// Why a fused network estimate cannot be trusted: its per-axis update from `T_before` lies
+/// beyond 1.5 times the range the checkpoint was trained for (`trained`), which no network can
+/// have measured, whatever the score says (far from the truth the score is not monotonic).
+/// "" when it lies within.
+std::string beyond_training_range(const StageOutcome& stage, const geometry::Pose& T_before,
+                                  const config::DataConfig& trained);
+
+/// The refinement with the highest score (the first of equals).
+size_t best_refinement(const std::vector<StageOutcome>& runs);
+
+/// Refinements of one drive from several origins: the best (best_refinement) is judged by
+/// accept_stage against `current`; each other is not taken, as it scores below the best.
+std::vector<Acceptance> accept_refinements(const std::vector<StageOutcome>& runs, double current);
+
+/// What a refinement from `origin` reports: its refined pose and score when the pose was
+/// determined, else its origin's pose and the score there, unmoved (refine/determinacy.h).
+StageOutcome refinement_outcome(const Origin& origin, const refine::RefineResult& r);
 
 /// One refinement per origin, in order: `runs[i]` (T_estimate = T_after = the refined estimate,
 /// its score) and `results[i]`; `best` is the run with the highest refined score (the first of

@@ -1,5 +1,5 @@
 #pragma once
-/// @file Training and data configuration (issue 5). Composed into CalibConfig by calib_config.h.
+/// @file Training and data configuration. Composed into CalibConfig by calib_config.h.
 #include <cstdint>
 #include <string>
 

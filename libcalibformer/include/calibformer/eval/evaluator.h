@@ -28,10 +28,11 @@ using inference::kHypothesisSeed;
 using inference::parse_flow_solve;
 using inference::to_string;
 
-/// The network stage's options (iterations: passes with T_est fed back as the next T_init, run
-/// in full: the minimum update stays 0; flow_solve; hypotheses, docs/evaluation.md "Hypotheses";
-/// device), plus evaluation's own.
-struct EvalOptions : inference::NetworkStageOptions {
+/// Evaluation's options: the network stage's, and evaluation's own.
+struct EvalOptions {
+  /// iterations: passes with T_est fed back as the next T_init, run in full (the minimum update
+  /// stays 0); flow_solve; hypotheses (docs/evaluation.md "Hypotheses"); device.
+  inference::NetworkStageOptions network;
   geometry::InputGeometry input;  ///< must match the checkpoint's input config
   int64_t batch_size = 8;         ///< frames per forward pass
   int64_t max_frames = 0;         ///< evaluate only the first N frames; 0 = all
@@ -47,8 +48,6 @@ struct EvalOptions : inference::NetworkStageOptions {
   bool progress = false;  ///< draw a progress bar on stderr
   /// @throws ConfigError naming the field.
   void validate() const;
-  /// The network stage's share of these options.
-  inference::NetworkStageOptions network_stage() const;
   /// validate(), and image_sequence_offset against the dataset (run() calls it too).
   /// @throws ConfigError when the offset is > 0 and the dataset has < 2 sequences or the offset
   /// is a multiple of their number (every scan would keep its own sequence's images).

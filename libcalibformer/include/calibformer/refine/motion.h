@@ -15,7 +15,7 @@
 /// with (v [m/s], w [rad/s]) the sensor's velocity in its own frame. The velocity comes from
 /// the motion between consecutive scans, T_a_b (scan b's frame in scan a's), found by
 /// point-to-plane ICP: nanoflann k-d trees and a Gauss-Newton solve of the 6x6 normal
-/// equations with Huber weights (docs/refine.md says why not Open3D or Ceres here).
+/// equations with Huber weights (docs/experiments/refine_solver_design.md says why not Open3D or Ceres here).
 #include <cstdint>
 #include <vector>
 

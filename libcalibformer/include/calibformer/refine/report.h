@@ -46,9 +46,8 @@ struct RefineRun {
   std::optional<Perturbation> perturbation;
   std::vector<FrameSource> sources;       ///< the frames asked for
   PreparedFrames prepared;                ///< what became of them (rejections, motion)
+  PrepareOptions prepare;                 ///< how the frames were prepared (deskew mode)
   SolveOptions solve;
-  bool deskew = true;
-  bool keep_compensated = true;           ///< --deskew auto (PrepareOptions::keep_compensated)
   RefineResult result;
   double prepare_s = 0.0;                 ///< reading, features and motion, wall time [s]
   double total_s = 0.0;                   ///< the whole command [s]
