@@ -3,15 +3,17 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
 #include "calibformer/model/weights.h"
 #include "calibformer/tensor/device.h"
 #include "calibformer/train/adapt.h"
+
 #include "commands.h"
 #include "run_control.h"
 #include "shipped_models.h"

@@ -1,7 +1,6 @@
 /// `calibformer calibrate`: from a rough extrinsic and a drive to a checked T_cam_lidar — the
 /// network cascade, fusion over frames, geometric refinement and the alignment score
 /// (docs/calibrate.md).
-#include <c10/util/StringUtil.h>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -10,12 +9,14 @@
 #include <sstream>
 #include <string>
 
+#include <c10/util/StringUtil.h>
 
 #include "calibformer/calibrate/report.h"
-#include "calibformer/tensor/device.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
+#include "calibformer/tensor/device.h"
+
 #include "commands.h"
 #include "frame_input.h"
 #include "rig_runner.h"
@@ -24,14 +25,13 @@
 namespace calibformer::cli {
 namespace {
 
-
 struct CalibrateArgs {
   CommonOptions common;
   StartOptions start;
   FrameOptions frames;
   BoundOptions bounds;
   std::string checkpoints, gt, out, device = "cpu", refine = "on", objective = "both",
-                           deskew = "auto", hops = "on";
+                                    deskew = "auto", hops = "on";
   int64_t iterations = calibrate::CalibrateOptions{}.network.iterations;
   int64_t batch_size = calibrate::CalibrateOptions{}.batch_size;
   bool force = false;
@@ -109,7 +109,8 @@ class StageProgress {
 };
 
 /// The pipeline's options from the flags. @throws ConfigError naming a bad flag.
-calibrate::CalibrateOptions calibrate_options(const CalibrateArgs& a, const torch::Device& device,
+calibrate::CalibrateOptions calibrate_options(const CalibrateArgs& a,
+                                              const torch::Device& device,
                                               int threads) {
   calibrate::CalibrateOptions options;
   options.refine = parse_on_off("--refine", a.refine);
@@ -134,9 +135,13 @@ calibrate::CalibrateOptions calibrate_options(const CalibrateArgs& a, const torc
 /// Runs the pipeline on one camera's frames with `network`'s stages, or with its own copy of
 /// them when `own_copy` (so that the cameras of a rig can run at once); `progress` false draws
 /// no bars.
-calibrate::CalibrateRun calibrate_request(const FrameRequest& request, const CalibrateArgs& a,
-                                          const StartOptions& start_options, int threads,
-                                          bool progress, Network& network, bool own_copy) {
+calibrate::CalibrateRun calibrate_request(const FrameRequest& request,
+                                          const CalibrateArgs& a,
+                                          const StartOptions& start_options,
+                                          int threads,
+                                          bool progress,
+                                          Network& network,
+                                          bool own_copy) {
   const auto start = std::chrono::steady_clock::now();
   const torch::Device device = tensor::parse_device(a.device);
   calibrate::CalibrateOptions options = calibrate_options(a, device, threads);
@@ -160,8 +165,8 @@ calibrate::CalibrateRun calibrate_request(const FrameRequest& request, const Cal
   const calibrate::CalibrateProgress report =
       progress ? calibrate::CalibrateProgress(std::ref(bars)) : calibrate::CalibrateProgress{};
   run.result = calibrate::calibrate_extrinsic(
-      stages, refine::used_sources(request.sources, rr.prepared), rr.prepared.frames,
-      rr.camera, begin.T_cam_lidar, options, report);
+      stages, refine::used_sources(request.sources, rr.prepared), rr.prepared.frames, rr.camera,
+      begin.T_cam_lidar, options, report);
   bars.finish("done");
   refine::release_features(&rr.prepared);
   for (const auto& w : run.result.warnings) {
@@ -176,18 +181,17 @@ void run_calibrate_rig(const CalibrateArgs& a, int threads) {
   const torch::Device device = tensor::parse_device(a.device);
   calibrate_options(a, device, threads);  // bad flags fail before any work
   Network network = load_network(a, device);
-  run_rig_command(
-      a.frames, a.start, a.gt, a.out, a.force, threads, "calibrate",
-      [&](const FrameRequest& request, const StartOptions& start, int camera_threads) {
-        auto run = std::make_shared<calibrate::CalibrateRun>(
-            calibrate_request(request, a, start, camera_threads, false, network, true));
-        CameraRun c;
-        c.run = run->refine_run;
-        c.write = [run](const std::filesystem::path& dir) {
-          calibrate::write_calibrate_outputs(dir, *run);
-        };
-        return c;
-      });
+  run_rig_command(a.frames, a.start, a.gt, a.out, a.force, threads, "calibrate",
+                  [&](const FrameRequest& request, const StartOptions& start, int camera_threads) {
+                    auto run = std::make_shared<calibrate::CalibrateRun>(
+                        calibrate_request(request, a, start, camera_threads, false, network, true));
+                    CameraRun c;
+                    c.run = run->refine_run;
+                    c.write = [run](const std::filesystem::path& dir) {
+                      calibrate::write_calibrate_outputs(dir, *run);
+                    };
+                    return c;
+                  });
 }
 
 void run_calibrate(const CalibrateArgs& a) {
@@ -224,7 +228,8 @@ void register_calibrate(CLI::App& app) {
   add_frame_options(cmd, &a->frames);
   add_start_options(cmd, &a->start);
   cmd->add_option("--gt", a->gt, "Calibration file holding the true extrinsic");
-  cmd->add_option("--refine", a->refine, "on (default): geometric refinement after the network; off");
+  cmd->add_option("--refine", a->refine,
+                  "on (default): geometric refinement after the network; off");
   cmd->add_option("--objective", a->objective,
                   "Refinement and score objective: edges, nid or both (default)");
   cmd->add_option("--hops", a->hops,
@@ -236,8 +241,7 @@ void register_calibrate(CLI::App& app) {
                   "Most network passes per frame and stage (a frame stops earlier "
                   "when its update is below 0.5 cm and 0.05 deg)")
       ->capture_default_str();
-  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass")
-      ->capture_default_str();
+  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass")->capture_default_str();
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->add_flag("--force", a->force, "Replace an existing output folder");

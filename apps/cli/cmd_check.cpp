@@ -10,6 +10,7 @@
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
 #include "calibformer/refine/check.h"
+
 #include "commands.h"
 #include "refine_request.h"
 #include "rig_runner.h"
@@ -25,7 +26,8 @@ struct CheckArgs {
   refine::CheckOptions check;
 };
 
-ordered_json check_json(const refine::CheckResult& c, const refine::RefineRun& run,
+ordered_json check_json(const refine::CheckResult& c,
+                        const refine::RefineRun& run,
                         const refine::CheckOptions& o) {
   ordered_json j;
   j["verdict"] = refine::to_string(c.verdict);
@@ -40,7 +42,8 @@ ordered_json check_json(const refine::CheckResult& c, const refine::RefineRun& r
   j["score_calibration"] = run.result.score_before.value;
   j["score_best"] = run.result.score_refined.value;
   j["score_margin"] = c.score_margin;
-  j["thresholds"] = {{"drift_t_cm", o.drift_t_cm}, {"drift_r_deg", o.drift_r_deg},
+  j["thresholds"] = {{"drift_t_cm", o.drift_t_cm},
+                     {"drift_r_deg", o.drift_r_deg},
                      {"max_sigma_share", o.max_sigma_share}};
   j["frames_used"] = run.prepared.frames.size();
   j["seconds"] = run.total_s;
@@ -50,34 +53,44 @@ ordered_json check_json(const refine::CheckResult& c, const refine::RefineRun& r
 
 std::string check_report(const refine::CheckResult& c, const refine::RefineRun& run) {
   std::string md = str("# Calibration check: **", refine::to_string(c.verdict), "**\n\n", c.reason,
-                       ".\n\n", run.prepared.frames.size(), " frames; the refinement from the "
+                       ".\n\n", run.prepared.frames.size(),
+                       " frames; the refinement from the "
                        "calibration is in [refine/](refine/report.md).\n\n");
-  md += "| | x [cm] | y [cm] | z [cm] | roll [deg] | pitch [deg] | yaw [deg] |\n"
-        "|---|---|---|---|---|---|---|\n";
+  md +=
+      "| | x [cm] | y [cm] | z [cm] | roll [deg] | pitch [deg] | yaw [deg] |\n"
+      "|---|---|---|---|---|---|---|\n";
   const auto row = [](const char* name, const Eigen::Vector3d& t, const Eigen::Vector3d& r) {
     return str("| ", name, " | ", t.x() * 100, " | ", t.y() * 100, " | ", t.z() * 100, " | ",
                r.x() * kRadToDeg, " | ", r.y() * kRadToDeg, " | ", r.z() * kRadToDeg, " |\n");
   };
   md += row("deviation", c.deviation_t_m, c.deviation_r_rad);
   md += row("1-sigma", c.sigma_t_m, c.sigma_r_rad);
-  md += str("\nScore at the calibration ", run.result.score_before.value, ", at the best "
-            "alignment ", run.result.score_refined.value, " (margin ", c.score_margin, ").\n\n");
-  md += "![the calibration](refine/overlay_start.png)\n\n![the best alignment](refine/overlay_result.png)\n";
+  md += str("\nScore at the calibration ", run.result.score_before.value,
+            ", at the best "
+            "alignment ",
+            run.result.score_refined.value, " (margin ", c.score_margin, ").\n\n");
+  md +=
+      "![the calibration](refine/overlay_start.png)\n\n![the best "
+      "alignment](refine/overlay_result.png)\n";
   return md;
 }
 
 /// Writes one camera's check (check.json, report.md, refine/) into `dir`.
-void write_check_outputs(const std::filesystem::path& dir, const refine::CheckResult& c,
-                         const refine::RefineRun& run, const refine::CheckOptions& o) {
+void write_check_outputs(const std::filesystem::path& dir,
+                         const refine::CheckResult& c,
+                         const refine::RefineRun& run,
+                         const refine::CheckOptions& o) {
   refine::write_refine_outputs(dir / "refine", run, refine::refine_result_json(run));
   core::write_file_atomic(dir / "check.json", check_json(c, run, o).dump(2) + "\n");
   core::write_file_atomic(dir / "report.md", check_report(c, run));
 }
 
 /// The rig's check.json and report.md: its verdict, each camera's verdict and deviation.
-void write_rig_summary(const std::filesystem::path& dir, const RigRunner& runner,
+void write_rig_summary(const std::filesystem::path& dir,
+                       const RigRunner& runner,
                        const std::vector<refine::CheckResult>& checks,
-                       const refine::CheckOptions& o, refine::Verdict verdict) {
+                       const refine::CheckOptions& o,
+                       refine::Verdict verdict) {
   ordered_json cameras = ordered_json::array();
   std::string md = str("# Calibration check of a rig: **", refine::to_string(verdict), "**\n\n",
                        "| camera | verdict | deviation [cm / deg] | reason |\n|---|---|---|---|\n");
@@ -89,8 +102,11 @@ void write_rig_summary(const std::filesystem::path& dir, const RigRunner& runner
       continue;
     }
     const refine::CheckResult& c = checks[i];
-    cameras.push_back({{"name", cam.name}, {"status", "ok"}, {"verdict", refine::to_string(c.verdict)},
-                       {"reason", c.reason}, {"deviation_norm_cm", c.deviation_t_norm_m * 100.0},
+    cameras.push_back({{"name", cam.name},
+                       {"status", "ok"},
+                       {"verdict", refine::to_string(c.verdict)},
+                       {"reason", c.reason},
+                       {"deviation_norm_cm", c.deviation_t_norm_m * 100.0},
                        {"deviation_geodesic_deg", c.deviation_r_geodesic_rad * kRadToDeg},
                        {"check", cam.name + "/check.json"}});
     md += str("| [", cam.name, "](", cam.name, "/report.md) | ", refine::to_string(c.verdict),
@@ -99,8 +115,10 @@ void write_rig_summary(const std::filesystem::path& dir, const RigRunner& runner
   }
   const ordered_json j = {{"verdict", refine::to_string(verdict)},
                           {"cameras", cameras},
-                          {"thresholds", {{"drift_t_cm", o.drift_t_cm}, {"drift_r_deg", o.drift_r_deg},
-                                          {"max_sigma_share", o.max_sigma_share}}},
+                          {"thresholds",
+                           {{"drift_t_cm", o.drift_t_cm},
+                            {"drift_r_deg", o.drift_r_deg},
+                            {"max_sigma_share", o.max_sigma_share}}},
                           {"seconds", runner.seconds()}};
   core::write_file_atomic(dir / "check.json", j.dump(2) + "\n");
   core::write_file_atomic(dir / "report.md", md);
@@ -111,8 +129,9 @@ void write_rig_summary(const std::filesystem::path& dir, const RigRunner& runner
 /// the exit is 2.
 void run_check_rig(const CheckArgs& a, int threads) {
   if (!a.refine.start.init.empty()) {
-    throw ConfigError("--init: not with --rig (each camera is checked against its calibration "
-                      "in the rig file)");
+    throw ConfigError(
+        "--init: not with --rig (each camera is checked against its calibration "
+        "in the rig file)");
   }
   const io::Rig rig = io::read_rig(a.refine.frames.rig);
   core::OutputFolder folder(a.refine.out, a.refine.force, "check.json");
@@ -127,7 +146,8 @@ void run_check_rig(const CheckArgs& a, int threads) {
   for (size_t i = 0; i < checks.size(); ++i) {
     const CameraOutcome& cam = runner.outcomes()[i];
     if (!cam.ok) continue;
-    checks[i] = assess_check(cam.camera.run.result, cam.camera.run.solve.estimate_translation, a.check);
+    checks[i] =
+        assess_check(cam.camera.run.result, cam.camera.run.solve.estimate_translation, a.check);
     verdicts.push_back(checks[i].verdict);
     write_check_outputs(folder.staging() / cam.name, checks[i], cam.camera.run, a.check);
   }
@@ -136,7 +156,9 @@ void run_check_rig(const CheckArgs& a, int threads) {
   folder.commit();
   for (size_t i = 0; i < checks.size(); ++i) {
     const CameraOutcome& cam = runner.outcomes()[i];
-    if (cam.ok) std::fprintf(stderr, "%s: %s; %s\n", cam.name.c_str(), refine::to_string(checks[i].verdict), checks[i].reason.c_str());
+    if (cam.ok)
+      std::fprintf(stderr, "%s: %s; %s\n", cam.name.c_str(), refine::to_string(checks[i].verdict),
+                   checks[i].reason.c_str());
   }
   std::fprintf(stderr, "rig: %s; wrote %s/{check.json,report.md} and a folder per camera\n",
                refine::to_string(verdict), a.refine.out.c_str());
@@ -178,15 +200,18 @@ void run_check(const CheckArgs& a) {
 void register_check(CLI::App& app) {
   auto a = std::make_shared<CheckArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "check", "Is a calibration still right? Verdict ok (exit 0), drifted (3) or undetermined "
-               "(4), with no ground truth (docs/check.md)");
+      "check",
+      "Is a calibration still right? Verdict ok (exit 0), drifted (3) or undetermined "
+      "(4), with no ground truth (docs/check.md)");
   add_frame_options(cmd, &a->refine.frames);
   cmd->add_option("--init", a->refine.start.init,
                   "JSON file with the T_cam_lidar to check instead of the calibration's");
   cmd->add_option("--drift-t-cm", a->check.drift_t_cm,
-                  "A larger translation deviation (norm) is a drift [cm]")->capture_default_str();
+                  "A larger translation deviation (norm) is a drift [cm]")
+      ->capture_default_str();
   cmd->add_option("--drift-r-deg", a->check.drift_r_deg,
-                  "A larger rotation deviation (geodesic) is a drift [deg]")->capture_default_str();
+                  "A larger rotation deviation (geodesic) is a drift [deg]")
+      ->capture_default_str();
   cmd->add_option("--deskew", a->refine.deskew, kDeskewHelp);
   cmd->add_option("--hops", a->refine.hops,
                   "off (default): the refinement's edge search from its seven starts alone; on: "

@@ -11,6 +11,7 @@
 #include "calibformer/io/point_cloud_file.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/refine/pairing.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -69,12 +70,13 @@ void register_convert(CLI::App& app) {
       "convert", "Write a folder of scans (KITTI .bin, nuScenes .pcd.bin, PCD, PLY) as PCD or PLY");
   cmd->add_option("--scans", a->scans, "Folder of scans")->required();
   cmd->add_option("--to", a->to, "pcd or ply")->capture_default_str();
-  cmd->add_option("--encoding", a->encoding,
-                  "ascii, binary or binary_compressed (PCD only)")->capture_default_str();
+  cmd->add_option("--encoding", a->encoding, "ascii, binary or binary_compressed (PCD only)")
+      ->capture_default_str();
   cmd->add_option("--cloud-format", a->cloud_format,
                   "Input format: auto (by the name), kitti, nuscenes, pcd, ply")
       ->capture_default_str();
-  cmd->add_option("--out", a->out, "Output folder: one file a scan, times.txt where the input has one, convert.json")
+  cmd->add_option("--out", a->out,
+                  "Output folder: one file a scan, times.txt where the input has one, convert.json")
       ->required();
   cmd->add_flag("--force", a->force, "Replace an existing output folder");
   add_common_options(cmd, &a->common);

@@ -1,7 +1,6 @@
 /// `calibformer eval`: evaluate a checkpoint on a test split with fixed deviations and write
 /// metrics.json, per_frame.csv, table.md, histograms and overlays (docs/evaluation.md).
 
-#include <c10/util/StringUtil.h>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,15 +9,18 @@
 #include <string>
 #include <vector>
 
+#include <c10/util/StringUtil.h>
+
 #include "calibformer/config/config_io.h"
-#include "calibformer/tensor/device.h"
 #include "calibformer/core/error.h"
 #include "calibformer/dataset/kitti_dataset.h"
-#include "calibformer/io/perturbation_file.h"
 #include "calibformer/dataset/sample.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/report.h"
+#include "calibformer/io/perturbation_file.h"
 #include "calibformer/model/weights.h"
+#include "calibformer/tensor/device.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -51,8 +53,7 @@ std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
                                             std::string* source) {
   if (!a.perturbations.empty()) {
     *source = a.perturbations;
-    return io::deviations_for_frames(io::read_deviations(a.perturbations), frames,
-                                       a.perturbations);
+    return io::deviations_for_frames(io::read_deviations(a.perturbations), frames, a.perturbations);
   }
   geometry::PerturbationRange range;
   range.max_translation_m = run.max_translation_m;
@@ -64,8 +65,10 @@ std::vector<geometry::Pose> test_deviations(const EvalArgs& a,
   return io::deviations_for_frames(rows, frames, path.string());
 }
 
-eval::EvalOptions eval_options(const EvalArgs& a, const model::TrainedModel& loaded,
-                               size_t frames, const torch::Device& device) {
+eval::EvalOptions eval_options(const EvalArgs& a,
+                               const model::TrainedModel& loaded,
+                               size_t frames,
+                               const torch::Device& device) {
   eval::EvalOptions o;
   o.input = dataset::input_geometry(loaded.config.input);
   o.batch_size = a.batch_size;
@@ -83,8 +86,10 @@ eval::EvalOptions eval_options(const EvalArgs& a, const model::TrainedModel& loa
 }
 
 /// The run's description in the report: what was evaluated, and how.
-void describe_run(const EvalArgs& a, const model::TrainedModel& loaded,
-                  const eval::EvalOptions& o, eval::RunInfo& run) {
+void describe_run(const EvalArgs& a,
+                  const model::TrainedModel& loaded,
+                  const eval::EvalOptions& o,
+                  eval::RunInfo& run) {
   run.checkpoint = a.checkpoint;
   run.data = a.data;
   run.preset = a.preset;

@@ -2,10 +2,12 @@
 /// and the manifest NAME.json (docs/models.md).
 #include <cstdio>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "calibformer/train/export_model.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {

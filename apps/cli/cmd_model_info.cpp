@@ -5,6 +5,7 @@
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/model/model_info.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -39,8 +40,9 @@ void register_model_info(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("--set", options->overrides, "Override a config key, KEY=VALUE (repeatable)");
-  cmd->add_flag("--json", options->json,
-                "Print {\"parameters\", \"flops\", \"flops_by_stage\", \"feature_shapes\"} as JSON");
+  cmd->add_flag(
+      "--json", options->json,
+      "Print {\"parameters\", \"flops\", \"flops_by_stage\", \"feature_shapes\"} as JSON");
   cmd->add_option("--depth", options->depth, "Levels of the module tree to list")
       ->capture_default_str();
   add_common_options(cmd, &options->common);

@@ -4,10 +4,10 @@
 #include <memory>
 #include <string>
 
-
-#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 #include "calibformer/io/perturbation_file.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -25,7 +25,7 @@ void run_perturbations(const PerturbationArgs& a) {
   apply_common_options(a.common);
   if (a.frames > io::kMaxDeviations) {
     throw ConfigError(str("--frames ", a.frames, ": expected 1 to ", io::kMaxDeviations,
-                               " (frame names have six digits)"));
+                          " (frame names have six digits)"));
   }
   geometry::PerturbationRange range;
   range.max_translation_m = a.max_t_cm / 100.0;

@@ -8,15 +8,16 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
-#include "calibformer/io/image_io.h"
-#include "calibformer/io/camera_calib.h"
-#include "calibformer/io/kitti_calib.h"
-#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
+#include "calibformer/io/camera_calib.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/viz/overlay.h"
-#include "frame_input.h"
+
 #include "commands.h"
+#include "frame_input.h"
 
 namespace calibformer::cli {
 namespace {
@@ -39,7 +40,8 @@ nlohmann::json pose_json(const geometry::Pose& p) {
 /// The calibration's camera for an image of cols x rows px and its extrinsic: a KITTI file's
 /// pinhole, or a camera file's lens (tied to its image size). @throws ConfigError when a camera
 /// file holds no extrinsic and no --init is given; FormatError for an image of another size.
-std::pair<camera::Camera, geometry::Pose> read_calibration(const ProjectArgs& a, int cols,
+std::pair<camera::Camera, geometry::Pose> read_calibration(const ProjectArgs& a,
+                                                           int cols,
                                                            int rows) {
   if (is_kitti_calib(a.calib)) {
     const io::KittiCalib calib = io::read_kitti_calib(a.calib);
@@ -56,8 +58,10 @@ std::pair<camera::Camera, geometry::Pose> read_calibration(const ProjectArgs& a,
 
 /// Points in the image: through the lens for a lens model; for a pinhole, by the LiDAR image's
 /// pixel-centre rule and by the naive rectangle rule.
-std::pair<int64_t, int64_t> points_in_image(const camera::Camera& camera, const float* pts,
-                                            int64_t n, const geometry::Pose& T) {
+std::pair<int64_t, int64_t> points_in_image(const camera::Camera& camera,
+                                            const float* pts,
+                                            int64_t n,
+                                            const geometry::Pose& T) {
   if (camera.is_pinhole()) {
     const auto spec = geometry::full_image_spec(camera.K(), camera.width(), camera.height());
     return {geometry::count_points_in_image(pts, n, T, spec),

@@ -1,20 +1,20 @@
 /// `calibformer refine`: targetless multi-frame geometric refinement of T_cam_lidar.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <optional>
 #include <string>
 
-
-#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
+#include "calibformer/core/str.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/refine/report.h"
+
 #include "commands.h"
 #include "frame_input.h"
 #include "refine_request.h"
@@ -54,8 +54,11 @@ const char* const kSigmaHelp =
     "step: the jackknife by one Gauss-Newton step a group; covariance: the solver's covariance "
     "with the floor (docs/refine.md \"Uncertainty\")";
 
-refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& a,
-                                 const StartOptions& start, int threads, bool progress) {
+refine::RefineRun refine_request(const FrameRequest& request,
+                                 const RefineArgs& a,
+                                 const StartOptions& start,
+                                 int threads,
+                                 bool progress) {
   const auto t0 = std::chrono::steady_clock::now();
   refine::RefineRun run;
   run.solve = solve_options(a, threads);
@@ -63,8 +66,7 @@ refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& 
   apply_deskew_mode(a.deskew, &prepare);
   const std::optional<bool> translation = parse_auto_on_off("--translation", a.translation);
   prepare.threads = threads;
-  const StartPose begin =
-      prepare_run(request, start, a.gt, prepare, "refine", &run, progress);
+  const StartPose begin = prepare_run(request, start, a.gt, prepare, "refine", &run, progress);
   run.solve.estimate_translation =
       translation.value_or(run.prepared.frames.size() >= refine::kMinFramesForTranslation);
   const int64_t stages = static_cast<int64_t>(prepare.image.edge_widths_px.size());
@@ -80,7 +82,7 @@ refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& 
       });
   if (bar) {
     bar->finish(run.result.kept_start || !run.result.determinacy.determined ? "start kept"
-                                                                             : "refined");
+                                                                            : "refined");
   }
   refine::release_features(&run.prepared);
   run.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -93,8 +95,7 @@ void run_refine(const RefineArgs& a) {
   const int threads = apply_common_options(a.common);
   if (!a.frames.rig.empty()) return run_refine_rig(a, threads);
   core::OutputFolder out(a.out, a.force);
-  const refine::RefineRun run =
-      refine_request(resolve_frames(a.frames), a, a.start, threads, true);
+  const refine::RefineRun run = refine_request(resolve_frames(a.frames), a, a.start, threads, true);
   const auto result = refine::refine_result_json(run);
   refine::write_refine_outputs(out.staging(), run, result);
   out.commit();

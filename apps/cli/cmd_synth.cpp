@@ -17,6 +17,7 @@
 #include "calibformer/synth/synth_config.h"
 #include "calibformer/synth/synth_sequence.h"
 #include "calibformer/viz/overlay.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -48,8 +49,9 @@ cv::Mat letterbox(const cv::Mat& image) {
   const double s = std::min(static_cast<double>(kSheetTileWidth) / image.cols,
                             static_cast<double>(kSheetTileHeight) / image.rows);
   cv::Mat scaled;
-  cv::resize(image, scaled, cv::Size(std::max(1, static_cast<int>(image.cols * s)),
-                                     std::max(1, static_cast<int>(image.rows * s))),
+  cv::resize(image, scaled,
+             cv::Size(std::max(1, static_cast<int>(image.cols * s)),
+                      std::max(1, static_cast<int>(image.rows * s))),
              0, 0, cv::INTER_AREA);
   cv::Mat tile(kSheetTileHeight, kSheetTileWidth, CV_8UC3, cv::Scalar(0, 0, 0));
   scaled.copyTo(tile(cv::Rect((kSheetTileWidth - scaled.cols) / 2,
@@ -60,7 +62,8 @@ cv::Mat letterbox(const cv::Mat& image) {
 /// The middle frame of each sequence (at most 16) read back from the written files, its points
 /// projected with the sequence's true mount and coloured by depth, labelled with the rig; cut to
 /// 5 bits a channel to keep the file small.
-void write_contact_sheet(const synth::SynthConfig& cfg, const std::string& out,
+void write_contact_sheet(const synth::SynthConfig& cfg,
+                         const std::string& out,
                          const std::string& path) {
   const int64_t frame = cfg.num_frames / 2;
   std::vector<cv::Mat> tiles;
@@ -77,8 +80,8 @@ void write_contact_sheet(const synth::SynthConfig& cfg, const std::string& out,
     if (seq.draw()) {
       const synth::RigDraw& d = *seq.draw();
       label += str(" ", camera::to_string(seq.camera().model()), " hfov ",
-                        static_cast<int>(std::lround(d.hfov_rad * 180 / M_PI)), " ", d.lidar_name,
-                        " heading ", static_cast<int>(std::lround(d.heading_rad * 180 / M_PI)));
+                   static_cast<int>(std::lround(d.hfov_rad * 180 / M_PI)), " ", d.lidar_name,
+                   " heading ", static_cast<int>(std::lround(d.heading_rad * 180 / M_PI)));
     }
     viz::draw_label(tile, label);
     tiles.push_back(tile);
@@ -94,7 +97,8 @@ void write_contact_sheet(const synth::SynthConfig& cfg, const std::string& out,
 synth::RigCameraConfig parse_rig_camera(const std::string& spec) {
   const auto first = spec.find(':'), second = spec.find(':', first + 1);
   if (first == std::string::npos || second == std::string::npos) {
-    throw ConfigError("--rig-camera " + spec + ": expected NAME:MODEL:YAW_DEG, e.g. left:equidistant:-90");
+    throw ConfigError("--rig-camera " + spec +
+                      ": expected NAME:MODEL:YAW_DEG, e.g. left:equidistant:-90");
   }
   synth::RigCameraConfig r;
   r.name = spec.substr(0, first);

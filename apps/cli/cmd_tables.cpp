@@ -5,6 +5,7 @@
 
 #include "calibformer/core/file_util.h"
 #include "calibformer/eval/paper_tables.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -32,8 +33,9 @@ void run_tables(const TablesArgs& a) {
 void register_tables(CLI::App& app) {
   auto a = std::make_shared<TablesArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "tables", "Write the paper's Tables I-IV (its rows next to ours) from the evaluations of "
-                "scripts/reproduce_paper.sh");
+      "tables",
+      "Write the paper's Tables I-IV (its rows next to ours) from the evaluations of "
+      "scripts/reproduce_paper.sh");
   cmd->add_option("--eval-dir", a->eval_dir,
                   "Folder with one eval folder per row (table1_dev05, ablation_wo_swin, ...)")
       ->required()

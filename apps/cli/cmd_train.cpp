@@ -9,6 +9,7 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/tensor/device.h"
 #include "calibformer/train/trainer.h"
+
 #include "commands.h"
 #include "run_control.h"
 

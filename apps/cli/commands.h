@@ -2,7 +2,6 @@
 /// @file Subcommand registration. Each cmd_*.cpp parses its flags and wires library calls;
 /// no logic lives here. Only main.cpp catches exceptions.
 #include <optional>
-
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -13,7 +12,7 @@ namespace calibformer::cli {
 
 /// Flags every computing command shares.
 struct CommonOptions {
-  std::optional<int> threads;  ///< --threads N (default: the hardware's core count)
+  std::optional<int> threads;   ///< --threads N (default: the hardware's core count)
   std::string onednn = "auto";  ///< --onednn auto|on|off (tensor::set_onednn)
 };
 
@@ -27,7 +26,7 @@ struct StartOptions {
 /// The starting extrinsic and what it came from.
 struct StartPose {
   geometry::Pose T_cam_lidar = geometry::Pose::Identity();
-  std::string source;  ///< "calibration file", "init file" or "perturbed calibration"
+  std::string source;      ///< "calibration file", "init file" or "perturbed calibration"
   bool perturbed = false;  ///< the calibration file's extrinsic is then the truth
 };
 

@@ -5,11 +5,10 @@
 #include <cmath>
 #include <cstdio>
 
-
-#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
+#include "calibformer/core/str.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/velodyne_io.h"
 
@@ -25,7 +24,7 @@ constexpr double kMaxElevationOffsetDeg = 2.0;
 double elevation_offset_rad(double deg) {
   if (!std::isfinite(deg) || std::fabs(deg) > kMaxElevationOffsetDeg) {
     throw ConfigError(str("--lidar-elevation-offset-deg ", deg, ": expected a value within +-",
-                               kMaxElevationOffsetDeg, " deg (KITTI HDL-64E scans: 0.205)"));
+                          kMaxElevationOffsetDeg, " deg (KITTI HDL-64E scans: 0.205)"));
   }
   return deg * M_PI / 180.0;
 }
@@ -55,8 +54,10 @@ std::vector<refine::FrameSource> paired_sources(const FrameOptions& a, FrameRequ
   }
   r->pairing = refine::to_string(paired.method);
   r->largest_pair_gap_ms = paired.largest_gap_s * 1000.0;
-  std::fprintf(stderr, "calibformer: paired %zu frames by %s (largest gap %.1f ms, %zu files "
-               "skipped)\n", paired.sources.size(), r->pairing.c_str(), r->largest_pair_gap_ms,
+  std::fprintf(stderr,
+               "calibformer: paired %zu frames by %s (largest gap %.1f ms, %zu files "
+               "skipped)\n",
+               paired.sources.size(), r->pairing.c_str(), r->largest_pair_gap_ms,
                paired.skipped.size());
   r->rejected.insert(r->rejected.end(), paired.skipped.begin(), paired.skipped.end());
   return paired.sources;
@@ -75,18 +76,19 @@ std::vector<refine::FrameSource> frame_sources(const FrameOptions& a, FrameReque
     return sources;
   }
   if (a.sequence.empty()) {
-    refine::FrameSource one{std::filesystem::path(a.cloud).stem().string(), a.image, a.cloud, {},
-                            0.0};
+    refine::FrameSource one{
+        std::filesystem::path(a.cloud).stem().string(), a.image, a.cloud, {}, 0.0};
     one.cloud_format = format;
     one.elevation_offset_rad = elevation;
     return {one};
   }
   refine::SequenceSelection selection = frame_selection(a);
-  auto sources = refine::list_sequence_frames(a.sequence, selection,
-                                              refine::ScanTiming{}.period_s, rejected);
+  auto sources =
+      refine::list_sequence_frames(a.sequence, selection, refine::ScanTiming{}.period_s, rejected);
   const int64_t budget = sources.empty() ? kMaxFrames : frames_in_budget(sources.front().image);
   if (static_cast<int64_t>(sources.size()) > budget) {
-    std::fprintf(stderr, "calibformer: warning: %lld frames of this image size fit the "
+    std::fprintf(stderr,
+                 "calibformer: warning: %lld frames of this image size fit the "
                  "3.5 GB feature budget; using %lld evenly spaced frames\n",
                  static_cast<long long>(budget), static_cast<long long>(budget));
     selection.max_frames = budget;
@@ -241,15 +243,17 @@ FrameRequest resolve_frames(const FrameOptions& a) {
   const bool a_folder_flag = !a.images.empty() || !a.scans.empty();
   const int given = (a.sequence.empty() ? 0 : 1) + (a_frame_flag ? 1 : 0) + (a_folder_flag ? 1 : 0);
   if (given != 1 || (a_frame_flag && !one_frame) || (a_folder_flag && !folders)) {
-    throw ConfigError("give one of --sequence DIR, --images DIR with --scans DIR, or --image IMG "
-                      "with --cloud SCAN");
+    throw ConfigError(
+        "give one of --sequence DIR, --images DIR with --scans DIR, or --image IMG "
+        "with --cloud SCAN");
   }
   if (one_frame && !a.frames.empty()) {
     throw ConfigError("--frames needs --sequence or --images/--scans");
   }
   if (!a.sequence.empty() && !std::filesystem::is_directory(a.sequence)) {
-    throw ConfigError(str("--sequence '", a.sequence, "': no such folder (expected a KITTI "
-                               "odometry sequence with image_2/, velodyne/ and calib.txt)"));
+    throw ConfigError(str("--sequence '", a.sequence,
+                          "': no such folder (expected a KITTI "
+                          "odometry sequence with image_2/, velodyne/ and calib.txt)"));
   }
   const std::string calib_path =
       a.calib.empty() && !a.sequence.empty() ? a.sequence + "/calib.txt" : a.calib;
@@ -269,12 +273,14 @@ FrameRequest resolve_frames(const FrameOptions& a) {
   return r;
 }
 
-std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& a, const io::Rig& rig,
+std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& a,
+                                             const io::Rig& rig,
                                              int64_t budget_frames) {
   if (!a.sequence.empty() || !a.image.empty() || !a.cloud.empty() || !a.calib.empty() ||
       !a.images.empty() || !a.scans.empty()) {
-    throw ConfigError("--rig names the frames and calibrations: give no --sequence, --image, "
-                      "--cloud, --images, --scans or --calib with it");
+    throw ConfigError(
+        "--rig names the frames and calibrations: give no --sequence, --image, "
+        "--cloud, --images, --scans or --calib with it");
   }
   refine::SequenceSelection selection;
   if (!a.frames.empty()) selection.range = refine::parse_frame_range(a.frames);
@@ -305,9 +311,13 @@ std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& a, const io::Ri
   return requests;
 }
 
-StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
-                      const std::string& gt, const refine::PrepareOptions& options,
-                      const std::string& command, refine::RefineRun* run, bool progress) {
+StartPose prepare_run(const FrameRequest& request,
+                      const StartOptions& start,
+                      const std::string& gt,
+                      const refine::PrepareOptions& options,
+                      const std::string& command,
+                      refine::RefineRun* run,
+                      bool progress) {
   run->calib = request.calib;
   run->camera = request.camera;
   run->camera_file = request.camera_file;
@@ -344,7 +354,7 @@ StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
   }
   if (prepared.frames.empty()) {
     throw Error(str("no usable frame (", prepared.rejected.size(),
-                         " rejected, reasons above); nothing written"));
+                    " rejected, reasons above); nothing written"));
   }
   run->prepared = std::move(prepared);
   run->prepare_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -8,12 +8,13 @@
 #include <CLI/CLI.hpp>
 
 #include "calibformer/camera/camera.h"
+#include "calibformer/geometry/pose.h"
 #include "calibformer/io/camera_calib.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/rig.h"
-#include "calibformer/geometry/pose.h"
 #include "calibformer/refine/pairing.h"
 #include "calibformer/refine/report.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -58,7 +59,8 @@ FrameRequest resolve_frames(const FrameOptions& options);
 /// listing at most `max_frames` frames and at most `budget_frames`. The rig's scan format and
 /// elevation offset apply. @throws ConfigError for flags --rig excludes; IoError /
 /// FormatError naming the rig file and key.
-std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& options, const io::Rig& rig,
+std::vector<FrameRequest> resolve_rig_frames(const FrameOptions& options,
+                                             const io::Rig& rig,
                                              int64_t budget_frames);
 
 /// Frames of `first_image`'s size that fit the 3.5 GB feature budget.
@@ -69,9 +71,13 @@ int64_t frames_in_budget(const std::filesystem::path& first_image);
 /// a progress bar, warning about each rejected one (`command` names the warnings).
 /// @throws ConfigError for a bad start; Error when no frame is usable (exit 1; nothing written).
 /// `progress` false: no progress bar (cameras prepared in parallel), warnings still printed.
-StartPose prepare_run(const FrameRequest& request, const StartOptions& start,
-                      const std::string& gt, const refine::PrepareOptions& options,
-                      const std::string& command, refine::RefineRun* run, bool progress = true);
+StartPose prepare_run(const FrameRequest& request,
+                      const StartOptions& start,
+                      const std::string& gt,
+                      const refine::PrepareOptions& options,
+                      const std::string& command,
+                      refine::RefineRun* run,
+                      bool progress = true);
 
 /// "on" | "off". @throws ConfigError naming the flag.
 bool parse_on_off(const std::string& flag, const std::string& value);

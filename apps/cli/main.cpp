@@ -12,8 +12,9 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
 #include "calibformer/core/threads.h"
-#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/perturbation.h"
+#include "calibformer/io/kitti_calib.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -31,12 +32,11 @@ void add_start_options(CLI::App* cmd, StartOptions* options) {
                                "JSON file with the starting T_cam_lidar (4x4 rows)");
   auto* t = cmd->add_option("--perturb-t-cm", options->perturb_t_cm,
                             "Start from the calibration moved by up to T cm per axis");
-  auto* r = cmd->add_option("--perturb-r-deg", options->perturb_r_deg,
-                            "... and by up to R deg per axis");
+  auto* r =
+      cmd->add_option("--perturb-r-deg", options->perturb_r_deg, "... and by up to R deg per axis");
   t->excludes(init);
   r->excludes(init);
-  cmd->add_option("--seed", options->seed, "Seed of the perturbation")
-      ->check(non_negative_seed());
+  cmd->add_option("--seed", options->seed, "Seed of the perturbation")->check(non_negative_seed());
 }
 
 StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_calib) {
@@ -68,8 +68,8 @@ StartPose resolve_start(const StartOptions& options, const geometry::Pose& T_cal
 void check_flag_range(const char* flag, double value, double lo, double hi, bool lo_included) {
   const bool above_lo = lo_included ? value >= lo : value > lo;
   if (!(above_lo && value <= hi)) {
-    throw ConfigError(str(flag, " ", value, ": expected a value in ", lo_included ? "[" : "(",
-                               lo, ", ", hi, "]"));
+    throw ConfigError(str(flag, " ", value, ": expected a value in ", lo_included ? "[" : "(", lo,
+                          ", ", hi, "]"));
   }
 }
 

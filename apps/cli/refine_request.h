@@ -3,6 +3,7 @@
 #include <string>
 
 #include "calibformer/refine/report.h"
+
 #include "commands.h"
 #include "frame_input.h"
 
@@ -25,7 +26,10 @@ extern const char* const kSigmaHelp;
 
 /// Prepares and refines one camera's frames from `start`; with `progress` false no progress
 /// bars are drawn (the cameras of a rig run in parallel).
-refine::RefineRun refine_request(const FrameRequest& request, const RefineArgs& a,
-                                 const StartOptions& start, int threads, bool progress);
+refine::RefineRun refine_request(const FrameRequest& request,
+                                 const RefineArgs& a,
+                                 const StartOptions& start,
+                                 int threads,
+                                 bool progress);
 
 }  // namespace calibformer::cli

@@ -13,6 +13,7 @@
 #include "calibformer/core/str.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/geometry/pose_error.h"
+
 #include "commands.h"
 
 namespace calibformer::cli {
@@ -34,7 +35,8 @@ ordered_json truth_json(const refine::RefineRun& run) {
 }
 }  // namespace
 
-PairCheck check_pair(const io::RigPair& pair, const geometry::Pose& T_to_lidar,
+PairCheck check_pair(const io::RigPair& pair,
+                     const geometry::Pose& T_to_lidar,
                      const geometry::Pose& T_from_lidar) {
   const geometry::Pose implied = T_to_lidar * T_from_lidar.inverse();
   const geometry::Pose E = implied * pair.T_to_from.inverse();
@@ -104,8 +106,8 @@ std::vector<PairCheck> RigRunner::pair_checks() const {
     const CameraOutcome* from = find(pair.from);
     const CameraOutcome* to = find(pair.to);
     if (from == nullptr || to == nullptr) continue;
-    checks.push_back(check_pair(pair, to->camera.run.result.T_cam_lidar,
-                                from->camera.run.result.T_cam_lidar));
+    checks.push_back(
+        check_pair(pair, to->camera.run.result.T_cam_lidar, from->camera.run.result.T_cam_lidar));
   }
   return checks;
 }
@@ -141,7 +143,9 @@ ordered_json RigRunner::summary_json(const std::vector<PairCheck>& pairs) const 
   }
   ordered_json pair_rows = ordered_json::array();
   for (const auto& p : pairs) {
-    pair_rows.push_back({{"from", p.from}, {"to", p.to}, {"rotation_deg", p.rotation_deg},
+    pair_rows.push_back({{"from", p.from},
+                         {"to", p.to},
+                         {"rotation_deg", p.rotation_deg},
                          {"translation_cm", p.translation_cm}});
   }
   return {{"rig", rig_.cameras.size()},
@@ -166,22 +170,22 @@ std::string RigRunner::summary_markdown(const std::vector<PairCheck>& pairs,
     }
     const auto& run = o.camera.run;
     const auto t = truth_json(run);
-    const std::string truth =
-        t.is_null() ? "-"
-                    : str(fixed(t["start_translation_cm"], 2), " cm / ",
-                          fixed(t["start_rotation_deg"], 3), " deg -> ",
-                          fixed(t["result_translation_cm"], 2), " cm / ",
-                          fixed(t["result_rotation_deg"], 3), " deg");
-    md += str("| [", o.name, "](", o.name, "/report.md) | ", lens, " | ",
-              run.prepared.frames.size(), " | ", fixed(run.result.score_before.value, 4), " -> ",
-              fixed(run.result.score_after.value, 4), " | ", truth, " | ",
-              run.result.kept_start || !run.result.determinacy.determined ? "start kept"
-                                                                          : "refined",
-              " |\n");
+    const std::string truth = t.is_null() ? "-"
+                                          : str(fixed(t["start_translation_cm"], 2), " cm / ",
+                                                fixed(t["start_rotation_deg"], 3), " deg -> ",
+                                                fixed(t["result_translation_cm"], 2), " cm / ",
+                                                fixed(t["result_rotation_deg"], 3), " deg");
+    md +=
+        str("| [", o.name, "](", o.name, "/report.md) | ", lens, " | ", run.prepared.frames.size(),
+            " | ", fixed(run.result.score_before.value, 4), " -> ",
+            fixed(run.result.score_after.value, 4), " | ", truth, " | ",
+            run.result.kept_start || !run.result.determinacy.determined ? "start kept" : "refined",
+            " |\n");
   }
   if (!pairs.empty()) {
-    md += "\nCalibrated pairs: the relative pose the two LiDAR calibrations imply, against the "
-          "known one (an accuracy check that needs no LiDAR ground truth).\n\n";
+    md +=
+        "\nCalibrated pairs: the relative pose the two LiDAR calibrations imply, against the "
+        "known one (an accuracy check that needs no LiDAR ground truth).\n\n";
     md += "| from | to | rotation [deg] | translation [cm] |\n|---|---|---|---|\n";
     for (const auto& p : pairs) {
       md += str("| ", p.from, " | ", p.to, " | ", fixed(p.rotation_deg, 4), " | ",
@@ -225,10 +229,16 @@ std::string RigRunner::failure_message() const {
   return msg + " (the other cameras' results are written)";
 }
 
-void run_rig_command(const FrameOptions& frames, const StartOptions& start,
-                     const std::string& gt, const std::string& out, bool force, int threads,
-                     const std::string& command, const RigCameraJob& job) {
-  if (!gt.empty()) throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
+void run_rig_command(const FrameOptions& frames,
+                     const StartOptions& start,
+                     const std::string& gt,
+                     const std::string& out,
+                     bool force,
+                     int threads,
+                     const std::string& command,
+                     const RigCameraJob& job) {
+  if (!gt.empty())
+    throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
   const io::Rig rig = io::read_rig(frames.rig);
   core::OutputFolder folder(out, force);
   RigRunner runner(rig, frames, threads);

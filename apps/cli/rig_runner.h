@@ -14,6 +14,7 @@
 
 #include "calibformer/io/rig.h"
 #include "calibformer/refine/report.h"
+
 #include "frame_input.h"
 
 namespace calibformer::cli {
@@ -41,7 +42,8 @@ struct PairCheck {
   double rotation_deg = 0.0;    ///< geodesic angle of E
   double translation_cm = 0.0;  ///< |translation of E|
 };
-PairCheck check_pair(const io::RigPair& pair, const geometry::Pose& T_to_lidar,
+PairCheck check_pair(const io::RigPair& pair,
+                     const geometry::Pose& T_to_lidar,
                      const geometry::Pose& T_from_lidar);
 
 class RigRunner {
@@ -92,8 +94,13 @@ using RigCameraJob =
 /// the outputs into `out` as one folder (--force as for one camera), prints the summary, and
 /// then throws Error naming the failed cameras, if any. @throws ConfigError for --gt, which
 /// --rig excludes; IoError / FormatError naming the rig file.
-void run_rig_command(const FrameOptions& frames, const StartOptions& start,
-                     const std::string& gt, const std::string& out, bool force, int threads,
-                     const std::string& command, const RigCameraJob& job);
+void run_rig_command(const FrameOptions& frames,
+                     const StartOptions& start,
+                     const std::string& gt,
+                     const std::string& out,
+                     bool force,
+                     int threads,
+                     const std::string& command,
+                     const RigCameraJob& job);
 
 }  // namespace calibformer::cli

@@ -2,10 +2,10 @@
 /// @file Where the commands find shipped models (docs/models.md): the folder named by the
 /// environment variable CALIBFORMER_MODELS_DIR, else the source tree's models/ (fixed when the
 /// command is built). Only the command reads the environment; the library takes paths.
-#include <torch/types.h>
-
 #include <filesystem>
 #include <string>
+
+#include <torch/types.h>
 
 #include "calibformer/model/shipped.h"
 

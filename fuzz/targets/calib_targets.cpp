@@ -1,10 +1,11 @@
 // Fuzz targets of the KITTI calibration readers and the pose JSON reader (fuzz_targets.h).
 #include <filesystem>
 
-#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/io/camera_calib.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/rig.h"
+
 #include "fuzz_targets.h"
 #include "target_util.h"
 

@@ -2,6 +2,7 @@
 #include <filesystem>
 
 #include "calibformer/model/weights.h"
+
 #include "fuzz_targets.h"
 #include "target_util.h"
 

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "calibformer/config/config_io.h"
+
 #include "fuzz_targets.h"
 #include "target_util.h"
 

@@ -8,6 +8,7 @@
 #include "calibformer/io/kitti_sequence.h"
 #include "calibformer/io/perturbation_file.h"
 #include "calibformer/io/velodyne_io.h"
+
 #include "fuzz_targets.h"
 #include "target_util.h"
 
@@ -48,9 +49,11 @@ void point_cloud(const uint8_t* data, size_t size) {
       check_scan(c, call);
       const auto n = static_cast<size_t>(c.size());
       expect_result(c.ring.empty() || c.ring.size() == n, call, "returned rings of another size");
-      expect_result(c.time_s.empty() || c.time_s.size() == n, call, "returned times of another size");
+      expect_result(c.time_s.empty() || c.time_s.size() == n, call,
+                    "returned times of another size");
       for (const double t : c.time_s) {
-        expect_result(std::isfinite(t) && t >= 0.0 && t <= 0.5, call, "returned a time outside [0, 0.5] s");
+        expect_result(std::isfinite(t) && t >= 0.0 && t <= 0.5, call,
+                      "returned a time outside [0, 0.5] s");
       }
     });
   }

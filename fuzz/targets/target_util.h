@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "calibformer/core/error.h"
+
 #include "fuzz_targets.h"
 
 namespace calibformer::fuzz {

@@ -20,9 +20,7 @@ TEST(AcceptStageTest, AHigherScoreIsTaken) {
   EXPECT_TRUE(a.reasons.empty());
 }
 
-TEST(AcceptStageTest, AnEqualScoreIsTaken) {
-  EXPECT_TRUE(accept_stage("refine", 0.5, 0.5).taken);
-}
+TEST(AcceptStageTest, AnEqualScoreIsTaken) { EXPECT_TRUE(accept_stage("refine", 0.5, 0.5).taken); }
 
 TEST(AcceptStageTest, ALowerScoreIsNotTakenAndSaysWhy) {
   const Acceptance a = accept_stage("fusion 1", 0.41, 0.52);
@@ -117,7 +115,8 @@ TEST(RefinementOutcomeTest, AFailedSolveFromTheStartLosesToADeterminedOne) {
   undetermined.score_before.value = 0.30;  // the start's score
   undetermined.score_refined.value = 0.90;
   undetermined.determinacy.determined = false;
-  StageOutcome from_start = refinement_outcome({"refine from start", geometry::Pose::Identity(), "start"}, undetermined);
+  StageOutcome from_start =
+      refinement_outcome({"refine from start", geometry::Pose::Identity(), "start"}, undetermined);
   const std::vector<StageOutcome> runs = {run_scoring("refine", 0.55), from_start};
   const auto a = accept_refinements(runs, 0.50);
   EXPECT_TRUE(a[0].taken);

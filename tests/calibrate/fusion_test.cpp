@@ -1,10 +1,11 @@
 // The robust fusion of per-frame estimates: outliers, a known spread, degenerate inputs.
+#include "calibformer/calibrate/fusion.h"
+
 #include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
 
-#include "calibformer/calibrate/fusion.h"
 #include "calibformer/core/error.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/update.h"
@@ -19,8 +20,10 @@ geometry::Pose truth() {
 }
 
 /// Per-frame estimates: exp(xi) * truth with xi ~ N(0, sigma) per axis.
-std::vector<geometry::Pose> noisy(int n, const Eigen::Vector3d& sigma_m,
-                                  const Eigen::Vector3d& sigma_rad, uint32_t seed) {
+std::vector<geometry::Pose> noisy(int n,
+                                  const Eigen::Vector3d& sigma_m,
+                                  const Eigen::Vector3d& sigma_rad,
+                                  uint32_t seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> unit(0.0, 1.0);
   std::vector<geometry::Pose> out;
@@ -50,7 +53,8 @@ TEST(FusionTest, TwentyPercentOutliersFiveDegreesOffStayWithinOnePointTwoTimesTh
       const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
       refine::Vector6d xi;
       xi << 0.0, 0.0, 0.0, 5.0 * kDeg * axis;
-      frames[static_cast<size_t>(5 * i)] = refine::apply_update(xi, frames[static_cast<size_t>(5 * i)]);
+      frames[static_cast<size_t>(5 * i)] =
+          refine::apply_update(xi, frames[static_cast<size_t>(5 * i)]);
     }
     const auto dirty = fuse_estimates(frames);
     EXPECT_EQ(dirty.inliers, 16) << "trial " << trial;
@@ -67,7 +71,8 @@ TEST(FusionTest, TwentyPercentOutliersFiveDegreesOffStayWithinOnePointTwoTimesTh
 TEST(FusionTest, RecoversAKnownSpreadPerAxis) {
   const Eigen::Vector3d sigma_m(0.01, 0.03, 0.05), sigma_rad(0.1 * kDeg, 0.3 * kDeg, 0.5 * kDeg);
   const auto r = fuse_estimates(noisy(400, sigma_m, sigma_rad, 7));
-  EXPECT_EQ(r.inliers, 400 - static_cast<int64_t>(std::count(r.outlier.begin(), r.outlier.end(), 1)));
+  EXPECT_EQ(r.inliers,
+            400 - static_cast<int64_t>(std::count(r.outlier.begin(), r.outlier.end(), 1)));
   for (int k = 0; k < 3; ++k) {
     EXPECT_NEAR(r.spread_translation_m[k], sigma_m[k], 0.12 * sigma_m[k]) << "axis " << k;
     EXPECT_NEAR(r.spread_rotation_rad[k], sigma_rad[k], 0.12 * sigma_rad[k]) << "axis " << k;

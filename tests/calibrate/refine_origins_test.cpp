@@ -6,6 +6,7 @@
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/update.h"
+
 #include "testutil/refine_drive.h"
 
 namespace calibformer {
@@ -50,8 +51,7 @@ TEST(RefineFromOriginsTest, TheOriginThatRefinesToTheBetterScoreWinsWhateverItsP
     const refine::RefineResult& res = r.results[i];
     const bool determined = res.determinacy.determined;
     EXPECT_TRUE(r.runs[i].T_estimate.isApprox(determined ? res.T_refined : res.T_start));
-    EXPECT_EQ(r.runs[i].score.value,
-              determined ? res.score_refined.value : res.score_before.value);
+    EXPECT_EQ(r.runs[i].score.value, determined ? res.score_refined.value : res.score_before.value);
   }
   EXPECT_TRUE(r.results[1].determinacy.determined) << r.results[1].determinacy.reason;
   const auto won = geometry::pose_error(r.runs[1].T_estimate, T_gt);

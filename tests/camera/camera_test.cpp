@@ -63,8 +63,8 @@ Camera folding_equidistant() {
 
 /// KITTI-360 image_02.yaml (Mei): valid to 116.9 deg, where xi > 1 folds the sphere.
 Camera kitti360_omni() {
-  return Camera::make(LensModel::kOmni, 1400, 1400, 1.3363e+03, 1.3357e+03, 7.1694e+02,
-                      7.0576e+02, {2.2134, 1.6798e-02, 1.6548, 4.2223e-04, 4.2462e-04});
+  return Camera::make(LensModel::kOmni, 1400, 1400, 1.3363e+03, 1.3357e+03, 7.1694e+02, 7.0576e+02,
+                      {2.2134, 1.6798e-02, 1.6548, 4.2223e-04, 4.2462e-04});
 }
 
 /// A 183-deg Mei lens (xi < 1) whose radial distortion turns at the edge of its image circle.
@@ -94,10 +94,14 @@ struct NamedCamera {
 void PrintTo(const NamedCamera& c, std::ostream* os) { *os << c.name; }
 
 std::vector<NamedCamera> all_cameras() {
-  return {{"KittiPinhole", kitti_pinhole()},       {"KittiRadtan", kitti_radtan()},
-          {"RationalRadtan", rational_radtan()},   {"WideEquidistant", wide_equidistant()},
-          {"FoldingEquidistant", folding_equidistant()}, {"Kitti360Omni", kitti360_omni()},
-          {"Omni180", omni_180()},                 {"DoubleSphere", double_sphere()}};
+  return {{"KittiPinhole", kitti_pinhole()},
+          {"KittiRadtan", kitti_radtan()},
+          {"RationalRadtan", rational_radtan()},
+          {"WideEquidistant", wide_equidistant()},
+          {"FoldingEquidistant", folding_equidistant()},
+          {"Kitti360Omni", kitti360_omni()},
+          {"Omni180", omni_180()},
+          {"DoubleSphere", double_sphere()}};
 }
 
 // Sampling helpers.
@@ -150,8 +154,9 @@ double pixel_tol(const Camera& cam, const Eigen::Vector2d& uv) {
 }
 
 /// Central differences of project() at p, step h.
-Eigen::Matrix<double, 2, 3> numeric_jacobian(const Camera& cam, const Eigen::Vector3d& p,
-                                              double h) {
+Eigen::Matrix<double, 2, 3> numeric_jacobian(const Camera& cam,
+                                             const Eigen::Vector3d& p,
+                                             double h) {
   Eigen::Matrix<double, 2, 3> j;
   for (int c = 0; c < 3; ++c) {
     Eigen::Vector3d plus = p, minus = p;
@@ -228,7 +233,8 @@ TEST_P(CameraModelTest, JacobianMatchesCentralDifferences) {
     ASSERT_TRUE(cam().project(p, &uv_plain));
     EXPECT_LT((uv - uv_plain).norm(), pixel_tol(cam(), uv));  // Jets round differently
     const Eigen::Matrix<double, 2, 3> numeric = numeric_jacobian(cam(), p, 1e-5 * p.norm());
-    EXPECT_LT((j - numeric).norm(), 1e-6 * j.norm()) << dir.transpose() << "\n" << j << "\n"
+    EXPECT_LT((j - numeric).norm(), 1e-6 * j.norm()) << dir.transpose() << "\n"
+                                                     << j << "\n"
                                                      << numeric;
   }
 }
@@ -332,8 +338,8 @@ TEST_P(CameraModelTest, EqualityComparesEveryParameter) {
   const auto remade = [&c](double dfx, int dw, double dcoeff) {
     std::vector<double> coeffs = c.coeffs();
     if (!coeffs.empty()) coeffs.back() += dcoeff;
-    return Camera::make(c.model(), c.width() + dw, c.height(), c.fx() + dfx, c.fy(), c.cx(),
-                        c.cy(), coeffs, c.skew());
+    return Camera::make(c.model(), c.width() + dw, c.height(), c.fx() + dfx, c.fy(), c.cx(), c.cy(),
+                        coeffs, c.skew());
   };
   EXPECT_EQ(remade(0, 0, 0), c);
   EXPECT_NE(remade(1e-9, 0, 0), c);
@@ -351,7 +357,9 @@ TEST_P(CameraModelTest, DescribeNamesModelSizeAndIntrinsics) {
                           HasSubstr(str("fx=", cam().fx())), HasSubstr(str("cy=", cam().cy()))));
 }
 
-INSTANTIATE_TEST_SUITE_P(AllModels, CameraModelTest, ::testing::ValuesIn(all_cameras()),
+INSTANTIATE_TEST_SUITE_P(AllModels,
+                         CameraModelTest,
+                         ::testing::ValuesIn(all_cameras()),
                          [](const ::testing::TestParamInfo<NamedCamera>& param_info) {
                            return param_info.param.name;
                          });
@@ -364,7 +372,8 @@ std::vector<cv::Point3d> cv_points(const std::vector<Eigen::Vector3d>& dirs) {
   return points;
 }
 
-void expect_matches(const Camera& cam, const std::vector<cv::Point3d>& points,
+void expect_matches(const Camera& cam,
+                    const std::vector<cv::Point3d>& points,
                     const std::vector<cv::Point2d>& expected) {
   ASSERT_EQ(points.size(), expected.size());
   for (size_t i = 0; i < points.size(); ++i) {
@@ -388,8 +397,8 @@ TEST(CameraOpenCvTest, RadtanMatchesProjectPoints) {
 
 TEST(CameraOpenCvTest, EquidistantMatchesFisheyeProjectPoints) {
   for (const Camera& base : {wide_equidistant(), folding_equidistant()}) {
-    const Camera cam = Camera::make(base.model(), base.width(), base.height(), base.fx(),
-                                    base.fy(), base.cx(), base.cy(), base.coeffs(), 0.4);
+    const Camera cam = Camera::make(base.model(), base.width(), base.height(), base.fx(), base.fy(),
+                                    base.cx(), base.cy(), base.coeffs(), 0.4);
     // OpenCV's formula goes through x / z: defined in front of the camera only.
     const double limit = std::min(cam.max_angle_rad(), 89.9 * kDeg);
     const auto points = cv_points(directions_within(limit, 2000, 7));
@@ -405,8 +414,8 @@ TEST(CameraOpenCvTest, EquidistantMatchesFisheyeProjectPoints) {
 
 TEST(CameraOpenCvTest, OmniMatchesOmnidirProjectPoints) {
   for (const Camera& base : {kitti360_omni(), omni_180()}) {
-    const Camera cam = Camera::make(base.model(), base.width(), base.height(), base.fx(),
-                                    base.fy(), base.cx(), base.cy(), base.coeffs(), -0.7);
+    const Camera cam = Camera::make(base.model(), base.width(), base.height(), base.fx(), base.fy(),
+                                    base.cx(), base.cy(), base.coeffs(), -0.7);
     const auto points = cv_points(directions_within(cam.max_angle_rad(), 2000, 8));
     const cv::Matx33d k(cam.fx(), cam.skew(), cam.cx(), 0, cam.fy(), cam.cy(), 0, 0, 1);
     const std::vector<double>& c = cam.coeffs();
@@ -430,10 +439,10 @@ TEST(CameraFieldOfViewTest, MatchesClosedForms) {
                   .max_angle_rad(),
               turn, 1e-12);
   // The rational denominator 1 - 0.5 r^2 vanishes at r^2 = 2 before the map turns.
-  EXPECT_NEAR(Camera::make(LensModel::kRadtan, 640, 480, 500, 500, 320, 240,
-                           {0, 0, 0, 0, 0, -0.5, 0, 0})
-                  .max_angle_rad(),
-              std::atan(std::sqrt(2.0)), 1e-9);
+  EXPECT_NEAR(
+      Camera::make(LensModel::kRadtan, 640, 480, 500, 500, 320, 240, {0, 0, 0, 0, 0, -0.5, 0, 0})
+          .max_angle_rad(),
+      std::atan(std::sqrt(2.0)), 1e-9);
   EXPECT_DOUBLE_EQ(kitti_pinhole().max_angle_rad(), M_PI / 2);
   EXPECT_DOUBLE_EQ(wide_equidistant().max_angle_rad(), M_PI);
   // omni without a radial turn: the fold s_z = -1 / xi.
@@ -441,9 +450,9 @@ TEST(CameraFieldOfViewTest, MatchesClosedForms) {
   // omni with xi < 1 and k1 = -0.3, k2 = 0.02 (no tangential terms, which fold the map
   // earlier): |m| stops at r^2 = (0.9 - sqrt(0.41)) / 0.2.
   const double r = std::sqrt((0.9 - std::sqrt(0.41)) / 0.2), xi = 0.9;
-  const double theta = Camera::make(LensModel::kOmni, 1280, 960, 640.0, 640.0, 639.5, 479.5,
-                                    {xi, -0.3, 0.02, 0, 0})
-                           .max_angle_rad();
+  const double theta =
+      Camera::make(LensModel::kOmni, 1280, 960, 640.0, 640.0, 639.5, 479.5, {xi, -0.3, 0.02, 0, 0})
+          .max_angle_rad();
   EXPECT_LT(omni_180().max_angle_rad(), theta);
   EXPECT_NEAR(std::sin(theta) / (std::cos(theta) + xi), r, 1e-9);
   EXPECT_GT(theta, M_PI / 2);
@@ -513,11 +522,11 @@ TEST(CameraFactoryTest, RefusesWrongCoefficientCounts) {
                                          {LensModel::kDoubleSphere, 3, "expected 2 (xi alpha)"},
                                          {LensModel::kDoubleSphere, 0, "expected 2"}}) {
     const std::vector<double> coeffs(c.count, 0.1);
-    const std::string message = config_error_of(
-        [&] { Camera::make(c.model, 640, 480, 500, 500, 320, 240, coeffs); });
-    EXPECT_THAT(message, AllOf(HasSubstr(str("camera model ", camera::to_string(c.model), ":")),
-                               HasSubstr(str(" ", c.count, " coefficient")),
-                               HasSubstr(c.expected)));
+    const std::string message =
+        config_error_of([&] { Camera::make(c.model, 640, 480, 500, 500, 320, 240, coeffs); });
+    EXPECT_THAT(message,
+                AllOf(HasSubstr(str("camera model ", camera::to_string(c.model), ":")),
+                      HasSubstr(str(" ", c.count, " coefficient")), HasSubstr(c.expected)));
   }
   for (const size_t count : {4, 5, 8}) {
     EXPECT_NO_THROW(Camera::make(LensModel::kRadtan, 640, 480, 500, 500, 320, 240,
@@ -539,8 +548,7 @@ TEST(CameraFactoryTest, RefusesBadIntrinsicsNamingTheField) {
   EXPECT_THAT(config_error_of(make(640, 480, 500, 500, NAN, 0)), HasSubstr("cx is not finite"));
   EXPECT_THAT(config_error_of(make(640, 480, INFINITY, 500, 320, 0)),
               HasSubstr("fx is not finite"));
-  EXPECT_THAT(config_error_of(make(640, 480, 500, 500, 320, NAN)),
-              HasSubstr("skew is not finite"));
+  EXPECT_THAT(config_error_of(make(640, 480, 500, 500, 320, NAN)), HasSubstr("skew is not finite"));
   EXPECT_THAT(config_error_of([] {
                 Camera::make(LensModel::kRadtan, 640, 480, 500, 500, 320, 240, {0, 0, NAN, 0});
               }),
@@ -553,19 +561,18 @@ TEST(CameraFactoryTest, RefusesCoefficientsOutOfRange) {
               }),
               HasSubstr("omni: xi must be in [0, 100]"));
   for (const double alpha : {-0.1, 1.0}) {
-    EXPECT_THAT(config_error_of([alpha] {
-                  Camera::make(LensModel::kDoubleSphere, 640, 480, 500, 500, 320, 240,
-                               {0.1, alpha});
-                }),
-                HasSubstr("double_sphere: alpha must be in [0, 1)"));
+    EXPECT_THAT(
+        config_error_of([alpha] {
+          Camera::make(LensModel::kDoubleSphere, 640, 480, 500, 500, 320, 240, {0.1, alpha});
+        }),
+        HasSubstr("double_sphere: alpha must be in [0, 1)"));
   }
   EXPECT_THAT(config_error_of([] {
                 Camera::make(LensModel::kDoubleSphere, 640, 480, 500, 500, 320, 240, {-1, 0.5});
               }),
               HasSubstr("double_sphere: xi must be in (-1, 1]"));
   EXPECT_NO_THROW(Camera::make(LensModel::kOmni, 640, 480, 500, 500, 320, 240, {0, 0, 0, 0, 0}));
-  EXPECT_NO_THROW(
-      Camera::make(LensModel::kDoubleSphere, 640, 480, 500, 500, 320, 240, {1.0, 0.0}));
+  EXPECT_NO_THROW(Camera::make(LensModel::kDoubleSphere, 640, 480, 500, 500, 320, 240, {1.0, 0.0}));
 }
 
 TEST(CameraFactoryTest, PinholeTakesKAndRefusesOtherMatrices) {

@@ -2,20 +2,21 @@
 // refine's format, from a base network that errs systematically on that rig; the adapted
 // network's error on held-out frames of the rig against the base network's, and the labels and
 // configs that are refused.
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "calibformer/core/file_util.h"
 #include "calibformer/io/json_rows.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/model/weights.h"
 #include "calibformer/train/checkpoint.h"
+
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 

@@ -9,10 +9,11 @@
 #include <nlohmann/json.hpp>
 
 #include "calibformer/dataset/scan_tensor.h"
-#include "calibformer/io/kitti_calib.h"
-#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
+
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
@@ -55,7 +56,8 @@ TEST(CalibrateCliTest, ARigRunTakesEveryCameraThroughTheNetworkAndTheRefinement)
   // A front pinhole and a fisheye turned 60 deg right: the network sees the fisheye through
   // its virtual pinhole, the refinement through its lens.
   const fs::path data = testutil::temp_dir() / "calibrate_rig";
-  auto r = run("synth --out " + data.string() + " --sequences 1 --frames 3 --width 480 "
+  auto r = run("synth --out " + data.string() +
+               " --sequences 1 --frames 3 --width 480 "
                "--height 144 --seed 5 --rig-camera right:equidistant:60 --quiet --threads 2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const fs::path out = testutil::temp_dir() / "calibrated_rig";
@@ -79,8 +81,10 @@ TEST(CalibrateCliTest, ARigRunTakesEveryCameraThroughTheNetworkAndTheRefinement)
 TEST(CalibrateCliTest, FromFiveCentimetresEndsTwiceCloserWithEveryOutput) {
   const fs::path out = testutil::temp_dir() / "calibrated";
   const auto r = run("calibrate --checkpoint " + setup().checkpoint.string() + " --sequence " +
-                     held_out().string() + " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 3 "
-                     "--deskew off --threads 2 --out " + out.string());
+                     held_out().string() +
+                     " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 3 "
+                     "--deskew off --threads 2 --out " +
+                     out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* f : {"calib.txt", "result.json", "report.md", "overlay_start.png",
                         "overlay_result.png", "overlay_truth.png"}) {
@@ -88,10 +92,10 @@ TEST(CalibrateCliTest, FromFiveCentimetresEndsTwiceCloserWithEveryOutput) {
   }
   const auto calib = io::read_kitti_calib(out / "calib.txt");
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
-  for (const char* key : {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg",
-                          "score_before", "score_after", "kept_start", "frames_used",
-                          "frames_rejected", "timings_s", "peak_rss_mb", "errors_before",
-                          "errors_after", "stages", "checkpoints"}) {
+  for (const char* key :
+       {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg", "score_before",
+        "score_after", "kept_start", "frames_used", "frames_rejected", "timings_s", "peak_rss_mb",
+        "errors_before", "errors_after", "stages", "checkpoints"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   ASSERT_EQ(j["stages"].size(), 4u);  // start, network 1, fusion 1, refine
@@ -111,13 +115,15 @@ TEST(CalibrateCliTest, FromFiveCentimetresEndsTwiceCloserWithEveryOutput) {
   geometry::PerturbationRange range;
   range.max_translation_m = 0.05;
   range.max_rotation_rad = 0.5 * M_PI / 180.0;
-  const auto before = geometry::pose_error(geometry::sample_perturbation(range, 3, 0) * truth, truth);
+  const auto before =
+      geometry::pose_error(geometry::sample_perturbation(range, 3, 0) * truth, truth);
   const auto after = geometry::pose_error(T, truth);
   EXPECT_LT(after.translation_l2_cm, 0.5 * before.translation_l2_cm);
   EXPECT_LT(after.geodesic_deg, 0.5 * before.geodesic_deg);
   EXPECT_GE(j["score_after"].get<double>(), j["score_before"].get<double>());
-  EXPECT_THAT(std::string(std::istreambuf_iterator<char>(std::ifstream(out / "report.md").rdbuf()), {}),
-              HasSubstr("| fusion 1 |"));
+  EXPECT_THAT(
+      std::string(std::istreambuf_iterator<char>(std::ifstream(out / "report.md").rdbuf()), {}),
+      HasSubstr("| fusion 1 |"));
 }
 
 TEST(CalibrateCliTest, WithoutRefinementTheNetworkStagesGiveTheResult) {
@@ -125,7 +131,8 @@ TEST(CalibrateCliTest, WithoutRefinementTheNetworkStagesGiveTheResult) {
   const auto r = run("calibrate --checkpoint " + setup().checkpoint.string() + "," +
                      setup().checkpoint.string() + " --sequence " + held_out().string() +
                      " --frames 0:3 --refine off --objective edges --deskew off --threads 2 "
-                     "--bound-t-cm 60 --bound-r-deg 6 --out " + out.string());
+                     "--bound-t-cm 60 --bound-r-deg 6 --out " +
+                     out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
   EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 60.0);  // what a refinement would use
@@ -146,8 +153,10 @@ TEST(CalibrateCliTest, AFusedEstimateBeyondTheCheckpointsTrainingRangeIsNotTaken
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const fs::path out = testutil::temp_dir() / "calibrated_beyond_range";
   r = run("calibrate --checkpoint " + (narrow / "last.pt").string() + " --sequence " +
-          held_out().string() + " --frames 0:3 --refine off --objective edges --deskew off "
-          "--perturb-t-cm 5 --perturb-r-deg 0.5 --threads 2 --out " + out.string());
+          held_out().string() +
+          " --frames 0:3 --refine off --objective edges --deskew off "
+          "--perturb-t-cm 5 --perturb-r-deg 0.5 --threads 2 --out " +
+          out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("its checkpoint was trained for"));
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
@@ -159,7 +168,8 @@ TEST(CalibrateCliTest, AFusedEstimateBeyondTheCheckpointsTrainingRangeIsNotTaken
   geometry::PerturbationRange range;
   range.max_translation_m = 0.05;
   range.max_rotation_rad = 0.5 * M_PI / 180.0;
-  EXPECT_TRUE(calib.T_cam_lidar.isApprox(geometry::sample_perturbation(range, 0, 0) * T_start, 1e-9));
+  EXPECT_TRUE(
+      calib.T_cam_lidar.isApprox(geometry::sample_perturbation(range, 0, 0) * T_start, 1e-9));
 }
 
 TEST(CalibrateCliTest, ACheckpointThatDoesNotLoadExitsTwoAndWritesNothing) {
@@ -180,14 +190,15 @@ TEST(CalibrateCliTest, BadBoundsAndPassesExitTwoAndWriteNothing) {
   // The flags are checked before the checkpoint is read, so none is trained for this.
   const fs::path out = testutil::temp_dir() / "calibrated_bad_bounds";
   for (const auto& [flags, message] :
-       {std::pair<std::string, std::string>{"--bound-t-cm -5", "--bound-t-cm -5: expected a value "
+       {std::pair<std::string, std::string>{"--bound-t-cm -5",
+                                            "--bound-t-cm -5: expected a value "
                                             "in (0, 500]"},
         {"--bound-r-deg 90", "--bound-r-deg 90: expected a value in (0, 45]"},
         {"--iterations 0", "--iterations 0: expected 1 to 100"},
         {"--batch-size 0", "--batch-size 0: expected 1 to 4096"}}) {
-    const auto r = run("calibrate --checkpoint unread.pt --sequence " +
-                       (testutil::temp_dir() / "unread").string() + " " + flags + " --out " +
-                       out.string());
+    const auto r =
+        run("calibrate --checkpoint unread.pt --sequence " +
+            (testutil::temp_dir() / "unread").string() + " " + flags + " --out " + out.string());
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_THAT(r.output, HasSubstr(message));
     EXPECT_FALSE(fs::exists(out));
@@ -223,7 +234,8 @@ TEST(CalibrateCliTest, ANuscenesFileReadAsKittiIsRejectedNamingTheFormat) {
     std::ofstream f(cloud, std::ios::binary);
     const auto a = scan.accessor<float, 2>();
     for (int64_t i = 0; i < n; ++i) {
-      const float rec[5] = {a[i][0], a[i][1], a[i][2], a[i][3] * 255.0f, static_cast<float>(i % 32)};
+      const float rec[5] = {a[i][0], a[i][1], a[i][2], a[i][3] * 255.0f,
+                            static_cast<float>(i % 32)};
       f.write(reinterpret_cast<const char*>(rec), sizeof(rec));
     }
   }

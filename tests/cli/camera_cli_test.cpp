@@ -14,6 +14,7 @@
 #include "calibformer/core/file_util.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/io/rig.h"
+
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
@@ -31,9 +32,10 @@ testutil::ProcessResult calibformer(const std::string& args) {
 fs::path small_rig() {
   static const fs::path root = [] {
     const fs::path out = testutil::temp_dir() / "small_rig";
-    const auto r = calibformer("synth --sequences 1 --frames 3 --width 480 --height 144 --seed 4 "
-                               "--rig-camera right:equidistant:60 --quiet --threads 2 --out " +
-                               out.string());
+    const auto r = calibformer(
+        "synth --sequences 1 --frames 3 --width 480 --height 144 --seed 4 "
+        "--rig-camera right:equidistant:60 --quiet --threads 2 --out " +
+        out.string());
     EXPECT_EQ(r.exit_code, 0) << r.output;
     return out / "sequences" / "00";
   }();
@@ -49,7 +51,8 @@ TEST(CameraCliTest, ARigRunCalibratesEveryCameraAndChecksTheirPair) {
   const fs::path out = testutil::temp_dir() / "rig_out";
   const auto r = calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
                              " --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2 --deskew off"
-                             " --threads 2 --out " + out.string());
+                             " --threads 2 --out " +
+                             out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* camera : {"front", "right"}) {
     EXPECT_TRUE(fs::exists(out / camera / "result.json")) << camera;
@@ -111,7 +114,8 @@ TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {
   EXPECT_EQ(j["cameras"][0]["verdict"], "ok") << j.dump();
   EXPECT_EQ(j["cameras"][1]["verdict"], "drifted") << j.dump();
   EXPECT_NEAR(j["cameras"][1]["deviation_geodesic_deg"].get<double>(), 1.0, 0.15) << j.dump();
-  EXPECT_THAT(core::read_file(drifted / "report.md"), HasSubstr("| [right](right/report.md) | drifted |"));
+  EXPECT_THAT(core::read_file(drifted / "report.md"),
+              HasSubstr("| [right](right/report.md) | drifted |"));
   // --init names one pose, a rig has one a camera: refused, nothing written.
   const fs::path refused = testutil::temp_dir() / "rig_check_init";
   r = calibformer("check --rig " + moved.string() + " --init /dev/null --out " + refused.string());
@@ -129,10 +133,10 @@ TEST(CameraCliTest, AFisheyeCalibrationOfAnotherImageSizeIsRefusedNamingBoth) {
              "  resolution: [480, 144]\n");
   const fs::path seq = testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
   const fs::path out = testutil::temp_dir() / "never_size";
-  const auto r = calibformer("refine --image " + (seq / "image_2" / "000000.png").string() +
-                             " --cloud " + (seq / "velodyne" / "000000.bin").string() +
-                             " --calib " + calib.string() +
-                             " --init /dev/null --out " + out.string());
+  const auto r =
+      calibformer("refine --image " + (seq / "image_2" / "000000.png").string() + " --cloud " +
+                  (seq / "velodyne" / "000000.bin").string() + " --calib " + calib.string() +
+                  " --init /dev/null --out " + out.string());
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.output, HasSubstr(calib.string()));
   EXPECT_THAT(r.output, HasSubstr("1408x376"));
@@ -149,29 +153,36 @@ TEST(CameraCliTest, BadCameraFilesAndRigsExitNonZeroNamingTheFileAndKey) {
     bool rig;
   };
   const std::vector<Case> cases = {
-      {"unknown distortion model", "ros.yaml",
+      {"unknown distortion model",
+       "ros.yaml",
        "image_width: 480\nimage_height: 144\ncamera_name: c\ncamera_matrix:\n  rows: 3\n"
        "  cols: 3\n  data: [300, 0, 240, 0, 300, 72, 0, 0, 1]\ndistortion_model: fisheye62\n"
        "distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: [0, 0, 0, 0]\n",
-       {"distortion_model", "fisheye62", "plumb_bob"}, false},
-      {"coefficients of the wrong count", "kalibr.yaml",
+       {"distortion_model", "fisheye62", "plumb_bob"},
+       false},
+      {"coefficients of the wrong count",
+       "kalibr.yaml",
        "cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 240, 72]\n"
        "  distortion_model: radtan\n  distortion_coeffs: [0.1, 0.01, 0.001]\n"
        "  resolution: [480, 144]\n",
-       {"distortion_coeffs", "3"}, false},
-      {"a rig camera without an extrinsic", "rig.yaml",
+       {"distortion_coeffs", "3"},
+       false},
+      {"a rig camera without an extrinsic",
+       "rig.yaml",
        "cameras:\n  - name: front\n    images: " + (small_rig() / "image_2").string() +
            "\n    model: pinhole\n    size: [480, 144]\n    intrinsics: [300, 300, 240, 72]\n"
-           "lidar:\n  scans: " + (small_rig() / "velodyne").string() + "\n",
-       {"front", "T_cam_lidar"}, true},
+           "lidar:\n  scans: " +
+           (small_rig() / "velodyne").string() + "\n",
+       {"front", "T_cam_lidar"},
+       true},
   };
   for (const auto& c : cases) {
     const fs::path file = testutil::temp_dir() / "bad_camera" / c.file;
     write_text(file, c.text);
     const fs::path out = testutil::temp_dir() / ("never_" + std::to_string(&c - cases.data()));
     const std::string frames = c.rig ? "--rig " + file.string()
-                                     : "--image " + image.string() + " --cloud " +
-                                           cloud.string() + " --calib " + file.string();
+                                     : "--image " + image.string() + " --cloud " + cloud.string() +
+                                           " --calib " + file.string();
     const auto r = calibformer("refine " + frames + " --out " + out.string());
     EXPECT_NE(r.exit_code, 0) << c.name;
     EXPECT_THAT(r.output, HasSubstr(file.string())) << c.name;

@@ -23,13 +23,13 @@ testutil::ProcessResult run(const std::string& args) {
 
 TEST(PerturbationsCliTest, BadRangesAndRowCountsExitTwoAndWriteNothing) {
   const fs::path out = testutil::temp_dir() / "never.csv";
-  for (const auto& [args, message] : Cases{
-           {"--frames 3 --max-t-cm -1", "max_translation_m = -0.01"},
-           {"--frames 3 --max-t-cm 5000", "expected a value in [0, 10] m"},
-           {"--frames 3 --max-r-deg nan", "max_rotation = nan"},
-           {"--frames 100000000000", "--frames 100000000000: expected 1 to 1000000"},
-           {"--frames 0", "--frames"},
-           {"--frames 3 --seed -1", "--seed"}}) {
+  for (const auto& [args, message] :
+       Cases{{"--frames 3 --max-t-cm -1", "max_translation_m = -0.01"},
+             {"--frames 3 --max-t-cm 5000", "expected a value in [0, 10] m"},
+             {"--frames 3 --max-r-deg nan", "max_rotation = nan"},
+             {"--frames 100000000000", "--frames 100000000000: expected 1 to 1000000"},
+             {"--frames 0", "--frames"},
+             {"--frames 3 --seed -1", "--seed"}}) {
     const auto r = run("perturbations " + args + " --out " + out.string());
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
     EXPECT_THAT(r.output, HasSubstr(message)) << args;
@@ -42,10 +42,10 @@ TEST(PerturbationsCliTest, BadRangesAndRowCountsExitTwoAndWriteNothing) {
 
 TEST(EvalCliTest, NegativeCountsExitTwoBeforeTheCheckpointIsRead) {
   const fs::path out = testutil::temp_dir() / "never_eval";
-  const std::string common = "eval --checkpoint /nonexistent/model.pt --data /nonexistent --out " +
-                             out.string();
-  for (const auto& [args, message] : Cases{{"--frames -1", "--frames"},
-                                           {"--overlays -2", "--overlays"}}) {
+  const std::string common =
+      "eval --checkpoint /nonexistent/model.pt --data /nonexistent --out " + out.string();
+  for (const auto& [args, message] :
+       Cases{{"--frames -1", "--frames"}, {"--overlays -2", "--overlays"}}) {
     const auto r = run(common + " " + args);
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
     EXPECT_THAT(r.output, HasSubstr(message)) << args;

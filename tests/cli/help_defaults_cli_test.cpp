@@ -9,6 +9,7 @@
 #include "calibformer/refine/frames.h"
 #include "calibformer/refine/pairing.h"
 #include "calibformer/refine/refiner.h"
+
 #include "testutil/processes.h"
 
 namespace calibformer {

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibformer/io/kitti_calib.h"
+
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
@@ -47,13 +48,17 @@ TEST(LidarCliTest, APcdFolderGivesTheOdometryLayoutsResult) {
   std::string times, line;
   for (int i = 0; i < 4 && std::getline(times_in, line); ++i) times += line + "\n";
   for (const char* n : {"000000", "000001", "000002", "000003"}) {
-    fs::copy_file(kitti360() / "image_2" / (std::string(n) + ".png"), dir / "images" / (std::string(n) + ".png"));
-    fs::copy_file(kitti360() / "velodyne" / (std::string(n) + ".bin"), dir / "velodyne" / (std::string(n) + ".bin"));
+    fs::copy_file(kitti360() / "image_2" / (std::string(n) + ".png"),
+                  dir / "images" / (std::string(n) + ".png"));
+    fs::copy_file(kitti360() / "velodyne" / (std::string(n) + ".bin"),
+                  dir / "velodyne" / (std::string(n) + ".bin"));
   }
   std::ofstream(dir / "images" / "times.txt") << times;
   std::ofstream(dir / "velodyne" / "times.txt") << times;
-  auto r = cli("convert --scans " + (dir / "velodyne").string() + " --to pcd --encoding "
-               "binary_compressed --out " + (dir / "scans").string());
+  auto r = cli("convert --scans " + (dir / "velodyne").string() +
+               " --to pcd --encoding "
+               "binary_compressed --out " +
+               (dir / "scans").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string start = " --calib " + (kitti360() / "calib.txt").string() +
                             " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 2";
@@ -73,8 +78,10 @@ TEST(LidarCliTest, APcdFolderGivesTheOdometryLayoutsResult) {
 TEST(LidarCliTest, ASmallVlp16DriveIsRefined) {
   const fs::path seq = synthetic_drive("vlp16", "vlp16", 6);
   const fs::path out = testutil::temp_dir() / "vlp16_refined";
-  const auto r = cli("refine --sequence " + seq.string() + " --perturb-t-cm 5 --perturb-r-deg 0.5 "
-                     "--seed 1 --deskew off --out " + out.string());
+  const auto r = cli("refine --sequence " + seq.string() +
+                     " --perturb-t-cm 5 --perturb-r-deg 0.5 "
+                     "--seed 1 --deskew off --out " +
+                     out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = read_json(out / "result.json");
   EXPECT_TRUE(j["determined"].get<bool>()) << j["determinacy"].dump();
@@ -101,8 +108,8 @@ TEST(LidarCliTest, CheckSaysOkAtTheTruthAndDriftedWhenMoved) {
   for (int i = 0; i < 4; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2), m(i, 3)});
   std::ofstream(init) << nlohmann::json{{"T_cam_lidar", rows}}.dump();
   const fs::path drifted = testutil::temp_dir() / "check_drifted";
-  r = cli("check --sequence " + seq.string() + " --deskew off --init " + init.string() +
-          " --out " + drifted.string());
+  r = cli("check --sequence " + seq.string() + " --deskew off --init " + init.string() + " --out " +
+          drifted.string());
   EXPECT_EQ(r.exit_code, 3) << r.output;
   const auto j = read_json(drifted / "check.json");
   EXPECT_EQ(j["verdict"], "drifted");
@@ -114,9 +121,10 @@ TEST(LidarCliTest, BadPointCloudsExitNonZeroAndWriteNothing) {
   fs::create_directories(dir);
   const fs::path image = kitti360() / "image_2" / "000000.png";
   const std::string calib = " --calib " + (kitti360() / "calib.txt").string();
-  std::ofstream(dir / "nox.pcd") << "FIELDS y z\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2\n";
-  auto r = cli("refine --image " + image.string() + " --cloud " + (dir / "nox.pcd").string() + calib +
-               " --out " + (dir / "out1").string());
+  std::ofstream(dir / "nox.pcd")
+      << "FIELDS y z\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2\n";
+  auto r = cli("refine --image " + image.string() + " --cloud " + (dir / "nox.pcd").string() +
+               calib + " --out " + (dir / "out1").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("nox.pcd: fields y z, expected x, y and z"));
   EXPECT_FALSE(fs::exists(dir / "out1"));

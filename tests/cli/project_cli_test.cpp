@@ -33,7 +33,8 @@ std::string frame_args(const std::string& calib = "") {
 
 TEST(ProjectCliTest, WritesOverlayAndCountsPointsInImage) {
   const fs::path out = testutil::temp_dir() / "overlay.png";
-  const Result r = run("project " + frame_args() + " --out " + out.string() + " --json --threads 1");
+  const Result r =
+      run("project " + frame_args() + " --out " + out.string() + " --json --threads 1");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
   EXPECT_EQ(j["points_total"].get<int64_t>(), 120268);
@@ -58,7 +59,8 @@ TEST(ProjectCliTest, PerturbationMovesPointsAndIsSeeded) {
 
 TEST(ProjectCliTest, MissingFileExitsNonZeroNamingIt) {
   const fs::path out = testutil::temp_dir() / "never.png";
-  const Result r = run("project " + frame_args("/nonexistent/calib.txt") + " --out " + out.string());
+  const Result r =
+      run("project " + frame_args("/nonexistent/calib.txt") + " --out " + out.string());
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.out, HasSubstr("/nonexistent/calib.txt"));
   EXPECT_FALSE(fs::exists(out));
@@ -69,8 +71,8 @@ TEST(ProjectCliTest, BadFlagValueIsAConfigError) {
   const Result r = run("project " + frame_args() + " --out " + out.string() + " --threads 0");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.out, HasSubstr("--threads 0"));
-  const Result r2 = run("project " + frame_args() + " --out " + out.string() +
-                        " --perturb-r-deg 400");
+  const Result r2 =
+      run("project " + frame_args() + " --out " + out.string() + " --perturb-r-deg 400");
   EXPECT_EQ(r2.exit_code, 2);
   EXPECT_THAT(r2.out, HasSubstr("--perturb-r-deg 400: expected a value in [0, 180]"));
   EXPECT_FALSE(fs::exists(out));

@@ -15,6 +15,7 @@
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/velodyne_io.h"
+
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
@@ -23,9 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-fs::path kitti360() {
-  return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
-}
+fs::path kitti360() { return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00"; }
 
 testutil::ProcessResult refine(const std::string& args) {
   return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " refine " + args);
@@ -38,8 +37,10 @@ fs::path sequence_with_bad_frames() {
   fs::create_directories(seq / "velodyne");
   fs::copy_file(kitti360() / "calib.txt", seq / "calib.txt");
   for (const char* n : {"000000", "000001", "000002"}) {
-    fs::copy_file(kitti360() / "image_2" / (std::string(n) + ".png"), seq / "image_2" / (std::string(n) + ".png"));
-    fs::copy_file(kitti360() / "velodyne" / (std::string(n) + ".bin"), seq / "velodyne" / (std::string(n) + ".bin"));
+    fs::copy_file(kitti360() / "image_2" / (std::string(n) + ".png"),
+                  seq / "image_2" / (std::string(n) + ".png"));
+    fs::copy_file(kitti360() / "velodyne" / (std::string(n) + ".bin"),
+                  seq / "velodyne" / (std::string(n) + ".bin"));
   }
   const fs::path image = kitti360() / "image_2" / "000003.png";
   const fs::path cloud = kitti360() / "velodyne" / "000003.bin";
@@ -57,7 +58,7 @@ fs::path sequence_with_bad_frames() {
   }
   io::write_velodyne_bin(seq / "velodyne" / "000006.bin", behind);
   io::write_image_rgb(seq / "image_2" / "000007.png",
-                        cv::Mat(376, 1408, CV_8UC3, cv::Scalar::all(255)));
+                      cv::Mat(376, 1408, CV_8UC3, cv::Scalar::all(255)));
   fs::copy_file(cloud, seq / "velodyne" / "000007.bin");
   cv::Mat other;
   cv::resize(io::read_image_rgb(image), other, cv::Size(1241, 376));
@@ -86,7 +87,8 @@ fs::path sequence_with_bad_frames() {
 TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   const fs::path seq = sequence_with_bad_frames();
   const fs::path out = testutil::temp_dir() / "refined";
-  const auto r = refine("--sequence " + seq.string() + " --perturb-t-cm 5 --perturb-r-deg 0.5 "
+  const auto r = refine("--sequence " + seq.string() +
+                        " --perturb-t-cm 5 --perturb-r-deg 0.5 "
                         "--seed 2 --objective edges --lidar-elevation-offset-deg 0.3 --out " +
                         out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -110,10 +112,10 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   const auto calib = io::read_kitti_calib(out / "calib.txt");
   EXPECT_EQ(calib.format, io::CalibFormat::kOdometry);
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
-  for (const char* key : {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg",
-                          "score_before", "score_after", "kept_start", "frames_used",
-                          "frames_rejected", "timings_s", "peak_rss_mb", "errors_before",
-                          "errors_after", "translation_refined", "at_bound", "bounds"}) {
+  for (const char* key :
+       {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg", "score_before",
+        "score_after", "kept_start", "frames_used", "frames_rejected", "timings_s", "peak_rss_mb",
+        "errors_before", "errors_after", "translation_refined", "at_bound", "bounds"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["perturbation"]["seed"], 2);  // the trial can be repeated from result.json
@@ -247,7 +249,8 @@ TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
   expect_exit_two(seq + " --threads 100000", "--threads 100000: expected 1 to");
   expect_exit_two("--out " + out.string(), "--sequence");
   const fs::path skew = testutil::write_temp_file(
-      "skew.json", R"({"T_cam_lidar": [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+      "skew.json",
+      R"({"T_cam_lidar": [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
   expect_exit_two(seq + " --init " + skew.string(), "--init");
   const fs::path nan = testutil::write_temp_file(
       "nan.json", R"({"T_cam_lidar": [[1, 0, 0, NaN], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");

@@ -20,6 +20,7 @@
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/perturbation_file.h"
 #include "calibformer/train/checkpoint.h"
+
 #include "testutil/kitti_tree.h"
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
@@ -66,7 +67,7 @@ const TrainSetup& train_setup() {
     out.data = testutil::make_kitti_tree("reliability", 3, 4, 128, 64);
     out.deviations = testutil::temp_dir() / "reliability_deviations.csv";
     io::write_deviations(out.deviations,
-                           io::generate_deviations(16, geometry::PerturbationRange{0.1, 0.05}, 7));
+                         io::generate_deviations(16, geometry::PerturbationRange{0.1, 0.05}, 7));
     return out;
   }();
   return s;
@@ -74,13 +75,16 @@ const TrainSetup& train_setup() {
 
 std::vector<std::string> train_args(const fs::path& out, bool resume) {
   std::vector<std::string> a = {
-      kBinary, "train", "--config", (testutil::source_dir() / "configs" / "tiny.yaml").string(),
-      "--data", train_setup().data.string(), "--out", out.string(), "--threads", "1",
+      kBinary,           "train",
+      "--config",        (testutil::source_dir() / "configs" / "tiny.yaml").string(),
+      "--data",          train_setup().data.string(),
+      "--out",           out.string(),
+      "--threads",       "1",
       "--perturbations", train_setup().deviations.string()};
-  for (const char* s : {"input.pad_width=128", "input.pad_height=64", "train.batch_size=2",
-                        "train.epochs=40", "train.num_workers=1", "train.checkpoint_every_steps=1",
-                        "train.schedule=cosine", "train.lr=1e-3", "loss.num_points=64",
-                        "data.max_val_frames=2"}) {
+  for (const char* s :
+       {"input.pad_width=128", "input.pad_height=64", "train.batch_size=2", "train.epochs=40",
+        "train.num_workers=1", "train.checkpoint_every_steps=1", "train.schedule=cosine",
+        "train.lr=1e-3", "loss.num_points=64", "data.max_val_frames=2"}) {
     a.push_back("--set");
     a.push_back(s);
   }
@@ -129,12 +133,14 @@ TEST(KillTest, TrainingKilledTenTimesResumesToTheUninterruptedWeights) {
   std::mt19937 rng(2026);
   int at_rename = 0, random = 0;
   for (int kill = 0; kill < 10; ++kill) {
-    const std::string marker = (testutil::temp_dir() / ("kill_marker_" + std::to_string(kill))).string();
+    const std::string marker =
+        (testutil::temp_dir() / ("kill_marker_" + std::to_string(kill))).string();
     testutil::ChildProcess::Options o;
     const bool hook = kill % 2 == 0;  // 5 kills between a checkpoint's write and its rename
     if (hook) {
-      o.env = {{"CALIBFORMER_TEST_PAUSE_BEFORE_RENAME", std::to_string(1 + kill / 2 % 3) + ":" + marker},
-               {"CALIBFORMER_TEST_PAUSE_SUFFIX", ".pt"}};
+      o.env = {
+          {"CALIBFORMER_TEST_PAUSE_BEFORE_RENAME", std::to_string(1 + kill / 2 % 3) + ":" + marker},
+          {"CALIBFORMER_TEST_PAUSE_SUFFIX", ".pt"}};
     }
     testutil::ChildProcess child(train_args(run, true), o);
     if (hook) {
@@ -191,20 +197,24 @@ TEST(FullDiskTest, AFailedCheckpointWriteNamesTheFileAndKeepsThePreviousOne) {
 // --- synth ---------------------------------------------------------------------------------
 
 std::vector<std::string> synth_args(const fs::path& out) {
-  return {kBinary, "synth", "--out", out.string(), "--sequences", "2", "--frames", "3",
-          "--width", "160", "--height", "64", "--seed", "5", "--quiet", "--threads", "1"};
+  return {kBinary,   "synth",     "--out", out.string(), "--sequences", "2",      "--frames",
+          "3",       "--width",   "160",   "--height",   "64",          "--seed", "5",
+          "--quiet", "--threads", "1"};
 }
 
 TEST(KillTest, SynthKilledTenTimesResumesToTheSameBytes) {
-  const fs::path full = testutil::temp_dir() / "synth_full", run = testutil::temp_dir() / "synth_run";
+  const fs::path full = testutil::temp_dir() / "synth_full",
+                 run = testutil::temp_dir() / "synth_run";
   const auto r = testutil::ChildProcess(synth_args(full), {}).wait(kRunTimeoutS);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::mt19937 rng(17);
   for (int kill = 0; kill < 10; ++kill) {
-    const std::string marker = (testutil::temp_dir() / ("synth_marker_" + std::to_string(kill))).string();
+    const std::string marker =
+        (testutil::temp_dir() / ("synth_marker_" + std::to_string(kill))).string();
     testutil::ChildProcess::Options o;
     const bool hook = kill % 2 == 0;
-    if (hook) o.env = {{"CALIBFORMER_TEST_PAUSE_BEFORE_RENAME", std::to_string(2 + kill) + ":" + marker}};
+    if (hook)
+      o.env = {{"CALIBFORMER_TEST_PAUSE_BEFORE_RENAME", std::to_string(2 + kill) + ":" + marker}};
     testutil::ChildProcess child(synth_args(run), o);
     if (hook) {
       // A resumed run may have fewer writes left than the pause asks for: then it just ends.
@@ -226,7 +236,8 @@ TEST(KillTest, SynthKilledTenTimesResumesToTheSameBytes) {
 }
 
 TEST(FullDiskTest, SynthFailsNamingTheFileAndResumesToTheSameBytes) {
-  const fs::path full = testutil::temp_dir() / "synth_disk_full", run = testutil::temp_dir() / "synth_disk_run";
+  const fs::path full = testutil::temp_dir() / "synth_disk_full",
+                 run = testutil::temp_dir() / "synth_disk_run";
   ASSERT_EQ(testutil::ChildProcess(synth_args(full), {}).wait(kRunTimeoutS).exit_code, 0);
   testutil::ChildProcess::Options o;
   o.max_file_bytes = 8000;  // below a scan's size: the first scan fails
@@ -253,10 +264,13 @@ TEST(FullDiskTest, EvalReportsFailNamingTheFileWithNothingHalfWritten) {
   first.insert(first.end(), {"--max-steps", "1"});
   ASSERT_EQ(testutil::ChildProcess(first, {}).wait(kRunTimeoutS).exit_code, 0);
   const fs::path out = testutil::temp_dir() / "full_disk_eval";
-  const std::vector<std::string> eval = {kBinary, "eval", "--checkpoint", (run / "last.pt").string(),
-                                         "--data", train_setup().data.string(), "--preset",
-                                         "synthetic", "--out", out.string(), "--threads", "1",
-                                         "--overlays", "1"};
+  const std::vector<std::string> eval = {kBinary,        "eval",
+                                         "--checkpoint", (run / "last.pt").string(),
+                                         "--data",       train_setup().data.string(),
+                                         "--preset",     "synthetic",
+                                         "--out",        out.string(),
+                                         "--threads",    "1",
+                                         "--overlays",   "1"};
   testutil::ChildProcess::Options o;
   o.max_file_bytes = 600;  // the first report files fit, the larger ones do not
   const auto r = testutil::ChildProcess(eval, o).wait(kRunTimeoutS);

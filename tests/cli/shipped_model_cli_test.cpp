@@ -1,12 +1,12 @@
 // End to end: `calibformer export-model` of a tiny checkpoint, and `calibformer calibrate`
 // without --checkpoint finding, verifying and naming the shipped model (docs/models.md).
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"

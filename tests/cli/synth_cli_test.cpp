@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibformer/io/image_io.h"
+
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
@@ -32,8 +33,8 @@ TEST(SynthCliTest, RandomisedSetListsEachRigAndDrawsAContactSheet) {
   ASSERT_EQ(manifest["sequences"].size(), 2u);
   for (const auto& seq : manifest["sequences"]) {
     const auto& rig = seq["rig"];
-    const fs::path image = out / "sequences" / seq["sequence"].get<std::string>() / "image_2" /
-                           "000000.png";
+    const fs::path image =
+        out / "sequences" / seq["sequence"].get<std::string>() / "image_2" / "000000.png";
     const cv::Mat img = io::read_image_rgb(image);
     EXPECT_EQ(img.cols, rig["width"].get<int>());
     EXPECT_EQ(img.rows, rig["height"].get<int>());

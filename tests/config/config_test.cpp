@@ -6,6 +6,7 @@
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::config {
@@ -130,7 +131,8 @@ TEST(ConfigIoTest, BaseChainIsResolvedRelativeToEachFile) {
   const auto dir = testutil::temp_dir() / "chain";
   std::filesystem::create_directories(dir / "sub");
   testutil::write_temp_file("chain/root.yaml", "model:\n  d_model: 128\n  swin:\n    depth: 4\n");
-  testutil::write_temp_file("chain/sub/mid.yaml", "base: ../root.yaml\nmodel:\n  swin:\n    depth: 6\n");
+  testutil::write_temp_file("chain/sub/mid.yaml",
+                            "base: ../root.yaml\nmodel:\n  swin:\n    depth: 6\n");
   testutil::write_temp_file("chain/sub/leaf.yaml", "base: mid.yaml\nloss:\n  lambda_p: 0.25\n");
   const auto cfg = load_config(dir / "sub" / "leaf.yaml");
   EXPECT_EQ(cfg.model.d_model, 128);
@@ -183,9 +185,9 @@ TEST(ConfigIoTest, AnOverlayFileAppliesOverAConfigAndRefusesBase) {
     EXPECT_THAT(e.what(), HasSubstr(with_base.string()));
     EXPECT_THAT(e.what(), HasSubstr("base: is not allowed"));
   }
-  EXPECT_THROW(apply_config_file(cfg, testutil::write_temp_file("overlay_bad.yaml",
-                                                                "train:\n  lrr: 1\n")),
-               ConfigError);
+  EXPECT_THROW(
+      apply_config_file(cfg, testutil::write_temp_file("overlay_bad.yaml", "train:\n  lrr: 1\n")),
+      ConfigError);
 }
 
 TEST(ConfigIoTest, DifferingKeysNameEachChangedFieldInOrder) {
@@ -200,10 +202,10 @@ TEST(ConfigIoTest, DifferingKeysNameEachChangedFieldInOrder) {
 
 TEST(ConfigIoTest, ShippedConfigsLoad) {
   const auto root = testutil::source_dir() / "configs";
-  for (const auto* name : {"paper.yaml", "cpu.yaml", "tiny.yaml", "ablation/all_modules.yaml",
-                           "ablation/wo_multi_head.yaml", "ablation/wo_swin.yaml",
-                           "ablation/wo_transformer.yaml", "ablation/rate1.yaml",
-                           "ablation/rate2.yaml", "ablation/rate8.yaml"}) {
+  for (const auto* name :
+       {"paper.yaml", "cpu.yaml", "tiny.yaml", "ablation/all_modules.yaml",
+        "ablation/wo_multi_head.yaml", "ablation/wo_swin.yaml", "ablation/wo_transformer.yaml",
+        "ablation/rate1.yaml", "ablation/rate2.yaml", "ablation/rate8.yaml"}) {
     SCOPED_TRACE(name);
     EXPECT_NO_THROW(load_config(root / name));
   }

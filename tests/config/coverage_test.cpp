@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/config/config_io.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::config {
@@ -16,8 +17,10 @@ constexpr double kKittiFocalPx = 721.5377;  // 2011_09_26 P2; other days differ 
 std::pair<double, double> coverage_px(const CalibConfig& c) {
   const double stride = static_cast<double>(c.model.feature_stride());
   const double d = static_cast<double>(c.model.correlation.max_displacement);
-  return {d * stride * static_cast<double>(c.input.pad_width) / static_cast<double>(c.input.net_width),
-          d * stride * static_cast<double>(c.input.pad_height) / static_cast<double>(c.input.net_height)};
+  return {
+      d * stride * static_cast<double>(c.input.pad_width) / static_cast<double>(c.input.net_width),
+      d * stride * static_cast<double>(c.input.pad_height) /
+          static_cast<double>(c.input.net_height)};
 }
 
 double rotation_motion_px(const CalibConfig& c) {
@@ -26,8 +29,8 @@ double rotation_motion_px(const CalibConfig& c) {
 }  // namespace
 
 TEST(CorrelationCoverageTest, DeviationConfigsCoverTheirRotationRange) {
-  for (const std::string name : {"deviation_t50cm_r5deg.yaml", "deviation_t25cm_r10deg.yaml",
-                                 "cpu.yaml"}) {
+  for (const std::string name :
+       {"deviation_t50cm_r5deg.yaml", "deviation_t25cm_r10deg.yaml", "cpu.yaml"}) {
     const auto cfg = load_config(testutil::source_dir() / "configs" / name);
     const auto [h, v] = coverage_px(cfg);
     const double need = rotation_motion_px(cfg);

@@ -1,11 +1,11 @@
 #include "calibformer/core/file_util.h"
 
-#include <unistd.h>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "calibformer/core/error.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::core {
@@ -105,9 +105,7 @@ TEST(OutputFolderTest, TheStagingFoldersOfKilledWritersAreRemoved) {
   const fs::path live = root / ("run.tmp." + std::to_string(::getpid()) + ".34");
   const fs::path other = root / "run.tmp.notapid";
   for (const auto& p : {dead, live, other}) write_file_atomic(p / "a.txt", "x");
-  {
-    OutputFolder folder(root / "run", false);
-  }
+  { OutputFolder folder(root / "run", false); }
   EXPECT_FALSE(fs::exists(dead));
   EXPECT_TRUE(fs::exists(live / "a.txt"));
   EXPECT_TRUE(fs::exists(other / "a.txt"));
@@ -143,9 +141,7 @@ TEST(OutputFolderTest, TheWorkingFolderAndTheFoldersAboveItAreRefused) {
   }
 }
 
-TEST(FileUtilTest, PeakResidentMemoryIsReported) {
-  EXPECT_GT(peak_rss_mb(), 1.0);
-}
+TEST(FileUtilTest, PeakResidentMemoryIsReported) { EXPECT_GT(peak_rss_mb(), 1.0); }
 
 TEST(FileUtilTest, MissingFileNamesPath) {
   const fs::path p = testutil::temp_dir() / "nope.txt";

@@ -28,7 +28,7 @@ TEST(ProgressTest, TheEtaRespectsATimeLimit) {
   // train --max-minutes 8 with two hours of steps left at the rate: the run ends in 8 minutes.
   EXPECT_DOUBLE_EQ(bounded_eta(7200.0, 480.0), 480.0);
   EXPECT_DOUBLE_EQ(bounded_eta(60.0, 480.0), 60.0);
-  EXPECT_DOUBLE_EQ(bounded_eta(-1.0, 480.0), 480.0);  // rate unknown yet
+  EXPECT_DOUBLE_EQ(bounded_eta(-1.0, 480.0), 480.0);    // rate unknown yet
   EXPECT_DOUBLE_EQ(bounded_eta(7200.0, -1.0), 7200.0);  // no limit
 }
 

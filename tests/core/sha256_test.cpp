@@ -1,12 +1,13 @@
 // SHA-256 against the FIPS 180-4 / NIST example vectors, block-boundary lengths and files.
 #include "calibformer/core/sha256.h"
 
+#include <string>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <string>
-
 #include "calibformer/core/error.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::core {

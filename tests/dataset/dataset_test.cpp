@@ -7,13 +7,14 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
-#include "calibformer/io/image_io.h"
 #include "calibformer/dataset/kitti_dataset.h"
 #include "calibformer/dataset/loader.h"
 #include "calibformer/dataset/network_input.h"
-#include "calibformer/io/perturbation_file.h"
 #include "calibformer/dataset/sample.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/perturbation_file.h"
 #include "calibformer/io/velodyne_io.h"
+
 #include "testutil/kitti_tree.h"
 #include "testutil/temp_files.h"
 
@@ -252,8 +253,8 @@ TEST(PerturbationFileTest, MalformedRowsNameFileAndLine) {
   } catch (const FormatError& e) {
     EXPECT_THAT(e.what(), HasSubstr(bad_value.string() + ":3"));
   }
-  const auto short_row = testutil::write_temp_file(
-      "s.csv", "frame,tx_m,ty_m,tz_m,rx_rad,ry_rad,rz_rad\n0,0,0\n");
+  const auto short_row =
+      testutil::write_temp_file("s.csv", "frame,tx_m,ty_m,tz_m,rx_rad,ry_rad,rz_rad\n0,0,0\n");
   EXPECT_THROW(io::read_deviations(short_row), FormatError);
 }
 

@@ -10,6 +10,7 @@
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/velodyne_io.h"
+
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
 

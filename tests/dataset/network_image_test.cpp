@@ -63,9 +63,9 @@ TEST(NetworkImageTest, AMarkedPointLandsWhereTheAdjustedIntrinsicsPutItAtTwoSize
     const Eigen::Vector3d p = image.spec.K * point;
     const Eigen::Vector2d predicted(p.x() / p.z(), p.y() / p.z());
     const Eigen::Vector2d found = centroid(image.rgb);
-    EXPECT_LT((found - predicted).norm(), 0.5) << "scale " << scale << ": found "
-                                               << found.transpose() << ", K predicts "
-                                               << predicted.transpose();
+    EXPECT_LT((found - predicted).norm(), 0.5)
+        << "scale " << scale << ": found " << found.transpose() << ", K predicts "
+        << predicted.transpose();
     // The valid region is the pre-scaled image inside the padded input.
     EXPECT_NEAR(image.spec.valid_width,
                 static_cast<double>(image.fit.width * g.net_width) / g.pad_width, 1e-9);
@@ -87,8 +87,8 @@ TEST(NetworkImageTest, AnImageThatFitsIsPaddedAsBefore) {
 
 TEST(NetworkImageTest, TheScaleKeepsTheAspectAndNeverExceedsThePaddedSize) {
   geometry::InputGeometry g;
-  for (const auto& [w, h] : {std::pair<int64_t, int64_t>{1600, 900}, {8192, 8192}, {1281, 100},
-                             {3, 5000}}) {
+  for (const auto& [w, h] :
+       {std::pair<int64_t, int64_t>{1600, 900}, {8192, 8192}, {1281, 100}, {3, 5000}}) {
     const auto fit = geometry::fit_image(g, Eigen::Matrix3d::Identity(), w, h);
     EXPECT_TRUE(fit.scaled);
     EXPECT_LE(fit.width, g.pad_width);

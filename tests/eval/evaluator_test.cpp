@@ -1,28 +1,29 @@
 // End-to-end: a tiny CalibNet checkpoint evaluated on a tiny KITTI tree, writing every report file.
-#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/eval/evaluator.h"
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
-#include "calibformer/io/image_io.h"
-#include "calibformer/dataset/network_input.h"
 #include "calibformer/dataset/kitti_dataset.h"
-#include "calibformer/io/perturbation_file.h"
+#include "calibformer/dataset/network_input.h"
 #include "calibformer/dataset/sample.h"
-#include "calibformer/io/velodyne_io.h"
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/eval/report.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/perturbation_file.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/train/checkpoint.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::eval {
@@ -32,7 +33,9 @@ using ::testing::HasSubstr;
 
 /// One odometry sequence `seq` of `frames` 128x64 images (frame f: colour (20 f + red, 100, 200))
 /// and random scans in front of the camera, with the real 2011_09_26 calib.txt fixture.
-fs::path make_tree(const std::string& name, int frames, const std::string& seq = "00",
+fs::path make_tree(const std::string& name,
+                   int frames,
+                   const std::string& seq = "00",
                    int red = 0) {
   const fs::path dir = testutil::temp_dir() / name / "sequences" / seq;
   core::write_file_atomic(dir / "calib.txt",
@@ -46,7 +49,8 @@ fs::path make_tree(const std::string& name, int frames, const std::string& seq =
     auto pts = torch::rand({500, 4});
     pts.select(1, 0).mul_(30).add_(5);
     pts.select(1, 1).mul_(10).add_(-5);
-    io::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), dataset::point_cloud(pts));
+    io::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"),
+                           dataset::point_cloud(pts));
   }
   return testutil::temp_dir() / name;
 }
@@ -74,7 +78,8 @@ void put_scans_in_view(const fs::path& root, const std::string& seq, int frames)
     }
     char stem[16];
     std::snprintf(stem, sizeof(stem), "%06d", f);
-    io::write_velodyne_bin(root / "sequences" / seq / "velodyne" / (std::string(stem) + ".bin"), dataset::point_cloud(pts));
+    io::write_velodyne_bin(root / "sequences" / seq / "velodyne" / (std::string(stem) + ".bin"),
+                           dataset::point_cloud(pts));
   }
 }
 
@@ -82,7 +87,8 @@ void put_scans_in_view(const fs::path& root, const std::string& seq, int frames)
 template <typename Set>
 std::vector<FrameResult> evaluate(const train::LoadedModel& loaded,
                                   const dataset::KittiDataset& dataset,
-                                  const std::vector<geometry::Pose>& dT, const Set& set) {
+                                  const std::vector<geometry::Pose>& dT,
+                                  const Set& set) {
   EvalOptions options;
   options.input = dataset::input_geometry(loaded.config.input);
   set(options);
@@ -107,14 +113,15 @@ TEST(EvaluatorTest, TinyModelWritesEveryReportFile) {
   const auto dataset = dataset::KittiDataset::odometry(root, {"00"});
   auto loaded = train::load_model(make_checkpoint(), torch::kCPU);
 
-  geometry::PerturbationRange range;                         // (+-0.5 m, +-5 deg)
+  geometry::PerturbationRange range;                       // (+-0.5 m, +-5 deg)
   const auto rows = io::generate_deviations(5, range, 1);  // extra rows are ignored
   EvalOptions options;
   options.input = dataset::input_geometry(loaded.config.input);
   options.batch_size = 2;  // 3 frames: one full and one partial batch
   options.network.iterations = 2;
   Evaluator evaluator(loaded.net, options);
-  const auto frames = evaluator.run(dataset, io::deviations_for_frames(rows, dataset.size(), "rows"));
+  const auto frames =
+      evaluator.run(dataset, io::deviations_for_frames(rows, dataset.size(), "rows"));
   ASSERT_EQ(frames.size(), 3u);
   for (size_t i = 0; i < frames.size(); ++i) {
     EXPECT_EQ(frames[i].index, static_cast<int64_t>(i));
@@ -241,7 +248,8 @@ TEST(EvaluatorTest, HypothesesAverageTheEstimatesFromDeviatedStartingPoints) {
   const auto rows = io::generate_deviations(2, geometry::PerturbationRange{}, 5);
   const auto dT = io::deviations_for_frames(rows, dataset.size(), "rows");
   const int64_t K = 3;
-  const auto several = evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.network.hypotheses = K; });
+  const auto several =
+      evaluate(loaded, dataset, dT, [&](EvalOptions& o) { o.network.hypotheses = K; });
   // By hand: hypothesis k of frame i starts from delta_ik * T_init = (delta_ik * dT_i) * T_gt, so
   // a single-estimate run with the deviations delta_ik * dT_i gives its estimate.
   std::vector<std::vector<geometry::Pose>> estimates(dT.size());
@@ -295,9 +303,10 @@ TEST(EvaluatorTest, ScoresExactlyWhatTheNetworkStageEstimates) {
   for (size_t i = 0; i < dataset.size(); ++i) {
     const auto& seq = dataset.sequence_of(i);
     const auto image = dataset::read_network_image(dataset.image_path(i), seq.calib.K,
-                                                dataset::input_geometry(loaded.config.input));
+                                                   dataset::input_geometry(loaded.config.input));
     frames.push_back(inference::load_network_frame(
-        image, dataset::points_tensor(io::read_velodyne_bin(dataset.scan_path(i))), i, torch::kCPU));
+        image, dataset::points_tensor(io::read_velodyne_bin(dataset.scan_path(i))), i,
+        torch::kCPU));
     starts.push_back(dT[i] * seq.calib.T_cam_lidar);
   }
   const auto estimates = stage.run(frames, starts);

@@ -2,14 +2,14 @@
 // I-IV from metrics.json files), and the deviation lookup.
 #include "calibformer/eval/report.h"
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <sstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
@@ -17,6 +17,7 @@
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/figures.h"
 #include "calibformer/eval/paper_tables.h"
+
 #include "io/thrown_message.h"
 #include "testutil/temp_files.h"
 
@@ -192,7 +193,9 @@ namespace fs = std::filesystem;
 
 /// Writes NAME/metrics.json under `dir` from known_frames(), its network latency set to
 /// `network_ms` so that each table row can be traced to its file.
-void write_eval(const fs::path& dir, const std::string& name, const RunInfo& run,
+void write_eval(const fs::path& dir,
+                const std::string& name,
+                const RunInfo& run,
                 double network_ms) {
   auto j = nlohmann::json::parse(metrics_json(known_frames(), run));
   j["latency_ms"]["network"] = network_ms;
@@ -308,7 +311,8 @@ TEST(PaperTablesTest, RejectsAnEvaluationOfTheWrongSettingOrFormNamingFileAndFie
     j["latency_ms"].erase("network");
     core::write_file_atomic(dir / "ablation_rate2" / "metrics.json", j.dump());
     auto msg = thrown_message<FormatError>([&] { paper_tables_markdown(dir); });
-    EXPECT_THAT(msg, HasSubstr("ablation_rate2/metrics.json: field 'latency_ms.network' is missing"));
+    EXPECT_THAT(msg,
+                HasSubstr("ablation_rate2/metrics.json: field 'latency_ms.network' is missing"));
     j["latency_ms"]["network"] = 1.0;
     j["initial"]["rotation_deg"]["yaw"] = "n/a";
     core::write_file_atomic(dir / "ablation_rate2" / "metrics.json", j.dump());

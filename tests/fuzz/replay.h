@@ -11,6 +11,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+
 #include "fuzz_targets.h"
 #include "target_util.h"
 #include "testutil/temp_files.h"
@@ -33,7 +34,8 @@ inline std::vector<std::filesystem::path> regression_inputs(const std::string& t
 
 /// Runs the regression inputs of `name` and the `seeds` (relative to the repository, or
 /// absolute, e.g. testutil::realdata()) through `target`; fails when there is none.
-inline void replay(const std::string& name, Target target, 
+inline void replay(const std::string& name,
+                   Target target,
                    const std::vector<std::filesystem::path>& seeds) {
   auto inputs = regression_inputs(name);
   for (const auto& seed : seeds) {

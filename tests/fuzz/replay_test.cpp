@@ -2,12 +2,12 @@
 // was found and fixed) and a few real seeds through the same target functions the libFuzzer
 // executables run (fuzz/targets/), without the fuzzer: an exception that is not a
 // calibformer::Error fails the test, naming the input.
+#include "replay.h"
+
 #include <filesystem>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
-
-#include "replay.h"
 
 namespace calibformer {
 namespace {
@@ -39,13 +39,15 @@ TEST(FuzzReplayTest, OdometryCalib) {
 }
 
 TEST(FuzzReplayTest, ObjectCalib) {
-  replay("object_calib", &fuzz::object_calib, {testutil::realdata("kitti_object_000000/000000.txt")});
+  replay("object_calib", &fuzz::object_calib,
+         {testutil::realdata("kitti_object_000000/000000.txt")});
 }
 
 TEST(FuzzReplayTest, RawCalib) { replay("raw_calib", &fuzz::raw_calib, {kOdometryCalib}); }
 
 TEST(FuzzReplayTest, Velodyne) {
-  replay("velodyne", &fuzz::velodyne, {testutil::realdata("kitti_object_000008_reduced/000008.bin")});
+  replay("velodyne", &fuzz::velodyne,
+         {testutil::realdata("kitti_object_000008_reduced/000008.bin")});
 }
 
 TEST(FuzzReplayTest, PosesTimes) {

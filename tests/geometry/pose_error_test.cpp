@@ -20,7 +20,8 @@ TEST(PoseErrorTest, ResidualSideAndEulerOrderArePinned) {
   // E = T_est * T_gt^-1 is exactly the applied left deviation: 7 deg roll, -9 deg yaw, and a
   // translation in the camera frame. With T_gt^-1 * T_est the numbers would differ.
   const Pose gt = kitti_like_gt();
-  const Pose delta = pose_from_rt(rotation_from_euler({7 * kDeg, 0, -9 * kDeg}), {0.03, -0.02, 0.05});
+  const Pose delta =
+      pose_from_rt(rotation_from_euler({7 * kDeg, 0, -9 * kDeg}), {0.03, -0.02, 0.05});
   const PoseError err = pose_error(delta * gt, gt);
   EXPECT_NEAR(err.translation_cm.x(), 3.0, 1e-9);
   EXPECT_NEAR(err.translation_cm.y(), 2.0, 1e-9);

@@ -20,16 +20,17 @@ TEST(PoseTest, EulerOrderIsRzRyRx) {
   EXPECT_NEAR(r(2, 1), std::sin(10 * kDeg), 1e-12);
   EXPECT_NEAR(r(1, 0), std::sin(5 * kDeg), 1e-12);
   const Eigen::Vector3d e(0.1, -0.2, 0.3);
-  const Eigen::Matrix3d expected = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) *
-                                   Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()) *
-                                   Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d expected =
+      Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) *
+      Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()) *
+      Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()).toRotationMatrix();
   EXPECT_LT((rotation_from_euler(e) - expected).cwiseAbs().maxCoeff(), 1e-15);
 }
 
 TEST(PoseTest, EulerRoundTripIncludingSmallAndLargeAngles) {
-  for (const Eigen::Vector3d& e : {Eigen::Vector3d(0.05 * kDeg, -0.03 * kDeg, 0.02 * kDeg),
-                                  Eigen::Vector3d(-3.0, 1.2, 2.9), Eigen::Vector3d(0, 0, 0),
-                                  Eigen::Vector3d(0.3, -1.5, -0.7)}) {
+  for (const Eigen::Vector3d& e :
+       {Eigen::Vector3d(0.05 * kDeg, -0.03 * kDeg, 0.02 * kDeg), Eigen::Vector3d(-3.0, 1.2, 2.9),
+        Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, -1.5, -0.7)}) {
     EXPECT_LT((euler_from_rotation(rotation_from_euler(e)) - e).cwiseAbs().maxCoeff(), 1e-9) << e;
   }
   // A tiny residual must decompose as tiny angles, never as ~180 deg (the Eigen eulerAngles trap).
@@ -48,7 +49,8 @@ TEST(PoseTest, EulerGimbalLockReproducesTheRotation) {
 
 TEST(PoseTest, QuaternionOrderIsWxyzAndCanonical) {
   // 90 deg about z: q = (cos 45, 0, 0, sin 45).
-  const Eigen::Matrix3d rz = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d rz =
+      Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const Eigen::Vector4d q = quaternion_from_rotation(rz);
   EXPECT_NEAR(q[0], std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(q[3], std::sqrt(0.5), 1e-12);

@@ -7,14 +7,15 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
-#include "calibformer/io/image_io.h"
-#include "calibformer/io/kitti_calib.h"
 #include "calibformer/dataset/network_input.h"
 #include "calibformer/dataset/scan_tensor.h"
-#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
+#include "calibformer/io/image_io.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/tensor/lidar_image.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::tensor {
@@ -56,7 +57,8 @@ std::map<int64_t, double> reference_zbuffer(const Frame& f, int64_t w, int64_t h
 TEST(ProjectionIntegrationTest, PixelsAgreeWithKittiProjectionFormula) {
   const Frame f = load_object_000001();
   const int64_t w = 1242, h = 375;
-  const auto img = project_lidar_image(f.points, f.calib.T_cam_lidar, full_image_spec(f.calib.K, w, h));
+  const auto img =
+      project_lidar_image(f.points, f.calib.T_cam_lidar, full_image_spec(f.calib.K, w, h));
   const auto ref = reference_zbuffer(f, w, h);
   const auto depth = img[0].contiguous();
   const auto* d = depth.data_ptr<float>();
@@ -78,8 +80,8 @@ TEST(ProjectionIntegrationTest, PointCountsOnObject000001) {
   const auto spec = full_image_spec(f.calib.K, 1242, 375);
   // Pixel-centre convention: the image covers u in [-0.5, 1241.5). The naive count over the
   // rectangle [0, 1242) x [0, 375) is 18,630 (SOURCES.md); 22 border points differ.
-  EXPECT_EQ(count_points_in_image(f.points.data_ptr<float>(), f.points.size(0),
-                                  f.calib.T_cam_lidar, spec),
+  EXPECT_EQ(count_points_in_image(f.points.data_ptr<float>(), f.points.size(0), f.calib.T_cam_lidar,
+                                  spec),
             18608);
 }
 
@@ -92,8 +94,8 @@ TEST(ProjectionIntegrationTest, NetworkInputKeepsPointsOnTheirImageContent) {
   const int64_t w = 1242, h = 375;
   const auto spec = network_lidar_spec(g, f.calib.K, w, h);
   const Pose T = f.calib.T_cam_lidar;
-  for (const auto& [pu, pv] : std::vector<std::pair<int, int>>{{100, 50}, {621, 201}, {1200, 349},
-                                                                 {8, 9}, {873, 123}}) {  // none on a .5 boundary
+  for (const auto& [pu, pv] : std::vector<std::pair<int, int>>{
+           {100, 50}, {621, 201}, {1200, 349}, {8, 9}, {873, 123}}) {  // none on a .5 boundary
     cv::Mat img(static_cast<int>(h), static_cast<int>(w), CV_8UC3, cv::Scalar(0, 0, 0));
     img(cv::Rect(pu - 2, pv - 2, 5, 5)).setTo(cv::Scalar(255, 255, 255));
     const cv::Mat net = dataset::pad_and_resize(img, g);
@@ -114,14 +116,14 @@ TEST(ProjectionIntegrationTest, NetworkInputKeepsPointsOnTheirImageContent) {
     // INTER_AREA averages boxes, which keeps the centroid up to a small redistribution error.
     EXPECT_NEAR(u, cu, 0.1) << pu << "," << pv;
     EXPECT_NEAR(v, cv_, 0.1) << pu << "," << pv;
-    const double naive_u = 0.4 * f.calib.K(0, 0) * (T * p_lidar).x() / (T * p_lidar).z() +
-                           0.4 * f.calib.K(0, 2);
+    const double naive_u =
+        0.4 * f.calib.K(0, 0) * (T * p_lidar).x() / (T * p_lidar).z() + 0.4 * f.calib.K(0, 2);
     EXPECT_GT(std::abs(naive_u - cu), 0.25);
     // And the LiDAR image marks exactly the pixel that holds the block's centre.
     const float pts[4] = {static_cast<float>(p_lidar.x()), static_cast<float>(p_lidar.y()),
                           static_cast<float>(p_lidar.z()), 1.0f};
-    const auto limg = project_lidar_image(torch::from_blob(const_cast<float*>(pts), {1, 4}),
-                                          T, spec);
+    const auto limg =
+        project_lidar_image(torch::from_blob(const_cast<float*>(pts), {1, 4}), T, spec);
     const auto hit = limg[0].nonzero();
     ASSERT_EQ(hit.size(0), 1);
     EXPECT_EQ(hit[0][0].item<int64_t>(), static_cast<int64_t>(std::floor(v + 0.5)));
@@ -137,8 +139,9 @@ TEST(ProjectionIntegrationTest, PaddingDropsPointsBeyondTheImage) {
   const auto spec = network_lidar_spec(g, f.calib.K, 1242, 375);
   const int64_t in_net = count_points_in_image(f.points.data_ptr<float>(), f.points.size(0),
                                                f.calib.T_cam_lidar, spec);
-  const int64_t in_full = count_points_in_image(f.points.data_ptr<float>(), f.points.size(0),
-                                                f.calib.T_cam_lidar, full_image_spec(f.calib.K, 1242, 375));
+  const int64_t in_full =
+      count_points_in_image(f.points.data_ptr<float>(), f.points.size(0), f.calib.T_cam_lidar,
+                            full_image_spec(f.calib.K, 1242, 375));
   EXPECT_EQ(in_net, in_full);  // the padding gains no points
   const auto img = project_lidar_image(f.points, f.calib.T_cam_lidar, spec);
   // Nothing lands in the padded columns (u >= 0.4 * 1242 = 496.8) or rows (v >= 250).

@@ -2,8 +2,8 @@
 /// @file Synthetic KITTI calibrations for the data tests (no real data needed).
 #include <string>
 
-#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/pose.h"
+#include "calibformer/io/kitti_calib.h"
 
 namespace calibformer::testutil {
 

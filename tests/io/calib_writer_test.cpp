@@ -8,6 +8,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/io/kitti_calib.h"
+
 #include "io/calib_samples.h"
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
@@ -49,8 +50,8 @@ TEST(CalibWriterTest, ObjectRoundTripFoldsRectification) {
 
 TEST(CalibWriterTest, WithExtrinsicIsWhatEveryWriterEmits) {
   const auto calib = testutil::sample_calib();  // non-trivial R0_rect and baseline
-  const geometry::Pose T = geometry::pose_from_rt(
-      geometry::rotation_from_euler({-1.6, 0.01, -1.55}), {0.3, -0.1, -0.2});
+  const geometry::Pose T =
+      geometry::pose_from_rt(geometry::rotation_from_euler({-1.6, 0.01, -1.55}), {0.3, -0.1, -0.2});
   const auto moved = io::with_extrinsic(calib, T);
   EXPECT_THAT(moved.T_cam_lidar, IsNearPose(T, 1e-12));
   for (const char* format : {"odometry", "object"}) {
@@ -96,16 +97,15 @@ TEST(CalibWriterTest, JsonRoundTripAndFields) {
 
 TEST(CalibWriterTest, RejectsUnknownFormat) {
   const auto path = testutil::temp_dir() / "calib.yaml";
-  const auto msg = thrown_message<ConfigError>(
-      [&] { io::write_calib(path, testutil::sample_calib(), "yaml"); });
+  const auto msg =
+      thrown_message<ConfigError>([&] { io::write_calib(path, testutil::sample_calib(), "yaml"); });
   EXPECT_THAT(msg, HasSubstr("'yaml'"));
   EXPECT_FALSE(std::filesystem::exists(path));
 }
 
 TEST(PoseJsonTest, RejectsMissingFile) {
   const auto path = testutil::temp_dir() / "missing.json";
-  EXPECT_THAT(thrown_message<IoError>([&] { io::read_pose_json(path); }),
-              HasSubstr(path.string()));
+  EXPECT_THAT(thrown_message<IoError>([&] { io::read_pose_json(path); }), HasSubstr(path.string()));
 }
 
 TEST(PoseJsonTest, RejectsInvalidJson) {
@@ -134,15 +134,14 @@ TEST(PoseJsonTest, ADeeplyNestedOrLongValueIsDescribedNotPrinted) {
   // 100000 nested arrays: printing them would recurse 100000 deep and overflow the stack.
   const int depth = 100000;
   const auto deep = testutil::write_temp_file(
-      "deep.json",
-      "{\"T_cam_lidar\": " + std::string(depth, '[') + std::string(depth, ']') + "}");
+      "deep.json", "{\"T_cam_lidar\": " + std::string(depth, '[') + std::string(depth, ']') + "}");
   const auto msg = thrown_message<FormatError>([&] { io::read_pose_json(deep); });
   EXPECT_THAT(msg, HasSubstr(deep.string() + ": field 'T_cam_lidar': found an array of 1 "
                                              "elements nested more than 4 deep"));
   std::string row = "[1";
   for (int i = 0; i < 1000; ++i) row += ", 0";
-  const auto wide = testutil::write_temp_file("wide.json", "{\"T_cam_lidar\": [" + row +
-                                                               "], [], [], []]}");
+  const auto wide =
+      testutil::write_temp_file("wide.json", "{\"T_cam_lidar\": [" + row + "], [], [], []]}");
   const auto cut = thrown_message<FormatError>([&] { io::read_pose_json(wide); });
   EXPECT_THAT(cut, HasSubstr("row 0 is [1,0,0"));
   EXPECT_THAT(cut, HasSubstr("... (2003 characters), expected 4 numbers"));

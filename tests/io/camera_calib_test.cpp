@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
@@ -27,7 +27,6 @@ using ::testing::AllOf;
 using ::testing::HasSubstr;
 using testutil::IsNearPose;
 using testutil::thrown_message;
-
 
 fs::path fixture(const std::string& name) {
   return fs::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/calib" / name;

@@ -8,11 +8,10 @@
 #include <tuple>
 
 #include <fcntl.h>
-#include <unistd.h>
-#include <zlib.h>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <zlib.h>
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
@@ -23,6 +22,7 @@
 #include "calibformer/io/kitti_sequence.h"
 #include "calibformer/io/perturbation_file.h"
 #include "calibformer/io/velodyne_io.h"
+
 #include "io/thrown_message.h"
 #include "testutil/temp_files.h"
 
@@ -49,7 +49,8 @@ fs::path sparse_file(const std::string& name, off_t bytes) {
 std::string png_header(uint32_t width, uint32_t height) {
   std::string s = "\x89PNG\r\n\x1a\n";
   const auto u32 = [&](uint32_t v) {
-    for (int shift = 24; shift >= 0; shift -= 8) s.push_back(static_cast<char>((v >> shift) & 0xFF));
+    for (int shift = 24; shift >= 0; shift -= 8)
+      s.push_back(static_cast<char>((v >> shift) & 0xFF));
   };
   u32(13);
   s += "IHDR";
@@ -91,8 +92,9 @@ TEST(HostileInputTest, AnImageThatIsNeitherPngNorJpegIsRefusedBeforeDecoding) {
 
 TEST(HostileInputTest, ASparseScanOfSeveralGigabytesIsRefusedFromItsSize) {
   const off_t bytes = off_t{5} << 30;  // 5 GiB of zeros, a multiple of 16 and of 20
-  for (const auto& [name, format] : {std::pair{"hostile_sparse.bin", io::CloudFormat::kKitti},
-                                     std::pair{"hostile_sparse.pcd.bin", io::CloudFormat::kNuscenes}}) {
+  for (const auto& [name, format] :
+       {std::pair{"hostile_sparse.bin", io::CloudFormat::kKitti},
+        std::pair{"hostile_sparse.pcd.bin", io::CloudFormat::kNuscenes}}) {
     const fs::path path = sparse_file(name, bytes);
     const double before = core::peak_rss_mb();
     const auto msg = thrown_message<FormatError>([&] { io::read_scan(path, format); });
@@ -136,8 +138,8 @@ TEST(HostileInputTest, AYamlBaseLoopIsNamed) {
 }
 
 TEST(HostileInputTest, DeepYamlNestingAndHugeConfigsAreRefusedBeforeParsing) {
-  const auto deep = testutil::write_temp_file("hostile/deep.yaml",
-                                              "model: " + std::string(100000, '[') + "\n");
+  const auto deep =
+      testutil::write_temp_file("hostile/deep.yaml", "model: " + std::string(100000, '[') + "\n");
   EXPECT_THAT(thrown_message<ConfigError>([&] { config::load_config(deep); }),
               HasSubstr("nested deeper than 64"));
   // Brackets inside quotes and comments do not count.
@@ -184,7 +186,8 @@ std::string deflate_raw(const std::string& data) {
 /// A ZIP archive of the entries, stored, except those named in `deflated` (method 8), whose
 /// directory entry claims `unpacked_size` bytes when that is not 0.
 std::string make_zip(const std::vector<std::pair<std::string, std::string>>& entries,
-                     const std::set<std::string>& deflated = {}, uint32_t unpacked_size = 0) {
+                     const std::set<std::string>& deflated = {},
+                     uint32_t unpacked_size = 0) {
   std::string out, directory;
   const auto u16 = [](std::string& s, uint32_t v) {
     s.push_back(static_cast<char>(v & 0xFF));
@@ -200,29 +203,50 @@ std::string make_zip(const std::vector<std::pair<std::string, std::string>>& ent
     const std::string bytes = deflate ? deflate_raw(data) : data;
     const uint32_t method = deflate ? 8 : 0;
     const auto packed = static_cast<uint32_t>(bytes.size());
-    const auto unpacked = deflate && unpacked_size != 0 ? unpacked_size : static_cast<uint32_t>(data.size());
+    const auto unpacked =
+        deflate && unpacked_size != 0 ? unpacked_size : static_cast<uint32_t>(data.size());
     u32(out, 0x04034b50);
     const auto crc = static_cast<uint32_t>(
         crc32(0L, reinterpret_cast<const Bytef*>(data.data()), static_cast<uInt>(data.size())));
-    u16(out, 20); u16(out, 0); u16(out, method); u16(out, 0); u16(out, 0);
-    u32(out, crc); u32(out, packed); u32(out, unpacked);
-    u16(out, static_cast<uint32_t>(name.size())); u16(out, 0);
+    u16(out, 20);
+    u16(out, 0);
+    u16(out, method);
+    u16(out, 0);
+    u16(out, 0);
+    u32(out, crc);
+    u32(out, packed);
+    u32(out, unpacked);
+    u16(out, static_cast<uint32_t>(name.size()));
+    u16(out, 0);
     out += name + bytes;
     u32(directory, 0x02014b50);
-    u16(directory, 20); u16(directory, 20); u16(directory, 0); u16(directory, method);
-    u16(directory, 0); u16(directory, 0);
-    u32(directory, crc); u32(directory, packed);
+    u16(directory, 20);
+    u16(directory, 20);
+    u16(directory, 0);
+    u16(directory, method);
+    u16(directory, 0);
+    u16(directory, 0);
+    u32(directory, crc);
+    u32(directory, packed);
     u32(directory, unpacked);
-    u16(directory, static_cast<uint32_t>(name.size())); u16(directory, 0); u16(directory, 0);
-    u16(directory, 0); u16(directory, 0); u32(directory, 0); u32(directory, offset);
+    u16(directory, static_cast<uint32_t>(name.size()));
+    u16(directory, 0);
+    u16(directory, 0);
+    u16(directory, 0);
+    u16(directory, 0);
+    u32(directory, 0);
+    u32(directory, offset);
     directory += name;
   }
   const auto dir_offset = static_cast<uint32_t>(out.size());
   out += directory;
   u32(out, 0x06054b50);
-  u16(out, 0); u16(out, 0);
-  u16(out, static_cast<uint32_t>(entries.size())); u16(out, static_cast<uint32_t>(entries.size()));
-  u32(out, static_cast<uint32_t>(directory.size())); u32(out, dir_offset);
+  u16(out, 0);
+  u16(out, 0);
+  u16(out, static_cast<uint32_t>(entries.size()));
+  u16(out, static_cast<uint32_t>(entries.size()));
+  u32(out, static_cast<uint32_t>(directory.size()));
+  u32(out, dir_offset);
   u16(out, 0);
   return out;
 }
@@ -246,15 +270,16 @@ TEST(ZipCheckTest, DeflatedEntriesAreInflatedAndTheirCrcChecked) {
       {"a/data.pkl", "pickle"}, {"a/code/__torch__.py", code}, {"a/version", "3\n"}};
   const std::string good = make_zip(files, {"a/code/__torch__.py"});
   ASSERT_LT(good.size(), code.size());  // really deflated
-  const auto entries =
-      core::check_zip_archive(testutil::write_temp_file("zip/deflated.pt", good));
+  const auto entries = core::check_zip_archive(testutil::write_temp_file("zip/deflated.pt", good));
   ASSERT_EQ(entries.size(), 3u);
   EXPECT_EQ(entries[1].size, code.size());
   // One byte of the deflated stream changed, and the sizes claimed wrong both ways.
   std::string damaged = good;
   damaged[good.find("a/code/__torch__.py") + 19 + 40] ^= 0x20;
-  const std::string longer = make_zip(files, {"a/code/__torch__.py"}, static_cast<uint32_t>(code.size() + 1));
-  const std::string shorter = make_zip(files, {"a/code/__torch__.py"}, static_cast<uint32_t>(code.size() - 1));
+  const std::string longer =
+      make_zip(files, {"a/code/__torch__.py"}, static_cast<uint32_t>(code.size() + 1));
+  const std::string shorter =
+      make_zip(files, {"a/code/__torch__.py"}, static_cast<uint32_t>(code.size() - 1));
   for (const auto& [name, bytes, expected] :
        std::vector<std::tuple<std::string, std::string, std::string>>{
            {"damaged", damaged, "a/code/__torch__.py"},

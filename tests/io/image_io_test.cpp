@@ -9,6 +9,7 @@
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+
 #include "io/thrown_message.h"
 #include "testutil/temp_files.h"
 
@@ -81,10 +82,8 @@ TEST(ImageIoTest, PngAndJpegSizesFromTheirHeaders) {
 
 TEST(ImageIoTest, RejectsMissingFile) {
   const auto path = testutil::temp_dir() / "missing.png";
-  EXPECT_THAT(thrown_message<IoError>([&] { io::read_image_rgb(path); }),
-              HasSubstr(path.string()));
-  EXPECT_THAT(thrown_message<IoError>([&] { io::read_png_size(path); }),
-              HasSubstr(path.string()));
+  EXPECT_THAT(thrown_message<IoError>([&] { io::read_image_rgb(path); }), HasSubstr(path.string()));
+  EXPECT_THAT(thrown_message<IoError>([&] { io::read_png_size(path); }), HasSubstr(path.string()));
 }
 
 TEST(ImageIoTest, RejectsCorruptImage) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+
 #include "io/calib_samples.h"
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
@@ -44,7 +45,7 @@ TEST(KittiCalibTest, MakeKittiCalibUsesExactBaseline) {
   EXPECT_LT((calib.K - testutil::sample_k()).cwiseAbs().maxCoeff(), 1e-12);
   // With R0_rect = I and Tr = I only the camera 2 offset is left: b, not P2[0, 3] / fx.
   const auto plain = io::make_kitti_calib(calib.P, Eigen::Matrix3d::Identity(),
-                                            geometry::Pose::Identity(), io::CalibFormat::kRaw);
+                                          geometry::Pose::Identity(), io::CalibFormat::kRaw);
   EXPECT_LT((plain.T_cam_lidar.translation() - Eigen::Vector3d(0.06, -0.0004, 0.0027))
                 .cwiseAbs()
                 .maxCoeff(),

@@ -7,6 +7,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"

@@ -38,8 +38,8 @@ TEST(PinholeViewTest, KeepsTheCentresResolutionUpToAHundredDegrees) {
   EXPECT_NEAR(view.fx(), 160.0 / std::tan(50.0 * M_PI / 180.0), 1e-9);
   EXPECT_NEAR(2.0 * std::atan(160.0 / view.fx()) * 180.0 / M_PI, 100.0, 1e-9);
   // A narrow lens keeps its own focal length; a pinhole is its own view.
-  const auto radtan = camera::Camera::make(camera::LensModel::kRadtan, 320, 240, 400, 400, 160,
-                                           120, {-0.3, 0.1, 0.0, 0.0});
+  const auto radtan = camera::Camera::make(camera::LensModel::kRadtan, 320, 240, 400, 400, 160, 120,
+                                           {-0.3, 0.1, 0.0, 0.0});
   EXPECT_DOUBLE_EQ(io::virtual_pinhole(radtan).fx(), 400.0);
   Eigen::Matrix3d K;
   K << 300, 0, 150, 0, 300, 100, 0, 0, 1;

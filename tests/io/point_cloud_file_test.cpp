@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+
 #include "io/thrown_message.h"
 #include "testutil/temp_files.h"
 
@@ -25,10 +26,9 @@ io::PointCloud sample_cloud() {
   io::PointCloud c;
   for (int i = 0; i < 300; ++i) {
     const double a = 0.02 * i;
-    c.rows.insert(c.rows.end(), {static_cast<float>(10 * std::cos(a)),
-                                 static_cast<float>(10 * std::sin(a)),
-                                 static_cast<float>(-1.0 + 0.01 * (i % 3)),
-                                 static_cast<float>((i % 7) / 7.0)});
+    c.rows.insert(c.rows.end(),
+                  {static_cast<float>(10 * std::cos(a)), static_cast<float>(10 * std::sin(a)),
+                   static_cast<float>(-1.0 + 0.01 * (i % 3)), static_cast<float>((i % 7) / 7.0)});
     c.ring.push_back(i % 3);
     c.time_s.push_back(0.1 * i / 299.0);
   }
@@ -64,7 +64,8 @@ TEST(PointCloudFileTest, EveryPlyEncodingRoundTrips) {
 TEST(PointCloudFileTest, FieldsInAnyOrderAndTypeWithNanosecondTimes) {
   // An Ouster-like ascii PCD: 16-bit reflectivity, uint16 ring, uint32 t in ns, a padding field
   // of count 2, an organised cloud's empty cell (NaN).
-  const auto path = testutil::write_temp_file("ouster.pcd",
+  const auto path = testutil::write_temp_file(
+      "ouster.pcd",
       "# .PCD v0.7\nVERSION 0.7\nFIELDS t reflectivity _ ring z y x\nSIZE 4 2 1 2 4 4 4\n"
       "TYPE U U U U F F F\nCOUNT 1 1 2 1 1 1 1\nWIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
       "POINTS 3\nDATA ascii\n"
@@ -72,7 +73,7 @@ TEST(PointCloudFileTest, FieldsInAnyOrderAndTypeWithNanosecondTimes) {
       "50000000 1000 0 0 6 nan nan nan\n"
       "100000000 0 0 0 7 1 -2 -3\n");
   const io::PointCloud c = io::read_pcd(path);
-  ASSERT_EQ(c.size(), 2);  // the NaN point is dropped
+  ASSERT_EQ(c.size(), 2);             // the NaN point is dropped
   EXPECT_FLOAT_EQ(c.rows[0], 3.0F);   // x
   EXPECT_FLOAT_EQ(c.rows[1], 2.0F);   // y
   EXPECT_FLOAT_EQ(c.rows[2], -1.0F);  // z
@@ -93,13 +94,16 @@ TEST(PointCloudFileTest, TimeUnitsAndReflectanceScalesAreDetected) {
     return "FIELDS x y z intensity time\nSIZE 4 4 4 4 8\nTYPE F F F F F\nWIDTH " +
            std::to_string(k) + "\nPOINTS " + std::to_string(k) + "\nDATA ascii\n" + body;
   };
-  const auto s = io::read_pcd(testutil::write_temp_file("s.pcd", cloud_with("-0.1 -0.05 0", "0 128 255")));
-  EXPECT_NEAR(s.time_s[2], 0.1, 1e-12);   // seconds (Velodyne's driver: relative, negative)
+  const auto s =
+      io::read_pcd(testutil::write_temp_file("s.pcd", cloud_with("-0.1 -0.05 0", "0 128 255")));
+  EXPECT_NEAR(s.time_s[2], 0.1, 1e-12);      // seconds (Velodyne's driver: relative, negative)
   EXPECT_FLOAT_EQ(s.rows[4 * 2 + 3], 1.0F);  // 255 / 255
-  const auto us = io::read_pcd(testutil::write_temp_file("us.pcd", cloud_with("0 25000 50000", "0 0.5 1")));
-  EXPECT_NEAR(us.time_s[2], 0.05, 1e-12);  // microseconds
+  const auto us =
+      io::read_pcd(testutil::write_temp_file("us.pcd", cloud_with("0 25000 50000", "0 0.5 1")));
+  EXPECT_NEAR(us.time_s[2], 0.05, 1e-12);     // microseconds
   EXPECT_FLOAT_EQ(us.rows[4 * 1 + 3], 0.5F);  // kept in [0, 1]
-  const auto flat = io::read_pcd(testutil::write_temp_file("flat.pcd", cloud_with("7 7 7", "0 0 0")));
+  const auto flat =
+      io::read_pcd(testutil::write_temp_file("flat.pcd", cloud_with("7 7 7", "0 0 0")));
   EXPECT_TRUE(flat.time_s.empty());  // all equal: no time
   const auto path = testutil::write_temp_file("unit.pcd", cloud_with("0 1.5 3", "0 0 0"));
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_pcd(path); }),
@@ -107,7 +111,8 @@ TEST(PointCloudFileTest, TimeUnitsAndReflectanceScalesAreDetected) {
 }
 
 TEST(PointCloudFileTest, APcdWithoutXIsRefused) {
-  const auto path = testutil::write_temp_file("nox.pcd",
+  const auto path = testutil::write_temp_file(
+      "nox.pcd",
       "FIELDS y z intensity\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_pcd(path); }),
               HasSubstr("fields y z intensity, expected x, y and z"));
@@ -125,8 +130,9 @@ TEST(PointCloudFileTest, TruncatedBinaryBodiesAreRefused) {
 }
 
 TEST(PointCloudFileTest, APlyWhoseCountsAreWrongIsRefused) {
-  const std::string header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                             "property float y\nproperty float z\nend_header\n";
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nend_header\n";
   const auto few = testutil::write_temp_file("few.ply", header + "1 2 3\n4 5 6\n");
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_ply(few); }),
               HasSubstr("the header's counts are wrong"));
@@ -138,12 +144,14 @@ TEST(PointCloudFileTest, APlyWhoseCountsAreWrongIsRefused) {
 TEST(PointCloudFileTest, LzfRoundTripsAndRefusesCorruptStreams) {
   std::mt19937 rng(3);
   std::string data;
-  for (int i = 0; i < 20000; ++i) data.push_back(static_cast<char>(i % 97 < 50 ? 'a' : rng() % 256));
+  for (int i = 0; i < 20000; ++i)
+    data.push_back(static_cast<char>(i % 97 < 50 ? 'a' : rng() % 256));
   const std::string packed = io::lzf_compress(data);
   EXPECT_LT(packed.size(), data.size());
   EXPECT_EQ(io::lzf_decompress(packed, data.size(), "test"), data);
-  EXPECT_THAT(thrown_message<FormatError>([&] { io::lzf_decompress(packed, data.size() + 1, "x"); }),
-              HasSubstr("end early"));
+  EXPECT_THAT(
+      thrown_message<FormatError>([&] { io::lzf_decompress(packed, data.size() + 1, "x"); }),
+      HasSubstr("end early"));
   std::string bad = packed;
   bad[0] = static_cast<char>(0xE0);  // a back reference before the start
   EXPECT_THAT(thrown_message<FormatError>([&] { io::lzf_decompress(bad, data.size(), "x"); }),
@@ -157,14 +165,16 @@ namespace calibformer {
 namespace {
 
 TEST(PointCloudFileTest, FixturesOfEveryEncodingReadAlike) {
-  const std::filesystem::path dir = std::filesystem::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/clouds";
+  const std::filesystem::path dir =
+      std::filesystem::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/clouds";
   const io::PointCloud reference = io::read_scan(dir / "binary.pcd");
   ASSERT_EQ(reference.size(), 24);
   EXPECT_EQ(reference.ring[5], 1);
   ASSERT_EQ(reference.time_s.size(), 24u);
   EXPECT_NEAR(reference.time_s[23], 0.092, 1e-12);  // 23 x 4 ms, in nanoseconds
   EXPECT_FLOAT_EQ(reference.rows[4 * 1 + 3], 37.0F / 255.0F);
-  for (const char* name : {"binary_compressed.pcd", "ascii_reordered.pcd", "binary.ply", "ascii.ply"}) {
+  for (const char* name :
+       {"binary_compressed.pcd", "ascii_reordered.pcd", "binary.ply", "ascii.ply"}) {
     const io::PointCloud c = io::read_scan(dir / name);
     EXPECT_EQ(c.rows, reference.rows) << name;
     EXPECT_EQ(c.ring, reference.ring) << name;

@@ -6,11 +6,11 @@
 #include <sstream>
 #include <string>
 
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
@@ -24,7 +24,6 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 using testutil::IsNearPose;
 using testutil::thrown_message;
-
 
 fs::path fixture(const std::string& name) {
   return fs::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/calib" / name;

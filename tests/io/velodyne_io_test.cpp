@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
@@ -70,11 +71,11 @@ TEST(VelodyneIoTest, RejectsNanPointWithItsIndex) {
 TEST(VelodyneIoTest, RejectsACoordinateBeyondAKilometreButNotAFarReflectance) {
   // A reflectance of 2000 is the reflectance check's business (check_kitti_reflectance), not
   // this one's; x = -1e30 is no scan in metres.
-  const auto far = testutil::write_temp_file(
-      "far.bin", bytes_of({999.0f, -999.0f, 0, 2000.0f, 1, 1, 1, 1}));
+  const auto far =
+      testutil::write_temp_file("far.bin", bytes_of({999.0f, -999.0f, 0, 2000.0f, 1, 1, 1, 1}));
   EXPECT_EQ(io::read_velodyne_bin(far).size(), 2);
-  const auto path = testutil::write_temp_file(
-      "huge.bin", bytes_of({0, 0, 0, 0, 1, 1, 1, 1, -1e30f, 2, 2, 0.5f}));
+  const auto path =
+      testutil::write_temp_file("huge.bin", bytes_of({0, 0, 0, 0, 1, 1, 1, 1, -1e30f, 2, 2, 0.5f}));
   const auto msg = thrown_message<FormatError>([&] { io::read_velodyne_bin(path); });
   EXPECT_THAT(msg, HasSubstr(path.string() + ": point 2 has x = -1e+30"));
   EXPECT_THAT(msg, HasSubstr("expected coordinates within +-1000 m (a scan in metres)"));
@@ -101,8 +102,10 @@ std::vector<float> nuscenes_records(int n) {
 
 TEST(VelodyneIoTest, RaisingTheElevationKeepsRangeAzimuthAndReflectance) {
   // Points ahead, to the side, behind, below and above the sensor, and one on its z axis.
-  const std::vector<std::array<float, 4>> rows = {{10.f, 0.f, -1.7f, 0.1f}, {0.f, -8.f, 0.5f, 0.2f},
-                                                  {-20.f, 3.f, -1.7f, 0.3f}, {4.f, 4.f, -4.f, 0.4f},
+  const std::vector<std::array<float, 4>> rows = {{10.f, 0.f, -1.7f, 0.1f},
+                                                  {0.f, -8.f, 0.5f, 0.2f},
+                                                  {-20.f, 3.f, -1.7f, 0.3f},
+                                                  {4.f, 4.f, -4.f, 0.4f},
                                                   {0.f, 0.f, 2.f, 0.5f}};
   io::PointCloud points;
   for (const auto& r : rows) points.rows.insert(points.rows.end(), r.begin(), r.end());
@@ -114,14 +117,16 @@ TEST(VelodyneIoTest, RaisingTheElevationKeepsRangeAzimuthAndReflectance) {
     const float* b = points.data() + 4 * i;
     const double xa = a[0], ya = a[1], za = a[2];
     const double xb = b[0], yb = b[1], zb = b[2];
-    EXPECT_NEAR(std::sqrt(xb * xb + yb * yb + zb * zb), std::sqrt(xa * xa + ya * ya + za * za), 1e-5);
+    EXPECT_NEAR(std::sqrt(xb * xb + yb * yb + zb * zb), std::sqrt(xa * xa + ya * ya + za * za),
+                1e-5);
     EXPECT_FLOAT_EQ(b[3], a[3]);
     if (xa == 0.0 && ya == 0.0) {  // on the z axis: no azimuth, kept as it is
       EXPECT_TRUE(std::equal(a, a + 4, b));
       continue;
     }
     EXPECT_NEAR(std::atan2(yb, xb), std::atan2(ya, xa), 1e-6) << "point " << i;
-    EXPECT_NEAR(std::atan2(zb, std::hypot(xb, yb)) - std::atan2(za, std::hypot(xa, ya)), offset, 1e-6)
+    EXPECT_NEAR(std::atan2(zb, std::hypot(xb, yb)) - std::atan2(za, std::hypot(xa, ya)), offset,
+                1e-6)
         << "point " << i;
   }
   io::raise_elevation(points, -offset);  // a negative offset lowers by as much
@@ -136,8 +141,7 @@ TEST(ScanFormatTest, NuscenesRecordsReadWithIntensityScaledToOne) {
   EXPECT_FLOAT_EQ(points.data()[4 * 3 + 1], -6.0f);
   EXPECT_FLOAT_EQ(points.data()[4 * 3 + 3], 30.0f / 255.0f);
   EXPECT_EQ(points.rows, io::read_scan(path, io::CloudFormat::kNuscenes).rows);
-  EXPECT_EQ(io::resolve_cloud_format(io::CloudFormat::kAuto, "a/b.bin"),
-            io::CloudFormat::kKitti);
+  EXPECT_EQ(io::resolve_cloud_format(io::CloudFormat::kAuto, "a/b.bin"), io::CloudFormat::kKitti);
   EXPECT_EQ(io::parse_cloud_format("nuscenes"), io::CloudFormat::kNuscenes);
   EXPECT_THROW(io::parse_cloud_format("las"), ConfigError);
 }
@@ -145,8 +149,9 @@ TEST(ScanFormatTest, NuscenesRecordsReadWithIntensityScaledToOne) {
 TEST(ScanFormatTest, NeitherFormatIsEverReadAsTheOther) {
   // 8 nuScenes records = 160 bytes = 10 KITTI records: the size fits both, the values do not.
   const auto nuscenes = testutil::write_temp_file("n8.pcd.bin", bytes_of(nuscenes_records(8)));
-  EXPECT_THAT(thrown_message<FormatError>([&] { io::read_scan(nuscenes, io::CloudFormat::kKitti); }),
-              HasSubstr("--cloud-format nuscenes"));
+  EXPECT_THAT(
+      thrown_message<FormatError>([&] { io::read_scan(nuscenes, io::CloudFormat::kKitti); }),
+      HasSubstr("--cloud-format nuscenes"));
   // A KITTI scan of 5 points (80 bytes, also 4 nuScenes records) read as nuScenes.
   std::vector<float> kitti;
   for (int i = 0; i < 5; ++i) kitti.insert(kitti.end(), {10.3f + i, 2.7f, -1.1f, 0.4f});
@@ -158,7 +163,8 @@ TEST(ScanFormatTest, NeitherFormatIsEverReadAsTheOther) {
   EXPECT_THAT(message, HasSubstr(scan.string()));
   // A size that fits neither record length.
   const auto odd = testutil::write_temp_file("odd.pcd.bin", std::string(36, '\0'));
-  EXPECT_THAT(thrown_message<FormatError>([&] { io::read_scan(odd); }), HasSubstr("not a multiple of 20"));
+  EXPECT_THAT(thrown_message<FormatError>([&] { io::read_scan(odd); }),
+              HasSubstr("not a multiple of 20"));
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_scan(odd, io::CloudFormat::kKitti); }),
               HasSubstr("not a multiple of 16"));
   // 60 bytes: three nuScenes records, not KITTI's; the KITTI message says so.

@@ -7,6 +7,7 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/model/calib_net.h"
 #include "calibformer/train/losses.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::model {
@@ -27,10 +28,15 @@ TEST_P(ShippedConfigTest, ForwardShapesAtConfigInputSize) {
   EXPECT_TRUE(torch::isfinite(out.translation).all().item<bool>());
 }
 
-INSTANTIATE_TEST_SUITE_P(Configs, ShippedConfigTest,
-                         ::testing::Values("paper.yaml", "cpu.yaml", "ablation/wo_multi_head.yaml",
-                                           "ablation/wo_swin.yaml", "ablation/wo_transformer.yaml",
-                                           "ablation/rate1.yaml", "ablation/rate2.yaml",
+INSTANTIATE_TEST_SUITE_P(Configs,
+                         ShippedConfigTest,
+                         ::testing::Values("paper.yaml",
+                                           "cpu.yaml",
+                                           "ablation/wo_multi_head.yaml",
+                                           "ablation/wo_swin.yaml",
+                                           "ablation/wo_transformer.yaml",
+                                           "ablation/rate1.yaml",
+                                           "ablation/rate2.yaml",
                                            "ablation/rate8.yaml"));
 
 TEST(CalibNetOverfitTest, TinyNetworkOverfitsOneBatch) {
@@ -47,7 +53,8 @@ TEST(CalibNetOverfitTest, TinyNetworkOverfitsOneBatch) {
   for (int step = 0; step < 300; ++step) {
     opt.zero_grad();
     const auto out = net(camera, lidar);
-    const auto loss = train::calib_loss(cfg.loss, out.translation, out.rotation, t_gt, q_gt, points);
+    const auto loss =
+        train::calib_loss(cfg.loss, out.translation, out.rotation, t_gt, q_gt, points);
     loss.total.backward();
     opt.step();
     if (step == 0) first = loss.total.item<double>();

@@ -12,15 +12,18 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/model/flops.h"
 #include "calibformer/model/model_info.h"
-#include "testutil/tensor_matchers.h"
+
 #include "testutil/temp_files.h"
+#include "testutil/tensor_matchers.h"
 
 namespace calibformer::model {
 namespace {
 
 using testutil::IsCloseTensor;
 
-config::CalibConfig tiny() { return config::load_config(testutil::source_dir() / "configs/tiny.yaml"); }
+config::CalibConfig tiny() {
+  return config::load_config(testutil::source_dir() / "configs/tiny.yaml");
+}
 
 PoseOutput run(CalibNet& net, const config::CalibConfig& cfg, int64_t batch) {
   return net(torch::randn({batch, 3, cfg.input.net_height, cfg.input.net_width}),
@@ -48,7 +51,8 @@ TEST_P(CalibNetVariantTest, OutputShapesAndUnitQuaternions) {
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    Switches, CalibNetVariantTest,
+    Switches,
+    CalibNetVariantTest,
     ::testing::Values(Variant{"all", {}},
                       Variant{"dot_product", {"model.correlation.mode=dot_product"}},
                       Variant{"no_swin", {"model.encoder=none"}},
@@ -58,8 +62,9 @@ INSTANTIATE_TEST_SUITE_P(
                       Variant{"rate8", {"model.dla.upsampling_rate=8"}},
                       Variant{"queries3", {"model.decoder.num_queries=3"}},
                       Variant{"geometry", {"model.correlation.geometry_features=true"}},
-                      Variant{"geometry_dot", {"model.correlation.geometry_features=true",
-                                               "model.correlation.mode=dot_product"}}),
+                      Variant{"geometry_dot",
+                              {"model.correlation.geometry_features=true",
+                               "model.correlation.mode=dot_product"}}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(CalibNetTest, SwitchedOffModulesAreNotBuilt) {
@@ -118,7 +123,8 @@ TEST(CalibNetTest, GeometryFeaturesWidenTheDenseInput) {
   EXPECT_EQ(geometry[0][6][0][1].item<double>(), 0.0);
   bool widened = false;
   for (const auto& p : net->named_parameters()) {
-    if (p.key().rfind("dense.", 0) == 0 && p.value().dim() == 4 && p.value().size(1) == 59) widened = true;
+    if (p.key().rfind("dense.", 0) == 0 && p.value().dim() == 4 && p.value().size(1) == 59)
+      widened = true;
   }
   EXPECT_TRUE(widened);
 }
@@ -130,7 +136,8 @@ TEST(CalibNetTest, StartsNearIdentity) {
   torch::NoGradGuard no_grad;
   const auto out = run(net, cfg, 2);
   EXPECT_LT(out.translation.abs().max().item<double>(), 5e-2);
-  EXPECT_LT((out.rotation - torch::tensor({1.0f, 0.0f, 0.0f, 0.0f})).abs().max().item<double>(), 5e-2);
+  EXPECT_LT((out.rotation - torch::tensor({1.0f, 0.0f, 0.0f, 0.0f})).abs().max().item<double>(),
+            5e-2);
 }
 
 /// Parameters whose gradient is exactly zero by construction.
@@ -150,7 +157,10 @@ TEST(CalibNetTest, EveryParameterGetsANonzeroGradient) {
     torch::manual_seed(0);
     CalibNet net(cfg.model);
     const auto out = run(net, cfg, 2);
-    (out.translation * torch::randn({2, 3})).sum().add((out.rotation * torch::randn({2, 4})).sum()).backward();
+    (out.translation * torch::randn({2, 3}))
+        .sum()
+        .add((out.rotation * torch::randn({2, 4})).sum())
+        .backward();
     int64_t allowed = 0;
     for (const auto& p : net->named_parameters()) {
       if (allow_zero_grad(p.key(), cfg.model.decoder.num_queries)) {
@@ -193,7 +203,8 @@ TEST(CalibNetTest, FlopsAreCountedPerStage) {
   torch::NoGradGuard no_grad;
   FlopCounter counter;
   run(net, cfg, 1);
-  for (const auto* stage : {"backbones", "dla", "correlation", "dense", "encoder", "decoder", "head"}) {
+  for (const auto* stage :
+       {"backbones", "dla", "correlation", "dense", "encoder", "decoder", "head"}) {
     EXPECT_GT(counter.by_stage().count(stage), 0u) << stage;
   }
   EXPECT_EQ(counter.by_stage().count("other"), 0u);

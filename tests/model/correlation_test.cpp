@@ -14,7 +14,9 @@ namespace {
 using testutil::IsCloseTensor;
 
 /// Every head, every displacement, every cell, with explicit bounds checks.
-torch::Tensor naive_correlation(const torch::Tensor& q, const torch::Tensor& k, int64_t heads,
+torch::Tensor naive_correlation(const torch::Tensor& q,
+                                const torch::Tensor& k,
+                                int64_t heads,
                                 int64_t d) {
   const auto qa64 = q.to(torch::kFloat64), ka64 = k.to(torch::kFloat64);
   auto qa = qa64.accessor<double, 4>(), ka = ka64.accessor<double, 4>();
@@ -30,8 +32,10 @@ torch::Tensor naive_correlation(const torch::Tensor& q, const torch::Tensor& k, 
             for (int64_t x = 0; x < W; ++x) {
               if (y + dy < 0 || y + dy >= H || x + dx < 0 || x + dx >= W) continue;
               double acc = 0;
-              for (int64_t c = h * dh; c < (h + 1) * dh; ++c) acc += qa[b][c][y][x] * ka[b][c][y + dy][x + dx];
-              oa[b][h * D * D + (dy + d) * D + (dx + d)][y][x] = acc / std::sqrt(static_cast<double>(dh));
+              for (int64_t c = h * dh; c < (h + 1) * dh; ++c)
+                acc += qa[b][c][y][x] * ka[b][c][y + dy][x + dx];
+              oa[b][h * D * D + (dy + d) * D + (dx + d)][y][x] =
+                  acc / std::sqrt(static_cast<double>(dh));
             }
   return out;
 }
@@ -72,7 +76,8 @@ TEST(CorrelationTest, DotProductModeHasNoParameters) {
   Correlation corr(cfg, 4);
   EXPECT_TRUE(corr->parameters().empty());
   const auto lidar = torch::randn({1, 4, 3, 3}), camera = torch::randn({1, 4, 3, 3});
-  EXPECT_THAT(corr(lidar, camera), IsCloseTensor(naive_correlation(lidar, camera, 1, 1), 1e-5, 1e-5));
+  EXPECT_THAT(corr(lidar, camera),
+              IsCloseTensor(naive_correlation(lidar, camera, 1, 1), 1e-5, 1e-5));
 }
 
 TEST(CorrelationTest, GradientsReachBothInputs) {
@@ -111,8 +116,8 @@ TEST(CorrelationTest, CellFlowIsThePeakWeightedMeanOfTheHeadsDisplacements) {
   f_corr[0][0 * D * D + (0 + d) * D + (-1 + d)][0][1] = 50.0;
   const auto f = correlation_cell_flow(f_corr, heads, d);
   ASSERT_EQ(f.sizes().vec(), (std::vector<int64_t>{1, 3, 1, 2}));
-  EXPECT_THAT(f.select(3, 0).flatten(), IsCloseTensor(torch::tensor({1.0f, -1.0f, 1.0f}),
-                                                      1e-5, 1e-5));
+  EXPECT_THAT(f.select(3, 0).flatten(),
+              IsCloseTensor(torch::tensor({1.0f, -1.0f, 1.0f}), 1e-5, 1e-5));
   // (1 * -1 + 1/9 * 0) / (1 + 1/9) = -0.9; confidence (1 + 1/9) / 2
   EXPECT_THAT(f.select(3, 1).flatten(),
               IsCloseTensor(torch::tensor({-0.9f, 0.0f, 5.0f / 9}), 1e-5, 1e-5));
@@ -127,9 +132,9 @@ TEST(CorrelationTest, LidarCellDepthAveragesOverPixelsWithPoints) {
   const auto c = lidar_cell_depth(lidar, 2);
   ASSERT_EQ(c.sizes().vec(), (std::vector<int64_t>{1, 3, 1, 3}));
   const float inv0 = (1.0f / 6.4f + 1.0f / 19.2f) / 2;
-  EXPECT_THAT(c.flatten(), IsCloseTensor(torch::tensor({0.5f, 0.25f, 0.0f,      // occupancy
-                                                        0.2f, 0.01f, 0.0f,      // mean depth
-                                                        inv0, 1.0f, 0.0f}),   // mean inverse
+  EXPECT_THAT(c.flatten(), IsCloseTensor(torch::tensor({0.5f, 0.25f, 0.0f,   // occupancy
+                                                        0.2f, 0.01f, 0.0f,   // mean depth
+                                                        inv0, 1.0f, 0.0f}),  // mean inverse
                                          1e-5, 1e-6));
   EXPECT_THROW(lidar_cell_depth(lidar, 4), c10::Error);
 }

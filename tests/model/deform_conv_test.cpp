@@ -18,8 +18,8 @@ struct Geometry {
   int64_t stride, padding, dilation;
 };
 
-double bilinear(const torch::TensorAccessor<double, 2>& img, int64_t H, int64_t W, double y,
-                double x) {
+double bilinear(
+    const torch::TensorAccessor<double, 2>& img, int64_t H, int64_t W, double y, double x) {
   const double y0 = std::floor(y), x0 = std::floor(x);
   double v = 0;
   for (int dy = 0; dy < 2; ++dy) {
@@ -35,9 +35,12 @@ double bilinear(const torch::TensorAccessor<double, 2>& img, int64_t H, int64_t 
 }
 
 /// Naive loops of the DCNv2 definition, float64.
-torch::Tensor naive_deform_conv(const torch::Tensor& input, const torch::Tensor& offset,
-                                const torch::Tensor& weight, const torch::Tensor& bias,
-                                const torch::Tensor& mask, Geometry g) {
+torch::Tensor naive_deform_conv(const torch::Tensor& input,
+                                const torch::Tensor& offset,
+                                const torch::Tensor& weight,
+                                const torch::Tensor& bias,
+                                const torch::Tensor& mask,
+                                Geometry g) {
   const auto in = input.to(torch::kFloat64), off = offset.to(torch::kFloat64);
   const auto w = weight.to(torch::kFloat64), m = mask.to(torch::kFloat64);
   const int64_t B = in.size(0), C = in.size(1), H = in.size(2), W = in.size(3);
@@ -84,7 +87,8 @@ TEST_P(DeformConvGeometryTest, ZeroOffsetUnitMaskEqualsConv) {
   const auto mask = torch::ones({2, 9, Ho, Wo});
   const auto y = deform_conv2d(x, offset, w, b, mask, g.stride, g.padding, g.dilation);
   const auto ref = F::conv2d(
-      x, w, F::Conv2dFuncOptions().bias(b).stride(g.stride).padding(g.padding).dilation(g.dilation));
+      x, w,
+      F::Conv2dFuncOptions().bias(b).stride(g.stride).padding(g.padding).dilation(g.dilation));
   EXPECT_THAT(y, IsCloseTensor(ref, 1e-4, 1e-4));
 }
 
@@ -133,9 +137,10 @@ TEST_P(DeformConvGeometryTest, CpuKernelMatchesAtenPathInValueAndEveryGradient) 
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Geometries, DeformConvGeometryTest,
-                         ::testing::Values(Geometry{1, 1, 1}, Geometry{2, 1, 1}, Geometry{1, 0, 1},
-                                           Geometry{1, 2, 2}));
+INSTANTIATE_TEST_SUITE_P(
+    Geometries,
+    DeformConvGeometryTest,
+    ::testing::Values(Geometry{1, 1, 1}, Geometry{2, 1, 1}, Geometry{1, 0, 1}, Geometry{1, 2, 2}));
 
 TEST(DeformConvTest, IntegerOffsetsEqualShiftedConv) {
   torch::manual_seed(2);
@@ -176,11 +181,14 @@ TEST_P(DeformConvBackendTest, Float64GradientsMatchFiniteDifferences) {
   auto x = torch::randn({1, 2, 5, 5}, opts).requires_grad_();
   auto w = torch::randn({2, 2, 3, 3}, opts).requires_grad_();
   // Offsets away from integers, so that finite differences do not cross a bilinear kink.
-  auto offset = (torch::randint(-2, 2, {1, 18, 5, 5}, opts) + 0.3 +
-                 0.4 * torch::rand({1, 18, 5, 5}, opts)).requires_grad_();
+  auto offset =
+      (torch::randint(-2, 2, {1, 18, 5, 5}, opts) + 0.3 + 0.4 * torch::rand({1, 18, 5, 5}, opts))
+          .requires_grad_();
   auto mask = torch::rand({1, 9, 5, 5}, opts).requires_grad_();
   const auto proj = torch::randn({1, 2, 5, 5}, opts);
-  const auto f = [&] { return (deform_conv2d(x, offset, w, {}, mask, 1, 1, 1, backend) * proj).sum(); };
+  const auto f = [&] {
+    return (deform_conv2d(x, offset, w, {}, mask, 1, 1, 1, backend) * proj).sum();
+  };
   f().backward();
   const double eps = 1e-6;
   for (auto* t : {&x, &w, &offset, &mask}) {
@@ -199,7 +207,8 @@ TEST_P(DeformConvBackendTest, Float64GradientsMatchFiniteDifferences) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Backends, DeformConvBackendTest,
+INSTANTIATE_TEST_SUITE_P(Backends,
+                         DeformConvBackendTest,
                          ::testing::Values(DeformBackend::kAten, DeformBackend::kCpuKernel));
 
 TEST(DeformConvTest, ModuleStartsAsHalfMaskedConvAndHasDcnNames) {
@@ -216,7 +225,8 @@ TEST(DeformConvTest, ModuleStartsAsHalfMaskedConvAndHasDcnNames) {
                    dcn->bias.view({1, -1, 1, 1});
   EXPECT_THAT(y, IsCloseTensor(ref, 1e-4, 1e-5));
   y.pow(2).sum().backward();
-  EXPECT_GT(dcn->named_parameters()["conv_offset_mask.weight"].grad().abs().sum().item<double>(), 0);
+  EXPECT_GT(dcn->named_parameters()["conv_offset_mask.weight"].grad().abs().sum().item<double>(),
+            0);
 }
 
 TEST(DeformConvTest, NanOffsetsSampleNothingOnEitherPath) {

@@ -11,8 +11,9 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/model/flops.h"
-#include "testutil/tensor_matchers.h"
+
 #include "testutil/temp_files.h"
+#include "testutil/tensor_matchers.h"
 
 namespace calibformer::model {
 namespace {

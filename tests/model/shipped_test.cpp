@@ -2,14 +2,14 @@
 // float16 weights loading as float32.
 #include "calibformer/model/shipped.h"
 
+#include <filesystem>
+#include <fstream>
+
 #include <ATen/Parallel.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <torch/serialize/output-archive.h>
-
-#include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
+#include <torch/serialize/output-archive.h>
 
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
@@ -17,6 +17,7 @@
 #include "calibformer/core/sha256.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/export_model.h"
+
 #include "io/thrown_message.h"
 #include "testutil/temp_files.h"
 
@@ -154,8 +155,9 @@ TEST(ShippedModelTest, TheShippedGeneralistVerifiesLoadsAndRuns) {
   EXPECT_LE(shipped.manifest.bytes, 30u * 1000 * 1000);  // the size the project ships at most
   const auto& input = shipped.model.config.input;
   torch::NoGradGuard no_grad;
-  const auto out = shipped.model.net->forward(torch::zeros({1, 3, input.net_height, input.net_width}),
-                                              torch::zeros({1, 2, input.net_height, input.net_width}));
+  const auto out =
+      shipped.model.net->forward(torch::zeros({1, 3, input.net_height, input.net_width}),
+                                 torch::zeros({1, 2, input.net_height, input.net_width}));
   EXPECT_TRUE(torch::isfinite(out.translation).all().item<bool>());
   for (const auto& p : shipped.model.net->parameters()) EXPECT_EQ(p.dtype(), torch::kFloat32);
 

@@ -28,7 +28,8 @@ TEST(SwinTest, ShiftedWindowMaskBlocksExactlyTheCrossRegionPairs) {
   for (int64_t win = 0; win < 6; ++win)
     for (int64_t i = 0; i < 16; ++i)
       for (int64_t j = 0; j < 16; ++j) {
-        const bool ok = allowed(H, W, w, s, ids[win][i].item<int64_t>(), ids[win][j].item<int64_t>());
+        const bool ok =
+            allowed(H, W, w, s, ids[win][i].item<int64_t>(), ids[win][j].item<int64_t>());
         const double m = mask[win][i][j].item<double>();
         EXPECT_EQ(ok, m == 0.0) << "window " << win << " pair " << i << "," << j;
         if (!ok) {

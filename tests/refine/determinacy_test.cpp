@@ -5,7 +5,6 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
 #include <opencv2/core.hpp>
 
 #include "calibformer/core/error.h"
@@ -29,8 +28,8 @@ TEST(DeterminacyTest, AProminentUniquePeakIsDetermined) {
   const Vector6d xi = Vector6d::Zero();
   const std::vector<Optimum> optima = {{Vector6d::Constant(0.001), 0.29},  // the same optimum
                                        {Vector6d::Constant(0.2), 0.15}};   // a far, low one
-  const auto d = refine::assess_determinacy(xi, 0.3, 500, true, probes_around(0.1, 0.02), optima,
-                                            options);
+  const auto d =
+      refine::assess_determinacy(xi, 0.3, 500, true, probes_around(0.1, 0.02), optima, options);
   EXPECT_TRUE(d.determined) << d.reason;
   EXPECT_GT(d.prominence, 5.0);
   EXPECT_NEAR(d.rival_score, 0.15, 1e-12);
@@ -52,9 +51,9 @@ TEST(DeterminacyTest, AFlatScoreIsNotDetermined) {
 
 TEST(DeterminacyTest, ALowLocalMaximumIsNotDetermined) {
   // A far start's local maximum: 40 % above the probes, well outside their spread.
-  const auto d = refine::assess_determinacy(Vector6d::Zero(), 0.14, 5000, true,
-                                            probes_around(0.1, 0.005), {},
-                                            refine::DeterminacyOptions{});
+  const auto d =
+      refine::assess_determinacy(Vector6d::Zero(), 0.14, 5000, true, probes_around(0.1, 0.005), {},
+                                 refine::DeterminacyOptions{});
   EXPECT_FALSE(d.determined);
   EXPECT_NEAR(d.relative_height, 0.4, 1e-9);
 }
@@ -75,8 +74,8 @@ TEST(DeterminacyTest, AFarRivalThatScoresAlikeLeavesThePoseUndetermined) {
 }
 
 TEST(DeterminacyTest, TooFewEdgeSamplesAreNoEvidence) {
-  const auto d = refine::assess_determinacy(Vector6d::Zero(), 0.3, 20, true,
-                                            probes_around(0.1, 0.02), {}, refine::DeterminacyOptions{});
+  const auto d = refine::assess_determinacy(
+      Vector6d::Zero(), 0.3, 20, true, probes_around(0.1, 0.02), {}, refine::DeterminacyOptions{});
   EXPECT_FALSE(d.determined);
   EXPECT_THAT(d.reason, ::testing::HasSubstr("too few LiDAR edge samples"));
   // NID alone needs no edge samples.

@@ -7,6 +7,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer {
@@ -15,7 +16,8 @@ namespace fs = std::filesystem;
 
 /// A sequence folder with (empty) image and scan files of the given names and, unless
 /// `times` is empty, a times.txt of those times: listing reads neither file.
-fs::path sequence_of(const std::string& tag, const std::vector<std::string>& names,
+fs::path sequence_of(const std::string& tag,
+                     const std::vector<std::string>& names,
                      const std::vector<double>& times) {
   const fs::path root = testutil::temp_dir() / tag;
   for (const auto& n : names) {
@@ -46,8 +48,8 @@ std::vector<double> neighbour_gaps(const fs::path& sequence) {
 
 TEST(SequenceFramesTest, ATimesFileOfTheWholeSequenceTimesTheFramesByTheirNumbers) {
   // Every 4th frame of a sequence 0.05 s a frame, with the sequence's times.txt: 0.2 s apart.
-  const auto gaps = neighbour_gaps(
-      sequence_of("subset", {"000000", "000004", "000008"}, every(0.05, 12)));
+  const auto gaps =
+      neighbour_gaps(sequence_of("subset", {"000000", "000004", "000008"}, every(0.05, 12)));
   ASSERT_EQ(gaps.size(), 3u);
   EXPECT_NEAR(gaps[0], 0.2, 1e-9);
   EXPECT_NEAR(gaps[1], 0.2, 1e-9);
@@ -81,8 +83,8 @@ TEST(SequenceFramesTest, ALinkThatLoopsLeavesItsFrameWithoutThatFile) {
   ASSERT_EQ(sources.size(), 1u);
   EXPECT_EQ(sources[0].name, "000000");
   ASSERT_EQ(rejected.size(), 1u);
-  EXPECT_THAT(rejected[0].reason, ::testing::HasSubstr("missing " +
-                                                       (seq / "image_2" / "000001.png").string()));
+  EXPECT_THAT(rejected[0].reason,
+              ::testing::HasSubstr("missing " + (seq / "image_2" / "000001.png").string()));
 }
 
 }  // namespace

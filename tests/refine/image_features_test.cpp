@@ -28,8 +28,8 @@ TEST(ImageFeaturesTest, InverseDistanceTransformEqualsBruteForce) {
       double best = 0.0;
       for (int rr = 0; rr < edge.rows; ++rr) {
         for (int cc = 0; cc < edge.cols; ++cc) {
-          best = std::max(best, edge.at<float>(rr, cc) *
-                                    std::pow(gamma, std::abs(r - rr) + std::abs(c - cc)));
+          best = std::max(
+              best, edge.at<float>(rr, cc) * std::pow(gamma, std::abs(r - rr) + std::abs(c - cc)));
         }
       }
       ASSERT_NEAR(fast.at<float>(r, c), best, 1e-5) << "at row " << r << ", column " << c;
@@ -88,9 +88,9 @@ TEST(ImageFeaturesTest, EachLevelIsMadeFromTheBaseMapsWithItsOwnWidth) {
     const auto& level = f.levels[s];
     EXPECT_EQ(level.edge_width_px, w);
     for (int k = 0; k < 2; ++k) {
-      const cv::Mat expected = blurred(
-          refine::inverse_distance_transform(base.edge_strength[k], std::exp(-1.0 / w)),
-          options.field_smoothing_px);
+      const cv::Mat expected =
+          blurred(refine::inverse_distance_transform(base.edge_strength[k], std::exp(-1.0 / w)),
+                  options.field_smoothing_px);
       EXPECT_EQ(cv::norm(level.edge_field[k], expected, cv::NORM_INF), 0.0)
           << "level " << s << ", orientation " << k;
     }

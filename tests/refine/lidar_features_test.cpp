@@ -35,8 +35,8 @@ refine::Scan make_range_scan(int rings, Range range, Reflectance reflectance) {
 double azimuth_deg(const Eigen::Vector3f& p) { return std::atan2(p.y(), p.x()) / kDeg; }
 
 TEST(LidarFeaturesTest, SplitsRingsWhereTheAzimuthStartsAgain) {
-  const auto scan = make_range_scan(5, [](int, double) { return 10.0; },
-                                    [](int, double) { return 0.3; });
+  const auto scan = make_range_scan(
+      5, [](int, double) { return 10.0; }, [](int, double) { return 0.3; });
   ASSERT_EQ(scan.num_rings(), 5);
   EXPECT_EQ(scan.direction, 1);
   EXPECT_EQ(scan.ring_begin[1], 301);
@@ -44,8 +44,9 @@ TEST(LidarFeaturesTest, SplitsRingsWhereTheAzimuthStartsAgain) {
 
 TEST(LidarFeaturesTest, APoleInFrontOfAWallGivesVerticalEdgesOnItsSides) {
   // A pole at 5 m covering azimuths [4.1, 6.1] deg in front of a wall at 12 m.
-  const auto scan = make_range_scan(8, [](int, double az) { return az > 4.1 && az < 6.1 ? 5.0 : 12.0; },
-                                    [](int, double) { return 0.3; });
+  const auto scan = make_range_scan(
+      8, [](int, double az) { return az > 4.1 && az < 6.1 ? 5.0 : 12.0; },
+      [](int, double) { return 0.3; });
   refine::LidarFeatureOptions options;
   const auto edges = refine::find_depth_edges(scan, options);
   ASSERT_EQ(edges.size(), 16u);  // two sides x eight rings
@@ -64,8 +65,8 @@ TEST(LidarFeaturesTest, APoleInFrontOfAWallGivesVerticalEdgesOnItsSides) {
 
 TEST(LidarFeaturesTest, TheTopOfABoxGivesHorizontalEdges) {
   // Rings 0-2 pass over a box (wall at 20 m), rings 3-7 hit it at 6 m.
-  const auto scan = make_range_scan(8, [](int k, double) { return k < 3 ? 20.0 : 6.0; },
-                                    [](int, double) { return 0.3; });
+  const auto scan = make_range_scan(
+      8, [](int k, double) { return k < 3 ? 20.0 : 6.0; }, [](int, double) { return 0.3; });
   const auto edges = refine::find_depth_edges(scan, refine::LidarFeatureOptions{});
   ASSERT_FALSE(edges.empty());
   for (const auto& e : edges) {
@@ -73,14 +74,14 @@ TEST(LidarFeaturesTest, TheTopOfABoxGivesHorizontalEdges) {
     EXPECT_NEAR(e.point.norm(), 6.0, 1e-3);
     const double el = std::atan2(e.point.z(), std::hypot(e.point.x(), e.point.y())) / kDeg;
     EXPECT_NEAR(el, 2.0 - 0.4 * 2.5, 1e-3);  // between ring 2 and ring 3
-    EXPECT_FALSE(e.near_is_first);            // the near return is the lower ring's: a top
+    EXPECT_FALSE(e.near_is_first);           // the near return is the lower ring's: a top
   }
 }
 
 TEST(LidarFeaturesTest, TheBottomOfAnOverhangHasItsNearReturnFirst) {
   // Rings 0-2 hit an overhang at 6 m, rings 3-7 pass under it to a wall at 20 m.
-  const auto scan = make_range_scan(8, [](int k, double) { return k < 3 ? 6.0 : 20.0; },
-                                    [](int, double) { return 0.3; });
+  const auto scan = make_range_scan(
+      8, [](int k, double) { return k < 3 ? 6.0 : 20.0; }, [](int, double) { return 0.3; });
   const auto edges = refine::find_depth_edges(scan, refine::LidarFeatureOptions{});
   ASSERT_FALSE(edges.empty());
   for (const auto& e : edges) {
@@ -93,8 +94,8 @@ TEST(LidarFeaturesTest, TheBottomOfAnOverhangHasItsNearReturnFirst) {
 TEST(LidarFeaturesTest, AGrazingSurfaceIsNoEdge) {
   // A surface whose range grows steadily along the ring, 1.5 m per step: each step is a big
   // jump, but so are the steps beyond it.
-  const auto scan = make_range_scan(3, [](int, double az) { return 10.0 + 7.5 * (az + 30.0); },
-                                    [](int, double) { return 0.3; });
+  const auto scan = make_range_scan(
+      3, [](int, double az) { return 10.0 + 7.5 * (az + 30.0); }, [](int, double) { return 0.3; });
   refine::LidarFeatureOptions options;
   options.vertical_edges = false;
   EXPECT_TRUE(refine::find_depth_edges(scan, options).empty());
@@ -113,7 +114,8 @@ TEST(LidarFeaturesTest, RingsThatCrossNearTheSensorGiveNoEdgeOnTheRoad) {
     const double el = angle_deg[k] * kDeg;
     for (int step = 0; step <= 300; ++step) {
       const double az = (-30.0 + 0.2 * step) * kDeg;
-      const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                                std::sin(el));
       const Eigen::Vector3d source(0.0, 0.0, height_m[k]);
       const double t = az < 0.0 ? 60.0 / std::cos(el) : (-1.2 - height_m[k]) / dir.z();
       const Eigen::Vector3d p = source + t * dir;
@@ -143,8 +145,9 @@ TEST(LidarFeaturesTest, RingsThatCrossNearTheSensorGiveNoEdgeOnTheRoad) {
 
 TEST(LidarFeaturesTest, ALaneMarkingGivesReflectanceEdges) {
   // A bright stripe over azimuths [-0.8, 0.8] deg on a flat wall at 8 m.
-  const auto scan = make_range_scan(4, [](int, double) { return 8.0; },
-                                    [](int, double az) { return std::fabs(az) < 0.9 ? 0.8 : 0.1; });
+  const auto scan = make_range_scan(
+      4, [](int, double) { return 8.0; },
+      [](int, double az) { return std::fabs(az) < 0.9 ? 0.8 : 0.1; });
   const auto edges = refine::find_depth_edges(scan, refine::LidarFeatureOptions{});
   ASSERT_EQ(edges.size(), 8u);
   for (const auto& e : edges) {
@@ -156,9 +159,9 @@ TEST(LidarFeaturesTest, ALaneMarkingGivesReflectanceEdges) {
 
 TEST(LidarFeaturesTest, IsolatedSamplesFailTheCoherenceFilter) {
   // One leaf at 4 m, two returns wide, in one ring only.
-  const auto scan = make_range_scan(6, [](int k, double az) {
-    return k == 2 && az > 2.9 && az < 3.3 ? 4.0 : 15.0;
-  }, [](int, double) { return 0.3; });
+  const auto scan = make_range_scan(
+      6, [](int k, double az) { return k == 2 && az > 2.9 && az < 3.3 ? 4.0 : 15.0; },
+      [](int, double) { return 0.3; });
   refine::LidarFeatureOptions options;
   const auto edges = refine::find_depth_edges(scan, options);
   ASSERT_FALSE(edges.empty());
@@ -166,10 +169,11 @@ TEST(LidarFeaturesTest, IsolatedSamplesFailTheCoherenceFilter) {
 }
 
 TEST(LidarFeaturesTest, OnlyReturnsThatCanBeInViewAreKept) {
-  // Two poles at 5 m, left (azimuth > 0) and right, before a wall at 12 m; only the left is in view.
-  const auto scan = make_range_scan(8, [](int, double az) {
-    return std::fabs(az) > 4.1 && std::fabs(az) < 6.1 ? 5.0 : 12.0;
-  }, [](int, double) { return 0.3; });
+  // Two poles at 5 m, left (azimuth > 0) and right, before a wall at 12 m; only the left is in
+  // view.
+  const auto scan = make_range_scan(
+      8, [](int, double az) { return std::fabs(az) > 4.1 && std::fabs(az) < 6.1 ? 5.0 : 12.0; },
+      [](int, double) { return 0.3; });
   std::vector<uint8_t> in_view(scan.points.size());
   for (size_t i = 0; i < in_view.size(); ++i) in_view[i] = azimuth_deg(scan.points[i]) > 0.1;
   const auto f = refine::extract_lidar_features(scan, in_view, refine::LidarFeatureOptions{});

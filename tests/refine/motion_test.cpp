@@ -30,14 +30,15 @@ double box_hit(const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
 /// at `v` (world frame, no rotation) and at `origin` when it faces azimuth 0 (the time stamp).
 /// Returns the scan (points in the sensor frame of their own instant) and, per point, the same
 /// point in the sensor frame at the time stamp.
-refine::Scan moving_scan(const Eigen::Vector3d& origin, const Eigen::Vector3d& v,
+refine::Scan moving_scan(const Eigen::Vector3d& origin,
+                         const Eigen::Vector3d& v,
                          std::vector<Eigen::Vector3f>* at_stamp) {
   refine::Scan scan;
   const int steps = 1800;
   for (int laser = 0; laser < 16; ++laser) {
     const double el = (2.0 - 1.5 * laser) * M_PI / 180.0;
     for (int k = 0; k < steps; ++k) {
-      const double t = kPeriod * k / steps;          // since the sweep start
+      const double t = kPeriod * k / steps;             // since the sweep start
       const double az = M_PI + 2.0 * M_PI * k / steps;  // counter-clockwise from the back
       const Eigen::Vector3d sensor = origin + v * (t - kPeriod / 2);  // faces az 0 at T/2
       const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
@@ -59,8 +60,9 @@ TEST(MotionTest, DeskewRecoversTheScanAtItsTimeStamp) {
   ASSERT_EQ(scan.num_rings(), 16);
   EXPECT_EQ(scan.direction, 1);
   double raw_max = 0.0;
-  for (size_t i = 0; i < truth.size(); ++i) raw_max = std::max<double>(raw_max, (scan.points[i] - truth[i]).norm());
-  EXPECT_GT(raw_max, 0.4);  // half a period at 10 m/s
+  for (size_t i = 0; i < truth.size(); ++i)
+    raw_max = std::max<double>(raw_max, (scan.points[i] - truth[i]).norm());
+  EXPECT_GT(raw_max, 0.4);    // half a period at 10 m/s
   refine::ScanTiming timing;  // seam at pi, stamp at azimuth 0
   timing.rotation = 1;        // this simulated sensor turns counter-clockwise
   EXPECT_NEAR(std::fabs(refine::estimate_seam_azimuth(scan)), M_PI, 1e-3);
@@ -82,11 +84,11 @@ TEST(MotionTest, ReturnTimesFollowTheAzimuthFromTheSeam) {
   refine::ScanTiming timing;
   timing.rotation = 1;
   const auto t = refine::return_times(scan, timing);
-  EXPECT_NEAR(t[0], 0.0, 1e-9);      // facing forward: the stamp
-  EXPECT_NEAR(t[1], 0.025, 1e-9);    // a quarter turn later
-  EXPECT_NEAR(t[2], 0.05, 1e-4);     // just before the seam at the back
-  EXPECT_NEAR(t[3], -0.025, 1e-9);   // a quarter turn before the stamp
-  timing.rotation = -1;              // clockwise: the left is seen before the front
+  EXPECT_NEAR(t[0], 0.0, 1e-9);     // facing forward: the stamp
+  EXPECT_NEAR(t[1], 0.025, 1e-9);   // a quarter turn later
+  EXPECT_NEAR(t[2], 0.05, 1e-4);    // just before the seam at the back
+  EXPECT_NEAR(t[3], -0.025, 1e-9);  // a quarter turn before the stamp
+  timing.rotation = -1;             // clockwise: the left is seen before the front
   EXPECT_NEAR(refine::return_times(scan, timing)[1], -0.025, 1e-9);
 }
 
@@ -96,8 +98,8 @@ TEST(MotionTest, IcpBetweenConsecutiveMovingScansGivesTheVelocity) {
   refine::Scan a = moving_scan({0, 0, 0}, v, &unused);
   refine::Scan b = moving_scan(v * kPeriod, v, &unused);
   refine::IcpOptions options;
-  const auto icp = refine::icp_point_to_plane(b.points, a.points, geometry::Pose::Identity(),
-                                              options);
+  const auto icp =
+      refine::icp_point_to_plane(b.points, a.points, geometry::Pose::Identity(), options);
   // b's frame sits 0.8 m ahead of a's; skew is the same in both, so ICP sees the plain motion.
   EXPECT_NEAR(icp.T_target_source.translation().x(), 0.8, 0.02);
   EXPECT_NEAR(icp.T_target_source.translation().y(), 0.0, 0.02);

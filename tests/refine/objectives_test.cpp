@@ -21,9 +21,12 @@ refine::ImageLevel smooth_level() {
   }
   for (int r = 0; r < 120; ++r) {
     for (int c = 0; c < 160; ++c) {
-      level.edge_field[0].at<float>(r, c) = static_cast<float>(0.5 + 0.5 * std::sin(c / 7.0) * std::cos(r / 11.0));
-      level.edge_field[1].at<float>(r, c) = static_cast<float>(0.5 + 0.4 * std::cos(c / 9.0 + r / 13.0));
-      level.grey.at<float>(r, c) = static_cast<float>(0.5 + 0.45 * std::sin(c / 10.0 + 0.3) * std::sin(r / 8.0));
+      level.edge_field[0].at<float>(r, c) =
+          static_cast<float>(0.5 + 0.5 * std::sin(c / 7.0) * std::cos(r / 11.0));
+      level.edge_field[1].at<float>(r, c) =
+          static_cast<float>(0.5 + 0.4 * std::cos(c / 9.0 + r / 13.0));
+      level.grey.at<float>(r, c) =
+          static_cast<float>(0.5 + 0.45 * std::sin(c / 10.0 + 0.3) * std::sin(r / 8.0));
     }
   }
   return level;
@@ -53,7 +56,9 @@ refine::FrameTerms random_terms(const refine::ImageLevel& level, int n) {
 }
 
 /// Compares a cost function's Jacobian at xi with central differences of its residuals.
-void expect_jacobian_matches(const ceres::CostFunction& cost, const double* xi, double step,
+void expect_jacobian_matches(const ceres::CostFunction& cost,
+                             const double* xi,
+                             double step,
                              double tolerance) {
   const int m = cost.num_residuals();
   std::vector<double> r(static_cast<size_t>(m)), jac(static_cast<size_t>(m) * 6);

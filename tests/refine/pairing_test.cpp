@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer {
@@ -21,8 +22,8 @@ void touch(const fs::path& p) {
 
 TEST(PairingTest, TimesAreReadFromTheEndOfTheNames) {
   EXPECT_DOUBLE_EQ(*refine::stem_time_s("1532402927.612460"), 1532402927.61246);
-  EXPECT_NEAR(*refine::stem_time_s("1532402927612460"), 1532402927.61246, 1e-6);  // us
-  EXPECT_NEAR(*refine::stem_time_s("1532402927612"), 1532402927.612, 1e-6);      // ms
+  EXPECT_NEAR(*refine::stem_time_s("1532402927612460"), 1532402927.61246, 1e-6);     // us
+  EXPECT_NEAR(*refine::stem_time_s("1532402927612"), 1532402927.612, 1e-6);          // ms
   EXPECT_NEAR(*refine::stem_time_s("1532402927612460123"), 1532402927.61246, 1e-6);  // ns
   EXPECT_NEAR(*refine::stem_time_s("n015-2018-07-24-11-22-45+0800__CAM_FRONT__1532402927612460"),
               1532402927.61246, 1e-6);

@@ -6,14 +6,15 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/check.h"
-#include "calibformer/io/kitti_calib.h"
-#include "calibformer/io/velodyne_io.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/refine/frames.h"
 #include "calibformer/refine/motion.h"
 #include "calibformer/refine/scan.h"
 #include "calibformer/refine/update.h"
+
 #include "testutil/refine_drive.h"
 #include "testutil/temp_files.h"
 
@@ -49,7 +50,8 @@ struct Refined {
 };
 
 /// Refines `drive` from T_start with `options` on 2 threads.
-Refined refine_drive(const Loaded& drive, const geometry::Pose& T_start,
+Refined refine_drive(const Loaded& drive,
+                     const geometry::Pose& T_start,
                      refine::SolveOptions options = {}) {
   options.threads = 2;
   Refined out;
@@ -98,9 +100,8 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
     EXPECT_GT(r.sigma_translation_m[i], 0.0);
     EXPECT_LT(r.sigma_translation_m[i], 0.05);
     EXPECT_LT(r.sigma_rotation_rad[i], 0.2 * M_PI / 180.0);
-    EXPECT_DOUBLE_EQ(r.sigma_translation_m[i],
-                     std::hypot(r.uncertainty.jackknife_translation_m[i],
-                                r.uncertainty.floor_translation_m));
+    EXPECT_DOUBLE_EQ(r.sigma_translation_m[i], std::hypot(r.uncertainty.jackknife_translation_m[i],
+                                                          r.uncertainty.floor_translation_m));
     EXPECT_DOUBLE_EQ(r.sigma_rotation_rad[i], std::hypot(r.uncertainty.jackknife_rotation_rad[i],
                                                          r.uncertainty.floor_rotation_rad));
   }
@@ -312,8 +313,7 @@ TEST(RefineIntegrationTest, TheTruthOutscoresSmallMovesOnASyntheticDrive) {
   const Loaded& drive = synthetic_drive();
   const geometry::Pose T_gt = drive.calib.T_cam_lidar;
   refine::SolveOptions options;
-  const double truth =
-      refine::alignment_score(drive.prepared.frames, T_gt, options, {}).value;
+  const double truth = refine::alignment_score(drive.prepared.frames, T_gt, options, {}).value;
   for (int axis = 0; axis < 6; ++axis) {
     for (const double sign : {-1.0, 1.0}) {
       refine::Vector6d xi = refine::Vector6d::Zero();
@@ -391,7 +391,9 @@ TEST(RefineIntegrationTest, TwelveKitti360FramesHopOutOfTheOptimumAcrossTheStree
 
 /// Frames [0, count) of `sequence` copied to `root` with every scan moved into the sensor frame
 /// of its time stamp for `velocity` (as KITTI's odometry benchmark ships its scans).
-void write_compensated_copy(const fs::path& sequence, int count, const refine::Vector6d& velocity,
+void write_compensated_copy(const fs::path& sequence,
+                            int count,
+                            const refine::Vector6d& velocity,
                             const fs::path& root) {
   fs::create_directories(root / "image_2");
   fs::create_directories(root / "velodyne");
@@ -440,10 +442,9 @@ TEST(RefineIntegrationTest, AutoDeskewLeavesCompensatedScansAsStoredAndDeskewsRa
 }
 
 TEST(RefineIntegrationTest, RealScansSplitIntoTheirSixtyFourRings) {
-  for (const auto& path :
-       {kitti360_sequence() / "velodyne" / "000000.bin",
-        testutil::realdata("kitti_object_000001") / "000001.bin",
-        testutil::realdata("kitti_object_000004") / "000004.bin"}) {
+  for (const auto& path : {kitti360_sequence() / "velodyne" / "000000.bin",
+                           testutil::realdata("kitti_object_000001") / "000001.bin",
+                           testutil::realdata("kitti_object_000004") / "000004.bin"}) {
     const auto rows = io::read_velodyne_bin(path);
     const auto scan = refine::make_scan(rows.data(), rows.size(), 1.5);
     EXPECT_EQ(scan.num_rings(), 64) << path;

@@ -18,8 +18,8 @@ namespace calibformer {
 namespace {
 
 TEST(UpdateTest, UpdateIsTheDeviationOnTheCameraSide) {
-  const geometry::Pose T_start = geometry::pose_from_rt(
-      geometry::rotation_from_euler({0.3, -0.2, 1.1}), {0.27, -0.08, -0.06});
+  const geometry::Pose T_start =
+      geometry::pose_from_rt(geometry::rotation_from_euler({0.3, -0.2, 1.1}), {0.27, -0.08, -0.06});
   refine::Vector6d xi;
   xi << 0.05, -0.02, 0.1, 0.01, -0.02, 0.03;
   const geometry::Pose T = refine::apply_update(xi, T_start);
@@ -61,9 +61,9 @@ struct LinearProblem {
       for (int k = 0; k < 6; ++k) a[k] = u(rng) * (k + 1);
       A.row(i) = a.transpose();
       b[i] = a.dot(truth) + noise(rng);
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LinearResidual, 1, 6>(
-                                   new LinearResidual{a, b[i]}),
-                               nullptr, x);
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<LinearResidual, 1, 6>(new LinearResidual{a, b[i]}),
+          nullptr, x);
     }
   }
   /// Solves the problem; returns its final cost.
@@ -102,7 +102,8 @@ TEST(CovarianceTest, HeldComponentsGetNoVarianceAndNoDegreeOfFreedom) {
   const Eigen::Matrix3d expected = (A.transpose() * A).inverse() * (rss / (m - 3));
   const Eigen::MatrixXd covariance = refine::scaled_covariance(p.problem, p.x, 6, final_cost, 1);
   EXPECT_TRUE(covariance.bottomRightCorner(3, 3).isApprox(expected, 1e-6))
-      << covariance << "\nexpected\n" << expected;
+      << covariance << "\nexpected\n"
+      << expected;
   EXPECT_EQ(covariance.topLeftCorner(3, 3).norm(), 0.0);
 }
 

@@ -27,14 +27,13 @@ io::PointCloud sensor_scan(const std::string& sensor, int column_step = 4) {
   for (size_t b = 0; b < elevations.size(); ++b) {
     const double el = elevations[b];
     for (int64_t j = 0; j < cfg.columns; j += column_step) {
-      const double az = M_PI - 2.0 * M_PI * (static_cast<double>(j) + 0.5) /
-                                   static_cast<double>(cfg.columns);
+      const double az =
+          M_PI - 2.0 * M_PI * (static_cast<double>(j) + 0.5) / static_cast<double>(cfg.columns);
       const double az_deg = az / kDeg;
       const double r = (az_deg > 10.0 && az_deg < 12.0 ? 6.0 : 15.0) / std::cos(el);
-      cloud.rows.insert(cloud.rows.end(),
-                        {static_cast<float>(r * std::cos(el) * std::cos(az)),
-                         static_cast<float>(r * std::cos(el) * std::sin(az)),
-                         static_cast<float>(r * std::sin(el)), 0.4F});
+      cloud.rows.insert(cloud.rows.end(), {static_cast<float>(r * std::cos(el) * std::cos(az)),
+                                           static_cast<float>(r * std::cos(el) * std::sin(az)),
+                                           static_cast<float>(r * std::sin(el)), 0.4F});
       cloud.ring.push_back(static_cast<int32_t>(b));
     }
   }
@@ -42,7 +41,8 @@ io::PointCloud sensor_scan(const std::string& sensor, int column_step = 4) {
 }
 
 /// The cloud's points in `order` (a permutation of its rows).
-io::PointCloud reordered(const io::PointCloud& cloud, const std::vector<size_t>& order,
+io::PointCloud reordered(const io::PointCloud& cloud,
+                         const std::vector<size_t>& order,
                          bool keep_ring) {
   io::PointCloud out;
   for (const size_t i : order) {
@@ -69,8 +69,9 @@ std::vector<size_t> azimuth_order(const io::PointCloud& cloud) {
   for (size_t i = 0; i < order.size(); ++i) {
     phase[i] = M_PI - std::atan2(cloud.rows[4 * i + 1], cloud.rows[4 * i]);
   }
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return std::round(phase[a] * 1e5) < std::round(phase[b] * 1e5); });
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return std::round(phase[a] * 1e5) < std::round(phase[b] * 1e5);
+  });
   return order;
 }
 
@@ -97,8 +98,10 @@ TEST_P(SensorRingsTest, AnyPointOrderGivesTheSameScan) {
     refine::RingSource source;
   };
   const Case cases[] = {
-      {"shuffled, ring field", reordered(ring_order, shuffled, true), refine::RingSource::kRingField},
-      {"shuffled, no ring field", reordered(ring_order, shuffled, false), refine::RingSource::kElevation},
+      {"shuffled, ring field", reordered(ring_order, shuffled, true),
+       refine::RingSource::kRingField},
+      {"shuffled, no ring field", reordered(ring_order, shuffled, false),
+       refine::RingSource::kElevation},
       {"azimuth order, no ring field", reordered(ring_order, by_azimuth, false),
        refine::RingSource::kElevation},
   };
@@ -125,7 +128,8 @@ TEST_P(SensorRingsTest, TheRingSpacingIsMeasured) {
   EXPECT_NEAR(refine::ring_spacing_rad(scan), median, 0.01 * kDeg);
 }
 
-INSTANTIATE_TEST_SUITE_P(Sensors, SensorRingsTest,
+INSTANTIATE_TEST_SUITE_P(Sensors,
+                         SensorRingsTest,
                          ::testing::Values("vlp16", "hdl32", "hdl64", "os128"));
 
 TEST(ScanTest, ElevationsOfAVlp16AreItsSixteenLasers) {

@@ -101,13 +101,15 @@ TEST(UncertaintyTest, TheFloorIsAFractionOfAPixelAtTheMedianRange) {
 TEST(UncertaintyTest, TheSigmaIsTheJackknifesWithTheFloorAndNeedsACovariance) {
   const Eigen::Vector3d covariance(0.5, 0.5, NAN), jackknife(0.3, NAN, 0.3);
   const Eigen::Vector3d s = refine::combined_sigma(covariance, jackknife, 0.4);
-  EXPECT_DOUBLE_EQ(s[0], 0.5);                   // hypot(0.3, 0.4): the jackknife's
-  EXPECT_DOUBLE_EQ(s[1], std::hypot(0.5, 0.4));  // the covariance's where the jackknife is not known
-  EXPECT_TRUE(std::isnan(s[2]));                 // no covariance: too few residuals
+  EXPECT_DOUBLE_EQ(s[0], 0.5);  // hypot(0.3, 0.4): the jackknife's
+  EXPECT_DOUBLE_EQ(s[1],
+                   std::hypot(0.5, 0.4));  // the covariance's where the jackknife is not known
+  EXPECT_TRUE(std::isnan(s[2]));           // no covariance: too few residuals
 }
 
 TEST(UncertaintyTest, TooFewGroupsGiveNoCovariance) {
-  EXPECT_TRUE(refine::jackknife_covariance({Vector6d::Zero(), Vector6d::Ones()}).array().isNaN().all());
+  EXPECT_TRUE(
+      refine::jackknife_covariance({Vector6d::Zero(), Vector6d::Ones()}).array().isNaN().all());
 }
 
 TEST(UncertaintyTest, OptionsNameTheBadField) {
@@ -142,7 +144,8 @@ TEST(UncertaintyTest, TheJackknifeRecoversTheSpreadOfCorrelatedGroups) {
       Vector6d offset;
       for (int i = 0; i < 6; ++i) offset[i] = kSg * normal(rng);
       for (int s = 0; s < kSamples; ++s) {
-        for (int i = 0; i < 6; ++i) sums[static_cast<size_t>(g)][i] += offset[i] + kSe * normal(rng);
+        for (int i = 0; i < 6; ++i)
+          sums[static_cast<size_t>(g)][i] += offset[i] + kSe * normal(rng);
       }
     }
     Vector6d total = Vector6d::Zero();

@@ -24,10 +24,10 @@ TEST(VisibilityTest, PointsBehindANearerSurfaceAreHidden) {
   const refine::VisibilityOptions options;
   const refine::DepthBuffer depth(points, geometry::Pose::Identity(),
                                   camera::Camera::pinhole(K, 100, 80), 100, 80, options);
-  EXPECT_TRUE(depth.visible({0.0, 0.0, 5.0}));     // on the board
-  EXPECT_FALSE(depth.visible({0.0, 0.0, 10.0}));   // the wall behind it
-  EXPECT_TRUE(depth.visible({3.0, 0.0, 10.0}));    // the wall beside it
-  EXPECT_TRUE(depth.visible({0.0, 0.0, 5.4}));     // within the margin (10 % + 0.3 m)
+  EXPECT_TRUE(depth.visible({0.0, 0.0, 5.0}));    // on the board
+  EXPECT_FALSE(depth.visible({0.0, 0.0, 10.0}));  // the wall behind it
+  EXPECT_TRUE(depth.visible({3.0, 0.0, 10.0}));   // the wall beside it
+  EXPECT_TRUE(depth.visible({0.0, 0.0, 5.4}));    // within the margin (10 % + 0.3 m)
   EXPECT_FALSE(depth.visible({0.0, 0.0, 6.0}));
   EXPECT_FALSE(depth.visible({0.0, 0.0, -1.0}));   // behind the camera
   EXPECT_FALSE(depth.visible({10.0, 0.0, 10.0}));  // outside the image
@@ -38,11 +38,14 @@ TEST(VisibilityTest, ProjectionFollowsThePixelCentreConvention) {
   Eigen::Matrix3d K;
   K << 100, 0, 50, 0, 100, 40, 0, 0, 1;
   double u = 0.0, v = 0.0;
-  EXPECT_TRUE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80, {0.0, 0.0, 2.0}, &u, &v));
+  EXPECT_TRUE(
+      refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80, {0.0, 0.0, 2.0}, &u, &v));
   EXPECT_DOUBLE_EQ(u, 50.0);
   EXPECT_DOUBLE_EQ(v, 40.0);
-  EXPECT_TRUE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80, {-1.004, 0.0, 2.0}, &u, &v));   // u = -0.2
-  EXPECT_FALSE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80, {-1.012, 0.0, 2.0}, &u, &v));  // u = -0.6
+  EXPECT_TRUE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80,
+                                    {-1.004, 0.0, 2.0}, &u, &v));  // u = -0.2
+  EXPECT_FALSE(refine::project_point(camera::Camera::pinhole(K, 100, 80), 100, 80,
+                                     {-1.012, 0.0, 2.0}, &u, &v));  // u = -0.6
 }
 
 TEST(VisibilityTest, RejectsBadOptions) {

@@ -1,9 +1,9 @@
 #include "calibformer/synth/bvh.h"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "calibformer/core/keyed_rng.h"
 

@@ -1,16 +1,17 @@
 /// Geometry consistency of the written dataset: LiDAR points read from velodyne/*.bin and
 /// projected with the calibration read back from calib.txt land where the camera's own depth
 /// buffer has the same depth.
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <cstdio>
+
+#include <gtest/gtest.h>
 
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/synth_sequence.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::synth {
@@ -47,16 +48,13 @@ double interpolated_depth(const CameraImage& img, double u, double v, bool* same
   return 1.0 / inv;
 }
 
-Consistency check_frame(const SynthSequence& seq,
-                        const fs::path& seq_dir,
-                        int64_t frame) {
+Consistency check_frame(const SynthSequence& seq, const fs::path& seq_dir, int64_t frame) {
   const io::KittiCalib calib = io::read_kitti_calib(seq_dir / "calib.txt");
   const auto points = io::read_velodyne_bin(seq_dir / "velodyne" / (frame_name(frame) + ".bin"));
   const SceneSnapshot snap(seq.world().scene, seq.time(frame));
   const geometry::Pose T_world_camera = seq.T_world_camera(frame);
-  const CameraImage img =
-      render_camera(snap, T_world_camera, seq.camera(), seq.camera_config(), seq.key(frame), false,
-                    2);
+  const CameraImage img = render_camera(snap, T_world_camera, seq.camera(), seq.camera_config(),
+                                        seq.key(frame), false, 2);
   const geometry::Pose T_world_lidar = seq.T_world_lidar(frame);
   const Eigen::Vector3d centre = T_world_camera.translation();
   const float* acc = points.data();

@@ -1,9 +1,9 @@
 #include "calibformer/synth/dataset_writer.h"
 
+#include <filesystem>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
-#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
@@ -13,6 +13,7 @@
 #include "calibformer/io/kitti_sequence.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/kitti_rig.h"
+
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
 

@@ -5,6 +5,7 @@
 
 #include "calibformer/core/file_util.h"
 #include "calibformer/io/kitti_calib.h"
+
 #include "testutil/matchers.h"
 #include "testutil/temp_files.h"
 

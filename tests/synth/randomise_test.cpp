@@ -3,12 +3,12 @@
 /// view come out at that size with a K that the rendered geometry agrees with.
 #include "calibformer/synth/randomise.h"
 
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <set>
+
+#include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
@@ -18,6 +18,7 @@
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/kitti_rig.h"
 #include "calibformer/synth/synth_sequence.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::synth {

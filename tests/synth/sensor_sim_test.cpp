@@ -1,9 +1,9 @@
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <cstring>
 #include <numeric>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "calibformer/synth/camera_sim.h"
 #include "calibformer/synth/kitti_rig.h"
@@ -59,10 +59,10 @@ TEST(CameraSimTest, DepthBufferOfTheGroundPlane) {
   cfg.width = 200;
   cfg.height = 100;
   const Eigen::Matrix3d K = scaled_intrinsics(cfg.width, cfg.height);
-  const CameraImage img = render_camera(snap, level_camera(1.65),
-                                        camera::Camera::pinhole(K, static_cast<int>(cfg.width),
-                                                                static_cast<int>(cfg.height)),
-                                        cfg, {}, false, 2);
+  const CameraImage img = render_camera(
+      snap, level_camera(1.65),
+      camera::Camera::pinhole(K, static_cast<int>(cfg.width), static_cast<int>(cfg.height)), cfg,
+      {}, false, 2);
   int checked = 0;
   for (int64_t v = 0; v < cfg.height; ++v) {
     const double dv = static_cast<double>(v) - K(1, 2);

@@ -55,8 +55,7 @@ torch::Tensor scene_points() {
     data.insert(data.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()),
                              static_cast<float>(p.z()), 0.5f});
   }
-  return torch::from_blob(data.data(), {static_cast<int64_t>(data.size() / 4), 4},
-                          torch::kFloat32)
+  return torch::from_blob(data.data(), {static_cast<int64_t>(data.size() / 4), 4}, torch::kFloat32)
       .clone();
 }
 
@@ -96,9 +95,8 @@ TEST(FlowSolveTest, TranslationOnlyKeepsTheInitialRotation) {
   initial.translation().setZero();
   FlowSolveOptions o;
   o.solve_rotation = false;
-  const auto r =
-      solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow, p.weight,
-                                 initial, o);
+  const auto r = solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow,
+                                            p.weight, initial, o);
   EXPECT_TRUE(r.T_corr.linear().isApprox(initial.linear(), 1e-15));
   const auto e = pose_error(r.T_corr * p.T_init, true_mount());
   EXPECT_LT(e.translation_l2_cm, 1e-3);
@@ -113,14 +111,18 @@ TEST(FlowSolveTest, HuberWeightsBoundTheEffectOfWrongCells) {
   for (int64_t i = 0; i < idx.size(0); i += 10) fx[idx[i].item<int64_t>()] += 3.0;
   FlowSolveOptions robust, plain;
   plain.huber_cells = 1e6;
-  const auto e_robust = pose_error(
-      solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow, p.weight,
-                                 Pose::Identity(), robust).T_corr * p.T_init,
-      true_mount());
-  const auto e_plain = pose_error(
-      solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow, p.weight,
-                                 Pose::Identity(), plain).T_corr * p.T_init,
-      true_mount());
+  const auto e_robust =
+      pose_error(solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow,
+                                            p.weight, Pose::Identity(), robust)
+                         .T_corr *
+                     p.T_init,
+                 true_mount());
+  const auto e_plain =
+      pose_error(solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow,
+                                            p.weight, Pose::Identity(), plain)
+                         .T_corr *
+                     p.T_init,
+                 true_mount());
   EXPECT_LT(e_robust.translation_l2_cm, 0.5 * e_plain.translation_l2_cm);
   EXPECT_LT(e_robust.geodesic_deg, 0.5 * e_plain.geodesic_deg);
   EXPECT_GT(e_plain.geodesic_deg, 0.1);  // the outliers matter without the robust weights
@@ -133,8 +135,8 @@ TEST(FlowSolveTest, FewerThanThreeWeightedCellsKeepTheInitialGuess) {
   weight.flatten()[idx[0].item<int64_t>()] = 1.0;
   weight.flatten()[idx[1].item<int64_t>()] = 1.0;
   const Pose initial = deviation(0.5, 0, 0, {0.05, 0, 0});
-  const auto r = solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow,
-                                            weight, initial, {});
+  const auto r = solve_correction_from_flow(p.points, p.T_init, net_spec(), kStride, p.flow, weight,
+                                            initial, {});
   EXPECT_EQ(r.cells, 2);
   EXPECT_TRUE(r.T_corr.isApprox(initial, 1e-15));
 }

@@ -6,6 +6,7 @@
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
 #include "calibformer/tensor/lidar_image.h"
+
 #include "testutil/tensor_matchers.h"
 
 namespace calibformer::tensor {

@@ -1,5 +1,4 @@
 #include "calibformer/geometry/lidar_image.h"
-#include "calibformer/tensor/lidar_image.h"
 
 #include <cmath>
 #include <limits>
@@ -9,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/geometry/input_geometry.h"
+#include "calibformer/tensor/lidar_image.h"
+
 #include "testutil/tensor_matchers.h"
 
 namespace calibformer::tensor {
@@ -68,20 +69,21 @@ TEST(LidarImageTest, DropsNanInfBehindAndFarPoints) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
   const std::vector<float> pts = {
-      nan, -1.0f, 0.5f, 1.0f,    // NaN x
-      10.0f, nan, 0.5f, 1.0f,    // NaN y
-      inf, -1.0f, 0.5f, 1.0f,    // Inf x
-      10.0f, -inf, 0.5f, 1.0f,   // -Inf y
-      -10.0f, 1.0f, -0.5f, 1.0f, // behind the camera (projects inside if not dropped)
-      0.0f, 0.0f, 0.0f, 1.0f,    // depth exactly 0
-      90.0f, -9.0f, 4.5f, 1.0f,  // beyond max depth (80 m), same pixel direction
+      nan,    -1.0f, 0.5f,  1.0f,  // NaN x
+      10.0f,  nan,   0.5f,  1.0f,  // NaN y
+      inf,    -1.0f, 0.5f,  1.0f,  // Inf x
+      10.0f,  -inf,  0.5f,  1.0f,  // -Inf y
+      -10.0f, 1.0f,  -0.5f, 1.0f,  // behind the camera (projects inside if not dropped)
+      0.0f,   0.0f,  0.0f,  1.0f,  // depth exactly 0
+      90.0f,  -9.0f, 4.5f,  1.0f,  // beyond max depth (80 m), same pixel direction
   };
   const auto img = run(pts, small_spec());
   EXPECT_EQ(img.abs().sum().item<float>(), 0.0f);
   EXPECT_EQ(count_points_in_image(pts.data(), 7, lidar_to_camera(), small_spec()), 0);
   const auto t = torch::from_blob(const_cast<float*>(pts.data()), {7, 4}, torch::kFloat32).clone();
-  EXPECT_EQ(project_lidar_image_tensor(t, lidar_to_camera(), small_spec()).abs().sum().item<float>(),
-            0.0f);
+  EXPECT_EQ(
+      project_lidar_image_tensor(t, lidar_to_camera(), small_spec()).abs().sum().item<float>(),
+      0.0f);
 }
 
 TEST(LidarImageTest, BorderPixelsFollowTheCentreConvention) {
@@ -129,12 +131,18 @@ TEST(CalibrationFlowTest, HandComputedFlowOfAPureTranslation) {
   const Pose T_init = dT * T_gt;
   // LiDAR (x, y, z) -> camera (-y, -z, x); shifted pixel = projection + 0.5, cell = floor(/ 8).
   const std::vector<float> pts = {
-      10.0f, 0.0f, 0.0f, 0.1f,     // init u + 0.5 = 37, v + 0.5 = 24: cell (4, 3); flow (32 - 37) / 8
-      10.0f, -0.05f, 0.0f, 0.1f,   // init 37.5, true 32.5: same cell, same flow -0.625
-      5.0f, 0.0f, 0.0f, 0.1f,      // init 42: cell (5, 3); flow (32 - 42) / 8 = -1.25
-      -5.0f, 0.0f, 0.0f, 0.1f,     // behind the camera: dropped
-      NAN, 0.0f, 0.0f, 0.1f,       // NaN: dropped
-      10.0f, -30.0f, 0.0f, 0.1f};  // outside the image under T_init: dropped
+      10.0f, 0.0f,
+      0.0f,  0.1f,  // init u + 0.5 = 37, v + 0.5 = 24: cell (4, 3); flow (32 - 37) / 8
+      10.0f, -0.05f,
+      0.0f,  0.1f,  // init 37.5, true 32.5: same cell, same flow -0.625
+      5.0f,  0.0f,
+      0.0f,  0.1f,  // init 42: cell (5, 3); flow (32 - 42) / 8 = -1.25
+      -5.0f, 0.0f,
+      0.0f,  0.1f,  // behind the camera: dropped
+      NAN,   0.0f,
+      0.0f,  0.1f,  // NaN: dropped
+      10.0f, -30.0f,
+      0.0f,  0.1f};  // outside the image under T_init: dropped
   const auto t = torch::from_blob(const_cast<float*>(pts.data()), {6, 4}, torch::kFloat32).clone();
   const auto flow = calibration_flow(t, T_init, T_gt, small_spec(), 8);
   ASSERT_EQ(flow.sizes(), torch::IntArrayRef({3, 6, 8}));
@@ -150,7 +158,7 @@ TEST(CalibrationFlowTest, HandComputedFlowOfAPureTranslation) {
 TEST(CalibrationFlowTest, ZeroDeviationGivesZeroFlowWhereverPointsLand) {
   torch::manual_seed(3);
   auto pts = torch::rand({500, 4}, torch::kFloat32);
-  pts.select(1, 0).mul_(20).add_(2);   // depth 2..22 m
+  pts.select(1, 0).mul_(20).add_(2);  // depth 2..22 m
   pts.select(1, 1).sub_(0.5).mul_(8);
   pts.select(1, 2).sub_(0.5).mul_(6);
   const auto flow = calibration_flow(pts, lidar_to_camera(), lidar_to_camera(), small_spec(), 4);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/keyed_rng.h"
+
 #include "testutil/tensor_matchers.h"
 
 namespace calibformer::tensor {
@@ -93,9 +94,9 @@ TEST(Se3Test, QuaternionAlgebra) {
   EXPECT_THAT(qc, IsCloseTensor(identity, 0.0, 1e-12));
   const auto p = quaternion_canonical(torch::randn({8, 4}, torch::kFloat64));
   // R(p q) = R(p) R(q)
-  EXPECT_THAT(quaternion_to_matrix(quaternion_multiply(p, q)),
-              IsCloseTensor(torch::matmul(quaternion_to_matrix(p), quaternion_to_matrix(q)), 0.0,
-                            1e-12));
+  EXPECT_THAT(
+      quaternion_to_matrix(quaternion_multiply(p, q)),
+      IsCloseTensor(torch::matmul(quaternion_to_matrix(p), quaternion_to_matrix(q)), 0.0, 1e-12));
   EXPECT_TRUE((quaternion_canonical(-q).select(1, 0) >= 0).all().item<bool>());
 }
 

@@ -5,20 +5,21 @@
 #include <opencv2/imgproc.hpp>
 #include <torch/types.h>
 
-#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/velodyne_io.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::testutil {
 namespace fs = std::filesystem;
 
-fs::path make_kitti_tree(const std::string& name, int sequences, int frames, int width, int height,
-                         unsigned seed) {
+fs::path make_kitti_tree(
+    const std::string& name, int sequences, int frames, int width, int height, unsigned seed) {
   const fs::path root = temp_dir() / name;
-  const std::string calib = core::read_file(source_dir() / "tests/fixtures" /
-                                            "kitti_odometry_2011_09_26" / "calib.txt");
+  const std::string calib =
+      core::read_file(source_dir() / "tests/fixtures" / "kitti_odometry_2011_09_26" / "calib.txt");
   torch::manual_seed(seed);
   for (int s = 0; s < sequences; ++s) {
     char seq[16];
@@ -42,7 +43,8 @@ fs::path make_kitti_tree(const std::string& name, int sequences, int frames, int
       pts.select(1, 0).mul_(30).add_(5);
       pts.select(1, 1).mul_(20).add_(-10);
       pts.select(1, 2).mul_(3).add_(-1.5);
-      io::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"), dataset::point_cloud(pts));
+      io::write_velodyne_bin(dir / "velodyne" / (std::string(stem) + ".bin"),
+                             dataset::point_cloud(pts));
     }
   }
   return root;

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <csignal>
+#include <cstdio>
 #include <fstream>
 #include <memory>
 #include <optional>
@@ -74,8 +74,8 @@ std::vector<ProcessResult> run_processes(const std::vector<std::vector<std::stri
 
 ChildProcess::ChildProcess(const std::vector<std::string>& argv, const Options& options) {
   static int count = 0;
-  log_ = (temp_dir() / ("child_" + std::to_string(::getpid()) + "_" + std::to_string(++count) +
-                        ".log"))
+  log_ = (temp_dir() /
+          ("child_" + std::to_string(::getpid()) + "_" + std::to_string(++count) + ".log"))
              .string();
   // Everything exec needs is built before fork: the child only makes async-signal-safe calls.
   std::vector<std::string> env_strings;
@@ -165,7 +165,8 @@ bool send_tcp(int port, const std::string& bytes) {
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   addr.sin_port = htons(static_cast<uint16_t>(port));
   bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0;
-  if (ok) ok = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(bytes.size());
+  if (ok)
+    ok = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(bytes.size());
   ::close(fd);
   return ok;
 }

@@ -32,7 +32,7 @@ class ChildProcess {
   struct Options {
     /// added to this process's, replacing those of the same name
     std::vector<std::pair<std::string, std::string>> env;
-    long long max_file_bytes = -1;                         ///< RLIMIT_FSIZE; -1: none
+    long long max_file_bytes = -1;  ///< RLIMIT_FSIZE; -1: none
   };
   ChildProcess(const std::vector<std::string>& argv, const Options& options);
   ~ChildProcess();

@@ -4,13 +4,16 @@
 
 #include "calibformer/io/camera_calib.h"
 #include "calibformer/synth/dataset_writer.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::testutil {
 
 PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
-                               std::optional<std::pair<int64_t, int64_t>> range, bool deskew,
-                               int64_t max_frames, bool keep_compensated) {
+                               std::optional<std::pair<int64_t, int64_t>> range,
+                               bool deskew,
+                               int64_t max_frames,
+                               bool keep_compensated) {
   PreparedDrive d;
   d.calib = io::read_kitti_calib(sequence / "calib.txt");
   const bool lens = std::filesystem::exists(sequence / "camchain.yaml");
@@ -25,13 +28,15 @@ PreparedDrive prepare_sequence(const std::filesystem::path& sequence,
   prepare.keep_compensated = keep_compensated;
   prepare.threads = 2;
   d.camera = lens ? io::read_camera_calib(sequence / "camchain.yaml").camera
-                 : refine::pinhole_for_sources(d.calib.K, sources);
+                  : refine::pinhole_for_sources(d.calib.K, sources);
   d.prepared = refine::prepare_frames(sources, d.camera, d.calib.T_cam_lidar, prepare);
   EXPECT_TRUE(d.prepared.rejected.empty());
   return d;
 }
 
-PreparedDrive synthetic_drive(const std::string& name, int frames, uint64_t seed,
+PreparedDrive synthetic_drive(const std::string& name,
+                              int frames,
+                              uint64_t seed,
                               camera::LensModel lens) {
   synth::SynthConfig config;
   config.num_sequences = 1;

@@ -73,9 +73,10 @@ fs::path shared_dir() { return fs::path(CALIBFORMER_SHARED_DIR); }
 fs::path realdata(const std::string& name) {
   const fs::path path = shared_dir() / "realdata" / name;
   if (!fs::exists(path)) {
-    throw std::runtime_error("the real data '" + path.string() +
-                             "' is missing: the tests need the shared data; set the CMake "
-                             "setting CALIBFORMER_SHARED_DIR (make test SHARED_DIR=/path/to/shared)");
+    throw std::runtime_error(
+        "the real data '" + path.string() +
+        "' is missing: the tests need the shared data; set the CMake "
+        "setting CALIBFORMER_SHARED_DIR (make test SHARED_DIR=/path/to/shared)");
   }
   return path;
 }

@@ -1,9 +1,11 @@
 // Data parallel over processes (c10d): option validation, the world_size-1 no-op, and real
 // 2-process runs over loopback TCP and a FileStore compared with a one-process run.
+#include "calibformer/train/distributed.h"
+
 #include <chrono>
 #include <filesystem>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -11,7 +13,7 @@
 #include <torch/serialize.h>
 
 #include "calibformer/core/error.h"
-#include "calibformer/train/distributed.h"
+
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
@@ -185,8 +187,10 @@ TEST(DistributedTest, AWrongWorldSizeEndsBothRanksNamingBothSizes) {
     EXPECT_EQ(r.exit_code, 1) << r.output;
     EXPECT_THAT(r.output, HasSubstr("every rank needs the same --world-size"));
   }
-  EXPECT_THAT(results[1].output, HasSubstr("rank 0 was started with --world-size 2, this rank with 3"));
-  EXPECT_THAT(results[0].output, HasSubstr("rank 1 was started with --world-size 3, this rank with 2"));
+  EXPECT_THAT(results[1].output,
+              HasSubstr("rank 0 was started with --world-size 2, this rank with 3"));
+  EXPECT_THAT(results[0].output,
+              HasSubstr("rank 1 was started with --world-size 3, this rank with 2"));
 }
 
 TEST(DistributedTest, ADuplicateRankIsNamed) {

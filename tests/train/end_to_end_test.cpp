@@ -11,14 +11,15 @@
 #include "calibformer/config/config_io.h"
 #include "calibformer/dataset/kitti_dataset.h"
 #include "calibformer/dataset/loader.h"
-#include "calibformer/io/perturbation_file.h"
 #include "calibformer/dataset/sample.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/io/perturbation_file.h"
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/randomise.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/trainer.h"
+
 #include "testutil/temp_files.h"
 
 namespace calibformer::train {
@@ -68,15 +69,16 @@ TEST(EndToEndTest, TinyRunOnFixedDeviationsBeatsTheIdentityByAFifth) {
   eo.batch_size = 4;
   eval::Evaluator evaluator(loaded.net, eo);
   const auto frames = evaluator.run(
-      train_set, io::deviations_for_frames(io::read_deviations(csv), train_set.size(), csv.string()));
+      train_set,
+      io::deviations_for_frames(io::read_deviations(csv), train_set.size(), csv.string()));
   const auto initial = summary_of(frames, false), model = summary_of(frames, true);
   EXPECT_LE(model.translation_l2_mean_cm, 0.8 * initial.translation_l2_mean_cm)
       << "initial " << initial.translation_l2_mean_cm << " cm";
   EXPECT_LE(model.geodesic_mean_deg, 0.8 * initial.geodesic_mean_deg)
       << "initial " << initial.geodesic_mean_deg << " deg";
   std::printf("tiny end-to-end: %.2f cm / %.3f deg (identity %.2f cm / %.3f deg)\n",
-              model.translation_l2_mean_cm, model.geodesic_mean_deg,
-              initial.translation_l2_mean_cm, initial.geodesic_mean_deg);
+              model.translation_l2_mean_cm, model.geodesic_mean_deg, initial.translation_l2_mean_cm,
+              initial.geodesic_mean_deg);
 }
 
 /// A randomised set of 4 sequences x 2 frames whose two training sequences (00, 01) differ in

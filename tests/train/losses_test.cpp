@@ -5,8 +5,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "calibformer/tensor/se3.h"
 #include "calibformer/model/calib_net.h"
+#include "calibformer/tensor/se3.h"
+
 #include "testutil/tensor_matchers.h"
 
 namespace calibformer::train {
@@ -23,9 +24,9 @@ torch::Tensor axis_quat(double angle, double ax, double ay, double az) {
 
 TEST(LossTest, PerfectPredictionRecoversExtrinsicExactly) {
   const auto T_cam_lidar = tensor::se3_from_tq(torch::tensor({{0.27, -0.08, -0.12}}, kF64),
-                                                 axis_quat(1.2, 0.3, -1.0, 0.2).unsqueeze(0));
+                                               axis_quat(1.2, 0.3, -1.0, 0.2).unsqueeze(0));
   const auto T_delta = tensor::se3_from_tq(torch::tensor({{0.4, -0.3, 0.2}}, kF64),
-                                             axis_quat(0.08, 1.0, 0.5, -0.3).unsqueeze(0));
+                                           axis_quat(0.08, 1.0, 0.5, -0.3).unsqueeze(0));
   const auto T_init = tensor::se3_compose(T_delta, T_cam_lidar);
   const auto T_pred = T_delta;  // the network predicts the ground-truth deviation
   EXPECT_THAT(model::correct_extrinsic(T_pred, T_init), IsCloseTensor(T_cam_lidar, 0.0, 1e-12));
@@ -107,14 +108,17 @@ TEST(MatchLossTest, BilinearCrossEntropyByHand) {
   const auto logp = torch::log_softmax(corr.view({heads, D * D, H, W}), 1);
   double expected = 0;
   for (int64_t h = 0; h < heads; ++h) {
-    const auto lp = [&](int64_t by, int64_t bx) { return logp[h][by * D + bx][1][2].item<double>(); };
+    const auto lp = [&](int64_t by, int64_t bx) {
+      return logp[h][by * D + bx][1][2].item<double>();
+    };
     expected -= (0.125 * lp(1, 2) + 0.125 * lp(1, 3) + 0.375 * lp(2, 2) + 0.375 * lp(2, 3)) / heads;
   }
   EXPECT_NEAR(correlation_match_loss(corr, heads, d, flow).item<double>(), expected, 1e-5);
   // A flow on the window's edge (+2 = bin 4) puts all its weight on the last bin.
   const auto edge = one_flow(H, W, 0, 0, 2.0, -2.0);
   double expected_edge = 0;
-  for (int64_t h = 0; h < heads; ++h) expected_edge -= logp[h][0 * D + 4][0][0].item<double>() / heads;
+  for (int64_t h = 0; h < heads; ++h)
+    expected_edge -= logp[h][0 * D + 4][0][0].item<double>() / heads;
   EXPECT_NEAR(correlation_match_loss(corr, heads, d, edge).item<double>(), expected_edge, 1e-5);
 }
 

@@ -1,4 +1,6 @@
 // The training loop: exact resume mid-epoch with a non-constant lr, NaN stop, outputs.
+#include "calibformer/train/trainer.h"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -16,7 +18,7 @@
 #include "calibformer/model/weights.h"
 #include "calibformer/train/checkpoint.h"
 #include "calibformer/train/schedule.h"
-#include "calibformer/train/trainer.h"
+
 #include "io/thrown_message.h"
 #include "testutil/kitti_tree.h"
 #include "testutil/temp_files.h"
@@ -27,10 +29,10 @@ namespace fs = std::filesystem;
 
 config::CalibConfig tiny_config() {
   auto cfg = config::load_config(testutil::source_dir() / "configs" / "tiny.yaml");
-  for (const char* s : {"input.pad_width=128", "input.pad_height=64", "train.batch_size=2",
-                        "train.epochs=2", "train.num_workers=1", "train.checkpoint_every_steps=0",
-                        "train.schedule=cosine", "train.lr=1e-3", "loss.num_points=64",
-                        "data.max_val_frames=2"}) {
+  for (const char* s :
+       {"input.pad_width=128", "input.pad_height=64", "train.batch_size=2", "train.epochs=2",
+        "train.num_workers=1", "train.checkpoint_every_steps=0", "train.schedule=cosine",
+        "train.lr=1e-3", "loss.num_points=64", "data.max_val_frames=2"}) {
     config::apply_override(cfg, s);
   }
   return cfg;
@@ -227,7 +229,8 @@ TEST(CheckpointCheckTest, ArchivesThatAreNotCheckpointsAreRefusedBeforeLibTorchR
     return std::string("no FormatError");
   };
   // Cut anywhere, the archive loses its directory; a flipped directory offset points nowhere.
-  for (const std::size_t keep : {std::size_t{0}, std::size_t{100}, bytes.size() / 2, bytes.size() - 1}) {
+  for (const std::size_t keep :
+       {std::size_t{0}, std::size_t{100}, bytes.size() / 2, bytes.size() - 1}) {
     const auto cut = testutil::write_temp_file("ckcheck/cut.pt", bytes.substr(0, keep));
     EXPECT_THAT(message(cut), ::testing::HasSubstr("not a valid checkpoint archive")) << keep;
   }
@@ -240,7 +243,8 @@ TEST(CheckpointCheckTest, ArchivesThatAreNotCheckpointsAreRefusedBeforeLibTorchR
 
 /// A checkpoint of `net`'s weights alone, with `cfg` embedded as its config (whether or not
 /// they fit it).
-void save_weights_with_config(model::CalibNet& net, const config::CalibConfig& cfg,
+void save_weights_with_config(model::CalibNet& net,
+                              const config::CalibConfig& cfg,
                               const fs::path& path) {
   torch::serialize::OutputArchive archive, model_archive;
   net->save(model_archive);

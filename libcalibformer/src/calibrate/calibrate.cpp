@@ -1,15 +1,15 @@
 #include "calibformer/calibrate/calibrate.h"
 
-
-#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 
-#include "calibformer/dataset/scan_tensor.h"
+#include <c10/util/StringUtil.h>
+
 #include "calibformer/core/error.h"
 #include "calibformer/dataset/network_input.h"
 #include "calibformer/dataset/sample.h"
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/refine/update.h"
 
 namespace calibformer::calibrate {
@@ -26,16 +26,15 @@ std::string input_text(const geometry::InputGeometry& g) {
 }
 
 bool same_input(const geometry::InputGeometry& a, const geometry::InputGeometry& b) {
-  return a.pad_width == b.pad_width && a.pad_height == b.pad_height &&
-         a.net_width == b.net_width && a.net_height == b.net_height &&
-         a.max_depth_m == b.max_depth_m;
+  return a.pad_width == b.pad_width && a.pad_height == b.pad_height && a.net_width == b.net_width &&
+         a.net_height == b.net_height && a.max_depth_m == b.max_depth_m;
 }
 
 /// The network inputs of every frame (read once, shared by the stages).
 std::vector<inference::NetworkFrame> load_frames(const std::vector<refine::FrameSource>& sources,
-                                      const camera::Camera& camera,
-                                      const geometry::InputGeometry& input,
-                                      const torch::Device& device) {
+                                                 const camera::Camera& camera,
+                                                 const geometry::InputGeometry& input,
+                                                 const torch::Device& device) {
   std::vector<inference::NetworkFrame> frames;
   frames.reserve(sources.size());
   for (size_t i = 0; i < sources.size(); ++i) {
@@ -43,7 +42,8 @@ std::vector<inference::NetworkFrame> load_frames(const std::vector<refine::Frame
     try {
       const auto image = dataset::read_network_image(s.image, camera, input);
       const auto scan = dataset::points_tensor(refine::read_source_scan(s, s.cloud));
-      frames.push_back(inference::load_network_frame(image, scan, static_cast<uint64_t>(i), device));
+      frames.push_back(
+          inference::load_network_frame(image, scan, static_cast<uint64_t>(i), device));
     } catch (const Error& e) {
       throw FormatError(c10::str("frame ", s.name, ": ", e.what()));
     }
@@ -64,7 +64,9 @@ struct Current {
 using ScoreOf = std::function<refine::Score(const geometry::Pose&)>;
 
 /// Records `acceptance` on `stage`: what goes on after it, and the warnings of a refusal.
-void apply(const Acceptance& acceptance, StageOutcome& stage, const geometry::Pose& T_before,
+void apply(const Acceptance& acceptance,
+           StageOutcome& stage,
+           const geometry::Pose& T_before,
            CalibrateResult& result) {
   stage.kept_previous = !acceptance.taken;
   stage.T_after = acceptance.taken ? stage.T_estimate : T_before;
@@ -72,9 +74,11 @@ void apply(const Acceptance& acceptance, StageOutcome& stage, const geometry::Po
 }
 
 /// The network stage: the per-frame estimates from `T`, in batches, and their plain mean.
-StageOutcome run_network(model::TrainedModel& trained, size_t k,
+StageOutcome run_network(model::TrainedModel& trained,
+                         size_t k,
                          const std::vector<inference::NetworkFrame>& frames,
-                         const geometry::Pose& T, const CalibrateOptions& options,
+                         const geometry::Pose& T,
+                         const CalibrateOptions& options,
                          const CalibrateProgress& progress) {
   const auto t0 = Clock::now();
   inference::NetworkStage stage(trained.net, options.network);
@@ -99,10 +103,15 @@ StageOutcome run_network(model::TrainedModel& trained, size_t k,
 }
 
 /// The fusion of a network stage's frame estimates, judged against `current`.
-StageOutcome fuse_stage(StageOutcome& net, size_t k, const std::vector<refine::FrameSource>& sources,
-                        const Current& current, const config::DataConfig& trained,
-                        const ScoreOf& score_of, const CalibrateOptions& options,
-                        FusionResult& fusion, CalibrateResult& result) {
+StageOutcome fuse_stage(StageOutcome& net,
+                        size_t k,
+                        const std::vector<refine::FrameSource>& sources,
+                        const Current& current,
+                        const config::DataConfig& trained,
+                        const ScoreOf& score_of,
+                        const CalibrateOptions& options,
+                        FusionResult& fusion,
+                        CalibrateResult& result) {
   const auto t0 = Clock::now();
   StageOutcome fused;
   fused.name = c10::str("fusion ", k + 1);
@@ -128,10 +137,10 @@ geometry::InputGeometry cascade_input(const std::vector<model::TrainedModel>& st
   for (size_t i = 1; i < stages.size(); ++i) {
     const auto g = dataset::input_geometry(stages[i].config.input);
     if (!same_input(g, first)) {
-      throw ConfigError(c10::str(
-          "--checkpoint: stage ", i + 1, " (", stages[i].path.string(), ") takes input ",
-          input_text(g), ", stage 1 (", stages.front().path.string(), ") takes ",
-          input_text(first), "; the stages of a cascade must share one input geometry"));
+      throw ConfigError(c10::str("--checkpoint: stage ", i + 1, " (", stages[i].path.string(),
+                                 ") takes input ", input_text(g), ", stage 1 (",
+                                 stages.front().path.string(), ") takes ", input_text(first),
+                                 "; the stages of a cascade must share one input geometry"));
     }
   }
   return first;
@@ -148,7 +157,8 @@ void CalibrateOptions::validate() const {
 
 bool is_refine_stage(const std::string& name) { return name.rfind("refine", 0) == 0; }
 
-std::string beyond_training_range(const StageOutcome& stage, const geometry::Pose& T_before,
+std::string beyond_training_range(const StageOutcome& stage,
+                                  const geometry::Pose& T_before,
                                   const config::DataConfig& trained) {
   const refine::Vector6d xi = refine::update_between(stage.T_estimate, T_before);
   const double max_t = kTrainingRangeMargin * trained.max_translation_m,
@@ -156,15 +166,16 @@ std::string beyond_training_range(const StageOutcome& stage, const geometry::Pos
   if (xi.head<3>().cwiseAbs().maxCoeff() <= max_t && xi.tail<3>().cwiseAbs().maxCoeff() <= max_r) {
     return "";
   }
-  return c10::str(stage.name, " moves the estimate by up to ",
-                  xi.head<3>().cwiseAbs().maxCoeff() * 100, " cm / ",
-                  xi.tail<3>().cwiseAbs().maxCoeff() * 180 / M_PI,
-                  " deg per axis, beyond 1.5 times the +-", trained.max_translation_m * 100,
-                  " cm / +-", trained.max_rotation_deg,
-                  " deg its checkpoint was trained for: its estimate is not taken");
+  return c10::str(
+      stage.name, " moves the estimate by up to ", xi.head<3>().cwiseAbs().maxCoeff() * 100,
+      " cm / ", xi.tail<3>().cwiseAbs().maxCoeff() * 180 / M_PI,
+      " deg per axis, beyond 1.5 times the +-", trained.max_translation_m * 100, " cm / +-",
+      trained.max_rotation_deg, " deg its checkpoint was trained for: its estimate is not taken");
 }
 
-Acceptance accept_stage(const std::string& name, double score, double current,
+Acceptance accept_stage(const std::string& name,
+                        double score,
+                        double current,
                         const std::string& beyond_range) {
   Acceptance a;
   if (score < current) {
@@ -215,9 +226,9 @@ StageOutcome refinement_outcome(const Origin& origin, const refine::RefineResult
 }
 
 RefinedOrigins refine_from_origins(const std::vector<refine::RefineFrame>& frames,
-                                  const std::vector<Origin>& origins,
-                                  const CalibrateOptions& options,
-                                  const CalibrateProgress& progress) {
+                                   const std::vector<Origin>& origins,
+                                   const CalibrateOptions& options,
+                                   const CalibrateProgress& progress) {
   TORCH_CHECK(!origins.empty(), "refine_from_origins: no origin");
   const int64_t per_stage = options.solve.max_iterations_per_stage;
   RefinedOrigins out;
@@ -241,9 +252,13 @@ namespace {
 /// The network cascade: each stage's per-frame estimates from the current estimate, fused and
 /// judged. Returns the name of the last fused estimate taken, "" when none was.
 std::string network_stages(std::vector<model::TrainedModel>& stages,
-                    const std::vector<refine::FrameSource>& sources, const camera::Camera& camera,
-                    const ScoreOf& score_of, const CalibrateOptions& options,
-                    const CalibrateProgress& progress, Current& current, CalibrateResult& result) {
+                           const std::vector<refine::FrameSource>& sources,
+                           const camera::Camera& camera,
+                           const ScoreOf& score_of,
+                           const CalibrateOptions& options,
+                           const CalibrateProgress& progress,
+                           Current& current,
+                           CalibrateResult& result) {
   if (stages.empty()) return "";
   const auto network_frames =
       load_frames(sources, camera, cascade_input(stages), options.network.device);
@@ -273,11 +288,15 @@ std::string network_stages(std::vector<model::TrainedModel>& stages,
 /// The refinement from the current estimate and, when the network moved it, from the start as
 /// well: far out the network can lead the refinement into another optimum that still scores
 /// better than the start, so each origin is refined and the better refined score is taken.
-void refinement_stage(const std::vector<refine::RefineFrame>& frames, const StageOutcome& start,
-                      const std::string& network_taken, const CalibrateOptions& options,
-                      const CalibrateProgress& progress, Current& current,
+void refinement_stage(const std::vector<refine::RefineFrame>& frames,
+                      const StageOutcome& start,
+                      const std::string& network_taken,
+                      const CalibrateOptions& options,
+                      const CalibrateProgress& progress,
+                      Current& current,
                       CalibrateResult& result) {
-  std::vector<Origin> origins = {{"refine", current.T, network_taken.empty() ? "start" : network_taken}};
+  std::vector<Origin> origins = {
+      {"refine", current.T, network_taken.empty() ? "start" : network_taken}};
   if (!network_taken.empty()) origins.push_back({"refine from start", start.T_estimate, "start"});
   RefinedOrigins refined = refine_from_origins(frames, origins, options, progress);
   const auto acceptances = accept_refinements(refined.runs, current.score.value);

@@ -1,10 +1,10 @@
 #include "calibformer/calibrate/fusion.h"
 
-#include <c10/util/StringUtil.h>
-#include <c10/util/Exception.h>
-
 #include <algorithm>
 #include <cmath>
+
+#include <c10/util/Exception.h>
+#include <c10/util/StringUtil.h>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/order_stats.h"
@@ -23,10 +23,16 @@ struct Solve {
   int iterations;
 };
 
-Solve huber_mean(const std::vector<geometry::Pose>& T, const std::vector<uint8_t>& use,
-                 const geometry::Pose& start, const FusionOptions& o) {
-  Solve s{start, std::vector<double>(T.size(), 0.0), std::vector<double>(T.size(), 0.0),
-          o.min_scale_m, o.min_scale_rad, 0};
+Solve huber_mean(const std::vector<geometry::Pose>& T,
+                 const std::vector<uint8_t>& use,
+                 const geometry::Pose& start,
+                 const FusionOptions& o) {
+  Solve s{start,
+          std::vector<double>(T.size(), 0.0),
+          std::vector<double>(T.size(), 0.0),
+          o.min_scale_m,
+          o.min_scale_rad,
+          0};
   std::vector<Vector6d> xi(T.size());
   for (int it = 0; it < o.max_iterations; ++it) {
     std::vector<double> nt, nr;
@@ -42,8 +48,8 @@ Solve huber_mean(const std::vector<geometry::Pose>& T, const std::vector<uint8_t
     Vector6d step = Vector6d::Zero();
     double total = 0.0;
     for (size_t i = 0; i < T.size(); ++i) {
-      const double r = std::hypot(xi[i].head<3>().norm() / s.scale_m,
-                                  xi[i].tail<3>().norm() / s.scale_rad);
+      const double r =
+          std::hypot(xi[i].head<3>().norm() / s.scale_m, xi[i].tail<3>().norm() / s.scale_rad);
       s.scaled_norm[i] = r;
       s.weight[i] = use[i] ? (r <= o.huber_k ? 1.0 : o.huber_k / r) : 0.0;
       step += s.weight[i] * xi[i];

@@ -1,8 +1,8 @@
 #include "calibformer/calibrate/report.h"
 
+#include <cmath>
 
 #include <c10/util/StringUtil.h>
-#include <cmath>
 
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/json_rows.h"
@@ -25,7 +25,8 @@ ordered_json axes_cm(const Eigen::Vector3d& v_m) {
   return {{"x", v_m.x() * 100}, {"y", v_m.y() * 100}, {"z", v_m.z() * 100}};
 }
 ordered_json axes_deg(const Eigen::Vector3d& v_rad) {
-  return {{"roll", v_rad.x() * kRadToDeg}, {"pitch", v_rad.y() * kRadToDeg},
+  return {{"roll", v_rad.x() * kRadToDeg},
+          {"pitch", v_rad.y() * kRadToDeg},
           {"yaw", v_rad.z() * kRadToDeg}};
 }
 
@@ -41,8 +42,8 @@ ordered_json stage_json(const StageOutcome& s, const std::optional<geometry::Pos
               s.T_estimate.translation().z()};
   const Eigen::Vector3d e = geometry::euler_from_rotation(s.T_estimate.linear()) * kRadToDeg;
   j["euler_deg"] = {{"rx", e.x()}, {"ry", e.y()}, {"rz", e.z()}};
-  j["score"] = {{"value", s.score.value}, {"edge_alignment", s.score.edge_alignment},
-                {"nid", s.score.nid}};
+  j["score"] = {
+      {"value", s.score.value}, {"edge_alignment", s.score.edge_alignment}, {"nid", s.score.nid}};
   if (!is_network(s)) j["kept_previous"] = s.kept_previous;
   if (!s.origin.empty()) j["origin"] = s.origin;
   j["seconds"] = s.seconds;
@@ -79,7 +80,8 @@ std::string stage_table(const CalibrateRun& run) {
     const bool named_origin = s.origin.empty() || s.name.find(s.origin) != std::string::npos;
     md += c10::str("| ", s.name, named_origin ? "" : c10::str(" (from ", s.origin, ")"), " | ",
                    fixed(s.score.value, 4), " | ",
-                   is_network(s) ? "(fused below)" : (s.kept_previous ? "no" : "yes"), " | ", fixed(s.seconds, 2), " | ",
+                   is_network(s) ? "(fused below)" : (s.kept_previous ? "no" : "yes"), " | ",
+                   fixed(s.seconds, 2), " | ",
                    spread ? fixed(s.spread_translation_m.norm() * 100, 2) : "", " | ",
                    spread ? fixed(s.spread_rotation_rad.norm() * kRadToDeg, 3) : "", " |");
     if (T_gt) {
@@ -118,10 +120,10 @@ nlohmann::ordered_json calibrate_result_json(const CalibrateRun& run) {
   j["checkpoints"] = run.checkpoints;
   std::string joined;
   for (const auto& c : run.checkpoints) joined += (joined.empty() ? "" : ",") + c;
-  j["network"] = {{"checkpoint", joined},
-                  {"shipped", run.network.shipped},
-                  {"sha256", run.network.shipped ? ordered_json(run.network.sha256)
-                                                 : ordered_json(nullptr)}};
+  j["network"] = {
+      {"checkpoint", joined},
+      {"shipped", run.network.shipped},
+      {"sha256", run.network.shipped ? ordered_json(run.network.sha256) : ordered_json(nullptr)}};
   j["device"] = run.device;
   ordered_json stages = ordered_json::array();
   double network_s = 0.0, fusion_s = 0.0;
@@ -141,7 +143,8 @@ void write_calibrate_outputs(const std::filesystem::path& dir, const CalibrateRu
   std::string md = "# Calibration of T_cam_lidar\n\n";
   md += c10::str(run.checkpoints.size(), " network stage(s), refinement ",
                  run.result.refinement ? "on" : "off", "; start from the ",
-                 run.refine_run.start_source, ". A stage is taken only when it does not lower "
+                 run.refine_run.start_source,
+                 ". A stage is taken only when it does not lower "
                  "the alignment score (docs/calibrate.md).\n\n");
   md += stage_table(run);
   for (const auto& w : run.result.warnings) md += "\n**Warning:** " + w + "\n";

@@ -106,7 +106,11 @@ void validate(const Camera& cam) {
   check_positive(spec.name, "width", cam.width());
   check_positive(spec.name, "height", cam.height());
   const std::array<std::pair<const char*, double>, 5> fields = {{
-      {"fx", cam.fx()}, {"fy", cam.fy()}, {"cx", cam.cx()}, {"cy", cam.cy()}, {"skew", cam.skew()},
+      {"fx", cam.fx()},
+      {"fy", cam.fy()},
+      {"cx", cam.cx()},
+      {"cy", cam.cy()},
+      {"skew", cam.skew()},
   }};
   for (const auto& [field, value] : fields) check_finite(spec.name, field, value);
   check_positive(spec.name, "fx", cam.fx());
@@ -194,8 +198,7 @@ double radtan_max_radius(const detail::Coeffs& k, double end) {
   };
   const double radial_limit = last_ok(increasing, end, kRadialSearchStep);
   if (k[2] == 0 && k[3] == 0) return radial_limit;
-  return last_ok([&k](double r) { return radtan_min_det(k, r) > 0; }, radial_limit,
-                 kDetSearchStep);
+  return last_ok([&k](double r) { return radtan_min_det(k, r) > 0; }, radial_limit, kDetSearchStep);
 }
 
 /// Largest angle in (0, pi] up to which theta_d increases.
@@ -230,15 +233,21 @@ Camera Camera::pinhole(const Eigen::Matrix3d& K, int width, int height) {
   if (K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || K(2, 2) != 1) {
     std::ostringstream k;
     k << K.format(Eigen::IOFormat(Eigen::FullPrecision, 0, " ", "; ", "", "", "[", "]"));
-    throw ConfigError(str("camera model pinhole: K must be [fx skew cx; 0 fy cy; 0 0 1], got ",
-                          k.str()));
+    throw ConfigError(
+        str("camera model pinhole: K must be [fx skew cx; 0 fy cy; 0 0 1], got ", k.str()));
   }
-  return make(LensModel::kPinhole, width, height, K(0, 0), K(1, 1), K(0, 2), K(1, 2), {},
-              K(0, 1));
+  return make(LensModel::kPinhole, width, height, K(0, 0), K(1, 1), K(0, 2), K(1, 2), {}, K(0, 1));
 }
 
-Camera Camera::make(LensModel model, int width, int height, double fx, double fy, double cx,
-                    double cy, const std::vector<double>& coeffs, double skew) {
+Camera Camera::make(LensModel model,
+                    int width,
+                    int height,
+                    double fx,
+                    double fy,
+                    double cx,
+                    double cy,
+                    const std::vector<double>& coeffs,
+                    double skew) {
   Camera cam;
   cam.model_ = model;
   cam.width_ = width;
@@ -311,7 +320,8 @@ bool Camera::project_to_image(const Eigen::Vector3d& p, Eigen::Vector2d* uv) con
   return project(p.data(), uv->data()) && in_image(uv->x(), uv->y());
 }
 
-bool Camera::project(const Eigen::Vector3d& p, Eigen::Vector2d* uv,
+bool Camera::project(const Eigen::Vector3d& p,
+                     Eigen::Vector2d* uv,
                      Eigen::Matrix<double, 2, 3>* jacobian) const {
   CALIBFORMER_CHECK(uv != nullptr, "Camera::project: uv is null");
   if (jacobian == nullptr) return project(p.data(), uv->data());

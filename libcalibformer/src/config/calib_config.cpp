@@ -1,8 +1,8 @@
 #include "calibformer/config/calib_config.h"
 
-#include "validate_util.h"
-
 #include "calibformer/core/str.h"
+
+#include "validate_util.h"
 
 namespace calibformer::config {
 
@@ -39,9 +39,8 @@ void CalibConfig::validate() const {
     const int64_t w = model.swin.window_size;
     const int64_t map_w = input.net_width / stride, map_h = input.net_height / stride;
     if (map_w % w != 0 || map_h % w != 0) {
-      throw ConfigError(str("model.swin.window_size = ", w, " does not divide the ", map_w,
-                                 "x", map_h, " feature map (input.net_width x net_height / ",
-                                 stride, ")"));
+      throw ConfigError(str("model.swin.window_size = ", w, " does not divide the ", map_w, "x",
+                            map_h, " feature map (input.net_width x net_height / ", stride, ")"));
     }
   }
 }

@@ -53,94 +53,87 @@ Field bind_enum(const std::string& key, E& ref, const std::map<std::string, E>& 
 
 /// The fields of the network (`model.`).
 std::vector<Field> model_fields(ModelConfig& m) {
-  return {
-    bind_field("model.d_model", m.d_model),
-    bind_enum("model.encoder", m.encoder,
-              {{"swin", EncoderType::kSwin}, {"none", EncoderType::kNone}}),
-    bind_enum("model.regressor", m.regressor,
-              {{"transformer", RegressorType::kTransformer}, {"mlp", RegressorType::kMlp}}),
-    bind_field("model.backbone.widths", m.backbone.widths),
-    bind_field("model.backbone.camera_channels", m.backbone.camera_channels),
-    bind_field("model.backbone.lidar_channels", m.backbone.lidar_channels),
-    bind_field("model.dla.upsampling_rate", m.dla.upsampling_rate),
-    bind_field("model.dla.out_channels", m.dla.out_channels),
-    bind_field("model.dla.deformable_groups", m.dla.deformable_groups),
-    bind_enum("model.correlation.mode", m.correlation.mode,
-              {{"multi_head", CorrelationMode::kMultiHead},
-               {"dot_product", CorrelationMode::kDotProduct}}),
-    bind_field("model.correlation.num_heads", m.correlation.num_heads),
-    bind_field("model.correlation.head_dim", m.correlation.head_dim),
-    bind_field("model.correlation.max_displacement", m.correlation.max_displacement),
-    bind_field("model.correlation.geometry_features", m.correlation.geometry_features),
-    bind_field("model.dense.num_layers", m.dense.num_layers),
-    bind_field("model.dense.growth_rate", m.dense.growth_rate),
-    bind_field("model.swin.depth", m.swin.depth),
-    bind_field("model.swin.num_heads", m.swin.num_heads),
-    bind_field("model.swin.window_size", m.swin.window_size),
-    bind_field("model.swin.mlp_ratio", m.swin.mlp_ratio),
-    bind_field("model.decoder.num_layers", m.decoder.num_layers),
-    bind_field("model.decoder.num_heads", m.decoder.num_heads),
-    bind_field("model.decoder.ffn_dim", m.decoder.ffn_dim),
-    bind_field("model.decoder.num_queries", m.decoder.num_queries),
-    bind_field("model.decoder.pos_hidden", m.decoder.pos_hidden),
-    bind_field("model.head.hidden_dim", m.head.hidden_dim)
-  };
+  return {bind_field("model.d_model", m.d_model),
+          bind_enum("model.encoder", m.encoder,
+                    {{"swin", EncoderType::kSwin}, {"none", EncoderType::kNone}}),
+          bind_enum("model.regressor", m.regressor,
+                    {{"transformer", RegressorType::kTransformer}, {"mlp", RegressorType::kMlp}}),
+          bind_field("model.backbone.widths", m.backbone.widths),
+          bind_field("model.backbone.camera_channels", m.backbone.camera_channels),
+          bind_field("model.backbone.lidar_channels", m.backbone.lidar_channels),
+          bind_field("model.dla.upsampling_rate", m.dla.upsampling_rate),
+          bind_field("model.dla.out_channels", m.dla.out_channels),
+          bind_field("model.dla.deformable_groups", m.dla.deformable_groups),
+          bind_enum("model.correlation.mode", m.correlation.mode,
+                    {{"multi_head", CorrelationMode::kMultiHead},
+                     {"dot_product", CorrelationMode::kDotProduct}}),
+          bind_field("model.correlation.num_heads", m.correlation.num_heads),
+          bind_field("model.correlation.head_dim", m.correlation.head_dim),
+          bind_field("model.correlation.max_displacement", m.correlation.max_displacement),
+          bind_field("model.correlation.geometry_features", m.correlation.geometry_features),
+          bind_field("model.dense.num_layers", m.dense.num_layers),
+          bind_field("model.dense.growth_rate", m.dense.growth_rate),
+          bind_field("model.swin.depth", m.swin.depth),
+          bind_field("model.swin.num_heads", m.swin.num_heads),
+          bind_field("model.swin.window_size", m.swin.window_size),
+          bind_field("model.swin.mlp_ratio", m.swin.mlp_ratio),
+          bind_field("model.decoder.num_layers", m.decoder.num_layers),
+          bind_field("model.decoder.num_heads", m.decoder.num_heads),
+          bind_field("model.decoder.ffn_dim", m.decoder.ffn_dim),
+          bind_field("model.decoder.num_queries", m.decoder.num_queries),
+          bind_field("model.decoder.pos_hidden", m.decoder.pos_hidden),
+          bind_field("model.head.hidden_dim", m.head.hidden_dim)};
 }
 
 /// The fields of the loss (`loss.`) and of the training data (`data.`).
 std::vector<Field> loss_and_data_fields(CalibConfig& c) {
-  return {
-    bind_field("loss.lambda_t", c.loss.lambda_t),
-    bind_field("loss.lambda_r", c.loss.lambda_r),
-    bind_field("loss.lambda_p", c.loss.lambda_p),
-    bind_field("loss.smooth_l1_beta", c.loss.smooth_l1_beta),
-    bind_field("loss.num_points", c.loss.num_points),
-    bind_field("loss.lambda_match", c.loss.lambda_match),
-    bind_field("data.max_translation_m", c.data.max_translation_m),
-    bind_field("data.max_rotation_deg", c.data.max_rotation_deg),
-    bind_field("data.sampler", c.data.sampler),
-    bind_field("data.photometric", c.data.photometric),
-    bind_field("data.brightness", c.data.brightness),
-    bind_field("data.contrast", c.data.contrast),
-    bind_field("data.saturation", c.data.saturation),
-    bind_field("data.val_fraction", c.data.val_fraction),
-    bind_field("data.max_val_frames", c.data.max_val_frames)
-  };
+  return {bind_field("loss.lambda_t", c.loss.lambda_t),
+          bind_field("loss.lambda_r", c.loss.lambda_r),
+          bind_field("loss.lambda_p", c.loss.lambda_p),
+          bind_field("loss.smooth_l1_beta", c.loss.smooth_l1_beta),
+          bind_field("loss.num_points", c.loss.num_points),
+          bind_field("loss.lambda_match", c.loss.lambda_match),
+          bind_field("data.max_translation_m", c.data.max_translation_m),
+          bind_field("data.max_rotation_deg", c.data.max_rotation_deg),
+          bind_field("data.sampler", c.data.sampler),
+          bind_field("data.photometric", c.data.photometric),
+          bind_field("data.brightness", c.data.brightness),
+          bind_field("data.contrast", c.data.contrast),
+          bind_field("data.saturation", c.data.saturation),
+          bind_field("data.val_fraction", c.data.val_fraction),
+          bind_field("data.max_val_frames", c.data.max_val_frames)};
 }
 
 /// The fields of the optimisation (`train.`).
 std::vector<Field> train_fields(TrainConfig& t) {
-  return {
-    bind_field("train.lr", t.lr),
-    bind_field("train.weight_decay", t.weight_decay),
-    bind_enum("train.schedule", t.schedule,
-              {{"constant", LrSchedule::kConstant}, {"cosine", LrSchedule::kCosine},
-               {"step", LrSchedule::kStep}}),
-    bind_field("train.warmup_steps", t.warmup_steps),
-    bind_field("train.min_lr_ratio", t.min_lr_ratio),
-    bind_field("train.step_epochs", t.step_epochs),
-    bind_field("train.step_gamma", t.step_gamma),
-    bind_field("train.grad_clip_norm", t.grad_clip_norm),
-    bind_field("train.batch_size", t.batch_size),
-    bind_field("train.epochs", t.epochs),
-    bind_field("train.num_workers", t.num_workers),
-    bind_field("train.prefetch", t.prefetch),
-    bind_field("train.seed", t.seed),
-    bind_field("train.amp", t.amp),
-    bind_field("train.val_every_epochs", t.val_every_epochs),
-    bind_field("train.checkpoint_every_steps", t.checkpoint_every_steps)
-  };
+  return {bind_field("train.lr", t.lr),
+          bind_field("train.weight_decay", t.weight_decay),
+          bind_enum("train.schedule", t.schedule,
+                    {{"constant", LrSchedule::kConstant},
+                     {"cosine", LrSchedule::kCosine},
+                     {"step", LrSchedule::kStep}}),
+          bind_field("train.warmup_steps", t.warmup_steps),
+          bind_field("train.min_lr_ratio", t.min_lr_ratio),
+          bind_field("train.step_epochs", t.step_epochs),
+          bind_field("train.step_gamma", t.step_gamma),
+          bind_field("train.grad_clip_norm", t.grad_clip_norm),
+          bind_field("train.batch_size", t.batch_size),
+          bind_field("train.epochs", t.epochs),
+          bind_field("train.num_workers", t.num_workers),
+          bind_field("train.prefetch", t.prefetch),
+          bind_field("train.seed", t.seed),
+          bind_field("train.amp", t.amp),
+          bind_field("train.val_every_epochs", t.val_every_epochs),
+          bind_field("train.checkpoint_every_steps", t.checkpoint_every_steps)};
 }
 
 /// Every field of CalibConfig, bound to `c`. Listing them once keeps load, save and --set in sync.
 std::vector<Field> fields_of(CalibConfig& c) {
-  std::vector<Field> fields = {
-    bind_field("input.pad_width", c.input.pad_width),
-    bind_field("input.pad_height", c.input.pad_height),
-    bind_field("input.net_width", c.input.net_width),
-    bind_field("input.net_height", c.input.net_height),
-    bind_field("input.max_depth_m", c.input.max_depth_m)
-  };
+  std::vector<Field> fields = {bind_field("input.pad_width", c.input.pad_width),
+                               bind_field("input.pad_height", c.input.pad_height),
+                               bind_field("input.net_width", c.input.net_width),
+                               bind_field("input.net_height", c.input.net_height),
+                               bind_field("input.max_depth_m", c.input.max_depth_m)};
   for (auto more : {model_fields(c.model), loss_and_data_fields(c), train_fields(c.train)}) {
     for (auto& f : more) fields.push_back(std::move(f));
   }
@@ -149,7 +142,9 @@ std::vector<Field> fields_of(CalibConfig& c) {
 
 /// Sets one dotted key of the config that `fields` is bound to; errors name the key and the
 /// origin (file or "--set").
-void set_field(const std::vector<Field>& fields, const std::string& key, const YAML::Node& value,
+void set_field(const std::vector<Field>& fields,
+               const std::string& key,
+               const YAML::Node& value,
                const std::string& origin) {
   for (const auto& f : fields) {
     if (f.key != key) continue;
@@ -170,17 +165,19 @@ constexpr std::ptrdiff_t kMaxMapDepth = 8;
 
 /// Walks a YAML map and applies each leaf (scalar or sequence) as a dotted key to the config
 /// that `fields` is bound to (bound once per file: binding costs more than parsing a key).
-void apply_node(const std::vector<Field>& fields, const YAML::Node& node,
-                const std::string& prefix, const std::string& origin) {
+void apply_node(const std::vector<Field>& fields,
+                const YAML::Node& node,
+                const std::string& prefix,
+                const std::string& origin) {
   if (!node.IsMap()) {
-    throw ConfigError(str(origin, ": '", prefix.empty() ? "<root>" : prefix,
-                               "' must be a mapping"));
+    throw ConfigError(
+        str(origin, ": '", prefix.empty() ? "<root>" : prefix, "' must be a mapping"));
   }
   std::set<std::string> seen;
   for (const auto& kv : node) {
     if (!kv.first.IsScalar()) {
-      throw ConfigError(str(origin, ": a key under '", prefix.empty() ? "<root>" : prefix,
-                                 "' is not a name"));
+      throw ConfigError(
+          str(origin, ": a key under '", prefix.empty() ? "<root>" : prefix, "' is not a name"));
     }
     const auto name = kv.first.Scalar();
     const auto key = prefix.empty() ? name : prefix + "." + name;
@@ -192,8 +189,8 @@ void apply_node(const std::vector<Field>& fields, const YAML::Node& node,
     if (kv.second.IsMap()) {
       // `&a {x: *a}` (a YAML alias to the map that holds it) would nest forever.
       if (std::count(key.begin(), key.end(), '.') >= kMaxMapDepth) {
-        throw ConfigError(str(origin, ": unknown key '", key, "' (mappings nested deeper ",
-                                   "than ", kMaxMapDepth, " levels, expected at most 2)"));
+        throw ConfigError(str(origin, ": unknown key '", key, "' (mappings nested deeper ", "than ",
+                              kMaxMapDepth, " levels, expected at most 2)"));
       }
       apply_node(fields, kv.second, key, origin);
     } else {
@@ -229,8 +226,8 @@ void check_flow_depth(const std::string& text, const std::string& origin) {
       quote = c;
     } else if (c == '[' || c == '{') {
       if (++depth > kMaxFlowDepth) {
-        throw ConfigError(str(origin, ":", line, ": collections nested deeper than ",
-                                   kMaxFlowDepth, " levels, expected a calibformer config"));
+        throw ConfigError(str(origin, ":", line, ": collections nested deeper than ", kMaxFlowDepth,
+                              " levels, expected a calibformer config"));
       }
     } else if ((c == ']' || c == '}') && depth > 0) {
       --depth;
@@ -259,7 +256,7 @@ CalibConfig load_recursive(const std::filesystem::path& path,
     std::string loop;
     for (const auto& p : chain) loop += p.string() + " -> ";
     throw ConfigError(str(path.string(), ": `base:` loop (", loop, canonical.string(),
-                               "), expected a chain that ends"));
+                          "), expected a chain that ends"));
   }
   if (chain.size() >= 16) {
     throw ConfigError(str(path.string(), ": `base:` chain deeper than 16"));
@@ -269,7 +266,7 @@ CalibConfig load_recursive(const std::filesystem::path& path,
   // std::filesystem::filesystem_error past the config errors.
   if (!std::filesystem::is_regular_file(path, ec)) {
     throw IoError(str("cannot open config '", path.string(), "'",
-                           ec ? str(" (", ec.message(), ")") : std::string()));
+                      ec ? str(" (", ec.message(), ")") : std::string()));
   }
   const YAML::Node root =
       parse_yaml(core::read_file(path, core::kMaxSmallTextBytes, "config"), path.string());
@@ -315,7 +312,7 @@ CalibConfig config_from_yaml(const std::string& yaml, const std::string& origin)
   CalibConfig cfg;
   if (yaml.size() > core::kMaxSmallTextBytes) {
     throw ConfigError(str(origin, ": ", yaml.size(), " bytes of config, expected at most ",
-                               core::kMaxSmallTextBytes));
+                          core::kMaxSmallTextBytes));
   }
   const YAML::Node root = parse_yaml(yaml, origin);
   if (!root.IsNull()) apply_node(fields_of(cfg), root, "", origin);
@@ -332,7 +329,8 @@ void apply_config_file(CalibConfig& cfg, const std::filesystem::path& path) {
       parse_yaml(core::read_file(path, core::kMaxSmallTextBytes, "config"), path.string());
   if (root.IsNull()) return;
   if (root.IsMap() && root["base"]) {
-    throw ConfigError(str(path.string(), ": base: is not allowed here, expected keys that apply "
+    throw ConfigError(str(path.string(),
+                          ": base: is not allowed here, expected keys that apply "
                           "over an existing config"));
   }
   apply_node(fields_of(cfg), root, "", path.string());

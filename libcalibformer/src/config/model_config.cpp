@@ -1,8 +1,8 @@
 #include "calibformer/config/model_config.h"
 
-#include "validate_util.h"
-
 #include "calibformer/core/str.h"
+
+#include "validate_util.h"
 
 namespace calibformer::config {
 
@@ -11,8 +11,8 @@ using detail::require_in;
 
 void BackboneConfig::validate() const {
   if (widths.size() != 4) {
-    throw ConfigError(str("model.backbone.widths has ", widths.size(),
-                               " entries, expected 4 (layer1..layer4)"));
+    throw ConfigError(
+        str("model.backbone.widths has ", widths.size(), " entries, expected 4 (layer1..layer4)"));
   }
   for (size_t i = 0; i < widths.size(); ++i) {
     require_in(str("model.backbone.widths[", i, "]"), widths[i], int64_t{1}, int64_t{4096});

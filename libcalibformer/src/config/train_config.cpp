@@ -1,8 +1,8 @@
 #include "calibformer/config/train_config.h"
 
-
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+
 #include "validate_util.h"
 
 namespace calibformer::config {

@@ -5,9 +5,8 @@
 #include <string>
 #include <type_traits>
 
-
-#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/str.h"
 
 namespace calibformer::config::detail {
 
@@ -38,11 +37,13 @@ inline void require_positive(const std::string& field, double value) {
   if (!(value > 0)) throw ConfigError(str(field, " = ", value, ", expected > 0"));
 }
 
-inline void require_divisible(const std::string& field, int64_t value, int64_t divisor,
+inline void require_divisible(const std::string& field,
+                              int64_t value,
+                              int64_t divisor,
                               const std::string& what) {
   if (divisor <= 0 || value % divisor != 0) {
-    throw ConfigError(str(field, " = ", value, ", expected a multiple of ", what, " (",
-                               divisor, ")"));
+    throw ConfigError(
+        str(field, " = ", value, ", expected a multiple of ", what, " (", divisor, ")"));
   }
 }
 

@@ -34,9 +34,9 @@ void test_pause_before_rename(const fs::path& tmp, const fs::path& path) {
   if (spec == nullptr) return;
   static const char* const suffix = std::getenv("CALIBFORMER_TEST_PAUSE_SUFFIX");
   const std::string name = path.filename().string();
-  if (suffix != nullptr && (name.size() < std::strlen(suffix) ||
-                            name.compare(name.size() - std::strlen(suffix), std::string::npos,
-                                         suffix) != 0)) {
+  if (suffix != nullptr &&
+      (name.size() < std::strlen(suffix) ||
+       name.compare(name.size() - std::strlen(suffix), std::string::npos, suffix) != 0)) {
     return;
   }
   static int calls = 0;
@@ -142,10 +142,12 @@ fs::path output_folder_path(const fs::path& path) {
   std::error_code ec;
   const fs::path full = normal(fs::absolute(p, ec));
   const fs::path here = normal(fs::current_path(ec));
-  if (!ec && std::mismatch(full.begin(), full.end(), here.begin(), here.end()).first ==
-                 full.end()) {
-    throw ConfigError("--out '" + given + "' is the working folder or a folder above it; "
-                      "expected a folder of its own, e.g. '" + (p / "out").string() + "'");
+  if (!ec &&
+      std::mismatch(full.begin(), full.end(), here.begin(), here.end()).first == full.end()) {
+    throw ConfigError("--out '" + given +
+                      "' is the working folder or a folder above it; "
+                      "expected a folder of its own, e.g. '" +
+                      (p / "out").string() + "'");
   }
   return p;
 }
@@ -161,8 +163,7 @@ void remove_abandoned_staging(const fs::path& path) {
     if (name.compare(0, prefix.size(), prefix) != 0) continue;
     const std::string rest = name.substr(prefix.size());
     const auto dot = rest.find('.');
-    if (dot == 0 || dot == std::string::npos ||
-        rest.find_first_not_of("0123456789") != dot) {
+    if (dot == 0 || dot == std::string::npos || rest.find_first_not_of("0123456789") != dot) {
       continue;
     }
     const long pid = std::strtol(rest.substr(0, dot).c_str(), nullptr, 10);

@@ -1,7 +1,6 @@
 #include "calibformer/core/progress.h"
 
 #include <algorithm>
-
 #include <cstdio>
 #include <utility>
 
@@ -59,9 +58,8 @@ void ProgressBar::update(int64_t done, const std::string& status) {
 void ProgressBar::finish(const std::string& status) { draw(status, true); }
 
 void ProgressBar::set_time_limit(double seconds) {
-  time_limit_s_ =
-      std::max(0.0, seconds) +
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  time_limit_s_ = std::max(0.0, seconds) +
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
 }
 
 void ProgressBar::draw(const std::string& status, bool final_line) {

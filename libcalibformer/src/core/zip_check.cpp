@@ -11,8 +11,8 @@
 namespace calibformer::core {
 namespace fs = std::filesystem;
 namespace {
-constexpr std::uint32_t kEndSignature = 0x06054b50;        // end of central directory
-constexpr std::uint32_t kZip64EndSignature = 0x06064b50;   // zip64 end of central directory
+constexpr std::uint32_t kEndSignature = 0x06054b50;       // end of central directory
+constexpr std::uint32_t kZip64EndSignature = 0x06064b50;  // zip64 end of central directory
 constexpr std::uint32_t kZip64LocatorSignature = 0x07064b50;
 constexpr std::uint32_t kCentralSignature = 0x02014b50;
 constexpr std::uint32_t kLocalSignature = 0x04034b50;
@@ -118,7 +118,8 @@ struct Directory {
 
 /// The end record (plain or zip64) of the archive.
 Directory find_directory(Reader& r) {
-  if (r.size() < kEndBytes) r.fail("the file is " + std::to_string(r.size()) + " bytes, shorter than a ZIP end record");
+  if (r.size() < kEndBytes)
+    r.fail("the file is " + std::to_string(r.size()) + " bytes, shorter than a ZIP end record");
   const std::uint64_t tail = std::min<std::uint64_t>(r.size(), kEndBytes + kMaxComment);
   const auto buf = r.read(r.size() - tail, tail);
   std::int64_t at = -1;
@@ -155,8 +156,12 @@ Directory find_directory(Reader& r) {
 }
 
 /// Sizes and offset from a zip64 extra field where the 32-bit fields hold 0xFFFFFFFF.
-void apply_zip64_extra(const unsigned char* extra, std::size_t n, std::uint64_t* uncompressed,
-                       std::uint64_t* compressed, std::uint64_t* offset, Reader& r) {
+void apply_zip64_extra(const unsigned char* extra,
+                       std::size_t n,
+                       std::uint64_t* uncompressed,
+                       std::uint64_t* compressed,
+                       std::uint64_t* offset,
+                       Reader& r) {
   std::size_t pos = 0;
   while (pos + 4 <= n) {
     const std::uint64_t id = le(extra + pos, 2), len = le(extra + pos + 2, 2);
@@ -198,8 +203,10 @@ struct CentralEntry {
 };
 
 /// Entry `i` of the directory at `pos`, with its zip64 sizes. @throws through r.fail.
-CentralEntry read_central_entry(const std::vector<unsigned char>& dir, std::size_t pos,
-                                std::uint64_t i, Reader& r) {
+CentralEntry read_central_entry(const std::vector<unsigned char>& dir,
+                                std::size_t pos,
+                                std::uint64_t i,
+                                Reader& r) {
   if (pos + kCentralBytes > dir.size() || le(&dir[pos], 4) != kCentralSignature) {
     r.fail("directory entry " + std::to_string(i) + " is missing or truncated");
   }

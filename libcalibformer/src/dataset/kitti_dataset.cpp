@@ -1,13 +1,13 @@
 #include "calibformer/dataset/kitti_dataset.h"
-#include "calibformer/dataset/raw_drives.h"
 
-#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <map>
 
+#include <c10/util/StringUtil.h>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/dataset/raw_drives.h"
 #include "calibformer/io/image_io.h"
 
 namespace calibformer::dataset {
@@ -33,13 +33,14 @@ void validate_sequence(SequenceInfo& s) {
                                s.image_dir.string(), "' but ", scans.size(), " scans in '",
                                s.scan_dir.string(), "' (frame names must match)"));
   }
-  if (images.empty()) throw FormatError(c10::str("sequence ", s.name, ": no frames in '",
-                                                 s.image_dir.string(), "'"));
+  if (images.empty())
+    throw FormatError(c10::str("sequence ", s.name, ": no frames in '", s.image_dir.string(), "'"));
   for (const auto& stem : images) {
     const fs::path bin = s.scan_dir / (stem + ".bin");
     const auto bytes = fs::file_size(bin);
     if (bytes == 0 || bytes % 16 != 0) {
-      throw FormatError(c10::str(bin.string(), ": ", bytes, " bytes is not a positive multiple "
+      throw FormatError(c10::str(bin.string(), ": ", bytes,
+                                 " bytes is not a positive multiple "
                                  "of 16 (x, y, z, r as float32)"));
     }
     const fs::path png = s.image_dir / (stem + ".png");
@@ -60,11 +61,13 @@ void validate_sequence(SequenceInfo& s) {
 void KittiDataset::add_sequence(SequenceInfo info) {
   validate_sequence(info);
   const auto index = static_cast<int32_t>(sequences_.size());
-  for (size_t f = 0; f < info.frames.size(); ++f) frames_.push_back({index, static_cast<int64_t>(f)});
+  for (size_t f = 0; f < info.frames.size(); ++f)
+    frames_.push_back({index, static_cast<int64_t>(f)});
   sequences_.push_back(std::move(info));
 }
 
-KittiDataset KittiDataset::odometry(const fs::path& root, const std::vector<std::string>& sequences) {
+KittiDataset KittiDataset::odometry(const fs::path& root,
+                                    const std::vector<std::string>& sequences) {
   KittiDataset ds;
   for (const auto& name : sequences) {
     SequenceInfo s;
@@ -100,7 +103,8 @@ KittiDataset KittiDataset::folder(const fs::path& dir) {
 KittiDataset KittiDataset::raw(const fs::path& root, const std::vector<std::string>& drives) {
   KittiDataset ds;
   for (const auto& name : drives) {
-    if (name.size() < 10) throw ConfigError(c10::str("raw drive '", name, "': expected DATE_drive_XXXX"));
+    if (name.size() < 10)
+      throw ConfigError(c10::str("raw drive '", name, "': expected DATE_drive_XXXX"));
     SequenceInfo s;
     s.name = name;
     const fs::path day = root / name.substr(0, 10);
@@ -148,7 +152,8 @@ KittiDataset KittiDataset::slice_fraction(double lo, double hi) const {
 
 std::vector<std::string> list_sequences(const fs::path& root) {
   const fs::path dir = root / "sequences";
-  if (!fs::is_directory(dir)) throw IoError(c10::str("no sequences folder in '", root.string(), "'"));
+  if (!fs::is_directory(dir))
+    throw IoError(c10::str("no sequences folder in '", root.string(), "'"));
   std::vector<std::string> out;
   for (const auto& e : fs::directory_iterator(dir)) {
     if (e.is_directory()) out.push_back(e.path().filename().string());
@@ -183,9 +188,12 @@ SplitSequences split_preset(const std::string& preset, const fs::path& root) {
     const size_t n = all.size();
     const size_t n_test = std::max<size_t>(1, n / 5);
     for (size_t i = 0; i < n; ++i) {
-      if (i + n_test >= n) s.test.push_back(all[i]);
-      else if (i + n_test + 1 == n && n > 2) s.val.push_back(all[i]);
-      else s.train.push_back(all[i]);
+      if (i + n_test >= n)
+        s.test.push_back(all[i]);
+      else if (i + n_test + 1 == n && n > 2)
+        s.val.push_back(all[i]);
+      else
+        s.train.push_back(all[i]);
     }
   } else if (preset == "adapt") {
     s.train = all;
@@ -199,8 +207,11 @@ SplitSequences split_preset(const std::string& preset, const fs::path& root) {
   return s;
 }
 
-KittiDataset open_split(const fs::path& root, const std::string& preset, const std::string& split,
-                        double val_fraction, std::string* description) {
+KittiDataset open_split(const fs::path& root,
+                        const std::string& preset,
+                        const std::string& split,
+                        double val_fraction,
+                        std::string* description) {
   if (split != "train" && split != "val" && split != "test") {
     throw ConfigError(c10::str("--split = ", split, ", expected train, val or test"));
   }

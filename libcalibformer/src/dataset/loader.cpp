@@ -1,8 +1,8 @@
 #include "calibformer/dataset/loader.h"
 
-#include <c10/util/StringUtil.h>
 #include <exception>
 
+#include <c10/util/StringUtil.h>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/keyed_rng.h"
@@ -58,8 +58,8 @@ int64_t BatchLoader::batches_per_epoch() const {
 Batch BatchLoader::build(int64_t local_batch) const {
   const int64_t global = local_batch * options_.world_size + options_.rank;
   const int64_t begin = global * options_.batch_size;
-  const int64_t end = std::min<int64_t>(begin + options_.batch_size,
-                                        static_cast<int64_t>(order_.size()));
+  const int64_t end =
+      std::min<int64_t>(begin + options_.batch_size, static_cast<int64_t>(order_.size()));
   std::vector<Sample> samples;
   for (int64_t i = begin; i < end; ++i) {
     samples.push_back(maker_->make(static_cast<size_t>(order_[static_cast<size_t>(i)]), epoch_));

@@ -12,8 +12,10 @@ namespace calibformer::dataset {
 cv::Mat pad_and_resize(const cv::Mat& rgb, const geometry::InputGeometry& g) {
   TORCH_CHECK(rgb.type() == CV_8UC3, "pad_and_resize: expected a CV_8UC3 image");
   if (rgb.cols > g.pad_width || rgb.rows > g.pad_height) {
-    throw ConfigError(c10::str("image of ", rgb.cols, "x", rgb.rows, " px is larger than the padded "
-                               "input size ", g.pad_width, "x", g.pad_height));
+    throw ConfigError(c10::str("image of ", rgb.cols, "x", rgb.rows,
+                               " px is larger than the padded "
+                               "input size ",
+                               g.pad_width, "x", g.pad_height));
   }
   cv::Mat padded;
   cv::copyMakeBorder(rgb, padded, 0, static_cast<int>(g.pad_height) - rgb.rows, 0,
@@ -25,7 +27,8 @@ cv::Mat pad_and_resize(const cv::Mat& rgb, const geometry::InputGeometry& g) {
   return out;
 }
 
-NetworkImage fit_network_image(const cv::Mat& rgb, const Eigen::Matrix3d& K,
+NetworkImage fit_network_image(const cv::Mat& rgb,
+                               const Eigen::Matrix3d& K,
                                const geometry::InputGeometry& g) {
   TORCH_CHECK(rgb.type() == CV_8UC3, "fit_network_image: expected a CV_8UC3 image");
   NetworkImage out;
@@ -43,8 +46,10 @@ NetworkImage fit_network_image(const cv::Mat& rgb, const Eigen::Matrix3d& K,
   return out;
 }
 
-NetworkImage read_network_image(const std::filesystem::path& path, const Eigen::Matrix3d& K,
-                                const geometry::InputGeometry& g, int64_t expected_width,
+NetworkImage read_network_image(const std::filesystem::path& path,
+                                const Eigen::Matrix3d& K,
+                                const geometry::InputGeometry& g,
+                                int64_t expected_width,
                                 int64_t expected_height) {
   const cv::Mat rgb = io::read_image_rgb(path);
   if (expected_width > 0 && (rgb.cols != expected_width || rgb.rows != expected_height)) {
@@ -55,14 +60,15 @@ NetworkImage read_network_image(const std::filesystem::path& path, const Eigen::
   return fit_network_image(rgb, K, g);
 }
 
-NetworkImage read_network_image(const std::filesystem::path& path, const camera::Camera& camera,
+NetworkImage read_network_image(const std::filesystem::path& path,
+                                const camera::Camera& camera,
                                 const geometry::InputGeometry& g) {
   if (camera.is_pinhole()) return read_network_image(path, camera.K(), g);
   const cv::Mat rgb = io::read_image_rgb(path);
   if (rgb.cols != camera.width() || rgb.rows != camera.height()) {
     throw FormatError(c10::str(path.string(), ": image is ", rgb.cols, "x", rgb.rows, " px, the ",
-                               camera::to_string(camera.model()), " calibration's ",
-                               camera.width(), "x", camera.height(), " px"));
+                               camera::to_string(camera.model()), " calibration's ", camera.width(),
+                               "x", camera.height(), " px"));
   }
   const camera::Camera pinhole = io::virtual_pinhole(camera);
   return fit_network_image(io::remap_to_pinhole(rgb, camera, pinhole), pinhole.K(), g);

@@ -1,8 +1,8 @@
 #include "calibformer/dataset/raw_drives.h"
 
+#include <algorithm>
 
 #include <c10/util/StringUtil.h>
-#include <algorithm>
 
 #include "calibformer/core/error.h"
 

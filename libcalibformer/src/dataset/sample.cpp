@@ -1,9 +1,9 @@
 #include "calibformer/dataset/sample.h"
 
-#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <cmath>
 
+#include <c10/util/StringUtil.h>
 #include <opencv2/imgproc.hpp>
 
 #include "calibformer/core/error.h"
@@ -30,12 +30,14 @@ void photometric_jitter(cv::Mat& rgb, const PhotometricOptions& o, core::KeyedRn
   cv::cvtColor(f, grey, cv::COLOR_RGB2GRAY);
   const double mean_grey = cv::mean(grey)[0];
   cv::cvtColor(grey, grey3, cv::COLOR_GRAY2RGB);
-  cv::addWeighted(f, s, grey3, 1.0 - s, 0.0, f);                    // saturation
+  cv::addWeighted(f, s, grey3, 1.0 - s, 0.0, f);  // saturation
   // contrast about the mean grey, then brightness; convertTo saturates to [0, 255]
   f.convertTo(rgb, CV_8UC3, c * b, (1.0 - c) * mean_grey * b);
 }
 
-torch::Tensor subsample_points(const torch::Tensor& scan, const geometry::Pose& T, int64_t count,
+torch::Tensor subsample_points(const torch::Tensor& scan,
+                               const geometry::Pose& T,
+                               int64_t count,
                                core::KeyedRng& rng) {
   auto out = torch::empty({count, 3}, torch::kFloat32);
   const auto a = scan.accessor<float, 2>();
@@ -71,9 +73,10 @@ void SampleOptions::validate() const {
   if (match_stride < 0) {
     throw ConfigError(c10::str("match_stride = ", match_stride, ", expected >= 0"));
   }
-  for (const auto& [name, v] : {std::pair<const char*, double>{"brightness", photometric.brightness},
-                                {"contrast", photometric.contrast},
-                                {"saturation", photometric.saturation}}) {
+  for (const auto& [name, v] :
+       {std::pair<const char*, double>{"brightness", photometric.brightness},
+        {"contrast", photometric.contrast},
+        {"saturation", photometric.saturation}}) {
     if (!(v >= 0 && v < 1)) {
       throw ConfigError(c10::str("data.photometric.", name, " = ", v, ", expected in [0, 1)"));
     }
@@ -89,7 +92,8 @@ SampleMaker::SampleMaker(const KittiDataset* dataset, SampleOptions options)
   }
 }
 
-Sample SampleMaker::make(size_t index, uint64_t epoch,
+Sample SampleMaker::make(size_t index,
+                         uint64_t epoch,
                          const std::optional<geometry::Pose>& fixed_dT) const {
   const auto& seq = dataset_->sequence_of(index);
   try {
@@ -97,8 +101,9 @@ Sample SampleMaker::make(size_t index, uint64_t epoch,
     core::KeyedRng dev_rng(seed, {epoch, index, kKeyDeviation});
     const geometry::Pose dT =
         fixed_dT ? *fixed_dT
-                 : (options_.fixed_deviations ? (*options_.fixed_deviations)[index]
-                                              : geometry::sample_perturbation(options_.deviation, dev_rng));
+                 : (options_.fixed_deviations
+                        ? (*options_.fixed_deviations)[index]
+                        : geometry::sample_perturbation(options_.deviation, dev_rng));
     const geometry::Pose T_init = dT * seq.calib.T_cam_lidar;
 
     NetworkImage image = read_network_image(dataset_->image_path(index), seq.calib.K,
@@ -115,7 +120,7 @@ Sample SampleMaker::make(size_t index, uint64_t epoch,
     s.lidar = tensor::project_lidar_image(scan, T_init, spec);
     if (options_.match_stride > 0) {
       s.flow = tensor::calibration_flow(scan, T_init, seq.calib.T_cam_lidar, spec,
-                                          options_.match_stride);
+                                        options_.match_stride);
     }
     s.target = tensor::pose_to_tensor(dT, torch::kFloat32);
     s.T_init = tensor::pose_to_tensor(T_init);

@@ -1,23 +1,23 @@
 #include "calibformer/eval/evaluator.h"
 
-
-#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <vector>
 
-#include "calibformer/dataset/scan_tensor.h"
-#include "calibformer/tensor/lidar_image.h"
+#include <c10/util/StringUtil.h>
+
 #include "calibformer/core/error.h"
 #include "calibformer/core/progress.h"
 #include "calibformer/dataset/network_input.h"
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/model/correlation.h"
+#include "calibformer/tensor/lidar_image.h"
 
 namespace calibformer::eval {
 namespace {
@@ -29,7 +29,9 @@ double ms_since(Clock::time_point start) {
 
 /// The frame's network inputs: its image (or the offset one, eval --image-offset) fitted to the
 /// network, and its scan, projected as its own sequence's camera sees it.
-inference::NetworkFrame load_frame(const dataset::KittiDataset& ds, size_t i, const EvalOptions& o) {
+inference::NetworkFrame load_frame(const dataset::KittiDataset& ds,
+                                   size_t i,
+                                   const EvalOptions& o) {
   const auto& seq = ds.sequence_of(i);
   try {
     const auto offset = static_cast<size_t>(o.image_offset);
@@ -37,22 +39,23 @@ inference::NetworkFrame load_frame(const dataset::KittiDataset& ds, size_t i, co
     // A swapped image may come from a sequence of another size: its size is not checked, and
     // the spec stays the scan's own sequence's.
     const bool swapped = offset > 0 || sequence_offset > 0;
-    auto image = dataset::read_network_image(ds.image_path(i, offset, sequence_offset), seq.calib.K,
-                                          o.input, swapped ? 0 : seq.width,
-                                          swapped ? 0 : seq.height);
+    auto image =
+        dataset::read_network_image(ds.image_path(i, offset, sequence_offset), seq.calib.K, o.input,
+                                    swapped ? 0 : seq.width, swapped ? 0 : seq.height);
     if (swapped) {
       image.spec = geometry::fitted_lidar_spec(o.input, seq.calib.K, seq.width, seq.height);
     }
-    return inference::load_network_frame(image,
-                                         dataset::points_tensor(io::read_velodyne_bin(ds.scan_path(i))),
-                                         static_cast<uint64_t>(i), o.network.device);
+    return inference::load_network_frame(
+        image, dataset::points_tensor(io::read_velodyne_bin(ds.scan_path(i))),
+        static_cast<uint64_t>(i), o.network.device);
   } catch (const Error& e) {
     throw FormatError(c10::str("frame ", ds.frame_name(i), ": ", e.what()));
   }
 }
 }  // namespace
 
-FlowMatch compare_flow(const torch::Tensor& measured, const torch::Tensor& truth,
+FlowMatch compare_flow(const torch::Tensor& measured,
+                       const torch::Tensor& truth,
                        int64_t max_displacement) {
   TORCH_CHECK(measured.dim() == 3 && measured.size(0) == 3 && measured.sizes() == truth.sizes(),
               "compare_flow: expected measured and truth [3, h, w] of one size, got ",
@@ -80,8 +83,8 @@ void EvalOptions::validate() const {
   if (image_offset < 0)
     throw ConfigError(c10::str("eval.image_offset = ", image_offset, ", expected >= 0"));
   if (image_sequence_offset < 0) {
-    throw ConfigError(c10::str("eval.image_sequence_offset = ", image_sequence_offset,
-                               ", expected >= 0"));
+    throw ConfigError(
+        c10::str("eval.image_sequence_offset = ", image_sequence_offset, ", expected >= 0"));
   }
   network.validate();
 }
@@ -100,8 +103,7 @@ void EvalOptions::validate_for(const dataset::KittiDataset& dataset) const {
 }
 
 Evaluator::Evaluator(model::CalibNet net, EvalOptions options)
-    : stage_(std::move(net), (options.validate(), options.network)),
-      options_(std::move(options)) {}
+    : stage_(std::move(net), (options.validate(), options.network)), options_(std::move(options)) {}
 
 std::vector<FrameResult> Evaluator::run(const dataset::KittiDataset& dataset,
                                         const std::vector<geometry::Pose>& dT) {

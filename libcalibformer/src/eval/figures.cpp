@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+
 #include <opencv2/imgproc.hpp>
 
 #include "calibformer/io/image_io.h"
@@ -67,7 +68,7 @@ cv::Mat draw_histogram(const std::vector<double>& values, const HistogramStyle& 
   }
   cv::line(img, {plot.x, plot.br().y}, {plot.br().x, plot.br().y}, kInk);  // x axis
   cv::line(img, {plot.x, plot.y}, {plot.x, plot.br().y}, kInk);            // y axis
-  for (int k = 0; k <= 5; ++k) {  // x ticks
+  for (int k = 0; k <= 5; ++k) {                                           // x ticks
     const int x = plot.x + plot.width * k / 5;
     cv::line(img, {x, plot.br().y}, {x, plot.br().y + 4}, kInk);
     put_text(img, format_tick(hi * k / 5.0), {x - 12, plot.br().y + 18});

@@ -80,10 +80,12 @@ inline const std::vector<Row> kTable2Ablation = {
 // Table III: upsampling rates, (+-0.5 m, +-5 deg); 4x is the paper's configuration.
 inline const std::vector<Row> kTable3Upsampling = {
     {"1x", kNoUpsampling, kNoUpsamplingLatencyMs},
-    {"2x", {"1.0925", "0.8435", "0.7813", "1.6526", "0.0858", "0.0284", "0.1781", "0.0509"},
+    {"2x",
+     {"1.0925", "0.8435", "0.7813", "1.6526", "0.0858", "0.0284", "0.1781", "0.0509"},
      "19.66"},
     {"4x", kCalibFormerDev05, kCalibFormerLatencyMs},
-    {"8x", {"0.8409", "0.6839", "0.6449", "1.1939", "0.0576", "0.0242", "0.1050", "0.0437"},
+    {"8x",
+     {"0.8409", "0.6839", "0.6449", "1.1939", "0.0576", "0.0242", "0.1050", "0.0437"},
      "39.32"}};
 
 // Table IV: trained on odometry, tested on the KITTI raw 2011_09_26 drives, (+-0.5 m, +-5 deg).

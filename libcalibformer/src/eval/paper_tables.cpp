@@ -1,16 +1,17 @@
 #include "calibformer/eval/paper_tables.h"
 
-
-#include <c10/util/StringUtil.h>
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <optional>
+
+#include <c10/util/StringUtil.h>
+#include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/io/json_rows.h"
+
 #include "paper_rows_impl.h"
 
 namespace calibformer::eval {
@@ -48,8 +49,7 @@ const json& field(const json& j, const char* key, const std::string& where, cons
 double number(const json& j, const char* key, const std::string& where, const fs::path& file) {
   const json& v = field(j, key, where, file);
   if (!v.is_number()) {
-    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ",
-                               io::json_excerpt(v),
+    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ", io::json_excerpt(v),
                                ", expected a number"));
   }
   return v.get<double>();
@@ -58,8 +58,7 @@ double number(const json& j, const char* key, const std::string& where, const fs
 std::string text(const json& j, const char* key, const std::string& where, const fs::path& file) {
   const json& v = field(j, key, where, file);
   if (!v.is_string()) {
-    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ",
-                               io::json_excerpt(v),
+    throw FormatError(c10::str(file.string(), ": field '", where, key, "' is ", io::json_excerpt(v),
                                ", expected a string"));
   }
   return v.get<std::string>();
@@ -77,7 +76,8 @@ void read_block(const json& j, const std::string& where, const fs::path& file, d
   }
 }
 
-std::optional<Measured> read_measured(const fs::path& eval_dir, const std::string& name,
+std::optional<Measured> read_measured(const fs::path& eval_dir,
+                                      const std::string& name,
                                       const Expect& expect) {
   const fs::path file = eval_dir / name / "metrics.json";
   if (!fs::exists(file)) return std::nullopt;
@@ -162,7 +162,8 @@ class Collector {
 };
 
 /// Tables I and IV: the initial deviation, the paper's rows, then ours, each line after `lead`.
-std::string deviation_rows(const std::string& lead, const Measured* m,
+std::string deviation_rows(const std::string& lead,
+                           const Measured* m,
                            const std::vector<paper::Row>& rows) {
   std::string out = lead + "Initial deviation" + (m ? cells(m->initial) : kNotMeasured) + " |\n";
   for (const auto& r : rows) out += lead + r.method + paper::cells_markdown(r) + " |\n";
@@ -191,7 +192,9 @@ std::string table1(Collector& c) {
 }
 
 /// Tables II and III: per architecture the paper's row, then ours, with the latency column.
-std::string latency_table(Collector& c, const std::string& title, const std::string& first_column,
+std::string latency_table(Collector& c,
+                          const std::string& title,
+                          const std::string& first_column,
                           const std::vector<paper::Row>& rows,
                           const std::vector<std::string>& names) {
   std::string out = "## " + title + "\n\n";
@@ -221,10 +224,15 @@ std::string table4(Collector& c) {
 }  // namespace
 
 const std::vector<std::string>& paper_table_eval_names() {
-  static const std::vector<std::string> names = {
-      "table1_dev025",        "table1_dev05",   "ablation_wo_multi_head",
-      "ablation_wo_swin",     "ablation_wo_transformer", "ablation_rate1",
-      "ablation_rate2",       "ablation_rate8", "table4_raw"};
+  static const std::vector<std::string> names = {"table1_dev025",
+                                                 "table1_dev05",
+                                                 "ablation_wo_multi_head",
+                                                 "ablation_wo_swin",
+                                                 "ablation_wo_transformer",
+                                                 "ablation_rate1",
+                                                 "ablation_rate2",
+                                                 "ablation_rate8",
+                                                 "table4_raw"};
   return names;
 }
 

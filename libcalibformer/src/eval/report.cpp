@@ -1,14 +1,15 @@
 #include "calibformer/eval/report.h"
 
 #include <cstdio>
-#include <nlohmann/json.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "calibformer/core/file_util.h"
+#include "calibformer/eval/figures.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/json_rows.h"
-#include "calibformer/eval/figures.h"
 
 namespace calibformer::eval {
 namespace {
@@ -100,7 +101,7 @@ void write_overlays(const std::filesystem::path& out_dir,
       if (c == '/') c = '_';
     }
     io::write_image_rgb(out_dir / ("overlay_" + name + ".png"),
-                          draw_qualitative(dataset, frames[i]));
+                        draw_qualitative(dataset, frames[i]));
   }
 }
 }  // namespace

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "calibformer/eval/report.h"
+
 #include "paper_rows_impl.h"
 
 namespace calibformer::eval {
@@ -67,8 +68,8 @@ std::string method_notes(const RunInfo& run, const Metrics& model) {
                   "Each estimate is the mean of %lld hypotheses (starting points within +-%g cm, "
                   "+-%g deg of it; docs/evaluation.md \"Hypotheses\"), so the latency is %lld "
                   "forward passes. ",
-                  static_cast<long long>(run.hypotheses), run.hypothesis_t_cm,
-                  run.hypothesis_r_deg, static_cast<long long>(run.hypotheses));
+                  static_cast<long long>(run.hypotheses), run.hypothesis_t_cm, run.hypothesis_r_deg,
+                  static_cast<long long>(run.hypotheses));
     out += hyp;
   }
   return out;

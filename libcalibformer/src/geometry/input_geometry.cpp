@@ -1,6 +1,5 @@
 #include "calibformer/geometry/input_geometry.h"
 
-
 #include <algorithm>
 #include <cmath>
 
@@ -32,7 +31,9 @@ Eigen::Matrix3d scale_intrinsics(const Eigen::Matrix3d& K, double sx, double sy)
   return out;
 }
 
-FittedImage fit_image(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
+FittedImage fit_image(const InputGeometry& g,
+                      const Eigen::Matrix3d& K,
+                      int64_t width,
                       int64_t height) {
   if (width <= 0 || height <= 0) {
     throw ConfigError(str("image of ", width, "x", height, " px, expected a positive size"));
@@ -54,11 +55,15 @@ FittedImage fit_image(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t 
   return out;
 }
 
-LidarImageSpec network_lidar_spec(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
+LidarImageSpec network_lidar_spec(const InputGeometry& g,
+                                  const Eigen::Matrix3d& K,
+                                  int64_t width,
                                   int64_t height) {
   if (width > g.pad_width || height > g.pad_height) {
-    throw ConfigError(str("image of ", width, "x", height, " px is larger than the padded "
-                               "input size ", g.pad_width, "x", g.pad_height));
+    throw ConfigError(str("image of ", width, "x", height,
+                          " px is larger than the padded "
+                          "input size ",
+                          g.pad_width, "x", g.pad_height));
   }
   const double sx = static_cast<double>(g.net_width) / static_cast<double>(g.pad_width);
   const double sy = static_cast<double>(g.net_height) / static_cast<double>(g.pad_height);
@@ -72,13 +77,17 @@ LidarImageSpec network_lidar_spec(const InputGeometry& g, const Eigen::Matrix3d&
   return spec;
 }
 
-LidarImageSpec fitted_lidar_spec(const InputGeometry& g, const Eigen::Matrix3d& K, int64_t width,
+LidarImageSpec fitted_lidar_spec(const InputGeometry& g,
+                                 const Eigen::Matrix3d& K,
+                                 int64_t width,
                                  int64_t height) {
   const FittedImage fit = fit_image(g, K, width, height);
   return network_lidar_spec(g, fit.K, fit.width, fit.height);
 }
 
-LidarImageSpec full_image_spec(const Eigen::Matrix3d& K, int64_t width, int64_t height,
+LidarImageSpec full_image_spec(const Eigen::Matrix3d& K,
+                               int64_t width,
+                               int64_t height,
                                double max_depth_m) {
   LidarImageSpec spec;
   spec.K = K;

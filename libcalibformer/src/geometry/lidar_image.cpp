@@ -9,8 +9,11 @@
 namespace calibformer::geometry {
 using detail::Projector;
 
-void project_lidar_image(const float* points, int64_t num_points, const Pose& T_cam_lidar,
-                         const LidarImageSpec& spec, float* out) {
+void project_lidar_image(const float* points,
+                         int64_t num_points,
+                         const Pose& T_cam_lidar,
+                         const LidarImageSpec& spec,
+                         float* out) {
   const Projector proj(T_cam_lidar, spec);
   const int64_t plane = spec.width * spec.height;
   float* depth = out;
@@ -35,7 +38,9 @@ void project_lidar_image(const float* points, int64_t num_points, const Pose& T_
   }
 }
 
-int64_t count_points_in_image(const float* points, int64_t num_points, const Pose& T_cam_lidar,
+int64_t count_points_in_image(const float* points,
+                              int64_t num_points,
+                              const Pose& T_cam_lidar,
                               const LidarImageSpec& spec) {
   const Projector proj(T_cam_lidar, spec);
   int64_t count = 0, px = 0, py = 0;
@@ -44,7 +49,9 @@ int64_t count_points_in_image(const float* points, int64_t num_points, const Pos
   return count;
 }
 
-int64_t count_points_in_rectangle(const float* points, int64_t num_points, const Pose& T_cam_lidar,
+int64_t count_points_in_rectangle(const float* points,
+                                  int64_t num_points,
+                                  const Pose& T_cam_lidar,
                                   const LidarImageSpec& spec) {
   // Shifting the principal point by -0.5 px turns the centre rule (u - 0.5) + 0.5 in [0, W) into
   // the rectangle rule u in [0, W).

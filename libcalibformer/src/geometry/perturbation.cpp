@@ -2,7 +2,6 @@
 
 #include <cmath>
 
-
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
 
@@ -12,11 +11,11 @@ void PerturbationRange::validate() const {
   if (!std::isfinite(max_translation_m) || max_translation_m < 0 ||
       max_translation_m > kMaxTranslationM) {
     throw ConfigError(str("perturbation.max_translation_m = ", max_translation_m,
-                               ", expected a value in [0, ", kMaxTranslationM, "] m"));
+                          ", expected a value in [0, ", kMaxTranslationM, "] m"));
   }
   if (!std::isfinite(max_rotation_rad) || max_rotation_rad < 0 || max_rotation_rad > M_PI) {
     throw ConfigError(str("perturbation.max_rotation = ", max_rotation_rad * 180.0 / M_PI,
-                               " deg, expected a value in [0, 180] deg"));
+                          " deg, expected a value in [0, 180] deg"));
   }
 }
 
@@ -45,7 +44,9 @@ Pose sample_perturbation(const PerturbationRange& range, core::KeyedRng& rng) {
   return pose_from_rt(rotation_from_axis_angle(axis * angle), dir * length);
 }
 
-Pose sample_perturbation(const PerturbationRange& range, uint64_t seed, uint64_t key0,
+Pose sample_perturbation(const PerturbationRange& range,
+                         uint64_t seed,
+                         uint64_t key0,
                          uint64_t key1) {
   core::KeyedRng rng(seed, {key0, key1});
   return sample_perturbation(range, rng);

@@ -1,15 +1,15 @@
 #include "calibformer/inference/network_stage.h"
 
-#include <c10/util/StringUtil.h>
-#include <torch/cuda.h>
-
 #include <chrono>
 #include <cmath>
 
+#include <c10/util/StringUtil.h>
+#include <torch/cuda.h>
+
 #include "calibformer/core/error.h"
 #include "calibformer/geometry/lidar_image.h"
-#include "calibformer/tensor/lidar_image.h"
 #include "calibformer/model/correlation.h"
+#include "calibformer/tensor/lidar_image.h"
 #include "calibformer/tensor/se3.h"
 
 namespace calibformer::inference {
@@ -28,7 +28,8 @@ void sync_device(const torch::Device& device) {
 /// Keeps the correlation volume of a forward pass (flow solve, matching diagnostic).
 class CorrelationGrabber : public model::ForwardObserver {
  public:
-  void on_feature(const std::string& stage, const std::string& name,
+  void on_feature(const std::string& stage,
+                  const std::string& name,
                   const torch::Tensor& value) override {
     if (stage == "correlation" && name == "F_corr") f_corr = value;
   }
@@ -47,15 +48,18 @@ FlowSolve parse_flow_solve(const std::string& name) {
   if (name == "off") return FlowSolve::kOff;
   if (name == "pose") return FlowSolve::kPose;
   if (name == "translation") return FlowSolve::kTranslation;
-  throw ConfigError(c10::str("eval.flow_solve = '", name,
-                             "', expected one of: off, pose, translation"));
+  throw ConfigError(
+      c10::str("eval.flow_solve = '", name, "', expected one of: off, pose, translation"));
 }
 
 std::string to_string(FlowSolve mode) {
   switch (mode) {
-    case FlowSolve::kPose: return "pose";
-    case FlowSolve::kTranslation: return "translation";
-    case FlowSolve::kOff: break;
+    case FlowSolve::kPose:
+      return "pose";
+    case FlowSolve::kTranslation:
+      return "translation";
+    case FlowSolve::kOff:
+      break;
   }
   return "off";
 }
@@ -64,8 +68,8 @@ void NetworkStageOptions::validate() const {
   // Passes past a few no longer move the estimate (docs/evaluation.md); a bound stops a typo
   // (1000000) from running for days.
   if (iterations <= 0 || iterations > kMaxIterations) {
-    throw ConfigError(c10::str("eval.iterations = ", iterations, ", expected 1 to ",
-                               kMaxIterations));
+    throw ConfigError(
+        c10::str("eval.iterations = ", iterations, ", expected 1 to ", kMaxIterations));
   }
   if (!(min_update_m >= 0) || !(min_update_rad >= 0)) {
     throw ConfigError(c10::str("network stage: minimum update ", min_update_m, " m / ",
@@ -73,24 +77,27 @@ void NetworkStageOptions::validate() const {
   }
   flow_solve_options.validate();
   if (hypotheses <= 0 || hypotheses > kMaxHypotheses) {
-    throw ConfigError(c10::str("eval.hypotheses = ", hypotheses, ", expected 1 to ",
-                               kMaxHypotheses));
+    throw ConfigError(
+        c10::str("eval.hypotheses = ", hypotheses, ", expected 1 to ", kMaxHypotheses));
   }
   try {
     hypothesis_range.validate();
   } catch (const ConfigError& e) {
-    throw ConfigError(c10::str("eval.hypothesis_range (--hypothesis-t-cm, --hypothesis-r-deg): ",
-                               e.what()));
+    throw ConfigError(
+        c10::str("eval.hypothesis_range (--hypothesis-t-cm, --hypothesis-r-deg): ", e.what()));
   }
   if (hypotheses > 1 && flow_solve != FlowSolve::kOff) {
-    throw ConfigError(c10::str("eval.hypotheses = ", hypotheses, " with flow_solve = ",
-                               to_string(flow_solve), ": the flow solve refines one estimate, "
+    throw ConfigError(c10::str("eval.hypotheses = ", hypotheses,
+                               " with flow_solve = ", to_string(flow_solve),
+                               ": the flow solve refines one estimate, "
                                "expected hypotheses = 1 or flow_solve = off"));
   }
 }
 
-NetworkFrame load_network_frame(const dataset::NetworkImage& image, const torch::Tensor& scan,
-                                uint64_t key, const torch::Device& device) {
+NetworkFrame load_network_frame(const dataset::NetworkImage& image,
+                                const torch::Tensor& scan,
+                                uint64_t key,
+                                const torch::Device& device) {
   NetworkFrame f;
   f.camera = dataset::image_to_tensor(image.rgb).to(device);
   f.scan_cpu = scan;
@@ -110,8 +117,8 @@ NetworkStage::NetworkStage(model::CalibNet net, NetworkStageOptions options)
 std::vector<NetworkEstimate> NetworkStage::run(const std::vector<NetworkFrame>& frames,
                                                const std::vector<geometry::Pose>& T_start,
                                                torch::Tensor* first_correlation) {
-  TORCH_CHECK(frames.size() == T_start.size(), "NetworkStage::run: ", frames.size(),
-              " frames and ", T_start.size(), " starts");
+  TORCH_CHECK(frames.size() == T_start.size(), "NetworkStage::run: ", frames.size(), " frames and ",
+              T_start.size(), " starts");
   std::vector<NetworkEstimate> out(frames.size());
   if (frames.empty()) return out;
   torch::NoGradGuard no_grad;
@@ -133,7 +140,8 @@ std::vector<NetworkEstimate> NetworkStage::run(const std::vector<NetworkFrame>& 
       for (size_t i : active) {
         for (int64_t k = 0; k < K; ++k) rows.push_back(static_cast<int64_t>(i) * K + k);
       }
-      camera = camera_all.index_select(0, torch::tensor(rows, torch::kInt64).to(camera_all.device()));
+      camera =
+          camera_all.index_select(0, torch::tensor(rows, torch::kInt64).to(camera_all.device()));
     }
     std::vector<geometry::Pose> before;
     for (size_t i : active) before.push_back(out[i].T_est);
@@ -164,8 +172,10 @@ struct PassInputs {
 };
 
 PassInputs project_hypotheses(const std::vector<NetworkFrame>& frames,
-                              const std::vector<size_t>& active, int64_t it,
-                              const NetworkStageOptions& o, std::vector<NetworkEstimate>& out) {
+                              const std::vector<size_t>& active,
+                              int64_t it,
+                              const NetworkStageOptions& o,
+                              std::vector<NetworkEstimate>& out) {
   const int64_t K = o.hypotheses;
   PassInputs in_pass;
   for (size_t i : active) {
@@ -191,8 +201,11 @@ PassInputs project_hypotheses(const std::vector<NetworkFrame>& frames,
 
 /// Each active frame's estimate from its `K` rows of T_est: the row itself, or the mean of its
 /// hypotheses.
-void take_estimates(const torch::Tensor& T_est, int64_t K, const std::vector<size_t>& active,
-                    double network_ms, std::vector<NetworkEstimate>& out) {
+void take_estimates(const torch::Tensor& T_est,
+                    int64_t K,
+                    const std::vector<size_t>& active,
+                    double network_ms,
+                    std::vector<NetworkEstimate>& out) {
   for (size_t a = 0; a < active.size(); ++a) {
     NetworkEstimate& e = out[active[a]];
     e.network_ms += network_ms;
@@ -208,9 +221,12 @@ void take_estimates(const torch::Tensor& T_est, int64_t K, const std::vector<siz
 }
 
 /// The flow solve: each active frame's correction re-solved from the correlation volume's flow.
-void flow_solve_pass(const std::vector<NetworkFrame>& frames, const std::vector<size_t>& active,
-                     const torch::Tensor& f_corr, const PassInputs& in_pass,
-                     const config::ModelConfig& mc, const NetworkStageOptions& o,
+void flow_solve_pass(const std::vector<NetworkFrame>& frames,
+                     const std::vector<size_t>& active,
+                     const torch::Tensor& f_corr,
+                     const PassInputs& in_pass,
+                     const config::ModelConfig& mc,
+                     const NetworkStageOptions& o,
                      std::vector<NetworkEstimate>& out) {
   const auto solve_start = Clock::now();
   const int64_t d = mc.correlation.max_displacement, stride = mc.feature_stride();
@@ -226,9 +242,9 @@ void flow_solve_pass(const std::vector<NetworkFrame>& frames, const std::vector<
     const auto weight = torch::where(inside, f[2], torch::zeros_like(f[2]));
     const geometry::Pose& T_init = in_pass.pass_init[a];
     // Gauss-Newton starts from the network's correction T_pred^-1 = T_est * T_init^-1.
-    const auto r = tensor::solve_correction_from_flow(in.scan_cpu, T_init, in.spec, stride,
-                                                        f.slice(0, 0, 2), weight,
-                                                        e.T_est * T_init.inverse(), so);
+    const auto r =
+        tensor::solve_correction_from_flow(in.scan_cpu, T_init, in.spec, stride, f.slice(0, 0, 2),
+                                           weight, e.T_est * T_init.inverse(), so);
     e.T_est = r.T_corr * T_init;
   }
   const double solve_ms = ms_since(solve_start) / static_cast<double>(active.size());
@@ -236,16 +252,19 @@ void flow_solve_pass(const std::vector<NetworkFrame>& frames, const std::vector<
 }
 }  // namespace
 
-void NetworkStage::pass(const std::vector<NetworkFrame>& frames, const torch::Tensor& camera,
-                        const std::vector<size_t>& active, int64_t it,
-                        std::vector<NetworkEstimate>& out, torch::Tensor* correlation) {
+void NetworkStage::pass(const std::vector<NetworkFrame>& frames,
+                        const torch::Tensor& camera,
+                        const std::vector<size_t>& active,
+                        int64_t it,
+                        std::vector<NetworkEstimate>& out,
+                        torch::Tensor* correlation) {
   const int64_t K = options_.hypotheses;
   const PassInputs in_pass = project_hypotheses(frames, active, it, options_, out);
   const auto start = Clock::now();
   CorrelationGrabber grab;
-  const auto T_pred = model::prediction_to_pose(
-                          net_->forward_observed(camera, torch::stack(in_pass.lidars), &grab))
-                          .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
+  const auto T_pred =
+      model::prediction_to_pose(net_->forward_observed(camera, torch::stack(in_pass.lidars), &grab))
+          .to(torch::kCPU, torch::kFloat64);  // the copy synchronises
   const double network_ms = ms_since(start) / static_cast<double>(active.size());
   TORCH_CHECK(grab.f_corr.defined(), "NetworkStage: the model reported no correlation volume");
   // Hypothesis 0 of every frame, whose T_init is the frame's T_est.

@@ -1,14 +1,14 @@
 // Writers of the three calibration formats and the JSON pose reader (see kitti_calib.h).
-#include "calibformer/core/str.h"
-#include "calibformer/io/kitti_calib.h"
-
 #include <cmath>
 
 #include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/core/str.h"
 #include "calibformer/io/json_rows.h"
+#include "calibformer/io/kitti_calib.h"
+
 #include "kitti_text_impl.h"
 
 namespace calibformer::io {
@@ -36,7 +36,6 @@ Matrix34d lidar_to_rectified_cam0(const KittiCalib& calib) {
   return (rect * calib.Tr_velo_to_cam).matrix().topRows<3>();
 }
 
-
 /// The 4x4 "T_cam_lidar" field; `where` names the file and field in errors.
 Eigen::Matrix4d json_matrix4(const nlohmann::json& field, const std::string& where) {
   if (!field.is_array() || field.size() != 4) {
@@ -47,14 +46,12 @@ Eigen::Matrix4d json_matrix4(const nlohmann::json& field, const std::string& whe
   for (std::size_t r = 0; r < 4; ++r) {
     const auto& row = field[r];
     if (!row.is_array() || row.size() != 4) {
-      throw FormatError(
-          str(where, ": row ", r, " is ", json_excerpt(row), ", expected 4 numbers"));
+      throw FormatError(str(where, ": row ", r, " is ", json_excerpt(row), ", expected 4 numbers"));
     }
     for (std::size_t c = 0; c < 4; ++c) {
       if (!row[c].is_number() || !std::isfinite(row[c].get<double>())) {
-        throw FormatError(str(where, ": row ", r, " column ", c, " is ",
-                                   json_excerpt(row[c]),
-                                   ", expected a finite number"));
+        throw FormatError(str(where, ": row ", r, " column ", c, " is ", json_excerpt(row[c]),
+                              ", expected a finite number"));
       }
       m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = row[c].get<double>();
     }
@@ -114,15 +111,15 @@ geometry::Pose read_pose_json(const fs::path& path) {
   }
   if (!j.is_object() || !j.contains("T_cam_lidar")) {
     throw FormatError(str(path.string(),
-                               ": missing field 'T_cam_lidar' (expected 4 rows "
-                               "of 4 numbers)"));
+                          ": missing field 'T_cam_lidar' (expected 4 rows "
+                          "of 4 numbers)"));
   }
   const std::string where = str(path.string(), ": field 'T_cam_lidar'");
   const Eigen::Matrix4d m = json_matrix4(j["T_cam_lidar"], where);
   const Eigen::RowVector4d last_row = m.row(3);
   if ((last_row - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > kLastRowTolerance) {
     throw FormatError(str(where, ": last row is (", last_row[0], ", ", last_row[1], ", ",
-                               last_row[2], ", ", last_row[3], "), expected (0, 0, 0, 1)"));
+                          last_row[2], ", ", last_row[3], "), expected (0, 0, 0, 1)"));
   }
   const Eigen::Matrix3d r = detail::checked_rotation(m.topLeftCorner<3, 3>(), where);
   return geometry::pose_from_rt(r, m.topRightCorner<3, 1>());
@@ -161,7 +158,7 @@ std::string json_excerpt(const nlohmann::json& value) {
   constexpr std::size_t kChars = 200;
   if (!nests_at_most(value, kLevels)) {
     return str(value.is_array() ? "an array" : "an object", " of ", value.size(),
-                    " elements nested more than ", kLevels, " deep");
+               " elements nested more than ", kLevels, " deep");
   }
   std::string text = value.dump();
   if (text.size() > kChars) {

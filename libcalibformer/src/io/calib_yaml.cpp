@@ -1,15 +1,14 @@
-#include "calib_yaml_impl.h"
-
 #include <charconv>
 #include <cmath>
 #include <limits>
 #include <set>
 #include <utility>
 
-
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+
+#include "calib_yaml_impl.h"
 #include "kitti_text_impl.h"
 
 namespace calibformer::io::detail {

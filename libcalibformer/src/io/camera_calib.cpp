@@ -6,6 +6,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+
 #include "camera_calib_impl.h"
 #include "kitti_text_impl.h"
 

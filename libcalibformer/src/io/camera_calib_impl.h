@@ -9,9 +9,10 @@
 
 #include <Eigen/Core>
 
-#include "calib_yaml_impl.h"
 #include "calibformer/camera/camera.h"
 #include "calibformer/io/camera_calib.h"
+
+#include "calib_yaml_impl.h"
 
 namespace calibformer::io::detail {
 

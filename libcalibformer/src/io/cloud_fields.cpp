@@ -1,5 +1,3 @@
-#include "cloud_fields_impl.h"
-
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -9,6 +7,8 @@
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
 #include "calibformer/io/point_cloud_file.h"
+
+#include "cloud_fields_impl.h"
 
 namespace calibformer::io {
 namespace detail {
@@ -58,8 +58,8 @@ std::string read_cloud_file(const fs::path& path) {
   const auto size = fs::file_size(path, ec);
   if (ec) throw IoError(str("cannot read point cloud '", path.string(), "': ", ec.message()));
   if (size > kMaxBytes) {
-    throw FormatError(str(path.string(), ": ", size, " bytes, expected at most ", kMaxBytes,
-                          " for one scan"));
+    throw FormatError(
+        str(path.string(), ": ", size, " bytes, expected at most ", kMaxBytes, " for one scan"));
   }
   std::ifstream in(path, std::ios::binary);
   std::string data(size, '\0');
@@ -103,16 +103,18 @@ FieldChoice choose_fields(const std::vector<FieldSpec>& fields, const fs::path& 
   return c;
 }
 
-CloudBuilder::CloudBuilder(const fs::path& path, const FieldChoice& choice,
-                           const std::vector<FieldSpec>& fields, int64_t expected_points)
+CloudBuilder::CloudBuilder(const fs::path& path,
+                           const FieldChoice& choice,
+                           const std::vector<FieldSpec>& fields,
+                           int64_t expected_points)
     : path_(path), choice_(choice), fields_(fields) {
   const auto n = static_cast<size_t>(std::clamp<int64_t>(expected_points, 0, kMaxScanPoints));
   rows_.reserve(4 * n);
   intensity_.reserve(n);
 }
 
-void CloudBuilder::push(int64_t index, const double xyz[3], double intensity, double ring,
-                        double time) {
+void CloudBuilder::push(
+    int64_t index, const double xyz[3], double intensity, double ring, double time) {
   if (!std::isfinite(xyz[0]) || !std::isfinite(xyz[1]) || !std::isfinite(xyz[2])) return;
   for (int k = 0; k < 3; ++k) {
     if (std::fabs(xyz[k]) > kMaxCoordinateM) {
@@ -153,8 +155,8 @@ PointCloud CloudBuilder::finish() {
     if (span > 0.0) {
       const double unit = time_unit(span);
       if (unit == 0.0) {
-        throw FormatError(str(path_.string(), ": field ", field_name(choice_.time),
-                              " spans ", span, " in its own unit, expected a sweep of 5 ms to "
+        throw FormatError(str(path_.string(), ": field ", field_name(choice_.time), " spans ", span,
+                              " in its own unit, expected a sweep of 5 ms to "
                               "0.5 s in seconds, milliseconds, microseconds or nanoseconds"));
       }
       cloud.time_s.resize(n);
@@ -181,7 +183,9 @@ std::string lzf_compress(const std::string& in) {
       literal_start += run;
     }
   };
-  const auto byte = [&](size_t k) { return static_cast<uint32_t>(static_cast<unsigned char>(in[k])); };
+  const auto byte = [&](size_t k) {
+    return static_cast<uint32_t>(static_cast<unsigned char>(in[k]));
+  };
   while (i + 2 < n) {
     const uint32_t key = (byte(i) << 16) | (byte(i + 1) << 8) | byte(i + 2);
     const size_t h = (key * 2654435761U) >> (32 - kHashBits);
@@ -212,8 +216,8 @@ std::string lzf_decompress(const std::string& in, size_t size, const std::string
   out.reserve(size);
   size_t ip = 0;
   const auto fail = [&](const char* why) {
-    throw FormatError(str(what, ": LZF data ", why, " at byte ", ip, " of ", in.size(),
-                          " (", out.size(), " of ", size, " bytes decoded)"));
+    throw FormatError(str(what, ": LZF data ", why, " at byte ", ip, " of ", in.size(), " (",
+                          out.size(), " of ", size, " bytes decoded)"));
   };
   while (ip < in.size()) {
     const auto ctrl = static_cast<unsigned char>(in[ip++]);

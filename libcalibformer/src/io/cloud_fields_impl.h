@@ -43,11 +43,19 @@ FieldChoice choose_fields(const std::vector<FieldSpec>& fields, const std::files
 inline double read_value(const char* p, char type, int size) {
   switch (type) {
     case 'F': {
-      if (size == 4) { float v; std::memcpy(&v, p, 4); return v; }
-      double v; std::memcpy(&v, p, 8); return v;
+      if (size == 4) {
+        float v;
+        std::memcpy(&v, p, 4);
+        return v;
+      }
+      double v;
+      std::memcpy(&v, p, 8);
+      return v;
     }
     case 'U': {
-      uint64_t v = 0; std::memcpy(&v, p, static_cast<size_t>(size)); return static_cast<double>(v);
+      uint64_t v = 0;
+      std::memcpy(&v, p, static_cast<size_t>(size));
+      return static_cast<double>(v);
     }
     default: {
       int64_t v = 0;
@@ -62,8 +70,10 @@ inline double read_value(const char* p, char type, int size) {
 /// units of point_cloud_file.h).
 class CloudBuilder {
  public:
-  CloudBuilder(const std::filesystem::path& path, const FieldChoice& choice,
-               const std::vector<FieldSpec>& fields, int64_t expected_points);
+  CloudBuilder(const std::filesystem::path& path,
+               const FieldChoice& choice,
+               const std::vector<FieldSpec>& fields,
+               int64_t expected_points);
   /// The point whose chosen values `value(field index)` gives.
   template <typename Value>
   void add(int64_t index, Value value) {

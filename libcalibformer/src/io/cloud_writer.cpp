@@ -52,8 +52,10 @@ std::string columns(const PointCloud& c, const Layout& l) {
   for (int k = 0; k < 4; ++k) {
     for (size_t i = 0; i < n; ++i) put(out, c.rows[4 * i + static_cast<size_t>(k)]);
   }
-  if (l.ring) for (size_t i = 0; i < n; ++i) put(out, static_cast<uint16_t>(c.ring[i]));
-  if (l.time) for (size_t i = 0; i < n; ++i) put(out, c.time_s[i]);
+  if (l.ring)
+    for (size_t i = 0; i < n; ++i) put(out, static_cast<uint16_t>(c.ring[i]));
+  if (l.time)
+    for (size_t i = 0; i < n; ++i) put(out, c.time_s[i]);
   return out;
 }
 
@@ -62,9 +64,8 @@ std::string pcd_header(const PointCloud& c, const Layout& l, const char* data) {
   h << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z intensity"
     << (l.ring ? " ring" : "") << (l.time ? " t" : "") << "\nSIZE 4 4 4 4" << (l.ring ? " 2" : "")
     << (l.time ? " 8" : "") << "\nTYPE F F F F" << (l.ring ? " U" : "") << (l.time ? " F" : "")
-    << "\nCOUNT 1 1 1 1" << (l.ring ? " 1" : "") << (l.time ? " 1" : "") << "\nWIDTH "
-    << c.size() << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << c.size() << "\nDATA "
-    << data << "\n";
+    << "\nCOUNT 1 1 1 1" << (l.ring ? " 1" : "") << (l.time ? " 1" : "") << "\nWIDTH " << c.size()
+    << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << c.size() << "\nDATA " << data << "\n";
   return h.str();
 }
 
@@ -103,8 +104,8 @@ void write_ply(const fs::path& path, const PointCloud& cloud, bool binary) {
   const Layout l = layout_of(cloud);
   const auto n = static_cast<size_t>(cloud.size());
   std::ostringstream h;
-  h << "ply\nformat " << (binary ? "binary_little_endian" : "ascii") << " 1.0\nelement vertex "
-    << n << "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\n"
+  h << "ply\nformat " << (binary ? "binary_little_endian" : "ascii") << " 1.0\nelement vertex " << n
+    << "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\n"
     << (l.ring ? "property ushort ring\n" : "") << (l.time ? "property double t\n" : "")
     << "end_header\n";
   std::string out = h.str();

@@ -38,8 +38,8 @@ void check_exists(const fs::path& path) { core::require_regular_file(path, "open
 std::pair<uint32_t, uint32_t> png_ihdr_size(const unsigned char* header, const fs::path& path) {
   if (big_endian_u32(header + 8) != 13 || std::memcmp(header + 12, "IHDR", 4) != 0) {
     throw FormatError(str(path.string(),
-                               ": bad PNG header (expected a 13-byte IHDR chunk "
-                               "after the signature)"));
+                          ": bad PNG header (expected a 13-byte IHDR chunk "
+                          "after the signature)"));
   }
   return {big_endian_u32(header + 16), big_endian_u32(header + 20)};
 }
@@ -62,8 +62,8 @@ cv::Size jpeg_size(const std::string& bytes) {
     }
     const std::size_t length = (std::size_t{b[pos + 2]} << 8) | b[pos + 3];
     if (length < 2) return {0, 0};
-    const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
-                     marker != 0xCC;
+    const bool sof =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
     if (sof) {
       if (pos + 9 > bytes.size()) return {0, 0};
       const int height = (b[pos + 5] << 8) | b[pos + 6];
@@ -85,7 +85,7 @@ std::optional<cv::Size> claimed_size(const std::string& bytes, const fs::path& p
     const auto [width, height] = png_ihdr_size(b, path);
     if (width > kMaxImageSide || height > kMaxImageSide) {
       throw FormatError(str(path.string(), ": the PNG header claims ", width, "x", height,
-                                 " pixels, expected at most ", kMaxImageSide, " per side"));
+                            " pixels, expected at most ", kMaxImageSide, " per side"));
     }
     return cv::Size{static_cast<int>(width), static_cast<int>(height)};
   }
@@ -99,14 +99,14 @@ void check_image_header(const std::string& bytes, const fs::path& path) {
   const std::optional<cv::Size> claimed = claimed_size(bytes, path);
   if (!claimed) {
     throw FormatError(str(path.string(), ": not a PNG or JPEG file (", bytes.size(),
-                               " bytes, unknown signature)"));
+                          " bytes, unknown signature)"));
   }
   const cv::Size size = *claimed;
   if (size.width > kMaxImageSide || size.height > kMaxImageSide ||
       static_cast<int64_t>(size.width) * size.height > kMaxImagePixels) {
-    throw FormatError(str(path.string(), ": the header claims ", size.width, "x",
-                               size.height, " pixels, expected at most ", kMaxImageSide,
-                               " per side and ", kMaxImagePixels, " pixels in all"));
+    throw FormatError(str(path.string(), ": the header claims ", size.width, "x", size.height,
+                          " pixels, expected at most ", kMaxImageSide, " per side and ",
+                          kMaxImagePixels, " pixels in all"));
   }
 }
 }  // namespace
@@ -127,7 +127,7 @@ cv::Mat read_image_rgb(const fs::path& path) {
   }
   if (bgr.empty() || bgr.type() != CV_8UC3) {
     throw FormatError(str(path.string(), ": cannot decode image (", bytes.size(),
-                               " bytes), expected a PNG or JPEG file"));
+                          " bytes), expected a PNG or JPEG file"));
   }
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
@@ -136,8 +136,8 @@ cv::Mat read_image_rgb(const fs::path& path) {
 
 void write_image_rgb(const fs::path& path, const cv::Mat& rgb) {
   CALIBFORMER_CHECK(!rgb.empty() && rgb.type() == CV_8UC3,
-              "write_image_rgb: expected a non-empty CV_8UC3 RGB image, got type ", rgb.type(),
-              " of size ", rgb.cols, "x", rgb.rows);
+                    "write_image_rgb: expected a non-empty CV_8UC3 RGB image, got type ",
+                    rgb.type(), " of size ", rgb.cols, "x", rgb.rows);
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
   std::vector<unsigned char> encoded;
@@ -157,7 +157,7 @@ cv::Size read_image_size(const fs::path& path) {
   const std::optional<cv::Size> size = claimed_size(bytes, path);
   if (!size || size->width <= 0 || size->height <= 0) {
     throw FormatError(str(path.string(), ": no image size in its header (", bytes.size(),
-                               " bytes), expected a PNG or JPEG file"));
+                          " bytes), expected a PNG or JPEG file"));
   }
   return *size;
 }
@@ -171,7 +171,7 @@ cv::Size read_png_size(const fs::path& path) {
   const auto got = static_cast<std::size_t>(in.gcount());
   if (got < kPngHeaderBytes) {
     throw FormatError(str(path.string(), ": truncated PNG header (", got,
-                               " bytes, expected at least ", kPngHeaderBytes, ")"));
+                          " bytes, expected at least ", kPngHeaderBytes, ")"));
   }
   if (!std::equal(kPngSignature.begin(), kPngSignature.end(), header.begin())) {
     throw FormatError(str(path.string(), ": not a PNG file (bad 8-byte signature)"));
@@ -180,7 +180,7 @@ cv::Size read_png_size(const fs::path& path) {
   constexpr uint32_t kMax = std::numeric_limits<int>::max();
   if (width == 0 || height == 0 || width > kMax || height > kMax) {
     throw FormatError(str(path.string(), ": bad PNG size ", width, "x", height,
-                               ", expected 1 to 2^31 - 1 pixels per side"));
+                          ", expected 1 to 2^31 - 1 pixels per side"));
   }
   return {static_cast<int>(width), static_cast<int>(height)};
 }

@@ -1,6 +1,4 @@
 /// Kalibr camchain YAML (github.com/ethz-asl/kalibr/wiki/yaml-formats).
-#include "calibformer/io/camera_calib.h"
-
 #include <algorithm>
 #include <cctype>
 #include <map>
@@ -10,6 +8,8 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/io/camera_calib.h"
+
 #include "camera_calib_impl.h"
 
 namespace calibformer::io {

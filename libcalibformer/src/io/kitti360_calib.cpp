@@ -1,7 +1,5 @@
 /// KITTI-360 calibrations: perspective.txt (rectified stereo cameras 00 and 01, with
 /// calib_cam_to_velo.txt beside it) and the fisheye cameras' image_02.yaml / image_03.yaml.
-#include "calibformer/io/camera_calib.h"
-
 #include <cmath>
 #include <string>
 #include <vector>
@@ -11,6 +9,8 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/io/camera_calib.h"
+
 #include "camera_calib_impl.h"
 #include "kitti_text_impl.h"
 

@@ -3,9 +3,9 @@
 #include <cmath>
 #include <initializer_list>
 
-
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+
 #include "kitti_text_impl.h"
 
 namespace calibformer::io {
@@ -32,8 +32,8 @@ void check_pinhole(const Matrix34d& p, const std::string& where) {
       std::abs(p(2, 2) - 1.0) <= kPinholeTolerance;
   if (!ok) {
     throw FormatError(str(where, ": not a pinhole projection: K = P[:, :3] has fx = ", p(0, 0),
-                               ", fy = ", p(1, 1), " and last row (", p(2, 0), ", ", p(2, 1), ", ",
-                               p(2, 2), "); expected fx, fy > 0 and (0, 0, 1)"));
+                          ", fy = ", p(1, 1), " and last row (", p(2, 0), ", ", p(2, 1), ", ",
+                          p(2, 2), "); expected fx, fy > 0 and (0, 0, 1)"));
   }
 }
 
@@ -72,16 +72,18 @@ geometry::Pose read_rigid34(const KeyValueText& text, const std::string& key) {
 /// make_kitti_calib for the values read from `source` (a file, or the raw calibration folder).
 /// @throws FormatError naming `source` when T_cam_lidar overflows (a tiny fx with a huge
 ///         P2[0, 3], say): an accepted calibration has finite numbers only.
-KittiCalib calib_from_source(const fs::path& source, const std::array<Matrix34d, 4>& p,
-                             const Eigen::Matrix3d& r0, const geometry::Pose& tr,
+KittiCalib calib_from_source(const fs::path& source,
+                             const std::array<Matrix34d, 4>& p,
+                             const Eigen::Matrix3d& r0,
+                             const geometry::Pose& tr,
                              CalibFormat format) {
   KittiCalib calib = make_kitti_calib(p, r0, tr, format);
   if (!calib.T_cam_lidar.matrix().allFinite()) {
     const Eigen::Vector3d t = calib.T_cam_lidar.translation();
     throw FormatError(str(source.string(), ": T_cam_lidar = [I | K^-1 P2[:, 3]] * R0_rect * ",
-                               "Tr has translation (", t.x(), ", ", t.y(), ", ", t.z(), ") with ",
-                               "P2's fx = ", p[2](0, 0), ", fy = ", p[2](1, 1),
-                               ", expected finite numbers"));
+                          "Tr has translation (", t.x(), ", ", t.y(), ", ", t.z(), ") with ",
+                          "P2's fx = ", p[2](0, 0), ", fy = ", p[2](1, 1),
+                          ", expected finite numbers"));
   }
   return calib;
 }
@@ -142,8 +144,8 @@ KittiCalib read_kitti_object_calib(const fs::path& path) {
 KittiCalib read_kitti_raw_calib(const fs::path& folder) {
   if (!fs::is_directory(folder)) {
     throw IoError(str("cannot read KITTI raw calibration: '", folder.string(),
-                           "' is not a folder (expected calib_cam_to_cam.txt and "
-                           "calib_velo_to_cam.txt inside)"));
+                      "' is not a folder (expected calib_cam_to_cam.txt and "
+                      "calib_velo_to_cam.txt inside)"));
   }
   const auto cam = KeyValueText::read(folder / "calib_cam_to_cam.txt");
   const auto velo = KeyValueText::read(folder / "calib_velo_to_cam.txt");
@@ -163,9 +165,9 @@ KittiCalib read_kitti_calib(const fs::path& path) {
   if (text.has("Tr_velo_to_cam") || text.has("Tr_velo_cam")) return object_calib(text);
   if (text.has("P_rect_02")) return read_kitti_raw_calib(fs::absolute(path).parent_path());
   throw FormatError(str(path.string(),
-                             ": not a KITTI calibration: expected a key 'Tr' "
-                             "(odometry calib.txt), 'Tr_velo_to_cam' (object) or 'P_rect_02' "
-                             "(raw calib_cam_to_cam.txt)"));
+                        ": not a KITTI calibration: expected a key 'Tr' "
+                        "(odometry calib.txt), 'Tr_velo_to_cam' (object) or 'P_rect_02' "
+                        "(raw calib_cam_to_cam.txt)"));
 }
 
 }  // namespace calibformer::io

@@ -3,10 +3,10 @@
 #include <string>
 #include <string_view>
 
-
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+
 #include "kitti_text_impl.h"
 
 namespace calibformer::io {
@@ -23,7 +23,7 @@ std::vector<std::string_view> frame_lines(std::string_view text, const fs::path&
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (detail::is_blank(lines[i])) {
       throw FormatError(str(path.string(), ":", i + 1,
-                                 ": blank line before the last frame, expected one frame a line"));
+                            ": blank line before the last frame, expected one frame a line"));
     }
   }
   return lines;
@@ -35,7 +35,8 @@ std::string where(const fs::path& path, std::size_t index, const char* what) {
 }  // namespace
 
 std::vector<geometry::Pose> read_kitti_poses(const fs::path& path) {
-  const std::string text = detail::read_text_file(path, "KITTI poses", detail::kMaxSequenceTextBytes);
+  const std::string text =
+      detail::read_text_file(path, "KITTI poses", detail::kMaxSequenceTextBytes);
   const auto lines = frame_lines(text, path);
   std::vector<geometry::Pose> poses;
   poses.reserve(lines.size());
@@ -59,7 +60,8 @@ void write_kitti_poses(const fs::path& path, const std::vector<geometry::Pose>& 
 }
 
 std::vector<double> read_kitti_times(const fs::path& path) {
-  const std::string text = detail::read_text_file(path, "KITTI times", detail::kMaxSequenceTextBytes);
+  const std::string text =
+      detail::read_text_file(path, "KITTI times", detail::kMaxSequenceTextBytes);
   const auto lines = frame_lines(text, path);
   std::vector<double> times;
   times.reserve(lines.size());
@@ -67,8 +69,8 @@ std::vector<double> read_kitti_times(const fs::path& path) {
     times.push_back(detail::parse_numbers(lines[i], where(path, i, "timestamp"), 1)[0]);
     if (i > 0 && !(times[i] > times[i - 1])) {
       throw FormatError(str(where(path, i, "timestamp"), ": ", times[i],
-                                 " s is not after the line before (", times[i - 1],
-                                 " s); expected increasing times"));
+                            " s is not after the line before (", times[i - 1],
+                            " s); expected increasing times"));
     }
   }
   return times;

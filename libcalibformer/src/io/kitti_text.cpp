@@ -1,16 +1,15 @@
-#include "kitti_text_impl.h"
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <utility>
 
-
-#include "calibformer/core/str.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/core/str.h"
 #include "calibformer/geometry/pose.h"
+
+#include "kitti_text_impl.h"
 
 namespace calibformer::io::detail {
 namespace fs = std::filesystem;
@@ -39,7 +38,8 @@ bool parse_double(std::string_view token, double* value) {
 }
 }  // namespace
 
-std::string read_text_file(const fs::path& path, const std::string& what,
+std::string read_text_file(const fs::path& path,
+                           const std::string& what,
                            std::uintmax_t max_bytes) {
   core::require_regular_file(path, "read " + what);
   std::string text = core::read_file(path, max_bytes, what);
@@ -73,16 +73,15 @@ std::vector<double> parse_numbers(std::string_view text,
   for (std::size_t i = 0; i < tokens.size(); ++i) {
     if (!parse_double(tokens[i], &values[i])) {
       throw FormatError(str(where, ": value ", i + 1, " '", tokens[i],
-                                 "' is not a number (expected ", expected_count, " numbers)"));
+                            "' is not a number (expected ", expected_count, " numbers)"));
     }
     if (!std::isfinite(values[i])) {
-      throw FormatError(str(where, ": value ", i + 1, " '", tokens[i],
-                                 "' is not finite (expected ", expected_count, " finite numbers)"));
+      throw FormatError(str(where, ": value ", i + 1, " '", tokens[i], "' is not finite (expected ",
+                            expected_count, " finite numbers)"));
     }
   }
   if (values.size() != expected_count) {
-    throw FormatError(
-        str(where, ": found ", values.size(), " numbers, expected ", expected_count));
+    throw FormatError(str(where, ": found ", values.size(), " numbers, expected ", expected_count));
   }
   return values;
 }
@@ -111,7 +110,7 @@ Eigen::Matrix3d checked_rotation(const Eigen::Matrix3d& r, const std::string& wh
   const double error = geometry::orthonormality_error(r);
   if (!(error <= kMaxOrthonormalityError)) {
     throw FormatError(str(where, ": rotation is not orthonormal (max |R R^T - I| = ", error,
-                               ", expected <= ", kMaxOrthonormalityError, ")"));
+                          ", expected <= ", kMaxOrthonormalityError, ")"));
   }
   const double det = r.determinant();
   if (det < 0) {
@@ -146,13 +145,12 @@ KeyValues KeyValueText::numbers(const std::string& key, std::size_t count) const
   const auto it = lines_.find(key);
   if (it == lines_.end()) {
     throw FormatError(str(path_.string(), ": missing key '", key, "' (expected a line '", key,
-                               ": <", count, " numbers>')"));
+                          ": <", count, " numbers>')"));
   }
   const auto& found = it->second;
   if (found.size() > 1) {
     throw FormatError(str(path_.string(), ":", found[1].number, ": key '", key,
-                               "' appears again (first on line ", found[0].number,
-                               "), expected once"));
+                          "' appears again (first on line ", found[0].number, "), expected once"));
   }
   KeyValues kv;
   kv.where = str(path_.string(), ":", found[0].number, ": key '", key, "'");

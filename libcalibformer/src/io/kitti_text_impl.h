@@ -1,6 +1,5 @@
 #pragma once
 /// @file Private helpers for KITTI's whitespace-separated text formats (calib, poses, times).
-#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -8,6 +7,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <Eigen/Core>
 
 namespace calibformer::io::detail {
 
@@ -20,7 +21,8 @@ constexpr std::uintmax_t kMaxSequenceTextBytes = std::uintmax_t{256} << 20;
 /// Reads a whole text file of at most `max_bytes` (checked before reading), without a leading
 /// UTF-8 byte order mark.
 /// @throws IoError "cannot read <what> '<path>'", FormatError when it is larger.
-std::string read_text_file(const std::filesystem::path& path, const std::string& what,
+std::string read_text_file(const std::filesystem::path& path,
+                           const std::string& what,
                            std::uintmax_t max_bytes);
 
 /// Splits text into lines; a trailing '\r' (CRLF files) is dropped from each line.

@@ -1,6 +1,4 @@
 /// OpenCV cv::FileStorage calibrations, as OpenCV's calibration samples write them.
-#include "calibformer/io/camera_calib.h"
-
 #include <string>
 #include <vector>
 
@@ -9,6 +7,8 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/io/camera_calib.h"
+
 #include "camera_calib_impl.h"
 
 namespace calibformer::io {

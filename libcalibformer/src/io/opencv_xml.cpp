@@ -5,9 +5,10 @@
 #include <string>
 #include <vector>
 
-#include "calib_yaml_impl.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+
+#include "calib_yaml_impl.h"
 
 namespace calibformer::io::detail {
 namespace fs = std::filesystem;
@@ -18,8 +19,8 @@ constexpr int kMaxDepth = 32;
 
 struct Element {
   std::string name;
-  std::string type_id;             ///< the type_id attribute (opencv-matrix), if any
-  std::string text;                ///< the text content, trimmed
+  std::string type_id;  ///< the type_id attribute (opencv-matrix), if any
+  std::string text;     ///< the text content, trimmed
   std::vector<Element> children;
 };
 
@@ -39,10 +40,12 @@ class XmlReader {
   [[noreturn]] void fail(const std::string& what) const {
     size_t line = 1;
     for (size_t i = 0; i < pos_ && i < s_.size(); ++i) line += s_[i] == '\n';
-    throw FormatError(str(path_.string(), ":", line, ": malformed OpenCV FileStorage XML file: ",
-                          what));
+    throw FormatError(
+        str(path_.string(), ":", line, ": malformed OpenCV FileStorage XML file: ", what));
   }
-  bool at(const char* token) const { return s_.compare(pos_, std::string(token).size(), token) == 0; }
+  bool at(const char* token) const {
+    return s_.compare(pos_, std::string(token).size(), token) == 0;
+  }
   void skip_space() {
     while (pos_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[pos_]))) ++pos_;
   }
@@ -69,9 +72,9 @@ class XmlReader {
 
   std::string name() {
     const size_t begin = pos_;
-    while (pos_ < s_.size() && (std::isalnum(static_cast<unsigned char>(s_[pos_])) ||
-                                s_[pos_] == '_' || s_[pos_] == '-' || s_[pos_] == '.' ||
-                                s_[pos_] == ':')) {
+    while (pos_ < s_.size() &&
+           (std::isalnum(static_cast<unsigned char>(s_[pos_])) || s_[pos_] == '_' ||
+            s_[pos_] == '-' || s_[pos_] == '.' || s_[pos_] == ':')) {
       ++pos_;
     }
     if (pos_ == begin) fail("expected an element name");

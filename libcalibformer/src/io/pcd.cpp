@@ -10,6 +10,7 @@
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
 #include "calibformer/io/point_cloud_file.h"
+
 #include "cloud_fields_impl.h"
 
 namespace calibformer::io {
@@ -41,25 +42,27 @@ int64_t parse_count(const std::string& text, const std::string& what) {
 }
 
 /// The per-field values of `key` (SIZE, TYPE, COUNT), one per field.
-void set_field_values(PcdHeader& h, const std::string& key, const std::vector<std::string>& w,
+void set_field_values(PcdHeader& h,
+                      const std::string& key,
+                      const std::vector<std::string>& w,
                       const std::string& where) {
   if (w.size() - 1 != h.fields.size()) {
-    throw FormatError(str(where, ": ", key, " has ", w.size() - 1, " values for ",
-                          h.fields.size(), " FIELDS, expected one per field"));
+    throw FormatError(str(where, ": ", key, " has ", w.size() - 1, " values for ", h.fields.size(),
+                          " FIELDS, expected one per field"));
   }
   for (size_t f = 0; f < h.fields.size(); ++f) {
     const std::string& v = w[f + 1];
     if (key == "TYPE") {
       if (v.size() != 1 || std::string("FUI").find(v[0]) == std::string::npos) {
-        throw FormatError(str(where, ": TYPE of ", h.fields[f].name, " is '", v,
-                              "', expected F, U or I"));
+        throw FormatError(
+            str(where, ": TYPE of ", h.fields[f].name, " is '", v, "', expected F, U or I"));
       }
       h.fields[f].type = v[0];
     } else {
       const int64_t n = parse_count(v, str(where, ": ", key, " of ", h.fields[f].name));
       if (n < 1 || n > 4096) {
-        throw FormatError(str(where, ": ", key, " of ", h.fields[f].name, " = ", n,
-                              ", expected 1 to 4096"));
+        throw FormatError(
+            str(where, ": ", key, " of ", h.fields[f].name, " = ", n, ", expected 1 to 4096"));
       }
       (key == "SIZE" ? h.fields[f].size : h.fields[f].count) = static_cast<int>(n);
     }
@@ -94,8 +97,11 @@ void finish_fields(PcdHeader& h, const fs::path& path) {
 }
 
 /// Reads one header line's key into h; true at DATA.
-bool header_line(PcdHeader& h, const std::vector<std::string>& w, int64_t* width,
-                 int64_t* height, const std::string& where) {
+bool header_line(PcdHeader& h,
+                 const std::vector<std::string>& w,
+                 int64_t* width,
+                 int64_t* height,
+                 const std::string& where) {
   const std::string& key = w[0];
   if (key == "FIELDS") {
     h.fields.clear();
@@ -134,8 +140,8 @@ PcdHeader parse_header(const std::string& file, const fs::path& path) {
       finish_fields(h, path);
       for (const int64_t v : {width, height, h.points}) {
         if (v > kMaxScanPoints) {
-          throw FormatError(str(path.string(), ": WIDTH ", width, ", HEIGHT ", height,
-                                ", POINTS ", h.points, ": expected at most ", kMaxScanPoints,
+          throw FormatError(str(path.string(), ": WIDTH ", width, ", HEIGHT ", height, ", POINTS ",
+                                h.points, ": expected at most ", kMaxScanPoints,
                                 " points in one scan"));
         }
       }
@@ -151,7 +157,8 @@ PcdHeader parse_header(const std::string& file, const fs::path& path) {
       return h;
     }
   }
-  throw FormatError(str(path.string(), ": no DATA line, expected a PCD header ending in "
+  throw FormatError(str(path.string(),
+                        ": no DATA line, expected a PCD header ending in "
                         "'DATA ascii|binary|binary_compressed'"));
 }
 
@@ -176,14 +183,14 @@ PointCloud read_ascii(const std::string& file, const PcdHeader& h, const fs::pat
       char* end = nullptr;
       v[k] = std::strtod(token.c_str(), &end);
       if (end == token.c_str() || *end != '\0') {
-        throw FormatError(str(path.string(), ": point ", point, ": '", token,
-                              "' is not a number"));
+        throw FormatError(str(path.string(), ": point ", point, ": '", token, "' is not a number"));
       }
     }
     if (k == 0 && !(row >> token)) continue;  // a blank line
     if (k != tokens || row >> token) {
-      throw FormatError(str(path.string(), ": point ", point, " has ", k == tokens ? "more" : str(k),
-                            " values, expected ", tokens, " (FIELDS x COUNT)"));
+      throw FormatError(str(path.string(), ": point ", point, " has ",
+                            k == tokens ? "more" : str(k), " values, expected ", tokens,
+                            " (FIELDS x COUNT)"));
     }
     builder.add(point, [&](int f) { return v[first_token[static_cast<size_t>(f)]]; });
     ++point;
@@ -232,8 +239,8 @@ PointCloud read_compressed(const std::string& file, const PcdHeader& h, const fs
   const uint64_t needed = static_cast<uint64_t>(h.points) * h.record_bytes;
   if (sizes[1] != needed) {
     throw FormatError(str(path.string(), ": binary_compressed body decodes to ", sizes[1],
-                          " bytes, expected ", needed, " (POINTS ", h.points, " x ",
-                          h.record_bytes, " bytes)"));
+                          " bytes, expected ", needed, " (POINTS ", h.points, " x ", h.record_bytes,
+                          " bytes)"));
   }
   if (file.size() - h.body - 8 < sizes[0]) {
     throw FormatError(str(path.string(), ": binary_compressed body holds ",
@@ -262,9 +269,12 @@ PointCloud read_pcd(const fs::path& path) {
   const std::string file = detail::read_cloud_file(path);
   const PcdHeader h = parse_header(file, path);
   switch (h.encoding) {
-    case PcdEncoding::kAscii: return read_ascii(file, h, path);
-    case PcdEncoding::kBinary: return read_binary(file, h, path);
-    case PcdEncoding::kBinaryCompressed: return read_compressed(file, h, path);
+    case PcdEncoding::kAscii:
+      return read_ascii(file, h, path);
+    case PcdEncoding::kBinary:
+      return read_binary(file, h, path);
+    case PcdEncoding::kBinaryCompressed:
+      return read_compressed(file, h, path);
   }
   return {};
 }

@@ -6,7 +6,6 @@
 #include <sstream>
 #include <string>
 
-
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
@@ -33,8 +32,8 @@ double parse_number(const std::filesystem::path& path, int line_no, const std::s
     if (!std::isfinite(v)) throw 1;
     return v;
   } catch (...) {
-    throw FormatError(str(path.string(), ":", line_no, ": expected a finite number, found '",
-                               cell, "'"));
+    throw FormatError(
+        str(path.string(), ":", line_no, ": expected a finite number, found '", cell, "'"));
   }
 }
 }  // namespace
@@ -44,8 +43,8 @@ std::vector<Deviation> generate_deviations(int64_t num_frames,
                                            uint64_t seed) {
   range.validate();
   if (num_frames < 0 || num_frames > kMaxDeviations) {
-    throw ConfigError(str(num_frames, " deviations requested, expected 0 to ",
-                               kMaxDeviations, " (one per test frame)"));
+    throw ConfigError(str(num_frames, " deviations requested, expected 0 to ", kMaxDeviations,
+                          " (one per test frame)"));
   }
   std::vector<Deviation> out;
   out.reserve(static_cast<size_t>(num_frames));
@@ -65,23 +64,25 @@ std::vector<Deviation> read_deviations(const std::filesystem::path& path) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line_no == 1) {
       if (line != kHeader) {
-        throw FormatError(str(path.string(), ":1: expected header '", kHeader, "', found '",
-                                   line, "'"));
+        throw FormatError(
+            str(path.string(), ":1: expected header '", kHeader, "', found '", line, "'"));
       }
       continue;
     }
     if (line.empty()) continue;
     const auto cells = split_csv(line);
     if (cells.size() != 7) {
-      throw FormatError(str(path.string(), ":", line_no, ": expected 7 columns, found ",
-                                 cells.size()));
+      throw FormatError(
+          str(path.string(), ":", line_no, ": expected 7 columns, found ", cells.size()));
     }
     double v[7];
     for (int k = 0; k < 7; ++k) v[k] = parse_number(path, line_no, cells[static_cast<size_t>(k)]);
     // 2^53: the largest frame a double holds exactly (and far inside int64_t).
     if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > 9007199254740992.0) {
-      throw FormatError(str(path.string(), ":", line_no, ": frame must be an integer in "
-                                 "[0, 2^53], found ", cells[0]));
+      throw FormatError(str(path.string(), ":", line_no,
+                            ": frame must be an integer in "
+                            "[0, 2^53], found ",
+                            cells[0]));
     }
     Deviation d;
     d.frame = static_cast<int64_t>(v[0]);
@@ -118,10 +119,8 @@ std::vector<geometry::Pose> deviations_for_frames(const std::vector<io::Deviatio
   }
   const auto missing = std::find(seen.begin(), seen.end(), false);
   if (missing != seen.end()) {
-    throw FormatError(str(source, ": has ", deviations.size(),
-                               " deviation rows but the split has ",
-                               num_frames, " frames (no row for frame ", missing - seen.begin(),
-                               ")"));
+    throw FormatError(str(source, ": has ", deviations.size(), " deviation rows but the split has ",
+                          num_frames, " frames (no row for frame ", missing - seen.begin(), ")"));
   }
   return out;
 }

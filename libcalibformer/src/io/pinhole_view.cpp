@@ -19,12 +19,13 @@ camera::Camera virtual_pinhole(const camera::Camera& camera) {
   return camera::Camera::pinhole(K, camera.width(), camera.height());
 }
 
-cv::Mat remap_to_pinhole(const cv::Mat& rgb, const camera::Camera& camera,
+cv::Mat remap_to_pinhole(const cv::Mat& rgb,
+                         const camera::Camera& camera,
                          const camera::Camera& pinhole) {
-  CALIBFORMER_CHECK(rgb.type() == CV_8UC3 && rgb.cols == camera.width() &&
-                        rgb.rows == camera.height(),
-                    "remap_to_pinhole: expected a CV_8UC3 image of ", camera.width(), "x",
-                    camera.height(), " px, got ", rgb.cols, "x", rgb.rows);
+  CALIBFORMER_CHECK(
+      rgb.type() == CV_8UC3 && rgb.cols == camera.width() && rgb.rows == camera.height(),
+      "remap_to_pinhole: expected a CV_8UC3 image of ", camera.width(), "x", camera.height(),
+      " px, got ", rgb.cols, "x", rgb.rows);
   cv::Mat map_x(pinhole.height(), pinhole.width(), CV_32FC1, cv::Scalar(-1.0f));
   cv::Mat map_y(pinhole.height(), pinhole.width(), CV_32FC1, cv::Scalar(-1.0f));
   const Eigen::Matrix3d K_inv = pinhole.K().inverse();

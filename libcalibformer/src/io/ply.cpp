@@ -4,6 +4,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
 #include "calibformer/io/point_cloud_file.h"
+
 #include "cloud_fields_impl.h"
 
 namespace calibformer::io {
@@ -34,10 +35,10 @@ struct PlyHeader {
 /// (type, size) of a PLY type name; type 0 when unknown.
 std::pair<char, int> ply_type(const std::string& name) {
   static const std::pair<const char*, std::pair<char, int>> kTypes[] = {
-      {"char", {'I', 1}},  {"int8", {'I', 1}},    {"uchar", {'U', 1}},   {"uint8", {'U', 1}},
-      {"short", {'I', 2}}, {"int16", {'I', 2}},   {"ushort", {'U', 2}},  {"uint16", {'U', 2}},
-      {"int", {'I', 4}},   {"int32", {'I', 4}},   {"uint", {'U', 4}},    {"uint32", {'U', 4}},
-      {"float", {'F', 4}}, {"float32", {'F', 4}}, {"double", {'F', 8}},  {"float64", {'F', 8}}};
+      {"char", {'I', 1}},  {"int8", {'I', 1}},    {"uchar", {'U', 1}},  {"uint8", {'U', 1}},
+      {"short", {'I', 2}}, {"int16", {'I', 2}},   {"ushort", {'U', 2}}, {"uint16", {'U', 2}},
+      {"int", {'I', 4}},   {"int32", {'I', 4}},   {"uint", {'U', 4}},   {"uint32", {'U', 4}},
+      {"float", {'F', 4}}, {"float32", {'F', 4}}, {"double", {'F', 8}}, {"float64", {'F', 8}}};
   for (const auto& [n, t] : kTypes) {
     if (name == n) return t;
   }
@@ -47,7 +48,8 @@ std::pair<char, int> ply_type(const std::string& name) {
 FieldSpec spec_of(const std::string& type, const std::string& name, const std::string& where) {
   const auto [t, size] = ply_type(type);
   if (t == 0) {
-    throw FormatError(str(where, ": property type '", type, "', expected char, uchar, short, "
+    throw FormatError(str(where, ": property type '", type,
+                          "', expected char, uchar, short, "
                           "ushort, int, uint, float or double (or their sized names)"));
   }
   return {name, t, size, 1, 0};
@@ -63,10 +65,14 @@ bool header_line(PlyHeader& h, const std::vector<std::string>& w, const std::str
     h.binary = w[1] == "binary_little_endian";
   } else if (w[0] == "element" && w.size() == 3) {
     long long n = -1;
-    try { n = std::stoll(w[2]); } catch (const std::exception&) { n = -1; }
+    try {
+      n = std::stoll(w[2]);
+    } catch (const std::exception&) {
+      n = -1;
+    }
     if (n < 0 || n > kMaxScanPoints) {
-      throw FormatError(str(where, ": element ", w[1], " count '", w[2], "', expected 0 to ",
-                            kMaxScanPoints));
+      throw FormatError(
+          str(where, ": element ", w[1], " count '", w[2], "', expected 0 to ", kMaxScanPoints));
     }
     h.elements.push_back({w[1], n, {}});
   } else if (w[0] == "property" && !h.elements.empty()) {
@@ -185,8 +191,8 @@ class AsciiReader {
 
  private:
   FormatError bad(const Element& e, int64_t r) const {
-    return FormatError(str(path_.string(), ": ", e.name, " ", r,
-                           " does not hold the values its properties name"));
+    return FormatError(
+        str(path_.string(), ": ", e.name, " ", r, " does not hold the values its properties name"));
   }
   std::istringstream in_;
   const fs::path& path_;

@@ -6,10 +6,11 @@
 #include <string>
 #include <vector>
 
-#include "calib_yaml_impl.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+
+#include "calib_yaml_impl.h"
 #include "camera_calib_impl.h"
 
 namespace calibformer::io {

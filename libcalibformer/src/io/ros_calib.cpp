@@ -1,12 +1,12 @@
 /// ROS camera_info YAML (camera_calibration_parsers' format, camera_calibration's ost.yaml).
-#include "calibformer/io/camera_calib.h"
-
 #include <string>
 #include <vector>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/io/camera_calib.h"
+
 #include "camera_calib_impl.h"
 
 namespace calibformer::io {

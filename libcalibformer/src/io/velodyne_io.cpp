@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "calibformer/core/error.h"
-#include "calibformer/core/str.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/core/str.h"
 #include "calibformer/io/point_cloud_file.h"
 
 namespace calibformer::io {
@@ -46,8 +46,8 @@ void read_bytes(const fs::path& path, int64_t num_bytes, char* out) {
 void check_scan_points(int64_t num_bytes, int64_t record_bytes, const fs::path& path) {
   if (num_bytes / record_bytes > kMaxScanPoints) {
     throw FormatError(str(path.string(), ": ", num_bytes, " bytes is ", num_bytes / record_bytes,
-                               " points, expected at most ", kMaxScanPoints,
-                               " points in one scan (a spinning LiDAR's sweep has up to ~300k)"));
+                          " points, expected at most ", kMaxScanPoints,
+                          " points in one scan (a spinning LiDAR's sweep has up to ~300k)"));
   }
 }
 
@@ -60,12 +60,12 @@ void check_finite(const PointCloud& points, const fs::path& path) {
   for (int64_t i = 0; i < n; ++i) {
     const bool coordinate = i % kFloatsPerPoint < 3;
     if (std::isfinite(v[i]) && !(coordinate && std::fabs(v[i]) > kMaxCoordinateM)) continue;
-    throw FormatError(str(
-        path.string(), ": point ", i / kFloatsPerPoint, " has ", kFields[i % kFloatsPerPoint],
-        " = ", v[i],
-        std::isfinite(v[i]) ? str(", expected coordinates within +-", kMaxCoordinateM,
-                                       " m (a scan in metres)")
-                            : std::string(", expected finite x, y, z, reflectance")));
+    throw FormatError(
+        str(path.string(), ": point ", i / kFloatsPerPoint, " has ", kFields[i % kFloatsPerPoint],
+            " = ", v[i],
+            std::isfinite(v[i])
+                ? str(", expected coordinates within +-", kMaxCoordinateM, " m (a scan in metres)")
+                : std::string(", expected finite x, y, z, reflectance")));
   }
 }
 }  // namespace
@@ -73,12 +73,11 @@ void check_finite(const PointCloud& points, const fs::path& path) {
 PointCloud read_velodyne_bin(const fs::path& path) {
   const int64_t num_bytes = scan_size(path);
   if (num_bytes % kBytesPerPoint != 0) {
-    throw FormatError(str(path.string(), ": ", num_bytes,
-                               " bytes is not a multiple of 16 (x, y, z, r as float32)",
-                               num_bytes % kNuscenesBytes == 0
-                                   ? "; it fits nuScenes 20-byte records: use --cloud-format "
-                                     "nuscenes"
-                                   : ""));
+    throw FormatError(str(
+        path.string(), ": ", num_bytes, " bytes is not a multiple of 16 (x, y, z, r as float32)",
+        num_bytes % kNuscenesBytes == 0 ? "; it fits nuScenes 20-byte records: use --cloud-format "
+                                          "nuscenes"
+                                        : ""));
   }
   check_scan_points(num_bytes, kBytesPerPoint, path);
   PointCloud points;
@@ -106,11 +105,12 @@ void check_kitti_reflectance(const PointCloud& points, const fs::path& path) {
   for (int64_t i = 0; i < points.size(); ++i) {
     if (a[4 * i + 3] < 0.0f || a[4 * i + 3] > 1.5f) ++outside;
   }
-  if (points.size() > 0 && static_cast<double>(outside) > 0.05 * static_cast<double>(points.size())) {
+  if (points.size() > 0 &&
+      static_cast<double>(outside) > 0.05 * static_cast<double>(points.size())) {
     throw FormatError(str(path.string(), ": ", outside, " of ", points.size(),
-                               " points have a reflectance outside [0, 1], expected KITTI 16-byte "
-                               "records (x, y, z, reflectance in [0, 1]); a nuScenes .pcd.bin "
-                               "(20-byte records) reads like this: use --cloud-format nuscenes"));
+                          " points have a reflectance outside [0, 1], expected KITTI 16-byte "
+                          "records (x, y, z, reflectance in [0, 1]); a nuScenes .pcd.bin "
+                          "(20-byte records) reads like this: use --cloud-format nuscenes"));
   }
 }
 }  // namespace
@@ -126,11 +126,16 @@ CloudFormat parse_cloud_format(const std::string& name) {
 
 std::string to_string(CloudFormat format) {
   switch (format) {
-    case CloudFormat::kKitti: return "kitti";
-    case CloudFormat::kNuscenes: return "nuscenes";
-    case CloudFormat::kPcd: return "pcd";
-    case CloudFormat::kPly: return "ply";
-    case CloudFormat::kAuto: break;
+    case CloudFormat::kKitti:
+      return "kitti";
+    case CloudFormat::kNuscenes:
+      return "nuscenes";
+    case CloudFormat::kPcd:
+      return "pcd";
+    case CloudFormat::kPly:
+      return "ply";
+    case CloudFormat::kAuto:
+      break;
   }
   return "auto";
 }
@@ -147,11 +152,12 @@ CloudFormat resolve_cloud_format(CloudFormat format, const fs::path& path) {
 PointCloud read_nuscenes_bin(const fs::path& path) {
   const int64_t num_bytes = scan_size(path);
   if (num_bytes % kNuscenesBytes != 0) {
-    throw FormatError(str(path.string(), ": ", num_bytes, " bytes is not a multiple of 20 "
-                               "(nuScenes x, y, z, intensity, ring as float32)",
-                               num_bytes % kBytesPerPoint == 0
-                                   ? "; it fits KITTI 16-byte records: use --cloud-format kitti"
-                                   : ""));
+    throw FormatError(str(path.string(), ": ", num_bytes,
+                          " bytes is not a multiple of 20 "
+                          "(nuScenes x, y, z, intensity, ring as float32)",
+                          num_bytes % kBytesPerPoint == 0
+                              ? "; it fits KITTI 16-byte records: use --cloud-format kitti"
+                              : ""));
   }
   check_scan_points(num_bytes, kNuscenesBytes, path);
   const int64_t n = num_bytes / kNuscenesBytes;
@@ -167,20 +173,20 @@ PointCloud read_nuscenes_bin(const fs::path& path) {
       if (!std::isfinite(r[k])) {
         static constexpr const char* kFields[] = {"x", "y", "z", "intensity", "ring"};
         throw FormatError(str(path.string(), ": point ", i, " has ", kFields[k], " = ", r[k],
-                                   ", expected finite values"));
+                              ", expected finite values"));
       }
       if (k < 3 && std::fabs(r[k]) > kMaxCoordinateM) {
         throw FormatError(str(path.string(), ": point ", i, " has ", "xyz"[k], " = ", r[k],
-                                   ", expected coordinates within +-", kMaxCoordinateM,
-                                   " m (a scan in metres)"));
+                              ", expected coordinates within +-", kMaxCoordinateM,
+                              " m (a scan in metres)"));
       }
     }
-    if (r[3] < 0.0f || r[3] > 255.0f || r[4] < 0.0f || r[4] > 255.0f ||
-        r[4] != std::floor(r[4])) {
+    if (r[3] < 0.0f || r[3] > 255.0f || r[4] < 0.0f || r[4] > 255.0f || r[4] != std::floor(r[4])) {
       throw FormatError(str(path.string(), ": point ", i, " has intensity ", r[3], " and ring ",
-                                 r[4], ", expected nuScenes intensity in [0, 255] and an integer "
-                                 "ring in [0, 255]; a KITTI scan (16-byte records) reads like "
-                                 "this: use --cloud-format kitti"));
+                            r[4],
+                            ", expected nuScenes intensity in [0, 255] and an integer "
+                            "ring in [0, 255]; a KITTI scan (16-byte records) reads like "
+                            "this: use --cloud-format kitti"));
     }
     a[4 * i + 0] = r[0];
     a[4 * i + 1] = r[1];

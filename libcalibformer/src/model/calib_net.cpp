@@ -2,18 +2,21 @@
 
 #include <torch/nn/functional/activation.h>
 
-#include "calibformer/tensor/se3.h"
 #include "calibformer/model/flops.h"
+#include "calibformer/tensor/se3.h"
 
 namespace calibformer::model {
 namespace {
 
-void report(ForwardObserver* observer, const std::string& stage, const std::string& name,
+void report(ForwardObserver* observer,
+            const std::string& stage,
+            const std::string& name,
             const torch::Tensor& value) {
   if (observer != nullptr) observer->on_feature(stage, name, value);
 }
 
-void report_stages(ForwardObserver* observer, const std::string& branch,
+void report_stages(ForwardObserver* observer,
+                   const std::string& branch,
                    const ResNetFeatures& features) {
   for (size_t i = 0; i < features.stages.size(); ++i) {
     report(observer, "backbones", branch + ".layer" + std::to_string(i + 1), features.stages[i]);
@@ -26,10 +29,10 @@ CalibNetImpl::CalibNetImpl(const config::ModelConfig& cfg) : cfg_(cfg) {
   cfg.validate();
   const auto& b = cfg.backbone;
   const bool transformer = cfg.regressor == config::RegressorType::kTransformer;
-  camera_backbone_ = register_module(
-      "camera_backbone", ResNet18(ResNet18Options(b.camera_channels).widths(b.widths)));
-  lidar_backbone_ = register_module(
-      "lidar_backbone", ResNet18(ResNet18Options(b.lidar_channels).widths(b.widths)));
+  camera_backbone_ = register_module("camera_backbone",
+                                     ResNet18(ResNet18Options(b.camera_channels).widths(b.widths)));
+  lidar_backbone_ = register_module("lidar_backbone",
+                                    ResNet18(ResNet18Options(b.lidar_channels).widths(b.widths)));
   if (transformer) {
     query_backbone_ = register_module(
         "query_backbone", ResNet18(ResNet18Options(b.camera_channels).widths(b.widths)));
@@ -37,8 +40,7 @@ CalibNetImpl::CalibNetImpl(const config::ModelConfig& cfg) : cfg_(cfg) {
   camera_dla_ = register_module("camera_dla", DlaNeck(cfg.dla, b.widths));
   lidar_dla_ = register_module("lidar_dla", DlaNeck(cfg.dla, b.widths));
   correlation_ = register_module("correlation", Correlation(cfg.correlation, cfg.dla.out_channels));
-  dense_ = register_module("dense",
-                           DenseBlock(cfg.dense, cfg.dense_input_channels(), cfg.d_model));
+  dense_ = register_module("dense", DenseBlock(cfg.dense, cfg.dense_input_channels(), cfg.d_model));
   if (cfg.encoder == config::EncoderType::kSwin) {
     encoder_ = register_module("encoder", SwinEncoder(cfg.swin, cfg.d_model));
   }
@@ -56,7 +58,8 @@ PoseOutput CalibNetImpl::forward(const torch::Tensor& camera, const torch::Tenso
   return forward_observed(camera, lidar, nullptr);
 }
 
-PoseOutput CalibNetImpl::forward_observed(const torch::Tensor& camera, const torch::Tensor& lidar,
+PoseOutput CalibNetImpl::forward_observed(const torch::Tensor& camera,
+                                          const torch::Tensor& lidar,
                                           ForwardObserver* observer) {
   const auto& b = cfg_.backbone;
   TORCH_CHECK(camera.dim() == 4 && camera.size(1) == b.camera_channels && lidar.dim() == 4 &&
@@ -64,8 +67,8 @@ PoseOutput CalibNetImpl::forward_observed(const torch::Tensor& camera, const tor
                   camera.sizes().slice(2) == lidar.sizes().slice(2) && camera.size(2) % 32 == 0 &&
                   camera.size(3) % 32 == 0,
               "CalibNet: expected camera [B, ", b.camera_channels, ", H, W] and lidar [B, ",
-              b.lidar_channels, ", H, W] with H, W divisible by 32, got ", camera.sizes(),
-              " and ", lidar.sizes());
+              b.lidar_channels, ", H, W] with H, W divisible by 32, got ", camera.sizes(), " and ",
+              lidar.sizes());
   ResNetFeatures cam, lid, query;
   {
     FlopStage stage("backbones");
@@ -92,11 +95,11 @@ PoseOutput CalibNetImpl::forward_observed(const torch::Tensor& camera, const tor
   torch::Tensor dense_in = f_corr;
   if (cfg_.correlation.geometry_features) {
     FlopStage stage("correlation");
-    const auto geometry = torch::cat(
-        {correlation_flow_features(f_corr, cfg_.correlation_heads(),
-                                   cfg_.correlation.max_displacement),
-         lidar_cell_depth(lidar, cfg_.feature_stride()).to(f_corr.dtype())},
-        1);
+    const auto geometry =
+        torch::cat({correlation_flow_features(f_corr, cfg_.correlation_heads(),
+                                              cfg_.correlation.max_displacement),
+                    lidar_cell_depth(lidar, cfg_.feature_stride()).to(f_corr.dtype())},
+                   1);
     report(observer, "correlation", "F_geometry", geometry);
     dense_in = torch::cat({f_corr, geometry}, 1);
   }
@@ -138,8 +141,8 @@ torch::Tensor CalibNetImpl::regress_features(const torch::Tensor& camera,
   FlopStage stage("decoder");
   // Camera-guided query initialisation: GAP of the query branch, projected to the query tokens.
   const auto pooled = query_stages.back().mean({2, 3});
-  const auto query = counted_linear(query_proj_, pooled).view({B, cfg_.decoder.num_queries,
-                                                              cfg_.d_model});
+  const auto query =
+      counted_linear(query_proj_, pooled).view({B, cfg_.decoder.num_queries, cfg_.d_model});
   report(observer, "decoder", "pose_query", query);
   const auto decoded = decoder_(query, memory, H, W);
   report(observer, "decoder", "decoded", decoded);

@@ -9,16 +9,17 @@
 
 namespace calibformer::model {
 
-torch::Tensor windowed_correlation(const torch::Tensor& query, const torch::Tensor& key,
-                                   int64_t num_heads, int64_t max_displacement) {
+torch::Tensor windowed_correlation(const torch::Tensor& query,
+                                   const torch::Tensor& key,
+                                   int64_t num_heads,
+                                   int64_t max_displacement) {
   TORCH_CHECK(query.dim() == 4 && key.sizes() == query.sizes(),
-              "windowed_correlation: query and key must be equal [B, C, H, W], got ",
-              query.sizes(), " and ", key.sizes());
-  TORCH_CHECK(num_heads >= 1 && query.size(1) % num_heads == 0,
-              "windowed_correlation: ", num_heads, " heads do not divide ", query.size(1),
-              " channels");
-  TORCH_CHECK(max_displacement >= 0, "windowed_correlation: max_displacement = ",
-              max_displacement, ", expected >= 0");
+              "windowed_correlation: query and key must be equal [B, C, H, W], got ", query.sizes(),
+              " and ", key.sizes());
+  TORCH_CHECK(num_heads >= 1 && query.size(1) % num_heads == 0, "windowed_correlation: ", num_heads,
+              " heads do not divide ", query.size(1), " channels");
+  TORCH_CHECK(max_displacement >= 0, "windowed_correlation: max_displacement = ", max_displacement,
+              ", expected >= 0");
   const int64_t B = query.size(0), C = query.size(1), H = query.size(2), W = query.size(3);
   const int64_t d = max_displacement, D = 2 * d + 1, dh = C / num_heads;
   // Channels-last, so that every product below reduces over the innermost, contiguous axis.
@@ -46,12 +47,13 @@ torch::Tensor windowed_correlation(const torch::Tensor& query, const torch::Tens
   return torch::stack(rows, 4).permute({0, 1, 4, 5, 2, 3}).reshape({B, num_heads * D * D, H, W});
 }
 
-torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num_heads,
+torch::Tensor correlation_flow_features(const torch::Tensor& f_corr,
+                                        int64_t num_heads,
                                         int64_t max_displacement) {
   const int64_t d = max_displacement, D = 2 * d + 1;
   TORCH_CHECK(d >= 1 && num_heads >= 1 && f_corr.dim() == 4 && f_corr.size(1) == num_heads * D * D,
-              "correlation_flow_features: expected F_corr [B, ", num_heads * D * D,
-              ", H, W] (", num_heads, " heads, d = ", d, " >= 1), got ", f_corr.sizes());
+              "correlation_flow_features: expected F_corr [B, ", num_heads * D * D, ", H, W] (",
+              num_heads, " heads, d = ", d, " >= 1), got ", f_corr.sizes());
   const int64_t B = f_corr.size(0), H = f_corr.size(2), W = f_corr.size(3);
   const auto p = torch::softmax(f_corr.view({B, num_heads, D, D, H, W}).flatten(2, 3), 2)
                      .view({B, num_heads, D, D, H, W});
@@ -62,7 +64,8 @@ torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num
   return torch::stack({ex, ey, peak}, 2).view({B, 3 * num_heads, H, W});
 }
 
-torch::Tensor correlation_cell_flow(const torch::Tensor& f_corr, int64_t num_heads,
+torch::Tensor correlation_cell_flow(const torch::Tensor& f_corr,
+                                    int64_t num_heads,
                                     int64_t max_displacement) {
   const auto g = correlation_flow_features(f_corr, num_heads, max_displacement);
   const int64_t B = g.size(0), H = g.size(2), W = g.size(3);
@@ -76,8 +79,8 @@ torch::Tensor correlation_cell_flow(const torch::Tensor& f_corr, int64_t num_hea
 }
 
 torch::Tensor lidar_cell_depth(const torch::Tensor& lidar, int64_t stride) {
-  TORCH_CHECK(lidar.dim() == 4 && lidar.size(1) >= 1 && stride >= 1 && lidar.size(2) % stride == 0 &&
-                  lidar.size(3) % stride == 0,
+  TORCH_CHECK(lidar.dim() == 4 && lidar.size(1) >= 1 && stride >= 1 &&
+                  lidar.size(2) % stride == 0 && lidar.size(3) % stride == 0,
               "lidar_cell_depth: expected a LiDAR image [B, C, H, W] with H, W divisible by ",
               stride, ", got ", lidar.sizes());
   namespace F = torch::nn::functional;
@@ -96,8 +99,8 @@ CorrelationImpl::CorrelationImpl(const config::CorrelationConfig& cfg, int64_t i
     : cfg_(cfg) {
   cfg.validate();
   if (cfg.mode == config::CorrelationMode::kMultiHead) {
-    const auto opts = torch::nn::Conv2dOptions(in_channels, cfg.num_heads * cfg.head_dim, 1)
-                          .bias(false);
+    const auto opts =
+        torch::nn::Conv2dOptions(in_channels, cfg.num_heads * cfg.head_dim, 1).bias(false);
     query_proj_ = register_module("query_proj", torch::nn::Conv2d(opts));
     key_proj_ = register_module("key_proj", torch::nn::Conv2d(opts));
   }

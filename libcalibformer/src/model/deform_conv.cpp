@@ -5,7 +5,6 @@
 
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
-
 #include <torch/nn/init.h>
 
 #include "calibformer/model/flops.h"
@@ -15,9 +14,14 @@ namespace {
 
 /// Bilinear corner (yc, xc) with weight w: flat row index into [B*G*H*W, Cg] and weight,
 /// zeroed outside the image. All tensors [B, L, K, G].
-void add_corner(const torch::Tensor& yc, const torch::Tensor& xc, const torch::Tensor& w,
-                const torch::Tensor& slab, int64_t height, int64_t width,
-                std::vector<torch::Tensor>& rows, std::vector<torch::Tensor>& weights) {
+void add_corner(const torch::Tensor& yc,
+                const torch::Tensor& xc,
+                const torch::Tensor& w,
+                const torch::Tensor& slab,
+                int64_t height,
+                int64_t width,
+                std::vector<torch::Tensor>& rows,
+                std::vector<torch::Tensor>& weights) {
   const auto valid = (yc >= 0) & (yc <= height - 1) & (xc >= 0) & (xc <= width - 1);
   const auto pos = yc.clamp(0, height - 1) * width + xc.clamp(0, width - 1);
   rows.push_back(slab + pos.to(torch::kLong));
@@ -38,7 +42,6 @@ torch::Tensor sample_columns_autograd(const torch::Tensor& table,
   return cols;
 }
 
-
 /// Sampling geometry shared by both paths.
 struct SampleGeometry {
   int64_t B, C, H, W, Ho, Wo, kh, kw, G;
@@ -49,8 +52,10 @@ struct SampleGeometry {
 };
 
 /// ATen path (any device, autograd through index_select): columns [B, L, K*C], order (k, g, cg).
-torch::Tensor sample_columns_aten(const torch::Tensor& input, const torch::Tensor& offset,
-                                  const torch::Tensor& mask, const SampleGeometry& s) {
+torch::Tensor sample_columns_aten(const torch::Tensor& input,
+                                  const torch::Tensor& offset,
+                                  const torch::Tensor& mask,
+                                  const SampleGeometry& s) {
   const int64_t B = s.B, G = s.G, K = s.K(), L = s.L(), H = s.H, W = s.W, Ho = s.Ho, Wo = s.Wo;
   const auto opts = offset.options();
   // Regular sampling grid p_k(y, x) as [L, K].
@@ -58,8 +63,10 @@ torch::Tensor sample_columns_aten(const torch::Tensor& input, const torch::Tenso
   const auto ox = torch::arange(Wo, opts).mul(s.sw).sub(s.pw);
   const auto ky = torch::arange(s.kh, opts).mul(s.dh).repeat_interleave(s.kw);
   const auto kx = torch::arange(s.kw, opts).mul(s.dw).repeat({s.kh});
-  const auto base_y = (oy.view({Ho, 1, 1}) + ky.view({1, 1, K})).expand({Ho, Wo, K}).reshape({L, K});
-  const auto base_x = (ox.view({1, Wo, 1}) + kx.view({1, 1, K})).expand({Ho, Wo, K}).reshape({L, K});
+  const auto base_y =
+      (oy.view({Ho, 1, 1}) + ky.view({1, 1, K})).expand({Ho, Wo, K}).reshape({L, K});
+  const auto base_x =
+      (ox.view({1, Wo, 1}) + kx.view({1, 1, K})).expand({Ho, Wo, K}).reshape({L, K});
 
   // Offsets [B, G, K, 2, L] -> [B, L, K, G, 2].
   const auto off = offset.view({B, G, K, 2, L}).permute({0, 4, 2, 1, 3});
@@ -122,8 +129,14 @@ Taps<T> taps_at(T py, T px, int64_t H, int64_t W) {
 
 /// The sampling point of output position l, tap k, group g.
 template <typename T>
-void point_of(const SampleGeometry& s, const T* off, int64_t b, int64_t g, int64_t k, int64_t l,
-              T* py, T* px) {
+void point_of(const SampleGeometry& s,
+              const T* off,
+              int64_t b,
+              int64_t g,
+              int64_t k,
+              int64_t l,
+              T* py,
+              T* px) {
   const int64_t K = s.K(), L = s.L();
   const int64_t y = l / s.Wo, x = l % s.Wo, ky = k / s.kw, kx = k % s.kw;
   const T* o = off + (((b * s.G + g) * K + k) * 2) * L + l;
@@ -133,8 +146,8 @@ void point_of(const SampleGeometry& s, const T* off, int64_t b, int64_t g, int64
 
 /// cols[b, l, k, g*Cg + cg] = mask * bilinear(table[b, :, g*Cg + cg], point).
 template <typename T>
-void sample_forward_cpu(const SampleGeometry& s, const T* table, const T* off, const T* mask,
-                        T* cols) {
+void sample_forward_cpu(
+    const SampleGeometry& s, const T* table, const T* off, const T* mask, T* cols) {
   const int64_t K = s.K(), L = s.L(), C = s.C, Cg = s.Cg(), HW = s.H * s.W;
   at::parallel_for(0, s.B * L, 16, [&](int64_t begin, int64_t end) {
     for (int64_t bl = begin; bl < end; ++bl) {
@@ -156,7 +169,8 @@ void sample_forward_cpu(const SampleGeometry& s, const T* table, const T* off, c
           const T* s2 = base + t.row[2] * C;
           const T* s3 = base + t.row[3] * C;
           const T w0 = m * t.w[0], w1 = m * t.w[1], w2 = m * t.w[2], w3 = m * t.w[3];
-          for (int64_t c = 0; c < Cg; ++c) dst[c] = w0 * s0[c] + w1 * s1[c] + w2 * s2[c] + w3 * s3[c];
+          for (int64_t c = 0; c < Cg; ++c)
+            dst[c] = w0 * s0[c] + w1 * s1[c] + w2 * s2[c] + w3 * s3[c];
         }
       }
     }
@@ -166,9 +180,15 @@ void sample_forward_cpu(const SampleGeometry& s, const T* table, const T* off, c
 /// Gradients of sample_forward_cpu: grad_table [B, HW, C] (scatter, one private copy per thread),
 /// grad_off [B, G, K, 2, L], grad_mask [B, G, K, L].
 template <typename T>
-void sample_backward_cpu(const SampleGeometry& s, const T* table, const T* off, const T* mask,
-                         const T* grad_cols, T* grad_table_per_thread, int64_t table_numel,
-                         T* grad_off, T* grad_mask) {
+void sample_backward_cpu(const SampleGeometry& s,
+                         const T* table,
+                         const T* off,
+                         const T* mask,
+                         const T* grad_cols,
+                         T* grad_table_per_thread,
+                         int64_t table_numel,
+                         T* grad_off,
+                         T* grad_mask) {
   const int64_t K = s.K(), L = s.L(), C = s.C, Cg = s.Cg(), HW = s.H * s.W;
   at::parallel_for(0, s.B * L, 16, [&](int64_t begin, int64_t end) {
     T* grad_table = grad_table_per_thread + at::get_thread_num() * table_numel;
@@ -203,7 +223,8 @@ void sample_backward_cpu(const SampleGeometry& s, const T* table, const T* off, 
             dot[c4] = acc;
           }
           const T hy = 1 - t.ly, hx = 1 - t.lx;
-          grad_mask[mk] = hy * hx * dot[0] + hy * t.lx * dot[1] + t.ly * hx * dot[2] + t.ly * t.lx * dot[3];
+          grad_mask[mk] =
+              hy * hx * dot[0] + hy * t.lx * dot[1] + t.ly * hx * dot[2] + t.ly * t.lx * dot[3];
           grad_off[ok] = m * (hx * (dot[2] - dot[0]) + t.lx * (dot[3] - dot[1]));
           grad_off[ok + L] = m * (hy * (dot[1] - dot[0]) + t.ly * (dot[3] - dot[2]));
         }
@@ -214,8 +235,10 @@ void sample_backward_cpu(const SampleGeometry& s, const T* table, const T* off, 
 
 /// Autograd Function around the CPU kernels: (input, offset, mask) -> columns [B, L, K*C].
 struct DeformSampleCpu : public torch::autograd::Function<DeformSampleCpu> {
-  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& input,
-                               const torch::Tensor& offset, const torch::Tensor& mask,
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx,
+                               const torch::Tensor& input,
+                               const torch::Tensor& offset,
+                               const torch::Tensor& mask,
                                std::vector<int64_t> geometry) {
     const SampleGeometry s = unpack(geometry);
     const auto table = input.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, C]
@@ -245,7 +268,8 @@ struct DeformSampleCpu : public torch::autograd::Function<DeformSampleCpu> {
                                     grad_tables.data_ptr<scalar_t>(), table.numel(),
                                     grad_off.data_ptr<scalar_t>(), grad_mask.data_ptr<scalar_t>());
     });
-    const auto grad_input = (threads == 1 ? grad_tables[0] : grad_tables.sum(0)).permute({0, 3, 1, 2});
+    const auto grad_input =
+        (threads == 1 ? grad_tables[0] : grad_tables.sum(0)).permute({0, 3, 1, 2});
     return {grad_input.contiguous(), grad_off, grad_mask, torch::Tensor()};
   }
 
@@ -253,16 +277,21 @@ struct DeformSampleCpu : public torch::autograd::Function<DeformSampleCpu> {
     return {s.B, s.C, s.H, s.W, s.Ho, s.Wo, s.kh, s.kw, s.G, s.sh, s.sw, s.ph, s.pw, s.dh, s.dw};
   }
   static SampleGeometry unpack(const std::vector<int64_t>& v) {
-    return {v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12], v[13], v[14]};
+    return {v[0], v[1], v[2],  v[3],  v[4],  v[5],  v[6], v[7],
+            v[8], v[9], v[10], v[11], v[12], v[13], v[14]};
   }
 };
 
 }  // namespace
 
-torch::Tensor deform_conv2d(const torch::Tensor& input, const torch::Tensor& offset,
-                            const torch::Tensor& weight, const torch::Tensor& bias,
-                            const torch::Tensor& mask, torch::ExpandingArray<2> stride,
-                            torch::ExpandingArray<2> padding, torch::ExpandingArray<2> dilation,
+torch::Tensor deform_conv2d(const torch::Tensor& input,
+                            const torch::Tensor& offset,
+                            const torch::Tensor& weight,
+                            const torch::Tensor& bias,
+                            const torch::Tensor& mask,
+                            torch::ExpandingArray<2> stride,
+                            torch::ExpandingArray<2> padding,
+                            torch::ExpandingArray<2> dilation,
                             DeformBackend backend) {
   TORCH_CHECK(input.dim() == 4, "deform_conv2d: input must be [B, C, H, W], got ", input.sizes());
   TORCH_CHECK(weight.dim() == 4 && weight.size(1) == input.size(1),
@@ -286,20 +315,35 @@ torch::Tensor deform_conv2d(const torch::Tensor& input, const torch::Tensor& off
   TORCH_CHECK(offset.scalar_type() == input.scalar_type() &&
                   (!mask.defined() || mask.scalar_type() == input.scalar_type()),
               "deform_conv2d: input, offset and mask must share a dtype");
-  const SampleGeometry s{B, C, H, W, Ho, Wo, kh, kw, G, (*stride)[0], (*stride)[1],
-                         (*padding)[0], (*padding)[1], (*dilation)[0], (*dilation)[1]};
+  const SampleGeometry s{B,
+                         C,
+                         H,
+                         W,
+                         Ho,
+                         Wo,
+                         kh,
+                         kw,
+                         G,
+                         (*stride)[0],
+                         (*stride)[1],
+                         (*padding)[0],
+                         (*padding)[1],
+                         (*dilation)[0],
+                         (*dilation)[1]};
   // The kernel is dispatched with AT_DISPATCH_FLOATING_TYPES: float and double.
-  const bool kernel = input.device().is_cpu() && offset.device().is_cpu() &&
-                      (input.scalar_type() == torch::kFloat || input.scalar_type() == torch::kDouble);
-  const bool use_kernel = backend == DeformBackend::kCpuKernel ||
-                          (backend == DeformBackend::kAuto && kernel);
+  const bool kernel =
+      input.device().is_cpu() && offset.device().is_cpu() &&
+      (input.scalar_type() == torch::kFloat || input.scalar_type() == torch::kDouble);
+  const bool use_kernel =
+      backend == DeformBackend::kCpuKernel || (backend == DeformBackend::kAuto && kernel);
   TORCH_CHECK(!(backend == DeformBackend::kCpuKernel && !kernel),
               "deform_conv2d: the CPU kernel needs float/double CPU tensors");
-  const auto cols = use_kernel
-                        ? DeformSampleCpu::apply(input, offset,
-                                                 mask.defined() ? mask : torch::ones({B, G * K, Ho, Wo}, offset.options()),
-                                                 DeformSampleCpu::pack(s))
-                        : sample_columns_aten(input, offset, mask, s);  // [B, L, K*C]
+  const auto cols =
+      use_kernel ? DeformSampleCpu::apply(
+                       input, offset,
+                       mask.defined() ? mask : torch::ones({B, G * K, Ho, Wo}, offset.options()),
+                       DeformSampleCpu::pack(s))
+                 : sample_columns_aten(input, offset, mask, s);  // [B, L, K*C]
   // weight [Co, C, kh, kw] -> [K*C, Co] in the column order (k, g, cg).
   const auto wmat = weight.view({Co, C, K}).permute({2, 1, 0}).reshape({K * C, Co});
   auto out = torch::matmul(cols, wmat);  // [B, L, Co]
@@ -312,12 +356,13 @@ DeformConv2dImpl::DeformConv2dImpl(const DeformConv2dOptions& o) : options_(o) {
   const int64_t k = o.kernel_size();
   weight = register_parameter("weight", torch::empty({o.out_channels(), o.in_channels(), k, k}));
   bias = register_parameter("bias", torch::zeros({o.out_channels()}));
-  conv_offset_mask_ = register_module(
-      "conv_offset_mask",
-      torch::nn::Conv2d(torch::nn::Conv2dOptions(o.in_channels(), 3 * o.deformable_groups() * k * k, k)
-                            .stride(o.stride())
-                            .padding(o.padding())
-                            .dilation(o.dilation())));
+  conv_offset_mask_ =
+      register_module("conv_offset_mask",
+                      torch::nn::Conv2d(torch::nn::Conv2dOptions(
+                                            o.in_channels(), 3 * o.deformable_groups() * k * k, k)
+                                            .stride(o.stride())
+                                            .padding(o.padding())
+                                            .dilation(o.dilation())));
   torch::NoGradGuard no_grad;
   // DCNv2 init: weight ~ U(-1/sqrt(n), 1/sqrt(n)), n = in_channels * k * k; offsets/masks zero.
   const double stdv = 1.0 / std::sqrt(static_cast<double>(o.in_channels() * k * k));

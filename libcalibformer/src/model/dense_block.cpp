@@ -9,7 +9,8 @@
 
 namespace calibformer::model {
 
-DenseBlockImpl::DenseBlockImpl(const config::DenseConfig& cfg, int64_t in_channels,
+DenseBlockImpl::DenseBlockImpl(const config::DenseConfig& cfg,
+                               int64_t in_channels,
                                int64_t out_channels) {
   cfg.validate();
   torch::nn::ModuleList layers;
@@ -25,8 +26,8 @@ DenseBlockImpl::DenseBlockImpl(const config::DenseConfig& cfg, int64_t in_channe
     channels += cfg.growth_rate;
   }
   register_module("layers", layers);
-  proj_ = register_module("proj", torch::nn::Conv2d(torch::nn::Conv2dOptions(channels,
-                                                                             out_channels, 1)));
+  proj_ = register_module("proj",
+                          torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, out_channels, 1)));
 }
 
 torch::Tensor DenseBlockImpl::forward(const torch::Tensor& x) {

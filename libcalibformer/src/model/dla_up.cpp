@@ -1,8 +1,8 @@
 #include "calibformer/model/dla_up.h"
 
-#include <c10/util/StringUtil.h>
 #include <cmath>
 
+#include <c10/util/StringUtil.h>
 #include <torch/nn/modules/activation.h>
 #include <torch/nn/modules/batchnorm.h>
 
@@ -47,7 +47,9 @@ torch::Tensor upsample_depthwise(const torch::Tensor& x, const torch::Tensor& we
     sizes[static_cast<size_t>(dim)] = h;
     return torch::cat({lo.expand(sizes), hi.expand(sizes)}, dim);
   };
-  const auto v = [&](int64_t dy, int64_t dx) { return shifted(dy, dx).reshape({B, C, H, 1, W, 1}); };
+  const auto v = [&](int64_t dy, int64_t dx) {
+    return shifted(dy, dx).reshape({B, C, H, 1, W, 1});
+  };
   const auto t_main = x.reshape({B, C, H, 1, W, 1});
   const auto t_rows = halves(v(-1, 0), v(1, 0), 3);  // [B, C, H, f, W, 1]
   const auto t_cols = halves(v(0, -1), v(0, 1), 5);  // [B, C, H, 1, W, f]
@@ -63,12 +65,12 @@ torch::Tensor upsample_depthwise(const torch::Tensor& x, const torch::Tensor& we
   return out.view({B, C, H * f, W * f});
 }
 
-DeformConvBlockImpl::DeformConvBlockImpl(int64_t in_channels, int64_t out_channels,
+DeformConvBlockImpl::DeformConvBlockImpl(int64_t in_channels,
+                                         int64_t out_channels,
                                          int64_t deformable_groups) {
-  conv_ = register_module(
-      "conv", DeformConv2d(DeformConv2dOptions(in_channels, out_channels, 3)
-                               .padding(1)
-                               .deformable_groups(deformable_groups)));
+  conv_ = register_module("conv", DeformConv2d(DeformConv2dOptions(in_channels, out_channels, 3)
+                                                   .padding(1)
+                                                   .deformable_groups(deformable_groups)));
   actf_ = register_module(
       "actf", torch::nn::Sequential(
                   torch::nn::BatchNorm2d(torch::nn::BatchNorm2dOptions(out_channels).momentum(0.1)),
@@ -79,8 +81,10 @@ torch::Tensor DeformConvBlockImpl::forward(const torch::Tensor& x) {
   return actf_->forward(conv_(x));
 }
 
-IDAUpImpl::IDAUpImpl(int64_t o, const std::vector<int64_t>& channels,
-                     const std::vector<int64_t>& up_factors, int64_t groups) {
+IDAUpImpl::IDAUpImpl(int64_t o,
+                     const std::vector<int64_t>& channels,
+                     const std::vector<int64_t>& up_factors,
+                     int64_t groups) {
   TORCH_CHECK(channels.size() == up_factors.size() && !channels.empty(),
               "IDAUp: channels and up_factors must have the same, nonzero length");
   if (channels[0] != o) proj0_ = register_module("proj_0", DeformConvBlock(channels[0], o, groups));
@@ -91,9 +95,11 @@ IDAUpImpl::IDAUpImpl(int64_t o, const std::vector<int64_t>& channels,
   for (size_t i = 1; i < channels.size(); ++i) {
     const int64_t f = up_factors[i];
     proj_.push_back(register_module(c10::str("proj_", i), DeformConvBlock(channels[i], o, groups)));
-    auto up = torch::nn::ConvTranspose2d(
-        torch::nn::ConvTranspose2dOptions(o, o, 2 * f).stride(f).padding(f / 2).groups(o).bias(
-            false));
+    auto up = torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(o, o, 2 * f)
+                                             .stride(f)
+                                             .padding(f / 2)
+                                             .groups(o)
+                                             .bias(false));
     fill_up_weights(up);
     up_.push_back(register_module(c10::str("up_", i), up));
     node_.push_back(register_module(c10::str("node_", i), DeformConvBlock(o, o, groups)));
@@ -146,9 +152,10 @@ DlaNeckImpl::DlaNeckImpl(const config::DlaConfig& cfg, const std::vector<int64_t
   const int64_t m = std::max<int64_t>(num_levels_ - 1, 1);
   std::vector<int64_t> up(static_cast<size_t>(m));
   for (int64_t i = 0; i < m; ++i) up[static_cast<size_t>(i)] = int64_t{1} << i;
-  ida_up_ = register_module(
-      "ida_up", IDAUp(cfg.out_channels, std::vector<int64_t>(channels.begin(), channels.begin() + m),
-                      up, cfg.deformable_groups));
+  ida_up_ =
+      register_module("ida_up", IDAUp(cfg.out_channels,
+                                      std::vector<int64_t>(channels.begin(), channels.begin() + m),
+                                      up, cfg.deformable_groups));
 }
 
 torch::Tensor DlaNeckImpl::forward(const std::vector<torch::Tensor>& stages) {

@@ -14,8 +14,11 @@ struct ShapeRecorder : ForwardObserver {
   }
 };
 
-void print_tree(const torch::nn::Module& module, const std::string& name, int64_t depth,
-                int64_t max_depth, std::ostringstream& out) {
+void print_tree(const torch::nn::Module& module,
+                const std::string& name,
+                int64_t depth,
+                int64_t max_depth,
+                std::ostringstream& out) {
   out << std::string(static_cast<size_t>(2 * depth), ' ') << name << " (" << module.name()
       << "): " << count_parameters(module) << " params\n";
   if (depth >= max_depth) return;
@@ -49,10 +52,10 @@ ModelSummary summarize_model(CalibNet& net, const config::CalibConfig& cfg, int6
   const bool was_training = net->is_training();
   net->eval();
   torch::NoGradGuard no_grad;
-  const auto cam = torch::zeros({1, cfg.model.backbone.camera_channels, cfg.input.net_height,
-                                 cfg.input.net_width});
-  const auto lidar = torch::zeros({1, cfg.model.backbone.lidar_channels, cfg.input.net_height,
-                                   cfg.input.net_width});
+  const auto cam = torch::zeros(
+      {1, cfg.model.backbone.camera_channels, cfg.input.net_height, cfg.input.net_width});
+  const auto lidar = torch::zeros(
+      {1, cfg.model.backbone.lidar_channels, cfg.input.net_height, cfg.input.net_width});
   ShapeRecorder recorder;
   recorder.shapes = &summary.feature_shapes;
   summary.feature_shapes.emplace_back("input.camera", cam.sizes().vec());

@@ -17,7 +17,8 @@ MultiHeadAttentionImpl::MultiHeadAttentionImpl(int64_t dim, int64_t num_heads)
   out_proj_ = register_module("out_proj", torch::nn::Linear(dim, dim));
 }
 
-torch::Tensor MultiHeadAttentionImpl::forward(const torch::Tensor& query, const torch::Tensor& key,
+torch::Tensor MultiHeadAttentionImpl::forward(const torch::Tensor& query,
+                                              const torch::Tensor& key,
                                               const torch::Tensor& value) {
   const int64_t B = query.size(0), Nq = query.size(1), Nk = key.size(1), C = query.size(2);
   const int64_t hd = C / num_heads_;
@@ -42,7 +43,8 @@ DecoderLayerImpl::DecoderLayerImpl(int64_t dim, const config::DecoderConfig& cfg
   norm3_ = register_module("norm3", torch::nn::LayerNorm(ln));
 }
 
-torch::Tensor DecoderLayerImpl::forward(const torch::Tensor& tgt, const torch::Tensor& memory,
+torch::Tensor DecoderLayerImpl::forward(const torch::Tensor& tgt,
+                                        const torch::Tensor& memory,
                                         const torch::Tensor& memory_pos) {
   auto x = norm1_(tgt + self_attn_(tgt, tgt, tgt));
   x = norm2_(x + multihead_attn_(x, memory + memory_pos, memory));
@@ -71,15 +73,17 @@ PoseDecoderImpl::PoseDecoderImpl(const config::DecoderConfig& cfg, int64_t dim) 
   register_module("layers", layers);
 }
 
-torch::Tensor PoseDecoderImpl::forward(const torch::Tensor& query, const torch::Tensor& memory,
-                                       int64_t height, int64_t width) {
-  TORCH_CHECK(memory.dim() == 3 && memory.size(1) == height * width &&
-                  query.dim() == 3 && query.size(2) == memory.size(2),
+torch::Tensor PoseDecoderImpl::forward(const torch::Tensor& query,
+                                       const torch::Tensor& memory,
+                                       int64_t height,
+                                       int64_t width) {
+  TORCH_CHECK(memory.dim() == 3 && memory.size(1) == height * width && query.dim() == 3 &&
+                  query.size(2) == memory.size(2),
               "PoseDecoder: expected query [B, Nq, C] and memory [B, ", height * width,
               ", C], got ", query.sizes(), " and ", memory.sizes());
   const auto pos = counted_linear(
-      pos_fc2_, torch::relu(counted_linear(pos_fc1_, token_positions(height, width,
-                                                                      memory.options()))));
+      pos_fc2_,
+      torch::relu(counted_linear(pos_fc1_, token_positions(height, width, memory.options()))));
   auto x = query;
   for (auto& layer : layers_) x = layer(x, memory, pos.unsqueeze(0));
   return x;

@@ -9,8 +9,9 @@ namespace calibformer::model {
 
 torch::Tensor canonical_unit_quaternion(const torch::Tensor& q) {
   const auto unit = q / q.pow(2).sum(-1, true).clamp_min(1e-24).sqrt();
-  const auto sign = torch::where(unit.narrow(-1, 0, 1) < 0, -torch::ones_like(unit.narrow(-1, 0, 1)),
-                                 torch::ones_like(unit.narrow(-1, 0, 1)));
+  const auto sign =
+      torch::where(unit.narrow(-1, 0, 1) < 0, -torch::ones_like(unit.narrow(-1, 0, 1)),
+                   torch::ones_like(unit.narrow(-1, 0, 1)));
   return unit * sign;
 }
 
@@ -32,8 +33,8 @@ PoseHeadImpl::PoseHeadImpl(const config::HeadConfig& cfg, int64_t in_dim) {
 PoseOutput PoseHeadImpl::forward(const torch::Tensor& x) {
   PoseOutput out;
   out.translation = counted_linear(t2_, torch::relu(counted_linear(t1_, x)));
-  out.rotation = canonical_unit_quaternion(
-      counted_linear(q2_, torch::relu(counted_linear(q1_, x))));
+  out.rotation =
+      canonical_unit_quaternion(counted_linear(q2_, torch::relu(counted_linear(q1_, x))));
   return out;
 }
 

@@ -1,10 +1,10 @@
 #include "calibformer/model/resnet.h"
 
-#include <c10/util/StringUtil.h>
 #include <fstream>
 #include <iterator>
 #include <set>
 
+#include <c10/util/StringUtil.h>
 #include <torch/nn/functional/activation.h>
 #include <torch/nn/functional/pooling.h>
 #include <torch/serialize.h>
@@ -100,12 +100,13 @@ void load_resnet18_weights(ResNet18& net, const std::filesystem::path& path) {
   try {
     value = torch::pickle_load(bytes);
   } catch (const c10::Error& e) {
-    throw FormatError(c10::str(path.string(), ": not a torch.save file: ",
-                               e.what_without_backtrace()));
+    throw FormatError(
+        c10::str(path.string(), ": not a torch.save file: ", e.what_without_backtrace()));
   }
   if (!value.isGenericDict()) {
-    throw FormatError(c10::str(path.string(), ": expected a dict of tensors (save with "
-                                              "torch.save(dict(model.state_dict()), f))"));
+    throw FormatError(c10::str(path.string(),
+                               ": expected a dict of tensors (save with "
+                               "torch.save(dict(model.state_dict()), f))"));
   }
   std::map<std::string, torch::Tensor> loaded;
   for (const auto& kv : value.toGenericDict()) {
@@ -124,8 +125,8 @@ void load_resnet18_weights(ResNet18& net, const std::filesystem::path& path) {
       throw FormatError(c10::str(path.string(), ": missing key '", t.key(), "'"));
     }
     if (it->second.sizes() != t.value().sizes()) {
-      throw FormatError(c10::str(path.string(), ": '", t.key(), "' has shape ",
-                                 it->second.sizes(), ", expected ", t.value().sizes()));
+      throw FormatError(c10::str(path.string(), ": '", t.key(), "' has shape ", it->second.sizes(),
+                                 ", expected ", t.value().sizes()));
     }
     t.value().copy_(it->second);
     used.insert(t.key());

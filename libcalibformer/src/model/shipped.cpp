@@ -1,9 +1,9 @@
 #include "calibformer/model/shipped.h"
 
-#include <c10/util/StringUtil.h>
-
-#include <nlohmann/json.hpp>
 #include <sstream>
+
+#include <c10/util/StringUtil.h>
+#include <nlohmann/json.hpp>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"

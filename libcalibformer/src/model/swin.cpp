@@ -14,7 +14,8 @@
 namespace calibformer::model {
 namespace {
 
-/// Region label of each row (or column) of the shifted map: Swin's slices (0, -w), (-w, -s), (-s, end).
+/// Region label of each row (or column) of the shifted map: Swin's slices (0, -w), (-w, -s), (-s,
+/// end).
 torch::Tensor region_labels(int64_t n, int64_t window, int64_t shift) {
   auto labels = torch::zeros({n}, torch::kLong);
   if (shift > 0) {
@@ -35,8 +36,12 @@ torch::Tensor relative_position_index(int64_t w) {
 
 }  // namespace
 
-torch::Tensor shifted_window_mask(int64_t height, int64_t width, int64_t window, int64_t shift_h,
-                                  int64_t shift_w, const torch::TensorOptions& options) {
+torch::Tensor shifted_window_mask(int64_t height,
+                                  int64_t width,
+                                  int64_t window,
+                                  int64_t shift_h,
+                                  int64_t shift_w,
+                                  const torch::TensorOptions& options) {
   const auto labels = (region_labels(height, window, shift_h).view({height, 1}) * 3 +
                        region_labels(width, window, shift_w).view({1, width}));
   const auto win = window_partition(labels.view({1, height, width, 1}), window).squeeze(-1);
@@ -52,8 +57,9 @@ torch::Tensor window_partition(const torch::Tensor& x, int64_t w) {
 
 torch::Tensor window_reverse(const torch::Tensor& windows, int64_t w, int64_t H, int64_t W) {
   const int64_t C = windows.size(2);
-  return windows.view({-1, H / w, W / w, w, w, C}).permute({0, 1, 3, 2, 4, 5}).reshape(
-      {-1, H, W, C});
+  return windows.view({-1, H / w, W / w, w, w, C})
+      .permute({0, 1, 3, 2, 4, 5})
+      .reshape({-1, H, W, C});
 }
 
 WindowAttentionImpl::WindowAttentionImpl(int64_t dim, int64_t window, int64_t num_heads)
@@ -61,15 +67,17 @@ WindowAttentionImpl::WindowAttentionImpl(int64_t dim, int64_t window, int64_t nu
   qkv_ = register_module("qkv", torch::nn::Linear(dim, 3 * dim));
   proj_ = register_module("proj", torch::nn::Linear(dim, dim));
   relative_position_bias_table_ = register_parameter(
-      "relative_position_bias_table",
-      torch::randn({(2 * window - 1) * (2 * window - 1), num_heads}).mul_(0.02).clamp_(-0.04, 0.04));
+      "relative_position_bias_table", torch::randn({(2 * window - 1) * (2 * window - 1), num_heads})
+                                          .mul_(0.02)
+                                          .clamp_(-0.04, 0.04));
   relative_position_index_ =
       register_buffer("relative_position_index", relative_position_index(window).view({-1}));
 }
 
 torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& mask) {
   const int64_t Bw = x.size(0), N = x.size(1), C = x.size(2), hd = C / num_heads_;
-  const auto qkv = counted_linear(qkv_, x).view({Bw, N, 3, num_heads_, hd}).permute({2, 0, 3, 1, 4});
+  const auto qkv =
+      counted_linear(qkv_, x).view({Bw, N, 3, num_heads_, hd}).permute({2, 0, 3, 1, 4});
   const auto q = qkv[0] / std::sqrt(static_cast<double>(hd)), k = qkv[1], v = qkv[2];
   auto attn = counted_matmul(q, k.transpose(-2, -1));  // [Bw, heads, N, N]
   const auto bias = relative_position_bias_table_.index_select(0, relative_position_index_)
@@ -103,9 +111,8 @@ torch::Tensor SwinBlockImpl::forward(const torch::Tensor& x) {
   const int64_t sh = window_ >= H ? 0 : shift_, sw = window_ >= W ? 0 : shift_;
   auto y = norm1_(x);
   if (sh > 0 || sw > 0) y = torch::roll(y, {-sh, -sw}, {1, 2});
-  const auto mask = (sh > 0 || sw > 0)
-                        ? shifted_window_mask(H, W, window_, sh, sw, x.options())
-                        : torch::Tensor();
+  const auto mask = (sh > 0 || sw > 0) ? shifted_window_mask(H, W, window_, sh, sw, x.options())
+                                       : torch::Tensor();
   y = window_reverse(attn_(window_partition(y, window_), mask), window_, H, W);
   if (sh > 0 || sw > 0) y = torch::roll(y, {sh, sw}, {1, 2});
   const auto z = x + y;

@@ -1,10 +1,10 @@
 #include "calibformer/model/weights.h"
 
-#include <c10/util/StringUtil.h>
 #include <cstring>
 #include <utility>
 #include <vector>
 
+#include <c10/util/StringUtil.h>
 #include <torch/nn/module.h>
 
 #include "calibformer/config/config_io.h"
@@ -47,15 +47,17 @@ void require_inside_storage(const torch::Tensor& t, const std::string& what, con
 
 /// One tensor of a module (a parameter or a buffer) and what the file holds for it.
 struct StoredTensor {
-  std::string name;       ///< dotted, as named_parameters() names it
-  torch::Tensor target;   ///< the module's tensor
-  torch::Tensor stored;   ///< the file's; undefined when the entry is absent
+  std::string name;      ///< dotted, as named_parameters() names it
+  torch::Tensor target;  ///< the module's tensor
+  torch::Tensor stored;  ///< the file's; undefined when the entry is absent
 };
 
 /// Reads a module's entries as Module::save wrote them (its own parameters and buffers, then
 /// each child in a nested archive of its name), without binding anything yet.
-void read_module_entries(torch::nn::Module& module, torch::serialize::InputArchive& archive,
-                         const std::string& prefix, const fs::path& path,
+void read_module_entries(torch::nn::Module& module,
+                         torch::serialize::InputArchive& archive,
+                         const std::string& prefix,
+                         const fs::path& path,
                          std::vector<StoredTensor>* out) {
   const auto read = [&](const std::string& key, const torch::Tensor& target, bool is_buffer) {
     StoredTensor e{prefix + key, target, {}};
@@ -146,8 +148,8 @@ torch::serialize::InputArchive open_checkpoint(const fs::path& path) {
   try {
     archive.load_from(path.string());
   } catch (const c10::Error& e) {
-    throw FormatError(c10::str(path.string(), ": not a readable checkpoint (",
-                               e.what_without_backtrace(), ")"));
+    throw FormatError(
+        c10::str(path.string(), ": not a readable checkpoint (", e.what_without_backtrace(), ")"));
   } catch (const std::exception& e) {
     // TorchScript reports a corrupt code/ entry as torch::jit::ErrorReport, not as c10::Error.
     const std::string what = e.what();
@@ -158,7 +160,8 @@ torch::serialize::InputArchive open_checkpoint(const fs::path& path) {
 }
 
 torch::Tensor read_checkpoint_tensor(torch::serialize::InputArchive& archive,
-                                     const std::string& key, const fs::path& path) {
+                                     const std::string& key,
+                                     const fs::path& path) {
   torch::Tensor t;
   bool found = false;
   try {
@@ -215,7 +218,8 @@ config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archi
   return parse_checkpoint_config(read_checkpoint_config_text(archive, path), path);
 }
 
-void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& model_archive,
+void load_checkpoint_weights(CalibNet& net,
+                             torch::serialize::InputArchive& model_archive,
                              const fs::path& path) {
   std::vector<StoredTensor> entries;
   read_module_entries(*net, model_archive, "", path, &entries);

@@ -32,18 +32,24 @@ std::string coarse_sigma(const CheckResult& c, const CheckOptions& o) {
 
 const char* to_string(Verdict v) {
   switch (v) {
-    case Verdict::kOk: return "ok";
-    case Verdict::kDrifted: return "drifted";
-    case Verdict::kUndetermined: break;
+    case Verdict::kOk:
+      return "ok";
+    case Verdict::kDrifted:
+      return "drifted";
+    case Verdict::kUndetermined:
+      break;
   }
   return "undetermined";
 }
 
 int exit_code(Verdict v) {
   switch (v) {
-    case Verdict::kOk: return 0;
-    case Verdict::kDrifted: return 3;
-    case Verdict::kUndetermined: break;
+    case Verdict::kOk:
+      return 0;
+    case Verdict::kDrifted:
+      return 3;
+    case Verdict::kUndetermined:
+      break;
   }
   return 4;
 }
@@ -94,14 +100,14 @@ CheckResult assess_check(const RefineResult& r, bool translation_refined, const 
   if (r_deg > o.drift_r_deg || (translation_refined && t_cm > o.drift_t_cm)) {
     c.verdict = Verdict::kDrifted;
     c.reason = str("the best alignment lies ", t_cm, " cm / ", r_deg,
-                   " deg from the calibration (thresholds ", o.drift_t_cm, " cm / ",
-                   o.drift_r_deg, " deg)");
+                   " deg from the calibration (thresholds ", o.drift_t_cm, " cm / ", o.drift_r_deg,
+                   " deg)");
     return c;
   }
   c.verdict = Verdict::kOk;
-  c.reason = str("the best alignment lies ", t_cm, " cm / ", r_deg,
-                 " deg from the calibration, within ", o.drift_t_cm, " cm / ", o.drift_r_deg,
-                 " deg");
+  c.reason =
+      str("the best alignment lies ", t_cm, " cm / ", r_deg, " deg from the calibration, within ",
+          o.drift_t_cm, " cm / ", o.drift_r_deg, " deg");
   return c;
 }
 

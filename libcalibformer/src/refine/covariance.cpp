@@ -8,8 +8,8 @@
 
 namespace calibformer::refine {
 
-Eigen::MatrixXd scaled_covariance(ceres::Problem& problem, const double* x, int n,
-                                  double final_cost, int threads) {
+Eigen::MatrixXd scaled_covariance(
+    ceres::Problem& problem, const double* x, int n, double final_cost, int threads) {
   Eigen::MatrixXd out = Eigen::MatrixXd::Constant(n, n, NAN);
   const int m = problem.NumResiduals();
   const int free = problem.ParameterBlockTangentSize(x);  // n less the held components

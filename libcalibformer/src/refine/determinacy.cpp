@@ -15,13 +15,14 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr uint64_t kProbeTag = 0x50524F4245ULL;  // "PROBE"
 
 /// The far optimum that scores best (nullptr when none is far).
-const Optimum* best_rival(const Vector6d& xi, const std::vector<Optimum>& optima,
+const Optimum* best_rival(const Vector6d& xi,
+                          const std::vector<Optimum>& optima,
                           const DeterminacyOptions& options) {
   const Optimum* rival = nullptr;
   for (const Optimum& o : optima) {
     const Vector6d d = o.xi - xi;
-    const bool far = d.head<3>().norm() > options.rival_m ||
-                     d.tail<3>().norm() * kRadToDeg > options.rival_deg;
+    const bool far =
+        d.head<3>().norm() > options.rival_m || d.tail<3>().norm() * kRadToDeg > options.rival_deg;
     if (far && (rival == nullptr || o.score > rival->score)) rival = &o;
   }
   return rival;
@@ -31,7 +32,8 @@ const Optimum* best_rival(const Vector6d& xi, const std::vector<Optimum>& optima
 
 void DeterminacyOptions::validate() const {
   auto check = [](bool ok, const char* field, double value, const char* expected) {
-    if (!ok) throw ConfigError(str("refine.determinacy.", field, " = ", value, ", expected ", expected));
+    if (!ok)
+      throw ConfigError(str("refine.determinacy.", field, " = ", value, ", expected ", expected));
   };
   check(probes >= 8 && probes <= 1000, "probes", probes, "in [8, 1000]");
   check(min_edge_samples >= 0, "min_edge_samples", min_edge_samples, ">= 0");
@@ -46,7 +48,9 @@ void DeterminacyOptions::validate() const {
   check(rival_share >= 0.0 && rival_share <= 1.0, "rival_share", rival_share, "in [0, 1]");
 }
 
-std::vector<double> probe_scores(const Vector6d& centre, const Vector6d& bounds, int probes,
+std::vector<double> probe_scores(const Vector6d& centre,
+                                 const Vector6d& bounds,
+                                 int probes,
                                  const std::function<double(const Vector6d&)>& score_of) {
   core::KeyedRng rng(0, {kProbeTag});
   std::vector<double> scores;
@@ -58,8 +62,11 @@ std::vector<double> probe_scores(const Vector6d& centre, const Vector6d& bounds,
   return scores;
 }
 
-Determinacy assess_determinacy(const Vector6d& xi, double score, int64_t edge_samples,
-                               bool uses_edges, const std::vector<double>& probes,
+Determinacy assess_determinacy(const Vector6d& xi,
+                               double score,
+                               int64_t edge_samples,
+                               bool uses_edges,
+                               const std::vector<double>& probes,
                                const std::vector<Optimum>& optima,
                                const DeterminacyOptions& options) {
   options.validate();
@@ -73,7 +80,8 @@ Determinacy assess_determinacy(const Vector6d& xi, double score, int64_t edge_sa
   d.probe_spread = deviation.empty() ? 0.0 : 1.4826 * core::upper_median(deviation);
   const double height = score - d.probe_median;
   d.prominence = d.probe_spread > 0.0 ? height / d.probe_spread : (height > 0.0 ? INFINITY : 0.0);
-  d.relative_height = d.probe_median > 0.0 ? height / d.probe_median : (height > 0.0 ? INFINITY : 0.0);
+  d.relative_height =
+      d.probe_median > 0.0 ? height / d.probe_median : (height > 0.0 ? INFINITY : 0.0);
   const Optimum* rival = best_rival(xi, optima, options);
   d.rival_score = rival ? rival->score : NAN;
   if (rival) {

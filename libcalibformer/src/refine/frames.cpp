@@ -1,17 +1,16 @@
 #include "calibformer/refine/frames.h"
 
-#include <Eigen/Geometry>
-
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <atomic>
 #include <exception>
 #include <map>
 #include <mutex>
 #include <system_error>
 #include <thread>
 
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
 #include "calibformer/core/check.h"
@@ -53,14 +52,14 @@ cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reas
       const cv::Size size = io::read_png_size(path);
       if (size.width > max_side || size.height > max_side) {
         *reason = str(path.string(), ": image is ", size.width, "x", size.height,
-                           " px, larger than the ", max_side, "x", max_side, " px accepted");
+                      " px, larger than the ", max_side, "x", max_side, " px accepted");
         return {};
       }
     }
     cv::Mat rgb = io::read_image_rgb(path);
     if (rgb.cols > max_side || rgb.rows > max_side) {
-      *reason = str(path.string(), ": image is ", rgb.cols, "x", rgb.rows,
-                         " px, larger than the ", max_side, "x", max_side, " px accepted");
+      *reason = str(path.string(), ": image is ", rgb.cols, "x", rgb.rows, " px, larger than the ",
+                    max_side, "x", max_side, " px accepted");
       return {};
     }
     // Fewer than 8 grey levels between the darkest and brightest value: a covered lens, a
@@ -74,7 +73,7 @@ cv::Mat read_checked_image(const fs::path& path, int max_side, std::string* reas
     }
     if (max_value - min_value < kMinContrast) {
       *reason = str(path.string(), ": uniform image (every value within ", min_value, " to ",
-                         max_value, "): nothing to align");
+                    max_value, "): nothing to align");
       return {};
     }
     return rgb;
@@ -89,7 +88,10 @@ constexpr float kMinSweepExtentM = 1.0f;
 
 /// Reads one of the source's scans into a Scan; false and the reason when it cannot be read or
 /// is no sweep.
-bool read_scan(const FrameSource& source, const fs::path& path, double min_range_m, Scan* scan,
+bool read_scan(const FrameSource& source,
+               const fs::path& path,
+               double min_range_m,
+               Scan* scan,
                std::string* reason) {
   try {
     const auto rows = read_source_scan(source, path);
@@ -99,8 +101,8 @@ bool read_scan(const FrameSource& source, const fs::path& path, double min_range
     for (const auto& p : scan->points) box.extend(p);
     if (!scan->points.empty() && box.sizes().maxCoeff() < kMinSweepExtentM) {
       *reason = str(path.string(), ": all ", scan->points.size(), " returns lie within a ",
-                         box.sizes().maxCoeff(), " m box, expected a LiDAR sweep (at least ",
-                         kMinSweepExtentM, " m across)");
+                    box.sizes().maxCoeff(), " m box, expected a LiDAR sweep (at least ",
+                    kMinSweepExtentM, " m across)");
       return false;
     }
     return true;
@@ -122,7 +124,9 @@ int64_t points_in_view(const Scan& scan, const geometry::Pose& T, const camera::
 /// Why `camera` cannot describe an image of cols x rows px; empty when it can. A pinhole (a
 /// rectified camera's calibration, which names no image size) takes the image's size; a lens
 /// model is tied to the size it was calibrated at, and its principal point must lie in it.
-std::string camera_mismatch(const camera::Camera& camera, const fs::path& image, int cols,
+std::string camera_mismatch(const camera::Camera& camera,
+                            const fs::path& image,
+                            int cols,
                             int rows) {
   if (!camera.is_pinhole() && (camera.width() != cols || camera.height() != rows)) {
     return str(image.string(), ": image is ", cols, "x", rows, " px, but the ",
@@ -155,7 +159,8 @@ void set_velocity(const Vector6d& velocity, const IcpResult& icp, FrameMotion* m
 
 /// De-skews `scan` with the velocity from ICP against its neighbour (two rounds: the second on
 /// de-skewed scans). Returns what was done.
-FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
+FrameMotion deskew_with_neighbour(const FrameSource& source,
+                                  Scan& scan,
                                   const PrepareOptions& options) {
   FrameMotion m;
   m.name = source.name;
@@ -185,8 +190,9 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
     }
     T = icp.T_target_source;
     // The motion from this scan to the neighbour, as a velocity of this scan's sensor.
-    velocity = source.neighbour_dt_s > 0 ? velocity_from_motion(T, source.neighbour_dt_s)
-                                         : velocity_from_motion(T.inverse(), -source.neighbour_dt_s);
+    velocity = source.neighbour_dt_s > 0
+                   ? velocity_from_motion(T, source.neighbour_dt_s)
+                   : velocity_from_motion(T.inverse(), -source.neighbour_dt_s);
     scan = raw;
     deskew_scan(scan, velocity, timing);
     if (round > 0) break;
@@ -196,8 +202,8 @@ FrameMotion deskew_with_neighbour(const FrameSource& source, Scan& scan,
       m.compensated = true;
       set_velocity(velocity, icp, &m);
       m.note = str("already motion-compensated: its range steps by ", m.seam_step_m,
-                        " m where the sweep starts and ends, as de-skewing would make it (",
-                        m.deskew_step_m, " m); left as stored");
+                   " m where the sweep starts and ends, as de-skewing would make it (",
+                   m.deskew_step_m, " m); left as stored");
       return m;
     }
     neighbour = raw_neighbour;  // the second ICP round aligns the de-skewed pair
@@ -227,7 +233,9 @@ void write_scan(const fs::path& path, const Scan& scan) {
   io::write_velodyne_bin(path, rows);
 }
 
-void write_compensated_scan(const fs::path& cloud, const fs::path& out, const Vector6d& velocity,
+void write_compensated_scan(const fs::path& cloud,
+                            const fs::path& out,
+                            const Vector6d& velocity,
                             const ScanTiming& timing) {
   const auto rows = io::read_scan(cloud);
   Scan scan = make_scan(rows, 0.0);
@@ -247,10 +255,11 @@ std::pair<int64_t, int64_t> parse_frame_range(const std::string& text) {
   } catch (const std::exception&) {
     a = b = -1;
   }
-  if (colon == std::string::npos || used_a != colon || used_b != text.size() - colon - 1 ||
-      a < 0 || b <= a) {
-    throw ConfigError(str("--frames ", text, ": expected A:B with 0 <= A < B (0-based, B "
-                               "excluded)"));
+  if (colon == std::string::npos || used_a != colon || used_b != text.size() - colon - 1 || a < 0 ||
+      b <= a) {
+    throw ConfigError(str("--frames ", text,
+                          ": expected A:B with 0 <= A < B (0-based, B "
+                          "excluded)"));
   }
   return {a, b};
 }
@@ -263,8 +272,8 @@ std::vector<FrameSource> list_sequence_frames(const fs::path& sequence,
   for (const auto& d : {sequence, image_dir, cloud_dir}) {
     if (!fs::is_directory(d)) {
       throw IoError(str("--sequence: '", d.string(),
-                             "' is not a folder (expected a KITTI odometry sequence with "
-                             "image_2/ and velodyne/)"));
+                        "' is not a folder (expected a KITTI odometry sequence with "
+                        "image_2/ and velodyne/)"));
     }
   }
   return list_folder_frames(image_dir, cloud_dir, sequence / "times.txt", selection, period_s,
@@ -291,8 +300,10 @@ std::vector<std::string> frame_names(const std::map<std::string, fs::path>& imag
 class FrameClock {
  public:
   /// @throws ConfigError naming times_path when its lines fit neither rule.
-  FrameClock(const std::vector<std::string>& names, std::vector<double> times,
-             const fs::path& times_path, double period_s)
+  FrameClock(const std::vector<std::string>& names,
+             std::vector<double> times,
+             const fs::path& times_path,
+             double period_s)
       : times_(std::move(times)), frames_(names.size()), period_s_(period_s) {
     // Each frame's number: the number its name is, or its position where some name is not one.
     for (const auto& name : names) {
@@ -308,13 +319,13 @@ class FrameClock {
       numbers_.push_back(i);
     }
     if (times_.empty() || times_.size() == names.size()) return;
-    const auto last = static_cast<size_t>(
-        std::max_element(numbers_.begin(), numbers_.end()) - numbers_.begin());  // names.size() > 0
+    const auto last = static_cast<size_t>(std::max_element(numbers_.begin(), numbers_.end()) -
+                                          numbers_.begin());  // names.size() > 0
     if (!numbered || numbers_[last] >= static_cast<int64_t>(times_.size())) {
-      throw ConfigError(str(
-          times_path.string(), ": ", times_.size(), " times for ", names.size(), " frames",
-          numbered ? str(" numbered up to ", names[last]) : std::string(" not numbered"),
-          "; expected one line a frame, or a line for every frame number"));
+      throw ConfigError(
+          str(times_path.string(), ": ", times_.size(), " times for ", names.size(), " frames",
+              numbered ? str(" numbered up to ", names[last]) : std::string(" not numbered"),
+              "; expected one line a frame, or a line for every frame number"));
     }
   }
 
@@ -335,8 +346,10 @@ class FrameClock {
 /// The scan of the frame next to frame i in time (after it, else before it), within 1 s, for
 /// the de-skewing; `s` keeps none where there is none.
 void attach_neighbour(const std::vector<std::string>& names,
-                      const std::map<std::string, fs::path>& clouds, const FrameClock& clock,
-                      int64_t i, FrameSource* s) {
+                      const std::map<std::string, fs::path>& clouds,
+                      const FrameClock& clock,
+                      int64_t i,
+                      FrameSource* s) {
   const auto n = static_cast<int64_t>(names.size());
   for (const int64_t j : {i + 1, i - 1}) {
     if (j < 0 || j >= n || !clouds.count(names[static_cast<size_t>(j)])) continue;
@@ -350,9 +363,11 @@ void attach_neighbour(const std::vector<std::string>& names,
 
 }  // namespace
 
-std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs::path& cloud_dir,
+std::vector<FrameSource> list_folder_frames(const fs::path& image_dir,
+                                            const fs::path& cloud_dir,
                                             const fs::path& times_path,
-                                            const SequenceSelection& selection, double period_s,
+                                            const SequenceSelection& selection,
+                                            double period_s,
                                             std::vector<RejectedFrame>* rejected) {
   for (const auto& d : {image_dir, cloud_dir}) {
     if (!fs::is_directory(d)) {
@@ -361,15 +376,16 @@ std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs:
     }
   }
   const auto images = files_by_stem(image_dir, is_image_file);
-  const auto clouds = files_by_stem(cloud_dir, [](const fs::path& p) { return p.extension() == ".bin"; });
+  const auto clouds =
+      files_by_stem(cloud_dir, [](const fs::path& p) { return p.extension() == ".bin"; });
   const std::vector<std::string> names = frame_names(images, clouds);
   std::vector<double> times;
   if (!times_path.empty() && fs::exists(times_path)) times = io::read_kitti_times(times_path);
   const auto n = static_cast<int64_t>(names.size());
   const auto [begin, end] = selection.range.value_or(std::make_pair(int64_t{0}, n));
   if (n == 0 || end > n) {
-    throw ConfigError(str("--frames ", begin, ":", end, ": '", image_dir.string(), "' has ", n,
-                          " frames"));
+    throw ConfigError(
+        str("--frames ", begin, ":", end, ": '", image_dir.string(), "' has ", n, " frames"));
   }
   const FrameClock clock(names, std::move(times), times_path, period_s);
   const int64_t count = std::min(end - begin, selection.max_frames);
@@ -378,8 +394,8 @@ std::vector<FrameSource> list_folder_frames(const fs::path& image_dir, const fs:
     const int64_t i = begin + (k * (end - begin)) / count;
     const std::string& name = names[static_cast<size_t>(i)];
     if (!images.count(name) || !clouds.count(name)) {
-      const fs::path missing = images.count(name) ? cloud_dir / (name + ".bin")
-                                                  : image_dir / (name + ".png");
+      const fs::path missing =
+          images.count(name) ? cloud_dir / (name + ".bin") : image_dir / (name + ".png");
       rejected->push_back({name, str("missing ", missing.string())});
       continue;
     }
@@ -400,8 +416,10 @@ struct FrameOutcome {
   double features_s = 0.0, motion_s = 0.0;
 };
 
-FrameOutcome prepare_frame(const FrameSource& source, const camera::Camera& calibrated,
-                           const geometry::Pose& T_start, const PrepareOptions& options) {
+FrameOutcome prepare_frame(const FrameSource& source,
+                           const camera::Camera& calibrated,
+                           const geometry::Pose& T_start,
+                           const PrepareOptions& options) {
   FrameOutcome out;
   auto t0 = Clock::now();
   std::string reason;
@@ -409,16 +427,14 @@ FrameOutcome prepare_frame(const FrameSource& source, const camera::Camera& cali
   Scan scan;
   if (!rgb.empty()) read_scan(source, source.cloud, options.lidar.min_range_m, &scan, &reason);
   if (reason.empty()) reason = camera_mismatch(calibrated, source.image, rgb.cols, rgb.rows);
-  const camera::Camera camera =
-      reason.empty() && calibrated.is_pinhole()
-          ? camera::Camera::pinhole(calibrated.K(), rgb.cols, rgb.rows)
-          : calibrated;
+  const camera::Camera camera = reason.empty() && calibrated.is_pinhole()
+                                    ? camera::Camera::pinhole(calibrated.K(), rgb.cols, rgb.rows)
+                                    : calibrated;
   if (reason.empty()) {
     const int64_t seen = points_in_view(scan, T_start, camera);
     if (seen < options.min_points_in_view) {
       reason = str(source.cloud.string(), ": ", seen, " LiDAR points in view of ",
-                        source.image.string(), " (expected at least ", options.min_points_in_view,
-                        ")");
+                   source.image.string(), " (expected at least ", options.min_points_in_view, ")");
     }
   }
   out.features_s += seconds_since(t0);
@@ -468,10 +484,10 @@ void reject_other_image_sizes(std::vector<FrameOutcome>* outcomes) {
     if (!o.frame) continue;
     const cv::Size size = size_of(*o.frame);
     if (size == common) continue;
-    o.rejected = RejectedFrame{o.frame->name,
-                               str("image is ", size.width, "x", size.height,
-                                        " px, the other frames' ", common.width, "x",
-                                        common.height, " px: one calibration describes one camera")};
+    o.rejected = RejectedFrame{
+        o.frame->name,
+        str("image is ", size.width, "x", size.height, " px, the other frames' ", common.width, "x",
+            common.height, " px: one calibration describes one camera")};
     o.frame.reset();
     o.motion.reset();
   }
@@ -479,7 +495,8 @@ void reject_other_image_sizes(std::vector<FrameOutcome>* outcomes) {
 
 }  // namespace
 
-std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T,
+std::vector<uint8_t> view_mask(const Scan& scan,
+                               const geometry::Pose& T,
                                const camera::Camera& camera) {
   const int width = camera.width(), height = camera.height();
   const double margin_u = 0.2 * width, margin_v = 0.2 * height;
@@ -524,8 +541,10 @@ void release_features(PreparedFrames* prepared) {
   }
 }
 
-PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const camera::Camera& camera,
-                              const geometry::Pose& T_start, const PrepareOptions& options,
+PreparedFrames prepare_frames(const std::vector<FrameSource>& sources,
+                              const camera::Camera& camera,
+                              const geometry::Pose& T_start,
+                              const PrepareOptions& options,
                               const std::function<void(int64_t)>& progress) {
   options.image.validate();
   options.lidar.validate();

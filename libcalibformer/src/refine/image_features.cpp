@@ -71,25 +71,24 @@ void ImageFeatureOptions::validate() const {
   for (size_t i = 0; i < edge_widths_px.size(); ++i) {
     if (!(edge_widths_px[i] > 0.0) || !std::isfinite(edge_widths_px[i])) {
       throw ConfigError(str("refine.edge_widths_px[", i, "] = ", edge_widths_px[i],
-                                 ", expected a finite width > 0 px"));
+                            ", expected a finite width > 0 px"));
     }
   }
   if (!(pre_blur_sigma_px >= 0.0) || !(field_smoothing_px >= 0.0) || !(grey_blur_ratio >= 0.0)) {
     throw ConfigError(str("refine blur: pre_blur_sigma_px = ", pre_blur_sigma_px,
-                               ", field_smoothing_px = ", field_smoothing_px,
-                               ", grey_blur_ratio = ", grey_blur_ratio, ", expected >= 0"));
+                          ", field_smoothing_px = ", field_smoothing_px,
+                          ", grey_blur_ratio = ", grey_blur_ratio, ", expected >= 0"));
   }
   if (!(edge_percentile > 0.0 && edge_percentile < 1.0)) {
-    throw ConfigError(
-        str("refine.edge_percentile = ", edge_percentile, ", expected in (0, 1)"));
+    throw ConfigError(str("refine.edge_percentile = ", edge_percentile, ", expected in (0, 1)"));
   }
 }
 
 cv::Mat inverse_distance_transform(const cv::Mat& edge, double decay) {
   CALIBFORMER_CHECK(edge.type() == CV_32FC1 && edge.isContinuous(),
-              "inverse_distance_transform: expected a continuous CV_32FC1 map");
+                    "inverse_distance_transform: expected a continuous CV_32FC1 map");
   CALIBFORMER_CHECK(decay > 0.0 && decay < 1.0, "inverse_distance_transform: decay = ", decay,
-              ", expected in (0, 1)");
+                    ", expected in (0, 1)");
   cv::Mat field = edge.clone();
   const auto gamma = static_cast<float>(decay);
   auto* data = field.ptr<float>();
@@ -98,7 +97,9 @@ cv::Mat inverse_distance_transform(const cv::Mat& edge, double decay) {
   return field;
 }
 
-void edge_strength(const cv::Mat& grey, double pre_blur_sigma_px, double percentile,
+void edge_strength(const cv::Mat& grey,
+                   double pre_blur_sigma_px,
+                   double percentile,
                    cv::Mat out[2]) {
   cv::Mat blurred, gx, gy, magnitude;
   gaussian_blur(grey, blurred, pre_blur_sigma_px);
@@ -119,8 +120,7 @@ ImageBase compute_image_base(const cv::Mat& rgb, const ImageFeatureOptions& opti
   cv::cvtColor(rgb, luma, cv::COLOR_RGB2GRAY);
   cv::equalizeHist(luma, luma);
   luma.convertTo(base.grey, CV_32F, 1.0 / 255.0);
-  edge_strength(base.grey, options.pre_blur_sigma_px, options.edge_percentile,
-                base.edge_strength);
+  edge_strength(base.grey, options.pre_blur_sigma_px, options.edge_percentile, base.edge_strength);
   return base;
 }
 
@@ -141,8 +141,8 @@ ImageFeatures compute_image_features(const cv::Mat& rgb, const ImageFeatureOptio
   for (int k = 0; k < 2; ++k) {
     for (auto& level : f.levels) {
       const double decay = std::exp(-1.0 / level.edge_width_px);
-      gaussian_blur(inverse_distance_transform(base.edge_strength[k], decay),
-                    level.edge_field[k], options.field_smoothing_px);
+      gaussian_blur(inverse_distance_transform(base.edge_strength[k], decay), level.edge_field[k],
+                    options.field_smoothing_px);
     }
     base.edge_strength[k].release();
   }

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <numeric>
 
-
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/order_stats.h"
@@ -18,7 +17,7 @@ constexpr double kDegToRad = M_PI / 180.0;
 struct EdgeSink {
   const Scan& scan;
   const LidarFeatureOptions& options;
-  double cos_max_gap;  ///< of the pairs it is considering (along a ring or across rings)
+  double cos_max_gap;       ///< of the pairs it is considering (along a ring or across rings)
   float reflectance_scale;  ///< the scan's 95th reflectance percentile
   const std::vector<uint8_t>& in_view;  ///< empty: every return
   std::vector<EdgeSample>* samples;
@@ -41,8 +40,8 @@ struct EdgeSink {
   /// (-1 when there is none): a continuous surface seen at a grazing angle steps in range as
   /// much beyond the pair as within it, an occlusion boundary does not; likewise a reflectance
   /// gradient against the border of a lane marking.
-  void consider(int64_t a, int64_t b, int64_t a_out, int64_t b_out,
-                EdgeOrientation orientation) const {
+  void consider(
+      int64_t a, int64_t b, int64_t a_out, int64_t b_out, EdgeOrientation orientation) const {
     if ((!seen(a) && !seen(b)) || !close(a, b)) return;
     const float ra = at(a).norm(), rb = at(b).norm();
     const float near = std::min(ra, rb);
@@ -62,11 +61,12 @@ struct EdgeSink {
     if (jump > std::max(0.1F, 0.02F * near)) return;
     const float contrast = std::fabs(refl(a) - refl(b)) / reflectance_scale;
     if (contrast < options.reflectance_contrast) return;
-    const float beyond = std::max(step_beyond(a, a_out, reflectance),
-                                  step_beyond(b, b_out, reflectance)) / reflectance_scale;
+    const float beyond =
+        std::max(step_beyond(a, a_out, reflectance), step_beyond(b, b_out, reflectance)) /
+        reflectance_scale;
     if (contrast <= options.jump_contrast * beyond) return;
-    samples->push_back({0.5F * (at(a) + at(b)), options.reflectance_weight * std::min(1.0F, contrast),
-                        orientation, true});
+    samples->push_back({0.5F * (at(a) + at(b)),
+                        options.reflectance_weight * std::min(1.0F, contrast), orientation, true});
   }
 };
 
@@ -115,7 +115,8 @@ void LidarFeatureOptions::validate() const {
   check(min_jump_m > 0.0 && std::isfinite(min_jump_m), "min_jump_m", min_jump_m, "> 0");
   check(relative_jump >= 0.0 && relative_jump < 1.0, "relative_jump", relative_jump, "in [0, 1)");
   check(max_gap_deg > 0.0 && max_gap_deg < 90.0, "max_gap_deg", max_gap_deg, "in (0, 90)");
-  check(min_neighbours >= 0 && min_neighbours <= 20, "min_neighbours", min_neighbours, "in [0, 20]");
+  check(min_neighbours >= 0 && min_neighbours <= 20, "min_neighbours", min_neighbours,
+        "in [0, 20]");
   check(coherence_deg > 0.0 && coherence_deg < 30.0, "coherence_deg", coherence_deg, "in (0, 30)");
   check(reflectance_contrast >= 0.0 && std::isfinite(reflectance_contrast), "reflectance_contrast",
         reflectance_contrast, ">= 0 (0: no reflectance edges)");
@@ -126,7 +127,8 @@ void LidarFeatureOptions::validate() const {
   check(gap_steps >= 1.0 && gap_steps <= 20.0, "gap_steps", gap_steps, "in [1, 20]");
   check(gap_steps_across >= 1.0 && gap_steps_across <= 5.0, "gap_steps_across", gap_steps_across,
         "in [1, 5]");
-  check(jump_contrast >= 0.0 && std::isfinite(jump_contrast), "jump_contrast", jump_contrast, ">= 0");
+  check(jump_contrast >= 0.0 && std::isfinite(jump_contrast), "jump_contrast", jump_contrast,
+        ">= 0");
 }
 
 double azimuth_step_rad(const Scan& scan) {
@@ -135,8 +137,8 @@ double azimuth_step_rad(const Scan& scan) {
     for (int64_t i = scan.ring_begin[k] + 1; i < scan.ring_begin[k + 1]; ++i) {
       const auto& a = scan.points[static_cast<size_t>(i - 1)];
       const auto& b = scan.points[static_cast<size_t>(i)];
-      const double d = std::fabs(std::remainder(std::atan2(b.y(), b.x()) - std::atan2(a.y(), a.x()),
-                                                2.0 * M_PI));
+      const double d = std::fabs(
+          std::remainder(std::atan2(b.y(), b.x()) - std::atan2(a.y(), a.x()), 2.0 * M_PI));
       if (d > 0.0) steps.push_back(d);
     }
   }
@@ -157,19 +159,21 @@ SensorGaps sensor_gaps(const Scan& scan, const LidarFeatureOptions& options) {
   return g;
 }
 
-std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOptions& options,
+std::vector<EdgeSample> find_depth_edges(const Scan& scan,
+                                         const LidarFeatureOptions& options,
                                          const std::vector<uint8_t>& in_view) {
   return find_depth_edges(scan, options, sensor_gaps(scan, options), in_view);
 }
 
-std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOptions& options,
+std::vector<EdgeSample> find_depth_edges(const Scan& scan,
+                                         const LidarFeatureOptions& options,
                                          const SensorGaps& gaps,
                                          const std::vector<uint8_t>& in_view) {
   std::vector<EdgeSample> samples;
   std::vector<float> reflectance = scan.reflectance;
   const float reflectance_scale = reflectance.empty() ? 0.0F : core::percentile(reflectance, 0.95);
-  const EdgeSink sink{scan, options, std::cos(gaps.along_ring_rad), reflectance_scale, in_view,
-                      &samples};
+  const EdgeSink sink{scan,    options, std::cos(gaps.along_ring_rad), reflectance_scale,
+                      in_view, &samples};
   for (int64_t k = 0; k < scan.num_rings(); ++k) {
     const int64_t begin = scan.ring_begin[k], end = scan.ring_begin[k + 1];
     for (int64_t i = begin + 1; i < end; ++i) {
@@ -178,13 +182,14 @@ std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOpt
     }
   }
   if (!gaps.pairs_across_rings) return samples;
-  const EdgeSink across{scan, options, std::cos(gaps.across_rings_rad), reflectance_scale,
+  const EdgeSink across{scan,    options, std::cos(gaps.across_rings_rad), reflectance_scale,
                         in_view, &samples};
   const std::vector<double> elevation = ring_elevations(scan);
   std::vector<int64_t> order(elevation.size());
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](int64_t a, int64_t b) { return elevation[static_cast<size_t>(a)] > elevation[static_cast<size_t>(b)]; });
+  std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
+    return elevation[static_cast<size_t>(a)] > elevation[static_cast<size_t>(b)];
+  });
   std::vector<RingIndex> rings;
   for (const int64_t k : order) rings.push_back(index_ring(scan, k, in_view));
   auto azimuth = [](const Eigen::Vector3f& p) { return std::atan2(p.y(), p.x()); };
@@ -197,9 +202,8 @@ std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOpt
       // The lasers of a spinning sensor sit at different heights, so two rings of nearly the
       // same angle cross near the sensor: where ring k + 1 is seen above ring k, the two are
       // not neighbours there, and their range difference on the road is no edge.
-      if (options.require_local_order &&
-          elevation_of(scan.points[static_cast<size_t>(j)]) >=
-              elevation_of(scan.points[static_cast<size_t>(i)])) {
+      if (options.require_local_order && elevation_of(scan.points[static_cast<size_t>(j)]) >=
+                                             elevation_of(scan.points[static_cast<size_t>(i)])) {
         continue;
       }
       const int64_t above = k > 0 ? nearest_in_azimuth(rings[k - 1], a) : -1;
@@ -219,7 +223,8 @@ std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
 }
 
 std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
-                                       const LidarFeatureOptions& options, double window) {
+                                       const LidarFeatureOptions& options,
+                                       double window) {
   if (options.min_neighbours <= 0) return samples;
   // Sorted by azimuth, neighbours are found in a window of the sorted order.
   std::vector<std::pair<double, size_t>> by_azimuth;
@@ -241,8 +246,8 @@ std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
       for (size_t step = 1; visited + 1 < n && found < options.min_neighbours; ++step) {
         ++visited;
         const size_t j = (k + n + static_cast<size_t>(side) * step) % n;
-        const double gap = std::fabs(std::remainder(by_azimuth[j].first - by_azimuth[k].first,
-                                                    2.0 * M_PI));
+        const double gap =
+            std::fabs(std::remainder(by_azimuth[j].first - by_azimuth[k].first, 2.0 * M_PI));
         if (gap > window) break;
         const EdgeSample& o = samples[by_azimuth[j].second];
         if (o.orientation != s.orientation) continue;
@@ -256,12 +261,13 @@ std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
   return out;
 }
 
-LidarFeatures extract_lidar_features(const Scan& scan, const std::vector<uint8_t>& in_view,
+LidarFeatures extract_lidar_features(const Scan& scan,
+                                     const std::vector<uint8_t>& in_view,
                                      const LidarFeatureOptions& options) {
   options.validate();
   CALIBFORMER_CHECK(in_view.empty() || in_view.size() == scan.points.size(),
-              "extract_lidar_features: ", in_view.size(), " view flags for ",
-              scan.points.size(), " returns");
+                    "extract_lidar_features: ", in_view.size(), " view flags for ",
+                    scan.points.size(), " returns");
   LidarFeatures f;
   f.gaps = sensor_gaps(scan, options);
   f.rings = scan.num_rings();

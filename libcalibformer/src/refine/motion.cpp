@@ -4,10 +4,9 @@
 #include <cmath>
 #include <unordered_map>
 
-#include <nanoflann.hpp>
-
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <nanoflann.hpp>
 
 #include "calibformer/core/check.h"
 #include "calibformer/core/order_stats.h"
@@ -25,8 +24,8 @@ struct Cloud {
     return false;
   }
 };
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Cloud>,
-                                                   Cloud, 3, uint32_t>;
+using KdTree = nanoflann::
+    KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Cloud>, Cloud, 3, uint32_t>;
 
 /// One centroid per occupied voxel, of the returns within the range gate.
 std::vector<Eigen::Vector3f> voxel_centroids(const std::vector<Eigen::Vector3f>& points,
@@ -106,8 +105,8 @@ std::vector<double> stored_return_times(const Scan& scan, const ScanTiming& timi
   std::vector<double> near;
   for (size_t i = 0; i < scan.points.size(); ++i) {
     const auto& p = scan.points[i];
-    const double d = std::remainder(std::atan2(p.y(), p.x()) - timing.reference_azimuth_rad,
-                                    2.0 * M_PI);
+    const double d =
+        std::remainder(std::atan2(p.y(), p.x()) - timing.reference_azimuth_rad, 2.0 * M_PI);
     if (std::fabs(d) <= kNearReferenceRad) near.push_back(scan.time_s[i]);
   }
   double reference = 0.0;
@@ -193,16 +192,16 @@ double estimate_seam_azimuth(const Scan& scan) {
 
 IcpResult icp_point_to_plane(const std::vector<Eigen::Vector3f>& source,
                              const std::vector<Eigen::Vector3f>& target,
-                             const geometry::Pose& init, const IcpOptions& options) {
+                             const geometry::Pose& init,
+                             const IcpOptions& options) {
   Cloud tgt{voxel_centroids(target, options)};
   const std::vector<Eigen::Vector3f> src = voxel_centroids(source, options);
   CALIBFORMER_CHECK(src.size() >= 100 && tgt.points.size() >= 100,
-              "icp_point_to_plane: too few points after voxel reduction (source ", src.size(),
-              ", target ", tgt.points.size(), ", expected >= 100)");
+                    "icp_point_to_plane: too few points after voxel reduction (source ", src.size(),
+                    ", target ", tgt.points.size(), ", expected >= 100)");
   KdTree tree(3, tgt, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   tree.buildIndex();
-  const std::vector<Eigen::Vector3f> normals =
-      planar_normals(tgt, tree, options.normal_neighbours);
+  const std::vector<Eigen::Vector3f> normals = planar_normals(tgt, tree, options.normal_neighbours);
   IcpResult result;
   result.T_target_source = init;
   for (const double gate : options.max_distances_m) {

@@ -5,6 +5,7 @@
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+
 #include "objectives_impl.h"
 
 namespace calibformer::refine {
@@ -18,24 +19,28 @@ Objective parse_objective(const std::string& name) {
 
 std::string objective_name(Objective objective) {
   switch (objective) {
-    case Objective::kEdges: return "edges";
-    case Objective::kNid: return "nid";
-    case Objective::kBoth: return "both";
+    case Objective::kEdges:
+      return "edges";
+    case Objective::kNid:
+      return "nid";
+    case Objective::kBoth:
+      return "both";
   }
   return "both";
 }
 
 std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale) {
   CALIBFORMER_CHECK(terms.level != nullptr && !terms.edge_points.empty(),
-              "make_edge_cost: a frame needs its level and at least one edge sample");
+                    "make_edge_cost: a frame needs its level and at least one edge sample");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::EdgeFunctor, ceres::DYNAMIC, 6>>(
       new detail::EdgeFunctor(terms, scale), static_cast<int>(terms.edge_points.size()));
 }
 
-std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms, int bins,
+std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms,
+                                                   int bins,
                                                    double scale) {
   CALIBFORMER_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
-              "make_nid_cost: a frame needs its level and one intensity per point");
+                    "make_nid_cost: a frame needs its level and one intensity per point");
   CALIBFORMER_CHECK(bins >= 2, "make_nid_cost: bins = ", bins, ", expected >= 2");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::NidFunctor, 1, 6>>(
       new detail::NidFunctor(terms, bins, scale));

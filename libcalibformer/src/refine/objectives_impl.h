@@ -7,6 +7,7 @@
 #include <ceres/jet.h>
 
 #include "calibformer/refine/objectives.h"
+
 #include "update_impl.h"
 
 namespace calibformer::refine::detail {
@@ -26,8 +27,12 @@ double real_part(const ceres::Jet<T, N>& x) {
 /// model's field of view (for a pinhole: depth <= 1 mm) or its pixel outside the image. A pinhole
 /// projects with K's own arithmetic, (fx x + skew y) / z + cx.
 template <typename T>
-bool project(const camera::Camera& camera, int width, int height,
-             const Eigen::Matrix<T, 3, 1>& p, T* u, T* v) {
+bool project(const camera::Camera& camera,
+             int width,
+             int height,
+             const Eigen::Matrix<T, 3, 1>& p,
+             T* u,
+             T* v) {
   if (camera.is_pinhole()) {
     if (!(real_part(p.z()) > 1e-3)) return false;
     *u = (camera.fx() * p.x() + camera.skew() * p.y()) / p.z() + camera.cx();
@@ -97,8 +102,7 @@ class NidFunctor {
       : terms_(terms),
         bins_(bins),
         scale_(scale),
-        grid_(terms.level->grey.ptr<float>(), 0, terms.level->grey.rows, 0,
-              terms.level->grey.cols),
+        grid_(terms.level->grey.ptr<float>(), 0, terms.level->grey.rows, 0, terms.level->grey.cols),
         grey_(grid_) {
     for (const float y : terms.nid_intensity) {
       double w[4];

@@ -20,15 +20,18 @@ struct Stamped {
 };
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 /// The folder's frame files, sorted by name. @throws IoError when it is no folder.
-std::vector<fs::path> frame_files(const fs::path& dir, bool (*keep)(const fs::path&),
-                                  const char* flag, const char* what) {
+std::vector<fs::path> frame_files(const fs::path& dir,
+                                  bool (*keep)(const fs::path&),
+                                  const char* flag,
+                                  const char* what) {
   if (!fs::is_directory(dir)) {
-    throw IoError(str(flag, " '", dir.string(), "': no such folder (expected a folder of ", what,
-                      ")"));
+    throw IoError(
+        str(flag, " '", dir.string(), "': no such folder (expected a folder of ", what, ")"));
   }
   std::vector<fs::path> out;
   for (const auto& entry : fs::directory_iterator(dir)) {
@@ -101,8 +104,10 @@ FrameSource make_source(const Stamped& image, const std::vector<Stamped>& scans,
 }
 
 /// Time pairing (rules 1 and 2 of the file comment).
-PairedFrames pair_by_time(std::vector<Stamped> images, std::vector<Stamped> scans,
-                          PairingMethod method, const PairingOptions& options) {
+PairedFrames pair_by_time(std::vector<Stamped> images,
+                          std::vector<Stamped> scans,
+                          PairingMethod method,
+                          const PairingOptions& options) {
   PairedFrames out;
   out.method = method;
   images = without_duplicates(std::move(images), &out.skipped);
@@ -114,10 +119,10 @@ PairedFrames pair_by_time(std::vector<Stamped> images, std::vector<Stamped> scan
     const double gap = std::fabs(scans[k].time - images[i].time);
     const std::string name = frame_stem(images[i].path);
     if (gap > max_gap) {
-      out.skipped.push_back({name, str(images[i].path.string(), ": the nearest scan, ",
-                                       scans[k].path.string(), ", is ", gap * 1000.0,
-                                       " ms away (more than --max-pair-gap-ms ",
-                                       options.max_pair_gap_ms, ")")});
+      out.skipped.push_back(
+          {name, str(images[i].path.string(), ": the nearest scan, ", scans[k].path.string(),
+                     ", is ", gap * 1000.0, " ms away (more than --max-pair-gap-ms ",
+                     options.max_pair_gap_ms, ")")});
       continue;
     }
     const auto taken = image_of_scan.find(k);
@@ -130,9 +135,8 @@ PairedFrames pair_by_time(std::vector<Stamped> images, std::vector<Stamped> scan
     const size_t loser = nearer ? other : i;
     if (nearer) taken->second = i;
     out.skipped.push_back({frame_stem(images[loser].path),
-                           str(images[loser].path.string(), ": its scan ",
-                               scans[k].path.string(), " is nearer to ",
-                               images[nearer ? i : other].path.string())});
+                           str(images[loser].path.string(), ": its scan ", scans[k].path.string(),
+                               " is nearer to ", images[nearer ? i : other].path.string())});
   }
   std::vector<std::pair<size_t, size_t>> pairs;  // image, scan; in image time order
   for (const auto& [k, i] : image_of_scan) pairs.emplace_back(i, k);
@@ -145,8 +149,10 @@ PairedFrames pair_by_time(std::vector<Stamped> images, std::vector<Stamped> scan
 }
 
 /// Rule 3: the i-th image with the i-th scan.
-PairedFrames pair_by_index(const std::vector<fs::path>& images, const std::vector<fs::path>& scans,
-                           const fs::path& image_dir, const fs::path& scan_dir) {
+PairedFrames pair_by_index(const std::vector<fs::path>& images,
+                           const std::vector<fs::path>& scans,
+                           const fs::path& image_dir,
+                           const fs::path& scan_dir) {
   if (images.size() != scans.size()) {
     throw ConfigError(str("--images '", image_dir.string(), "' holds ", images.size(),
                           " images and --scans '", scan_dir.string(), "' ", scans.size(),
@@ -156,7 +162,8 @@ PairedFrames pair_by_index(const std::vector<fs::path>& images, const std::vecto
   PairedFrames out;
   out.method = PairingMethod::kIndex;
   std::vector<Stamped> stamped;
-  for (size_t i = 0; i < scans.size(); ++i) stamped.push_back({scans[i], 0.1 * static_cast<double>(i)});
+  for (size_t i = 0; i < scans.size(); ++i)
+    stamped.push_back({scans[i], 0.1 * static_cast<double>(i)});
   for (size_t i = 0; i < images.size(); ++i) {
     out.sources.push_back(make_source({images[i], 0.0}, stamped, i));
   }
@@ -182,9 +189,12 @@ void select_frames(const SequenceSelection& selection, PairedFrames* p) {
 
 const char* to_string(PairingMethod method) {
   switch (method) {
-    case PairingMethod::kTimestamps: return "timestamps in the file names";
-    case PairingMethod::kTimesFiles: return "times.txt";
-    case PairingMethod::kIndex: break;
+    case PairingMethod::kTimestamps:
+      return "timestamps in the file names";
+    case PairingMethod::kTimesFiles:
+      return "times.txt";
+    case PairingMethod::kIndex:
+      break;
   }
   return "sorted index";
 }
@@ -215,7 +225,8 @@ std::string frame_stem(const fs::path& path) {
 
 std::optional<double> stem_time_s(const std::string& stem) {
   size_t start = stem.size();
-  while (start > 0 && (std::isdigit(static_cast<unsigned char>(stem[start - 1])) || stem[start - 1] == '.')) {
+  while (start > 0 &&
+         (std::isdigit(static_cast<unsigned char>(stem[start - 1])) || stem[start - 1] == '.')) {
     --start;
   }
   const std::string t = stem.substr(start);
@@ -239,7 +250,8 @@ std::optional<double> stem_time_s(const std::string& stem) {
   return std::nullopt;
 }
 
-PairedFrames pair_folder_frames(const fs::path& image_dir, const fs::path& scan_dir,
+PairedFrames pair_folder_frames(const fs::path& image_dir,
+                                const fs::path& scan_dir,
                                 const SequenceSelection& selection,
                                 const PairingOptions& options) {
   options.validate();
@@ -251,19 +263,19 @@ PairedFrames pair_folder_frames(const fs::path& image_dir, const fs::path& scan_
   };
   PairedFrames paired;
   if (named(images) && named(scans)) {
-    paired = pair_by_time(stamp(images, true), stamp(scans, true), PairingMethod::kTimestamps,
-                          options);
+    paired =
+        pair_by_time(stamp(images, true), stamp(scans, true), PairingMethod::kTimestamps, options);
   } else if (auto ti = stamp(images, false), ts = stamp(scans, false); !ti.empty() && !ts.empty()) {
     paired = pair_by_time(std::move(ti), std::move(ts), PairingMethod::kTimesFiles, options);
   } else {
     paired = pair_by_index(images, scans, image_dir, scan_dir);
   }
   if (paired.sources.empty()) {
-    throw ConfigError(str("--images '", image_dir.string(), "' and --scans '", scan_dir.string(),
-                          "': no image has a scan within --max-pair-gap-ms ",
-                          options.max_pair_gap_ms, " (by ", to_string(paired.method), "); ",
-                          paired.skipped.empty() ? std::string("")
-                                                 : paired.skipped.front().reason));
+    throw ConfigError(
+        str("--images '", image_dir.string(), "' and --scans '", scan_dir.string(),
+            "': no image has a scan within --max-pair-gap-ms ", options.max_pair_gap_ms, " (by ",
+            to_string(paired.method), "); ",
+            paired.skipped.empty() ? std::string("") : paired.skipped.front().reason));
   }
   select_frames(selection, &paired);
   return paired;

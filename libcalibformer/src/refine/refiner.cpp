@@ -31,14 +31,17 @@ int ceres_threads(int requested) {
 
 /// One frame's terms at one level: the returns visible at T_current, in the camera frame of
 /// T_start (the optimiser's points).
-FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
-                       const geometry::Pose& T_start, const geometry::Pose& T_current,
-                       const SolveOptions& options, const VisibilityOptions& visibility,
-                       bool with_edges, bool with_nid) {
-  const DepthBuffer depth(frame.lidar.points, T_current, frame.camera, frame.image.width,
-                          frame.image.height,
-                          visibility.for_ring_spacing(frame.lidar.gaps.ring_spacing_rad *
-                                                      frame.camera.fx()));
+FrameTerms build_terms(const RefineFrame& frame,
+                       const ImageLevel& level,
+                       const geometry::Pose& T_start,
+                       const geometry::Pose& T_current,
+                       const SolveOptions& options,
+                       const VisibilityOptions& visibility,
+                       bool with_edges,
+                       bool with_nid) {
+  const DepthBuffer depth(
+      frame.lidar.points, T_current, frame.camera, frame.image.width, frame.image.height,
+      visibility.for_ring_spacing(frame.lidar.gaps.ring_spacing_rad * frame.camera.fx()));
   FrameTerms terms;
   terms.level = &level;
   terms.camera = frame.camera;
@@ -50,10 +53,10 @@ FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
       const Eigen::Vector3d seen_at = T_current * p;
       if (!depth.visible(seen_at)) continue;
       terms.edge_points.push_back(T_start * p);
-      terms.edge_weights.push_back(
-          near_m > 0.0 ? e.weight * std::pow(std::min(1.0, seen_at.norm() / near_m),
-                                             options.held_translation_near_power)
-                       : e.weight);
+      terms.edge_weights.push_back(near_m > 0.0
+                                       ? e.weight * std::pow(std::min(1.0, seen_at.norm() / near_m),
+                                                             options.held_translation_near_power)
+                                       : e.weight);
       terms.edge_orientation.push_back(static_cast<uint8_t>(e.orientation));
     }
   }
@@ -74,8 +77,10 @@ FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level,
 
 /// Whether some frame has an edge sample that the camera sees at T (visibility does not depend
 /// on the level, so the first one stands for all).
-bool edge_samples_in_view(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
-                          const SolveOptions& options, const VisibilityOptions& visibility) {
+bool edge_samples_in_view(const std::vector<RefineFrame>& frames,
+                          const geometry::Pose& T,
+                          const SolveOptions& options,
+                          const VisibilityOptions& visibility) {
   return std::any_of(frames.begin(), frames.end(), [&](const RefineFrame& frame) {
     return !frame.lidar.edges.empty() &&
            !build_terms(frame, frame.image.levels.front(), T, T, options, visibility, true, false)
@@ -85,7 +90,8 @@ bool edge_samples_in_view(const std::vector<RefineFrame>& frames, const geometry
 
 class ProgressCallback : public ceres::IterationCallback {
  public:
-  ProgressCallback(const RefineProgress& progress, int stage) : progress_(progress), stage_(stage) {}
+  ProgressCallback(const RefineProgress& progress, int stage)
+      : progress_(progress), stage_(stage) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
     if (progress_) progress_(stage_, summary.iteration);
     return ceres::SOLVER_CONTINUE;
@@ -104,8 +110,10 @@ struct StageOutcome {
 /// Adds the stage's residuals to `problem` (xi its parameter block): each frame's edge
 /// residuals, weighted by the total edge weight, and its NID residual; counts the samples into
 /// `report`. Returns the number of residuals.
-int64_t add_stage_residuals(const std::vector<FrameTerms>& terms, double* xi,
-                            const SolveOptions& options, ceres::Problem* problem,
+int64_t add_stage_residuals(const std::vector<FrameTerms>& terms,
+                            double* xi,
+                            const SolveOptions& options,
+                            ceres::Problem* problem,
                             StageReport* report) {
   problem->AddParameterBlock(xi, 6);
   double total_weight = 0.0;
@@ -134,8 +142,11 @@ int64_t add_stage_residuals(const std::vector<FrameTerms>& terms, double* xi,
 }
 
 /// Minimises the stage's objective over xi (in place) within the bounds.
-StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
-                         const SolveOptions& options, int stage, bool with_covariance,
+StageOutcome solve_stage(const std::vector<FrameTerms>& terms,
+                         double* xi,
+                         const SolveOptions& options,
+                         int stage,
+                         bool with_covariance,
                          const RefineProgress& progress) {
   StageOutcome out;
   ceres::Problem problem;
@@ -187,7 +198,8 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms, double* xi,
 
 /// The normal equations H = J^T J, b = J^T r of the stage's problem at xi (every component,
 /// held or not). Zero when the terms give no residual.
-NormalEquations normal_equations(const std::vector<FrameTerms>& terms, const Vector6d& xi,
+NormalEquations normal_equations(const std::vector<FrameTerms>& terms,
+                                 const Vector6d& xi,
                                  const SolveOptions& options) {
   NormalEquations out;
   Vector6d x = xi;
@@ -248,8 +260,10 @@ void SolveOptions::validate() const {
   uncertainty.validate();
 }
 
-Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
-                      const SolveOptions& options, const VisibilityOptions& visibility) {
+Score alignment_score(const std::vector<RefineFrame>& frames,
+                      const geometry::Pose& T,
+                      const SolveOptions& options,
+                      const VisibilityOptions& visibility) {
   Score score;
   if (frames.empty()) return score;
   double edges = 0.0, nids = 0.0;
@@ -262,9 +276,15 @@ Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Po
   score.edge_alignment = edges / static_cast<double>(frames.size());
   score.nid = nids / static_cast<double>(frames.size());
   switch (options.objective) {
-    case Objective::kEdges: score.value = score.edge_alignment; break;
-    case Objective::kNid: score.value = 1.0 - score.nid; break;
-    case Objective::kBoth: score.value = 0.5 * (score.edge_alignment + 1.0 - score.nid); break;
+    case Objective::kEdges:
+      score.value = score.edge_alignment;
+      break;
+    case Objective::kNid:
+      score.value = 1.0 - score.nid;
+      break;
+    case Objective::kBoth:
+      score.value = 0.5 * (score.edge_alignment + 1.0 - score.nid);
+      break;
   }
   return score;
 }
@@ -274,9 +294,12 @@ namespace {
 /// The coarse-to-fine stages from xi (in place) with one objective; the last stage's
 /// covariance when asked for.
 std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
-                                    const geometry::Pose& T_start, SolveOptions options,
-                                    Objective objective, const VisibilityOptions& visibility,
-                                    double* xi, bool with_covariance,
+                                    const geometry::Pose& T_start,
+                                    SolveOptions options,
+                                    Objective objective,
+                                    const VisibilityOptions& visibility,
+                                    double* xi,
+                                    bool with_covariance,
                                     const RefineProgress& progress,
                                     Eigen::Matrix<double, 6, 6>* covariance,
                                     size_t first_stage = 0) {
@@ -304,7 +327,9 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
 /// `centre` moved by +-step_m along and +-step_rad about each camera axis, each point kept
 /// within the bounds (a move that the bound leaves at the centre is left out); an axis whose
 /// step is 0 is left out, and so are the translation axes when the translation is held.
-std::vector<Vector6d> moved_along_axes(const Vector6d& centre, double step_m, double step_rad,
+std::vector<Vector6d> moved_along_axes(const Vector6d& centre,
+                                       double step_m,
+                                       double step_rad,
                                        const SolveOptions& options) {
   std::vector<Vector6d> points;
   for (int axis = options.estimate_translation ? 0 : 3; axis < 6; ++axis) {
@@ -337,13 +362,14 @@ std::vector<Vector6d> restart_points(const Vector6d& centre, const SolveOptions&
 
 /// The points the edge search hops to from its best result `centre` (SolveOptions::hops), at
 /// each of the hop distances, nearest first.
-std::vector<Vector6d> hop_points(const Vector6d& centre, const SolveOptions& options,
+std::vector<Vector6d> hop_points(const Vector6d& centre,
+                                 const SolveOptions& options,
                                  double scale) {
   std::vector<Vector6d> points;
   if (!options.hops) return points;
   for (int k = 1; k <= options.hop_distances; ++k) {
-    const auto moved = moved_along_axes(centre, k * scale * options.hop_m,
-                                        k * scale * options.hop_rad, options);
+    const auto moved =
+        moved_along_axes(centre, k * scale * options.hop_m, k * scale * options.hop_rad, options);
     points.insert(points.end(), moved.begin(), moved.end());
   }
   return points;
@@ -361,8 +387,11 @@ void tally_solves(const std::vector<StageReport>& stages, RefineResult* result) 
 
 /// The jackknife covariance of the update over the finest stage's terms at the result
 /// (uncertainty.h); records its grouping into `u`.
-Matrix6d jackknife_of(const std::vector<FrameTerms>& terms, const Vector6d& update,
-                      const SolveOptions& options, int stage, Uncertainty* u) {
+Matrix6d jackknife_of(const std::vector<FrameTerms>& terms,
+                      const Vector6d& update,
+                      const SolveOptions& options,
+                      int stage,
+                      Uncertainty* u) {
   const GroupedTerms grouped = terms_without_each_group(terms, options.uncertainty);
   std::array<bool, 6> free{};
   for (size_t i = 0; i < 6; ++i) free[i] = i >= 3 || options.estimate_translation;
@@ -389,9 +418,12 @@ Matrix6d jackknife_of(const std::vector<FrameTerms>& terms, const Vector6d& upda
 
 /// The 1-sigma of the result (uncertainty.h): the jackknife's with the localisation floor;
 /// not known for a kept start, nor for a held translation.
-void estimate_uncertainty(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
-                          const Vector6d& update, const Matrix6d& covariance,
-                          const SolveOptions& options, const VisibilityOptions& visibility,
+void estimate_uncertainty(const std::vector<RefineFrame>& frames,
+                          const geometry::Pose& T_start,
+                          const Vector6d& update,
+                          const Matrix6d& covariance,
+                          const SolveOptions& options,
+                          const VisibilityOptions& visibility,
                           RefineResult* result) {
   if (result->kept_start) return;
   const auto t0 = std::chrono::steady_clock::now();
@@ -429,9 +461,12 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames, const geometry
 
 /// Tests whether the frames determine the refined pose (determinacy.h); where they do not, the
 /// start is the result.
-void check_determinacy(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
-                       const Vector6d& update, const SolveOptions& options,
-                       const VisibilityOptions& visibility, RefineResult* result) {
+void check_determinacy(const std::vector<RefineFrame>& frames,
+                       const geometry::Pose& T_start,
+                       const Vector6d& update,
+                       const SolveOptions& options,
+                       const VisibilityOptions& visibility,
+                       RefineResult* result) {
   const DeterminacyOptions& o = options.determinacy;
   if (!o.enabled || result->kept_start) return;
   const auto t0 = std::chrono::steady_clock::now();
@@ -472,11 +507,18 @@ bool by_score(const Candidate& a, const Candidate& b) { return a.score.value > b
 /// into the result.
 class Search {
  public:
-  Search(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
-         const SolveOptions& options, const VisibilityOptions& visibility,
-         const RefineProgress& progress, RefineResult* result)
-      : frames_(frames), T_start_(T_start), options_(options), visibility_(visibility),
-        progress_(progress), result_(*result) {}
+  Search(const std::vector<RefineFrame>& frames,
+         const geometry::Pose& T_start,
+         const SolveOptions& options,
+         const VisibilityOptions& visibility,
+         const RefineProgress& progress,
+         RefineResult* result)
+      : frames_(frames),
+        T_start_(T_start),
+        options_(options),
+        visibility_(visibility),
+        progress_(progress),
+        result_(*result) {}
 
   /// One round centred on `centre`, its hops `hop_scale` times hop_m / hop_rad.
   Candidate round(const Vector6d& centre, double hop_scale) {
@@ -517,8 +559,8 @@ class Search {
     std::stable_sort(candidates.begin(), candidates.end(), by_score);
     const size_t first = first_of_finest(frames_.front().image.levels.size(), options_.hop_stages);
     const Candidate best = candidates.front();
-    const std::vector<StageReport> coarse(
-        best.stages.begin(), best.stages.begin() + static_cast<std::ptrdiff_t>(first));
+    const std::vector<StageReport> coarse(best.stages.begin(),
+                                          best.stages.begin() + static_cast<std::ptrdiff_t>(first));
     for (const Vector6d& point : hop_points(best.xi, options_, hop_scale)) {
       candidates.push_back(search_from(point, first, coarse));
     }
@@ -531,7 +573,7 @@ class Search {
   /// The starts of the full objective: the best distinct edge results (or the centre).
   std::vector<Vector6d> full_starts(const std::vector<Candidate>& candidates,
                                     const Vector6d& centre) const {
-    const int wanted = options_.full_candidates > 0 ? options_.full_candidates
+    const int wanted = options_.full_candidates > 0  ? options_.full_candidates
                        : frames_.size() < kFewFrames ? 3
                                                      : 1;
     std::vector<Vector6d> from;
@@ -587,9 +629,12 @@ class Search {
 
 /// Takes the search's chosen candidate into `result`: the estimate, whether it is kept, whether
 /// the frames determine it and, where they do, its uncertainty.
-void take_candidate(const std::vector<RefineFrame>& frames, const geometry::Pose& T_start,
-                    const Candidate& chosen, const SolveOptions& options,
-                    const VisibilityOptions& visibility, RefineResult* result) {
+void take_candidate(const std::vector<RefineFrame>& frames,
+                    const geometry::Pose& T_start,
+                    const Candidate& chosen,
+                    const SolveOptions& options,
+                    const VisibilityOptions& visibility,
+                    RefineResult* result) {
   const Vector6d& update = chosen.xi;
   result->stages = chosen.stages;
   result->score_refined = chosen.score;
@@ -611,7 +656,8 @@ void take_candidate(const std::vector<RefineFrame>& frames, const geometry::Pose
 }  // namespace
 
 RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
-                              const geometry::Pose& T_start, const SolveOptions& options,
+                              const geometry::Pose& T_start,
+                              const SolveOptions& options,
                               const VisibilityOptions& visibility,
                               const RefineProgress& progress) {
   options.validate();
@@ -622,9 +668,9 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
   result.score_before = alignment_score(frames, T_start, options, visibility);
   // `both` without an edge sample in view (a scan without depth steps, say) is NID alone;
   // `edges` goes on to fail naming the missing terms.
-  result.edge_search = options.objective == Objective::kEdges ||
-                       (uses_edges(options.objective) &&
-                        edge_samples_in_view(frames, T_start, options, visibility));
+  result.edge_search =
+      options.objective == Objective::kEdges ||
+      (uses_edges(options.objective) && edge_samples_in_view(frames, T_start, options, visibility));
   Search search(frames, T_start, options, visibility, progress, &result);
   // Each round is centred on the previous one's result, its hops hop_growth times as far,
   // while a round raises the score (SolveOptions::rounds).

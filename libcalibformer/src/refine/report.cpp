@@ -3,13 +3,12 @@
 #include <cmath>
 #include <cstdio>
 
-
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/image_io.h"
-#include "calibformer/io/rig.h"
 #include "calibformer/io/json_rows.h"
+#include "calibformer/io/rig.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/viz/overlay.h"
 
@@ -48,16 +47,18 @@ ordered_json errors_json(const geometry::Pose& T, const geometry::Pose& T_gt) {
   return io::error_summary_json(geometry::summarize_errors({geometry::pose_error(T, T_gt)}));
 }
 
-std::string fixed(double v, int digits) { return str(std::round(v * std::pow(10, digits)) / std::pow(10, digits)); }
+std::string fixed(double v, int digits) {
+  return str(std::round(v * std::pow(10, digits)) / std::pow(10, digits));
+}
 
 /// The report's score table and which estimate is the result.
 std::string scores_and_outcome(const RefineResult& r) {
   std::string md = "| | score | edge alignment | NID |\n|---|---|---|---|\n";
   md += str("| start | ", fixed(r.score_before.value, 4), " | ",
             fixed(r.score_before.edge_alignment, 4), " | ", fixed(r.score_before.nid, 4), " |\n");
-  md += str("| refined | ", fixed(r.score_refined.value, 4), " | ",
-            fixed(r.score_refined.edge_alignment, 4), " | ", fixed(r.score_refined.nid, 4),
-            " |\n\n");
+  md +=
+      str("| refined | ", fixed(r.score_refined.value, 4), " | ",
+          fixed(r.score_refined.edge_alignment, 4), " | ", fixed(r.score_refined.nid, 4), " |\n\n");
   md += r.kept_start ? "**The refined score is worse than the start's: the start is kept.**\n\n"
         : !r.determinacy.determined
             ? str("**The frames do not determine the pose: the start is kept.** ",
@@ -110,15 +111,15 @@ const FrameSource* overlay_frame(const RefineRun& run) {
 }
 
 /// Writes overlay_<tag>.png of the frame for each pose; returns the file names.
-std::vector<std::pair<std::string, std::string>> write_overlays(
-    const fs::path& dir, const RefineRun& run) {
+std::vector<std::pair<std::string, std::string>> write_overlays(const fs::path& dir,
+                                                                const RefineRun& run) {
   std::vector<std::pair<std::string, std::string>> written;
   const FrameSource* frame = overlay_frame(run);
   if (frame == nullptr) return written;
   const cv::Mat rgb = io::read_image_rgb(frame->image);
   const auto scan = read_source_scan(*frame, frame->cloud);
-  std::vector<std::pair<std::string, geometry::Pose>> poses = {
-      {"start", run.result.T_start}, {"result", run.result.T_cam_lidar}};
+  std::vector<std::pair<std::string, geometry::Pose>> poses = {{"start", run.result.T_start},
+                                                               {"result", run.result.T_cam_lidar}};
   if (run.T_gt) poses.emplace_back("truth", *run.T_gt);
   for (const auto& [tag, T] : poses) {
     cv::Mat overlay = viz::draw_lidar_overlay(rgb, scan.data(), scan.size(), run.camera, T);
@@ -134,25 +135,26 @@ std::string report_markdown(const RefineRun& run,
                             const std::vector<std::pair<std::string, std::string>>& overlays) {
   const RefineResult& r = run.result;
   std::string md = "# Refinement of T_cam_lidar\n\n";
-  md += str("Objective `", objective_name(run.solve.objective), "`, ",
-                 run.prepared.frames.size(), " frames used, ", run.prepared.rejected.size(),
-                 " rejected; start from the ", run.start_source, ".\n\n");
+  md += str("Objective `", objective_name(run.solve.objective), "`, ", run.prepared.frames.size(),
+            " frames used, ", run.prepared.rejected.size(), " rejected; start from the ",
+            run.start_source, ".\n\n");
   if (run.solve.objective == Objective::kBoth && r.full_runs > 0 && !r.edge_search) {
-    md += "No LiDAR edge sample was in view at the start, so the edge search did not run: the "
-          "objective was NID, from the start alone.\n\n";
+    md +=
+        "No LiDAR edge sample was in view at the start, so the edge search did not run: the "
+        "objective was NID, from the start alone.\n\n";
   }
   if (const double e = elevation_offset_deg(run); e != 0.0) {
     md += str("Every LiDAR return's elevation was raised by ", e,
-                   " deg before use (`--lidar-elevation-offset-deg`): the result holds for scans "
-                   "corrected so.\n\n");
+              " deg before use (`--lidar-elevation-offset-deg`): the result holds for scans "
+              "corrected so.\n\n");
   }
   int64_t compensated = 0;
   for (const auto& m : run.prepared.motion) compensated += m.compensated;
   if (compensated > 0) {
     md += str(compensated, " of ", run.prepared.motion.size(),
-                   " scans were already motion-compensated (their range steps where the sweep "
-                   "starts and ends, as de-skewing would make it) and were used as stored "
-                   "(`--deskew auto`; `result.json` \"deskew\").\n\n");
+              " scans were already motion-compensated (their range steps where the sweep "
+              "starts and ends, as de-skewing would make it) and were used as stored "
+              "(`--deskew auto`; `result.json` \"deskew\").\n\n");
   }
   md += scores_and_outcome(r);
   md += sigma_line(r);
@@ -161,20 +163,22 @@ std::string report_markdown(const RefineRun& run,
     const auto after = geometry::pose_error(r.T_cam_lidar, *run.T_gt);
     md += "| errors against the truth | translation [cm] | rotation [deg] |\n|---|---|---|\n";
     md += str("| start | ", fixed(before.translation_l2_cm, 2), " | ",
-                   fixed(before.geodesic_deg, 3), " |\n");
-    md += str("| result | ", fixed(after.translation_l2_cm, 2), " | ",
-                   fixed(after.geodesic_deg, 3), " |\n\n");
+              fixed(before.geodesic_deg, 3), " |\n");
+    md += str("| result | ", fixed(after.translation_l2_cm, 2), " | ", fixed(after.geodesic_deg, 3),
+              " |\n\n");
   }
   md += "| stage | edge width [px] | iterations | time [s] | edge samples | NID points |\n";
   md += "|---|---|---|---|---|---|\n";
   for (size_t i = 0; i < r.stages.size(); ++i) {
     const auto& s = r.stages[i];
-    md += str("| ", i + 1, " | ", s.edge_width_px, " | ", s.iterations, " | ",
-                   fixed(s.seconds, 2), " | ", s.edge_samples, " | ", s.nid_points, " |\n");
+    md += str("| ", i + 1, " | ", s.edge_width_px, " | ", s.iterations, " | ", fixed(s.seconds, 2),
+              " | ", s.edge_samples, " | ", s.nid_points, " |\n");
   }
   if (r.failed_solves > 0) {
-    md += str("\n**", r.failed_solves, " of ", r.solves, " solver runs failed** and were not taken "
-              "(their stages end where they began): ", r.solve_failure, "\n");
+    md += str("\n**", r.failed_solves, " of ", r.solves,
+              " solver runs failed** and were not taken "
+              "(their stages end where they began): ",
+              r.solve_failure, "\n");
   }
   if (!run.prepared.rejected.empty()) {
     md += "\nRejected frames:\n\n";
@@ -238,13 +242,18 @@ void add_frame_keys(const RefineRun& run, ordered_json* out) {
   ordered_json motion = ordered_json::array();
   auto metres = [](double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); };
   for (const auto& m : run.prepared.motion) {
-    motion.push_back({{"frame", m.name}, {"deskewed", m.deskewed},
-                      {"already_compensated", m.compensated}, {"speed_m_s", m.speed_m_s},
-                      {"yaw_rate_deg_s", m.yaw_rate_deg_s}, {"icp_rms_m", m.icp_rms_m},
+    motion.push_back({{"frame", m.name},
+                      {"deskewed", m.deskewed},
+                      {"already_compensated", m.compensated},
+                      {"speed_m_s", m.speed_m_s},
+                      {"yaw_rate_deg_s", m.yaw_rate_deg_s},
+                      {"icp_rms_m", m.icp_rms_m},
                       {"seam_step_m", metres(m.seam_step_m)},
-                      {"deskew_step_m", metres(m.deskew_step_m)}, {"note", m.note}});
+                      {"deskew_step_m", metres(m.deskew_step_m)},
+                      {"note", m.note}});
   }
-  j["deskew"] = {{"mode", deskew_mode_name(run)}, {"enabled", run.prepare.deskew}, {"frames", motion}};
+  j["deskew"] = {
+      {"mode", deskew_mode_name(run)}, {"enabled", run.prepare.deskew}, {"frames", motion}};
   j["lidar_elevation_offset_deg"] = elevation_offset_deg(run);
 }
 
@@ -268,18 +277,22 @@ void add_solver_keys(const RefineRun& run, ordered_json* out) {
   ordered_json stages = ordered_json::array();
   int iterations = 0;
   for (const auto& s : r.stages) {
-    stages.push_back({{"edge_width_px", s.edge_width_px}, {"iterations", s.iterations},
-                      {"seconds", s.seconds}, {"cost_start", s.cost_start},
-                      {"cost_end", s.cost_end}, {"edge_samples", s.edge_samples},
-                      {"nid_points", s.nid_points}, {"termination", s.termination},
+    stages.push_back({{"edge_width_px", s.edge_width_px},
+                      {"iterations", s.iterations},
+                      {"seconds", s.seconds},
+                      {"cost_start", s.cost_start},
+                      {"cost_end", s.cost_end},
+                      {"edge_samples", s.edge_samples},
+                      {"nid_points", s.nid_points},
+                      {"termination", s.termination},
                       {"usable", s.usable}});
     iterations += s.iterations;
   }
   j["refine_stages"] = stages;
   j["solver"] = {{"solves", r.solves},
                  {"failed", r.failed_solves},
-                 {"first_failure", r.solve_failure.empty() ? ordered_json(nullptr)
-                                                           : ordered_json(r.solve_failure)}};
+                 {"first_failure",
+                  r.solve_failure.empty() ? ordered_json(nullptr) : ordered_json(r.solve_failure)}};
   j["edge_search"] = r.edge_search;
   j["restarts"] = r.restarts;
   j["full_runs"] = r.full_runs;
@@ -325,8 +338,7 @@ ordered_json refine_result_json(const RefineRun& run) {
   j["kept_start"] = r.kept_start;
   j["determined"] = r.determinacy.determined;
   j["determinacy"] = determinacy_json(r);
-  j["scores"] = {{"start", score_json(r.score_before)},
-                 {"refined", score_json(r.score_refined)}};
+  j["scores"] = {{"start", score_json(r.score_before)}, {"refined", score_json(r.score_refined)}};
   j["objective"] = objective_name(run.solve.objective);
   j["translation_refined"] = run.solve.estimate_translation;
   j["at_bound"] = r.at_bound;
@@ -369,7 +381,8 @@ io::Rig result_rig(const RefineRun& run, const geometry::Pose& T_cam_lidar) {
   return rig;
 }
 
-std::vector<std::string> write_result_calibrations(const fs::path& dir, const RefineRun& run,
+std::vector<std::string> write_result_calibrations(const fs::path& dir,
+                                                   const RefineRun& run,
                                                    const geometry::Pose& T_cam_lidar) {
   std::vector<std::string> written;
   const auto format = run.camera_file ? run.camera_file->format : io::CameraCalibFormat::kRig;
@@ -391,7 +404,9 @@ std::vector<std::string> write_result_calibrations(const fs::path& dir, const Re
   return written;
 }
 
-void write_refine_outputs(const fs::path& dir, const RefineRun& run, const ordered_json& result,
+void write_refine_outputs(const fs::path& dir,
+                          const RefineRun& run,
+                          const ordered_json& result,
                           const std::string& preamble) {
   const auto overlays = write_overlays(dir, run);
   std::string md = report_markdown(run, overlays);

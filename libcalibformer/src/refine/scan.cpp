@@ -56,8 +56,8 @@ std::vector<double> laser_elevations(const std::vector<double>& elevation,
   std::vector<std::pair<double, double>> peaks;  // elevation, smoothed count
   for (size_t b = bins; b-- > 0;) {
     const double c = smooth[b];
-    const bool is_max = c >= min_count && (b + 1 == bins || c >= smooth[b + 1]) &&
-                        (b == 0 || c > smooth[b - 1]);
+    const bool is_max =
+        c >= min_count && (b + 1 == bins || c >= smooth[b + 1]) && (b == 0 || c > smooth[b - 1]);
     if (!is_max) continue;
     const double e = base + (static_cast<double>(b) + 0.5) * kBin;
     if (!peaks.empty() && peaks.back().first - e < kMinSeparation) {
@@ -125,9 +125,12 @@ Scan make_scan(const io::PointCloud& cloud, double min_range_m) {
 
 const char* to_string(RingSource source) {
   switch (source) {
-    case RingSource::kRingField: return "ring field";
-    case RingSource::kElevation: return "elevation";
-    case RingSource::kFileOrder: break;
+    case RingSource::kRingField:
+      return "ring field";
+    case RingSource::kElevation:
+      return "elevation";
+    case RingSource::kFileOrder:
+      break;
   }
   return "file order";
 }
@@ -142,8 +145,7 @@ bool plausible_rings(const Scan& scan) {
     const int64_t n = scan.ring_begin[k + 1] - scan.ring_begin[k];
     if (n >= kMinRingPoints) in_long_rings += n;
   }
-  return static_cast<double>(in_long_rings) >=
-         kMinShare * static_cast<double>(scan.points.size());
+  return static_cast<double>(in_long_rings) >= kMinShare * static_cast<double>(scan.points.size());
 }
 
 void group_rings(Scan& scan, const std::vector<int32_t>& ring_ids, RingSource source) {
@@ -268,7 +270,8 @@ std::vector<float> reflectance_ranks(const std::vector<float>& reflectance) {
   for (size_t i = 0; i < n;) {
     size_t j = i;
     while (j + 1 < n && reflectance[order[j + 1]] == reflectance[order[i]]) ++j;
-    const auto rank = static_cast<float>(0.5 * static_cast<double>(i + j) / static_cast<double>(n - 1));
+    const auto rank =
+        static_cast<float>(0.5 * static_cast<double>(i + j) / static_cast<double>(n - 1));
     for (size_t k = i; k <= j; ++k) ranks[order[k]] = rank;
     i = j + 1;
   }

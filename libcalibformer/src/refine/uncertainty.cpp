@@ -175,7 +175,8 @@ LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, doubl
 }
 
 Eigen::Vector3d combined_sigma(const Eigen::Vector3d& covariance,
-                               const Eigen::Vector3d& jackknife, double floor) {
+                               const Eigen::Vector3d& jackknife,
+                               double floor) {
   Eigen::Vector3d out;
   for (int i = 0; i < 3; ++i) {
     const double base = std::isnan(jackknife[i]) ? covariance[i] : jackknife[i];

@@ -1,8 +1,7 @@
 #pragma once
 // Templated form of refine::apply_update for Ceres' automatic differentiation.
-#include <ceres/rotation.h>
-
 #include <Eigen/Core>
+#include <ceres/rotation.h>
 
 namespace calibformer::refine::detail {
 

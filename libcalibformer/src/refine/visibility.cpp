@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 
-
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
 
@@ -14,8 +13,13 @@ namespace {
 
 /// Min over +-k neighbours along one axis of a grid: `lines` lines of `length` cells, neighbours
 /// `step` apart, lines `line_stride` apart.
-void min_filter(const std::vector<float>& in, int lines, int length, int k, int step,
-                int line_stride, std::vector<float>* out) {
+void min_filter(const std::vector<float>& in,
+                int lines,
+                int length,
+                int k,
+                int step,
+                int line_stride,
+                std::vector<float>* out) {
   for (int l = 0; l < lines; ++l) {
     for (int i = 0; i < length; ++i) {
       float m = std::numeric_limits<float>::infinity();
@@ -40,8 +44,8 @@ void VisibilityOptions::validate() const {
         "occlusion_relative_tolerance", relative_tolerance, ">= 0");
   check(absolute_tolerance_m >= 0.0 && std::isfinite(absolute_tolerance_m),
         "occlusion_absolute_tolerance_m", absolute_tolerance_m, ">= 0");
-  check(min_depth_m > 0.0 && max_depth_m > min_depth_m && std::isfinite(max_depth_m),
-        "max_depth_m", max_depth_m, "> min_depth_m > 0");
+  check(min_depth_m > 0.0 && max_depth_m > min_depth_m && std::isfinite(max_depth_m), "max_depth_m",
+        max_depth_m, "> min_depth_m > 0");
 }
 
 VisibilityOptions VisibilityOptions::for_ring_spacing(double ring_spacing_px) const {
@@ -49,12 +53,17 @@ VisibilityOptions VisibilityOptions::for_ring_spacing(double ring_spacing_px) co
   VisibilityOptions out = *this;
   if (!(ring_spacing_px > 0.0) || !std::isfinite(ring_spacing_px)) return out;
   const double needed = std::ceil(0.5 * ring_spacing_px / cell_px);
-  out.window_cells = std::max(window_cells, static_cast<int>(std::min<double>(needed, kMaxWindowCells)));
+  out.window_cells =
+      std::max(window_cells, static_cast<int>(std::min<double>(needed, kMaxWindowCells)));
   return out;
 }
 
-bool project_point(const camera::Camera& camera, int width, int height, const Eigen::Vector3d& p,
-                   double* u, double* v) {
+bool project_point(const camera::Camera& camera,
+                   int width,
+                   int height,
+                   const Eigen::Vector3d& p,
+                   double* u,
+                   double* v) {
   if (camera.is_pinhole()) {
     if (!(p.z() > 0.0)) return false;
     *u = (camera.fx() * p.x() + camera.skew() * p.y()) / p.z() + camera.cx();
@@ -76,8 +85,11 @@ double depth_of(const camera::Camera& camera, const Eigen::Vector3d& p) {
 }  // namespace
 
 DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
-                         const geometry::Pose& T_cam_lidar, const camera::Camera& camera, int width,
-                         int height, const VisibilityOptions& options)
+                         const geometry::Pose& T_cam_lidar,
+                         const camera::Camera& camera,
+                         int width,
+                         int height,
+                         const VisibilityOptions& options)
     : camera_(camera),
       width_(width),
       height_(height),
@@ -96,7 +108,8 @@ DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
     if (!project_point(camera, width, height, q, &u, &v)) continue;
     const int c = std::min(cols_ - 1, static_cast<int>((u + 0.5) / options.cell_px));
     const int r = std::min(rows_ - 1, static_cast<int>((v + 0.5) / options.cell_px));
-    float& cell = cells[static_cast<size_t>(r) * static_cast<size_t>(cols_) + static_cast<size_t>(c)];
+    float& cell =
+        cells[static_cast<size_t>(r) * static_cast<size_t>(cols_) + static_cast<size_t>(c)];
     cell = std::min(cell, static_cast<float>(depth));
   }
   // Separable min filter over the window: along rows, then along columns.

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "calibformer/core/keyed_rng.h"
+
 #include "noise_impl.h"
 #include "parallel_impl.h"
 
@@ -76,7 +77,8 @@ float fast_normal(core::KeyedRng& rng) {
   return (sum / 65536.0f - 2.0f) * 1.7320508f;
 }
 
-/// Blur (cfg.blur of a 3x3 binomial mixed in), vignetting, exposure, tone curve, gamma, noise -> 8 bit.
+/// Blur (cfg.blur of a 3x3 binomial mixed in), vignetting, exposure, tone curve, gamma, noise -> 8
+/// bit.
 void develop_row(const std::vector<Vec3>& radiance,
                  int64_t v,
                  const CameraConfig& cfg,

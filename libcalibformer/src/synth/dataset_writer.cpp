@@ -1,23 +1,23 @@
 #include "calibformer/synth/dataset_writer.h"
 
-
 #include <chrono>
 #include <cstdio>
 #include <future>
+#include <vector>
+
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <vector>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/progress.h"
 #include "calibformer/core/str.h"
-#include "calibformer/io/image_io.h"
 #include "calibformer/io/camera_calib.h"
+#include "calibformer/io/image_io.h"
 #include "calibformer/io/json_rows.h"
-#include "calibformer/io/rig.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/kitti_sequence.h"
+#include "calibformer/io/rig.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/kitti_rig.h"
 #include "calibformer/synth/randomise.h"
@@ -30,7 +30,6 @@ using io::json_rows;
 namespace {
 
 constexpr int kFormatVersion = 1;
-
 
 double deg(double rad) { return rad * 180.0 / M_PI; }
 
@@ -83,24 +82,26 @@ nlohmann::ordered_json randomise_json(const RandomiseConfig& r) {
 /// One sequence's randomised rig, in the manifest.
 nlohmann::ordered_json rig_draw_json(const RigDraw& d) {
   const camera::Camera cam = synth_camera(d.camera);
-  const Eigen::Vector3d centre = -(d.T_cam_lidar.linear().transpose() * d.T_cam_lidar.translation());
-  return {{"width", d.camera.width},
-          {"height", d.camera.height},
-          {"lens", camera::to_string(cam.model())},
-          {"K", json_rows(cam.K())},
-          {"hfov_deg", deg(d.hfov_rad)},
-          {"lidar", d.lidar_name},
-          {"heading_deg", deg(d.heading_rad)},
-          {"camera_centre_in_lidar_m", {centre.x(), centre.y(), centre.z()}},
-          {"read_noise_dn", d.camera.read_noise_dn},
-          {"shot_noise", d.camera.shot_noise},
-          {"blur", d.camera.blur},
-          {"vignetting", d.camera.vignetting},
-          {"exposure_gain", d.exposure_gain},
-          {"sun_gain", d.sun_gain},
-          {"sky_gain", d.sky_gain},
-          {"albedo_gain", {d.style.albedo_gain.x(), d.style.albedo_gain.y(), d.style.albedo_gain.z()}},
-          {"reflectance_gain", d.style.reflectance_gain}};
+  const Eigen::Vector3d centre =
+      -(d.T_cam_lidar.linear().transpose() * d.T_cam_lidar.translation());
+  return {
+      {"width", d.camera.width},
+      {"height", d.camera.height},
+      {"lens", camera::to_string(cam.model())},
+      {"K", json_rows(cam.K())},
+      {"hfov_deg", deg(d.hfov_rad)},
+      {"lidar", d.lidar_name},
+      {"heading_deg", deg(d.heading_rad)},
+      {"camera_centre_in_lidar_m", {centre.x(), centre.y(), centre.z()}},
+      {"read_noise_dn", d.camera.read_noise_dn},
+      {"shot_noise", d.camera.shot_noise},
+      {"blur", d.camera.blur},
+      {"vignetting", d.camera.vignetting},
+      {"exposure_gain", d.exposure_gain},
+      {"sun_gain", d.sun_gain},
+      {"sky_gain", d.sky_gain},
+      {"albedo_gain", {d.style.albedo_gain.x(), d.style.albedo_gain.y(), d.style.albedo_gain.z()}},
+      {"reflectance_gain", d.style.reflectance_gain}};
 }
 
 /// Each sequence's true mount, and its rig when randomised.
@@ -173,9 +174,9 @@ io::Rig synth_rig(const SynthConfig& cfg, const SynthSequence& seq, const fs::pa
 void write_sequence_files(const SynthConfig& cfg, const SynthSequence& seq, const fs::path& out) {
   const fs::path seq_dir = out / "sequences" / sequence_name(seq.index());
   const CameraConfig& camera = seq.camera_config();
-  const io::KittiCalib calib = camera.K ? make_synth_calib(*camera.K, seq.T_cam_lidar())
-                                        : make_synth_calib(camera.width, camera.height,
-                                                           seq.T_cam_lidar());
+  const io::KittiCalib calib =
+      camera.K ? make_synth_calib(*camera.K, seq.T_cam_lidar())
+               : make_synth_calib(camera.width, camera.height, seq.T_cam_lidar());
   core::write_file_atomic(seq_dir / "calib.txt", io::format_kitti_odometry_calib(calib));
   if (!seq.camera().is_pinhole()) {
     // The lens and the mount in a file the readers know. calib.txt keeps the KITTI layout
@@ -225,8 +226,8 @@ void check_or_write_manifest(const fs::path& out, const std::string& manifest) {
   if (fs::exists(path)) {
     if (core::read_file(path, core::kMaxSmallTextBytes, "synth manifest") != manifest) {
       throw ConfigError(str("synth --out ", out.string(), ": ", path.string(),
-                                 " describes a different dataset (other seed or parameters); "
-                                 "expected the same parameters to resume, or an empty folder"));
+                            " describes a different dataset (other seed or parameters); "
+                            "expected the same parameters to resume, or an empty folder"));
     }
     return;
   }

@@ -59,7 +59,8 @@ camera::Camera synth_camera(camera::LensModel lens, int64_t width, int64_t heigh
   const double cy = 0.5 * (static_cast<double>(height) - 1.0);
   const double half_width = 0.5 * static_cast<double>(width);
   switch (lens) {
-    case LensModel::kPinhole: return camera::Camera::pinhole(K, w, h);
+    case LensModel::kPinhole:
+      return camera::Camera::pinhole(K, w, h);
     case LensModel::kRadtan:
       return camera::Camera::make(lens, w, h, K(0, 0), K(1, 1), K(0, 2), K(1, 2),
                                   {-3.691481e-01, 1.968681e-01, 1.353473e-03, 5.677587e-04});
@@ -84,7 +85,8 @@ camera::Camera synth_camera(camera::LensModel lens, int64_t width, int64_t heigh
 
 camera::Camera synth_camera(const CameraConfig& cfg) {
   if (cfg.K && cfg.lens == camera::LensModel::kPinhole) {
-    return camera::Camera::pinhole(*cfg.K, static_cast<int>(cfg.width), static_cast<int>(cfg.height));
+    return camera::Camera::pinhole(*cfg.K, static_cast<int>(cfg.width),
+                                   static_cast<int>(cfg.height));
   }
   return synth_camera(cfg.lens, cfg.width, cfg.height);
 }
@@ -119,12 +121,10 @@ geometry::Pose T_cam2_cam0(int64_t width, int64_t height) {
   return T;
 }
 
-io::KittiCalib make_synth_calib(int64_t width,
-                                  int64_t height,
-                                  const geometry::Pose& T_cam_lidar) {
+io::KittiCalib make_synth_calib(int64_t width, int64_t height, const geometry::Pose& T_cam_lidar) {
   const geometry::Pose Tr = T_cam2_cam0(width, height).inverse() * T_cam_lidar;
   return io::make_kitti_calib(scaled_projections(width, height), Eigen::Matrix3d::Identity(), Tr,
-                                io::CalibFormat::kOdometry);
+                              io::CalibFormat::kOdometry);
 }
 
 }  // namespace calibformer::synth

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "calibformer/core/keyed_rng.h"
+
 #include "parallel_impl.h"
 
 namespace calibformer::synth {
@@ -68,11 +69,13 @@ void reorder_points(LidarScan& scan, PointOrder order, const FrameKey& key) {
     for (size_t i = 0; i < n; ++i) {
       phase[i] = M_PI - std::atan2(scan.points[4 * i + 1], scan.points[4 * i]);
     }
-    std::stable_sort(index.begin(), index.end(), [&](size_t a, size_t b) { return phase[a] < phase[b]; });
+    std::stable_sort(index.begin(), index.end(),
+                     [&](size_t a, size_t b) { return phase[a] < phase[b]; });
   } else {
     core::KeyedRng rng(key.seed, {kOrderTag, key.sequence, key.frame});
     for (size_t i = n; i > 1; --i) {
-      std::swap(index[i - 1], index[static_cast<size_t>(rng.uniform() * static_cast<double>(i)) % i]);
+      std::swap(index[i - 1],
+                index[static_cast<size_t>(rng.uniform() * static_cast<double>(i)) % i]);
     }
   }
   std::vector<float> out(scan.points.size());

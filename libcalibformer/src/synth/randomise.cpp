@@ -56,7 +56,8 @@ Eigen::Vector3d draw_offset(const RandomiseConfig& r, core::KeyedRng& rng) {
 /// x and z axes, on top of KITTI's forward-looking mount rotation.
 geometry::Pose draw_mount(const RandomiseConfig& r, core::KeyedRng& rng, double* heading_rad) {
   *heading_rad = static_cast<double>(rng.uniform_index(4)) * 0.5 * M_PI;
-  *heading_rad = std::remainder(*heading_rad + rng.uniform(-1.0, 1.0) * r.view_jitter_rad, 2 * M_PI);
+  *heading_rad =
+      std::remainder(*heading_rad + rng.uniform(-1.0, 1.0) * r.view_jitter_rad, 2 * M_PI);
   const double pitch = rng.uniform(-1.0, 1.0) * r.max_pitch_rad;
   const double roll = rng.uniform(-1.0, 1.0) * r.max_roll_rad;
   const Eigen::Matrix3d R_base_lidar_cam = kitti_2011_09_26_T_cam_lidar().linear().transpose();

@@ -60,7 +60,8 @@ SurfaceSample SceneSnapshot::surface(const Ray& ray, const Hit& hit, float footp
   return s;
 }
 
-SurfaceSample SceneSnapshot::unstyled_surface(const Ray& ray, const Hit& hit,
+SurfaceSample SceneSnapshot::unstyled_surface(const Ray& ray,
+                                              const Hit& hit,
                                               float footprint) const {
   const Vec3 p = ray.origin + hit.t * ray.dir;
   const RoadLayout& road = scene_->road;

@@ -1,6 +1,5 @@
 #include "calibformer/synth/synth_config.h"
 
-
 #include <string>
 
 #include "calibformer/core/error.h"
@@ -36,8 +35,7 @@ void CameraConfig::validate() const {
 
 namespace {
 
-void require_range(const std::array<double, 2>& r, const std::string& field, double lo,
-                   double hi) {
+void require_range(const std::array<double, 2>& r, const std::string& field, double lo, double hi) {
   require(std::isfinite(r[0]) && std::isfinite(r[1]) && r[0] >= lo && r[0] <= r[1] && r[1] <= hi,
           field, str("[", r[0], ", ", r[1], "]"), str("lo <= hi within [", lo, ", ", hi, "]"));
 }
@@ -51,11 +49,11 @@ void RandomiseConfig::validate() const {
     require(s[0] >= 16 && s[0] <= 8192 && s[1] >= 16 && s[1] <= 8192, f + "sizes",
             str(s[0], "x", s[1]), "sizes in [16, 8192]");
   }
-  require(min_hfov_rad >= 0.1 && min_hfov_rad <= max_hfov_rad && max_hfov_rad < 3.0,
-          f + "hfov_rad", str("[", min_hfov_rad, ", ", max_hfov_rad, "]"),
+  require(min_hfov_rad >= 0.1 && min_hfov_rad <= max_hfov_rad && max_hfov_rad < 3.0, f + "hfov_rad",
+          str("[", min_hfov_rad, ", ", max_hfov_rad, "]"),
           "0.1 <= min <= max < 3.0 (a pinhole's field of view)");
-  require(principal_point_spread >= 0 && principal_point_spread < 0.5,
-          f + "principal_point_spread", principal_point_spread, "in [0, 0.5)");
+  require(principal_point_spread >= 0 && principal_point_spread < 0.5, f + "principal_point_spread",
+          principal_point_spread, "in [0, 0.5)");
   require(!lenses.empty(), f + "lenses", "(empty)", "at least one lens model");
   require(view_jitter_rad >= 0 && view_jitter_rad <= M_PI / 4, f + "view_jitter_rad",
           view_jitter_rad, "in [0, pi/4]");
@@ -90,9 +88,12 @@ PointOrder parse_point_order(const std::string& name) {
 
 std::string to_string(PointOrder order) {
   switch (order) {
-    case PointOrder::kAzimuth: return "azimuth";
-    case PointOrder::kShuffled: return "shuffled";
-    case PointOrder::kRing: break;
+    case PointOrder::kAzimuth:
+      return "azimuth";
+    case PointOrder::kShuffled:
+      return "shuffled";
+    case PointOrder::kRing:
+      break;
   }
   return "ring";
 }
@@ -170,12 +171,12 @@ void SynthConfig::validate() const {
   for (size_t i = 0; i < rig_cameras.size(); ++i) {
     const auto& r = rig_cameras[i];
     const std::string field = str("synth.rig_cameras[", i, "]");
-    require(!r.name.empty() && r.name != "front" &&
-                r.name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") ==
-                    std::string::npos,
-            field + ".name", r.name, "a name of [a-z0-9_], not \"front\"");
-    require(std::isfinite(r.yaw_rad) && std::fabs(r.yaw_rad) <= M_PI, field + ".yaw_rad",
-            r.yaw_rad, "in [-pi, pi]");
+    require(
+        !r.name.empty() && r.name != "front" &&
+            r.name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") == std::string::npos,
+        field + ".name", r.name, "a name of [a-z0-9_], not \"front\"");
+    require(std::isfinite(r.yaw_rad) && std::fabs(r.yaw_rad) <= M_PI, field + ".yaw_rad", r.yaw_rad,
+            "in [-pi, pi]");
     for (size_t j = 0; j < i; ++j) {
       require(rig_cameras[j].name != r.name, field + ".name", r.name, "a name of its own");
     }

@@ -70,16 +70,16 @@ FrameKey SynthSequence::key(int64_t frame) const {
 SynthFrame SynthSequence::render(int64_t frame, bool colour) const {
   const SceneSnapshot snapshot(world_.scene, time(frame));
   SynthFrame out;
-  out.image = render_camera(snapshot, T_world_camera(frame), camera_, config_.camera, key(frame), colour,
-                            config_.threads);
+  out.image = render_camera(snapshot, T_world_camera(frame), camera_, config_.camera, key(frame),
+                            colour, config_.threads);
   out.scan =
       simulate_lidar(snapshot, T_world_lidar(frame), config_.lidar, key(frame), config_.threads);
   for (size_t i = 0; i < rig_lenses_.size(); ++i) {
     FrameKey k = key(frame);
     k.frame += static_cast<uint64_t>(i + 1) << 32;  // the rig camera's own noise
-    out.rig_images.push_back(render_camera(snapshot, T_world_camera(frame) * T_rig_cam_[i].inverse(),
-                                           rig_lenses_[i], config_.camera, k, colour,
-                                           config_.threads));
+    out.rig_images.push_back(
+        render_camera(snapshot, T_world_camera(frame) * T_rig_cam_[i].inverse(), rig_lenses_[i],
+                      config_.camera, k, colour, config_.threads));
   }
   return out;
 }

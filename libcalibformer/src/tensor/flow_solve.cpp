@@ -1,11 +1,12 @@
 #include "calibformer/tensor/flow_solve.h"
 
-
-#include <c10/util/StringUtil.h>
 #include <cmath>
 #include <vector>
 
+#include <c10/util/StringUtil.h>
+
 #include "calibformer/core/error.h"
+
 #include "../geometry/projector_impl.h"
 
 namespace calibformer::tensor {
@@ -23,7 +24,7 @@ struct CellPoint {
 
 /// Per-cell sums over its points at the current correction.
 struct CellSums {
-  Eigen::Vector2d flow = Eigen::Vector2d::Zero();            ///< sum of pi(T q) - pi(q) [px]
+  Eigen::Vector2d flow = Eigen::Vector2d::Zero();  ///< sum of pi(T q) - pi(q) [px]
   Eigen::Matrix<double, 2, 6> J = Eigen::Matrix<double, 2, 6>::Zero();  ///< sum of d pi / d xi
   int64_t count = 0;
 };
@@ -60,8 +61,11 @@ struct FlowGrid {
   const double* w() const { return weight.data_ptr<double>(); }
 };
 
-FlowGrid checked_grid(const torch::Tensor& points, const LidarImageSpec& spec, int64_t stride,
-                      const torch::Tensor& flow, const torch::Tensor& weight) {
+FlowGrid checked_grid(const torch::Tensor& points,
+                      const LidarImageSpec& spec,
+                      int64_t stride,
+                      const torch::Tensor& flow,
+                      const torch::Tensor& weight) {
   TORCH_CHECK(points.dim() == 2 && points.size(1) == 4 && points.device().is_cpu(),
               "solve_correction_from_flow: expected CPU points [N, 4], got ", points.sizes());
   TORCH_CHECK(stride >= 1 && spec.width > 0 && spec.height > 0,
@@ -83,8 +87,10 @@ FlowGrid checked_grid(const torch::Tensor& points, const LidarImageSpec& spec, i
 }
 
 /// The points that project under T_init into a cell of positive weight.
-std::vector<CellPoint> kept_points(const torch::Tensor& points, const Pose& T_init,
-                                   const LidarImageSpec& spec, const FlowGrid& g) {
+std::vector<CellPoint> kept_points(const torch::Tensor& points,
+                                   const Pose& T_init,
+                                   const LidarImageSpec& spec,
+                                   const FlowGrid& g) {
   const geometry::detail::Projector init(T_init, spec);
   const auto p = points.to(torch::kFloat32).contiguous();
   const float* data = p.data_ptr<float>();
@@ -105,8 +111,10 @@ std::vector<CellPoint> kept_points(const torch::Tensor& points, const Pose& T_in
 }
 
 /// Per-cell sums of the points' flow and Jacobian at the correction T_corr.
-void accumulate_cells(const std::vector<CellPoint>& kept, const Pose& T_corr,
-                      const Eigen::Matrix3d& K, std::vector<CellSums>& sums) {
+void accumulate_cells(const std::vector<CellPoint>& kept,
+                      const Pose& T_corr,
+                      const Eigen::Matrix3d& K,
+                      std::vector<CellSums>& sums) {
   std::fill(sums.begin(), sums.end(), CellSums{});
   for (const auto& cp : kept) {
     const Eigen::Vector3d q = T_corr * cp.q;
@@ -135,7 +143,8 @@ struct NormalEquations {
   double rms_cells = 0.0;
 };
 
-NormalEquations normal_equations(const std::vector<CellSums>& sums, const FlowGrid& g,
+NormalEquations normal_equations(const std::vector<CellSums>& sums,
+                                 const FlowGrid& g,
                                  double huber_cells) {
   const double *fx = g.fx(), *fy = g.fy(), *wc = g.w();
   NormalEquations ne;
@@ -160,10 +169,14 @@ NormalEquations normal_equations(const std::vector<CellSums>& sums, const FlowGr
 }
 }  // namespace
 
-FlowSolveResult solve_correction_from_flow(const torch::Tensor& points, const Pose& T_init,
-                                           const LidarImageSpec& spec, int64_t stride,
-                                           const torch::Tensor& flow, const torch::Tensor& weight,
-                                           const Pose& initial, const FlowSolveOptions& options) {
+FlowSolveResult solve_correction_from_flow(const torch::Tensor& points,
+                                           const Pose& T_init,
+                                           const LidarImageSpec& spec,
+                                           int64_t stride,
+                                           const torch::Tensor& flow,
+                                           const torch::Tensor& weight,
+                                           const Pose& initial,
+                                           const FlowSolveOptions& options) {
   options.validate();
   const FlowGrid g = checked_grid(points, spec, stride, flow, weight);
   const std::vector<CellPoint> kept = kept_points(points, T_init, spec, g);

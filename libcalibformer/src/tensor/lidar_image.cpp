@@ -6,11 +6,12 @@
 #include "../geometry/projector_impl.h"
 
 namespace calibformer::tensor {
-using geometry::detail::Projector;
 using geometry::LidarImageSpec;
 using geometry::Pose;
+using geometry::detail::Projector;
 
-torch::Tensor project_lidar_image(const torch::Tensor& points, const Pose& T_cam_lidar,
+torch::Tensor project_lidar_image(const torch::Tensor& points,
+                                  const Pose& T_cam_lidar,
                                   const LidarImageSpec& spec) {
   TORCH_CHECK(points.dim() == 2 && points.size(1) == 4,
               "project_lidar_image: expected points [N, 4], got ", points.sizes());
@@ -19,11 +20,13 @@ torch::Tensor project_lidar_image(const torch::Tensor& points, const Pose& T_cam
   if (!points.device().is_cpu()) return project_lidar_image_tensor(points, T_cam_lidar, spec);
   const auto p = points.to(torch::kFloat32).contiguous();
   auto out = torch::empty({2, spec.height, spec.width}, torch::kFloat32);
-  geometry::project_lidar_image(p.data_ptr<float>(), p.size(0), T_cam_lidar, spec, out.data_ptr<float>());
+  geometry::project_lidar_image(p.data_ptr<float>(), p.size(0), T_cam_lidar, spec,
+                                out.data_ptr<float>());
   return out;
 }
 
-torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose& T_cam_lidar,
+torch::Tensor project_lidar_image_tensor(const torch::Tensor& points,
+                                         const Pose& T_cam_lidar,
                                          const LidarImageSpec& spec) {
   TORCH_CHECK(points.dim() == 2 && points.size(1) == 4,
               "project_lidar_image_tensor: expected points [N, 4], got ", points.sizes());
@@ -34,9 +37,7 @@ torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose
   const auto m = torch::from_blob(const_cast<double*>(&proj.m[0][0]), {3, 4}, torch::kFloat64)
                      .to(points.device());
   const auto x = p.select(1, 0), y = p.select(1, 1), z = p.select(1, 2);
-  const auto row = [&](int i) {
-    return m[i][0] * x + m[i][1] * y + m[i][2] * z + m[i][3];
-  };
+  const auto row = [&](int i) { return m[i][0] * x + m[i][1] * y + m[i][2] * z + m[i][3]; };
   const auto d = row(2);
   const auto u = row(0) / d + 0.5;
   const auto v = row(1) / d + 0.5;
@@ -44,7 +45,8 @@ torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose
                      (v < proj.valid_h);
   const auto keep = valid.nonzero().squeeze(1);
   const auto idx = (v.index_select(0, keep).floor() * static_cast<double>(spec.width) +
-                    u.index_select(0, keep).floor()).to(torch::kLong);
+                    u.index_select(0, keep).floor())
+                       .to(torch::kLong);
   const auto dsel = d.index_select(0, keep).to(torch::kFloat32);
   const int64_t plane = spec.width * spec.height;
   const auto f32 = opts.dtype(torch::kFloat32);
@@ -54,8 +56,8 @@ torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose
   const auto widx = idx.masked_select(winner);
   const auto worder = keep.masked_select(winner);
   const int64_t n = points.size(0);
-  const auto first = torch::full({plane}, n, opts.dtype(torch::kLong))
-                         .scatter_reduce(0, widx, worder, "amin");
+  const auto first =
+      torch::full({plane}, n, opts.dtype(torch::kLong)).scatter_reduce(0, widx, worder, "amin");
   const auto hit = first < n;
   const auto refl = p32.select(1, 3);
   auto intensity = torch::zeros({plane}, f32);
@@ -66,14 +68,16 @@ torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose
   return torch::stack({depth, intensity}, 0).reshape({2, spec.height, spec.width});
 }
 
-torch::Tensor calibration_flow(const torch::Tensor& points, const Pose& T_init,
-                               const Pose& T_cam_lidar, const LidarImageSpec& spec,
+torch::Tensor calibration_flow(const torch::Tensor& points,
+                               const Pose& T_init,
+                               const Pose& T_cam_lidar,
+                               const LidarImageSpec& spec,
                                int64_t stride) {
   TORCH_CHECK(points.dim() == 2 && points.size(1) == 4 && points.device().is_cpu(),
               "calibration_flow: expected CPU points [N, 4], got ", points.sizes(), " on ",
               points.device());
-  TORCH_CHECK(stride >= 1 && spec.width > 0 && spec.height > 0,
-              "calibration_flow: bad stride ", stride, " or size ", spec.width, "x", spec.height);
+  TORCH_CHECK(stride >= 1 && spec.width > 0 && spec.height > 0, "calibration_flow: bad stride ",
+              stride, " or size ", spec.width, "x", spec.height);
   const Projector init(T_init, spec), truth(T_cam_lidar, spec);
   const int64_t gw = (spec.width + stride - 1) / stride, gh = (spec.height + stride - 1) / stride;
   auto out = torch::zeros({3, gh, gw}, torch::kFloat32);

@@ -7,7 +7,9 @@ namespace {
 using torch::indexing::Ellipsis;
 using torch::indexing::Slice;
 
-torch::Tensor rot_of(const torch::Tensor& t) { return t.index({Ellipsis, Slice(0, 3), Slice(0, 3)}); }
+torch::Tensor rot_of(const torch::Tensor& t) {
+  return t.index({Ellipsis, Slice(0, 3), Slice(0, 3)});
+}
 torch::Tensor trans_of(const torch::Tensor& t) { return t.index({Ellipsis, Slice(0, 3), 3}); }
 
 /// Assembles [..., 4, 4] from R [..., 3, 3] and t [..., 3].
@@ -71,17 +73,17 @@ torch::Tensor matrix_to_quaternion(const torch::Tensor& r) {
   const auto m = [&](int i, int j) { return r.select(-2, i).select(-1, j); };
   const auto m00 = m(0, 0), m11 = m(1, 1), m22 = m(2, 2);
   // Four candidate solutions (Shepperd); pick the best-conditioned one per element.
-  const auto qw = torch::stack({1 + m00 + m11 + m22, m(2, 1) - m(1, 2), m(0, 2) - m(2, 0),
-                                m(1, 0) - m(0, 1)}, -1);
-  const auto qx = torch::stack({m(2, 1) - m(1, 2), 1 + m00 - m11 - m22, m(0, 1) + m(1, 0),
-                                m(0, 2) + m(2, 0)}, -1);
-  const auto qy = torch::stack({m(0, 2) - m(2, 0), m(0, 1) + m(1, 0), 1 - m00 + m11 - m22,
-                                m(1, 2) + m(2, 1)}, -1);
-  const auto qz = torch::stack({m(1, 0) - m(0, 1), m(0, 2) + m(2, 0), m(1, 2) + m(2, 1),
-                                1 - m00 - m11 + m22}, -1);
+  const auto qw = torch::stack(
+      {1 + m00 + m11 + m22, m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1)}, -1);
+  const auto qx = torch::stack(
+      {m(2, 1) - m(1, 2), 1 + m00 - m11 - m22, m(0, 1) + m(1, 0), m(0, 2) + m(2, 0)}, -1);
+  const auto qy = torch::stack(
+      {m(0, 2) - m(2, 0), m(0, 1) + m(1, 0), 1 - m00 + m11 - m22, m(1, 2) + m(2, 1)}, -1);
+  const auto qz = torch::stack(
+      {m(1, 0) - m(0, 1), m(0, 2) + m(2, 0), m(1, 2) + m(2, 1), 1 - m00 - m11 + m22}, -1);
   const auto candidates = torch::stack({qw, qx, qy, qz}, -2);  // [..., 4, 4]
-  const auto diag = torch::stack({1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22,
-                                  1 - m00 - m11 + m22}, -1);
+  const auto diag = torch::stack(
+      {1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22}, -1);
   auto index_sizes = candidates.sizes().vec();
   index_sizes[index_sizes.size() - 2] = 1;
   const auto best = diag.argmax(-1, true).unsqueeze(-1).expand(index_sizes);
@@ -94,9 +96,10 @@ torch::Tensor quaternion_multiply(const torch::Tensor& a, const torch::Tensor& b
   check_last(b, 4, "quaternion_multiply(b)");
   const auto aw = a.select(-1, 0), ax = a.select(-1, 1), ay = a.select(-1, 2), az = a.select(-1, 3);
   const auto bw = b.select(-1, 0), bx = b.select(-1, 1), by = b.select(-1, 2), bz = b.select(-1, 3);
-  return torch::stack({aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                       aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw},
-                      -1);
+  return torch::stack(
+      {aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+       aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw},
+      -1);
 }
 
 torch::Tensor quaternion_conjugate(const torch::Tensor& q) {
@@ -140,9 +143,10 @@ torch::Tensor euler_to_matrix(const torch::Tensor& euler) {
   const auto c = torch::cos(euler), s = torch::sin(euler);
   const auto cx = c.select(-1, 0), cy = c.select(-1, 1), cz = c.select(-1, 2);
   const auto sx = s.select(-1, 0), sy = s.select(-1, 1), sz = s.select(-1, 2);
-  const auto r = torch::stack({cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
-                               sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
-                               -sy, cy * sx, cy * cx}, -1);
+  const auto r =
+      torch::stack({cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx, sz * cy,
+                    sz * sy * sx + cz * cx, sz * sy * cx - cz * sx, -sy, cy * sx, cy * cx},
+                   -1);
   auto sizes = euler.sizes().vec();
   sizes.push_back(3);
   return r.reshape(sizes);
@@ -179,8 +183,8 @@ torch::Tensor pose_to_tensor(const Pose& pose, torch::Dtype dtype) {
 }
 
 Pose pose_from_tensor(const torch::Tensor& t) {
-  TORCH_CHECK(t.dim() == 2 && t.size(0) == 4 && t.size(1) == 4, "pose_from_tensor: expected [4, 4], got ",
-              t.sizes());
+  TORCH_CHECK(t.dim() == 2 && t.size(0) == 4 && t.size(1) == 4,
+              "pose_from_tensor: expected [4, 4], got ", t.sizes());
   const auto c = t.detach().to(torch::kCPU, torch::kFloat64).contiguous();
   const auto a = c.accessor<double, 2>();
   Eigen::Matrix4d m;

@@ -1,10 +1,10 @@
 #include "calibformer/train/adapt.h"
 
-#include <c10/util/StringUtil.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
+
+#include <c10/util/StringUtil.h>
 #include <nlohmann/json.hpp>
 
 #include "calibformer/config/config_io.h"

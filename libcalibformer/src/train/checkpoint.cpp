@@ -1,6 +1,5 @@
 #include "calibformer/train/checkpoint.h"
 
-#include <c10/util/StringUtil.h>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -8,6 +7,7 @@
 #include <type_traits>
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <c10/util/StringUtil.h>
 #include <torch/serialize.h>
 
 #include "calibformer/config/config_io.h"
@@ -105,16 +105,19 @@ void write_checkpoint_archive(const fs::path& path, torch::serialize::OutputArch
       archive.save_to(write);
     } catch (const c10::Error& e) {
       if (failure) throw *failure;
-      throw IoError(c10::str("cannot write checkpoint '", path.string(), "': ",
-                             e.what_without_backtrace()));
+      throw IoError(
+          c10::str("cannot write checkpoint '", path.string(), "': ", e.what_without_backtrace()));
     }
     if (failure) throw *failure;
     out.close();
   });
 }
 
-void save_checkpoint(const fs::path& path, model::CalibNet& net, torch::optim::Adam* optimizer,
-                     const TrainState& state, const config::CalibConfig& cfg,
+void save_checkpoint(const fs::path& path,
+                     model::CalibNet& net,
+                     torch::optim::Adam* optimizer,
+                     const TrainState& state,
+                     const config::CalibConfig& cfg,
                      const std::string& metadata) {
   torch::serialize::OutputArchive archive;
   torch::serialize::OutputArchive model_archive;
@@ -141,22 +144,26 @@ LoadedModel load_model(const fs::path& path, const torch::Device& device) {
   out.net = trained.net;
   out.config = std::move(trained.config);
   out.config_text = std::move(trained.config_text);
-  out.state = state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path),
-                         path);
+  out.state =
+      state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path), path);
   return out;
 }
 
-void load_training_state(const fs::path& path, model::CalibNet& net, torch::optim::Adam& optimizer,
+void load_training_state(const fs::path& path,
+                         model::CalibNet& net,
+                         torch::optim::Adam& optimizer,
                          TrainState* state) {
   auto archive = model::open_checkpoint(path);
   torch::serialize::InputArchive model_archive, optim_archive;
-  if (!archive.try_read(model::kCheckpointModelKey, model_archive) || !archive.try_read("optimizer", optim_archive)) {
+  if (!archive.try_read(model::kCheckpointModelKey, model_archive) ||
+      !archive.try_read("optimizer", optim_archive)) {
     throw FormatError(c10::str(path.string(), ": checkpoint lacks model or optimizer state"));
   }
   model::load_checkpoint_weights(net, model_archive, path);
   optimizer.load(optim_archive);
   check_adam_state(optimizer, path);
-  *state = state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path), path);
+  *state =
+      state_from(model::read_checkpoint_tensor(archive, model::kCheckpointStateKey, path), path);
   for (auto& group : optimizer.param_groups()) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(state->lr);
   }

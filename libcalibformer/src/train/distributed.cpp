@@ -2,13 +2,14 @@
 // and 2.x (official builds), so every version guard for it lives here.
 #include "calibformer/train/distributed.h"
 
-#include <c10/util/StringUtil.h>
 #include <chrono>
 #include <cstdint>
 #include <exception>
 #include <map>
 #include <optional>
 #include <tuple>
+
+#include <c10/util/StringUtil.h>
 
 // c10d guards its backend headers with macros of PyTorch's own build, which LibTorch's CMake
 // config does not export. Gloo is in every LibTorch build (Debian's and the official ones);
@@ -112,10 +113,9 @@ void check_peers(c10d::Store& store, const DistributedOptions& o) {
         // the peer is gone or slow: end anyway
       }
     }
-    throw Error(c10::str("rank ", o.rank, " of ", o.world_size, " (--master ", o.master,
-                         "): rank ", peer, " was started with --world-size ", theirs,
-                         ", this rank with ", o.world_size,
-                         "; every rank needs the same --world-size"));
+    throw Error(c10::str("rank ", o.rank, " of ", o.world_size, " (--master ", o.master, "): rank ",
+                         peer, " was started with --world-size ", theirs, ", this rank with ",
+                         o.world_size, "; every rank needs the same --world-size"));
   };
   const auto check = [&](int peer) { compare(peer, store.get(rank_key(peer))); };
   if (o.rank != 0) {
@@ -230,8 +230,8 @@ void DistributedOptions::validate() const {
     throw ConfigError(c10::str("distributed timeout_s = ", timeout_s, ", expected > 0"));
   }
   if (!(rendezvous_timeout_s > 0) || rendezvous_timeout_s > 86400) {
-    throw ConfigError(c10::str("--dist-timeout-s ", rendezvous_timeout_s,
-                               ", expected in (0, 86400]"));
+    throw ConfigError(
+        c10::str("--dist-timeout-s ", rendezvous_timeout_s, ", expected in (0, 86400]"));
   }
 }
 

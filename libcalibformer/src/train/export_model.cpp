@@ -1,11 +1,11 @@
 #include "calibformer/train/export_model.h"
 
-#include <c10/util/StringUtil.h>
-#include <torch/serialize/output-archive.h>
-
-#include <nlohmann/json.hpp>
 #include <utility>
 #include <vector>
+
+#include <c10/util/StringUtil.h>
+#include <nlohmann/json.hpp>
+#include <torch/serialize/output-archive.h>
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"

@@ -15,14 +15,15 @@ torch::Tensor quaternion_angular_distance(const torch::Tensor& q_gt, const torch
   TORCH_CHECK(q_gt.size(-1) == 4 && q_pred.size(-1) == 4,
               "quaternion_angular_distance: expected [..., 4] (w, x, y, z), got ", q_gt.sizes(),
               " and ", q_pred.sizes());
-  const auto d = tensor::quaternion_multiply(
-      safe_normalize(q_gt), tensor::quaternion_conjugate(safe_normalize(q_pred)));
+  const auto d = tensor::quaternion_multiply(safe_normalize(q_gt),
+                                             tensor::quaternion_conjugate(safe_normalize(q_pred)));
   const auto re = d.select(-1, 0).abs();
   const auto im = d.narrow(-1, 1, 3).pow(2).sum(-1).clamp_min(1e-24).sqrt();
   return 2.0 * torch::atan2(im, re);
 }
 
-torch::Tensor point_distance_loss(const torch::Tensor& T_gt, const torch::Tensor& T_pred,
+torch::Tensor point_distance_loss(const torch::Tensor& T_gt,
+                                  const torch::Tensor& T_pred,
                                   const torch::Tensor& points) {
   TORCH_CHECK(T_gt.dim() == 3 && T_gt.sizes().slice(1) == torch::IntArrayRef({4, 4}) &&
                   T_pred.sizes() == T_gt.sizes(),
@@ -36,9 +37,12 @@ torch::Tensor point_distance_loss(const torch::Tensor& T_gt, const torch::Tensor
   return diff.pow(2).sum(-1).clamp_min(1e-24).sqrt().mean();
 }
 
-LossTerms calib_loss(const config::LossConfig& cfg, const torch::Tensor& t_pred,
-                     const torch::Tensor& q_pred, const torch::Tensor& t_gt,
-                     const torch::Tensor& q_gt, const torch::Tensor& points) {
+LossTerms calib_loss(const config::LossConfig& cfg,
+                     const torch::Tensor& t_pred,
+                     const torch::Tensor& q_pred,
+                     const torch::Tensor& t_gt,
+                     const torch::Tensor& q_gt,
+                     const torch::Tensor& points) {
   TORCH_CHECK(t_pred.dim() == 2 && t_pred.size(1) == 3 && t_gt.sizes() == t_pred.sizes(),
               "calib_loss: expected t_pred, t_gt [B, 3], got ", t_pred.sizes(), " and ",
               t_gt.sizes());
@@ -60,11 +64,15 @@ LossTerms calib_loss(const config::LossConfig& cfg, const torch::Tensor& t_pred,
   return terms;
 }
 
-torch::Tensor correlation_match_loss(const torch::Tensor& correlation, int64_t num_heads,
-                                     int64_t max_displacement, const torch::Tensor& flow) {
+torch::Tensor correlation_match_loss(const torch::Tensor& correlation,
+                                     int64_t num_heads,
+                                     int64_t max_displacement,
+                                     const torch::Tensor& flow) {
   const int64_t d = max_displacement, D = 2 * d + 1;
-  TORCH_CHECK(d >= 1 && num_heads >= 1, "correlation_match_loss: needs max_displacement >= 1 and "
-              "num_heads >= 1, got ", d, " and ", num_heads);
+  TORCH_CHECK(d >= 1 && num_heads >= 1,
+              "correlation_match_loss: needs max_displacement >= 1 and "
+              "num_heads >= 1, got ",
+              d, " and ", num_heads);
   TORCH_CHECK(correlation.dim() == 4 && correlation.size(1) == num_heads * D * D,
               "correlation_match_loss: expected correlation [B, ", num_heads * D * D,
               ", H, W], got ", correlation.sizes());
@@ -73,8 +81,8 @@ torch::Tensor correlation_match_loss(const torch::Tensor& correlation, int64_t n
                   flow.size(3) == W,
               "correlation_match_loss: expected flow [", B, ", 3, ", H, ", ", W, "], got ",
               flow.sizes());
-  const auto logp = torch::log_softmax(
-      correlation.to(torch::kFloat32).view({B, num_heads, D * D, H, W}), 2);
+  const auto logp =
+      torch::log_softmax(correlation.to(torch::kFloat32).view({B, num_heads, D * D, H, W}), 2);
   const auto f = flow.to(correlation.device(), torch::kFloat32);
   const auto fx = f.select(1, 0), fy = f.select(1, 1);
   const auto valid = (f.select(1, 2) > 0) & (fx.abs() <= d) & (fy.abs() <= d);

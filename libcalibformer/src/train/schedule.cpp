@@ -5,7 +5,9 @@
 
 namespace calibformer::train {
 
-double learning_rate_at(const config::TrainConfig& cfg, int64_t step, int64_t total_steps,
+double learning_rate_at(const config::TrainConfig& cfg,
+                        int64_t step,
+                        int64_t total_steps,
                         int64_t steps_per_epoch) {
   if (cfg.warmup_steps > 0 && step < cfg.warmup_steps) {
     return cfg.lr * static_cast<double>(step + 1) / static_cast<double>(cfg.warmup_steps);

@@ -1,15 +1,14 @@
 #include "calibformer/train/trainer.h"
 
-#include <c10/util/StringUtil.h>
 #include <chrono>
 #include <cmath>
 #include <optional>
 
+#include <c10/util/StringUtil.h>
 #include <torch/nn/utils/clip_grad.h>
 #include <torch/optim/adam.h>
 #include <torch/version.h>
 
-#include "autocast_guard.h"
 #include "calibformer/config/config_io.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
@@ -24,6 +23,8 @@
 #include "calibformer/train/distributed.h"
 #include "calibformer/train/losses.h"
 #include "calibformer/train/schedule.h"
+
+#include "autocast_guard.h"
 #include "training_log.h"
 
 namespace calibformer::train {
@@ -79,8 +80,10 @@ void load_init_weights(model::CalibNet& net, const fs::path& path) {
 }
 
 /// Mean translation L2 [cm] and geodesic [deg] of the model on (at most max_frames) val frames.
-std::pair<double, double> validate(model::CalibNet& net, const dataset::SampleMaker& maker,
-                                   int64_t max_frames, int64_t batch_size,
+std::pair<double, double> validate(model::CalibNet& net,
+                                   const dataset::SampleMaker& maker,
+                                   int64_t max_frames,
+                                   int64_t batch_size,
                                    const torch::Device& device) {
   const auto n = static_cast<int64_t>(maker.dataset().size());
   if (n == 0) return {-1.0, -1.0};
@@ -95,8 +98,9 @@ std::pair<double, double> validate(model::CalibNet& net, const dataset::SampleMa
     }
     const auto batch = dataset::collate(samples).to(device);
     const auto out = net->forward(batch.camera, batch.lidar);
-    const auto T_est = model::correct_extrinsic(model::prediction_to_pose(out).to(torch::kFloat64),
-                                                batch.T_init).cpu();
+    const auto T_est =
+        model::correct_extrinsic(model::prediction_to_pose(out).to(torch::kFloat64), batch.T_init)
+            .cpu();
     for (int64_t b = 0; b < T_est.size(0); ++b) {
       errors.push_back(geometry::pose_error(tensor::pose_from_tensor(T_est[b]),
                                             tensor::pose_from_tensor(batch.T_cam_lidar[b].cpu())));
@@ -121,10 +125,10 @@ struct StepLoss {
 };
 
 StepLoss global_loss(const LossTerms& loss, Communicator& comm) {
-  const auto local = torch::stack({loss.total.detach(), loss.translation.detach(),
-                                   loss.rotation.detach(), loss.points.detach(),
-                                   loss.match.detach()})
-                         .to(torch::kCPU, torch::kFloat64);
+  const auto local =
+      torch::stack({loss.total.detach(), loss.translation.detach(), loss.rotation.detach(),
+                    loss.points.detach(), loss.match.detach()})
+          .to(torch::kCPU, torch::kFloat64);
   const bool finite = std::isfinite(local[0].item<double>());
   const auto nonfinite = torch::full({1}, finite ? 0.0 : 1.0, local.options());
   std::vector<torch::Tensor> t{torch::cat({local, nonfinite})};
@@ -157,7 +161,8 @@ void check_same_start(const TrainState& s, Communicator& comm, const fs::path& l
   }
 }
 /// The forward pass and the loss of one batch (under autocast when train.amp is on).
-LossTerms forward_loss(model::CalibNet& net, const config::CalibConfig& cfg,
+LossTerms forward_loss(model::CalibNet& net,
+                       const config::CalibConfig& cfg,
                        const dataset::Batch& batch) {
   const auto t_gt = batch.target.narrow(1, 0, 3).select(2, 3);
   const auto q_gt = tensor::matrix_to_quaternion(batch.target.narrow(1, 0, 3).narrow(2, 0, 3));
@@ -175,9 +180,12 @@ LossTerms forward_loss(model::CalibNet& net, const config::CalibConfig& cfg,
 
 /// Backward, the ranks' gradient average, and the optimiser step (skipped on every rank when a
 /// scaled mixed-precision gradient overflowed on any).
-void backward_and_step(const LossTerms& loss, const config::TrainConfig& train,
-                       const std::vector<torch::Tensor>& params, LossScaler& scaler,
-                       Communicator& comm, torch::optim::Adam& optimizer) {
+void backward_and_step(const LossTerms& loss,
+                       const config::TrainConfig& train,
+                       const std::vector<torch::Tensor>& params,
+                       LossScaler& scaler,
+                       Communicator& comm,
+                       torch::optim::Adam& optimizer) {
   bool step_ok = true;
   if (train.amp) {
     (loss.total * scaler.scale()).backward();
@@ -198,8 +206,12 @@ void backward_and_step(const LossTerms& loss, const config::TrainConfig& train,
 
 /// Logs a validation and keeps the best checkpoint (`save_best`) when it scores best so far.
 template <typename SaveBest>
-void record_validation(double t_cm, double r_deg, TrainState& state, TrainSummary& summary,
-                       detail::TrainingLog& log, const SaveBest& save_best) {
+void record_validation(double t_cm,
+                       double r_deg,
+                       TrainState& state,
+                       TrainSummary& summary,
+                       detail::TrainingLog& log,
+                       const SaveBest& save_best) {
   summary.val_translation_cm = t_cm;
   summary.val_rotation_deg = r_deg;
   log.add({state.step, state.epoch, state.lr, summary.last_loss, 0, 0, 0, summary.samples_per_s,
@@ -221,8 +233,8 @@ namespace {
 void check_run_options(const config::CalibConfig& cfg, const TrainRunOptions& o) {
   o.distributed.validate();
   if (!std::isfinite(o.max_minutes) || o.max_minutes < 0) {
-    throw ConfigError(c10::str("--max-minutes ", o.max_minutes,
-                               ": expected a finite value >= 0 (0: no limit)"));
+    throw ConfigError(
+        c10::str("--max-minutes ", o.max_minutes, ": expected a finite value >= 0 (0: no limit)"));
   }
   if (o.max_steps && *o.max_steps < 0) {
     throw ConfigError(c10::str("--max-steps ", *o.max_steps, ": expected >= 0"));
@@ -239,12 +251,13 @@ void check_run_options(const config::CalibConfig& cfg, const TrainRunOptions& o)
 
 /// The training samples' options: random deviations, or the fixed ones of --perturbations.
 dataset::SampleOptions train_sample_options(const config::CalibConfig& cfg,
-                                            const TrainRunOptions& o, size_t frames) {
+                                            const TrainRunOptions& o,
+                                            size_t frames) {
   auto options = sample_options(cfg, true);
   if (!o.train_perturbations.empty()) {
-    options.fixed_deviations = std::make_shared<const std::vector<geometry::Pose>>(
-        io::deviations_for_frames(io::read_deviations(o.train_perturbations), frames,
-                                  o.train_perturbations.string()));
+    options.fixed_deviations =
+        std::make_shared<const std::vector<geometry::Pose>>(io::deviations_for_frames(
+            io::read_deviations(o.train_perturbations), frames, o.train_perturbations.string()));
   }
   return options;
 }
@@ -272,8 +285,10 @@ model::CalibNet seeded_model(const config::CalibConfig& cfg, const torch::Device
 /// One training run: the model, its optimiser and state, and the outputs rank 0 writes.
 class TrainingRun {
  public:
-  TrainingRun(const config::CalibConfig& cfg, const TrainRunOptions& o,
-              std::shared_ptr<Communicator> comm, int64_t per_epoch);
+  TrainingRun(const config::CalibConfig& cfg,
+              const TrainRunOptions& o,
+              std::shared_ptr<Communicator> comm,
+              int64_t per_epoch);
   /// Trains until the epochs, the step budget or the time limit end it.
   TrainSummary run(dataset::BatchLoader& loader, const dataset::SampleMaker& val_maker);
 
@@ -305,8 +320,10 @@ class TrainingRun {
   bool stop_ = false;
 };
 
-TrainingRun::TrainingRun(const config::CalibConfig& cfg, const TrainRunOptions& o,
-                         std::shared_ptr<Communicator> comm, int64_t per_epoch)
+TrainingRun::TrainingRun(const config::CalibConfig& cfg,
+                         const TrainRunOptions& o,
+                         std::shared_ptr<Communicator> comm,
+                         int64_t per_epoch)
     : cfg_(cfg),
       o_(o),
       comm_(std::move(comm)),
@@ -317,8 +334,8 @@ TrainingRun::TrainingRun(const config::CalibConfig& cfg, const TrainRunOptions& 
       last_(o.out_dir / "last.pt"),
       best_(o.out_dir / "best.pt"),
       net_(seeded_model(cfg, o.device)),
-      optimizer_(net_->parameters(), torch::optim::AdamOptions(cfg.train.lr)
-                                         .weight_decay(cfg.train.weight_decay)) {
+      optimizer_(net_->parameters(),
+                 torch::optim::AdamOptions(cfg.train.lr).weight_decay(cfg.train.weight_decay)) {
   start();
 }
 
@@ -367,9 +384,9 @@ TrainSummary TrainingRun::run(dataset::BatchLoader& loader, const dataset::Sampl
     while (!stop_ && loader.next(&cpu_batch)) {
       step(cpu_batch.to(o_.device));
       if (show_progress) {
-        bar.update(state_.step, c10::str("epoch ", state_.epoch, " loss ", summary_.last_loss, " ",
-                                         static_cast<int>(summary_.samples_per_s * 10) / 10.0,
-                                         " samples/s"));
+        bar.update(state_.step,
+                   c10::str("epoch ", state_.epoch, " loss ", summary_.last_loss, " ",
+                            static_cast<int>(summary_.samples_per_s * 10) / 10.0, " samples/s"));
       }
       if (stop_ || (cfg_.train.checkpoint_every_steps > 0 &&
                     state_.step % cfg_.train.checkpoint_every_steps == 0)) {
@@ -428,8 +445,8 @@ void TrainingRun::end_epoch(const dataset::SampleMaker& val_maker) {
   average_buffers_(*net_, *comm_);  // validation and checkpoints see the reconciled statistics
   if (state_.epoch % cfg_.train.val_every_epochs == 0 || state_.epoch == cfg_.train.epochs) {
     if (writer_) {  // rank 0 validates; the others wait at the barrier
-      const auto [t_cm, r_deg] = validate(net_, val_maker, cfg_.data.max_val_frames,
-                                          cfg_.train.batch_size, o_.device);
+      const auto [t_cm, r_deg] =
+          validate(net_, val_maker, cfg_.data.max_val_frames, cfg_.train.batch_size, o_.device);
       record_validation(t_cm, r_deg, state_, summary_, *log_, [&] { save(best_); });
     }
     comm_->barrier();

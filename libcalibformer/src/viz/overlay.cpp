@@ -40,8 +40,11 @@ void draw_dots(std::vector<Dot> dots, const OverlayOptions& options, cv::Mat* ou
 }
 }  // namespace
 
-cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_points,
-                           const Eigen::Matrix3d& K, const geometry::Pose& T_cam_lidar,
+cv::Mat draw_lidar_overlay(const cv::Mat& rgb,
+                           const float* points,
+                           int64_t num_points,
+                           const Eigen::Matrix3d& K,
+                           const geometry::Pose& T_cam_lidar,
                            const OverlayOptions& options) {
   cv::Mat out = rgb.clone();
   std::vector<Dot> dots;
@@ -60,8 +63,11 @@ cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_
   return out;
 }
 
-cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_points,
-                           const camera::Camera& camera, const geometry::Pose& T_cam_lidar,
+cv::Mat draw_lidar_overlay(const cv::Mat& rgb,
+                           const float* points,
+                           int64_t num_points,
+                           const camera::Camera& camera,
+                           const geometry::Pose& T_cam_lidar,
                            const OverlayOptions& options) {
   if (camera.is_pinhole()) {
     return draw_lidar_overlay(rgb, points, num_points, camera.K(), T_cam_lidar, options);

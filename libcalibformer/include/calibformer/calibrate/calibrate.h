@@ -38,8 +38,8 @@ struct CalibrateOptions {
   }();
   int64_t batch_size = 8;  ///< frames per forward pass
   FusionOptions fusion;
-  bool refine = true;              ///< run the geometric refinement after the network
-  refine::SolveOptions solve;      ///< the refinement's and the score's objective
+  bool refine = true;          ///< run the geometric refinement after the network
+  refine::SolveOptions solve;  ///< the refinement's and the score's objective
   refine::VisibilityOptions visibility;
   /// @throws ConfigError naming the field.
   void validate() const;
@@ -50,7 +50,7 @@ struct StageOutcome {
   std::string name;  ///< "start", "network 1", "fusion 1", ..., "refine", "refine from start"
   geometry::Pose T_estimate = geometry::Pose::Identity();  ///< what the stage produced
   geometry::Pose T_after = geometry::Pose::Identity();     ///< what goes on (kept if worse)
-  refine::Score score;        ///< of T_estimate
+  refine::Score score;                                     ///< of T_estimate
   /// Not taken (worse score, or beyond the checkpoint's range): the previous estimate went on.
   /// Network stages are never taken themselves: their fusion is.
   bool kept_previous = false;
@@ -61,7 +61,7 @@ struct StageOutcome {
   Eigen::Vector3d spread_translation_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d spread_rotation_rad = Eigen::Vector3d::Zero();
   std::vector<std::string> outlier_frames;  ///< fusion: the frames flagged as outliers
-  std::string checkpoint;     ///< network stages
+  std::string checkpoint;                   ///< network stages
   /// Refinement stages: the stage whose estimate it started from ("start", "fusion 1", ...).
   std::string origin;
 };
@@ -69,7 +69,7 @@ struct StageOutcome {
 struct CalibrateResult {
   std::vector<StageOutcome> stages;
   geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< the result
-  std::optional<refine::RefineResult> refinement;          ///< when refine is on
+  std::optional<refine::RefineResult> refinement;           ///< when refine is on
   /// 1-sigma per axis of the result, from the last stage that was taken: the refinement's
   /// covariance (a translation it held keeps the earlier stage's), or the standard error of the
   /// fused mean (spread / sqrt(inliers)). NaN where not known: the start's, a single inlier's.
@@ -79,7 +79,8 @@ struct CalibrateResult {
 };
 
 /// Called with (stage name, done, total) as the pipeline advances.
-using CalibrateProgress = std::function<void(const std::string& stage, int64_t done, int64_t total)>;
+using CalibrateProgress =
+    std::function<void(const std::string& stage, int64_t done, int64_t total)>;
 
 /// Whether a stage name (StageOutcome::name, or the stage a CalibrateProgress reports) is a
 /// refinement run: "refine" or "refine from start".
@@ -102,14 +103,17 @@ struct Acceptance {
 /// The acceptance rule of every judged stage (a network stage is judged by its fusion): the
 /// estimate is taken when its score is at least `current`, the score of the estimate it would
 /// replace, and `beyond_range` (beyond_training_range()) is empty.
-Acceptance accept_stage(const std::string& name, double score, double current,
+Acceptance accept_stage(const std::string& name,
+                        double score,
+                        double current,
                         const std::string& beyond_range = "");
 
 /// Why a fused network estimate cannot be trusted: its per-axis update from `T_before` lies
 /// beyond 1.5 times the range the checkpoint was trained for (`trained`), which no network can
 /// have measured, whatever the score says (far from the truth the score is not monotonic).
 /// "" when it lies within.
-std::string beyond_training_range(const StageOutcome& stage, const geometry::Pose& T_before,
+std::string beyond_training_range(const StageOutcome& stage,
+                                  const geometry::Pose& T_before,
                                   const config::DataConfig& trained);
 
 /// The refinement with the highest score (the first of equals).

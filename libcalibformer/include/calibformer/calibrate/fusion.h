@@ -33,7 +33,7 @@ struct FusionResult {
   /// rotation [rad] (the spread of the per-frame estimates).
   Eigen::Vector3d spread_translation_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d spread_rotation_rad = Eigen::Vector3d::Zero();
-  double scale_m = 0.0;    ///< the robust spreads the weights used
+  double scale_m = 0.0;  ///< the robust spreads the weights used
   double scale_rad = 0.0;
   int iterations = 0;
 };

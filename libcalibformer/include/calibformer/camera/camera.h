@@ -8,13 +8,14 @@
 ///   u = fx mx + skew my + cx,   v = fy my + cy.
 ///
 /// Models and their coefficients (`coeffs`, in this order):
-/// | model         | coeffs                          | as in                                        |
+/// | model         | coeffs                          | as in |
 /// |---------------|---------------------------------|----------------------------------------------|
-/// | pinhole       | (none)                          | KITTI's rectified cameras                    |
-/// | radtan        | k1 k2 p1 p2 [k3 [k4 k5 k6]]     | OpenCV projectPoints; ROS plumb_bob (5), rational_polynomial (8) |
-/// | equidistant   | k1 k2 k3 k4                     | OpenCV cv::fisheye, Kalibr equidistant       |
-/// | omni          | xi k1 k2 p1 p2                  | Mei's unified model: cv::omnidir, Kalibr omni, KITTI-360 fisheye |
-/// | double_sphere | xi alpha                        | Usenko et al. 2018 (basalt)                  |
+/// | pinhole       | (none)                          | KITTI's rectified cameras | | radtan | k1 k2
+/// p1 p2 [k3 [k4 k5 k6]]     | OpenCV projectPoints; ROS plumb_bob (5), rational_polynomial (8) |
+/// | equidistant   | k1 k2 k3 k4                     | OpenCV cv::fisheye, Kalibr equidistant | |
+/// omni          | xi k1 k2 p1 p2                  | Mei's unified model: cv::omnidir, Kalibr omni,
+/// KITTI-360 fisheye | | double_sphere | xi alpha                        | Usenko et al. 2018
+/// (basalt)                  |
 ///
 /// radtan: m = (x/z, y/z), r2 = |m|^2,
 ///   radial = (1 + k1 r2 + k2 r2^2 + k3 r2^3) / (1 + k4 r2 + k5 r2^2 + k6 r2^3),
@@ -64,8 +65,15 @@ class Camera {
   /// expected, or a coefficient out of range (omni xi outside [0, 100], double_sphere alpha
   /// outside [0, 1) or xi outside (-1, 1]), or naming a non-positive size or focal length or a
   /// non-finite value. Finding the field of view costs up to ~1.5 ms (radtan, omni).
-  static Camera make(LensModel model, int width, int height, double fx, double fy, double cx,
-                     double cy, const std::vector<double>& coeffs, double skew = 0.0);
+  static Camera make(LensModel model,
+                     int width,
+                     int height,
+                     double fx,
+                     double fy,
+                     double cx,
+                     double cy,
+                     const std::vector<double>& coeffs,
+                     double skew = 0.0);
 
   Camera() = default;  ///< an empty camera (width 0); only assignable
 
@@ -104,7 +112,8 @@ class Camera {
 
   /// Projection and its 2 x 3 Jacobian d(u, v) / d(x, y, z). Returns false outside the field
   /// of view.
-  bool project(const Eigen::Vector3d& p, Eigen::Vector2d* uv,
+  bool project(const Eigen::Vector3d& p,
+               Eigen::Vector2d* uv,
                Eigen::Matrix<double, 2, 3>* jacobian = nullptr) const;
 
   /// Templated unprojection: the unit ray (3 values) of pixel uv. Returns false where the pixel

@@ -97,8 +97,8 @@ double solve_increasing(const F& f_df, double target, double lo, double hi) {
 
 /// Starting point for radtan_undistort: m along md at the radius in [0, search_radius] whose
 /// radial map gives |md| (the exact solution when there is no tangential distortion).
-inline void radtan_initial_guess(const Coeffs& k, double search_radius, double mdx, double mdy,
-                                 double* mx, double* my) {
+inline void radtan_initial_guess(
+    const Coeffs& k, double search_radius, double mdx, double mdy, double* mx, double* my) {
   *mx = mdx;
   *my = mdy;
   const double rho = std::hypot(mdx, mdy);
@@ -111,8 +111,7 @@ inline void radtan_initial_guess(const Coeffs& k, double search_radius, double m
   };
   double f_max = 0, df_max = 0;
   f_df(search_radius, &f_max, &df_max);
-  const double r =
-      rho < f_max ? solve_increasing(f_df, rho, 0.0, search_radius) : search_radius;
+  const double r = rho < f_max ? solve_increasing(f_df, rho, 0.0, search_radius) : search_radius;
   *mx = mdx * r / rho;
   *my = mdy * r / rho;
 }
@@ -120,8 +119,13 @@ inline void radtan_initial_guess(const Coeffs& k, double search_radius, double m
 /// Solves radtan_distort(m) = md for m by Newton's method, starting in [0, search_radius]
 /// (finite; where the radial map increases). False when it does not converge or the solution
 /// lies beyond max_radius (outside the valid field of view).
-inline bool radtan_undistort(const Coeffs& k, double max_radius, double search_radius,
-                             double mdx, double mdy, double* mx, double* my) {
+inline bool radtan_undistort(const Coeffs& k,
+                             double max_radius,
+                             double search_radius,
+                             double mdx,
+                             double mdy,
+                             double* mx,
+                             double* my) {
   radtan_initial_guess(k, search_radius, mdx, mdy, mx, my);
   for (int i = 0; i < kNewtonMaxIter; ++i) {
     double ex = 0, ey = 0;
@@ -146,8 +150,8 @@ inline bool radtan_undistort(const Coeffs& k, double max_radius, double search_r
 /// One Newton step in T from the converged doubles m toward md: the value stays m and the
 /// derivatives become d m / d md = J(m)^-1.
 template <typename T>
-void radtan_newton_step(const Coeffs& k, double mx, double my, const T& mdx, const T& mdy,
-                        T* out_x, T* out_y) {
+void radtan_newton_step(
+    const Coeffs& k, double mx, double my, const T& mdx, const T& mdy, T* out_x, T* out_y) {
   double ex = 0, ey = 0;
   radtan_distort(k, mx, my, &ex, &ey);
   const auto j = radtan_jacobian(k, mx, my);
@@ -212,8 +216,8 @@ bool project_equidistant(const Coeffs& k, double max_angle, const T* p, T* mdx, 
 }
 
 template <typename T>
-bool project_omni(const Coeffs& k, double xi, double min_sz, double max_radius, const T* p,
-                  T* mdx, T* mdy) {
+bool project_omni(
+    const Coeffs& k, double xi, double min_sz, double max_radius, const T* p, T* mdx, T* mdy) {
   using std::sqrt;
   const T norm2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
   if (!(value_of(norm2) > 0)) return false;
@@ -255,8 +259,7 @@ bool unproject_radtan(const Coeffs& k, double max_radius, const T& mdx, const T&
 }
 
 template <typename T>
-bool unproject_equidistant(const Coeffs& k, double max_angle, const T& mdx, const T& mdy,
-                           T* ray) {
+bool unproject_equidistant(const Coeffs& k, double max_angle, const T& mdx, const T& mdy, T* ray) {
   using std::cos;
   using std::sin;
   using std::sqrt;
@@ -287,8 +290,13 @@ bool unproject_equidistant(const Coeffs& k, double max_angle, const T& mdx, cons
 }
 
 template <typename T>
-bool unproject_omni(const Coeffs& k, double xi, double min_sz, double max_radius, const T& mdx,
-                    const T& mdy, T* ray) {
+bool unproject_omni(const Coeffs& k,
+                    double xi,
+                    double min_sz,
+                    double max_radius,
+                    const T& mdx,
+                    const T& mdy,
+                    T* ray) {
   using std::sqrt;
   // For xi > 1 nothing lies beyond the fold |m| = 1 / sqrt(xi^2 - 1) (max_radius may be infinite).
   const double fold_radius = xi > 1 ? 1 / std::sqrt(xi * xi - 1) : kRadtanSearchEnd;
@@ -301,7 +309,7 @@ bool unproject_omni(const Coeffs& k, double xi, double min_sz, double max_radius
   radtan_newton_step(k, mx0, my0, mdx, mdy, &mx, &my);
   const T r2 = mx * mx + my * my;
   const T disc = T(1) + T(1 - xi * xi) * r2;
-  if (!(value_of(disc) > 0)) return false;  // beyond the fold of xi > 1
+  if (!(value_of(disc) > 0)) return false;              // beyond the fold of xi > 1
   const T lambda = (T(xi) + sqrt(disc)) / (T(1) + r2);  // s = (lambda m, lambda - xi), |s| = 1
   ray[0] = lambda * mx;
   ray[1] = lambda * my;
@@ -310,8 +318,8 @@ bool unproject_omni(const Coeffs& k, double xi, double min_sz, double max_radius
 }
 
 template <typename T>
-bool unproject_double_sphere(double xi, double alpha, double min_cos, double max_r2,
-                             const T& mx, const T& my, T* ray) {
+bool unproject_double_sphere(
+    double xi, double alpha, double min_cos, double max_r2, const T& mx, const T& my, T* ray) {
   using std::sqrt;
   const T r2 = mx * mx + my * my;
   if (!(value_of(r2) <= max_r2)) return false;

@@ -18,8 +18,8 @@ struct BackboneConfig {
 
 /// Enhanced deep layer aggregation (CenterTrack's DLAUp + IDAUp with DCNv2 nodes).
 struct DlaConfig {
-  int64_t upsampling_rate = 4;  ///< in {1, 2, 4, 8}; output stride = 32 / rate
-  int64_t out_channels = 64;    ///< channels of F_cam and F_lidar
+  int64_t upsampling_rate = 4;    ///< in {1, 2, 4, 8}; output stride = 32 / rate
+  int64_t out_channels = 64;      ///< channels of F_cam and F_lidar
   int64_t deformable_groups = 1;  ///< offset groups of every DCN node
   void validate() const;
 };
@@ -29,9 +29,9 @@ enum class CorrelationMode { kMultiHead, kDotProduct };
 /// Multi-head windowed correlation (paper Sec. III-C).
 struct CorrelationConfig {
   CorrelationMode mode = CorrelationMode::kMultiHead;  ///< kDotProduct: no projections, 1 head
-  int64_t num_heads = 4;         ///< n, sets of linear projections
-  int64_t head_dim = 32;         ///< d_head of each projection
-  int64_t max_displacement = 4;  ///< d [feature-map cells]; window (2d+1)^2
+  int64_t num_heads = 4;                               ///< n, sets of linear projections
+  int64_t head_dim = 32;                               ///< d_head of each projection
+  int64_t max_displacement = 4;                        ///< d [feature-map cells]; window (2d+1)^2
   /// Ours, not the paper's (docs/model.md "Geometry features"): the dense block also sees each
   /// head's expected displacement and peak probability and the LiDAR depth per cell.
   bool geometry_features = false;
@@ -49,7 +49,7 @@ enum class EncoderType { kSwin, kNone };
 
 /// Swin Transformer encoder (one stage, no patch merging).
 struct SwinConfig {
-  int64_t depth = 2;        ///< blocks; odd-indexed blocks use shifted windows
+  int64_t depth = 2;  ///< blocks; odd-indexed blocks use shifted windows
   int64_t num_heads = 8;
   int64_t window_size = 8;  ///< tokens per window side; must divide the map size
   double mlp_ratio = 4.0;   ///< MLP hidden = mlp_ratio * d_model
@@ -63,7 +63,7 @@ struct DecoderConfig {
   int64_t num_layers = 6;
   int64_t num_heads = 8;
   int64_t ffn_dim = 1024;
-  int64_t num_queries = 1;  ///< pose-query tokens from the camera-guided query branch
+  int64_t num_queries = 1;   ///< pose-query tokens from the camera-guided query branch
   int64_t pos_hidden = 128;  ///< hidden width of the position-encoding MLP
   void validate() const;
 };
@@ -78,9 +78,9 @@ struct HeadConfig {
 inline constexpr int64_t kLidarCellChannels = 3;
 
 struct ModelConfig {
-  int64_t d_model = 256;  ///< token width of encoder and decoder
-  EncoderType encoder = EncoderType::kSwin;                 ///< kNone: "w/o swin"
-  RegressorType regressor = RegressorType::kTransformer;   ///< kMlp: "w/o transformer"
+  int64_t d_model = 256;                                  ///< token width of encoder and decoder
+  EncoderType encoder = EncoderType::kSwin;               ///< kNone: "w/o swin"
+  RegressorType regressor = RegressorType::kTransformer;  ///< kMlp: "w/o transformer"
   BackboneConfig backbone;
   DlaConfig dla;
   CorrelationConfig correlation;

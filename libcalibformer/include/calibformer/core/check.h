@@ -18,7 +18,7 @@ class InvalidArgument : public std::invalid_argument {
 
 }  // namespace calibformer
 
-#define CALIBFORMER_CHECK(cond, ...)                                        \
-  do {                                                                     \
+#define CALIBFORMER_CHECK(cond, ...)                                                    \
+  do {                                                                                  \
     if (!(cond)) throw ::calibformer::InvalidArgument(::calibformer::str(__VA_ARGS__)); \
   } while (false)

@@ -100,7 +100,8 @@ std::string read_file(const std::filesystem::path& path);
 /// Reads a whole file of at most `max_bytes`, checking the size before reading anything (so a
 /// huge or sparse file costs no memory). @throws IoError when it cannot be opened or read,
 /// FormatError "<what> '<path>' is N bytes, expected at most M" when it is larger.
-std::string read_file(const std::filesystem::path& path, std::uintmax_t max_bytes,
+std::string read_file(const std::filesystem::path& path,
+                      std::uintmax_t max_bytes,
                       const std::string& what);
 
 }  // namespace calibformer::core

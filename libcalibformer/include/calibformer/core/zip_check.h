@@ -27,7 +27,8 @@ struct ZipLimits {
 
 /// Reads and checks the archive's directory. @throws IoError (cannot read), FormatError naming
 /// `path`, what was found and what was expected (not a ZIP file, an offset or size past the end,
-/// an unknown compression, a deflated entry that unpacks too large, a local header that disagrees with the directory, too many entries).
+/// an unknown compression, a deflated entry that unpacks too large, a local header that disagrees
+/// with the directory, too many entries).
 std::vector<ZipEntry> check_zip_archive(const std::filesystem::path& path,
                                         const ZipLimits& limits = {});
 

@@ -13,12 +13,12 @@
 namespace calibformer::dataset {
 
 struct SequenceInfo {
-  std::string name;                   ///< "00" (odometry) or "2011_09_26_drive_0001" (raw)
-  std::filesystem::path image_dir;    ///< folder of NNNNNN.png
-  std::filesystem::path scan_dir;     ///< folder of NNNNNN.bin
+  std::string name;                 ///< "00" (odometry) or "2011_09_26_drive_0001" (raw)
+  std::filesystem::path image_dir;  ///< folder of NNNNNN.png
+  std::filesystem::path scan_dir;   ///< folder of NNNNNN.bin
   io::KittiCalib calib;
-  int64_t width = 0, height = 0;      ///< image size [px], equal for every frame
-  std::vector<std::string> frames;    ///< frame stems ("000000"), sorted
+  int64_t width = 0, height = 0;    ///< image size [px], equal for every frame
+  std::vector<std::string> frames;  ///< frame stems ("000000"), sorted
 };
 
 struct FrameRef {
@@ -36,7 +36,8 @@ class KittiDataset {
   /// folder's name (a drive of the user's rig, `calibformer adapt`).
   static KittiDataset folder(const std::filesystem::path& dir);
   /// Raw layout: root/DATE/DATE_drive_XXXX_sync for each drive name "DATE_drive_XXXX".
-  static KittiDataset raw(const std::filesystem::path& root, const std::vector<std::string>& drives);
+  static KittiDataset raw(const std::filesystem::path& root,
+                          const std::vector<std::string>& drives);
 
   size_t size() const { return frames_.size(); }
   const FrameRef& frame(size_t i) const { return frames_.at(i); }
@@ -46,7 +47,8 @@ class KittiDataset {
   /// at the sequence's end (eval --image-offset); with `sequence_offset` > 0 taken from the
   /// sequence that many places later in sequences(), wrapping, at the same position modulo its
   /// length (eval --image-sequence-offset).
-  std::filesystem::path image_path(size_t i, size_t frame_offset = 0,
+  std::filesystem::path image_path(size_t i,
+                                   size_t frame_offset = 0,
                                    size_t sequence_offset = 0) const;
   std::filesystem::path scan_path(size_t i) const;
   /// "05/000123"
@@ -85,8 +87,10 @@ SplitSequences split_preset(const std::string& preset, const std::filesystem::pa
 /// preset "raw" is the KITTI raw generalisation test (dataset::raw_generalisation_drives), with a
 /// test split only. `description` (optional) receives a line for reports.
 /// @throws ConfigError for an unknown preset or split; IoError when the root lacks the data.
-KittiDataset open_split(const std::filesystem::path& root, const std::string& preset,
-                        const std::string& split, double val_fraction,
+KittiDataset open_split(const std::filesystem::path& root,
+                        const std::string& preset,
+                        const std::string& split,
+                        double val_fraction,
                         std::string* description = nullptr);
 
 /// Names of the odometry sequences present under root/sequences, sorted.

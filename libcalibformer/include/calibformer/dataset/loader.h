@@ -16,8 +16,8 @@ namespace calibformer::dataset {
 
 struct LoaderOptions {
   int64_t batch_size = 8;
-  int num_workers = 2;       ///< 0 = build batches on the calling thread
-  int64_t prefetch = 4;      ///< batches built ahead of the consumer
+  int num_workers = 2;   ///< 0 = build batches on the calling thread
+  int64_t prefetch = 4;  ///< batches built ahead of the consumer
   bool shuffle = true;
   bool drop_last = true;
   /// Optional shard of the sample order (data parallel): rank r of w takes every w-th batch.

@@ -26,28 +26,32 @@ cv::Mat pad_and_resize(const cv::Mat& rgb, const geometry::InputGeometry& geomet
 
 /// An image fitted to the network input and the LiDAR-image spec that matches it pixel for pixel.
 struct NetworkImage {
-  cv::Mat rgb;                      ///< CV_8UC3, net_width x net_height
-  geometry::LidarImageSpec spec;    ///< project the scan with this to pair with `rgb`
-  geometry::FittedImage fit;        ///< the pre-scale (identity for images that fit)
+  cv::Mat rgb;                    ///< CV_8UC3, net_width x net_height
+  geometry::LidarImageSpec spec;  ///< project the scan with this to pair with `rgb`
+  geometry::FittedImage fit;      ///< the pre-scale (identity for images that fit)
 };
 
 /// Fits a CV_8UC3 RGB image of any size with intrinsics K (geometry::fit_image, then
 /// pad_and_resize). @throws ConfigError for an empty image.
-NetworkImage fit_network_image(const cv::Mat& rgb, const Eigen::Matrix3d& K,
+NetworkImage fit_network_image(const cv::Mat& rgb,
+                               const Eigen::Matrix3d& K,
                                const geometry::InputGeometry& geometry);
 
 /// Reads an image for the network and fits it. expected_width/height > 0: the decoded size must
 /// be that (the size a dataset index recorded from the PNG header).
 /// @throws IoError / FormatError naming the file.
-NetworkImage read_network_image(const std::filesystem::path& path, const Eigen::Matrix3d& K,
+NetworkImage read_network_image(const std::filesystem::path& path,
+                                const Eigen::Matrix3d& K,
                                 const geometry::InputGeometry& geometry,
-                                int64_t expected_width = 0, int64_t expected_height = 0);
+                                int64_t expected_width = 0,
+                                int64_t expected_height = 0);
 
 /// read_network_image for a camera of any lens model: a pinhole reads as with its K; any other
 /// model's image is first resampled into its virtual pinhole (io::virtual_pinhole,
 /// io::remap_to_pinhole), whose K the LiDAR image then uses. The decoded size must be the
 /// camera's. @throws IoError / FormatError naming the file.
-NetworkImage read_network_image(const std::filesystem::path& path, const camera::Camera& camera,
+NetworkImage read_network_image(const std::filesystem::path& path,
+                                const camera::Camera& camera,
                                 const geometry::InputGeometry& geometry);
 
 /// CV_8UC3 RGB -> [3, H, W] float32, (x / 255 - mean) / std per channel.

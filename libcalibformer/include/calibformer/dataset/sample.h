@@ -17,17 +17,17 @@
 namespace calibformer::dataset {
 
 struct PhotometricOptions {
-  bool enabled = true;       ///< off for evaluation
-  double brightness = 0.2;   ///< factor drawn from [1 - b, 1 + b]
-  double contrast = 0.2;     ///< factor drawn from [1 - c, 1 + c]
-  double saturation = 0.2;   ///< factor drawn from [1 - s, 1 + s]
+  bool enabled = true;      ///< off for evaluation
+  double brightness = 0.2;  ///< factor drawn from [1 - b, 1 + b]
+  double contrast = 0.2;    ///< factor drawn from [1 - c, 1 + c]
+  double saturation = 0.2;  ///< factor drawn from [1 - s, 1 + s]
 };
 
 struct SampleOptions {
-  geometry::InputGeometry input;           ///< pad / resize geometry of the network input
-  geometry::PerturbationRange deviation;   ///< range of dT
+  geometry::InputGeometry input;          ///< pad / resize geometry of the network input
+  geometry::PerturbationRange deviation;  ///< range of dT
   PhotometricOptions photometric;
-  int64_t num_loss_points = 2048;          ///< points per sample for the point-distance loss
+  int64_t num_loss_points = 2048;  ///< points per sample for the point-distance loss
   uint64_t seed = 0;
   /// > 0: each sample also carries the calibration flow on the grid of this stride (the feature
   /// stride of the correlation), the target of the auxiliary matching loss; 0: none.
@@ -72,7 +72,9 @@ class SampleMaker {
   SampleMaker(const KittiDataset* dataset, SampleOptions options);
   /// Builds sample `index` of `epoch`; `fixed_dT` replaces the random deviation (evaluation).
   /// @throws IoError / FormatError with "sequence NN, frame NNNNNN: ..." context.
-  Sample make(size_t index, uint64_t epoch, const std::optional<geometry::Pose>& fixed_dT = {}) const;
+  Sample make(size_t index,
+              uint64_t epoch,
+              const std::optional<geometry::Pose>& fixed_dT = {}) const;
   const KittiDataset& dataset() const { return *dataset_; }
   const SampleOptions& options() const { return options_; }
 

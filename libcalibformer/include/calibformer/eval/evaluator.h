@@ -3,21 +3,21 @@
 /// per frame the initial error (T_init vs T_gt), the model's error (T_est = T_pred^-1 * T_init vs
 /// T_gt) and the latency of the projection, the network and the whole frame. The estimates are
 /// inference::NetworkStage's, per frame and without fusion; evaluation only scores them.
-#include <torch/types.h>
-
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "calibformer/inference/network_stage.h"
+#include <torch/types.h>
+
 #include "calibformer/config/calib_config.h"
 #include "calibformer/dataset/kitti_dataset.h"
-#include "calibformer/io/perturbation_file.h"
-#include "calibformer/tensor/flow_solve.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/inference/network_stage.h"
+#include "calibformer/io/perturbation_file.h"
 #include "calibformer/model/calib_net.h"
+#include "calibformer/tensor/flow_solve.h"
 
 namespace calibformer::eval {
 
@@ -67,7 +67,8 @@ struct FlowMatch {
 
 /// @param measured [3, h, w] flow x, flow y [cells], confidence (model::correlation_cell_flow)
 /// @param truth [3, h, w] flow x, flow y [cells], point count (tensor::calibration_flow)
-FlowMatch compare_flow(const torch::Tensor& measured, const torch::Tensor& truth,
+FlowMatch compare_flow(const torch::Tensor& measured,
+                       const torch::Tensor& truth,
                        int64_t max_displacement);
 
 /// One test frame. Errors follow docs/frames.md: E = T_est * T_gt^-1.

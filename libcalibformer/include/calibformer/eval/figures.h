@@ -1,9 +1,10 @@
 #pragma once
 /// @file Report figures drawn with OpenCV: error histograms and the qualitative overlay strip
 /// (miscalibrated input | prediction | ground truth, as in the paper's qualitative figure).
-#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "calibformer/dataset/kitti_dataset.h"
 #include "calibformer/eval/evaluator.h"

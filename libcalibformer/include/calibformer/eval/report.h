@@ -42,12 +42,12 @@ struct RunInfo {
   std::string config_yaml;          ///< effective config of the checkpoint
   std::string dataset_description;  ///< e.g. "KITTI odometry sequence 00 (4541 frames)"
   int64_t iterations = 1, batch_size = 1;
-  int64_t image_offset = 0;  ///< EvalOptions::image_offset (0: the true image-scan pairs)
+  int64_t image_offset = 0;           ///< EvalOptions::image_offset (0: the true image-scan pairs)
   int64_t image_sequence_offset = 0;  ///< EvalOptions::image_sequence_offset
   std::string flow_solve = "off";     ///< to_string(EvalOptions::flow_solve)
   int64_t hypotheses = 1;             ///< EvalOptions::hypotheses
   double hypothesis_t_cm = 0.0, hypothesis_r_deg = 0.0;  ///< their range (with hypotheses > 1)
-  int64_t feature_stride = 8;         ///< stride of the correlation's cells [network px]
+  int64_t feature_stride = 8;  ///< stride of the correlation's cells [network px]
   double cell_width_px = 0.0, cell_height_px = 0.0;  ///< one cell in original image pixels
   double max_translation_m = 0.5;  ///< deviation range the test deviations were drawn from
   double max_rotation_deg = 5.0;

@@ -16,7 +16,7 @@ struct PerturbationRange {
   /// Largest translation bound [m]: LCCNet's widest range is 1.5 m; beyond 10 m a point cloud
   /// leaves any camera's view, so a larger value is a unit mistake (cm given as m).
   static constexpr double kMaxTranslationM = 10.0;
-  double max_translation_m = 0.5;   ///< t: per-axis bound (Euler) or norm bound (axis-angle)
+  double max_translation_m = 0.5;  ///< t: per-axis bound (Euler) or norm bound (axis-angle)
   double max_rotation_rad = 0.0872664625997164788;  ///< r = 5 deg by default
   PerturbationKind kind = PerturbationKind::kEulerUniform;
   /// @throws ConfigError when a bound is negative or not finite, translation > kMaxTranslationM
@@ -29,7 +29,9 @@ struct PerturbationRange {
 Pose sample_perturbation(const PerturbationRange& range, core::KeyedRng& rng);
 
 /// Convenience: a fresh KeyedRng(seed, {keys...}) per sample, so sample i never depends on others.
-Pose sample_perturbation(const PerturbationRange& range, uint64_t seed, uint64_t key0,
+Pose sample_perturbation(const PerturbationRange& range,
+                         uint64_t seed,
+                         uint64_t key0,
                          uint64_t key1 = 0);
 
 }  // namespace calibformer::geometry

@@ -2,9 +2,9 @@
 /// @file Single-pose SE(3) and rotation conversions in Eigen (float64).
 /// Conventions (docs/frames.md): T_a_b maps points from frame b to frame a; quaternions are
 /// (w, x, y, z); Euler angles (rx, ry, rz) mean R = Rz(rz) * Ry(ry) * Rx(rx); radians, metres.
-#include <Eigen/Geometry>
-
 #include <vector>
+
+#include <Eigen/Geometry>
 
 namespace calibformer::geometry {
 

@@ -11,8 +11,8 @@ namespace calibformer::geometry {
 struct PoseError {
   Eigen::Vector3d translation_cm = Eigen::Vector3d::Zero();  ///< |x|, |y|, |z| of t(E) [cm]
   Eigen::Vector3d rotation_deg = Eigen::Vector3d::Zero();    ///< |roll|, |pitch|, |yaw| [deg]
-  double translation_l2_cm = 0.0;  ///< ||t(E)|| [cm]
-  double geodesic_deg = 0.0;       ///< rotation angle of R(E) [deg]
+  double translation_l2_cm = 0.0;                            ///< ||t(E)|| [cm]
+  double geodesic_deg = 0.0;                                 ///< rotation angle of R(E) [deg]
 };
 
 /// Per-frame error of an estimate against the ground truth.

@@ -5,17 +5,17 @@
 /// Optional, ours: several starting hypotheses averaged per pass, and a Gauss-Newton solve on the
 /// correlation's flow (docs/evaluation.md). Evaluation scores exactly what this returns; fusion
 /// across frames is the caller's (calibrate::fuse_estimates).
-#include <torch/types.h>
-
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include <torch/types.h>
+
 #include "calibformer/dataset/network_input.h"
-#include "calibformer/tensor/flow_solve.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/model/calib_net.h"
+#include "calibformer/tensor/flow_solve.h"
 
 namespace calibformer::inference {
 
@@ -58,22 +58,24 @@ struct NetworkStageOptions {
 
 /// One frame's network inputs, fixed across passes.
 struct NetworkFrame {
-  torch::Tensor camera;    ///< [3, H, W] on the device (dataset::network_camera_tensor)
-  torch::Tensor scan;      ///< [N, 4] on the device
-  torch::Tensor scan_cpu;  ///< the same on the CPU (flow solve)
+  torch::Tensor camera;           ///< [3, H, W] on the device (dataset::network_camera_tensor)
+  torch::Tensor scan;             ///< [N, 4] on the device
+  torch::Tensor scan_cpu;         ///< the same on the CPU (flow solve)
   geometry::LidarImageSpec spec;  ///< the network's LiDAR image of this frame
-  uint64_t key = 0;        ///< keys the hypotheses' deviations (the dataset index in eval)
+  uint64_t key = 0;               ///< keys the hypotheses' deviations (the dataset index in eval)
 };
 
 /// Reads a frame for the network: the image fitted to the input by dataset::fit_network_image (any
 /// size), the scan (io::read_scan) and its LiDAR-image spec. @throws IoError / FormatError.
-NetworkFrame load_network_frame(const dataset::NetworkImage& image, const torch::Tensor& scan,
-                                uint64_t key, const torch::Device& device);
+NetworkFrame load_network_frame(const dataset::NetworkImage& image,
+                                const torch::Tensor& scan,
+                                uint64_t key,
+                                const torch::Device& device);
 
 struct NetworkEstimate {
   geometry::Pose T_est = geometry::Pose::Identity();  ///< after the last pass
-  int64_t passes = 0;          ///< passes run (<= iterations)
-  double last_update_m = 0.0;  ///< translation of the last pass's update
+  int64_t passes = 0;                                 ///< passes run (<= iterations)
+  double last_update_m = 0.0;                         ///< translation of the last pass's update
   double last_update_rad = 0.0;
   double projection_ms = 0.0;  ///< LiDAR-image creation, all passes
   double network_ms = 0.0;     ///< forward pass (batch time / batch size), all passes
@@ -97,8 +99,11 @@ class NetworkStage {
 
  private:
   /// One pass over the frames that are still active; returns the per-frame T_est.
-  void pass(const std::vector<NetworkFrame>& frames, const torch::Tensor& camera,
-            const std::vector<size_t>& active, int64_t it, std::vector<NetworkEstimate>& out,
+  void pass(const std::vector<NetworkFrame>& frames,
+            const torch::Tensor& camera,
+            const std::vector<size_t>& active,
+            int64_t it,
+            std::vector<NetworkEstimate>& out,
             torch::Tensor* correlation);
   model::CalibNet net_;
   NetworkStageOptions options_;

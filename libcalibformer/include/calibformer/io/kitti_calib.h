@@ -15,11 +15,11 @@ using Matrix34d = Eigen::Matrix<double, 3, 4>;
 enum class CalibFormat { kOdometry, kObject, kRaw };
 
 struct KittiCalib {
-  std::array<Matrix34d, 4> P;  ///< rectified projections P0..P3
-  Eigen::Matrix3d R0_rect = Eigen::Matrix3d::Identity();  ///< identity in the odometry format
+  std::array<Matrix34d, 4> P;                                  ///< rectified projections P0..P3
+  Eigen::Matrix3d R0_rect = Eigen::Matrix3d::Identity();       ///< identity in the odometry format
   geometry::Pose Tr_velo_to_cam = geometry::Pose::Identity();  ///< velo -> (unrectified) cam 0
-  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();  ///< camera 2 intrinsics = P2[:, :3]
-  geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< velo -> rectified camera 2
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();             ///< camera 2 intrinsics = P2[:, :3]
+  geometry::Pose T_cam_lidar = geometry::Pose::Identity();     ///< velo -> rectified camera 2
   CalibFormat format = CalibFormat::kOdometry;
 };
 
@@ -41,8 +41,10 @@ KittiCalib read_kitti_calib(const std::filesystem::path& path);
 /// R0_rect and Tr_velo_to_cam are taken as given (the readers orthonormalise them first), so
 /// K * T_cam_lidar equals P2 * R0_rect * Tr_velo_to_cam exactly.
 /// @throws FormatError when P2[:, :3] is not a pinhole K (fx, fy > 0, last row (0, 0, 1)).
-KittiCalib make_kitti_calib(const std::array<Matrix34d, 4>& P, const Eigen::Matrix3d& R0_rect,
-                            const geometry::Pose& Tr_velo_to_cam, CalibFormat format);
+KittiCalib make_kitti_calib(const std::array<Matrix34d, 4>& P,
+                            const Eigen::Matrix3d& R0_rect,
+                            const geometry::Pose& Tr_velo_to_cam,
+                            CalibFormat format);
 
 /// The same calibration with another extrinsic: Tr_velo_to_cam is solved from T_cam_lidar
 /// (Tr = R0_rect^-1 * [I | -b] * T_cam_lidar, b the baseline), so every writer emits it.
@@ -56,7 +58,8 @@ std::string format_kitti_object_calib(const KittiCalib& calib);
 std::string format_calib_json(const KittiCalib& calib);
 /// Writes one of the three (by `format`: "odometry", "object" or "json") atomically.
 /// @throws ConfigError for an unknown format, IoError when the file cannot be written.
-void write_calib(const std::filesystem::path& path, const KittiCalib& calib,
+void write_calib(const std::filesystem::path& path,
+                 const KittiCalib& calib,
                  const std::string& format);
 
 /// Reads a JSON pose file with "T_cam_lidar": 4x4 rows (as written by format_calib_json or by

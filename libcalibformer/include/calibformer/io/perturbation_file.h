@@ -22,7 +22,8 @@ inline constexpr int64_t kMaxDeviations = 1000000;
 /// Draws one deviation per frame: dT_i = sample_perturbation(range, seed, i).
 /// @throws ConfigError when num_frames is outside [0, kMaxDeviations] or the range is invalid.
 std::vector<Deviation> generate_deviations(int64_t num_frames,
-                                           const geometry::PerturbationRange& range, uint64_t seed);
+                                           const geometry::PerturbationRange& range,
+                                           uint64_t seed);
 
 /// Reads the CSV. @throws IoError (missing), FormatError (header, column count, non-number,
 /// non-finite, with the line number).

@@ -19,7 +19,8 @@ camera::Camera virtual_pinhole(const camera::Camera& camera);
 /// `rgb` (CV_8UC3, the camera's image size) resampled into `pinhole` by cv::remap (bilinear):
 /// each pinhole pixel takes the camera's pixel on its ray; a ray outside the camera's field of
 /// view or image stays black. @throws InvalidArgument for another image type or size.
-cv::Mat remap_to_pinhole(const cv::Mat& rgb, const camera::Camera& camera,
+cv::Mat remap_to_pinhole(const cv::Mat& rgb,
+                         const camera::Camera& camera,
                          const camera::Camera& pinhole);
 
 }  // namespace calibformer::io

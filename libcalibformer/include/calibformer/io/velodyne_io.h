@@ -48,10 +48,10 @@ constexpr float kMaxCoordinateM = 1000.0f;
 PointCloud read_velodyne_bin(const std::filesystem::path& path);
 
 enum class CloudFormat {
-  kAuto,      ///< by the name: ".pcd.bin" nuScenes, ".pcd" PCD, ".ply" PLY, KITTI otherwise
+  kAuto,  ///< by the name: ".pcd.bin" nuScenes, ".pcd" PCD, ".ply" PLY, KITTI otherwise
   kKitti,
   kNuscenes,
-  kPcd,       ///< point_cloud_file.h
+  kPcd,  ///< point_cloud_file.h
   kPly,
 };
 /// "auto" | "kitti" | "nuscenes" | "pcd" | "ply". @throws ConfigError naming --cloud-format.

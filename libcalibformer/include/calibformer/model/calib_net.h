@@ -24,7 +24,8 @@ class ForwardObserver {
   virtual ~ForwardObserver() = default;
   /// `stage` is one of backbones, dla, correlation, dense, encoder, decoder, head; `name` the
   /// dotted feature name (e.g. "camera_backbone.layer2").
-  virtual void on_feature(const std::string& stage, const std::string& name,
+  virtual void on_feature(const std::string& stage,
+                          const std::string& name,
                           const torch::Tensor& value) = 0;
 };
 
@@ -36,13 +37,15 @@ class CalibNetImpl : public torch::nn::Module {
   /// H, W divisible by 32 (and H / s, W / s by the Swin window) -> T_pred
   PoseOutput forward(const torch::Tensor& camera, const torch::Tensor& lidar);
   /// forward, reporting every intermediate to `observer` (may be null).
-  PoseOutput forward_observed(const torch::Tensor& camera, const torch::Tensor& lidar,
+  PoseOutput forward_observed(const torch::Tensor& camera,
+                              const torch::Tensor& lidar,
                               ForwardObserver* observer);
   const config::ModelConfig& config() const { return cfg_; }
   ResNet18& camera_backbone() { return camera_backbone_; }
 
  private:
-  torch::Tensor regress_features(const torch::Tensor& camera, const torch::Tensor& tokens_map,
+  torch::Tensor regress_features(const torch::Tensor& camera,
+                                 const torch::Tensor& tokens_map,
                                  const std::vector<torch::Tensor>& query_stages,
                                  ForwardObserver* observer);
 

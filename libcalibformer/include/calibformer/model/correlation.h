@@ -26,14 +26,16 @@ torch::Tensor windowed_correlation(const torch::Tensor& query,
 /// matching loss trains) summarised per cell by its expected displacement and its peak.
 /// @param f_corr [B, num_heads * D^2, H, W] as windowed_correlation returns it
 /// @return [B, 3 * num_heads, H, W]: per head E[dx] / d, E[dy] / d (in [-1, 1]) and max p
-torch::Tensor correlation_flow_features(const torch::Tensor& f_corr, int64_t num_heads,
+torch::Tensor correlation_flow_features(const torch::Tensor& f_corr,
+                                        int64_t num_heads,
                                         int64_t max_displacement);
 
 /// The correlation read as a measured calibration flow (for tensor::solve_correction_from_flow):
 /// per cell the heads' expected displacements (correlation_flow_features) averaged with their
 /// peaks as weights, in cells, and the mean peak as the cell's confidence.
 /// @return [B, 3, H, W]: flow x, flow y [cells], confidence in (0, 1]
-torch::Tensor correlation_cell_flow(const torch::Tensor& f_corr, int64_t num_heads,
+torch::Tensor correlation_cell_flow(const torch::Tensor& f_corr,
+                                    int64_t num_heads,
                                     int64_t max_displacement);
 
 /// Geometry features, part 2: the LiDAR image's depth per stride x stride cell, so that the

@@ -21,7 +21,8 @@ class MultiHeadAttentionImpl : public torch::nn::Module {
  public:
   MultiHeadAttentionImpl(int64_t dim, int64_t num_heads);
   /// query [B, Nq, C], key and value [B, Nk, C] -> [B, Nq, C]
-  torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& key,
+  torch::Tensor forward(const torch::Tensor& query,
+                        const torch::Tensor& key,
                         const torch::Tensor& value);
 
  private:
@@ -34,7 +35,8 @@ class DecoderLayerImpl : public torch::nn::Module {
  public:
   DecoderLayerImpl(int64_t dim, const config::DecoderConfig& cfg);
   /// tgt [B, Nq, C], memory and memory_pos [B, Nk, C] -> [B, Nq, C]
-  torch::Tensor forward(const torch::Tensor& tgt, const torch::Tensor& memory,
+  torch::Tensor forward(const torch::Tensor& tgt,
+                        const torch::Tensor& memory,
                         const torch::Tensor& memory_pos);
 
  private:
@@ -51,7 +53,9 @@ class PoseDecoderImpl : public torch::nn::Module {
  public:
   PoseDecoderImpl(const config::DecoderConfig& cfg, int64_t dim);
   /// query [B, Nq, C], memory [B, H*W, C] (row-major tokens of an H x W map) -> [B, Nq, C]
-  torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& memory, int64_t height,
+  torch::Tensor forward(const torch::Tensor& query,
+                        const torch::Tensor& memory,
+                        int64_t height,
                         int64_t width);
 
  private:

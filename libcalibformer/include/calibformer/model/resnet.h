@@ -29,7 +29,7 @@ class BasicBlockImpl : public torch::nn::Module {
  private:
   torch::nn::Conv2d conv1_{nullptr}, conv2_{nullptr};
   torch::nn::BatchNorm2d bn1_{nullptr}, bn2_{nullptr};
-  torch::nn::Conv2d down_conv_{nullptr};  // downsample.0, absent when shapes already match
+  torch::nn::Conv2d down_conv_{nullptr};     // downsample.0, absent when shapes already match
   torch::nn::BatchNorm2d down_bn_{nullptr};  // downsample.1
 };
 TORCH_MODULE(BasicBlock);

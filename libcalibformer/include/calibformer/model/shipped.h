@@ -5,11 +5,11 @@
 /// and NAME.json, its manifest: the sha256 and size of NAME.pt and where it came from. Loading
 /// one verifies both before the network is built: a damaged or replaced copy, or a NAME.yaml
 /// that is not what the network was trained with, is refused.
-#include <torch/types.h>
-
 #include <cstdint>
 #include <filesystem>
 #include <string>
+
+#include <torch/types.h>
 
 #include "calibformer/model/weights.h"
 

@@ -28,7 +28,9 @@ torch::Tensor shifted_window_mask(int64_t height,
 
 /// [B, H, W, C] -> [B * nW, w*w, C] and back.
 torch::Tensor window_partition(const torch::Tensor& x, int64_t window);
-torch::Tensor window_reverse(const torch::Tensor& windows, int64_t window, int64_t height,
+torch::Tensor window_reverse(const torch::Tensor& windows,
+                             int64_t window,
+                             int64_t height,
                              int64_t width);
 
 class WindowAttentionImpl : public torch::nn::Module {

@@ -43,7 +43,8 @@ void validate_checkpoint_file(const std::filesystem::path& path);
 torch::serialize::InputArchive open_checkpoint(const std::filesystem::path& path);
 /// Reads one tensor entry. @throws FormatError naming the path and the missing key.
 torch::Tensor read_checkpoint_tensor(torch::serialize::InputArchive& archive,
-                                     const std::string& key, const std::filesystem::path& path);
+                                     const std::string& key,
+                                     const std::filesystem::path& path);
 /// The config YAML a checkpoint carries as a uint8 tensor, and back.
 torch::Tensor text_to_tensor(const std::string& text);
 std::string tensor_to_text(const torch::Tensor& t);
@@ -66,7 +67,8 @@ config::CalibConfig read_checkpoint_config(torch::serialize::InputArchive& archi
 /// docs/models.md) is accepted and cast to float32, any other dtype mismatch is refused. Values
 /// are copied into the existing tensors, so an optimiser holding them stays bound.
 /// @throws FormatError naming the path and the entry (absent, other shape or dtype, NaN/Inf).
-void load_checkpoint_weights(CalibNet& net, torch::serialize::InputArchive& model_archive,
+void load_checkpoint_weights(CalibNet& net,
+                             torch::serialize::InputArchive& model_archive,
                              const std::filesystem::path& path);
 
 }  // namespace calibformer::model

@@ -30,9 +30,9 @@ const char* to_string(Verdict verdict);
 int exit_code(Verdict verdict);
 
 struct CheckOptions {
-  double drift_t_cm = 4.0;        ///< a larger translation deviation (norm) is a drift [cm]
-  double drift_r_deg = 0.35;      ///< a larger rotation deviation (geodesic) is a drift [deg]
-  double max_sigma_share = 0.5;   ///< per-axis 1-sigma at most this share of the threshold
+  double drift_t_cm = 4.0;       ///< a larger translation deviation (norm) is a drift [cm]
+  double drift_r_deg = 0.35;     ///< a larger rotation deviation (geodesic) is a drift [deg]
+  double max_sigma_share = 0.5;  ///< per-axis 1-sigma at most this share of the threshold
   /// @throws ConfigError naming the flag.
   void validate() const;
 };
@@ -55,7 +55,8 @@ struct CheckResult {
 Verdict rig_verdict(const std::vector<Verdict>& cameras);
 
 /// The verdict on `result`, a refinement started at the calibration checked.
-CheckResult assess_check(const RefineResult& result, bool translation_refined,
+CheckResult assess_check(const RefineResult& result,
+                         bool translation_refined,
                          const CheckOptions& options);
 
 }  // namespace calibformer::refine

@@ -34,16 +34,16 @@ namespace calibformer::refine {
 
 struct DeterminacyOptions {
   bool enabled = true;
-  int probes = 32;                 ///< random poses scored within the bounds
-  int min_edge_samples = 100;      ///< in the final stage, over all frames
-  double probe_t_m = 0.3;          ///< probes reach at least this far per axis [m] ...
-  double probe_deg = 3.0;          ///< ... and this far [deg]
+  int probes = 32;                   ///< random poses scored within the bounds
+  int min_edge_samples = 100;        ///< in the final stage, over all frames
+  double probe_t_m = 0.3;            ///< probes reach at least this far per axis [m] ...
+  double probe_deg = 3.0;            ///< ... and this far [deg]
   double min_relative_height = 0.5;  ///< (score - probe median) / probe median
-  double min_prominence = 3.0;     ///< (score - probe median) / probe spread
-  double rival_m = 0.05;           ///< an optimum this far from the result is a rival [m] ...
-  double rival_deg = 0.5;          ///< ... or this far [deg]
-  double rival_share = 0.0;        ///< a rival must score below the result by this share of
-                                   ///< the result's height above the probes' median (0: off)
+  double min_prominence = 3.0;       ///< (score - probe median) / probe spread
+  double rival_m = 0.05;             ///< an optimum this far from the result is a rival [m] ...
+  double rival_deg = 0.5;            ///< ... or this far [deg]
+  double rival_share = 0.0;          ///< a rival must score below the result by this share of
+                                     ///< the result's height above the probes' median (0: off)
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -56,27 +56,32 @@ struct Optimum {
 
 struct Determinacy {
   bool determined = true;
-  std::string reason;              ///< why not; empty when determined
+  std::string reason;  ///< why not; empty when determined
   int64_t edge_samples = 0;
   double prominence = 0.0;
   double relative_height = 0.0;
   double probe_median = 0.0;
-  double probe_spread = 0.0;       ///< 1.4826 * MAD
-  double rival_score = 0.0;        ///< best far optimum's score (NaN: none)
+  double probe_spread = 0.0;  ///< 1.4826 * MAD
+  double rival_score = 0.0;   ///< best far optimum's score (NaN: none)
   double rival_distance_m = 0.0;
   double rival_distance_deg = 0.0;
-  bool tested = false;             ///< the test ran (not disabled, not a kept start)
+  bool tested = false;  ///< the test ran (not disabled, not a kept start)
 };
 
 /// The scores at the probe poses, for the test below.
 /// @param score_of the alignment score of an update of T_start
 /// @param centre the result's update; bounds per axis (rho [m], phi [rad])
-std::vector<double> probe_scores(const Vector6d& centre, const Vector6d& bounds, int probes,
+std::vector<double> probe_scores(const Vector6d& centre,
+                                 const Vector6d& bounds,
+                                 int probes,
                                  const std::function<double(const Vector6d&)>& score_of);
 
 /// The test of the file comment on a result with score `score` at update `xi`.
-Determinacy assess_determinacy(const Vector6d& xi, double score, int64_t edge_samples,
-                               bool uses_edges, const std::vector<double>& probes,
+Determinacy assess_determinacy(const Vector6d& xi,
+                               double score,
+                               int64_t edge_samples,
+                               bool uses_edges,
+                               const std::vector<double>& probes,
                                const std::vector<Optimum>& optima,
                                const DeterminacyOptions& options);
 

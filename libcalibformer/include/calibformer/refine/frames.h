@@ -11,20 +11,20 @@
 #include <utility>
 #include <vector>
 
-#include "calibformer/io/velodyne_io.h"
 #include "calibformer/camera/camera.h"
 #include "calibformer/geometry/pose.h"
+#include "calibformer/io/velodyne_io.h"
 #include "calibformer/refine/motion.h"
 #include "calibformer/refine/refiner.h"
 
 namespace calibformer::refine {
 
 struct FrameSource {
-  std::string name;                         ///< e.g. "000012"
-  std::filesystem::path image;              ///< rectified pinhole image (PNG/JPEG)
-  std::filesystem::path cloud;              ///< KITTI .bin or nuScenes .pcd.bin scan
-  std::filesystem::path neighbour_cloud;    ///< a consecutive scan for the ego-motion; empty: none
-  double neighbour_dt_s = 0.0;              ///< its time minus this scan's [s]
+  std::string name;                       ///< e.g. "000012"
+  std::filesystem::path image;            ///< rectified pinhole image (PNG/JPEG)
+  std::filesystem::path cloud;            ///< KITTI .bin or nuScenes .pcd.bin scan
+  std::filesystem::path neighbour_cloud;  ///< a consecutive scan for the ego-motion; empty: none
+  double neighbour_dt_s = 0.0;            ///< its time minus this scan's [s]
   io::CloudFormat cloud_format = io::CloudFormat::kAuto;  ///< of both scans
   double elevation_offset_rad = 0.0;  ///< added to every return's elevation (io::raise_elevation)
 };
@@ -40,8 +40,10 @@ void write_scan(const std::filesystem::path& path, const Scan& scan);
 /// Writes the scan `cloud` (KITTI .bin) to `out` with every return moved into the sensor frame
 /// of the scan's time stamp for `velocity` (deskew_scan): a motion-compensated scan, as KITTI's
 /// odometry benchmark ships its scans. @throws IoError / FormatError naming the file.
-void write_compensated_scan(const std::filesystem::path& cloud, const std::filesystem::path& out,
-                            const Vector6d& velocity, const ScanTiming& timing = {});
+void write_compensated_scan(const std::filesystem::path& cloud,
+                            const std::filesystem::path& out,
+                            const Vector6d& velocity,
+                            const ScanTiming& timing = {});
 
 struct RejectedFrame {
   std::string name;
@@ -75,7 +77,8 @@ std::vector<FrameSource> list_sequence_frames(const std::filesystem::path& seque
 std::vector<FrameSource> list_folder_frames(const std::filesystem::path& images,
                                             const std::filesystem::path& scans,
                                             const std::filesystem::path& times_path,
-                                            const SequenceSelection& selection, double period_s,
+                                            const SequenceSelection& selection,
+                                            double period_s,
                                             std::vector<RejectedFrame>* rejected);
 
 struct PrepareOptions {
@@ -83,25 +86,25 @@ struct PrepareOptions {
   LidarFeatureOptions lidar;
   IcpOptions icp;
   ScanTiming timing;
-  bool deskew = true;         ///< de-skew scans that have a neighbour
+  bool deskew = true;  ///< de-skew scans that have a neighbour
   /// ... except a scan that is already motion-compensated: its range steps across the sweep's
   /// seam by what de-skewing would add (seam_step_m; `--deskew auto`).
   bool keep_compensated = true;
   int64_t min_points_in_view = 100;  ///< fewer returns in the image at T_start: rejected
-  int max_image_side = 8192;  ///< larger images are refused [px]
-  int threads = 1;            ///< frames prepared at once
+  int max_image_side = 8192;         ///< larger images are refused [px]
+  int threads = 1;                   ///< frames prepared at once
 };
 
 struct FrameMotion {
   std::string name;
   bool deskewed = false;
-  double speed_m_s = 0.0;      ///< |v| of the estimated velocity
+  double speed_m_s = 0.0;  ///< |v| of the estimated velocity
   double yaw_rate_deg_s = 0.0;
   double icp_rms_m = 0.0;
   double seam_step_m = std::nan("");    ///< of the scan as stored (seam_step_m; NaN: not measured)
   double deskew_step_m = std::nan("");  ///< the step de-skewing would add
-  bool compensated = false;    ///< the scan was found motion-compensated already (left as stored)
-  std::string note;            ///< why it was not de-skewed
+  bool compensated = false;  ///< the scan was found motion-compensated already (left as stored)
+  std::string note;          ///< why it was not de-skewed
 };
 
 struct PreparedFrames {
@@ -116,7 +119,8 @@ struct PreparedFrames {
 /// of the camera that project into the image at T widened by 20 % of its size on every side
 /// (the refinement's bounds move points by less). prepare_frames extracts the LiDAR features of
 /// these returns alone.
-std::vector<uint8_t> view_mask(const Scan& scan, const geometry::Pose& T,
+std::vector<uint8_t> view_mask(const Scan& scan,
+                               const geometry::Pose& T,
                                const camera::Camera& camera);
 
 /// The pinhole camera of a rectified calibration's K (which names no image size) at the size of
@@ -129,8 +133,10 @@ camera::Camera pinhole_for_sources(const Eigen::Matrix3d& K,
 /// `camera`: the calibration's camera. A pinhole takes each image's size (a rectified camera's
 /// K names none); any other lens model is tied to its image size, and a frame of another size
 /// is rejected naming both.
-PreparedFrames prepare_frames(const std::vector<FrameSource>& sources, const camera::Camera& camera,
-                              const geometry::Pose& T_start, const PrepareOptions& options,
+PreparedFrames prepare_frames(const std::vector<FrameSource>& sources,
+                              const camera::Camera& camera,
+                              const geometry::Pose& T_start,
+                              const PrepareOptions& options,
                               const std::function<void(int64_t done)>& progress = {});
 
 /// Frees every prepared frame's features and keeps its name, which is all the outputs need: a

@@ -19,10 +19,10 @@ namespace calibformer::refine {
 
 struct ImageFeatureOptions {
   std::vector<double> edge_widths_px = {24, 12, 6, 3};  ///< 1/e width of each stage's field [px]
-  double pre_blur_sigma_px = 1.0;     ///< Gaussian blur before the gradient [px]
-  double edge_percentile = 0.98;      ///< gradient magnitude quantile mapped to edge strength 1
-  double field_smoothing_px = 1.0;    ///< Gaussian sigma applied to each edge field [px]
-  double grey_blur_ratio = 0.25;      ///< NID grey blur sigma = ratio * width (at least 0.5 px)
+  double pre_blur_sigma_px = 1.0;                       ///< Gaussian blur before the gradient [px]
+  double edge_percentile = 0.98;    ///< gradient magnitude quantile mapped to edge strength 1
+  double field_smoothing_px = 1.0;  ///< Gaussian sigma applied to each edge field [px]
+  double grey_blur_ratio = 0.25;    ///< NID grey blur sigma = ratio * width (at least 0.5 px)
   /// @throws ConfigError naming the field, e.g. "refine.edge_widths_px[1] = 0, expected > 0".
   void validate() const;
 };
@@ -59,7 +59,9 @@ ImageFeatures compute_image_features(const cv::Mat& rgb, const ImageFeatureOptio
 cv::Mat inverse_distance_transform(const cv::Mat& edge, double decay);
 
 /// The two edge-strength maps of a CV_32FC1 grey image (see the file comment).
-void edge_strength(const cv::Mat& grey, double pre_blur_sigma_px, double percentile,
+void edge_strength(const cv::Mat& grey,
+                   double pre_blur_sigma_px,
+                   double percentile,
                    cv::Mat out[2]);
 
 }  // namespace calibformer::refine

@@ -7,18 +7,17 @@
 /// across rings at most max(`max_gap_deg`, `gap_steps_across` ring spacings), both measured on
 /// the scan (SensorGaps: the median azimuth step along rings, the median elevation step between
 /// adjacent rings). A 64-beam HDL-64E (0.17 deg steps, ~0.4 deg between rings) keeps the 1 deg
-/// floor; a 32-beam HDL-32E (1.33 deg) pairs across 2 deg, a VLP-16 (2 deg) across 3 deg. A neighbour pair whose ranges differ by more than
-/// max(min_jump_m, relative_jump * near range), and by more than `jump_contrast` times the range
-/// step from each of the two to its next return on the same line (a ground or wall seen at a
-/// grazing angle steps steadily; an occlusion boundary steps once), is a depth discontinuity:
-/// the true edge of the
-/// nearer surface lies somewhere between the two beams, so its sample is placed on the bisector
-/// of the two directions at the nearer range (the nearer return alone would sit inside the
-/// surface by half a beam step on average, a bias of ~0.1 deg on HDL-64E). Its weight is
-/// min(1, sqrt(jump / 1 m)) (Levinson and Thrun weight edges by the square root of the jump).
-/// A horizontal pair straddles an image edge that runs vertically (the side of a pole), a
-/// vertical pair one that runs horizontally (the top of a car): the sample keeps that
-/// orientation, and is matched only with image gradients across it (image_features.h).
+/// floor; a 32-beam HDL-32E (1.33 deg) pairs across 2 deg, a VLP-16 (2 deg) across 3 deg. A
+/// neighbour pair whose ranges differ by more than max(min_jump_m, relative_jump * near range), and
+/// by more than `jump_contrast` times the range step from each of the two to its next return on the
+/// same line (a ground or wall seen at a grazing angle steps steadily; an occlusion boundary steps
+/// once), is a depth discontinuity: the true edge of the nearer surface lies somewhere between the
+/// two beams, so its sample is placed on the bisector of the two directions at the nearer range
+/// (the nearer return alone would sit inside the surface by half a beam step on average, a bias of
+/// ~0.1 deg on HDL-64E). Its weight is min(1, sqrt(jump / 1 m)) (Levinson and Thrun weight edges by
+/// the square root of the jump). A horizontal pair straddles an image edge that runs vertically
+/// (the side of a pole), a vertical pair one that runs horizontally (the top of a car): the sample
+/// keeps that orientation, and is matched only with image gradients across it (image_features.h).
 /// Foliage gives depth jumps everywhere and edges nowhere in particular, so a sample is kept
 /// only when at least `min_neighbours` samples of its orientation lie within
 /// max(`coherence_deg`, `gap_steps_across` ring spacings) of its direction at a similar range
@@ -56,8 +55,8 @@ struct LidarFeatureOptions {
   bool require_local_order = true;
   double reflectance_contrast = 0.35;  ///< reflectance step / 95th percentile for an edge (0: off)
   float reflectance_weight = 0.5F;     ///< weight of a reflectance edge of full contrast
-  int min_neighbours = 2;         ///< coherent samples needed nearby to keep a sample
-  double coherence_deg = 1.5;     ///< ... within this angle [deg]
+  int min_neighbours = 2;              ///< coherent samples needed nearby to keep a sample
+  double coherence_deg = 1.5;          ///< ... within this angle [deg]
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -77,11 +76,11 @@ struct EdgeSample {
 
 /// The sensor's sampling, measured on a scan, and the neighbour gaps it gives [rad].
 struct SensorGaps {
-  double azimuth_step_rad = 0.0;  ///< median azimuth step along a ring
-  double ring_spacing_rad = 0.0;  ///< median elevation step between adjacent rings
-  double along_ring_rad = 0.0;    ///< largest angle between neighbours in a ring
-  double across_rings_rad = 0.0;  ///< ... between neighbours in adjacent rings
-  double coherence_rad = 0.0;     ///< the coherence filter's window
+  double azimuth_step_rad = 0.0;    ///< median azimuth step along a ring
+  double ring_spacing_rad = 0.0;    ///< median elevation step between adjacent rings
+  double along_ring_rad = 0.0;      ///< largest angle between neighbours in a ring
+  double across_rings_rad = 0.0;    ///< ... between neighbours in adjacent rings
+  double coherence_rad = 0.0;       ///< the coherence filter's window
   bool pairs_across_rings = false;  ///< vertical_edges, and rings close enough (see above)
 };
 
@@ -100,14 +99,17 @@ struct LidarFeatures {
 /// Extracts the edge samples of a scan (rings already split) and keeps the returns that can be
 /// in view. in_view: one flag per return (empty: all); a pair yields a sample when one of its
 /// two returns is flagged. Only the camera's view matters, and it is a fraction of the sweep.
-LidarFeatures extract_lidar_features(const Scan& scan, const std::vector<uint8_t>& in_view,
+LidarFeatures extract_lidar_features(const Scan& scan,
+                                     const std::vector<uint8_t>& in_view,
                                      const LidarFeatureOptions& options);
 
 /// The edge samples alone, before the coherence filter (exposed for tests on hand-made scans).
 /// Measures the gaps on the scan (sensor_gaps), or takes them.
-std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOptions& options,
+std::vector<EdgeSample> find_depth_edges(const Scan& scan,
+                                         const LidarFeatureOptions& options,
                                          const std::vector<uint8_t>& in_view = {});
-std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOptions& options,
+std::vector<EdgeSample> find_depth_edges(const Scan& scan,
+                                         const LidarFeatureOptions& options,
                                          const SensorGaps& gaps,
                                          const std::vector<uint8_t>& in_view = {});
 
@@ -116,6 +118,7 @@ std::vector<EdgeSample> find_depth_edges(const Scan& scan, const LidarFeatureOpt
 std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
                                        const LidarFeatureOptions& options);
 std::vector<EdgeSample> coherent_edges(const std::vector<EdgeSample>& samples,
-                                       const LidarFeatureOptions& options, double window_rad);
+                                       const LidarFeatureOptions& options,
+                                       double window_rad);
 
 }  // namespace calibformer::refine

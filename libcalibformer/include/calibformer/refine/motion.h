@@ -15,7 +15,8 @@
 /// with (v [m/s], w [rad/s]) the sensor's velocity in its own frame. The velocity comes from
 /// the motion between consecutive scans, T_a_b (scan b's frame in scan a's), found by
 /// point-to-plane ICP: nanoflann k-d trees and a Gauss-Newton solve of the 6x6 normal
-/// equations with Huber weights (docs/experiments/refine_solver_design.md says why not Open3D or Ceres here).
+/// equations with Huber weights (docs/experiments/refine_solver_design.md says why not Open3D or
+/// Ceres here).
 #include <cstdint>
 #include <vector>
 
@@ -28,10 +29,10 @@
 namespace calibformer::refine {
 
 struct ScanTiming {
-  double period_s = 0.1;              ///< one revolution [s]
-  double seam_azimuth_rad = M_PI;     ///< where a sweep starts and ends [rad]
+  double period_s = 0.1;               ///< one revolution [s]
+  double seam_azimuth_rad = M_PI;      ///< where a sweep starts and ends [rad]
   double reference_azimuth_rad = 0.0;  ///< azimuth at the scan's time stamp [rad]
-  int rotation = -1;                  ///< +1 counter-clockwise, -1 clockwise (seen from above)
+  int rotation = -1;                   ///< +1 counter-clockwise, -1 clockwise (seen from above)
 };
 
 /// Time of every return relative to the scan's time stamp [s], in scan order. A scan with
@@ -48,19 +49,19 @@ void deskew_scan(Scan& scan, const Vector6d& velocity, const ScanTiming& timing)
 Vector6d velocity_from_motion(const geometry::Pose& T_a_b, double dt_s);
 
 struct IcpOptions {
-  double voxel_m = 0.5;              ///< both scans are reduced to one centroid per voxel
-  double min_range_m = 3.0;          ///< returns used, by range [m]
+  double voxel_m = 0.5;      ///< both scans are reduced to one centroid per voxel
+  double min_range_m = 3.0;  ///< returns used, by range [m]
   double max_range_m = 50.0;
-  int normal_neighbours = 10;        ///< target normals from this many neighbours
+  int normal_neighbours = 10;  ///< target normals from this many neighbours
   std::vector<double> max_distances_m = {1.5, 0.6, 0.3};  ///< correspondence gate per round
   int iterations_per_round = 6;
-  double huber_m = 0.1;              ///< Huber threshold of the point-to-plane residual [m]
+  double huber_m = 0.1;  ///< Huber threshold of the point-to-plane residual [m]
 };
 
 struct IcpResult {
   geometry::Pose T_target_source = geometry::Pose::Identity();
-  double rms_m = 0.0;          ///< point-to-plane rms of the last iteration's inliers
-  int64_t inliers = 0;         ///< correspondences within the last gate
+  double rms_m = 0.0;   ///< point-to-plane rms of the last iteration's inliers
+  int64_t inliers = 0;  ///< correspondences within the last gate
   int iterations = 0;
 };
 
@@ -68,7 +69,8 @@ struct IcpResult {
 /// @throws InvalidArgument when either scan has fewer than 100 usable points.
 IcpResult icp_point_to_plane(const std::vector<Eigen::Vector3f>& source,
                              const std::vector<Eigen::Vector3f>& target,
-                             const geometry::Pose& init, const IcpOptions& options);
+                             const geometry::Pose& init,
+                             const IcpOptions& options);
 
 /// The step in horizontal range across the sweep's seam [m]: per ring, the median range of the
 /// returns (3 to 40 m) swept in the last degree before the seam minus that of the returns in the

@@ -4,9 +4,9 @@
 ///
 /// Edge alignment (Levinson and Thrun): every visible LiDAR edge sample i with weight w_i has
 /// the residual sqrt(scale * w_i) * (1 - F(u_i, v_i)), F the stage's edge field of the sample's
-/// orientation (bicubic interpolation) at the sample's projection. A sample that leaves the image keeps the
-/// residual sqrt(scale * w_i) with no gradient. The frame's sum of squares is scale times the
-/// weighted misalignment sum_i w_i (1 - F_i)^2.
+/// orientation (bicubic interpolation) at the sample's projection. A sample that leaves the image
+/// keeps the residual sqrt(scale * w_i) with no gradient. The frame's sum of squares is scale times
+/// the weighted misalignment sum_i w_i (1 - F_i)^2.
 ///
 /// NID (normalised information distance) between LiDAR intensity (reflectance ranks) and image
 /// grey level over the frame's visible returns: NID = (H(X, Y) - I(X; Y)) / H(X, Y) in [0, 1],
@@ -20,8 +20,8 @@
 #include <string>
 #include <vector>
 
-#include <ceres/cost_function.h>
 #include <Eigen/Core>
+#include <ceres/cost_function.h>
 
 #include "calibformer/camera/camera.h"
 #include "calibformer/refine/image_features.h"
@@ -36,21 +36,20 @@ std::string objective_name(Objective objective);
 
 /// What one frame contributes to one stage: camera-frame points (of T_start) and the maps.
 struct FrameTerms {
-  const ImageLevel* level = nullptr;  ///< the stage's edge field and grey image
-  camera::Camera camera;  ///< the frame's lens, intrinsics and image size
+  const ImageLevel* level = nullptr;         ///< the stage's edge field and grey image
+  camera::Camera camera;                     ///< the frame's lens, intrinsics and image size
   std::vector<Eigen::Vector3d> edge_points;  ///< visible edge samples
   std::vector<double> edge_weights;
-  std::vector<uint8_t> edge_orientation;     ///< EdgeOrientation: index of the edge field
-  std::vector<Eigen::Vector3d> nid_points;   ///< visible returns used for NID
-  std::vector<float> nid_intensity;          ///< their intensity in [0, 1]
+  std::vector<uint8_t> edge_orientation;    ///< EdgeOrientation: index of the edge field
+  std::vector<Eigen::Vector3d> nid_points;  ///< visible returns used for NID
+  std::vector<float> nid_intensity;         ///< their intensity in [0, 1]
 };
 
 /// Edge-alignment residuals of one frame, one per edge sample (DYNAMIC residuals, xi of size 6).
 std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale);
 
 /// The NID residual of one frame (1 residual, xi of size 6), `bins` histogram bins per axis.
-std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms, int bins,
-                                                   double scale);
+std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms, int bins, double scale);
 
 /// sum_i w_i F(u_i, v_i) / sum_i w_i over the edge samples inside the image at xi = 0
 /// (0 when none is inside): 1 means every sample lies on the strongest image edges.

@@ -40,7 +40,7 @@ struct PairedFrames {
   std::vector<FrameSource> sources;    ///< the selected pairs, in time order
   std::vector<RejectedFrame> skipped;  ///< unpaired and duplicate files, with the reason
   PairingMethod method = PairingMethod::kIndex;
-  double largest_gap_s = 0.0;          ///< over the pairs kept (0 for the sorted index)
+  double largest_gap_s = 0.0;  ///< over the pairs kept (0 for the sorted index)
 };
 
 /// The time [s] at the end of a file name's stem (see the file comment), or nullopt.
@@ -58,6 +58,7 @@ std::string frame_stem(const std::filesystem::path& path);
 ///         and the gap), for index pairing of unequal counts, or a bad selection.
 PairedFrames pair_folder_frames(const std::filesystem::path& images,
                                 const std::filesystem::path& scans,
-                                const SequenceSelection& selection, const PairingOptions& options);
+                                const SequenceSelection& selection,
+                                const PairingOptions& options);
 
 }  // namespace calibformer::refine

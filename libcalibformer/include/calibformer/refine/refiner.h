@@ -42,8 +42,8 @@ inline constexpr size_t kFewFrames = 10;
 
 struct SolveOptions {
   Objective objective = Objective::kBoth;
-  double bound_translation_m = 0.3;                  ///< per-axis bound on rho [m]
-  double bound_rotation_rad = 3.0 * M_PI / 180.0;    ///< per-axis bound on phi [rad]
+  double bound_translation_m = 0.3;                ///< per-axis bound on rho [m]
+  double bound_rotation_rad = 3.0 * M_PI / 180.0;  ///< per-axis bound on phi [rad]
   int max_iterations_per_stage = 15;
   double edge_weight = 1.0;   ///< weight of the mean edge misalignment
   double nid_weight = 1.0;    ///< weight of the mean NID
@@ -137,7 +137,7 @@ struct Score {
 
 struct RefineResult {
   geometry::Pose T_start = geometry::Pose::Identity();
-  geometry::Pose T_refined = geometry::Pose::Identity();  ///< the optimiser's estimate
+  geometry::Pose T_refined = geometry::Pose::Identity();    ///< the optimiser's estimate
   geometry::Pose T_cam_lidar = geometry::Pose::Identity();  ///< the result (start if kept)
   bool kept_start = false;  ///< the refined score was worse than the start's
   /// 1-sigma of the result per camera axis; NaN where not known: a kept start, a held
@@ -145,20 +145,20 @@ struct RefineResult {
   Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
   Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
   Uncertainty uncertainty;  ///< the estimates behind the 1-sigma
-  Score score_before;   ///< of T_start
-  Score score_refined;  ///< of T_refined
-  Score score_after;    ///< of the result (T_cam_lidar)
+  Score score_before;       ///< of T_start
+  Score score_refined;      ///< of T_refined
+  Score score_after;        ///< of the result (T_cam_lidar)
   std::vector<StageReport> stages;
   bool at_bound = false;  ///< some component of xi ended on its bound
   /// The edge search ran: always for `edges`; for `both` where some edge sample was in view
   /// at the start (without one the full objective runs from the start alone).
   bool edge_search = false;
-  int restarts = 0;       ///< edge searches run (one per starting point)
-  int full_runs = 0;      ///< runs of the full objective (two per candidate by default)
-  int rounds = 0;         ///< rounds of the search run (SolveOptions::rounds)
-  int solves = 0;         ///< Ceres solves run, over every search and candidate
-  int failed_solves = 0;  ///< of those, the unusable ones (their updates were not taken)
-  std::string solve_failure;  ///< the first failed solve's Ceres message; empty when none
+  int restarts = 0;             ///< edge searches run (one per starting point)
+  int full_runs = 0;            ///< runs of the full objective (two per candidate by default)
+  int rounds = 0;               ///< rounds of the search run (SolveOptions::rounds)
+  int solves = 0;               ///< Ceres solves run, over every search and candidate
+  int failed_solves = 0;        ///< of those, the unusable ones (their updates were not taken)
+  std::string solve_failure;    ///< the first failed solve's Ceres message; empty when none
   double search_seconds = 0.0;  ///< time of the edge searches from all starting points
   double full_seconds = 0.0;    ///< time of the full-objective runs (all candidates)
   /// Every optimum the search reached (edge searches and full runs), for the determinacy test.
@@ -171,8 +171,10 @@ struct RefineResult {
 /// The alignment score of T over the frames (no ground truth): for `both` the mean of the edge
 /// alignment and 1 - NID, for `edges` the edge alignment, for `nid` 1 - NID, each a mean over
 /// frames at the finest level with visibility decided at T.
-Score alignment_score(const std::vector<RefineFrame>& frames, const geometry::Pose& T,
-                      const SolveOptions& options, const VisibilityOptions& visibility);
+Score alignment_score(const std::vector<RefineFrame>& frames,
+                      const geometry::Pose& T,
+                      const SolveOptions& options,
+                      const VisibilityOptions& visibility);
 
 /// Called after every Ceres iteration with (stage, iteration) for progress display.
 using RefineProgress = std::function<void(int stage, int iteration)>;
@@ -180,7 +182,8 @@ using RefineProgress = std::function<void(int stage, int iteration)>;
 /// Refines T_start over the frames. @throws ConfigError for bad options; InvalidArgument when no
 /// frame has a usable term.
 RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
-                              const geometry::Pose& T_start, const SolveOptions& options,
+                              const geometry::Pose& T_start,
+                              const SolveOptions& options,
                               const VisibilityOptions& visibility,
                               const RefineProgress& progress = {});
 

@@ -1,7 +1,7 @@
 #pragma once
 /// @file Outputs of a refinement: calib.txt, result.json, report.md and overlays (docs/refine.md).
-#include <filesystem>
 #include <cstdint>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,29 +28,29 @@ const char* outcome_note(const RefineResult& result);
 
 /// Everything a refinement's outputs say.
 struct RefineRun {
-  io::KittiCalib calib;                 ///< the input calibration (format, projections)
-  camera::Camera camera;                ///< the frames' camera (a pinhole for KITTI files)
+  io::KittiCalib calib;   ///< the input calibration (format, projections)
+  camera::Camera camera;  ///< the frames' camera (a pinhole for KITTI files)
   /// The input when it was a camera file: the result is written in its format too.
   std::optional<io::CameraCalib> camera_file;
-  std::filesystem::path calib_file;     ///< the input calibration's path
-  std::string start_source;               ///< where T_start came from, in words
+  std::filesystem::path calib_file;  ///< the input calibration's path
+  std::string start_source;          ///< where T_start came from, in words
   /// --images/--scans: how the frames were paired and the largest image-scan gap [ms].
   std::string pairing;
   double largest_pair_gap_ms = 0.0;
-  std::optional<geometry::Pose> T_gt;     ///< the truth, when known
+  std::optional<geometry::Pose> T_gt;  ///< the truth, when known
   /// With --perturb-*: the deviation's per-axis range and seed, to repeat the trial.
   struct Perturbation {
     double t_cm = 0.0, r_deg = 0.0;
     uint64_t seed = 0;
   };
   std::optional<Perturbation> perturbation;
-  std::vector<FrameSource> sources;       ///< the frames asked for
-  PreparedFrames prepared;                ///< what became of them (rejections, motion)
-  PrepareOptions prepare;                 ///< how the frames were prepared (deskew mode)
+  std::vector<FrameSource> sources;  ///< the frames asked for
+  PreparedFrames prepared;           ///< what became of them (rejections, motion)
+  PrepareOptions prepare;            ///< how the frames were prepared (deskew mode)
   SolveOptions solve;
   RefineResult result;
-  double prepare_s = 0.0;                 ///< reading, features and motion, wall time [s]
-  double total_s = 0.0;                   ///< the whole command [s]
+  double prepare_s = 0.0;  ///< reading, features and motion, wall time [s]
+  double total_s = 0.0;    ///< the whole command [s]
 };
 
 /// result.json's object (keys in docs/refine.md).
@@ -75,7 +75,9 @@ std::vector<std::string> write_result_calibrations(const std::filesystem::path& 
 /// report.md and the overlay PNGs into `dir`. A
 /// non-empty `preamble` (markdown with its own title) heads report.md, and the refinement's
 /// report follows as its section.
-void write_refine_outputs(const std::filesystem::path& dir, const RefineRun& run,
-                          const nlohmann::ordered_json& result, const std::string& preamble = "");
+void write_refine_outputs(const std::filesystem::path& dir,
+                          const RefineRun& run,
+                          const nlohmann::ordered_json& result,
+                          const std::string& preamble = "");
 
 }  // namespace calibformer::refine

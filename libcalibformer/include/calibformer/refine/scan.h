@@ -64,8 +64,9 @@ bool plausible_rings(const Scan& scan);
 
 /// Ring ids (0: the highest) from the elevation angles: a histogram of the elevations of
 /// returns beyond 5 m (all returns when fewer than 1000 are that far), in 0.02 deg bins, smoothed
-/// over 0.1 deg; each local maximum holding at least 0.1 % of the counted returns (and 10), and at least
-/// 0.2 deg above the next, is a laser; a return belongs to the laser whose elevation is nearest.
+/// over 0.1 deg; each local maximum holding at least 0.1 % of the counted returns (and 10), and at
+/// least 0.2 deg above the next, is a laser; a return belongs to the laser whose elevation is
+/// nearest.
 std::vector<int32_t> rings_from_elevation(const std::vector<Eigen::Vector3f>& points);
 
 /// Reorders `scan` ring by ring, each ring sorted by azimuth clockwise from behind (azimuth

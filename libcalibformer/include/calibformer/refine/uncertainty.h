@@ -47,7 +47,7 @@ struct UncertaintyOptions {
   /// Each group's estimate: a re-solve of the finest stage without the group (true), or one
   /// Gauss-Newton step from the full solution (false).
   bool resolve = true;
-  int groups = 8;         ///< groups of the jackknife
+  int groups = 8;  ///< groups of the jackknife
   /// From this many frames the groups are blocks of frames, below it strips of the images.
   int min_frames_for_frame_groups = 4;
   /// The localisation floor in pixels of the finest stage (see the file comment): measured on
@@ -79,7 +79,7 @@ struct Uncertainty {
   Eigen::Vector3d jackknife_rotation_rad = Eigen::Vector3d::Constant(NAN);
   double floor_translation_m = 0.0;  ///< the localisation floor (UncertaintyOptions::floor_px)
   double floor_rotation_rad = 0.0;
-  double edge_range_m = 0.0;         ///< the median range of the edge samples behind it
+  double edge_range_m = 0.0;  ///< the median range of the edge samples behind it
   /// With the translation held: how far an error of the held translation turns the rotation,
   /// about 1 / edge_range_m [rad per m]. The sigma does not include it (the held translation's
   /// error is not known to the refinement); 0 when the translation was refined.
@@ -101,7 +101,8 @@ LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, doubl
 /// sqrt(base^2 + floor^2), base the jackknife's sigma or, where it is NaN, the covariance's;
 /// NaN where the covariance's is.
 Eigen::Vector3d combined_sigma(const Eigen::Vector3d& covariance,
-                               const Eigen::Vector3d& jackknife, double floor);
+                               const Eigen::Vector3d& jackknife,
+                               double floor);
 
 /// Splits one stage's terms into groups and returns, for each group, the terms without it.
 GroupedTerms terms_without_each_group(const std::vector<FrameTerms>& terms,

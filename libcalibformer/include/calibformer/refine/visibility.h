@@ -35,16 +35,23 @@ struct VisibilityOptions {
 /// Projection of a camera-frame point through the camera into a width x height image (pixel
 /// centres at integer coordinates): false when outside the lens model's field of view (a
 /// pinhole: z <= 0) or outside [-0.5, size - 0.5). A pinhole projects with K's own arithmetic.
-bool project_point(const camera::Camera& camera, int width, int height, const Eigen::Vector3d& p,
-                   double* u, double* v);
+bool project_point(const camera::Camera& camera,
+                   int width,
+                   int height,
+                   const Eigen::Vector3d& p,
+                   double* u,
+                   double* v);
 
 class DepthBuffer {
  public:
   /// Projects every point (LiDAR frame) with T_cam_lidar through the camera. The depth of a
   /// point is its z for a pinhole and its range for the other lens models (whose view reaches
   /// beside and behind the image plane).
-  DepthBuffer(const std::vector<Eigen::Vector3f>& points, const geometry::Pose& T_cam_lidar,
-              const camera::Camera& camera, int width, int height,
+  DepthBuffer(const std::vector<Eigen::Vector3f>& points,
+              const geometry::Pose& T_cam_lidar,
+              const camera::Camera& camera,
+              int width,
+              int height,
               const VisibilityOptions& options);
 
   /// Whether a camera-frame point lies in the image, within the depth range, and in front of

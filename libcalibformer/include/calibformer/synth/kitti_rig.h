@@ -5,8 +5,8 @@
 #include <cstdint>
 
 #include "calibformer/camera/camera.h"
-#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/pose.h"
+#include "calibformer/io/kitti_calib.h"
 #include "calibformer/synth/synth_config.h"
 
 namespace calibformer::synth {

@@ -2,9 +2,10 @@
 /// @file Ray-casting primitives of the synthetic scenes: boxes turned about z, capped cylinders
 /// with any axis, and axis-aligned ellipsoids (float32, world frame: x along the road, y left,
 /// z up, metres). The ground plane z = 0 is not a primitive; SceneSnapshot handles it.
+#include <cstdint>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <cstdint>
 
 namespace calibformer::synth {
 

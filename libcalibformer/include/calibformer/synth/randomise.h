@@ -18,13 +18,13 @@ namespace calibformer::synth {
 
 /// One sequence's draw.
 struct RigDraw {
-  CameraConfig camera;            ///< size, lens, K (pinhole), noise, blur, vignetting
-  double hfov_rad = 0.0;          ///< horizontal field of view of the pinhole drawn (0: lens)
-  LidarConfig lidar;              ///< lidar_preset(lidar_name), with the config's point order
+  CameraConfig camera;    ///< size, lens, K (pinhole), noise, blur, vignetting
+  double hfov_rad = 0.0;  ///< horizontal field of view of the pinhole drawn (0: lens)
+  LidarConfig lidar;      ///< lidar_preset(lidar_name), with the config's point order
   std::string lidar_name;
-  geometry::Pose T_cam_lidar;     ///< LiDAR -> camera
-  double heading_rad = 0.0;       ///< camera heading about the LiDAR's up axis, left positive
-  SurfaceStyle style;             ///< albedo and reflectance gains
+  geometry::Pose T_cam_lidar;  ///< LiDAR -> camera
+  double heading_rad = 0.0;    ///< camera heading about the LiDAR's up axis, left positive
+  SurfaceStyle style;          ///< albedo and reflectance gains
   double exposure_gain = 1.0;
   double sun_gain = 1.0;
   double sky_gain = 1.0;

@@ -22,8 +22,8 @@ namespace calibformer::synth {
 /// With a lens model other than pinhole the camera is synth_camera()'s lens of that model
 /// (kitti_rig.h), rendered through its unprojection, one ray per pixel.
 struct CameraConfig {
-  int64_t width = 1241;        ///< [px]
-  int64_t height = 376;        ///< [px]
+  int64_t width = 1241;                                  ///< [px]
+  int64_t height = 376;                                  ///< [px]
   camera::LensModel lens = camera::LensModel::kPinhole;  ///< `--camera-model`
   double read_noise_dn = 1.8;  ///< sensor read noise, standard deviation [8-bit DN]
   double shot_noise = 0.12;    ///< shot noise: sigma = shot_noise * sqrt(DN)
@@ -78,7 +78,7 @@ const std::vector<std::string>& lidar_preset_names();
 /// camera 2 turned by `yaw_rad` about its own vertical (y) axis, with camera 2's size and the
 /// lens synth_camera() gives `lens`. Its images go to image_NAME/.
 struct RigCameraConfig {
-  std::string name;                                      ///< [a-z0-9_], not "front"
+  std::string name;  ///< [a-z0-9_], not "front"
   camera::LensModel lens = camera::LensModel::kPinhole;
   double yaw_rad = 0.0;  ///< positive turns it to the right (camera x), in [-pi, pi]
 };
@@ -89,8 +89,8 @@ struct RigCameraConfig {
 struct RandomiseConfig {
   bool enabled = false;
   // Cameras: a pinhole of a drawn size, horizontal field of view and principal point.
-  std::vector<std::array<int64_t, 2>> sizes = {
-      {640, 480}, {1241, 376}, {1280, 720}, {1408, 376}, {1600, 900}, {1920, 1080}};
+  std::vector<std::array<int64_t, 2>> sizes = {{640, 480},  {1241, 376}, {1280, 720},
+                                               {1408, 376}, {1600, 900}, {1920, 1080}};
   double min_hfov_rad = 40.0 * M_PI / 180.0;
   double max_hfov_rad = 110.0 * M_PI / 180.0;
   double principal_point_spread = 0.15;  ///< cx, cy within +-this x (width, height) of the centre

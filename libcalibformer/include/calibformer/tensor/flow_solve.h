@@ -37,9 +37,13 @@ struct FlowSolveResult {
 /// @param weight [gh, gw] >= 0 per-cell weight (0: ignore the cell)
 /// @param initial the starting T_corr (e.g. the network's T_pred^-1)
 /// With fewer than 3 weighted cells the initial guess is returned unchanged (cells = count).
-FlowSolveResult solve_correction_from_flow(const torch::Tensor& points, const Pose& T_init,
-                                           const LidarImageSpec& spec, int64_t stride,
-                                           const torch::Tensor& flow, const torch::Tensor& weight,
-                                           const Pose& initial, const FlowSolveOptions& options);
+FlowSolveResult solve_correction_from_flow(const torch::Tensor& points,
+                                           const Pose& T_init,
+                                           const LidarImageSpec& spec,
+                                           int64_t stride,
+                                           const torch::Tensor& flow,
+                                           const torch::Tensor& weight,
+                                           const Pose& initial,
+                                           const FlowSolveOptions& options);
 
 }  // namespace calibformer::tensor

@@ -13,11 +13,13 @@ using geometry::LidarImageSpec;
 using geometry::Pose;
 
 /// Same on tensors: points [N, 4] float32 (any device) -> [2, H, W] float32 on that device.
-torch::Tensor project_lidar_image(const torch::Tensor& points, const Pose& T_cam_lidar,
+torch::Tensor project_lidar_image(const torch::Tensor& points,
+                                  const Pose& T_cam_lidar,
                                   const LidarImageSpec& spec);
 
 /// Tensor z-buffer implementation (used on CUDA; tested equal to the CPU loop).
-torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose& T_cam_lidar,
+torch::Tensor project_lidar_image_tensor(const torch::Tensor& points,
+                                         const Pose& T_cam_lidar,
                                          const LidarImageSpec& spec);
 
 /// The calibration flow on the grid of a feature map of stride `stride` (the target of the
@@ -28,8 +30,10 @@ torch::Tensor project_lidar_image_tensor(const torch::Tensor& points, const Pose
 /// @param points [N, 4] float32 (LiDAR frame) on the CPU
 /// @return [3, ceil(H / stride), ceil(W / stride)] float32: mean flow x, mean flow y [cells], and
 ///         the number of points in the cell (0: no flow).
-torch::Tensor calibration_flow(const torch::Tensor& points, const Pose& T_init,
-                               const Pose& T_cam_lidar, const LidarImageSpec& spec,
+torch::Tensor calibration_flow(const torch::Tensor& points,
+                               const Pose& T_init,
+                               const Pose& T_cam_lidar,
+                               const LidarImageSpec& spec,
                                int64_t stride);
 
 }  // namespace calibformer::tensor

@@ -7,12 +7,13 @@
 /// label view (its images and scans, with the label's extrinsic as calib.txt) on which
 /// train::run_training fine-tunes the base network, unchanged: fresh deviations per sample
 /// around the label, validation on a fixed slice of the drive's frames (preset "adapt").
-#include <Eigen/Core>
 #include <cmath>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "calibformer/camera/camera.h"
 #include "calibformer/config/calib_config.h"

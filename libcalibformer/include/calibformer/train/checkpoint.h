@@ -17,18 +17,21 @@ struct TrainState {
   int64_t step = 0;            ///< optimiser steps done
   int64_t epoch = 0;           ///< current epoch
   int64_t batch_in_epoch = 0;  ///< batches of `epoch` already consumed (sampler position)
-  double lr = 0.0;             ///< learning rate in effect (torch::load of Adam does not restore it)
-  double loss_scale = 65536.0; ///< dynamic loss scale (mixed precision)
-  double best_score = 1e30;    ///< best validation score so far (lower is better)
-  double elapsed_s = 0.0;      ///< training wall time so far
+  double lr = 0.0;  ///< learning rate in effect (torch::load of Adam does not restore it)
+  double loss_scale = 65536.0;  ///< dynamic loss scale (mixed precision)
+  double best_score = 1e30;     ///< best validation score so far (lower is better)
+  double elapsed_s = 0.0;       ///< training wall time so far
 };
 
 /// Writes model (+ optimiser when given) and state. The CPU RNG state is saved too, and a
 /// non-empty `metadata` text (e.g. adapt's adapt.json) under model::kCheckpointMetadataKey.
 /// @throws IoError when the file cannot be written; the old file stays intact.
-void save_checkpoint(const std::filesystem::path& path, model::CalibNet& net,
-                     torch::optim::Adam* optimizer, const TrainState& state,
-                     const config::CalibConfig& cfg, const std::string& metadata = "");
+void save_checkpoint(const std::filesystem::path& path,
+                     model::CalibNet& net,
+                     torch::optim::Adam* optimizer,
+                     const TrainState& state,
+                     const config::CalibConfig& cfg,
+                     const std::string& metadata = "");
 
 /// Writes an archive to `path` atomically (temporary + rename), naming `path` and the cause
 /// (errno) when a write fails. @throws IoError; the old file stays intact.
@@ -52,7 +55,9 @@ struct LoadedModel {
 LoadedModel load_model(const std::filesystem::path& path, const torch::Device& device);
 
 /// Restores optimiser state, lr and the CPU RNG into an existing training setup.
-void load_training_state(const std::filesystem::path& path, model::CalibNet& net,
-                         torch::optim::Adam& optimizer, TrainState* state);
+void load_training_state(const std::filesystem::path& path,
+                         model::CalibNet& net,
+                         torch::optim::Adam& optimizer,
+                         TrainState* state);
 
 }  // namespace calibformer::train

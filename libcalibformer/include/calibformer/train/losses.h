@@ -45,7 +45,9 @@ LossTerms calib_loss(const config::LossConfig& cfg,
 ///        comparing LiDAR cell (y, x) with camera cell (y + dy, x + dx)
 /// @param flow [B, 3, H, W] tensor::calibration_flow (x, y in cells, point count)
 /// @return scalar (0 when no cell has a flow in the window)
-torch::Tensor correlation_match_loss(const torch::Tensor& correlation, int64_t num_heads,
-                                     int64_t max_displacement, const torch::Tensor& flow);
+torch::Tensor correlation_match_loss(const torch::Tensor& correlation,
+                                     int64_t num_heads,
+                                     int64_t max_displacement,
+                                     const torch::Tensor& flow);
 
 }  // namespace calibformer::train

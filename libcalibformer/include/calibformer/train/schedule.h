@@ -12,7 +12,9 @@ namespace calibformer::train {
 
 /// Learning rate at optimiser step `step` of `total_steps` (steps_per_epoch for kStep).
 /// Linear warm-up over warmup_steps, then constant, cosine to lr * min_lr_ratio, or step decay.
-double learning_rate_at(const config::TrainConfig& cfg, int64_t step, int64_t total_steps,
+double learning_rate_at(const config::TrainConfig& cfg,
+                        int64_t step,
+                        int64_t total_steps,
                         int64_t steps_per_epoch);
 
 /// Dynamic loss scaling: the loss is multiplied by scale() before backward; unscale_and_check()

@@ -15,14 +15,15 @@
 namespace calibformer::train {
 
 struct TrainRunOptions {
-  std::filesystem::path data_root;   ///< KITTI odometry-layout root
-  std::filesystem::path out_dir;     ///< run folder: last.pt, best.pt, log.csv, curves.png, config.yaml
+  std::filesystem::path data_root;  ///< KITTI odometry-layout root
+  std::filesystem::path
+      out_dir;  ///< run folder: last.pt, best.pt, log.csv, curves.png, config.yaml
   std::string preset = "synthetic";  ///< split preset (dataset::split_preset)
   bool resume = false;               ///< continue from out_dir/last.pt when it exists
-  double max_minutes = 0.0;          ///< stop (with a checkpoint) after this wall time; 0 = no limit
+  double max_minutes = 0.0;  ///< stop (with a checkpoint) after this wall time; 0 = no limit
   std::optional<int64_t> max_steps;  ///< stop after this many optimiser steps (tests, benchmarks)
   torch::Device device = torch::kCPU;
-  bool progress = true;              ///< progress bar on stderr (rank 0 only)
+  bool progress = true;  ///< progress bar on stderr (rank 0 only)
   /// Optional perturbation CSV (frame = training-split index): train on these fixed deviations
   /// instead of fresh ones each epoch. For memorisation checks only (docs/training.md).
   std::filesystem::path train_perturbations;
@@ -42,9 +43,9 @@ struct TrainSummary {
   int64_t epochs_done = 0;
   double samples_per_s = 0.0;
   double last_loss = 0.0;
-  double best_score = 0.0;            ///< validation score of best.pt (see docs/training.md)
-  double val_translation_cm = -1.0;   ///< last validation: mean translation L2 [cm]; -1 = none
-  double val_rotation_deg = -1.0;     ///< last validation: mean geodesic angle [deg]; -1 = none
+  double best_score = 0.0;           ///< validation score of best.pt (see docs/training.md)
+  double val_translation_cm = -1.0;  ///< last validation: mean translation L2 [cm]; -1 = none
+  double val_rotation_deg = -1.0;    ///< last validation: mean geodesic angle [deg]; -1 = none
   bool stopped_by_time = false;
 };
 

@@ -22,15 +22,21 @@ cv::Vec3b depth_colour(double depth_m, const OverlayOptions& options);
 /// Draws the points of `points` (N x 4 float32 rows x, y, z, r in the LiDAR frame) projected with
 /// K and T_cam_lidar over a copy of `rgb` (CV_8UC3). Far points are drawn first, so near ones
 /// stay on top. Points behind the camera, beyond max depth or non-finite are skipped.
-cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_points,
-                           const Eigen::Matrix3d& K, const geometry::Pose& T_cam_lidar,
+cv::Mat draw_lidar_overlay(const cv::Mat& rgb,
+                           const float* points,
+                           int64_t num_points,
+                           const Eigen::Matrix3d& K,
+                           const geometry::Pose& T_cam_lidar,
                            const OverlayOptions& options = {});
 
 /// The same through a camera of any lens model (camera.h): a pinhole draws exactly as the K
 /// overload; the other models project through their lens, depth being the range, and skip
 /// points outside their field of view.
-cv::Mat draw_lidar_overlay(const cv::Mat& rgb, const float* points, int64_t num_points,
-                           const camera::Camera& camera, const geometry::Pose& T_cam_lidar,
+cv::Mat draw_lidar_overlay(const cv::Mat& rgb,
+                           const float* points,
+                           int64_t num_points,
+                           const camera::Camera& camera,
+                           const geometry::Pose& T_cam_lidar,
                            const OverlayOptions& options = {});
 
 /// Puts a text label (white on a dark box) at the top-left corner of `rgb`, in place.

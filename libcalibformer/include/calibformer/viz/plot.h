@@ -15,7 +15,10 @@ struct Series {
 
 /// Draws the series on shared axes (x linear, y log10 when `log_y`), with a legend and ticks.
 /// Non-finite or (for log_y) non-positive points are skipped. Returns CV_8UC3 RGB.
-cv::Mat plot_series(const std::string& title, const std::string& x_label,
-                    const std::vector<Series>& series, bool log_y, cv::Size size = {720, 400});
+cv::Mat plot_series(const std::string& title,
+                    const std::string& x_label,
+                    const std::vector<Series>& series,
+                    bool log_y,
+                    cv::Size size = {720, 400});
 
 }  // namespace calibformer::viz
