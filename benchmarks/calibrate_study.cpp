@@ -1,18 +1,9 @@
 // Measures `calibformer calibrate`'s targets (docs/calibrate.md, docs/experiments/
 // calibrate_pipeline.md): per trial one drive with one fixed deviation, the frames prepared at
-// the start as the command does, and the errors after every stage.
-//
-//   calibrate_study drives CKPTS ROOT N T_CM R_DEG [refine|norefine]
-//       sequences 00..N-1 of ROOT, 20 frames each, one deviation per drive (no de-skewing)
-//   calibrate_study sequence CKPTS SEQ TRIALS T_CM R_DEG [ELEVATION_DEG]
-//       one real sequence (de-skewed), TRIALS deviations; ELEVATION_DEG as the command's
-//       --lidar-elevation-offset-deg (default 0)
-// CALIBRATE_BOUNDS=T_CM,R_DEG sets the refinement's bounds as the command's --bound-t-cm and
-// --bound-r-deg do (default 30,3).
-// CKPTS is a comma-separated cascade. Mean is the paper-format Mean averaged over trials; success
-// is an L2 error under 2 cm and a geodesic angle under 0.1 deg.
+// the start as the command does, and the errors after every stage. `calibrate_study --help`.
+// Mean is the paper-format Mean averaged over trials; success is an L2 error under 2 cm and a
+// geodesic angle under 0.1 deg.
 
-#include <c10/util/StringUtil.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -24,12 +15,15 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+#include <c10/util/StringUtil.h>
+
 #include "calibformer/calibrate/calibrate.h"
-#include "calibformer/tensor/device.h"
 #include "calibformer/core/order_stats.h"
-#include "calibformer/io/kitti_calib.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/tensor/device.h"
 
 namespace {
 using namespace calibformer;
@@ -38,7 +32,9 @@ using Clock = std::chrono::steady_clock;
 using core::median;
 constexpr double kDegToRad = M_PI / 180.0;
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 std::vector<model::TrainedModel> load_cascade(const std::string& list) {
   std::vector<model::TrainedModel> out;
@@ -52,8 +48,19 @@ geometry::Pose deviation(double t_cm, double r_deg, uint64_t drive, uint64_t tri
   geometry::PerturbationRange p;
   p.max_translation_m = t_cm / 100.0;
   p.max_rotation_rad = r_deg * kDegToRad;
-  return geometry::sample_perturbation(p, 2026, drive, trial);  // as benchmarks/refine_study
+  return geometry::sample_perturbation(p, 2026, drive, trial);  // as the refinement studies
 }
+
+/// The study's command line; the refinement's bounds default to the command's.
+struct StudyArgs {
+  std::string checkpoints, root;
+  int count = 0;
+  double t_cm = 0.0, r_deg = 0.0;
+  bool no_refine = false;
+  double elevation_deg = 0.0;
+  double bound_t_cm = refine::SolveOptions{}.bound_translation_m * 100.0;
+  double bound_r_deg = refine::SolveOptions{}.bound_rotation_rad / kDegToRad;
+};
 
 /// stage label -> per-trial errors; "network"/"fusion" are the last network stage's.
 using StageErrors = std::map<std::string, std::vector<geometry::PoseError>>;
@@ -65,9 +72,14 @@ struct Totals {
   int taken_from_start = 0;  ///< trials whose result came from the refinement from the start
 };
 
-void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequence,
-               const geometry::Pose& dT, bool deskew, bool refine_on, Totals& totals,
-               double elevation_deg = 0.0) {
+void run_trial(std::vector<model::TrainedModel>& cascade,
+               const fs::path& sequence,
+               const geometry::Pose& dT,
+               bool deskew,
+               const StudyArgs& args,
+               Totals& totals) {
+  const bool refine_on = !args.no_refine;
+  const double elevation_deg = args.elevation_deg;
   const auto calib = io::read_kitti_calib(sequence / "calib.txt");
   const geometry::Pose T_gt = calib.T_cam_lidar, T_start = dT * T_gt;
   const auto t0 = Clock::now();
@@ -85,18 +97,10 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
   o.refine = refine_on;
   o.solve.threads = 2;
   o.solve.estimate_translation = prepared.frames.size() >= refine::kMinFramesForTranslation;
-  if (const char* bounds = std::getenv("CALIBRATE_BOUNDS")) {
-    double t_cm = 0.0, r_deg = 0.0;
-    if (std::sscanf(bounds, "%lf,%lf", &t_cm, &r_deg) != 2) {
-      std::fprintf(stderr, "CALIBRATE_BOUNDS=%s: expected T_CM,R_DEG\n", bounds);
-      std::exit(2);
-    }
-    o.solve.bound_translation_m = t_cm / 100.0;
-    o.solve.bound_rotation_rad = r_deg * M_PI / 180.0;
-  }
-  const auto r =
-      calibrate::calibrate_extrinsic(cascade, refine::used_sources(sources, prepared),
-                                     prepared.frames, camera, T_start, o);
+  o.solve.bound_translation_m = args.bound_t_cm / 100.0;
+  o.solve.bound_rotation_rad = args.bound_r_deg * kDegToRad;
+  const auto r = calibrate::calibrate_extrinsic(cascade, refine::used_sources(sources, prepared),
+                                                prepared.frames, camera, T_start, o);
   totals.seconds.push_back(since(t0));
   for (const auto& s : r.stages) {
     std::string key = s.name;
@@ -108,8 +112,10 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
     if (key == "refine from start" && !s.kept_previous) ++totals.taken_from_start;
     auto& v = totals.errors[key];
     const auto e = geometry::pose_error(s.T_estimate, T_gt);
-    if (v.size() < totals.seconds.size()) v.push_back(e);
-    else v.back() = e;  // a later cascade stage replaces the earlier's
+    if (v.size() < totals.seconds.size())
+      v.push_back(e);
+    else
+      v.back() = e;  // a later cascade stage replaces the earlier's
   }
   totals.errors["result"].push_back(geometry::pose_error(r.T_cam_lidar, T_gt));
   const auto& res = totals.errors["result"].back();
@@ -121,9 +127,12 @@ void run_trial(std::vector<model::TrainedModel>& cascade, const fs::path& sequen
 }
 
 void print(const std::string& what, const Totals& t) {
-  std::printf("\n%s\n\n| stage | trials | Mean cm / deg | median L2 cm / geodesic deg | success |\n"
-              "|---|---|---|---|---|\n", what.c_str());
-  for (const char* stage : {"start", "network", "fusion", "refine", "refine from start", "result"}) {
+  std::printf(
+      "\n%s\n\n| stage | trials | Mean cm / deg | median L2 cm / geodesic deg | success |\n"
+      "|---|---|---|---|---|\n",
+      what.c_str());
+  for (const char* stage :
+       {"start", "network", "fusion", "refine", "refine from start", "result"}) {
     const auto it = t.errors.find(stage);
     if (it == t.errors.end()) continue;
     const auto s = geometry::summarize_errors(it->second);
@@ -133,55 +142,81 @@ void print(const std::string& what, const Totals& t) {
   }
   double total = 0;
   for (double s : t.seconds) total += s;
-  std::printf("\nfusion not taken (worse score) in %d of %zu trials; the refinement from the "
-              "start taken in %d; %.1f s per trial (median %.1f s), prepare included\n",
-              t.kept_previous_network, t.seconds.size(), t.taken_from_start,
-              total / static_cast<double>(t.seconds.size()), median(t.seconds));
+  std::printf(
+      "\nfusion not taken (worse score) in %d of %zu trials; the refinement from the "
+      "start taken in %d; %.1f s per trial (median %.1f s), prepare included\n",
+      t.kept_previous_network, t.seconds.size(), t.taken_from_start,
+      total / static_cast<double>(t.seconds.size()), median(t.seconds));
   std::fflush(stdout);
+}
+}  // namespace
+
+/// Drives 00..N-1 of a synthetic root, 20 frames each, one deviation per drive (no de-skewing).
+void drives(const StudyArgs& a) {
+  auto cascade = load_cascade(a.checkpoints);
+  Totals t;
+  for (int d = 0; d < a.count; ++d) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%02d", d);
+    run_trial(cascade, fs::path(a.root) / "sequences" / name,
+              deviation(a.t_cm, a.r_deg, static_cast<uint64_t>(d), 0), false, a, t);
+  }
+  print(
+      c10::str("drives of ", a.root, ", +-", a.t_cm, " cm / +-", a.r_deg, " deg, ", a.checkpoints),
+      t);
+}
+
+/// One real sequence (de-skewed), TRIALS deviations.
+void sequence(const StudyArgs& a) {
+  auto cascade = load_cascade(a.checkpoints);
+  Totals t;
+  for (int k = 0; k < a.count; ++k) {
+    run_trial(cascade, a.root, deviation(a.t_cm, a.r_deg, 0, static_cast<uint64_t>(k)), true, a, t);
+  }
+  print(c10::str(a.root, ", +-", a.t_cm, " cm / +-", a.r_deg, " deg, ", a.checkpoints,
+                 a.elevation_deg != 0.0 ? c10::str(", elevation +", a.elevation_deg, " deg") : ""),
+        t);
+}
+
+CLI::App* add_study(CLI::App& app,
+                    const std::string& name,
+                    const std::string& what,
+                    const std::string& root,
+                    const std::string& count,
+                    StudyArgs* a) {
+  CLI::App* cmd = app.add_subcommand(name, what);
+  cmd->add_option("checkpoints", a->checkpoints, "Network cascade, CKPT[,CKPT2,...]")->required();
+  cmd->add_option("root", a->root, root)->required();
+  cmd->add_option("count", a->count, count)->required();
+  cmd->add_option("t_cm", a->t_cm, "Deviation per axis [cm]")->required();
+  cmd->add_option("r_deg", a->r_deg, "Deviation per axis [deg]")->required();
+  cmd->add_option("--bound-t-cm", a->bound_t_cm, "The refinement's bound [cm], as calibrate's")
+      ->capture_default_str();
+  cmd->add_option("--bound-r-deg", a->bound_r_deg, "The refinement's bound [deg], as calibrate's")
+      ->capture_default_str();
+  return cmd;
 }
 }  // namespace
 
 int main(int argc, char** argv) {
   tensor::set_num_threads(2);
-  const std::string mode = argc > 1 ? argv[1] : "";
+  CLI::App app{"How far does `calibformer calibrate` get, stage by stage?"};
+  app.require_subcommand(1);
+  StudyArgs a;
+  auto* d = add_study(app, "drives", "Synthetic drives 00..N-1 of ROOT, 20 frames each",
+                      "Synthetic root (sequences/NN)", "Drives", &a);
+  d->add_flag("--no-refine", a.no_refine, "Network and fusion only");
+  auto* s = add_study(app, "sequence", "One real sequence, de-skewed, TRIALS deviations",
+                      "Sequence folder", "Trials", &a);
+  s->add_option("--lidar-elevation-offset-deg", a.elevation_deg, "As calibrate's flag")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
   try {
-    if (mode == "drives" && argc >= 7) {
-      auto cascade = load_cascade(argv[2]);
-      const fs::path root = argv[3];
-      const int n = std::atoi(argv[4]);
-      const double t_cm = std::atof(argv[5]), r_deg = std::atof(argv[6]);
-      const bool refine_on = argc < 8 || std::string(argv[7]) != "norefine";
-      Totals t;
-      for (int d = 0; d < n; ++d) {
-        char name[16];
-        std::snprintf(name, sizeof name, "%02d", d);
-        run_trial(cascade, root / "sequences" / name,
-                  deviation(t_cm, r_deg, static_cast<uint64_t>(d), 0), false, refine_on, t);
-      }
-      print(c10::str("drives of ", root.string(), ", +-", t_cm, " cm / +-", r_deg, " deg, ",
-                     argv[2]), t);
-      return 0;
-    }
-    if (mode == "sequence" && argc >= 7) {
-      auto cascade = load_cascade(argv[2]);
-      const int trials = std::atoi(argv[4]);
-      const double t_cm = std::atof(argv[5]), r_deg = std::atof(argv[6]);
-      const double elevation_deg = argc > 7 ? std::atof(argv[7]) : 0.0;
-      Totals t;
-      for (int k = 0; k < trials; ++k) {
-        run_trial(cascade, argv[3], deviation(t_cm, r_deg, 0, static_cast<uint64_t>(k)), true,
-                  true, t, elevation_deg);
-      }
-      print(c10::str(argv[3], ", +-", t_cm, " cm / +-", r_deg, " deg, ", argv[2],
-                     elevation_deg != 0.0 ? c10::str(", elevation +", elevation_deg, " deg") : ""),
-            t);
-      return 0;
-    }
+    if (d->parsed()) drives(a);
+    if (s->parsed()) sequence(a);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "calibrate_study: %s\n", e.what());
     return 1;
   }
-  std::fprintf(stderr, "usage: calibrate_study drives CKPTS ROOT N T_CM R_DEG [refine|norefine]\n"
-                       "       calibrate_study sequence CKPTS SEQ TRIALS T_CM R_DEG\n");
-  return 2;
+  return 0;
 }

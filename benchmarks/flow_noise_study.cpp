@@ -15,14 +15,14 @@
 
 #include <torch/torch.h>
 
-#include "calibformer/dataset/scan_tensor.h"
-#include "calibformer/tensor/lidar_image.h"
 #include "calibformer/dataset/kitti_dataset.h"
+#include "calibformer/dataset/scan_tensor.h"
+#include "calibformer/geometry/input_geometry.h"
+#include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/perturbation_file.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/tensor/flow_solve.h"
-#include "calibformer/geometry/input_geometry.h"
-#include "calibformer/geometry/pose_error.h"
+#include "calibformer/tensor/lidar_image.h"
 
 using namespace calibformer;
 
@@ -59,10 +59,10 @@ int main(int argc, char** argv) {
       const auto truth = tensor::calibration_flow(scan, T_init, T_gt, spec, stride);
       const auto weight = (truth[2] > 0).to(torch::kFloat32);
       for (size_t k = 0; k < std::size(sigmas); ++k) {
-        const auto flow = truth.slice(0, 0, 2) + sigmas[k] * torch::randn({2, truth.size(1),
-                                                                           truth.size(2)});
-        const auto r = tensor::solve_correction_from_flow(
-            scan, T_init, spec, stride, flow, weight, geometry::Pose::Identity(), {});
+        const auto flow =
+            truth.slice(0, 0, 2) + sigmas[k] * torch::randn({2, truth.size(1), truth.size(2)});
+        const auto r = tensor::solve_correction_from_flow(scan, T_init, spec, stride, flow, weight,
+                                                          geometry::Pose::Identity(), {});
         solved[k].push_back(geometry::pose_error(r.T_corr * T_init, T_gt));
       }
     }

@@ -9,12 +9,12 @@
 #include <torch/nn/utils/clip_grad.h>
 #include <torch/optim/adam.h>
 
-#include "calibformer/core/threads.h"
 #include "calibformer/config/config_io.h"
-#include "calibformer/tensor/device.h"
+#include "calibformer/core/threads.h"
 #include "calibformer/dataset/loader.h"
-#include "calibformer/tensor/se3.h"
 #include "calibformer/model/calib_net.h"
+#include "calibformer/tensor/device.h"
+#include "calibformer/tensor/se3.h"
 #include "calibformer/train/losses.h"
 
 int main(int argc, char** argv) {
@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
   loader.start_epoch(0);
   dataset::Batch b;
   auto t0 = Clock::now();
-  for (int i = 0; i < n && loader.next(&b); ++i) {}
+  for (int i = 0; i < n && loader.next(&b); ++i) {
+  }
   const double load_s = std::chrono::duration<double>(Clock::now() - t0).count();
 
   model::CalibNet net(cfg.model);
@@ -57,7 +58,8 @@ int main(int argc, char** argv) {
   const auto step = [&] {
     opt.zero_grad();
     const auto out = net->forward(b.camera, b.lidar);
-    train::calib_loss(cfg.loss, out.translation, out.rotation, t_gt, q_gt, b.points).total.backward();
+    train::calib_loss(cfg.loss, out.translation, out.rotation, t_gt, q_gt, b.points)
+        .total.backward();
     opt.step();
   };
   step();  // warm-up
@@ -65,8 +67,8 @@ int main(int argc, char** argv) {
   for (int i = 0; i < n; ++i) step();
   const double train_s = std::chrono::duration<double>(Clock::now() - t0).count();
   const double samples = static_cast<double>(n * lo.batch_size);
-  std::printf("device: cpu, %d threads, config %s, batch %ld, %d batches\n",
-              at::get_num_threads(), config_path.c_str(), static_cast<long>(lo.batch_size), n);
+  std::printf("device: cpu, %d threads, config %s, batch %ld, %d batches\n", at::get_num_threads(),
+              config_path.c_str(), static_cast<long>(lo.batch_size), n);
   std::printf("Loader (%d workers): %.2f samples/s\n", lo.num_workers, samples / load_s);
   std::printf("Training step (forward + backward + Adam): %.2f samples/s\n", samples / train_s);
   std::printf("Ratio loader / training = %.1f (target >= 3)\n", train_s / load_s);

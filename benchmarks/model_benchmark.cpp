@@ -1,6 +1,7 @@
 /// Forward latency of a CalibFormer config at batch 1, per stage, with FLOPs and GFLOP/s next to
 /// the sgemm peak measured in the same run; plus DCN vs plain conv of the same shape.
-/// Usage: model_benchmark [--config configs/paper.yaml] [--threads N] [--iters N] [--device cpu|cuda]
+/// Usage: model_benchmark [--config configs/paper.yaml] [--threads N] [--iters N] [--device
+/// cpu|cuda]
 ///                        [--onednn auto|on|off]
 #include <algorithm>
 #include <chrono>
@@ -12,13 +13,13 @@
 #include <torch/cuda.h>
 #include <torch/nn.h>
 
-#include "calibformer/core/threads.h"
 #include "calibformer/config/config_io.h"
-#include "calibformer/tensor/device.h"
+#include "calibformer/core/threads.h"
 #include "calibformer/model/calib_net.h"
 #include "calibformer/model/deform_conv.h"
 #include "calibformer/model/flops.h"
 #include "calibformer/model/model_info.h"
+#include "calibformer/tensor/device.h"
 
 namespace {
 using namespace calibformer;
@@ -76,10 +77,11 @@ void bench_dcn(const torch::Device& device, int iters, double peak) {
     t_conv = time_median(iters, [&] { sync(conv()); });
     t_dcn = time_median(iters, [&] { sync(dcn()); });
   }
-  std::printf("DCN B1_C128_H32_W64 3x3 forward: conv %.2f ms (%.1f GFLOP/s), dcn %.2f ms "
-              "(%.1f GFLOP/s, %.0f%% of sgemm peak), dcn/conv %.2f\n",
-              t_conv * 1e3, flops / t_conv / 1e9, t_dcn * 1e3, flops / t_dcn / 1e9,
-              100.0 * flops / t_dcn / 1e9 / peak, t_dcn / t_conv);
+  std::printf(
+      "DCN B1_C128_H32_W64 3x3 forward: conv %.2f ms (%.1f GFLOP/s), dcn %.2f ms "
+      "(%.1f GFLOP/s, %.0f%% of sgemm peak), dcn/conv %.2f\n",
+      t_conv * 1e3, flops / t_conv / 1e9, t_dcn * 1e3, flops / t_dcn / 1e9,
+      100.0 * flops / t_dcn / 1e9 / peak, t_dcn / t_conv);
   // Training: forward + backward with gradients for input, weight, offsets and mask.
   const auto xg = x.clone().requires_grad_(), wg = w.clone().requires_grad_();
   const auto og = offset.clone().requires_grad_(), mg = mask.clone().requires_grad_();
@@ -91,8 +93,9 @@ void bench_dcn(const torch::Device& device, int iters, double peak) {
     model::deform_conv2d(xg, og, wg, {}, mg, 1, 1, 1).sum().backward();
     sync(wg.grad());
   });
-  std::printf("DCN B1_C128_H32_W64 3x3 forward+backward: conv %.2f ms, dcn %.2f ms, dcn/conv %.2f\n",
-              tb_conv * 1e3, tb_dcn * 1e3, tb_dcn / tb_conv);
+  std::printf(
+      "DCN B1_C128_H32_W64 3x3 forward+backward: conv %.2f ms, dcn %.2f ms, dcn/conv %.2f\n",
+      tb_conv * 1e3, tb_dcn * 1e3, tb_dcn / tb_conv);
 }
 
 }  // namespace
@@ -102,11 +105,16 @@ int main(int argc, char** argv) {
   int threads = 0, iters = 5;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = argv[i], value = argv[i + 1];
-    if (key == "--config") config_path = value;
-    else if (key == "--threads") threads = std::stoi(value);
-    else if (key == "--iters") iters = std::stoi(value);
-    else if (key == "--device") device_name = value;
-    else if (key == "--onednn") onednn = value;
+    if (key == "--config")
+      config_path = value;
+    else if (key == "--threads")
+      threads = std::stoi(value);
+    else if (key == "--iters")
+      iters = std::stoi(value);
+    else if (key == "--device")
+      device_name = value;
+    else if (key == "--onednn")
+      onednn = value;
     else {
       std::fprintf(stderr, "unknown option %s\n", key.c_str());
       return 2;
@@ -123,7 +131,8 @@ int main(int argc, char** argv) {
   const auto cfg = config::load_config(config_path);
   std::printf("device %s, %d threads, oneDNN %s, config %s (%lldx%lld)\n", device_name.c_str(),
               torch::get_num_threads(), onednn_on ? "on" : "off", config_path.c_str(),
-              static_cast<long long>(cfg.input.net_width), static_cast<long long>(cfg.input.net_height));
+              static_cast<long long>(cfg.input.net_width),
+              static_cast<long long>(cfg.input.net_height));
   const double peak = sgemm_peak(device, iters);
   std::printf("sgemm 1024^3 peak: %.1f GFLOP/s\n", peak);
   bench_dcn(device, iters, peak);
@@ -153,7 +162,8 @@ int main(int argc, char** argv) {
     auto prev = start;
     order.clear();
     for (const auto& m : clock.marks) {
-      stage_ms[m.first].push_back(std::chrono::duration<double, std::milli>(m.second - prev).count());
+      stage_ms[m.first].push_back(
+          std::chrono::duration<double, std::milli>(m.second - prev).count());
       order.push_back(m.first);
       prev = m.second;
     }

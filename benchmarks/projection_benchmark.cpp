@@ -9,13 +9,13 @@
 
 #include <ATen/Parallel.h>
 
-#include "calibformer/dataset/scan_tensor.h"
-#include "calibformer/tensor/lidar_image.h"
 #include "calibformer/core/keyed_rng.h"
-#include "calibformer/io/kitti_calib.h"
-#include "calibformer/io/velodyne_io.h"
+#include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/geometry/input_geometry.h"
 #include "calibformer/geometry/lidar_image.h"
+#include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/velodyne_io.h"
+#include "calibformer/tensor/lidar_image.h"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -64,9 +64,12 @@ int main(int argc, char** argv) {
   std::vector<float> copy(static_cast<size_t>(4 * n));
   const float* p = points.data_ptr<float>();
   const int reps = 50;
-  const double proj_ms = best_ms([&] { geometry::project_lidar_image(p, n, T, spec, out.data()); }, reps);
-  const double copy_ms = best_ms([&] { std::memcpy(copy.data(), p, copy.size() * sizeof(float)); }, reps);
-  const double tensor_ms = best_ms([&] { tensor::project_lidar_image_tensor(points, T, spec); }, 10);
+  const double proj_ms =
+      best_ms([&] { geometry::project_lidar_image(p, n, T, spec, out.data()); }, reps);
+  const double copy_ms =
+      best_ms([&] { std::memcpy(copy.data(), p, copy.size() * sizeof(float)); }, reps);
+  const double tensor_ms =
+      best_ms([&] { tensor::project_lidar_image_tensor(points, T, spec); }, 10);
   std::printf("device: cpu, 1 thread\n");
   std::printf("Projection/N%ld_512x256: %.3f ms per scan, %.1f Mpoints/s (target <= 1 ms)\n",
               static_cast<long>(n), proj_ms, static_cast<double>(n) / proj_ms / 1e3);

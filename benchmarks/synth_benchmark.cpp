@@ -2,11 +2,11 @@
 /// a whole frame (scene snapshot + camera + LiDAR), each sensor alone, and a frame written to
 /// disk (PNG + BIN). Counters: frames/s and primary rays/s (camera pixels + LiDAR rays; shadow
 /// and occlusion rays come on top). Usage: synth_benchmark [--benchmark_filter=...]
-#include <benchmark/benchmark.h>
-
 #include <filesystem>
 #include <string>
 #include <thread>
+
+#include <benchmark/benchmark.h>
 
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/synth_sequence.h"

@@ -10,12 +10,15 @@ if [ -z "$format" ]; then
   echo "format.sh: clang-format not found (make setup installs clang-format)" >&2
   exit 2
 fi
-mapfile -t files < <(git ls-files '*.cpp' '*.h')
+# Tracked and new (not ignored) files that exist: a deletion not yet committed is no file.
+mapfile -t files < <(git ls-files --cached --others --exclude-standard '*.cpp' '*.h' |
+                       while read -r f; do [ -f "$f" ] && echo "$f"; done | sort -u)
 case "$mode" in
   fix) "$format" -i --style=file "${files[@]}" ;;
   check)
     if ! out=$("$format" --style=file --dry-run --Werror "${files[@]}" 2>&1); then
       bad=$(echo "$out" | grep -o '^[^:]*:[0-9]*:[0-9]*: error' | cut -d: -f1 | sort -u)
+      if [ -z "$bad" ]; then echo "$out" >&2; exit 2; fi
       echo "$bad" | sed 's/$/ differs from .clang-format/; s/^/format: /' >&2
       echo "format: $(echo "$bad" | wc -l) of ${#files[@]} files differ; run make format" >&2
       exit 1

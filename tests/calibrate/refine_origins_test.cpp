@@ -32,7 +32,8 @@ TEST(RefineFromOriginsTest, TheOriginThatRefinesToTheBetterScoreWinsWhateverItsP
   options.solve.threads = 2;
   options.solve.bound_translation_m = 0.08;
   options.solve.bound_rotation_rad = 0.8 * M_PI / 180.0;
-  options.solve.rounds = 1;  // one round of the search per origin is enough to tell them apart
+  options.solve.tuning.rounds =
+      1;  // one round of the search per origin is enough to tell them apart
   std::vector<std::string> seen;
   const auto r = calibrate::refine_from_origins(
       prepared.frames, {{"refine", far}, {"refine from start", near}}, options,

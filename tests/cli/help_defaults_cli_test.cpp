@@ -21,7 +21,7 @@ std::string help_of(const std::string& command) {
   return r.output;
 }
 
-/// The help line of `flag` shows "[value]", the value printed as CLI11 prints it.
+/// The help line of `flag` shows "TYPE=value", the value printed as CLI11 prints it.
 template <typename T>
 void expect_default(const std::string& help, const std::string& flag, T value) {
   std::ostringstream text;
@@ -29,7 +29,7 @@ void expect_default(const std::string& help, const std::string& flag, T value) {
   const auto at = help.find("  " + flag + " ");
   ASSERT_NE(at, std::string::npos) << flag << " is not in\n" << help;
   const std::string line = help.substr(at, help.find('\n', at) - at);
-  EXPECT_THAT(line, ::testing::HasSubstr("[" + text.str() + "]")) << flag;
+  EXPECT_THAT(line, ::testing::HasSubstr("=" + text.str() + " ")) << flag;
 }
 
 TEST(HelpDefaultsCliTest, RefineShowsTheDefaultsOfItsOptionsStructs) {

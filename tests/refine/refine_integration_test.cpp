@@ -136,7 +136,7 @@ TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds)
   refine::SolveOptions options;
   options.threads = 2;
   options.hops = false;
-  options.rounds = 1;
+  options.tuning.rounds = 1;
   const auto r = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(r.restarts, 7);  // the 7 starts alone
   const auto after = geometry::pose_error(r.T_cam_lidar, T_gt);
@@ -149,7 +149,7 @@ TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds)
   options.objective = refine::Objective::kEdges;
   EXPECT_EQ(refine::refine_extrinsic(drive.prepared.frames, T_start, options, {}).restarts,
             7 + 2 * 6);
-  options.hop_distances = 1;
+  options.tuning.hop_distances = 1;
   EXPECT_EQ(refine::refine_extrinsic(drive.prepared.frames, T_start, options, {}).restarts, 7 + 6);
 }
 
@@ -163,12 +163,12 @@ TEST(RefineIntegrationTest, TheFullObjectiveOverTheFinestStagesAloneNeverLowersT
   const geometry::Pose T_start = deviation(10, 1.0, 5) * T_gt;
   refine::SolveOptions options;
   options.threads = 2;
-  options.rounds = 1;
-  options.full_candidates = 1;
-  options.fine_full_stages = 0;
+  options.tuning.rounds = 1;
+  options.tuning.full_candidates = 1;
+  options.tuning.fine_full_stages = 0;
   const auto all_only = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(all_only.full_runs, 1);
-  options.fine_full_stages = 2;
+  options.tuning.fine_full_stages = 2;
   const auto both = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(both.full_runs, 2);
   EXPECT_GE(both.score_refined.value, all_only.score_refined.value - 1e-9);
@@ -187,11 +187,11 @@ TEST(RefineIntegrationTest, ASecondRoundIsKeptOnlyWhereItScoresHigher) {
   refine::SolveOptions options;
   options.threads = 2;
   options.objective = refine::Objective::kEdges;
-  options.rounds = 1;
+  options.tuning.rounds = 1;
   const auto one = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(one.rounds, 1);
   EXPECT_EQ(one.restarts, 7 + 24);
-  options.rounds = 2;
+  options.tuning.rounds = 2;
   const auto two = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
   EXPECT_EQ(two.rounds, 2);
   EXPECT_EQ(two.restarts, 2 * (7 + 24));
@@ -222,7 +222,7 @@ TEST(RefineIntegrationTest, WithTheTranslationHeldNearEdgeSamplesCountLess) {
   EXPECT_NEAR(weighted.edge_alignment, by_hand.edge_alignment, 1e-5);
   EXPECT_GT(std::fabs(weighted.edge_alignment - plain.edge_alignment), 1e-3);
   EXPECT_DOUBLE_EQ(weighted.nid, plain.nid);
-  held.held_translation_near_m = 0.0;  // off: as with the translation refined
+  held.tuning.held_translation_near_m = 0.0;  // off: as with the translation refined
   EXPECT_DOUBLE_EQ(refine::alignment_score({drive.prepared.frames[3]}, T, held, {}).value,
                    plain.value);
 }
@@ -240,7 +240,7 @@ TEST(RefineIntegrationTest, NearSamplesCountingLessKeepAHeldTranslationOutOfTheR
   options.threads = 2;
   options.estimate_translation = false;
   const auto weighted = refine::refine_extrinsic(one, T_start, options, {});
-  options.held_translation_near_m = 0.0;
+  options.tuning.held_translation_near_m = 0.0;
   const auto plain = refine::refine_extrinsic(one, T_start, options, {});
   const double weighted_deg = geometry::pose_error(weighted.T_cam_lidar, T_gt).geodesic_deg;
   const double plain_deg = geometry::pose_error(plain.T_cam_lidar, T_gt).geodesic_deg;

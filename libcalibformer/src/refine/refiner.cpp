@@ -45,18 +45,18 @@ FrameTerms build_terms(const RefineFrame& frame,
   FrameTerms terms;
   terms.level = &level;
   terms.camera = frame.camera;
-  // With the translation held, near samples count less (SolveOptions::held_translation_near_m).
-  const double near_m = options.estimate_translation ? 0.0 : options.held_translation_near_m;
+  // With the translation held, near samples count less (SolveTuning::held_translation_near_m).
+  const double near_m = options.estimate_translation ? 0.0 : options.tuning.held_translation_near_m;
   if (with_edges) {
     for (const EdgeSample& e : frame.lidar.edges) {
       const Eigen::Vector3d p = e.point.cast<double>();
       const Eigen::Vector3d seen_at = T_current * p;
       if (!depth.visible(seen_at)) continue;
       terms.edge_points.push_back(T_start * p);
-      terms.edge_weights.push_back(near_m > 0.0
-                                       ? e.weight * std::pow(std::min(1.0, seen_at.norm() / near_m),
-                                                             options.held_translation_near_power)
-                                       : e.weight);
+      terms.edge_weights.push_back(
+          near_m > 0.0 ? e.weight * std::pow(std::min(1.0, seen_at.norm() / near_m),
+                                             options.tuning.held_translation_near_power)
+                       : e.weight);
       terms.edge_orientation.push_back(static_cast<uint8_t>(e.orientation));
     }
   }
@@ -66,7 +66,7 @@ FrameTerms build_terms(const RefineFrame& frame,
     for (size_t i = 0; i < points.size(); ++i) {
       if (depth.visible(T_current * points[i].cast<double>())) seen.push_back(i);
     }
-    const size_t stride = seen.size() / static_cast<size_t>(options.nid_max_points) + 1;
+    const size_t stride = seen.size() / static_cast<size_t>(options.tuning.nid_max_points) + 1;
     for (size_t k = 0; k < seen.size(); k += stride) {
       terms.nid_points.push_back(T_start * points[seen[k]].cast<double>());
       terms.nid_intensity.push_back(frame.lidar.intensity[seen[k]]);
@@ -125,15 +125,16 @@ int64_t add_stage_residuals(const std::vector<FrameTerms>& terms,
   int64_t residuals = 0;
   for (const auto& t : terms) {
     if (!t.edge_points.empty() && total_weight > 0.0) {
-      problem->AddResidualBlock(make_edge_cost(t, options.edge_weight / total_weight).release(),
-                                nullptr, xi);
+      problem->AddResidualBlock(
+          make_edge_cost(t, options.tuning.edge_weight / total_weight).release(), nullptr, xi);
       residuals += static_cast<int64_t>(t.edge_points.size());
       report->edge_samples += static_cast<int64_t>(t.edge_points.size());
     }
     if (t.nid_points.size() >= 2) {
       problem->AddResidualBlock(
-          make_nid_cost(t, options.nid_bins, options.nid_weight / nid_frames).release(), nullptr,
-          xi);
+          make_nid_cost(t, options.tuning.nid_bins, options.tuning.nid_weight / nid_frames)
+              .release(),
+          nullptr, xi);
       residuals += 1;
       report->nid_points += static_cast<int64_t>(t.nid_points.size());
     }
@@ -225,21 +226,14 @@ NormalEquations normal_equations(const std::vector<FrameTerms>& terms,
 
 }  // namespace
 
-void SolveOptions::validate() const {
+void SolveTuning::validate() const {
   auto check = [](bool ok, const std::string& field, double value, const char* expected) {
-    if (!ok) throw ConfigError(str("refine.", field, " = ", value, ", expected ", expected));
+    if (!ok) throw ConfigError(str("refine.tuning.", field, " = ", value, ", expected ", expected));
   };
-  check(bound_translation_m > 0.0 && bound_translation_m <= 5.0, "bound_translation_m",
-        bound_translation_m, "in (0, 5] m");
-  check(bound_rotation_rad > 0.0 && bound_rotation_rad <= M_PI / 4, "bound_rotation_rad",
-        bound_rotation_rad, "in (0, pi/4]");
-  check(max_iterations_per_stage >= 1 && max_iterations_per_stage <= 1000,
-        "max_iterations_per_stage", max_iterations_per_stage, "in [1, 1000]");
   check(edge_weight >= 0.0 && std::isfinite(edge_weight), "edge_weight", edge_weight, ">= 0");
   check(nid_weight >= 0.0 && std::isfinite(nid_weight), "nid_weight", nid_weight, ">= 0");
   check(nid_bins >= 4 && nid_bins <= 256, "nid_bins", nid_bins, "in [4, 256]");
   check(nid_max_points >= 100, "nid_max_points", nid_max_points, ">= 100");
-  check(threads >= 1, "threads", threads, ">= 1");
   check(restart_rad >= 0.0 && restart_rad <= M_PI / 4, "restart_rad", restart_rad, "in [0, pi/4]");
   check(hop_m >= 0.0 && hop_m <= 1.0, "hop_m", hop_m, "in [0, 1]");
   check(hop_rad >= 0.0 && hop_rad <= M_PI / 4, "hop_rad", hop_rad, "in [0, pi/4]");
@@ -257,6 +251,20 @@ void SolveOptions::validate() const {
   check(hop_growth >= 1.0 && hop_growth <= 10.0, "hop_growth", hop_growth, "in [1, 10]");
   check(distinct_m >= 0.0 && std::isfinite(distinct_m), "distinct_m", distinct_m, ">= 0");
   check(distinct_rad >= 0.0 && std::isfinite(distinct_rad), "distinct_rad", distinct_rad, ">= 0");
+}
+
+void SolveOptions::validate() const {
+  auto check = [](bool ok, const std::string& field, double value, const char* expected) {
+    if (!ok) throw ConfigError(str("refine.", field, " = ", value, ", expected ", expected));
+  };
+  check(bound_translation_m > 0.0 && bound_translation_m <= 5.0, "bound_translation_m",
+        bound_translation_m, "in (0, 5] m");
+  check(bound_rotation_rad > 0.0 && bound_rotation_rad <= M_PI / 4, "bound_rotation_rad",
+        bound_rotation_rad, "in (0, pi/4]");
+  check(max_iterations_per_stage >= 1 && max_iterations_per_stage <= 1000,
+        "max_iterations_per_stage", max_iterations_per_stage, "in [1, 1000]");
+  check(threads >= 1, "threads", threads, ">= 1");
+  tuning.validate();
   uncertainty.validate();
 }
 
@@ -271,7 +279,7 @@ Score alignment_score(const std::vector<RefineFrame>& frames,
     const FrameTerms terms =
         build_terms(f, f.image.levels.back(), T, T, options, visibility, true, true);
     edges += edge_alignment(terms);
-    nids += nid(terms, options.nid_bins);
+    nids += nid(terms, options.tuning.nid_bins);
   }
   score.edge_alignment = edges / static_cast<double>(frames.size());
   score.nid = nids / static_cast<double>(frames.size());
@@ -355,7 +363,7 @@ size_t first_of_finest(size_t levels, int count) {
 /// about each camera axis.
 std::vector<Vector6d> restart_points(const Vector6d& centre, const SolveOptions& options) {
   std::vector<Vector6d> starts(1, centre);
-  const auto turned = moved_along_axes(centre, 0.0, options.restart_rad, options);
+  const auto turned = moved_along_axes(centre, 0.0, options.tuning.restart_rad, options);
   starts.insert(starts.end(), turned.begin(), turned.end());
   return starts;
 }
@@ -367,9 +375,9 @@ std::vector<Vector6d> hop_points(const Vector6d& centre,
                                  double scale) {
   std::vector<Vector6d> points;
   if (!options.hops) return points;
-  for (int k = 1; k <= options.hop_distances; ++k) {
-    const auto moved =
-        moved_along_axes(centre, k * scale * options.hop_m, k * scale * options.hop_rad, options);
+  for (int k = 1; k <= options.tuning.hop_distances; ++k) {
+    const auto moved = moved_along_axes(centre, k * scale * options.tuning.hop_m,
+                                        k * scale * options.tuning.hop_rad, options);
     points.insert(points.end(), moved.begin(), moved.end());
   }
   return points;
@@ -557,7 +565,8 @@ class Search {
       candidates.push_back(search_from(xi, 0, {}));
     }
     std::stable_sort(candidates.begin(), candidates.end(), by_score);
-    const size_t first = first_of_finest(frames_.front().image.levels.size(), options_.hop_stages);
+    const size_t first =
+        first_of_finest(frames_.front().image.levels.size(), options_.tuning.hop_stages);
     const Candidate best = candidates.front();
     const std::vector<StageReport> coarse(best.stages.begin(),
                                           best.stages.begin() + static_cast<std::ptrdiff_t>(first));
@@ -573,16 +582,16 @@ class Search {
   /// The starts of the full objective: the best distinct edge results (or the centre).
   std::vector<Vector6d> full_starts(const std::vector<Candidate>& candidates,
                                     const Vector6d& centre) const {
-    const int wanted = options_.full_candidates > 0  ? options_.full_candidates
-                       : frames_.size() < kFewFrames ? 3
-                                                     : 1;
+    const int wanted = options_.tuning.full_candidates > 0 ? options_.tuning.full_candidates
+                       : frames_.size() < kFewFrames       ? 3
+                                                           : 1;
     std::vector<Vector6d> from;
     for (const auto& c : candidates) {
       if (static_cast<int>(from.size()) >= wanted) break;
       const bool distinct = std::none_of(from.begin(), from.end(), [&](const Vector6d& f) {
         const Vector6d d = c.xi - f;
-        return d.head<3>().norm() <= options_.distinct_m &&
-               d.tail<3>().norm() <= options_.distinct_rad;
+        return d.head<3>().norm() <= options_.tuning.distinct_m &&
+               d.tail<3>().norm() <= options_.tuning.distinct_rad;
       });
       if (distinct) from.push_back(c.xi);
     }
@@ -591,12 +600,12 @@ class Search {
   }
 
   /// The chosen objective from each start over all stages, and over the finest ones alone
-  /// (SolveOptions::fine_full_stages); the run that scores best, with its last covariance.
+  /// (SolveTuning::fine_full_stages); the run that scores best, with its last covariance.
   Candidate full_runs(const std::vector<Candidate>& candidates, const Vector6d& centre) {
     std::vector<size_t> first_stages = {0};
     const size_t fine_first =
-        first_of_finest(frames_.front().image.levels.size(), options_.fine_full_stages);
-    if (options_.fine_full_stages > 0 && fine_first > 0 && !candidates.empty()) {
+        first_of_finest(frames_.front().image.levels.size(), options_.tuning.fine_full_stages);
+    if (options_.tuning.fine_full_stages > 0 && fine_first > 0 && !candidates.empty()) {
       first_stages.push_back(fine_first);
     }
     const auto start = std::chrono::steady_clock::now();
@@ -673,12 +682,14 @@ RefineResult refine_extrinsic(const std::vector<RefineFrame>& frames,
       (uses_edges(options.objective) && edge_samples_in_view(frames, T_start, options, visibility));
   Search search(frames, T_start, options, visibility, progress, &result);
   // Each round is centred on the previous one's result, its hops hop_growth times as far,
-  // while a round raises the score (SolveOptions::rounds).
-  const int rounds = options.rounds > 0 ? options.rounds : frames.size() < kFewFrames ? 2 : 1;
+  // while a round raises the score (SolveTuning::rounds).
+  const int rounds = options.tuning.rounds > 0    ? options.tuning.rounds
+                     : frames.size() < kFewFrames ? 2
+                                                  : 1;
   Candidate chosen = search.round(Vector6d::Zero(), 1.0);
   result.rounds = 1;
   while (result.rounds < rounds) {
-    Candidate next = search.round(chosen.xi, std::pow(options.hop_growth, result.rounds));
+    Candidate next = search.round(chosen.xi, std::pow(options.tuning.hop_growth, result.rounds));
     ++result.rounds;
     if (next.score.value <= chosen.score.value) break;
     chosen = std::move(next);

@@ -8,13 +8,13 @@
 ///   edge_weight * sum_f sum_i w_fi (1 - F_f(u_fi))^2 / sum_fi w_fi  +  nid_weight * mean_f NID_f
 /// over xi within per-axis bounds. The edge-alignment stages run from several starting points
 /// (the start, and the start turned by +-restart_rad about each axis), then again from the best
-/// result moved along and about each axis, at one or more distances (SolveOptions::hop_m,
+/// result moved along and about each axis, at one or more distances (SolveTuning::hop_m,
 /// hop_distances), and the result with the best
 /// alignment score wins; for `both` and `nid` the stages then run once more with the full
 /// objective from that result, all of them and the finest alone, the run that scores higher
-/// winning (SolveOptions::fine_full_stages). Below kFewFrames frames that whole search runs a
+/// winning (SolveTuning::fine_full_stages). Below kFewFrames frames that whole search runs a
 /// second round from its result, with hops twice as far, kept where it scores higher
-/// (SolveOptions::rounds).
+/// (SolveTuning::rounds).
 /// The 1-sigma uncertainty is a delete-one-group jackknife over blocks of frames or strips of
 /// the images, with a localisation floor added in quadrature (uncertainty.h); the Gauss-Newton
 /// covariance of xi at the solution (ceres::Covariance, scaled by the residual variance
@@ -40,67 +40,62 @@ inline constexpr size_t kMinFramesForTranslation = 3;
 /// Below this many frames the full objective runs from several candidates by default.
 inline constexpr size_t kFewFrames = 10;
 
+/// The search's constants: the product runs the defaults, which were chosen on the studies
+/// linked; studies (benchmarks/) change them, the command line does not.
+struct SolveTuning {
+  double edge_weight = 1.0;   ///< weight of the mean edge misalignment
+  double nid_weight = 1.0;    ///< weight of the mean NID
+  int nid_bins = 16;          ///< histogram bins per axis
+  int nid_max_points = 6000;  ///< visible returns per frame used for NID (evenly subsampled)
+  /// With the translation held, an edge sample at range r counts
+  /// min(1, r / held_translation_near_m)^held_translation_near_power (0 m: all count fully):
+  /// a held translation error moves near samples most
+  /// (docs/experiments/refine_held_translation.md).
+  double held_translation_near_m = 20.0;
+  double held_translation_near_power = 1.0;
+  /// The edge search also starts from the start turned by +-restart_rad about each camera axis
+  /// (0: one start).
+  double restart_rad = 1.5 * M_PI / 180.0;
+  /// Hops: the edge search again from its best result moved by +-k hop_m along and +-k hop_rad
+  /// about each camera axis, k = 1..hop_distances, over the hop_stages finest stages
+  /// (docs/experiments/refine_hops.md, refine_hop_distances.md).
+  double hop_m = 0.06;
+  double hop_rad = 0.5 * M_PI / 180.0;
+  int hop_distances = 2;
+  int hop_stages = 2;
+  /// For `both` and `nid`: the full objective runs from this many of the best distinct edge
+  /// search results (0: automatic, 3 below kFewFrames frames, else 1).
+  int full_candidates = 0;
+  /// The whole search runs again from the previous round's result, its hops hop_growth times
+  /// as far, while a round raises the score; at most `rounds` rounds (0: automatic, 2 below
+  /// kFewFrames frames, else 1; docs/experiments/refine_rounds.md).
+  int rounds = 0;
+  double hop_growth = 2.0;
+  /// The full objective runs over all stages and again over this many of the finest alone; the
+  /// run that scores higher wins (0: all stages only; refine_fine_full_stages.md).
+  int fine_full_stages = 2;
+  /// Two edge search results closer than this in translation and rotation are one candidate.
+  double distinct_m = 0.05;
+  double distinct_rad = 0.25 * M_PI / 180.0;
+  /// @throws ConfigError naming the field.
+  void validate() const;
+};
+
+/// What the refinement does (docs/refine.md, "The command"); its constants are in `tuning`.
 struct SolveOptions {
   Objective objective = Objective::kBoth;
   double bound_translation_m = 0.3;                ///< per-axis bound on rho [m]
   double bound_rotation_rad = 3.0 * M_PI / 180.0;  ///< per-axis bound on phi [rad]
   int max_iterations_per_stage = 15;
-  double edge_weight = 1.0;   ///< weight of the mean edge misalignment
-  double nid_weight = 1.0;    ///< weight of the mean NID
-  int nid_bins = 16;          ///< histogram bins per axis
-  int nid_max_points = 6000;  ///< visible returns per frame used for NID (evenly subsampled)
-  int threads = 1;            ///< Ceres evaluation threads
+  int threads = 1;  ///< Ceres evaluation threads
   /// false: the translation stays at the start's and only the rotation is refined (a single
   /// frame determines translation poorly: a few centimetres are a fraction of a pixel at 10 m).
   bool estimate_translation = true;
-  /// With the translation held, an edge sample at range r (camera frame) counts
-  /// min(1, r / held_translation_near_m)^held_translation_near_power in the objective and the
-  /// score: a held translation error dt moves a sample's projection by about dt / r, so near
-  /// samples would turn the rotation to absorb it (docs/experiments/refine_held_translation.md).
-  /// 0: every sample counts fully.
-  double held_translation_near_m = 20.0;
-  double held_translation_near_power = 1.0;
-  /// The edge search also starts from the start turned by +-restart_rad about each camera axis
-  /// and keeps the result that scores best (0: one start).
-  double restart_rad = 1.5 * M_PI / 180.0;
-  /// With `hops`, the edge search then searches again from its best result moved by +-hop_m
-  /// along and +-hop_rad about each camera axis (about them only when the translation is not
-  /// refined), over the `hop_stages` finest stages, and the best-scoring result of all goes on.
-  /// A descent from far can settle in a nearby optimum that trades translation against
-  /// rotation; one field width of the 6 px stage (0.5 deg at KITTI's focal length, and 6 cm at
-  /// 7 m) leaves it (docs/experiments/refine_hops.md).
-  /// The hops are taken at `hop_distances` distances, 1, 2, ... times hop_m and hop_rad: a
-  /// few frames of one street can end in an optimum 22 cm along camera y that the 6 cm hops do
-  /// not leave and the 12 cm ones do (docs/experiments/refine_hop_distances.md).
+  /// Hops of the edge search (SolveTuning); off: the seven starts alone.
   bool hops = true;
-  double hop_m = 0.06;
-  double hop_rad = 0.5 * M_PI / 180.0;
-  int hop_distances = 2;
-  int hop_stages = 2;
-  /// For `both` and `nid`, the full objective runs from this many of the best distinct edge
-  /// search results, and the one that then scores best wins. 0: automatic, 3 below
-  /// kFewFrames frames (where the edge search has several optima of similar score, and a run
-  /// is cheap), else 1.
-  int full_candidates = 0;
-  /// The whole search (edge search from the centre and its turns, hops, full objective) runs
-  /// again centred on the previous round's result, its hops `hop_growth` times as far as the
-  /// previous round's, as long as a round raises the score; at most `rounds` rounds in all.
-  /// From few frames the objective has several optima of similar score, and a descent can end
-  /// in one that scores below an optimum one hop further on (docs/experiments/refine_rounds.md).
-  /// 0: automatic, 2 below kFewFrames frames (where a round is cheap), else 1.
-  int rounds = 0;
-  double hop_growth = 2.0;
-  /// From each edge search result the full objective runs over all stages, coarse to fine, and
-  /// again over this many of the finest stages alone, and the run that scores higher wins
-  /// (0: all stages only). The coarse stages with NID can rescue an edge result that is far
-  /// off, or carry a good one into an optimum that scores lower (7 KITTI-360 frames, 20 cm
-  /// along camera y: docs/experiments/refine_fine_full_stages.md).
-  int fine_full_stages = 2;
-  /// Two edge search results closer than this in translation and rotation are one candidate.
-  double distinct_m = 0.05;
-  double distinct_rad = 0.25 * M_PI / 180.0;
   DeterminacyOptions determinacy;  ///< when the frames are taken to determine the pose
   UncertaintyOptions uncertainty;  ///< how the 1-sigma is estimated
+  SolveTuning tuning;              ///< the search's constants
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -155,7 +150,7 @@ struct RefineResult {
   bool edge_search = false;
   int restarts = 0;             ///< edge searches run (one per starting point)
   int full_runs = 0;            ///< runs of the full objective (two per candidate by default)
-  int rounds = 0;               ///< rounds of the search run (SolveOptions::rounds)
+  int rounds = 0;               ///< rounds of the search run (SolveTuning::rounds)
   int solves = 0;               ///< Ceres solves run, over every search and candidate
   int failed_solves = 0;        ///< of those, the unusable ones (their updates were not taken)
   std::string solve_failure;    ///< the first failed solve's Ceres message; empty when none
