@@ -3,6 +3,7 @@
 #   make test  - set up, check the format, build, and run the test suite (all labels but gpu),
 #                then the parser tests under the sanitizers
 #   make test-fast - the unit tests alone, for the edit-compile loop
+#   make calibformer - set up and build the command alone (build/bin/calibformer)
 BUILD_DIR ?= build
 NOTORCH_DIR ?= build-notorch
 BUILD_TYPE ?= Release
@@ -11,12 +12,12 @@ SHARED_DIR ?= $(abspath $(CURDIR)/../shared)
 CMAKE_ARGS ?=
 BIN := $(BUILD_DIR)/bin/calibformer
 FUZZ_SECONDS ?= 60
-# CI's checks on our own code: warnings are errors (CALIBFORMER_WERROR), and the torch-free
-# build compiles the studies (CALIBFORMER_BUILD_BENCHMARKS) so that they keep compiling.
-TEST_CMAKE_ARGS ?= -DCALIBFORMER_WERROR=ON
+# CI's checks on our own code: warnings are errors (CALIBFORMER_WERROR), and both builds compile
+# the benchmarks and studies (CALIBFORMER_BUILD_BENCHMARKS) so that they keep compiling.
+TEST_CMAKE_ARGS ?= -DCALIBFORMER_WERROR=ON -DCALIBFORMER_BUILD_BENCHMARKS=ON
 CONFIG_ARGS = -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) -DCALIBFORMER_SHARED_DIR=$(SHARED_DIR) $(CMAKE_ARGS)
 
-.PHONY: all setup configure build build-notorch test test-fast format-check format demo bench fuzz \
+.PHONY: all setup configure build build-notorch calibformer test test-fast format-check format demo bench fuzz \
 	sanitize sanitize-parsers clean
 
 all: build
@@ -52,13 +53,12 @@ build-notorch: setup
 	@start=$$(date +%s); cmake --build $(NOTORCH_DIR) -j $(JOBS); \
 	  echo "build (torch-free): $$(( $$(date +%s) - start )) s" >&2
 
-# The format check, the torch-free build (with the studies) and its tests (every test that needs
-# no LibTorch), then the full build and the tests that need LibTorch, then the parser tests
-# under ASan + UBSan (torch-free). Warnings in our code are errors. Each test has the timeout of
+# The format check, the torch-free build and its tests (every test that needs no LibTorch), then
+# the full build and the tests that need LibTorch, then the parser tests under ASan + UBSan
+# (torch-free). Both builds include the benchmarks and studies. Warnings in our code are errors. Each test has the timeout of
 # its label (cmake/CalibformerTesting.cmake).
 test: setup format-check
-	@$(MAKE) --no-print-directory build-notorch \
-	  CMAKE_ARGS="$(CMAKE_ARGS) $(TEST_CMAKE_ARGS) -DCALIBFORMER_BUILD_BENCHMARKS=ON"
+	@$(MAKE) --no-print-directory build-notorch CMAKE_ARGS="$(CMAKE_ARGS) $(TEST_CMAKE_ARGS)"
 	@cd $(NOTORCH_DIR) && ctest -j $(JOBS) -LE gpu --output-on-failure
 	@$(MAKE) --no-print-directory build CMAKE_ARGS="$(CMAKE_ARGS) $(TEST_CMAKE_ARGS)"
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) -L torch -LE gpu --output-on-failure
@@ -79,10 +79,12 @@ format-check: setup
 format: setup
 	@bash scripts/format.sh fix
 
-# The demo builds only the command it runs (no test executables).
-demo: configure
+# The calibformer command alone (no test executables): what a user needs, and what the demo runs.
+calibformer: configure
 	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS) --target calibformer; \
 	  echo "build (calibformer only): $$(( $$(date +%s) - start )) s" >&2
+
+demo: calibformer
 	@bash scripts/demo.sh $(BIN)
 	@bash scripts/demo_real_overlay.sh $(BIN) $(SHARED_DIR)
 	@bash scripts/demo_calibrate.sh $(BIN) $(SHARED_DIR)

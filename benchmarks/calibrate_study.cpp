@@ -149,7 +149,6 @@ void print(const std::string& what, const Totals& t) {
       total / static_cast<double>(t.seconds.size()), median(t.seconds));
   std::fflush(stdout);
 }
-}  // namespace
 
 /// Drives 00..N-1 of a synthetic root, 20 frames each, one deviation per drive (no de-skewing).
 void drives(const StudyArgs& a) {

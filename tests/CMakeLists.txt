@@ -161,7 +161,7 @@ calibformer_add_test(eval_tests TORCH
 if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_tests LABEL integration TORCH
       SOURCES cli/train_distributed_cli_test.cpp cli/calibrate_cli_test.cpp cli/flags_cli_test.cpp
-      LIBS calibformer::dataset nlohmann_json::nlohmann_json)
+      LIBS calibformer::dataset calibformer::calibrate nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)
   # Shipped models (export-model, calibrate's default network) and `calibformer adapt`.

@@ -111,32 +111,33 @@ void add_search_flags(CLI::App* app, refine::SolveOptions* o) {
       app, "--hops", [o](bool v) { o->hops = v; },
       "Search again from the best edge result moved by the hops" + by_default(d.hops ? 1 : 0));
   add_double_flag(
-      app, "--hop-m", [o](double v) { o->hop_m = v; },
+      app, "--hop-m", [o](double v) { o->tuning.hop_m = v; },
       "Hop along each camera axis [m]" + by_default(d.tuning.hop_m));
   add_double_flag(
-      app, "--hop-deg", [o](double v) { o->hop_rad = v * M_PI / 180.0; },
+      app, "--hop-deg", [o](double v) { o->tuning.hop_rad = v * M_PI / 180.0; },
       "Hop about each camera axis [deg]" + by_default(d.tuning.hop_rad * 180.0 / M_PI));
   add_int_flag(
-      app, "--hop-stages", [o](int v) { o->hop_stages = v; },
+      app, "--hop-stages", [o](int v) { o->tuning.hop_stages = v; },
       "Finest stages the hops search over" + by_default(d.tuning.hop_stages));
   add_int_flag(
-      app, "--hop-distances", [o](int v) { o->hop_distances = v; },
+      app, "--hop-distances", [o](int v) { o->tuning.hop_distances = v; },
       "Hops at 1, 2, ... this many times hop-m and hop-deg" + by_default(d.tuning.hop_distances));
   add_int_flag(
-      app, "--rounds", [o](int v) { o->rounds = v; },
-      "Rounds of the whole search, each centred on the last's result" + by_default(d.rounds));
+      app, "--rounds", [o](int v) { o->tuning.rounds = v; },
+      "Rounds of the whole search, each centred on the last's result" +
+          by_default(d.tuning.rounds));
   add_double_flag(
-      app, "--hop-growth", [o](double v) { o->hop_growth = v; },
+      app, "--hop-growth", [o](double v) { o->tuning.hop_growth = v; },
       "Each round's hops over the previous round's" + by_default(d.tuning.hop_growth));
   add_int_flag(
-      app, "--full-candidates", [o](int v) { o->full_candidates = v; },
+      app, "--full-candidates", [o](int v) { o->tuning.full_candidates = v; },
       "Best distinct edge results the full objective runs from" +
           by_default(d.tuning.full_candidates));
   add_double_flag(
-      app, "--distinct-m", [o](double v) { o->distinct_m = v; },
+      app, "--distinct-m", [o](double v) { o->tuning.distinct_m = v; },
       "Edge results closer than this are one candidate [m]" + by_default(d.tuning.distinct_m));
   add_int_flag(
-      app, "--fine-full-stages", [o](int v) { o->fine_full_stages = v; },
+      app, "--fine-full-stages", [o](int v) { o->tuning.fine_full_stages = v; },
       "Finest stages of the full objective" + by_default(d.tuning.fine_full_stages));
 }
 
@@ -153,10 +154,10 @@ void add_objective_flags(CLI::App* app, refine::SolveOptions* o) {
       },
       "edges, nid or both" + by_default(refine::objective_name(d.objective)));
   add_double_flag(
-      app, "--nid-weight", [o](double v) { o->nid_weight = v; },
+      app, "--nid-weight", [o](double v) { o->tuning.nid_weight = v; },
       "Weight of the mean NID" + by_default(d.tuning.nid_weight));
   add_int_flag(
-      app, "--nid-max-points", [o](int v) { o->nid_max_points = v; },
+      app, "--nid-max-points", [o](int v) { o->tuning.nid_max_points = v; },
       "Visible returns per frame used for NID" + by_default(d.tuning.nid_max_points));
   add_double_flag(
       app, "--bound-t-cm", [o](double v) { o->bound_translation_m = v / 100; },
@@ -169,11 +170,11 @@ void add_objective_flags(CLI::App* app, refine::SolveOptions* o) {
       app, "--iterations-per-stage", [o](int v) { o->max_iterations_per_stage = v; },
       "Most solver iterations per stage" + by_default(d.max_iterations_per_stage));
   add_double_flag(
-      app, "--held-near-m", [o](double v) { o->held_translation_near_m = v; },
+      app, "--held-near-m", [o](double v) { o->tuning.held_translation_near_m = v; },
       "Translation held: samples nearer than this count less [m]" +
           by_default(d.tuning.held_translation_near_m));
   add_double_flag(
-      app, "--held-near-power", [o](double v) { o->held_translation_near_power = v; },
+      app, "--held-near-power", [o](double v) { o->tuning.held_translation_near_power = v; },
       "... as (r / held-near-m) to this power" + by_default(d.tuning.held_translation_near_power));
 }
 

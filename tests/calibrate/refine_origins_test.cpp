@@ -36,7 +36,7 @@ TEST(RefineFromOriginsTest, TheOriginThatRefinesToTheBetterScoreWinsWhateverItsP
       1;  // one round of the search per origin is enough to tell them apart
   std::vector<std::string> seen;
   const auto r = calibrate::refine_from_origins(
-      prepared.frames, {{"refine", far}, {"refine from start", near}}, options,
+      prepared.frames, {{"refine", far, "fusion 1"}, {"refine from start", near, "start"}}, options,
       [&](const std::string& stage, int64_t, int64_t) {
         if (seen.empty() || seen.back() != stage) seen.push_back(stage);
       });

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "calibformer/calibrate/calibrate.h"
 #include "calibformer/dataset/scan_tensor.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
@@ -252,6 +253,26 @@ TEST(CalibrateCliTest, ANuscenesFileReadAsKittiIsRejectedNamingTheFormat) {
   r = run("calibrate" + common + " --refine off --threads 2 --out " + out.string());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(fs::exists(out / "calib.txt"));
+}
+
+}  // namespace
+}  // namespace calibformer
+
+namespace calibformer {
+namespace {
+
+TEST(CalibrateCliTest, TheHelpShowsTheDefaultsOfCalibrateOptions) {
+  const auto r = testutil::run_shell(std::string(CALIBFORMER_BINARY) + " calibrate --help");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const calibrate::CalibrateOptions defaults;
+  for (const auto& [flag, value] :
+       {std::pair<std::string, int64_t>{"--iterations", defaults.network.iterations},
+        std::pair<std::string, int64_t>{"--batch-size", defaults.batch_size}}) {
+    const auto at = r.output.find("  " + flag + " ");
+    ASSERT_NE(at, std::string::npos) << flag;
+    const std::string line = r.output.substr(at, r.output.find('\n', at) - at);
+    EXPECT_THAT(line, ::testing::HasSubstr("=" + std::to_string(value) + " ")) << line;
+  }
 }
 
 }  // namespace
