@@ -3,9 +3,10 @@
 add_library(calibformer_testutil STATIC testutil/temp_files.cpp testutil/processes.cpp)
 target_include_directories(calibformer_testutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calibformer_testutil PUBLIC calibformer::io GTest::gmock GTest::gtest)
-target_compile_definitions(calibformer_testutil PUBLIC
-    CALIBFORMER_SHARED_DIR="${CALIBFORMER_SHARED_DIR}"
-    CALIBFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The folders a test reads are compiled into one source file only, so that the other test objects
+# do not depend on where the tree lies (ccache finds them for any clone).
+set_source_files_properties(testutil/temp_files.cpp PROPERTIES COMPILE_DEFINITIONS
+    "CALIBFORMER_SHARED_DIR=\"${CALIBFORMER_SHARED_DIR}\";CALIBFORMER_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";CALIBFORMER_BUILD_DIR=\"${PROJECT_BINARY_DIR}\"")
 target_precompile_headers(calibformer_testutil PUBLIC
     <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
 calibformer_set_warnings(calibformer_testutil)
@@ -80,8 +81,6 @@ if(CALIBFORMER_BUILD_APPS)
       SOURCES cli/project_cli_test.cpp cli/refine_cli_test.cpp cli/camera_cli_test.cpp
               cli/lidar_cli_test.cpp cli/synth_cli_test.cpp cli/help_defaults_cli_test.cpp
       LIBS calibformer::synth calibformer::refine nlohmann_json::nlohmann_json)
-  target_compile_definitions(cli_geometry_tests PRIVATE
-      CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_geometry_tests calibformer)
 endif()
 
@@ -162,20 +161,16 @@ if(CALIBFORMER_BUILD_APPS)
   calibformer_add_test(cli_tests LABEL integration TORCH
       SOURCES cli/train_distributed_cli_test.cpp cli/calibrate_cli_test.cpp cli/flags_cli_test.cpp
       LIBS calibformer::dataset calibformer::calibrate nlohmann_json::nlohmann_json)
-  target_compile_definitions(cli_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(cli_tests calibformer)
   # Shipped models (export-model, calibrate's default network) and `calibformer adapt`.
   calibformer_add_test(models_cli_tests LABEL integration TORCH
       SOURCES cli/shipped_model_cli_test.cpp cli/adapt_cli_test.cpp
       LIBS calibformer::train nlohmann_json::nlohmann_json)
-  target_compile_definitions(models_cli_tests PRIVATE
-      CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(models_cli_tests calibformer)
   # Kills (SIGKILL) and full disks (RLIMIT_FSIZE) of the real command (docs/reliability.md).
   calibformer_add_test(reliability_tests LABEL integration TORCH
       SOURCES cli/reliability_cli_test.cpp
       LIBS calibformer::train calibformer::dataset)
-  target_compile_definitions(reliability_tests PRIVATE CALIBFORMER_BINARY="$<TARGET_FILE:calibformer>")
   add_dependencies(reliability_tests calibformer)
   # scripts/reproduce_paper.sh end to end on tiny KITTI-layout data (tests/scripts/).
   add_test(NAME ReproducePaperScript

@@ -10,10 +10,11 @@ add_executable(calibformer ${_cli_sources})
 target_link_libraries(calibformer PRIVATE calibformer::calibformer CLI11::CLI11 Threads::Threads)
 if(CALIBFORMER_WITH_TORCH)
   # Where shipped models and the adapt defaults are found when nothing else is named
-  # (docs/models.md, docs/adapt.md).
-  target_compile_definitions(calibformer PRIVATE CALIBFORMER_WITH_TORCH
-      CALIBFORMER_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"
-      CALIBFORMER_SOURCE_CONFIGS_DIR="${PROJECT_SOURCE_DIR}/configs")
+  # (docs/models.md, docs/adapt.md): defined on the two sources that read them only, so that the
+  # other objects do not depend on where the tree lies (ccache finds them for any clone).
+  target_compile_definitions(calibformer PRIVATE CALIBFORMER_WITH_TORCH)
+  set_source_files_properties(shipped_models.cpp cmd_adapt.cpp PROPERTIES COMPILE_DEFINITIONS
+      "CALIBFORMER_SOURCE_MODELS_DIR=\"${PROJECT_SOURCE_DIR}/models\";CALIBFORMER_SOURCE_CONFIGS_DIR=\"${PROJECT_SOURCE_DIR}/configs\"")
   target_precompile_headers(calibformer PRIVATE <torch/types.h> <Eigen/Dense> <CLI/CLI.hpp>)
 else()
   target_precompile_headers(calibformer PRIVATE <Eigen/Dense> <CLI/CLI.hpp>)

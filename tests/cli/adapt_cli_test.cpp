@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 using ::testing::HasSubstr;
 
-const std::string kBinary = CALIBFORMER_BINARY;
+const std::string kBinary = testutil::calibformer_binary();
 const std::string kTiny = (testutil::source_dir() / "configs/tiny.yaml").string();
 
 testutil::ProcessResult run(const std::string& args) {

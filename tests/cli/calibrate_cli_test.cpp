@@ -23,7 +23,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-const std::string kBinary = CALIBFORMER_BINARY;
+const std::string kBinary = testutil::calibformer_binary();
 
 testutil::ProcessResult run(const std::string& args) {
   return testutil::run_shell(kBinary + " " + args);
@@ -262,7 +262,7 @@ namespace calibformer {
 namespace {
 
 TEST(CalibrateCliTest, TheHelpShowsTheDefaultsOfCalibrateOptions) {
-  const auto r = testutil::run_shell(std::string(CALIBFORMER_BINARY) + " calibrate --help");
+  const auto r = testutil::run_shell(testutil::calibformer_binary() + " calibrate --help");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const calibrate::CalibrateOptions defaults;
   for (const auto& [flag, value] :

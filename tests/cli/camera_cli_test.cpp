@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 testutil::ProcessResult calibformer(const std::string& args) {
-  return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " " + args);
+  return testutil::run_shell(testutil::calibformer_binary() + " " + args);
 }
 
 /// A small synthetic rig, written once per process: the front pinhole camera and a fisheye

@@ -18,7 +18,7 @@ using ::testing::HasSubstr;
 using Cases = std::vector<std::pair<std::string, std::string>>;  // arguments, message
 
 testutil::ProcessResult run(const std::string& args) {
-  return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " " + args);
+  return testutil::run_shell(testutil::calibformer_binary() + " " + args);
 }
 
 TEST(PerturbationsCliTest, BadRangesAndRowCountsExitTwoAndWriteNothing) {

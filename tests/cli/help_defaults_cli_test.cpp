@@ -11,12 +11,13 @@
 #include "calibformer/refine/refiner.h"
 
 #include "testutil/processes.h"
+#include "testutil/temp_files.h"
 
 namespace calibformer {
 namespace {
 
 std::string help_of(const std::string& command) {
-  const auto r = testutil::run_shell(std::string(CALIBFORMER_BINARY) + " " + command + " --help");
+  const auto r = testutil::run_shell(testutil::calibformer_binary() + " " + command + " --help");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   return r.output;
 }

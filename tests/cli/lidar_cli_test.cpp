@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 testutil::ProcessResult cli(const std::string& args) {
-  return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " " + args + " --threads 2");
+  return testutil::run_shell(testutil::calibformer_binary() + " " + args + " --threads 2");
 }
 
 fs::path kitti360() { return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00"; }

@@ -27,7 +27,7 @@ using ::testing::HasSubstr;
 fs::path kitti360() { return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00"; }
 
 testutil::ProcessResult refine(const std::string& args) {
-  return testutil::run_shell(std::string(CALIBFORMER_BINARY) + " refine " + args);
+  return testutil::run_shell(testutil::calibformer_binary() + " refine " + args);
 }
 
 /// A sequence folder with frames 0-2 of KITTI-360 and eight bad frames after them.

@@ -30,7 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-const std::string kBinary = CALIBFORMER_BINARY;
+const std::string kBinary = testutil::calibformer_binary();
 constexpr double kRunTimeoutS = 300.0;
 
 /// Every file under `root` (relative path -> bytes).

@@ -16,7 +16,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-const std::string kBinary = CALIBFORMER_BINARY;
+const std::string kBinary = testutil::calibformer_binary();
 
 testutil::ProcessResult run(const std::string& args, const std::string& models_dir = "") {
   const std::string env = models_dir.empty() ? "" : "CALIBFORMER_MODELS_DIR=" + models_dir + " ";

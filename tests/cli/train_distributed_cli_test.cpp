@@ -21,7 +21,7 @@ std::vector<std::string> train_command(const fs::path& data,
                                        const fs::path& out,
                                        int rank,
                                        const std::string& master) {
-  std::vector<std::string> c = {CALIBFORMER_BINARY,
+  std::vector<std::string> c = {testutil::calibformer_binary(),
                                 "train",
                                 "--config",
                                 (testutil::source_dir() / "configs" / "tiny.yaml").string(),

@@ -29,7 +29,7 @@ using testutil::IsNearPose;
 using testutil::thrown_message;
 
 fs::path fixture(const std::string& name) {
-  return fs::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/calib" / name;
+  return testutil::source_dir() / "tests/fixtures/calib" / name;
 }
 
 fs::path kitti360_dir() { return testutil::realdata("kitti360_seq_3030-3049"); }

@@ -165,8 +165,7 @@ namespace calibformer {
 namespace {
 
 TEST(PointCloudFileTest, FixturesOfEveryEncodingReadAlike) {
-  const std::filesystem::path dir =
-      std::filesystem::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/clouds";
+  const std::filesystem::path dir = testutil::source_dir() / "tests/fixtures/clouds";
   const io::PointCloud reference = io::read_scan(dir / "binary.pcd");
   ASSERT_EQ(reference.size(), 24);
   EXPECT_EQ(reference.ring[5], 1);

@@ -26,7 +26,7 @@ using testutil::IsNearPose;
 using testutil::thrown_message;
 
 fs::path fixture(const std::string& name) {
-  return fs::path(CALIBFORMER_SOURCE_DIR) / "tests/fixtures/calib" / name;
+  return testutil::source_dir() / "tests/fixtures/calib" / name;
 }
 
 std::string read_text(const fs::path& path) {

@@ -82,4 +82,8 @@ fs::path realdata(const std::string& name) {
 }
 fs::path source_dir() { return fs::path(CALIBFORMER_SOURCE_DIR); }
 
+std::string calibformer_binary() {
+  return (fs::path(CALIBFORMER_BUILD_DIR) / "bin" / "calibformer").string();
+}
+
 }  // namespace calibformer::testutil

@@ -32,5 +32,7 @@ std::filesystem::path shared_dir();
 std::filesystem::path realdata(const std::string& name);
 /// The repository root (for tests/fixtures and configs).
 std::filesystem::path source_dir();
+/// The calibformer command of this build folder (bin/calibformer).
+std::string calibformer_binary();
 
 }  // namespace calibformer::testutil
