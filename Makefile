@@ -65,7 +65,7 @@ test: setup format-check
 	@SHARED_DIR=$(SHARED_DIR) JOBS=$(JOBS) bash scripts/sanitize.sh parsers
 
 # The unit tests alone (no integration, slow or gpu label), torch-free and LibTorch, for the
-# edit-compile loop: about 2 minutes after a build on 2 cores.
+# edit-compile loop: 77 s after a build on 2 cores.
 test-fast: build-notorch build
 	@start=$$(date +%s); \
 	  (cd $(NOTORCH_DIR) && ctest -j $(JOBS) -L '^unit$$' --output-on-failure) && \
