@@ -33,10 +33,14 @@ struct EvalArgs {
   std::string device = "cpu", flow_solve = "off";
   std::optional<double> max_t_cm, max_r_deg;  ///< default: the checkpoint's training range
   uint64_t seed = 0;
-  double hypothesis_t_cm = 10.0, hypothesis_r_deg = 1.0;
-  int64_t hypotheses = 1;
-  int64_t frames = 0, iterations = 1, batch_size = 8, overlays = 3, image_offset = 0,
-          image_sequence_offset = 0;
+  // The defaults of the options structs that eval fills.
+  double hypothesis_t_cm = inference::default_hypothesis_range().max_translation_m * 100.0;
+  double hypothesis_r_deg = inference::default_hypothesis_range().max_rotation_rad * 180.0 / M_PI;
+  int64_t hypotheses = inference::NetworkStageOptions{}.hypotheses;
+  int64_t iterations = inference::NetworkStageOptions{}.iterations;
+  int64_t batch_size = eval::EvalOptions{}.batch_size;
+  int64_t overlays = eval::ReportOptions{}.num_overlays;
+  int64_t frames = 0, image_offset = 0, image_sequence_offset = 0;
 };
 
 /// The test (or validation) dataset of a preset, and a description for the report.
@@ -164,28 +168,33 @@ void register_eval(CLI::App& app) {
       "Deviation range per axis [deg] (default: the checkpoint's data.max_rotation_deg)");
   cmd->add_option("--seed", a->seed, "Seed of the drawn deviations (without --perturbations)")
       ->check(non_negative_seed());
-  cmd->add_option("--frames", a->frames, "Evaluate only the first N frames (default 0: all)")
+  cmd->add_option("--frames", a->frames, "Evaluate only the first N frames (0: all)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--iterations", a->iterations, "Refinement passes (T_est fed back), default 1");
+  cmd->add_option("--iterations", a->iterations, "Refinement passes (T_est fed back)")
+      ->capture_default_str();
   cmd->add_option("--image-offset", a->image_offset,
-                  "Camera-use check: pair each scan with the image K frames later (default 0)");
+                  "Camera-use check: pair each scan with the image K frames later (0: off)");
   cmd->add_option("--image-sequence-offset", a->image_sequence_offset,
                   "Camera-use check across rigs: pair each scan with an image of the sequence K "
-                  "places later in the split (default 0)");
+                  "places later in the split (0: off)");
   cmd->add_option("--flow-solve", a->flow_solve,
                   "off | pose | translation: correct the network's estimate by a Gauss-Newton "
                   "fit to the correlation's flow (6-DoF, or translation only; default off)");
   cmd->add_option("--hypotheses", a->hypotheses,
                   "Starting points per frame and pass whose estimates are averaged: the "
                   "estimate and K - 1 deviations of it (ours, not the paper's; K forward "
-                  "passes; default 1)");
+                  "passes)")
+      ->capture_default_str();
   cmd->add_option("--hypothesis-t-cm", a->hypothesis_t_cm,
-                  "Range of the other starting points per axis [cm] (default 10)");
+                  "Range of the other starting points per axis [cm]")
+      ->capture_default_str();
   cmd->add_option("--hypothesis-r-deg", a->hypothesis_r_deg,
-                  "Range of the other starting points per axis [deg] (default 1)");
-  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass (default 8)");
-  cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames (default 3)")
-      ->check(CLI::NonNegativeNumber);
+                  "Range of the other starting points per axis [deg]")
+      ->capture_default_str();
+  cmd->add_option("--batch-size", a->batch_size, "Frames per forward pass")->capture_default_str();
+  cmd->add_option("--overlays", a->overlays, "Qualitative overlay frames")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--device", a->device, "cpu | cuda | cuda:N");
   cmd->add_option("--out", a->out, "Report folder")->required();
   add_common_options(cmd, &a->common);

@@ -45,8 +45,10 @@ void register_perturbations(CLI::App& app) {
   cmd->add_option("--frames", a->frames, "Rows (one per test frame)")
       ->required()
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--max-t-cm", a->max_t_cm, "Translation range per axis [cm] (default 50)");
-  cmd->add_option("--max-r-deg", a->max_r_deg, "Rotation range per axis [deg] (default 5)");
+  cmd->add_option("--max-t-cm", a->max_t_cm, "Translation range per axis [cm]")
+      ->capture_default_str();
+  cmd->add_option("--max-r-deg", a->max_r_deg, "Rotation range per axis [deg]")
+      ->capture_default_str();
   cmd->add_option("--seed", a->seed, "Seed; row i is drawn from KeyedRng(seed, i)")
       ->check(non_negative_seed());
   cmd->add_option("--out", a->out, "Output CSV")->required();

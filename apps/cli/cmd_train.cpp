@@ -74,14 +74,16 @@ void register_train(CLI::App& app) {
                   "Train on the fixed deviations of this CSV (row frame = training index) instead "
                   "of fresh ones; for memorisation checks");
   cmd->add_option("--world-size", a->distributed.world_size,
-                  "Data parallel: number of processes (default 1; docs/training.md)");
+                  "Data parallel: number of processes (docs/training.md)")
+      ->capture_default_str();
   cmd->add_option("--rank", a->distributed.rank, "Data parallel: this process, 0..N-1");
   cmd->add_option("--master", a->distributed.master,
                   "Data parallel rendezvous: ADDR:PORT of rank 0, or file:PATH (default " +
                       a->distributed.master + ")");
   cmd->add_option("--dist-timeout-s", a->distributed.rendezvous_timeout_s,
                   "Data parallel: how long joining may take before a missing, duplicate or "
-                  "mismatched rank ends the run with an error [s] (default 60)");
+                  "mismatched rank ends the run with an error [s]")
+      ->capture_default_str();
   add_common_options(cmd, &a->common);
   cmd->callback([a] { run_train(*a); });
 }
