@@ -268,9 +268,8 @@ TEST(CalibrateCliTest, TheHelpShowsTheDefaultsOfCalibrateOptions) {
   for (const auto& [flag, value] :
        {std::pair<std::string, int64_t>{"--iterations", defaults.network.iterations},
         std::pair<std::string, int64_t>{"--batch-size", defaults.batch_size}}) {
-    const auto at = r.output.find("  " + flag + " ");
-    ASSERT_NE(at, std::string::npos) << flag;
-    const std::string line = r.output.substr(at, r.output.find('\n', at) - at);
+    const std::string line = testutil::help_line(r.output, flag);
+    ASSERT_FALSE(line.empty()) << flag;
     EXPECT_THAT(line, ::testing::HasSubstr("=" + std::to_string(value) + " ")) << line;
   }
 }

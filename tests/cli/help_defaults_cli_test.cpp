@@ -27,9 +27,8 @@ template <typename T>
 void expect_default(const std::string& help, const std::string& flag, T value) {
   std::ostringstream text;
   text << value;
-  const auto at = help.find("  " + flag + " ");
-  ASSERT_NE(at, std::string::npos) << flag << " is not in\n" << help;
-  const std::string line = help.substr(at, help.find('\n', at) - at);
+  const std::string line = testutil::help_line(help, flag);
+  ASSERT_FALSE(line.empty()) << flag << " is not in\n" << help;
   EXPECT_THAT(line, ::testing::HasSubstr("=" + text.str() + " ")) << flag;
 }
 

@@ -186,6 +186,12 @@ int free_tcp_port() {
   return ntohs(addr.sin_port);
 }
 
+std::string help_line(const std::string& help, const std::string& flag) {
+  const auto at = help.find("  " + flag + " ");
+  if (at == std::string::npos) return "";
+  return help.substr(at, help.find('\n', at) - at);
+}
+
 ProcessResult run_shell(const std::string& command) {
   ProcessResult result;
   FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");

@@ -24,6 +24,9 @@ std::vector<ProcessResult> run_processes(const std::vector<std::vector<std::stri
 /// and stderr together.
 ProcessResult run_shell(const std::string& command);
 
+/// The line of `flag` in a command's --help text, "" when it has none.
+std::string help_line(const std::string& help, const std::string& flag);
+
 /// One child process, started with extra environment variables and optionally a file-size limit
 /// (setrlimit RLIMIT_FSIZE with SIGXFSZ ignored, so writes past it fail with EFBIG as on a full
 /// disk). stdout and stderr go to a log file. Killed (SIGKILL) when destroyed while running.

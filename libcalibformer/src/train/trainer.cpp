@@ -313,6 +313,7 @@ class TrainingRun {
   TrainState state_;
   std::optional<detail::TrainingLog> log_;
   LossScaler scaler_;
+  std::vector<torch::Tensor> params_;  // the model's parameters, as the run starts
   TrainSummary summary_;
   Clock::time_point start_time_, rate_start_;
   double elapsed_before_ = 0.0;
@@ -361,6 +362,7 @@ void TrainingRun::start() {
   if (writer_) config::save_config(cfg_, o_.out_dir / "config.yaml");
   if (writer_) log_.emplace(o_.out_dir, state_.step, o_.resume);
   scaler_ = LossScaler(state_.loss_scale);
+  params_ = net_->parameters();
   elapsed_before_ = state_.elapsed_s;
 }
 
@@ -417,7 +419,7 @@ void TrainingRun::step(const dataset::Batch& batch) {
                          state_.step, " (epoch ", state_.epoch, "); the last good checkpoint is '",
                          last_.string(), "'. Lower train.lr or enable gradient clipping."));
   }
-  backward_and_step(loss, cfg_.train, net_->parameters(), scaler_, *comm_, optimizer_);
+  backward_and_step(loss, cfg_.train, params_, scaler_, *comm_, optimizer_);
   ++state_.step;
   ++state_.batch_in_epoch;
   samples_done_ += batch.camera.size(0) * world_;
