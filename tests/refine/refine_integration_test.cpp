@@ -129,6 +129,31 @@ TEST(RefineIntegrationTest, FisheyeDriveFromFiveCentimetresEndsUnderOneCentimetr
   EXPECT_EQ(r.failed_solves, 0);
 }
 
+TEST(RefineIntegrationTest, ThinningTheEdgeSearchKeepsEverySampleForTheFullObjective) {
+  const Loaded& drive = synthetic_drive();
+  const geometry::Pose T_gt = drive.calib.T_cam_lidar;
+  const geometry::Pose T_start = deviation(5, 0.5, 3) * T_gt;
+  refine::SolveOptions options;
+  options.threads = 2;
+  options.tuning.rounds = 1;
+  options.tuning.search_edge_samples = 0;
+  const auto all = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  options.tuning.search_edge_samples = 100;  // a few of each frame's samples
+  const auto thinned = refine::refine_extrinsic(drive.prepared.frames, T_start, options, {});
+  // The searches ran on other samples: their optima moved.
+  ASSERT_EQ(thinned.optima.size(), all.optima.size());
+  EXPECT_NE(thinned.optima.front().xi, all.optima.front().xi);
+  // The full objective's stages saw every sample, and the result holds.
+  const int64_t frames = static_cast<int64_t>(drive.prepared.frames.size());
+  EXPECT_GT(thinned.stages.back().edge_samples, 3 * 100 * frames);
+  EXPECT_NEAR(static_cast<double>(thinned.stages.back().edge_samples),
+              static_cast<double>(all.stages.back().edge_samples),
+              0.05 * static_cast<double>(all.stages.back().edge_samples));
+  const auto after = geometry::pose_error(thinned.T_cam_lidar, T_gt);
+  EXPECT_LT(after.translation_l2_cm, 1.0);
+  EXPECT_LT(after.geodesic_deg, 0.1);
+}
+
 TEST(RefineIntegrationTest, WithoutHopsOnlyTheSevenStartsRunAndTheAccuracyHolds) {
   const Loaded& drive = synthetic_drive();
   const geometry::Pose T_gt = drive.calib.T_cam_lidar;

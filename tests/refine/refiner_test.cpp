@@ -165,5 +165,15 @@ TEST(SolveOptionsTest, RejectsBadValuesNamingTheField) {
   EXPECT_NO_THROW(o.validate());
 }
 
+TEST(SolveOptionsTest, TheSearchTakesAllEdgeSamplesOrAtLeastFiftyAFrame) {
+  refine::SolveOptions o;
+  o.tuning.search_edge_samples = 10;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.tuning.search_edge_samples = 0;  // all
+  EXPECT_NO_THROW(o.validate());
+  o.tuning.search_edge_samples = 50;
+  EXPECT_NO_THROW(o.validate());
+}
+
 }  // namespace
 }  // namespace calibformer

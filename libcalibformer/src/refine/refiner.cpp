@@ -29,6 +29,22 @@ int ceres_threads(int requested) {
   return hardware > 0 ? std::min(requested, hardware) : requested;
 }
 
+/// Keeps at most `max` of the terms' edge samples (0: all), evenly spaced along their order.
+void thin_edge_samples(size_t max, FrameTerms* terms) {
+  const size_t n = terms->edge_points.size();
+  if (max == 0 || n <= max) return;
+  const size_t stride = (n + max - 1) / max;
+  size_t kept = 0;
+  for (size_t i = 0; i < n; i += stride, ++kept) {
+    terms->edge_points[kept] = terms->edge_points[i];
+    terms->edge_weights[kept] = terms->edge_weights[i];
+    terms->edge_orientation[kept] = terms->edge_orientation[i];
+  }
+  terms->edge_points.resize(kept);
+  terms->edge_weights.resize(kept);
+  terms->edge_orientation.resize(kept);
+}
+
 /// One frame's terms at one level: the returns visible at T_current, in the camera frame of
 /// T_start (the optimiser's points).
 FrameTerms build_terms(const RefineFrame& frame,
@@ -38,7 +54,8 @@ FrameTerms build_terms(const RefineFrame& frame,
                        const SolveOptions& options,
                        const VisibilityOptions& visibility,
                        bool with_edges,
-                       bool with_nid) {
+                       bool with_nid,
+                       size_t max_edge_samples = 0) {
   const DepthBuffer depth(
       frame.lidar.points, T_current, frame.camera, frame.image.width, frame.image.height,
       visibility.for_ring_spacing(frame.lidar.gaps.ring_spacing_rad * frame.camera.fx()));
@@ -59,6 +76,7 @@ FrameTerms build_terms(const RefineFrame& frame,
                        : e.weight);
       terms.edge_orientation.push_back(static_cast<uint8_t>(e.orientation));
     }
+    thin_edge_samples(max_edge_samples, &terms);
   }
   if (with_nid) {
     std::vector<size_t> seen;
@@ -234,6 +252,8 @@ void SolveTuning::validate() const {
   check(nid_weight >= 0.0 && std::isfinite(nid_weight), "nid_weight", nid_weight, ">= 0");
   check(nid_bins >= 4 && nid_bins <= 256, "nid_bins", nid_bins, "in [4, 256]");
   check(nid_max_points >= 100, "nid_max_points", nid_max_points, ">= 100");
+  check(search_edge_samples == 0 || search_edge_samples >= 50, "search_edge_samples",
+        search_edge_samples, "0 (all) or at least 50");
   check(restart_rad >= 0.0 && restart_rad <= M_PI / 4, "restart_rad", restart_rad, "in [0, pi/4]");
   check(hop_m >= 0.0 && hop_m <= 1.0, "hop_m", hop_m, "in [0, 1]");
   check(hop_rad >= 0.0 && hop_rad <= M_PI / 4, "hop_rad", hop_rad, "in [0, pi/4]");
@@ -310,7 +330,8 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
                                     bool with_covariance,
                                     const RefineProgress& progress,
                                     Eigen::Matrix<double, 6, 6>* covariance,
-                                    size_t first_stage = 0) {
+                                    size_t first_stage = 0,
+                                    size_t max_edge_samples = 0) {
   options.objective = objective;
   std::vector<StageReport> reports;
   const size_t levels = frames.front().image.levels.size();
@@ -320,7 +341,7 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
     terms.reserve(frames.size());
     for (const auto& f : frames) {
       terms.push_back(build_terms(f, f.image.levels[s], T_start, T_current, options, visibility,
-                                  uses_edges(objective), uses_nid(objective)));
+                                  uses_edges(objective), uses_nid(objective), max_edge_samples));
     }
     const bool last = s + 1 == levels;
     StageOutcome stage =
@@ -545,8 +566,10 @@ class Search {
   Candidate search_from(const Vector6d& xi, size_t first, const std::vector<StageReport>& earlier) {
     Candidate c{xi, Score{}, earlier};
     const bool last_pass = options_.objective == Objective::kEdges;
+    // Thinned where the full objective follows (SolveTuning::search_edge_samples).
+    const size_t thin = last_pass ? 0 : static_cast<size_t>(options_.tuning.search_edge_samples);
     const auto stages = run_stages(frames_, T_start_, options_, Objective::kEdges, visibility_,
-                                   c.xi.data(), last_pass, progress_, &c.covariance, first);
+                                   c.xi.data(), last_pass, progress_, &c.covariance, first, thin);
     tally_solves(stages, &result_);
     c.stages.insert(c.stages.end(), stages.begin(), stages.end());
     c.score = score_of(c.xi);

@@ -47,6 +47,12 @@ struct SolveTuning {
   double nid_weight = 1.0;    ///< weight of the mean NID
   int nid_bins = 16;          ///< histogram bins per axis
   int nid_max_points = 6000;  ///< visible returns per frame used for NID (evenly subsampled)
+  /// Edge samples per frame in the edge search's solves where the full objective follows
+  /// (evenly spaced along the scan; 0: all). The search only finds the basin, and the full
+  /// runs and the score use every sample: the same accuracy in 0.75-0.85 of the time, and a
+  /// 180-deg fisheye's 2.2x samples no longer slow its search as much
+  /// (docs/experiments/refine_search_thinning.md).
+  int search_edge_samples = 600;
   /// With the translation held, an edge sample at range r counts
   /// min(1, r / held_translation_near_m)^held_translation_near_power (0 m: all count fully):
   /// a held translation error moves near samples most
