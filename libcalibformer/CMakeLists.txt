@@ -73,7 +73,7 @@ calibformer_add_module(refine
             src/refine/objectives.cpp src/refine/refiner.cpp src/refine/frames.cpp
             src/refine/report.cpp src/refine/covariance.cpp src/refine/determinacy.cpp
             src/refine/uncertainty.cpp
-            src/refine/pairing.cpp src/refine/check.cpp
+            src/refine/pairing.cpp src/refine/check.cpp src/refine/rig_fit.cpp
     DEPS calibformer::io calibformer::geometry calibformer::core calibformer::viz Ceres::ceres
     PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
     PCH <Eigen/Dense> <ceres/ceres.h>)

@@ -63,6 +63,7 @@ calibformer_add_test(refine_tests
             refine/objectives_test.cpp refine/refiner_test.cpp refine/visibility_test.cpp
             refine/frames_test.cpp refine/scan_test.cpp refine/determinacy_test.cpp
             refine/pairing_test.cpp refine/check_test.cpp refine/uncertainty_test.cpp
+            refine/rig_fit_test.cpp
     LIBS calibformer::refine calibformer::synth)
 calibformer_add_test(refine_integration_tests LABEL integration
     SOURCES refine/refine_integration_test.cpp

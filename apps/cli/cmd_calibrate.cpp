@@ -35,6 +35,7 @@ struct CalibrateArgs {
   int64_t iterations = calibrate::CalibrateOptions{}.network.iterations;
   int64_t batch_size = calibrate::CalibrateOptions{}.batch_size;
   bool force = false;
+  bool fit_pairs = false;  ///< --fit-pairs (with --rig)
 };
 
 std::vector<std::string> split_list(const std::string& text) {
@@ -181,7 +182,7 @@ void run_calibrate_rig(const CalibrateArgs& a, int threads) {
   const torch::Device device = tensor::parse_device(a.device);
   calibrate_options(a, device, threads);  // bad flags fail before any work
   Network network = load_network(a, device);
-  run_rig_command(a.frames, a.start, a.gt, a.out, a.force, threads, "calibrate",
+  run_rig_command(a.frames, a.start, a.gt, a.out, a.force, threads, "calibrate", a.fit_pairs,
                   [&](const FrameRequest& request, const StartOptions& start, int camera_threads) {
                     auto run = std::make_shared<calibrate::CalibrateRun>(
                         calibrate_request(request, a, start, camera_threads, false, network, true));
@@ -197,6 +198,7 @@ void run_calibrate_rig(const CalibrateArgs& a, int threads) {
 void run_calibrate(const CalibrateArgs& a) {
   const int threads = apply_common_options(a.common);
   if (!a.frames.rig.empty()) return run_calibrate_rig(a, threads);
+  if (a.fit_pairs) throw ConfigError("--fit-pairs: only with --rig (it fits a rig's cameras)");
   const torch::Device device = tensor::parse_device(a.device);
   calibrate_options(a, device, threads);  // bad flags fail before the checkpoints load
   Network network = load_network(a, device);
@@ -226,6 +228,7 @@ void register_calibrate(CLI::App& app) {
                   "shipped model generalist.pt in $CALIBFORMER_MODELS_DIR or the source tree's "
                   "models/, verified; docs/models.md)");
   add_frame_options(cmd, &a->frames);
+  add_fit_pairs_option(cmd, &a->fit_pairs);
   add_start_options(cmd, &a->start);
   cmd->add_option("--gt", a->gt, "Calibration file holding the true extrinsic");
   cmd->add_option("--refine", a->refine,

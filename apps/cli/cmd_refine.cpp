@@ -94,6 +94,7 @@ namespace {
 void run_refine(const RefineArgs& a) {
   const int threads = apply_common_options(a.common);
   if (!a.frames.rig.empty()) return run_refine_rig(a, threads);
+  if (a.fit_pairs) throw ConfigError("--fit-pairs: only with --rig (it fits a rig's cameras)");
   core::OutputFolder out(a.out, a.force);
   const refine::RefineRun run = refine_request(resolve_frames(a.frames), a, a.start, threads, true);
   const auto result = refine::refine_result_json(run);
@@ -106,7 +107,7 @@ void run_refine(const RefineArgs& a) {
 }
 
 void run_refine_rig(const RefineArgs& a, int threads) {
-  run_rig_command(a.frames, a.start, a.gt, a.out, a.force, threads, "refine",
+  run_rig_command(a.frames, a.start, a.gt, a.out, a.force, threads, "refine", a.fit_pairs,
                   [&](const FrameRequest& request, const StartOptions& start, int camera_threads) {
                     CameraRun c;
                     c.run = refine_request(request, a, start, camera_threads, false);
@@ -125,6 +126,7 @@ void register_refine(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "refine", "Refine T_cam_lidar over frames by edge alignment and NID (no ground truth)");
   add_frame_options(cmd, &a->frames);
+  add_fit_pairs_option(cmd, &a->fit_pairs);
   add_start_options(cmd, &a->start);
   cmd->add_option("--gt", a->gt, "Calibration file holding the true extrinsic");
   cmd->add_option("--objective", a->objective, "edges, nid or both (default)");

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -93,18 +94,35 @@ void write_contact_sheet(const synth::SynthConfig& cfg,
               tiles.size());
 }
 
-/// NAME:MODEL:YAW_DEG. @throws ConfigError naming --rig-camera.
+/// The whole of `text` as a number. @throws std::invalid_argument naming what was found.
+double parse_number(const std::string& text) {
+  size_t used = 0;
+  double value = NAN;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) {
+    throw std::invalid_argument("expected a number, found '" + text + "'");
+  }
+  return value;
+}
+
+/// NAME:MODEL:YAW_DEG[:BASELINE_M]. @throws ConfigError naming --rig-camera.
 synth::RigCameraConfig parse_rig_camera(const std::string& spec) {
   const auto first = spec.find(':'), second = spec.find(':', first + 1);
   if (first == std::string::npos || second == std::string::npos) {
     throw ConfigError("--rig-camera " + spec +
-                      ": expected NAME:MODEL:YAW_DEG, e.g. left:equidistant:-90");
+                      ": expected NAME:MODEL:YAW_DEG[:BASELINE_M], e.g. left:equidistant:-90");
   }
+  const auto third = spec.find(':', second + 1);
   synth::RigCameraConfig r;
   r.name = spec.substr(0, first);
   try {
     r.lens = camera::parse_lens_model(spec.substr(first + 1, second - first - 1));
-    r.yaw_rad = std::stod(spec.substr(second + 1)) * M_PI / 180.0;
+    r.yaw_rad = parse_number(spec.substr(second + 1, third - second - 1)) * M_PI / 180.0;
+    if (third != std::string::npos) r.baseline_m = parse_number(spec.substr(third + 1));
   } catch (const std::exception& e) {
     throw ConfigError("--rig-camera " + spec + ": " + e.what());
   }
@@ -145,6 +163,28 @@ void run_synth(SynthArgs& a) {
   if (!a.contact_sheet.empty()) write_contact_sheet(cfg, a.out, a.contact_sheet);
 }
 
+/// The lenses, the further cameras and the LiDAR.
+void add_sensor_options(CLI::App* cmd, SynthArgs* args) {
+  cmd->add_option("--camera-model", args->camera_model,
+                  "Lens of camera 2: pinhole, radtan, equidistant, omni or double_sphere "
+                  "(docs/synth.md \"Lens models\"; a lens model's calibration is written to "
+                  "sequences/NN/camchain.yaml)")
+      ->capture_default_str();
+  cmd->add_option("--rig-camera", args->rig_cameras,
+                  "A further camera NAME:MODEL:YAW_DEG[:BASELINE_M] (repeatable): camera 2 "
+                  "turned by YAW about its vertical axis (positive: to the right), its centre "
+                  "BASELINE_M to the right of camera 2 (a stereo partner: 0.54), images in "
+                  "image_NAME/; "
+                  "each sequence then holds rig.yaml with every camera and their pairs");
+  cmd->add_option("--lidar", args->lidar,
+                  "Simulated LiDAR: vlp16, hdl32, hdl64 or os128 (docs/synth.md \"LiDARs\")")
+      ->capture_default_str();
+  cmd->add_option("--point-order", args->point_order,
+                  "How scans are stored: ring (ring by ring, KITTI's), azimuth (firing order, "
+                  "nuScenes') or shuffled")
+      ->capture_default_str();
+}
+
 }  // namespace
 
 void register_synth(CLI::App& app) {
@@ -177,22 +217,7 @@ void register_synth(CLI::App& app) {
                   "sequence")
       ->excludes(spread_t)
       ->excludes(spread_r);
-  cmd->add_option("--camera-model", args->camera_model,
-                  "Lens of camera 2: pinhole, radtan, equidistant, omni or double_sphere "
-                  "(docs/synth.md \"Lens models\"; a lens model's calibration is written to "
-                  "sequences/NN/camchain.yaml)")
-      ->capture_default_str();
-  cmd->add_option("--rig-camera", args->rig_cameras,
-                  "A further camera NAME:MODEL:YAW_DEG (repeatable): camera 2 turned by YAW "
-                  "about its vertical axis (positive: to the right), images in image_NAME/; "
-                  "each sequence then holds rig.yaml with every camera and their pairs");
-  cmd->add_option("--lidar", args->lidar,
-                  "Simulated LiDAR: vlp16, hdl32, hdl64 or os128 (docs/synth.md \"LiDARs\")")
-      ->capture_default_str();
-  cmd->add_option("--point-order", args->point_order,
-                  "How scans are stored: ring (ring by ring, KITTI's), azimuth (firing order, "
-                  "nuScenes') or shuffled")
-      ->capture_default_str();
+  add_sensor_options(cmd, args.get());
   cmd->add_flag("--randomise", args->config.randomise.enabled,
                 "Domain randomisation: each sequence draws its own camera, LiDAR, mount and scene "
                 "style (docs/synth.md); replaces --width/--height/--lidar/--mount-spread-*");

@@ -19,6 +19,7 @@ struct RefineArgs {
   std::string sigma;  ///< --sigma; empty: UncertaintyOptions' default
   BoundOptions bounds;
   bool force = false;
+  bool fit_pairs = false;  ///< --fit-pairs (with --rig)
 };
 
 /// The help of --sigma (refine, check).

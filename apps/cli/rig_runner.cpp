@@ -13,6 +13,7 @@
 #include "calibformer/core/str.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/geometry/pose_error.h"
+#include "calibformer/io/json_rows.h"
 
 #include "commands.h"
 
@@ -32,6 +33,113 @@ ordered_json truth_json(const refine::RefineRun& run) {
           {"start_rotation_deg", before.geodesic_deg},
           {"result_translation_cm", after.translation_l2_cm},
           {"result_rotation_deg", after.geodesic_deg}};
+}
+
+/// A fitted camera's entry of result.json's `joint_fit.cameras`.
+ordered_json fitted_camera_json(const std::string& name,
+                                const refine::RigFitResult& f,
+                                const CameraOutcome& own) {
+  ordered_json c = {{"name", name},
+                    {"fitted", f.fitted},
+                    {"consistent", f.consistent},
+                    {"outlier", f.outlier},
+                    {"taken", f.fitted && f.consistent}};
+  if (!f.fitted) return c;
+  c["T_cam_lidar"] = io::json_rows(f.T_cam_lidar.matrix());
+  const auto axes = [](const Eigen::Vector3d& v) { return ordered_json{v.x(), v.y(), v.z()}; };
+  c["sigma_cm"] = axes(100.0 * f.sigma_translation_m);
+  c["sigma_deg"] = axes(kRadToDeg * f.sigma_rotation_rad);
+  if (!own.ok) return c;
+  const auto& run = own.camera.run;
+  const auto shift = geometry::pose_error(f.T_cam_lidar, run.result.T_cam_lidar);
+  c["shift_from_own"] = {{"translation_cm", shift.translation_l2_cm},
+                         {"rotation_deg", shift.geodesic_deg}};
+  if (run.T_gt) {
+    const auto e = geometry::pose_error(f.T_cam_lidar, *run.T_gt);
+    c["errors"] = {{"result_translation_cm", e.translation_l2_cm},
+                   {"result_rotation_deg", e.geodesic_deg}};
+  }
+  return c;
+}
+
+/// result.json's `joint_fit`: one entry per group with a fit, one per camera.
+ordered_json joint_fit_json(const io::Rig& rig,
+                            const std::vector<refine::RigFitResult>& fit,
+                            const std::vector<CameraOutcome>& outcomes) {
+  ordered_json groups = ordered_json::array(), cameras = ordered_json::array();
+  for (size_t i = 0; i < fit.size(); ++i) {
+    const auto& f = fit[i];
+    cameras.push_back(fitted_camera_json(rig.cameras[i].name, f, outcomes[i]));
+    if (f.group != i || !f.fitted) continue;
+    ordered_json members = ordered_json::array(), outlier = nullptr;
+    for (size_t k = 0; k < fit.size(); ++k) {
+      if (fit[k].fitted && fit[k].group == i) members.push_back(rig.cameras[k].name);
+      if (fit[k].outlier && fit[k].group == i) outlier = rig.cameras[k].name;
+    }
+    groups.push_back({{"cameras", members},
+                      {"usable", f.group_usable},
+                      {"outlier", outlier},
+                      {"chi2", f.chi2},
+                      {"chi2_limit", f.chi2_limit},
+                      {"consistent", f.consistent}});
+  }
+  return {{"groups", groups}, {"cameras", cameras}};
+}
+
+/// report.md's section of the joint fit.
+std::string joint_fit_markdown(const io::Rig& rig,
+                               const std::vector<refine::RigFitResult>& fit,
+                               const std::vector<CameraOutcome>& outcomes) {
+  std::string md =
+      "\nJoint fit under the pairs (`--fit-pairs`): each group's cameras moved together to the "
+      "information-weighted mean of their estimates, the pairs held exactly; taken where the "
+      "estimates agree with the pairs (chi-square test).\n\n"
+      "| camera | group | chi2 / limit | shift from its own [cm / deg] | truth: own -> joint "
+      "| taken |\n|---|---|---|---|---|---|\n";
+  for (size_t i = 0; i < fit.size(); ++i) {
+    const auto& f = fit[i];
+    const std::string& name = rig.cameras[i].name;
+    if (!f.fitted) {
+      md += str("| ", name, " | ", rig.cameras[f.group].name, " | - | - | - | no: ", f.group_usable,
+                " usable camera(s) in the group |\n");
+      continue;
+    }
+    std::string shift = "-", truth = "-";
+    if (outcomes[i].ok) {
+      const auto& run = outcomes[i].camera.run;
+      const auto d = geometry::pose_error(f.T_cam_lidar, run.result.T_cam_lidar);
+      shift = str(fixed(d.translation_l2_cm, 2), " / ", fixed(d.geodesic_deg, 3));
+      if (run.T_gt) {
+        const auto own = geometry::pose_error(run.result.T_cam_lidar, *run.T_gt);
+        const auto joint = geometry::pose_error(f.T_cam_lidar, *run.T_gt);
+        truth =
+            str(fixed(own.translation_l2_cm, 2), " cm / ", fixed(own.geodesic_deg, 3), " deg -> ",
+                fixed(joint.translation_l2_cm, 2), " cm / ", fixed(joint.geodesic_deg, 3), " deg");
+      }
+    }
+    md += str("| ", name, " | ", rig.cameras[f.group].name, " | ", fixed(f.chi2, 1), " / ",
+              fixed(f.chi2_limit, 1), " | ", shift, " | ", truth, " | ",
+              !f.consistent ? "no: inconsistent"
+              : f.outlier   ? "yes: its own estimate disagreed, left out of the fit"
+                            : "yes",
+              " |\n");
+  }
+  return md;
+}
+
+void print_fit_summary(const io::Rig& rig, const std::vector<refine::RigFitResult>& fit) {
+  for (size_t i = 0; i < fit.size(); ++i) {
+    const auto& f = fit[i];
+    if (f.group != i) continue;
+    if (!f.fitted) continue;
+    std::string outlier;
+    for (size_t k = 0; k < fit.size(); ++k) {
+      if (fit[k].outlier && fit[k].group == i) outlier = ", " + rig.cameras[k].name + " left out";
+    }
+    std::fprintf(stderr, "joint fit of %s's group: chi2 %.1f (limit %.1f)%s, %s\n",
+                 rig.cameras[i].name.c_str(), f.chi2, f.chi2_limit, outlier.c_str(),
+                 f.consistent ? "taken into rig.yaml" : "inconsistent with the pairs, not taken");
+  }
 }
 }  // namespace
 
@@ -112,18 +220,43 @@ std::vector<PairCheck> RigRunner::pair_checks() const {
   return checks;
 }
 
-io::Rig RigRunner::result_rig() const {
+std::vector<refine::RigFitResult> RigRunner::fit_pairs() const {
+  std::vector<refine::RigFitCamera> cameras(outcomes_.size());
+  for (size_t i = 0; i < outcomes_.size(); ++i) {
+    if (!outcomes_[i].ok) continue;
+    const refine::RefineResult& r = outcomes_[i].camera.run.result;
+    cameras[i].T_cam_lidar = r.T_cam_lidar;
+    cameras[i].sigma_translation_m = r.sigma_translation_m;
+    cameras[i].sigma_rotation_rad = r.sigma_rotation_rad;
+    cameras[i].usable = !r.kept_start && r.determinacy.determined;
+  }
+  const auto index_of = [&](const std::string& name) {
+    for (size_t i = 0; i < rig_.cameras.size(); ++i) {
+      if (rig_.cameras[i].name == name) return i;
+    }
+    throw Error("fit_pairs: the rig names no camera " + name);  // read_rig checks the names
+  };
+  std::vector<refine::RigFitPair> pairs;
+  for (const auto& p : rig_.pairs) pairs.push_back({index_of(p.from), index_of(p.to), p.T_to_from});
+  return refine::fit_rig(cameras, pairs);
+}
+
+io::Rig RigRunner::result_rig(const std::vector<refine::RigFitResult>& fit) const {
   io::Rig out = rig_;
   for (size_t i = 0; i < out.cameras.size(); ++i) {
     auto& cam = out.cameras[i];
     cam.calib_file.clear();  // written inline: the rig file stands alone
     cam.calib.format = io::CameraCalibFormat::kRig;
     if (outcomes_[i].ok) cam.calib.T_cam_lidar = outcomes_[i].camera.run.result.T_cam_lidar;
+    if (i < fit.size() && fit[i].fitted && fit[i].consistent) {
+      cam.calib.T_cam_lidar = fit[i].T_cam_lidar;
+    }
   }
   return out;
 }
 
-ordered_json RigRunner::summary_json(const std::vector<PairCheck>& pairs) const {
+ordered_json RigRunner::summary_json(const std::vector<PairCheck>& pairs,
+                                     const std::vector<refine::RigFitResult>& fit) const {
   ordered_json cameras = ordered_json::array();
   for (const auto& o : outcomes_) {
     ordered_json c = {{"name", o.name}, {"status", o.ok ? "ok" : "failed"}};
@@ -148,15 +281,16 @@ ordered_json RigRunner::summary_json(const std::vector<PairCheck>& pairs) const 
                          {"rotation_deg", p.rotation_deg},
                          {"translation_cm", p.translation_cm}});
   }
-  return {{"rig", rig_.cameras.size()},
-          {"cameras", cameras},
-          {"pairs", pair_rows},
-          {"parallel", parallel()},
-          {"timings_s", {{"total", seconds_}}},
-          {"peak_rss_mb", core::peak_rss_mb()}};
+  ordered_json j = {{"rig", rig_.cameras.size()}, {"cameras", cameras}, {"pairs", pair_rows}};
+  if (!fit.empty()) j["joint_fit"] = joint_fit_json(rig_, fit, outcomes_);
+  j["parallel"] = parallel();
+  j["timings_s"] = {{"total", seconds_}};
+  j["peak_rss_mb"] = core::peak_rss_mb();
+  return j;
 }
 
 std::string RigRunner::summary_markdown(const std::vector<PairCheck>& pairs,
+                                        const std::vector<refine::RigFitResult>& fit,
                                         const std::string& command) const {
   std::string md = str("# ", command, " of a rig: ", rig_.cameras.size(), " cameras\n\n");
   md += "| camera | lens | frames | score start -> result | truth: start -> result | status |\n";
@@ -192,20 +326,23 @@ std::string RigRunner::summary_markdown(const std::vector<PairCheck>& pairs,
                 fixed(p.translation_cm, 3), " |\n");
     }
   }
+  if (!fit.empty()) md += joint_fit_markdown(rig_, fit, outcomes_);
   md += str("\n", parallel(), " cameras at a time, ", fixed(seconds_, 1), " s in all.\n");
   return md;
 }
 
-bool RigRunner::write_outputs(const fs::path& dir, const std::string& command) const {
+bool RigRunner::write_outputs(const fs::path& dir,
+                              const std::string& command,
+                              const std::vector<refine::RigFitResult>& fit) const {
   bool all_ok = true;
   for (const auto& o : outcomes_) {
     all_ok = all_ok && o.ok;
     if (o.ok) o.camera.write(dir / o.name);
   }
   const auto pairs = pair_checks();
-  core::write_file_atomic(dir / "report.md", summary_markdown(pairs, command));
-  core::write_file_atomic(dir / "result.json", summary_json(pairs).dump(2) + "\n");
-  io::write_rig(dir / "rig.yaml", result_rig());
+  core::write_file_atomic(dir / "report.md", summary_markdown(pairs, fit, command));
+  core::write_file_atomic(dir / "result.json", summary_json(pairs, fit).dump(2) + "\n");
+  io::write_rig(dir / "rig.yaml", result_rig(fit));
   return all_ok;
 }
 
@@ -229,6 +366,13 @@ std::string RigRunner::failure_message() const {
   return msg + " (the other cameras' results are written)";
 }
 
+void add_fit_pairs_option(CLI::App* cmd, bool* fit_pairs) {
+  cmd->add_flag("--fit-pairs", *fit_pairs,
+                "With --rig: also fit the cameras jointly under the rig's pairs: each group's "
+                "information-weighted mean, taken into rig.yaml where the estimates agree with "
+                "the pairs (docs/cameras.md \"Joint fit\")");
+}
+
 void run_rig_command(const FrameOptions& frames,
                      const StartOptions& start,
                      const std::string& gt,
@@ -236,10 +380,14 @@ void run_rig_command(const FrameOptions& frames,
                      bool force,
                      int threads,
                      const std::string& command,
+                     bool fit_pairs,
                      const RigCameraJob& job) {
   if (!gt.empty())
     throw ConfigError("--gt: not with --rig (with --perturb-* the rig is the truth)");
   const io::Rig rig = io::read_rig(frames.rig);
+  if (fit_pairs && rig.pairs.empty()) {
+    throw ConfigError(str("--fit-pairs: ", frames.rig, " has no pairs: entries to fit under"));
+  }
   core::OutputFolder folder(out, force);
   RigRunner runner(rig, frames, threads);
   runner.run([&](const FrameRequest& request, size_t index, int camera_threads) {
@@ -247,9 +395,11 @@ void run_rig_command(const FrameOptions& frames,
     camera_start.seed += index;
     return job(request, camera_start, camera_threads);
   });
-  const bool all_ok = runner.write_outputs(folder.staging(), command);
+  const auto fit = fit_pairs ? runner.fit_pairs() : std::vector<refine::RigFitResult>{};
+  const bool all_ok = runner.write_outputs(folder.staging(), command, fit);
   folder.commit();
   runner.print_summary(out);
+  print_fit_summary(rig, fit);
   if (!all_ok) throw Error(runner.failure_message());
 }
 

@@ -14,6 +14,7 @@
 
 #include "calibformer/io/rig.h"
 #include "calibformer/refine/report.h"
+#include "calibformer/refine/rig_fit.h"
 
 #include "frame_input.h"
 
@@ -59,9 +60,17 @@ class RigRunner {
   /// Cameras run at once: min(cameras, threads).
   size_t parallel() const;
 
+  /// The joint fit of the cameras under the rig's pairs (refine/rig_fit.h), one entry per
+  /// camera; a camera takes part where it succeeded, was refined and determined, and has
+  /// finite sigmas.
+  std::vector<refine::RigFitResult> fit_pairs() const;
+
   /// Writes each camera's outputs into dir/<name>/ and the summary (report.md, result.json,
-  /// rig.yaml) into dir. Returns whether every camera succeeded.
-  bool write_outputs(const std::filesystem::path& dir, const std::string& command) const;
+  /// rig.yaml) into dir; with `fit`, the joint fit too, and rig.yaml takes the fit of every
+  /// consistent group. Returns whether every camera succeeded.
+  bool write_outputs(const std::filesystem::path& dir,
+                     const std::string& command,
+                     const std::vector<refine::RigFitResult>& fit = {}) const;
 
   /// One line per camera on stderr.
   void print_summary(const std::string& out) const;
@@ -72,11 +81,13 @@ class RigRunner {
   std::string failure_message() const;
 
  private:
-  nlohmann::ordered_json summary_json(const std::vector<PairCheck>& pairs) const;
+  nlohmann::ordered_json summary_json(const std::vector<PairCheck>& pairs,
+                                      const std::vector<refine::RigFitResult>& fit) const;
   std::string summary_markdown(const std::vector<PairCheck>& pairs,
+                               const std::vector<refine::RigFitResult>& fit,
                                const std::string& command) const;
   std::vector<PairCheck> pair_checks() const;
-  io::Rig result_rig() const;
+  io::Rig result_rig(const std::vector<refine::RigFitResult>& fit) const;
 
   io::Rig rig_;
   int threads_;
@@ -90,10 +101,14 @@ class RigRunner {
 using RigCameraJob =
     std::function<CameraRun(const FrameRequest&, const StartOptions& start, int threads)>;
 
-/// A command's whole --rig run: reads the rig, runs `job` for every camera (RigRunner), writes
-/// the outputs into `out` as one folder (--force as for one camera), prints the summary, and
-/// then throws Error naming the failed cameras, if any. @throws ConfigError for --gt, which
-/// --rig excludes; IoError / FormatError naming the rig file.
+/// --fit-pairs (refine and calibrate with --rig).
+void add_fit_pairs_option(CLI::App* cmd, bool* fit_pairs);
+
+/// A command's whole --rig run: reads the rig, runs `job` for every camera (RigRunner), fits
+/// the cameras jointly under the pairs with `fit_pairs`, writes the outputs into `out` as one
+/// folder (--force as for one camera), prints the summary, and then throws Error naming the
+/// failed cameras, if any. @throws ConfigError for --gt, which --rig excludes, and for
+/// --fit-pairs without pairs; IoError / FormatError naming the rig file.
 void run_rig_command(const FrameOptions& frames,
                      const StartOptions& start,
                      const std::string& gt,
@@ -101,6 +116,7 @@ void run_rig_command(const FrameOptions& frames,
                      bool force,
                      int threads,
                      const std::string& command,
+                     bool fit_pairs,
                      const RigCameraJob& job);
 
 }  // namespace calibformer::cli

@@ -55,7 +55,7 @@ fs::path held_out() { return setup().data / "sequences" / "01"; }
 
 TEST(CalibrateCliTest, ARigRunTakesEveryCameraThroughTheNetworkAndTheRefinement) {
   // A front pinhole and a fisheye turned 60 deg right: the network sees the fisheye through
-  // its virtual pinhole, the refinement through its lens.
+  // its virtual pinhole, the refinement through its lens, and the two are fitted jointly.
   const fs::path data = testutil::temp_dir() / "calibrate_rig";
   auto r = run("synth --out " + data.string() +
                " --sequences 1 --frames 3 --width 480 "
@@ -64,11 +64,15 @@ TEST(CalibrateCliTest, ARigRunTakesEveryCameraThroughTheNetworkAndTheRefinement)
   const fs::path out = testutil::temp_dir() / "calibrated_rig";
   r = run("calibrate --checkpoint " + setup().checkpoint.string() + " --rig " +
           (data / "sequences" / "00" / "rig.yaml").string() +
-          " --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 3 --deskew off --threads 2 --out " +
+          " --fit-pairs --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 3 --deskew off --threads 2"
+          " --out " +
           out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
   ASSERT_EQ(j["cameras"].size(), 2u);
+  // --fit-pairs fits the pair jointly, as refine does (camera_cli_test.cpp).
+  ASSERT_TRUE(j.contains("joint_fit")) << j.dump();
+  EXPECT_EQ(j["joint_fit"]["cameras"].size(), 2u);
   for (const auto& c : j["cameras"]) EXPECT_EQ(c["status"], "ok") << c.dump();
   for (const char* camera : {"front", "right"}) {
     const auto cj = nlohmann::json::parse(std::ifstream(out / camera / "result.json"));

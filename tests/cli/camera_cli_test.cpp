@@ -1,6 +1,6 @@
 // End-to-end tests of lens models, camera files and rigs through `calibformer refine`: a
-// two-camera --rig run, and the bad inputs of camera files and rigs (message, exit code,
-// nothing written).
+// two-camera --rig run and its joint fit under the pair, and the bad inputs of camera files and
+// rigs (message, exit code, nothing written).
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -47,11 +47,46 @@ void write_text(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
-TEST(CameraCliTest, ARigRunCalibratesEveryCameraAndChecksTheirPair) {
+geometry::Pose pose_of(const nlohmann::json& rows) {
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) m(r, c) = rows[r][c].get<double>();
+  }
+  return geometry::pose_from_matrix(m);
+}
+
+/// The joint fit of a --fit-pairs run in `out` of small_rig(): one group of both cameras, whose
+/// fitted extrinsics imply exactly the rig's pair, and rig.yaml holding the fit where the group
+/// is consistent, else each camera's own estimate.
+void expect_joint_fit(const fs::path& out) {
+  const io::Rig input = io::read_rig(small_rig() / "rig.yaml");
+  const auto j = nlohmann::json::parse(core::read_file(out / "result.json"));
+  ASSERT_TRUE(j.contains("joint_fit")) << j.dump();
+  const auto& fit = j["joint_fit"];
+  ASSERT_EQ(fit["groups"].size(), 1U) << fit.dump();
+  EXPECT_EQ(fit["groups"][0]["cameras"], nlohmann::json::array({"front", "right"}));
+  ASSERT_EQ(fit["cameras"].size(), 2U);
+  for (const auto& c : fit["cameras"]) ASSERT_TRUE(c["fitted"].get<bool>()) << c.dump();
+  const geometry::Pose front = pose_of(fit["cameras"][0]["T_cam_lidar"]);
+  const geometry::Pose right = pose_of(fit["cameras"][1]["T_cam_lidar"]);
+  const geometry::Pose implied = right * front.inverse();
+  EXPECT_LT((implied.matrix() - input.pairs[0].T_to_from.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  const io::Rig written = io::read_rig(out / "rig.yaml");
+  const bool taken = fit["groups"][0]["consistent"].get<bool>();
+  const geometry::Pose own =
+      pose_of(nlohmann::json::parse(core::read_file(out / "front" / "result.json"))["T_cam_lidar"]);
+  const geometry::Pose expected = taken ? front : own;
+  EXPECT_LT(
+      (written.cameras[0].calib.T_cam_lidar->matrix() - expected.matrix()).cwiseAbs().maxCoeff(),
+      1e-9);
+  EXPECT_THAT(core::read_file(out / "report.md"), HasSubstr("Joint fit under the pairs"));
+}
+
+TEST(CameraCliTest, ARigRunCalibratesEveryCameraChecksTheirPairAndFitsThemJointly) {
   const fs::path out = testutil::temp_dir() / "rig_out";
   const auto r = calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
-                             " --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2 --deskew off"
-                             " --threads 2 --out " +
+                             " --fit-pairs --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2"
+                             " --deskew off --threads 2 --out " +
                              out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* camera : {"front", "right"}) {
@@ -78,6 +113,28 @@ TEST(CameraCliTest, ARigRunCalibratesEveryCameraAndChecksTheirPair) {
   const std::string report = core::read_file(out / "report.md");
   EXPECT_THAT(report, HasSubstr("| [right](right/report.md) | equidistant | 3 |"));
   EXPECT_THAT(report, HasSubstr("Calibrated pairs"));
+  expect_joint_fit(out);
+}
+
+TEST(CameraCliTest, FitPairsWithoutPairsOrWithoutARigIsRefused) {
+  io::Rig rig = io::read_rig(small_rig() / "rig.yaml");
+  rig.pairs.clear();
+  const fs::path file = small_rig() / "rig_no_pairs.yaml";
+  io::write_rig(file, rig);
+  const fs::path out = testutil::temp_dir() / "rig_fit_refused";
+  const auto r =
+      calibformer("refine --rig " + file.string() + " --fit-pairs --out " + out.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("--fit-pairs"));
+  EXPECT_THAT(r.output, HasSubstr("no pairs"));
+  EXPECT_FALSE(fs::exists(out));
+  // Without --rig there is no rig to fit.
+  const fs::path seq = small_rig();
+  const auto single =
+      calibformer("refine --sequence " + seq.string() + " --fit-pairs --out " + out.string());
+  EXPECT_EQ(single.exit_code, 2) << single.output;
+  EXPECT_THAT(single.output, HasSubstr("--fit-pairs: only with --rig"));
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {

@@ -8,6 +8,7 @@
 
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
+#include "calibformer/io/rig.h"
 #include "calibformer/io/velodyne_io.h"
 #include "calibformer/synth/dataset_writer.h"
 #include "calibformer/synth/synth_sequence.h"
@@ -48,22 +49,31 @@ double interpolated_depth(const CameraImage& img, double u, double v, bool* same
   return 1.0 / inv;
 }
 
-Consistency check_frame(const SynthSequence& seq, const fs::path& seq_dir, int64_t frame) {
-  const io::KittiCalib calib = io::read_kitti_calib(seq_dir / "calib.txt");
+/// A pinhole camera's written calibration and its rendered view of one frame.
+struct View {
+  Eigen::Matrix3d K;
+  geometry::Pose T_cam_lidar;     ///< as written
+  geometry::Pose T_world_camera;  ///< as rendered
+  const CameraImage* image = nullptr;
+};
+
+Consistency check_view(const SynthSequence& seq,
+                       const fs::path& seq_dir,
+                       int64_t frame,
+                       const View& view) {
   const auto points = io::read_velodyne_bin(seq_dir / "velodyne" / (frame_name(frame) + ".bin"));
   const SceneSnapshot snap(seq.world().scene, seq.time(frame));
-  const geometry::Pose T_world_camera = seq.T_world_camera(frame);
-  const CameraImage img = render_camera(snap, T_world_camera, seq.camera(), seq.camera_config(),
-                                        seq.key(frame), false, 2);
+  const CameraImage& img = *view.image;
+  const geometry::Pose& T_world_camera = view.T_world_camera;
   const geometry::Pose T_world_lidar = seq.T_world_lidar(frame);
   const Eigen::Vector3d centre = T_world_camera.translation();
   const float* acc = points.data();
   Consistency c;
   for (int64_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d p_lidar(acc[4 * i], acc[4 * i + 1], acc[4 * i + 2]);
-    const Eigen::Vector3d p_cam = calib.T_cam_lidar * p_lidar;
+    const Eigen::Vector3d p_cam = view.T_cam_lidar * p_lidar;
     if (p_cam.z() < 1.0) continue;
-    const Eigen::Vector3d uvw = calib.K * p_cam;
+    const Eigen::Vector3d uvw = view.K * p_cam;
     const double u = uvw.x() / uvw.z(), v = uvw.y() / uvw.z();
     if (u < 0 || v < 0 || u >= static_cast<double>(img.width - 1) ||
         v >= static_cast<double>(img.height - 1)) {
@@ -89,6 +99,16 @@ Consistency check_frame(const SynthSequence& seq, const fs::path& seq_dir, int64
     c.agree += std::abs(depth - p_cam.z()) <= kTolerance_m;
   }
   return c;
+}
+
+/// Camera 2 through the written calib.txt.
+Consistency check_frame(const SynthSequence& seq, const fs::path& seq_dir, int64_t frame) {
+  const io::KittiCalib calib = io::read_kitti_calib(seq_dir / "calib.txt");
+  const SceneSnapshot snap(seq.world().scene, seq.time(frame));
+  const geometry::Pose T_world_camera = seq.T_world_camera(frame);
+  const CameraImage img = render_camera(snap, T_world_camera, seq.camera(), seq.camera_config(),
+                                        seq.key(frame), false, 2);
+  return check_view(seq, seq_dir, frame, {calib.K, calib.T_cam_lidar, T_world_camera, &img});
 }
 
 TEST(ConsistencyTest, LidarLandsOnTheCameraDepthThroughTheWrittenCalibration) {
@@ -152,6 +172,37 @@ TEST(ConsistencyTest, RandomisedRigsOfEverySizeAndFieldOfViewAgreeWithTheirCalib
       fs::remove_all(out);
     }
   }
+}
+
+/// A stereo partner (`--rig-camera right:pinhole:0:0.54`): its centre lies 0.54 m to the right
+/// of camera 2's, and the LiDAR lands on its rendered depth through the written rig.yaml.
+TEST(ConsistencyTest, AStereoPartnerSitsToTheRightAndAgreesWithItsWrittenCalibration) {
+  SynthConfig cfg;
+  cfg.num_sequences = 1;
+  cfg.num_frames = 1;
+  cfg.seed = 5;
+  cfg.threads = 2;
+  cfg.rig_cameras = {{"right", camera::LensModel::kPinhole, 0.0, 0.54}};
+  const fs::path out = testutil::temp_dir() / "consistency_stereo";
+  fs::remove_all(out);
+  write_synth_dataset(cfg, out, false);
+  const fs::path seq_dir = out / "sequences" / "00";
+  const io::Rig rig = io::read_rig(seq_dir / "rig.yaml");
+  ASSERT_EQ(rig.cameras.size(), 2U);
+  ASSERT_EQ(rig.pairs.size(), 1U);
+  const Eigen::Vector3d centre = rig.pairs[0].T_to_from.inverse().translation();
+  EXPECT_LT((centre - Eigen::Vector3d(0.54, 0.0, 0.0)).norm(), 1e-12);
+  const SynthSequence seq(cfg, 0);
+  const SynthFrame frame = seq.render(0, false);
+  const io::CameraCalib& right = rig.cameras[1].calib;
+  ASSERT_TRUE(right.T_cam_lidar.has_value());
+  const View view{right.camera.K(), *right.T_cam_lidar,
+                  seq.T_world_camera(0) * rig.pairs[0].T_to_from.inverse(), &frame.rig_images[0]};
+  const Consistency c = check_view(seq, seq_dir, 0, view);
+  const double fraction = static_cast<double>(c.agree) / static_cast<double>(c.checked);
+  EXPECT_GT(c.checked, 10000);
+  EXPECT_GE(fraction, 0.95);
+  fs::remove_all(out);
 }
 
 }  // namespace

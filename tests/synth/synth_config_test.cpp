@@ -43,6 +43,10 @@ TEST(SynthConfigTest, EachConstraintNamesItsField) {
       {[](SynthConfig& c) { c.lidar.max_range_m = 0.5; }, "synth.lidar.min_range_m"},
       {[](SynthConfig& c) { c.lidar.dropout = 1.0; }, "synth.lidar.dropout"},
       {[](SynthConfig& c) { c.lidar.min_elevation_rad = 0.0; }, "synth.lidar.min_elevation_rad"},
+      {[](SynthConfig& c) {
+         c.rig_cameras = {{"right", camera::LensModel::kPinhole, 0.0, 20.0}};
+       },
+       "synth.rig_cameras[0].baseline_m = 20"},
   };
   for (const auto& [mutate, expected] : cases) {
     SynthConfig cfg;

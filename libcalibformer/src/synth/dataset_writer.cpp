@@ -283,6 +283,7 @@ std::string format_synth_json(const SynthConfig& config) {
                      {"images", "image_" + r.name},
                      {"lens", camera::to_string(r.lens)},
                      {"yaw_deg", deg(r.yaw_rad)}});
+      if (r.baseline_m != 0.0) rig.back()["baseline_m"] = r.baseline_m;
     }
     j["rig_cameras"] = rig;
   }

@@ -177,6 +177,8 @@ void SynthConfig::validate() const {
         field + ".name", r.name, "a name of [a-z0-9_], not \"front\"");
     require(std::isfinite(r.yaw_rad) && std::fabs(r.yaw_rad) <= M_PI, field + ".yaw_rad", r.yaw_rad,
             "in [-pi, pi]");
+    require(std::isfinite(r.baseline_m) && std::fabs(r.baseline_m) <= 10.0, field + ".baseline_m",
+            r.baseline_m, "in [-10, 10] m");
     for (size_t j = 0; j < i; ++j) {
       require(rig_cameras[j].name != r.name, field + ".name", r.name, "a name of its own");
     }

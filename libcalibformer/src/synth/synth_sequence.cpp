@@ -38,8 +38,10 @@ SynthSequence::SynthSequence(const SynthConfig& config, int64_t sequence)
   K_ = camera_.K();
   for (const auto& r : config_.rig_cameras) {
     rig_lenses_.push_back(synth_camera(r.lens, config_.camera.width, config_.camera.height));
-    geometry::Pose T = geometry::Pose::Identity();  // turned about the camera's own y axis
+    // Turned about the camera's own y axis, its centre c on camera 2's x axis: p = R (p2 - c).
+    geometry::Pose T = geometry::Pose::Identity();
     T.linear() = Eigen::AngleAxisd(-r.yaw_rad, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    T.translation() = -(T.linear() * Eigen::Vector3d(r.baseline_m, 0.0, 0.0));
     T_rig_cam_.push_back(T);
   }
 }

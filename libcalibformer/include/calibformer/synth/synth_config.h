@@ -74,13 +74,15 @@ LidarConfig lidar_preset(const std::string& name);
 /// The names lidar_preset takes.
 const std::vector<std::string>& lidar_preset_names();
 
-/// A further camera of a synthetic rig (`calibformer synth --rig-camera NAME:MODEL:YAW_DEG`):
-/// camera 2 turned by `yaw_rad` about its own vertical (y) axis, with camera 2's size and the
-/// lens synth_camera() gives `lens`. Its images go to image_NAME/.
+/// A further camera of a synthetic rig (`calibformer synth --rig-camera
+/// NAME:MODEL:YAW_DEG[:BASELINE_M]`): camera 2 turned by `yaw_rad` about its own vertical (y)
+/// axis, its centre `baseline_m` along camera 2's x axis (a stereo partner: 0.54 m, KITTI's),
+/// with camera 2's size and the lens synth_camera() gives `lens`. Its images go to image_NAME/.
 struct RigCameraConfig {
   std::string name;  ///< [a-z0-9_], not "front"
   camera::LensModel lens = camera::LensModel::kPinhole;
-  double yaw_rad = 0.0;  ///< positive turns it to the right (camera x), in [-pi, pi]
+  double yaw_rad = 0.0;     ///< positive turns it to the right (camera x), in [-pi, pi]
+  double baseline_m = 0.0;  ///< positive: to the right of camera 2 [m], |baseline| <= 10 m
 };
 
 /// Domain randomisation (`calibformer synth --randomise`, docs/synth.md "Domain randomisation"):
