@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <optional>
 #include <thread>
 
 #include "calibformer/core/error.h"
@@ -33,6 +34,14 @@ ordered_json truth_json(const refine::RefineRun& run) {
           {"start_rotation_deg", before.geodesic_deg},
           {"result_translation_cm", after.translation_l2_cm},
           {"result_rotation_deg", after.geodesic_deg}};
+}
+
+/// The camera of group `group` that its fit left out, if any.
+std::optional<size_t> group_outlier(const std::vector<refine::RigFitResult>& fit, size_t group) {
+  for (size_t k = 0; k < fit.size(); ++k) {
+    if (fit[k].outlier && fit[k].group == group) return k;
+  }
+  return std::nullopt;
 }
 
 /// A fitted camera's entry of result.json's `joint_fit.cameras`.
@@ -71,14 +80,14 @@ ordered_json joint_fit_json(const io::Rig& rig,
     const auto& f = fit[i];
     cameras.push_back(fitted_camera_json(rig.cameras[i].name, f, outcomes[i]));
     if (f.group != i || !f.fitted) continue;
-    ordered_json members = ordered_json::array(), outlier = nullptr;
+    ordered_json members = ordered_json::array();
     for (size_t k = 0; k < fit.size(); ++k) {
       if (fit[k].fitted && fit[k].group == i) members.push_back(rig.cameras[k].name);
-      if (fit[k].outlier && fit[k].group == i) outlier = rig.cameras[k].name;
     }
+    const auto outlier = group_outlier(fit, i);
     groups.push_back({{"cameras", members},
                       {"usable", f.group_usable},
-                      {"outlier", outlier},
+                      {"outlier", outlier ? ordered_json(rig.cameras[*outlier].name) : nullptr},
                       {"chi2", f.chi2},
                       {"chi2_limit", f.chi2_limit},
                       {"consistent", f.consistent}});
@@ -132,12 +141,10 @@ void print_fit_summary(const io::Rig& rig, const std::vector<refine::RigFitResul
     const auto& f = fit[i];
     if (f.group != i) continue;
     if (!f.fitted) continue;
-    std::string outlier;
-    for (size_t k = 0; k < fit.size(); ++k) {
-      if (fit[k].outlier && fit[k].group == i) outlier = ", " + rig.cameras[k].name + " left out";
-    }
+    const auto outlier = group_outlier(fit, i);
+    const std::string left_out = outlier ? ", " + rig.cameras[*outlier].name + " left out" : "";
     std::fprintf(stderr, "joint fit of %s's group: chi2 %.1f (limit %.1f)%s, %s\n",
-                 rig.cameras[i].name.c_str(), f.chi2, f.chi2_limit, outlier.c_str(),
+                 rig.cameras[i].name.c_str(), f.chi2, f.chi2_limit, left_out.c_str(),
                  f.consistent ? "taken into rig.yaml" : "inconsistent with the pairs, not taken");
   }
 }
@@ -202,20 +209,21 @@ void RigRunner::run(const CameraJob& job) {
   seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+size_t RigRunner::camera_index(const std::string& name) const {
+  for (size_t i = 0; i < rig_.cameras.size(); ++i) {
+    if (rig_.cameras[i].name == name) return i;
+  }
+  throw Error("the rig names no camera " + name);  // read_rig checks the pairs' names
+}
+
 std::vector<PairCheck> RigRunner::pair_checks() const {
   std::vector<PairCheck> checks;
-  const auto find = [&](const std::string& name) -> const CameraOutcome* {
-    for (const auto& o : outcomes_) {
-      if (o.name == name && o.ok) return &o;
-    }
-    return nullptr;
-  };
   for (const auto& pair : rig_.pairs) {
-    const CameraOutcome* from = find(pair.from);
-    const CameraOutcome* to = find(pair.to);
-    if (from == nullptr || to == nullptr) continue;
+    const CameraOutcome& from = outcomes_[camera_index(pair.from)];
+    const CameraOutcome& to = outcomes_[camera_index(pair.to)];
+    if (!from.ok || !to.ok) continue;
     checks.push_back(
-        check_pair(pair, to->camera.run.result.T_cam_lidar, from->camera.run.result.T_cam_lidar));
+        check_pair(pair, to.camera.run.result.T_cam_lidar, from.camera.run.result.T_cam_lidar));
   }
   return checks;
 }
@@ -230,14 +238,10 @@ std::vector<refine::RigFitResult> RigRunner::fit_pairs() const {
     cameras[i].sigma_rotation_rad = r.sigma_rotation_rad;
     cameras[i].usable = !r.kept_start && r.determinacy.determined;
   }
-  const auto index_of = [&](const std::string& name) {
-    for (size_t i = 0; i < rig_.cameras.size(); ++i) {
-      if (rig_.cameras[i].name == name) return i;
-    }
-    throw Error("fit_pairs: the rig names no camera " + name);  // read_rig checks the names
-  };
   std::vector<refine::RigFitPair> pairs;
-  for (const auto& p : rig_.pairs) pairs.push_back({index_of(p.from), index_of(p.to), p.T_to_from});
+  for (const auto& p : rig_.pairs) {
+    pairs.push_back({camera_index(p.from), camera_index(p.to), p.T_to_from});
+  }
   return refine::fit_rig(cameras, pairs);
 }
 

@@ -87,6 +87,8 @@ class RigRunner {
                                const std::vector<refine::RigFitResult>& fit,
                                const std::string& command) const;
   std::vector<PairCheck> pair_checks() const;
+  /// The index of the rig's camera `name` (the rig's pairs name only its cameras).
+  size_t camera_index(const std::string& name) const;
   io::Rig result_rig(const std::vector<refine::RigFitResult>& fit) const;
 
   io::Rig rig_;
