@@ -44,14 +44,14 @@ configure: setup
 
 build: configure
 	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS); \
-	  echo "build: $$(( $$(date +%s) - start )) s" >&2
+	  rc=$$?; echo "build: $$(( $$(date +%s) - start )) s" >&2; exit $$rc
 
 # The torch-free geometric core alone (CALIBFORMER_WITH_TORCH=OFF): its own build folder, so that
 # it stays buildable without LibTorch.
 build-notorch: setup
 	$(call configure_dir,$(NOTORCH_DIR),-DCALIBFORMER_WITH_TORCH=OFF)
 	@start=$$(date +%s); cmake --build $(NOTORCH_DIR) -j $(JOBS); \
-	  echo "build (torch-free): $$(( $$(date +%s) - start )) s" >&2
+	  rc=$$?; echo "build (torch-free): $$(( $$(date +%s) - start )) s" >&2; exit $$rc
 
 # The format check, the torch-free build and its tests (every test that needs no LibTorch), then
 # the full build and the tests that need LibTorch, then the parser tests under ASan + UBSan
@@ -82,7 +82,7 @@ format: setup
 # The calibformer command alone (no test executables): what a user needs, and what the demo runs.
 calibformer: configure
 	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS) --target calibformer; \
-	  echo "build (calibformer only): $$(( $$(date +%s) - start )) s" >&2
+	  rc=$$?; echo "build (calibformer only): $$(( $$(date +%s) - start )) s" >&2; exit $$rc
 
 demo: calibformer
 	@bash scripts/demo.sh $(BIN)

@@ -29,7 +29,7 @@ if(CALIBFORMER_WITH_TORCH)
   # --- model benchmark ---
   add_executable(model_benchmark model_benchmark.cpp)
   target_link_libraries(model_benchmark PRIVATE calibformer::calibformer)
-  target_precompile_headers(model_benchmark PRIVATE <torch/nn.h>)
+  target_precompile_headers(model_benchmark REUSE_FROM calibformer_model)
   calibformer_set_warnings(model_benchmark)
 
   # --- projection benchmark ---
@@ -40,7 +40,7 @@ if(CALIBFORMER_WITH_TORCH)
   # --- loader benchmark ---
   add_executable(loader_benchmark loader_benchmark.cpp)
   target_link_libraries(loader_benchmark PRIVATE calibformer::train)
-  target_precompile_headers(loader_benchmark PRIVATE <torch/nn.h>)
+  target_precompile_headers(loader_benchmark REUSE_FROM calibformer_model)
   calibformer_set_warnings(loader_benchmark)
 
   # --- flow-solve noise study (docs/evaluation.md "Flow solve") ---

@@ -1,6 +1,8 @@
 # One STATIC target per module; target_link_libraries enforces the module DAG of STYLE.md.
+# PCH names the headers a module precompiles; PCH_FROM <module> takes that module's precompiled
+# header instead (a LibTorch one is 300-550 MB, so modules with the same headers share one).
 function(calibformer_add_module name)
-  cmake_parse_arguments(ARG "" "PCH" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "PCH_FROM" "SOURCES;DEPS;PRIVATE_DEPS;PCH" ${ARGN})
   add_library(calibformer_${name} STATIC ${ARG_SOURCES})
   add_library(calibformer::${name} ALIAS calibformer_${name})
   target_include_directories(calibformer_${name} PUBLIC
@@ -8,6 +10,8 @@ function(calibformer_add_module name)
   target_link_libraries(calibformer_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   if(ARG_PCH)
     target_precompile_headers(calibformer_${name} PRIVATE ${ARG_PCH})
+  elseif(ARG_PCH_FROM)
+    target_precompile_headers(calibformer_${name} REUSE_FROM calibformer_${ARG_PCH_FROM})
   endif()
   calibformer_set_warnings(calibformer_${name})
 endfunction()
@@ -47,7 +51,7 @@ calibformer_add_module(io
     DEPS calibformer::geometry calibformer::camera calibformer_opencv
          nlohmann_json::nlohmann_json
     PRIVATE_DEPS yaml-cpp
-    PCH <Eigen/Dense>)
+    PCH_FROM geometry)
 
 calibformer_add_module(viz
     SOURCES src/viz/overlay.cpp src/viz/plot.cpp
@@ -64,7 +68,7 @@ calibformer_add_module(synth
             src/synth/randomise.cpp
     DEPS calibformer::io calibformer::geometry calibformer::core Eigen3::Eigen
     PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
-    PCH <Eigen/Dense>)
+    PCH_FROM geometry)
 
 # --- refine (geometric refinement; needs no network) ---
 calibformer_add_module(refine
@@ -93,7 +97,7 @@ calibformer_add_module(dataset
     SOURCES src/dataset/kitti_dataset.cpp src/dataset/sample.cpp src/dataset/loader.cpp
             src/dataset/network_input.cpp src/dataset/raw_drives.cpp src/dataset/scan_tensor.cpp
     DEPS calibformer::io calibformer::tensor calibformer::config calibformer_opencv
-    PCH <torch/types.h> <Eigen/Dense>)
+    PCH_FROM tensor)
 
 calibformer_add_module(model
     SOURCES src/model/flops.cpp src/model/resnet.cpp src/model/deform_conv.cpp
@@ -111,7 +115,7 @@ calibformer_add_module(train
             src/train/export_model.cpp src/train/adapt.cpp
     DEPS calibformer::model calibformer::tensor calibformer::dataset calibformer::viz
     PRIVATE_DEPS nlohmann_json::nlohmann_json
-    PCH <torch/types.h>)
+    PCH_FROM tensor)
 # Data parallel on CUDA through NCCL (src/train/distributed.cpp); off by default because official
 # LibTorch does not ship nccl.h. Without it, CUDA runs communicate with Gloo via host memory.
 if(CALIBFORMER_USE_NCCL)
@@ -127,14 +131,14 @@ endif()
 calibformer_add_module(inference
     SOURCES src/inference/network_stage.cpp
     DEPS calibformer::model calibformer::dataset calibformer::tensor
-    PCH <torch/types.h> <Eigen/Dense>)
+    PCH_FROM tensor)
 
 # --- calibrate (network cascade, fusion, refinement, score; no ground truth, no trainer) ---
 calibformer_add_module(calibrate
     SOURCES src/calibrate/fusion.cpp src/calibrate/calibrate.cpp src/calibrate/report.cpp
     DEPS calibformer::inference calibformer::dataset calibformer::geometry calibformer::refine
     PRIVATE_DEPS nlohmann_json::nlohmann_json
-    PCH <torch/types.h> <Eigen/Dense>)
+    PCH_FROM tensor)
 
 # --- eval (Evaluator, metrics, reports) ---
 calibformer_add_module(eval
@@ -143,7 +147,7 @@ calibformer_add_module(eval
     DEPS calibformer::inference calibformer::dataset calibformer::model calibformer::geometry
          calibformer::viz
     PRIVATE_DEPS nlohmann_json::nlohmann_json calibformer_opencv
-    PCH <torch/types.h> <Eigen/Dense>)
+    PCH_FROM tensor)
 endif()
 
 # Umbrella target for apps, tests and benchmarks.

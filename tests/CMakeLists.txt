@@ -7,13 +7,16 @@ target_link_libraries(calibformer_testutil PUBLIC calibformer::io GTest::gmock G
 # do not depend on where the tree lies (ccache finds them for any clone).
 set_source_files_properties(testutil/temp_files.cpp PROPERTIES COMPILE_DEFINITIONS
     "CALIBFORMER_SHARED_DIR=\"${CALIBFORMER_SHARED_DIR}\";CALIBFORMER_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";CALIBFORMER_BUILD_DIR=\"${PROJECT_BINARY_DIR}\"")
-target_precompile_headers(calibformer_testutil PUBLIC
+# Every test target takes this precompiled header, or the LibTorch one below, with REUSE_FROM
+# (cmake/CalibformerTesting.cmake): a copy of its own would cost each target 150-400 MB.
+target_precompile_headers(calibformer_testutil PRIVATE
     <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
 calibformer_set_warnings(calibformer_testutil)
 # Synthetic and real drives prepared for the refinement (the refine and calibrate tests).
 add_library(calibformer_testutil_drive STATIC testutil/refine_drive.cpp)
 target_link_libraries(calibformer_testutil_drive PUBLIC calibformer_testutil calibformer::refine
     calibformer::synth)
+target_precompile_headers(calibformer_testutil_drive REUSE_FROM calibformer_testutil)
 calibformer_set_warnings(calibformer_testutil_drive)
 # main() of every test executable (testutil/test_main.cpp: the command's process settings).
 add_library(calibformer_test_main OBJECT testutil/test_main.cpp)
@@ -23,7 +26,7 @@ calibformer_set_warnings(calibformer_test_main)
 if(CALIBFORMER_WITH_TORCH)
   add_library(calibformer_testutil_torch STATIC testutil/kitti_tree.cpp)
   target_link_libraries(calibformer_testutil_torch PUBLIC calibformer_testutil calibformer::dataset)
-  target_precompile_headers(calibformer_testutil_torch PUBLIC
+  target_precompile_headers(calibformer_testutil_torch PRIVATE
       <torch/types.h> <Eigen/Dense> <gtest/gtest.h> <gmock/gmock.h>)
   calibformer_set_warnings(calibformer_testutil_torch)
   add_library(calibformer_test_main_torch OBJECT testutil/test_main.cpp)
@@ -131,6 +134,7 @@ calibformer_add_test(trainer_tests TORCH SOURCES train/trainer_test.cpp LIBS cal
 # Data parallel: the gtest launches ranks of distributed_worker (a test-only program) over loopback.
 add_executable(distributed_worker train/distributed_worker.cpp)
 target_link_libraries(distributed_worker PRIVATE calibformer::train calibformer_testutil_torch)
+target_precompile_headers(distributed_worker REUSE_FROM calibformer_testutil_torch)
 calibformer_set_warnings(distributed_worker)
 calibformer_add_test(distributed_tests LABEL integration TORCH
     SOURCES train/distributed_test.cpp
