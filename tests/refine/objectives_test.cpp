@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/refine/update.h"
 
 namespace calibformer {
 namespace {
@@ -94,6 +95,42 @@ TEST(ObjectivesTest, EdgeGradientMatchesCentralDifferences) {
   const auto cost = refine::make_edge_cost(terms, 0.7);
   const double xi[6] = {0.01, -0.02, 0.03, 0.002, -0.001, 0.003};
   expect_jacobian_matches(*cost, xi, 1e-6, 1e-4);
+}
+
+TEST(ObjectivesTest, GradientsAtZeroMatchCentralDifferences) {
+  // Every solve starts at xi = 0, where the rotation takes its small-angle form.
+  const auto level = smooth_level();
+  const double xi[6] = {0, 0, 0, 0, 0, 0};
+  expect_jacobian_matches(*refine::make_edge_cost(random_terms(level, 40), 0.7), xi, 1e-6, 1e-4);
+  expect_jacobian_matches(*refine::make_nid_cost(random_terms(level, 400), 16, 1.0), xi, 1e-6,
+                          1e-3);
+}
+
+TEST(ObjectivesTest, ResidualsAtAnUpdateAreThoseOfThePointsMovedByIt) {
+  // The residuals at xi equal those at 0 of the points moved by exp(xi) (refine/update.h).
+  const auto level = smooth_level();
+  const auto terms = random_terms(level, 60);
+  refine::Vector6d xi;
+  xi << 0.04, -0.03, 0.05, 0.02, -0.015, 0.03;
+  refine::FrameTerms moved = terms;
+  const geometry::Pose T = refine::apply_update(xi, geometry::Pose::Identity());
+  for (auto& p : moved.edge_points) p = T * p;
+  for (auto& p : moved.nid_points) p = T * p;
+  const double zero[6] = {0, 0, 0, 0, 0, 0};
+  for (const bool edges : {true, false}) {
+    const auto at_xi =
+        edges ? refine::make_edge_cost(terms, 0.7) : refine::make_nid_cost(terms, 16, 1.0);
+    const auto at_zero =
+        edges ? refine::make_edge_cost(moved, 0.7) : refine::make_nid_cost(moved, 16, 1.0);
+    const int m = at_xi->num_residuals();
+    std::vector<double> a(static_cast<size_t>(m)), b(static_cast<size_t>(m));
+    const double* pa[] = {xi.data()};
+    const double* pb[] = {zero};
+    ASSERT_TRUE(at_xi->Evaluate(pa, a.data(), nullptr));
+    ASSERT_TRUE(at_zero->Evaluate(pb, b.data(), nullptr));
+    for (int i = 0; i < m; ++i)
+      EXPECT_NEAR(a[static_cast<size_t>(i)], b[static_cast<size_t>(i)], 1e-9);
+  }
 }
 
 TEST(ObjectivesTest, NidGradientMatchesCentralDifferences) {

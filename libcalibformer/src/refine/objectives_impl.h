@@ -76,8 +76,9 @@ class EdgeFunctor {
   template <typename T>
   bool operator()(const T* xi, T* residuals) const {
     const int width = terms_.level->grey.cols, height = terms_.level->grey.rows;
+    const PointUpdate<T> update(xi);
     for (size_t i = 0; i < terms_.edge_points.size(); ++i) {
-      const Eigen::Matrix<T, 3, 1> p = update_point(xi, terms_.edge_points[i]);
+      const Eigen::Matrix<T, 3, 1> p = update(terms_.edge_points[i]);
       T u, v, f;
       if (project(terms_.camera, width, height, p, &u, &v)) {
         fields_[terms_.edge_orientation[i]].Evaluate(v, u, &f);
@@ -126,8 +127,9 @@ class NidFunctor {
     std::vector<T> joint(b * b, T(0.0)), grey_marginal(b, T(0.0));
     std::vector<double> lidar_marginal(b, 0.0);
     double count = 0.0;
+    const PointUpdate<T> update(xi);
     for (size_t i = 0; i < terms_.nid_points.size(); ++i) {
-      const Eigen::Matrix<T, 3, 1> p = update_point(xi, terms_.nid_points[i]);
+      const Eigen::Matrix<T, 3, 1> p = update(terms_.nid_points[i]);
       T u, v, g;
       if (!project(terms_.camera, width, height, p, &u, &v)) continue;
       grey_.Evaluate(v, u, &g);
