@@ -163,6 +163,34 @@ PairCheck check_pair(const io::RigPair& pair,
   return c;
 }
 
+namespace {
+
+/// The angle across a camera's image at its principal row [rad]: a wider view holds more of the
+/// scan, and its refinement takes longer. A ray that does not exist (beyond a fisheye's image
+/// circle) counts as the lens's widest.
+double view_width_rad(const camera::Camera& camera) {
+  const double row = camera.cy();
+  Eigen::Vector3d left, right;
+  const bool ok = camera.unproject(Eigen::Vector2d(0.0, row), &left) &&
+                  camera.unproject(Eigen::Vector2d(camera.width() - 1.0, row), &right);
+  if (!ok) return 2.0 * camera.max_angle_rad();
+  return std::atan2(left.cross(right).norm(), left.dot(right));
+}
+
+/// The cameras' indices, widest view first (the longest refinements start first, so that two
+/// cores are not left with one fisheye at the end); ties keep the rig's order.
+std::vector<size_t> widest_first(const io::Rig& rig) {
+  std::vector<double> width;
+  for (const auto& cam : rig.cameras) width.push_back(view_width_rad(cam.calib.camera));
+  std::vector<size_t> order(rig.cameras.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return width[a] > width[b] + 1e-9; });
+  return order;
+}
+
+}  // namespace
+
 RigRunner::RigRunner(io::Rig rig, const FrameOptions& frames, int threads)
     : rig_(std::move(rig)), threads_(std::max(1, threads)) {
   const size_t parallel = std::min(rig_.cameras.size(), static_cast<size_t>(threads_));
@@ -187,9 +215,11 @@ void RigRunner::run(const CameraJob& job) {
   const auto t0 = std::chrono::steady_clock::now();
   outcomes_.assign(rig_.cameras.size(), {});
   const int per_camera = std::max(1, threads_ / static_cast<int>(parallel()));
+  const std::vector<size_t> order = widest_first(rig_);
   std::atomic<size_t> next{0};
   const auto worker = [&] {
-    for (size_t i = next++; i < outcomes_.size(); i = next++) {
+    for (size_t k = next++; k < order.size(); k = next++) {
+      const size_t i = order[k];
       CameraOutcome& o = outcomes_[i];
       o.name = rig_.cameras[i].name;
       try {

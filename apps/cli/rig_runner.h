@@ -54,7 +54,8 @@ class RigRunner {
 
   /// Runs one camera: its request, its index in the rig, the threads it may use.
   using CameraJob = std::function<CameraRun(const FrameRequest&, size_t index, int threads)>;
-  /// Runs every camera, `parallel()` at a time; an exception fails that camera alone.
+  /// Runs every camera, `parallel()` at a time, the widest view first; an exception fails that
+  /// camera alone.
   void run(const CameraJob& job);
 
   /// Cameras run at once: min(cameras, threads).

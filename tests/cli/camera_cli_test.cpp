@@ -116,6 +116,25 @@ TEST(CameraCliTest, ARigRunCalibratesEveryCameraChecksTheirPairAndFitsThemJointl
   expect_joint_fit(out);
 }
 
+TEST(CameraCliTest, ARigRunsItsWidestViewFirstAndReportsInTheRigsOrder) {
+  // One camera at a time (--threads 1): the fisheye, listed second, is refined first.
+  const fs::path out = testutil::temp_dir() / "rig_order_out";
+  const auto r = calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
+                             " --objective edges --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2"
+                             " --deskew off --threads 1 --out " +
+                             out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const size_t right = r.output.find("camera right done");
+  const size_t front = r.output.find("camera front done");
+  ASSERT_NE(right, std::string::npos) << r.output;
+  ASSERT_NE(front, std::string::npos) << r.output;
+  EXPECT_LT(right, front) << r.output;
+  const auto j = nlohmann::json::parse(core::read_file(out / "result.json"));
+  ASSERT_EQ(j["cameras"].size(), 2U);
+  EXPECT_EQ(j["cameras"][0]["name"], "front");
+  EXPECT_EQ(j["cameras"][1]["name"], "right");
+}
+
 TEST(CameraCliTest, FitPairsWithoutPairsOrWithoutARigIsRefused) {
   io::Rig rig = io::read_rig(small_rig() / "rig.yaml");
   rig.pairs.clear();
