@@ -51,10 +51,9 @@ double edge_alignment(const FrameTerms& terms) {
                                  detail::grid_of(terms.level->edge_field[1])};
   const detail::Interpolator fields[2] = {detail::Interpolator(grids[0]),
                                           detail::Interpolator(grids[1])};
-  const double xi[6] = {0, 0, 0, 0, 0, 0};
   double sum = 0.0, weight = 0.0;
   for (size_t i = 0; i < terms.edge_points.size(); ++i) {
-    const Eigen::Vector3d p = detail::update_point(xi, terms.edge_points[i]);
+    const Eigen::Vector3d& p = terms.edge_points[i];  // at the terms' own pose: xi = 0
     double u = 0.0, v = 0.0, f = 0.0;
     if (!detail::project(terms.camera, terms.level->grey.cols, terms.level->grey.rows, p, &u, &v)) {
       continue;
