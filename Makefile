@@ -39,19 +39,24 @@ define configure_dir
 	fi
 endef
 
+# timed_build DIR LABEL EXTRA-ARGS: builds DIR, prints the time it took under LABEL, and exits
+# with the build's own status.
+define timed_build
+	@start=$$(date +%s); cmake --build $(1) -j $(JOBS) $(3); \
+	  rc=$$?; echo "$(2): $$(( $$(date +%s) - start )) s" >&2; exit $$rc
+endef
+
 configure: setup
 	$(call configure_dir,$(BUILD_DIR),)
 
 build: configure
-	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS); \
-	  rc=$$?; echo "build: $$(( $$(date +%s) - start )) s" >&2; exit $$rc
+	$(call timed_build,$(BUILD_DIR),build,)
 
 # The torch-free geometric core alone (CALIBFORMER_WITH_TORCH=OFF): its own build folder, so that
 # it stays buildable without LibTorch.
 build-notorch: setup
 	$(call configure_dir,$(NOTORCH_DIR),-DCALIBFORMER_WITH_TORCH=OFF)
-	@start=$$(date +%s); cmake --build $(NOTORCH_DIR) -j $(JOBS); \
-	  rc=$$?; echo "build (torch-free): $$(( $$(date +%s) - start )) s" >&2; exit $$rc
+	$(call timed_build,$(NOTORCH_DIR),build (torch-free),)
 
 # The format check, the torch-free build and its tests (every test that needs no LibTorch), then
 # the full build and the tests that need LibTorch, then the parser tests under ASan + UBSan
@@ -81,8 +86,7 @@ format: setup
 
 # The calibformer command alone (no test executables): what a user needs, and what the demo runs.
 calibformer: configure
-	@start=$$(date +%s); cmake --build $(BUILD_DIR) -j $(JOBS) --target calibformer; \
-	  rc=$$?; echo "build (calibformer only): $$(( $$(date +%s) - start )) s" >&2; exit $$rc
+	$(call timed_build,$(BUILD_DIR),build (calibformer only),--target calibformer)
 
 demo: calibformer
 	@bash scripts/demo.sh $(BIN)
