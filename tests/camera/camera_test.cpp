@@ -306,6 +306,41 @@ TEST_P(CameraModelTest, ProjectToImageAppliesTheImageBounds) {
   EXPECT_TRUE(c.in_image(c.width() - 0.5 - 1e-9, c.height() - 0.5 - 1e-9));
 }
 
+TEST_P(CameraModelTest, ImageAngleBoundsEveryPixelAndNothingBeyondItLandsInTheImage) {
+  const Camera& c = cam();
+  const Camera cropped = Camera::make(c.model(), c.width() / 3, c.height() / 3, c.fx(), c.fy(),
+                                      c.cx(), c.cy(), c.coeffs(), c.skew());
+  for (const Camera* camera : {&c, &cropped}) {
+    const double bound = camera->image_angle_rad();
+    ASSERT_LE(bound, camera->max_angle_rad());
+    double widest = 0.0;
+    for (const Eigen::Vector2d& uv : image_grid(*camera, 7)) {
+      Eigen::Vector3d ray;
+      if (!camera->unproject(uv, &ray)) continue;
+      widest = std::max(widest, angle_between(ray, Eigen::Vector3d::UnitZ()));
+    }
+    EXPECT_LE(widest, bound + 1e-9);
+    const size_t p1 = c.model() == LensModel::kOmni ? 3 : 2;  // omni's coefficients start at xi
+    const bool tangential = (c.model() == LensModel::kRadtan || c.model() == LensModel::kOmni) &&
+                            (c.coeffs()[p1] != 0.0 || c.coeffs()[p1 + 1] != 0.0);
+    if (tangential) {
+      EXPECT_EQ(bound, camera->max_angle_rad());  // no symmetric bound is claimed
+      continue;
+    }
+    if (bound < camera->max_angle_rad()) {
+      EXPECT_NEAR(widest, bound, 1e-9);  // a corner's angle
+    }
+    for (int a = 0; a < 72; ++a) {
+      for (const double f : {1e-7, 0.3, 0.99}) {
+        const double angle = bound + 1e-7 + f * (camera->max_angle_rad() - bound - 1e-7);
+        Eigen::Vector2d uv;
+        EXPECT_FALSE(camera->project_to_image(3.0 * direction(angle, a * 5 * kDeg), &uv))
+            << angle / kDeg << " deg, azimuth " << a * 5;
+      }
+    }
+  }
+}
+
 TEST_P(CameraModelTest, ScaledMatchesProjectingAndScalingByHand) {
   const int w = cam().width() / 2, h = cam().height() / 4;
   const double sx = static_cast<double>(w) / cam().width();

@@ -302,6 +302,24 @@ void Camera::finish() {
       break;
     }
   }
+  image_angle_rad_ = corner_angle_rad();
+}
+
+double Camera::corner_angle_rad() const {
+  const bool tangential = (model_ == LensModel::kRadtan || model_ == LensModel::kOmni) &&
+                          (k_[2] != 0.0 || k_[3] != 0.0);
+  if (tangential) return max_angle_rad_;
+  // The pixel rectangle maps affinely onto the normalised plane, where the distorted radius
+  // (convex) peaks at a corner, and the angle grows with that radius over the field of view.
+  double angle = 0.0;
+  for (const double u : {-0.5, width_ - 0.5}) {
+    for (const double v : {-0.5, height_ - 0.5}) {
+      Eigen::Vector3d ray;
+      if (!unproject(Eigen::Vector2d(u, v), &ray)) return max_angle_rad_;
+      angle = std::max(angle, std::atan2(std::hypot(ray.x(), ray.y()), ray.z()));
+    }
+  }
+  return std::min(angle, max_angle_rad_);
 }
 
 Eigen::Matrix3d Camera::K() const {

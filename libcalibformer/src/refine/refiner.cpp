@@ -82,7 +82,7 @@ FrameTerms build_terms(const RefineFrame& frame,
     std::vector<size_t> seen;
     const auto& points = frame.lidar.points;
     for (size_t i = 0; i < points.size(); ++i) {
-      if (depth.visible(T_current * points[i].cast<double>())) seen.push_back(i);
+      if (depth.visible_point(i)) seen.push_back(i);
     }
     const size_t stride = seen.size() / static_cast<size_t>(options.tuning.nid_max_points) + 1;
     for (size_t k = 0; k < seen.size(); k += stride) {

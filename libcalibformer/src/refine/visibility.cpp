@@ -82,6 +82,20 @@ namespace {
 double depth_of(const camera::Camera& camera, const Eigen::Vector3d& p) {
   return camera.is_pinhole() ? p.z() : p.norm();
 }
+
+/// DepthBuffer::min_cos_in_image_ of a lens model's camera for a width x height buffer: the
+/// cosine of the image's largest angle plus 1e-6 rad, far above the rounding of z / |p| (a
+/// pinhole's K arithmetic needs no such bound; a buffer of another size than the camera's
+/// takes none).
+double min_cos_in_image(const camera::Camera& camera, int width, int height) {
+  constexpr double kMarginRad = 1e-6;
+  const double angle = camera.image_angle_rad() + kMarginRad;
+  if (camera.is_pinhole() || width != camera.width() || height != camera.height() ||
+      angle >= M_PI) {
+    return -std::numeric_limits<double>::infinity();
+  }
+  return std::cos(angle);
+}
 }  // namespace
 
 DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
@@ -95,22 +109,23 @@ DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
       height_(height),
       cols_(static_cast<int>(std::ceil(width / options.cell_px))),
       rows_(static_cast<int>(std::ceil(height / options.cell_px))),
-      options_(options) {
+      options_(options),
+      min_cos_in_image_(min_cos_in_image(camera, width, height)) {
   constexpr float kEmpty = std::numeric_limits<float>::infinity();
   std::vector<float> cells(static_cast<size_t>(rows_) * static_cast<size_t>(cols_), kEmpty);
   const Eigen::Matrix3d R = T_cam_lidar.linear();
   const Eigen::Vector3d t = T_cam_lidar.translation();
-  for (const auto& p : points) {
-    const Eigen::Vector3d q = R * p.cast<double>() + t;
-    double u = 0.0, v = 0.0;
+  point_cell_.assign(points.size(), -1);
+  point_depth_.resize(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d q = R * points[i].cast<double>() + t;
     const double depth = depth_of(camera, q);
-    if (depth < options.min_depth_m || depth > options.max_depth_m) continue;
-    if (!project_point(camera, width, height, q, &u, &v)) continue;
-    const int c = std::min(cols_ - 1, static_cast<int>((u + 0.5) / options.cell_px));
-    const int r = std::min(rows_ - 1, static_cast<int>((v + 0.5) / options.cell_px));
-    float& cell =
-        cells[static_cast<size_t>(r) * static_cast<size_t>(cols_) + static_cast<size_t>(c)];
-    cell = std::min(cell, static_cast<float>(depth));
+    const int32_t cell = cell_of(q, depth);
+    if (cell < 0) continue;
+    point_cell_[i] = cell;
+    point_depth_[i] = depth;
+    float& nearest = cells[static_cast<size_t>(cell)];
+    nearest = std::min(nearest, static_cast<float>(depth));
   }
   // Separable min filter over the window: along rows, then along columns.
   std::vector<float> horizontal(cells.size(), kEmpty);
@@ -119,16 +134,31 @@ DepthBuffer::DepthBuffer(const std::vector<Eigen::Vector3f>& points,
   min_filter(horizontal, cols_, rows_, options.window_cells, cols_, 1, &nearest_);
 }
 
-bool DepthBuffer::visible(const Eigen::Vector3d& p) const {
+int32_t DepthBuffer::cell_of(const Eigen::Vector3d& p, double depth) const {
+  if (depth < options_.min_depth_m || depth > options_.max_depth_m) return -1;
+  if (p.z() < min_cos_in_image_ * depth) return -1;  // beyond the image's widest angle
   double u = 0.0, v = 0.0;
-  const double depth = depth_of(camera_, p);
-  if (depth < options_.min_depth_m || depth > options_.max_depth_m) return false;
-  if (!project_point(camera_, width_, height_, p, &u, &v)) return false;
+  if (!project_point(camera_, width_, height_, p, &u, &v)) return -1;
   const int c = std::min(cols_ - 1, static_cast<int>((u + 0.5) / options_.cell_px));
   const int r = std::min(rows_ - 1, static_cast<int>((v + 0.5) / options_.cell_px));
-  const double nearest = nearest_[static_cast<size_t>(r * cols_ + c)];
+  return r * cols_ + c;
+}
+
+bool DepthBuffer::in_front(double depth, int32_t cell) const {
+  const double nearest = nearest_[static_cast<size_t>(cell)];
   if (!std::isfinite(nearest)) return true;
   return depth <= (1.0 + options_.relative_tolerance) * nearest + options_.absolute_tolerance_m;
+}
+
+bool DepthBuffer::visible(const Eigen::Vector3d& p) const {
+  const double depth = depth_of(camera_, p);
+  const int32_t cell = cell_of(p, depth);
+  return cell >= 0 && in_front(depth, cell);
+}
+
+bool DepthBuffer::visible_point(size_t i) const {
+  const int32_t cell = point_cell_[i];
+  return cell >= 0 && in_front(point_depth_[i], cell);
 }
 
 }  // namespace calibformer::refine

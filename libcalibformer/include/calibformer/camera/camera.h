@@ -93,6 +93,12 @@ class Camera {
   /// Largest angle from the optical axis that the model projects [rad] (pinhole pi / 2, open;
   /// up to pi for fisheye models), the same at every azimuth.
   double max_angle_rad() const { return max_angle_rad_; }
+  /// Largest angle from the optical axis at which a point can land in the image [rad]: for the
+  /// radially symmetric lenses (every model without tangential terms p1, p2) the angle of the
+  /// farthest image corner (the rectangle's pixel edges), or max_angle_rad() where a corner lies
+  /// beyond the field of view; max_angle_rad() otherwise. A point further off the axis projects
+  /// outside the image, or not at all.
+  double image_angle_rad() const { return image_angle_rad_; }
   /// Whether a camera-frame point lies in the valid field of view (see the file comment).
   bool in_field_of_view(const Eigen::Vector3d& p) const;
   /// Pixel-centre rule of the file comment.
@@ -155,8 +161,10 @@ class Camera {
   double max_radius_ = INFINITY;
   double max_unproject_r2_ = INFINITY;  ///< double_sphere: 1 / (2 alpha - 1) if alpha > 0.5
   double max_angle_rad_ = M_PI / 2;
+  double image_angle_rad_ = M_PI / 2;
 
-  void finish();  ///< validates, then sets k_ .. max_angle_rad_ from model_ and coeffs_
+  void finish();  ///< validates, then sets k_ .. image_angle_rad_ from model_ and coeffs_
+  double corner_angle_rad() const;  ///< image_angle_rad() from the corners (see there)
 };
 
 }  // namespace calibformer::camera

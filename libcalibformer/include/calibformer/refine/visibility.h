@@ -8,7 +8,9 @@
 /// (2 * window_cells + 1)^2 cells around it. The window bridges the gaps between the sparse
 /// returns of a nearer surface (HDL-64E: ~0.4 deg between beams, 4-5 px at f = 550-720 px); for
 /// sparser sensors it widens to reach half the ring spacing in the image (for_ring_spacing:
-/// a VLP-16's 2 deg are 25 px at f = 720 px, a window of 4 cells).
+/// a VLP-16's 2 deg are 25 px at f = 720 px, a window of 4 cells). Each return is projected
+/// once; a lens model's returns beyond the image's widest angle (Camera::image_angle_rad) are
+/// refused before that.
 #include <cstdint>
 #include <vector>
 
@@ -57,12 +59,24 @@ class DepthBuffer {
   /// Whether a camera-frame point lies in the image, within the depth range, and in front of
   /// (or on) the nearest surface around its pixel.
   bool visible(const Eigen::Vector3d& p_cam) const;
+  /// visible() of the constructor's point i at its T_cam_lidar, from the projection the
+  /// constructor made (the same answer, without projecting again).
+  bool visible_point(size_t i) const;
 
  private:
   camera::Camera camera_;
   int width_, height_, cols_, rows_;
   VisibilityOptions options_;
-  std::vector<float> nearest_;  ///< min depth over each cell's window, rows_ x cols_
+  /// Points with z below this times their range lie beyond every image pixel's angle
+  /// (Camera::image_angle_rad, with a margin) and are not projected; -inf: no such bound.
+  double min_cos_in_image_;
+  std::vector<float> nearest_;       ///< min depth over each cell's window, rows_ x cols_
+  std::vector<int32_t> point_cell_;  ///< each point's cell, -1 where it is not in the buffer
+  std::vector<double> point_depth_;  ///< each point's depth where it is in the buffer
+
+  /// The cell of a camera-frame point of depth `depth`, or -1 outside the image or the range.
+  int32_t cell_of(const Eigen::Vector3d& p, double depth) const;
+  bool in_front(double depth, int32_t cell) const;
 };
 
 }  // namespace calibformer::refine
