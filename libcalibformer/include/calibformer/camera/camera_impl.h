@@ -7,9 +7,13 @@
 /// needs no Ceres include. The iterative inverses run Newton's method on doubles and end with
 /// one Newton step in T from the converged solution: that step keeps the value and gives the
 /// exact first derivatives (implicit function theorem) without differentiating the iterations.
+/// The distortion polynomials are evaluated on a Jet's value, and their derivatives applied to
+/// its derivative part by the chain rule (first_order): the same values as the Jet arithmetic,
+/// at a fraction of its cost.
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <type_traits>
 
 namespace calibformer::camera {
 namespace detail {
@@ -36,23 +40,59 @@ double value_of(const J& jet) {
   return jet.a;
 }
 
+/// f(x) to first order, from f's value and slope at x's value: for a Jet, value f with
+/// derivatives slope * x.v; for a double, f.
+template <typename T>
+T first_order(const T& x, double f, double slope) {
+  if constexpr (std::is_same_v<T, double>) {
+    return f;
+  } else {
+    T out = x;
+    out.a = f;
+    out.v *= slope;
+    return out;
+  }
+}
+
+/// A map of (x, y) to first order, from its values (fx, fy) and its Jacobian j (row-major 2x2)
+/// at (x, y)'s values.
+template <typename T>
+void first_order(const T& x,
+                 const T& y,
+                 double fx,
+                 double fy,
+                 const std::array<double, 4>& j,
+                 T* out_x,
+                 T* out_y) {
+  if constexpr (std::is_same_v<T, double>) {
+    *out_x = fx;
+    *out_y = fy;
+  } else {
+    T ox = x, oy = y;
+    ox.a = fx;
+    ox.v = j[0] * x.v + j[1] * y.v;
+    oy.a = fy;
+    oy.v = j[2] * x.v + j[3] * y.v;
+    *out_x = ox;
+    *out_y = oy;
+  }
+}
+
 /// radtan's radial factor (1 + k1 r2 + k2 r2^2 + k3 r2^3) / (1 + k4 r2 + k5 r2^2 + k6 r2^3), with
 /// k = (k1 k2 p1 p2 k3 k4 k5 k6); omni uses it with k3..k6 = 0.
-template <typename T>
-T radtan_radial(const Coeffs& k, const T& r2) {
-  const T num = T(1) + r2 * (T(k[0]) + r2 * (T(k[1]) + r2 * T(k[4])));
-  const T den = T(1) + r2 * (T(k[5]) + r2 * (T(k[6]) + r2 * T(k[7])));
+inline double radtan_radial(const Coeffs& k, double r2) {
+  const double num = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
+  const double den = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]));
   return num / den;
 }
 
-/// radtan's distortion: normalised coordinates m to distorted ones md.
-template <typename T>
-void radtan_distort(const Coeffs& k, const T& mx, const T& my, T* mdx, T* mdy) {
-  const T r2 = mx * mx + my * my;
-  const T radial = radtan_radial(k, r2);
-  const T mxy = mx * my;
-  *mdx = mx * radial + T(2.0 * k[2]) * mxy + T(k[3]) * (r2 + T(2) * mx * mx);
-  *mdy = my * radial + T(k[2]) * (r2 + T(2) * my * my) + T(2.0 * k[3]) * mxy;
+/// radtan's distortion of normalised coordinates m (doubles) to distorted ones md.
+inline void radtan_distort(const Coeffs& k, double mx, double my, double* mdx, double* mdy) {
+  const double r2 = mx * mx + my * my;
+  const double radial = radtan_radial(k, r2);
+  const double mxy = mx * my;
+  *mdx = mx * radial + 2.0 * k[2] * mxy + k[3] * (r2 + 2 * mx * mx);
+  *mdy = my * radial + k[2] * (r2 + 2 * my * my) + 2.0 * k[3] * mxy;
 }
 
 /// The radial factor at r2 and its derivative with respect to r2.
@@ -72,6 +112,15 @@ inline std::array<double, 4> radtan_jacobian(const Coeffs& k, double mx, double 
   const double cross = 2 * mx * my * slope + 2 * k[2] * mx + 2 * k[3] * my;
   return {radial + 2 * mx * mx * slope + 2 * k[2] * my + 6 * k[3] * mx, cross, cross,
           radial + 2 * my * my * slope + 6 * k[2] * my + 2 * k[3] * mx};
+}
+
+/// radtan_distort for a double or a Jet (its derivatives through radtan_jacobian).
+template <typename T>
+void radtan_distort(const Coeffs& k, const T& mx, const T& my, T* mdx, T* mdy) {
+  const double x = value_of(mx), y = value_of(my);
+  double dx = 0, dy = 0;
+  radtan_distort(k, x, y, &dx, &dy);
+  first_order(mx, my, dx, dy, radtan_jacobian(k, x, y), mdx, mdy);
 }
 
 /// Solves f(x) = target for x in [lo, hi], where f increases and f(lo) <= target <= f(hi), by
@@ -162,16 +211,22 @@ void radtan_newton_step(
 }
 
 /// theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8), k = (k1 k2 k3 k4).
-template <typename T>
-T equidistant_theta_d(const Coeffs& k, const T& theta) {
-  const T t2 = theta * theta;
-  return theta * (T(1) + t2 * (T(k[0]) + t2 * (T(k[1]) + t2 * (T(k[2]) + t2 * T(k[3])))));
+inline double equidistant_theta_d(const Coeffs& k, double theta) {
+  const double t2 = theta * theta;
+  return theta * (1 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3]))));
 }
 
 /// d theta_d / d theta.
 inline double equidistant_slope(const Coeffs& k, double theta) {
   const double t2 = theta * theta;
   return 1 + t2 * (3 * k[0] + t2 * (5 * k[1] + t2 * (7 * k[2] + t2 * 9 * k[3])));
+}
+
+/// equidistant_theta_d for a double or a Jet (its derivatives through equidistant_slope).
+template <typename T>
+T equidistant_theta_d(const Coeffs& k, const T& theta) {
+  const double t = value_of(theta);
+  return first_order(theta, equidistant_theta_d(k, t), equidistant_slope(k, t));
 }
 
 template <typename T>
