@@ -175,5 +175,16 @@ TEST(SolveOptionsTest, TheSearchTakesAllEdgeSamplesOrAtLeastFiftyAFrame) {
   EXPECT_NO_THROW(o.validate());
 }
 
+TEST(SolveOptionsTest, TheLineSearchTakesZeroToAHundredTrialSteps) {
+  refine::SolveOptions o;
+  o.tuning.line_search_steps = -1;
+  EXPECT_THAT([&] { o.validate(); },
+              ::testing::ThrowsMessage<ConfigError>(::testing::HasSubstr("line_search_steps")));
+  o.tuning.line_search_steps = 101;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.tuning.line_search_steps = 0;  // none
+  EXPECT_NO_THROW(o.validate());
+}
+
 }  // namespace
 }  // namespace calibformer

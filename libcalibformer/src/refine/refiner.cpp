@@ -183,6 +183,7 @@ StageOutcome solve_stage(const std::vector<FrameTerms>& terms,
   solver.minimizer_type = ceres::TRUST_REGION;
   solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // J is tall (m x 6)
+  solver.max_num_line_search_step_size_iterations = options.tuning.line_search_steps;
   solver.max_num_iterations = options.max_iterations_per_stage;
   solver.num_threads = ceres_threads(options.threads);
   solver.logging_type = ceres::SILENT;
@@ -254,6 +255,8 @@ void SolveTuning::validate() const {
   check(nid_max_points >= 100, "nid_max_points", nid_max_points, ">= 100");
   check(search_edge_samples == 0 || search_edge_samples >= 50, "search_edge_samples",
         search_edge_samples, "0 (all) or at least 50");
+  check(line_search_steps >= 0 && line_search_steps <= 100, "line_search_steps", line_search_steps,
+        "in [0, 100] (0: none)");
   check(restart_rad >= 0.0 && restart_rad <= M_PI / 4, "restart_rad", restart_rad, "in [0, pi/4]");
   check(hop_m >= 0.0 && hop_m <= 1.0, "hop_m", hop_m, "in [0, 1]");
   check(hop_rad >= 0.0 && hop_rad <= M_PI / 4, "hop_rad", hop_rad, "in [0, pi/4]");

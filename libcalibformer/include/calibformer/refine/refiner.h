@@ -53,6 +53,12 @@ struct SolveTuning {
   /// 180-deg fisheye's 2.2x samples no longer slow its search as much
   /// (docs/experiments/refine_search_thinning.md).
   int search_edge_samples = 600;
+  /// Trial steps of Ceres' projected line search within the bounds after each trust-region
+  /// step (Solver::Options::max_num_line_search_step_size_iterations; 0: none, the step is
+  /// clamped to the bounds). Each trial evaluates the Jacobian: without it the refinement
+  /// takes 0.60-0.65x the time and ends 0.03 cm further off
+  /// (docs/experiments/refine_line_search.md).
+  int line_search_steps = 20;
   /// With the translation held, an edge sample at range r counts
   /// min(1, r / held_translation_near_m)^held_translation_near_power (0 m: all count fully):
   /// a held translation error moves near samples most
