@@ -21,7 +21,8 @@ from studylib import run
 
 
 def camera_of(binary, seq, out):
-    """K, size and T_cam_lidar of the sequence's calib.txt, as calibformer reads them."""
+    """`calibformer project --json` on the sequence's first frame: the image size and the
+    T_cam_lidar that calibformer reads from calib.txt (K comes from read_K)."""
     first = sorted(os.listdir(os.path.join(seq, 'velodyne')))[0]
     stem = os.path.splitext(first)[0]
     r = subprocess.run([binary, 'project', '--image', os.path.join(seq, 'image_2', stem + '.png'),
@@ -93,7 +94,8 @@ def max_difference(a, b):
 
 
 def cases(args, out):
-    """(name, refine's input flags, the trial's flags) of every format."""
+    """Writes the camera in every format into OUT; returns the sequence's absolute path, the
+    trial's perturbation flags and the written files' paths by name."""
     seq = os.path.abspath(args.sequence)
     cam = camera_of(args.binary, seq, out)
     K, size, T = read_K(seq), cam['image_size'], cam['T_cam_lidar']
