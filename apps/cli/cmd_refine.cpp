@@ -24,14 +24,17 @@ namespace calibformer::cli {
 namespace {
 void run_refine_rig(const RefineArgs& a, int threads);
 
-/// --sigma: jackknife | step | covariance (docs/refine.md "Uncertainty").
+/// --sigma: jackknife | jackknife-frames | step | covariance (docs/refine.md "Uncertainty").
 void apply_sigma_option(const std::string& sigma, refine::UncertaintyOptions* o) {
   if (sigma.empty()) return;
-  if (sigma != "jackknife" && sigma != "step" && sigma != "covariance") {
-    throw ConfigError(str("--sigma ", sigma, ": expected jackknife, step or covariance"));
+  if (sigma != "jackknife" && sigma != "jackknife-frames" && sigma != "step" &&
+      sigma != "covariance") {
+    throw ConfigError(
+        str("--sigma ", sigma, ": expected jackknife, jackknife-frames, step or covariance"));
   }
   o->jackknife = sigma != "covariance";
-  o->resolve = sigma == "jackknife";
+  o->resolve = sigma != "step";
+  if (sigma == "jackknife-frames") o->grouping = refine::Grouping::kFrames;
 }
 
 refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
@@ -49,10 +52,11 @@ refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
 }  // namespace
 
 const char* const kSigmaHelp =
-    "jackknife (default): each axis' 1-sigma from a jackknife over groups of frames (strips of "
-    "the images below 4 frames), each re-solved, with a localisation floor of a quarter pixel; "
-    "step: the jackknife by one Gauss-Newton step a group; covariance: the solver's covariance "
-    "with the floor (docs/refine.md \"Uncertainty\")";
+    "jackknife (default): each axis' 1-sigma from a jackknife over 8 sectors of the camera's "
+    "view, each left out of every frame and re-solved, with a localisation floor of a quarter "
+    "pixel; jackknife-frames: the same over blocks of frames; step: the sector jackknife by one "
+    "Gauss-Newton step a group; covariance: the solver's covariance with the floor "
+    "(docs/refine.md \"Uncertainty\")";
 
 refine::RefineRun refine_request(const FrameRequest& request,
                                  const RefineArgs& a,

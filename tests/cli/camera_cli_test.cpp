@@ -157,8 +157,12 @@ TEST(CameraCliTest, FitPairsWithoutPairsOrWithoutARigIsRefused) {
 }
 
 TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {
+  // Three 480x144 frames determine each camera to about 2-3 cm / 0.1 deg (their 1-sigma),
+  // too coarse for the default 4 cm / 0.35 deg: the thresholds here are twice as wide, so that
+  // the verdicts, not the sigma's gate, are under test.
+  const std::string thresholds = " --drift-t-cm 8 --drift-r-deg 0.7";
   const fs::path ok = testutil::temp_dir() / "rig_check_ok";
-  auto r = calibformer("check --rig " + (small_rig() / "rig.yaml").string() +
+  auto r = calibformer("check --rig " + (small_rig() / "rig.yaml").string() + thresholds +
                        " --deskew off --threads 2 --out " + ok.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   auto j = nlohmann::json::parse(core::read_file(ok / "check.json"));
@@ -182,8 +186,8 @@ TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {
   const fs::path moved = small_rig() / "rig_moved.yaml";
   io::write_rig(moved, rig);
   const fs::path drifted = testutil::temp_dir() / "rig_check_drifted";
-  r = calibformer("check --rig " + moved.string() + " --deskew off --threads 2 --out " +
-                  drifted.string());
+  r = calibformer("check --rig " + moved.string() + thresholds +
+                  " --deskew off --threads 2 --out " + drifted.string());
   EXPECT_EQ(r.exit_code, 3) << r.output;
   j = nlohmann::json::parse(core::read_file(drifted / "check.json"));
   EXPECT_EQ(j["verdict"], "drifted");

@@ -59,6 +59,24 @@ TEST(CheckTest, CoarseEvidenceOrAnUndeterminedPoseIsUndetermined) {
   EXPECT_THAT(und.reason, HasSubstr("too few LiDAR edge samples"));
 }
 
+TEST(CheckTest, APartThatCanTellADriftCallsItWhateverTheOtherCouldTell) {
+  // The rotation, determined to 0.03 deg, moved 0.5 deg: a drift, though the translation's
+  // sigma (3 cm) could not tell a 4 cm one.
+  const auto rotation = refine::assess_check(moved_by(0.0, 0.5 * kDeg, 0.03, 3.0), true, {});
+  EXPECT_EQ(rotation.verdict, refine::Verdict::kDrifted) << rotation.reason;
+  // The translation, determined to 0.5 cm, moved 10 cm: a drift, though the rotation's sigma
+  // (0.3 deg) could not tell a 0.35 deg one.
+  const auto translation = refine::assess_check(moved_by(0.1, 0.0, 0.3, 0.5), true, {});
+  EXPECT_EQ(translation.verdict, refine::Verdict::kDrifted) << translation.reason;
+  // No drift seen, and the translation too coarse to rule one out: undetermined, and why.
+  const auto unsure = refine::assess_check(moved_by(0.0, 0.1 * kDeg, 0.03, 3.0), true, {});
+  EXPECT_EQ(unsure.verdict, refine::Verdict::kUndetermined);
+  EXPECT_THAT(unsure.reason, HasSubstr("the translation's 1-sigma reaches 3"));
+  // A coarse translation that was not refined (held) does not count.
+  const auto held = refine::assess_check(moved_by(0.0, 0.1 * kDeg, 0.03, 3.0), false, {});
+  EXPECT_EQ(held.verdict, refine::Verdict::kOk) << held.reason;
+}
+
 TEST(CheckTest, ARigIsAsBadAsItsWorstCamera) {
   using refine::Verdict;
   EXPECT_EQ(refine::rig_verdict({Verdict::kOk, Verdict::kOk}), Verdict::kOk);

@@ -92,9 +92,9 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_GE(r.full_runs, 2 * 2);
   EXPECT_LE(r.full_runs, 2 * 6);
   // The 1-sigma is finite and of the order of the error, not metres: per axis a jackknife's
-  // over 8 blocks of the 8 frames, with the localisation floor.
+  // over 8 sectors of the view, with the localisation floor.
   EXPECT_TRUE(r.uncertainty.jackknife);
-  EXPECT_EQ(r.uncertainty.grouping, refine::Grouping::kFrames);
+  EXPECT_EQ(r.uncertainty.grouping, refine::Grouping::kSectors);
   EXPECT_EQ(r.uncertainty.groups, 8);
   for (int i = 0; i < 3; ++i) {
     EXPECT_GT(r.sigma_translation_m[i], 0.0);
@@ -105,10 +105,14 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
     EXPECT_DOUBLE_EQ(r.sigma_rotation_rad[i], std::hypot(r.uncertainty.jackknife_rotation_rad[i],
                                                          r.uncertainty.floor_rotation_rad));
   }
-  // A quarter pixel at the synthetic camera's focal length, and at the edges' median range.
+  // A quarter pixel at the synthetic camera's focal length, and at the edges' RMS-inverse
+  // range, below their median range.
   const double fx = drive.prepared.frames.front().camera.fx();
   EXPECT_DOUBLE_EQ(r.uncertainty.floor_rotation_rad, 0.25 / fx);
-  EXPECT_GT(r.uncertainty.edge_range_m, 2.0);
+  EXPECT_DOUBLE_EQ(r.uncertainty.floor_translation_m,
+                   0.25 * r.uncertainty.translation_range_m / fx);
+  EXPECT_GT(r.uncertainty.translation_range_m, 2.0);
+  EXPECT_LT(r.uncertainty.translation_range_m, r.uncertainty.edge_range_m);
   EXPECT_LT(r.uncertainty.edge_range_m, 40.0);
 }
 
@@ -277,8 +281,8 @@ TEST(RefineIntegrationTest, NearSamplesCountingLessKeepAHeldTranslationOutOfTheR
   EXPECT_TRUE(weighted.sigma_translation_m.array().isNaN().all()) << weighted.sigma_translation_m;
   EXPECT_TRUE(weighted.sigma_rotation_rad.allFinite()) << weighted.sigma_rotation_rad;
   EXPECT_GT(weighted.sigma_rotation_rad.minCoeff(), 0.0);
-  // Below four frames the jackknife leaves out strips of the images.
-  EXPECT_EQ(weighted.uncertainty.grouping, refine::Grouping::kImageStrips);
+  // One frame: the jackknife leaves out sectors of its image.
+  EXPECT_EQ(weighted.uncertainty.grouping, refine::Grouping::kSectors);
   EXPECT_GE(weighted.uncertainty.groups, 3);
   // Not in the sigma, but reported: how far the held translation's error turns the rotation.
   EXPECT_DOUBLE_EQ(weighted.uncertainty.held_translation_rad_per_m,

@@ -33,9 +33,11 @@ FrameTerms frame_terms(int n) {
   return t;
 }
 
-TEST(UncertaintyTest, ManyFramesAreGroupedIntoContiguousBlocks) {
+TEST(UncertaintyTest, FrameGroupingPutsManyFramesIntoContiguousBlocks) {
   const std::vector<FrameTerms> terms(20, frame_terms(10));
-  const auto grouped = refine::terms_without_each_group(terms, refine::UncertaintyOptions{});
+  refine::UncertaintyOptions options;
+  options.grouping = refine::Grouping::kFrames;
+  const auto grouped = refine::terms_without_each_group(terms, options);
   EXPECT_EQ(grouped.grouping, refine::Grouping::kFrames);
   ASSERT_EQ(grouped.without_group.size(), 8U);
   size_t left_out = 0;
@@ -47,10 +49,44 @@ TEST(UncertaintyTest, ManyFramesAreGroupedIntoContiguousBlocks) {
   EXPECT_EQ(left_out, 20U);  // every frame is left out exactly once
 }
 
-TEST(UncertaintyTest, FewFramesAreCutIntoStripsOfEqualShares) {
+TEST(UncertaintyTest, EachSectorOfTheViewIsLeftOutOfEveryFrame) {
+  // Three frames, their samples spread over different parts of the view: the sectors are
+  // equal shares of all their samples, and every group keeps every frame.
+  std::vector<FrameTerms> terms(3, frame_terms(80));
+  for (auto& p : terms[1].edge_points) p.x() += 5.04;  // no two samples at one azimuth
+  for (auto& p : terms[2].edge_points) p.x() -= 0.03;
+  terms[2].edge_points.resize(40);
+  terms[2].edge_weights.resize(40);
+  terms[2].edge_orientation.resize(40);
+  const auto grouped = refine::terms_without_each_group(terms, refine::UncertaintyOptions{});
+  EXPECT_EQ(grouped.grouping, refine::Grouping::kSectors);
+  ASSERT_EQ(grouped.without_group.size(), 8U);
+  size_t left_out = 0;
+  std::array<size_t, 3> per_frame{};
+  for (const auto& kept : grouped.without_group) {
+    ASSERT_EQ(kept.size(), 3U);
+    size_t edges = 0;
+    for (size_t f = 0; f < 3; ++f) {
+      edges += kept[f].edge_points.size();
+      per_frame[f] += terms[f].edge_points.size() - kept[f].edge_points.size();
+    }
+    EXPECT_EQ(edges, 200U - 25U);  // an eighth of the 200 samples in each sector
+    left_out += 200 - edges;
+  }
+  EXPECT_EQ(left_out, 200U);  // every sample is left out exactly once
+  EXPECT_EQ(per_frame[0], 80U);
+  EXPECT_EQ(per_frame[1], 80U);
+  EXPECT_EQ(per_frame[2], 40U);
+  // Frame grouping falls back to sectors below its frame count.
+  refine::UncertaintyOptions frames;
+  frames.grouping = refine::Grouping::kFrames;
+  EXPECT_EQ(refine::terms_without_each_group(terms, frames).grouping, refine::Grouping::kSectors);
+}
+
+TEST(UncertaintyTest, OneFrameIsCutIntoSectorsOfEqualShares) {
   const std::vector<FrameTerms> terms(1, frame_terms(800));
   const auto grouped = refine::terms_without_each_group(terms, refine::UncertaintyOptions{});
-  EXPECT_EQ(grouped.grouping, refine::Grouping::kImageStrips);
+  EXPECT_EQ(grouped.grouping, refine::Grouping::kSectors);
   ASSERT_EQ(grouped.without_group.size(), 8U);
   size_t edges_left_out = 0, returns_left_out = 0;
   for (const auto& kept : grouped.without_group) {
@@ -65,10 +101,6 @@ TEST(UncertaintyTest, FewFramesAreCutIntoStripsOfEqualShares) {
   }
   EXPECT_EQ(edges_left_out, 800U);
   EXPECT_EQ(returns_left_out, 800U);
-  // Two frames: four strips each.
-  const auto two = refine::terms_without_each_group(std::vector<FrameTerms>(2, frame_terms(80)),
-                                                    refine::UncertaintyOptions{});
-  EXPECT_EQ(two.without_group.size(), 8U);
 }
 
 TEST(UncertaintyTest, TheGaussNewtonStepSolvesTheFreeComponentsAndHoldsTheOthers) {
@@ -85,17 +117,31 @@ TEST(UncertaintyTest, TheGaussNewtonStepSolvesTheFreeComponentsAndHoldsTheOthers
   EXPECT_EQ(refine::gauss_newton_step(e, kAllFree)[0], 0.0);
 }
 
-TEST(UncertaintyTest, TheFloorIsAFractionOfAPixelAtTheMedianRange) {
+TEST(UncertaintyTest, TheFloorIsAFractionOfAPixelAtTheRmsInverseRange) {
   std::vector<FrameTerms> terms(2, frame_terms(0));
   Eigen::Matrix3d K;
   K << 500, 0, 320, 0, 500, 240, 0, 0, 1;
   for (auto& t : terms) t.camera = camera::Camera::pinhole(K, 640, 480);
-  for (const double r : {4.0, 8.0, 30.0}) terms[0].edge_points.emplace_back(0.0, 0.0, r);
+  for (const double r : {4.0, 8.0, 30.0}) {
+    terms[0].edge_points.emplace_back(0.0, 0.0, r);
+    terms[0].edge_weights.push_back(1.0);
+  }
   terms[1].edge_points.emplace_back(0.0, 6.0, 8.0);  // range 10
+  terms[1].edge_weights.push_back(0.5);
   const auto floor = refine::localisation_floor(terms, 0.25);
   EXPECT_DOUBLE_EQ(floor.range_m, 10.0);  // the median of 4, 8, 10, 30 (the upper one)
+  // 1 / sqrt(mean(1 / r^2)), the sample of range 10 weighing half.
+  const double inverse_square = (1.0 / 16 + 1.0 / 64 + 1.0 / 900 + 0.5 / 100) / 3.5;
+  EXPECT_DOUBLE_EQ(floor.translation_range_m, 1.0 / std::sqrt(inverse_square));
+  EXPECT_LT(floor.translation_range_m, 7.0);  // the near samples decide a translation
   EXPECT_DOUBLE_EQ(floor.rotation_rad, 0.25 / 500.0);
-  EXPECT_DOUBLE_EQ(floor.translation_m, 0.25 * 10.0 / 500.0);
+  EXPECT_DOUBLE_EQ(floor.translation_m, 0.25 * floor.translation_range_m / 500.0);
+  // Without edge samples, the NID returns, each weighing 1.
+  std::vector<FrameTerms> returns(1, frame_terms(0));
+  returns[0].camera = terms[0].camera;
+  for (const double r : {5.0, 10.0}) returns[0].nid_points.emplace_back(0.0, 0.0, r);
+  EXPECT_DOUBLE_EQ(refine::localisation_floor(returns, 0.25).translation_range_m,
+                   1.0 / std::sqrt((1.0 / 25 + 1.0 / 100) / 2));
 }
 
 TEST(UncertaintyTest, TheSigmaIsTheJackknifesWithTheFloorAndNeedsACovariance) {

@@ -11,22 +11,53 @@ namespace calibformer::refine {
 namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
 
-/// Why the sigma is too coarse for the thresholds; empty when it is fine.
-std::string coarse_sigma(const CheckResult& c, const CheckOptions& o) {
-  const double r_limit = o.max_sigma_share * o.drift_r_deg;
+/// Why the rotation's sigma is too coarse for its threshold; empty when it is fine.
+std::string coarse_rotation(const CheckResult& c, const CheckOptions& o) {
+  const double limit = o.max_sigma_share * o.drift_r_deg;
   const double r = c.sigma_r_rad.maxCoeff() * kRadToDeg;
-  if (!(r <= r_limit)) {
-    return str("the rotation's 1-sigma reaches ", r, " deg, more than ", r_limit,
-               " deg: the frames cannot tell a drift of ", o.drift_r_deg, " deg from none");
-  }
+  if (r <= limit) return {};
+  return str("the rotation's 1-sigma reaches ", r, " deg, more than ", limit,
+             " deg: the frames cannot tell a drift of ", o.drift_r_deg, " deg from none");
+}
+
+/// Why the translation's sigma is too coarse for its threshold; empty when it is fine or the
+/// translation was not refined.
+std::string coarse_translation(const CheckResult& c, const CheckOptions& o) {
   if (!c.translation_checked) return {};
-  const double t_limit = o.max_sigma_share * o.drift_t_cm;
+  const double limit = o.max_sigma_share * o.drift_t_cm;
   const double t = c.sigma_t_m.maxCoeff() * 100.0;
-  if (!(t <= t_limit)) {
-    return str("the translation's 1-sigma reaches ", t, " cm, more than ", t_limit,
-               " cm: the frames cannot tell a drift of ", o.drift_t_cm, " cm from none");
+  if (t <= limit) return {};
+  return str("the translation's 1-sigma reaches ", t, " cm, more than ", limit,
+             " cm: the frames cannot tell a drift of ", o.drift_t_cm, " cm from none");
+}
+
+/// The verdict of a determined refinement that moved: a drift is called on each part whose
+/// sigma can tell it (a drift the rotation shows is one, however coarse the translation);
+/// without a drift, a part too coarse to rule one out leaves it undetermined.
+void judge_deviation(const CheckOptions& o, CheckResult* c) {
+  const std::string rotation_coarse = coarse_rotation(*c, o);
+  const std::string translation_coarse = coarse_translation(*c, o);
+  const double r_deg = c->deviation_r_geodesic_rad * kRadToDeg;
+  const double t_cm = c->deviation_t_norm_m * 100.0;
+  const bool rotation_drift = rotation_coarse.empty() && r_deg > o.drift_r_deg;
+  const bool translation_drift =
+      c->translation_checked && translation_coarse.empty() && t_cm > o.drift_t_cm;
+  if (rotation_drift || translation_drift) {
+    c->verdict = Verdict::kDrifted;
+    c->reason = str("the best alignment lies ", t_cm, " cm / ", r_deg,
+                    " deg from the calibration (thresholds ", o.drift_t_cm, " cm / ", o.drift_r_deg,
+                    " deg)");
+    return;
   }
-  return {};
+  if (!rotation_coarse.empty() || !translation_coarse.empty()) {
+    c->verdict = Verdict::kUndetermined;
+    c->reason = rotation_coarse.empty() ? translation_coarse : rotation_coarse;
+    return;
+  }
+  c->verdict = Verdict::kOk;
+  c->reason =
+      str("the best alignment lies ", t_cm, " cm / ", r_deg, " deg from the calibration, within ",
+          o.drift_t_cm, " cm / ", o.drift_r_deg, " deg");
 }
 }  // namespace
 
@@ -90,24 +121,7 @@ CheckResult assess_check(const RefineResult& r, bool translation_refined, const 
     c.reason = "nothing near the calibration scores higher than it";
     return c;
   }
-  c.reason = coarse_sigma(c, o);
-  if (!c.reason.empty()) {
-    c.verdict = Verdict::kUndetermined;
-    return c;
-  }
-  const double r_deg = c.deviation_r_geodesic_rad * kRadToDeg;
-  const double t_cm = c.deviation_t_norm_m * 100.0;
-  if (r_deg > o.drift_r_deg || (translation_refined && t_cm > o.drift_t_cm)) {
-    c.verdict = Verdict::kDrifted;
-    c.reason = str("the best alignment lies ", t_cm, " cm / ", r_deg,
-                   " deg from the calibration (thresholds ", o.drift_t_cm, " cm / ", o.drift_r_deg,
-                   " deg)");
-    return c;
-  }
-  c.verdict = Verdict::kOk;
-  c.reason =
-      str("the best alignment lies ", t_cm, " cm / ", r_deg, " deg from the calibration, within ",
-          o.drift_t_cm, " cm / ", o.drift_r_deg, " deg");
+  judge_deviation(o, &c);
   return c;
 }
 

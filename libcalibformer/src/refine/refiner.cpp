@@ -480,6 +480,7 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames,
   u.floor_translation_m = floor.translation_m;
   u.floor_rotation_rad = floor.rotation_rad;
   u.edge_range_m = floor.range_m;
+  u.translation_range_m = floor.translation_range_m;
   if (!options.estimate_translation) {
     u.covariance_translation_m = u.jackknife_translation_m = Eigen::Vector3d::Constant(NAN);
     u.held_translation_rad_per_m = floor.range_m > 0.0 ? 1.0 / floor.range_m : 0.0;

@@ -222,6 +222,7 @@ ordered_json uncertainty_json(const RefineResult& r) {
   j["floor_cm"] = u.floor_translation_m * 100.0;
   j["floor_deg"] = u.floor_rotation_rad * kRadToDeg;
   j["edge_range_m"] = u.edge_range_m;
+  j["translation_range_m"] = u.translation_range_m;
   if (u.held_translation_rad_per_m > 0.0) {
     j["held_translation_deg_per_cm"] = u.held_translation_rad_per_m * kRadToDeg / 100.0;
   }

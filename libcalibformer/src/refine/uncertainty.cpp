@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <Eigen/QR>
 
@@ -65,25 +66,25 @@ GroupedTerms frame_groups(const std::vector<FrameTerms>& terms, int groups) {
   return out;
 }
 
-/// Groups of image strips: each frame cut into ceil(groups / N) strips of equal edge samples
-/// (of its NID returns where it has no edge sample).
-GroupedTerms strip_groups(const std::vector<FrameTerms>& terms, int groups) {
+/// Groups of sectors of the view: the `groups` - 1 azimuth bounds cut every frame's edge
+/// samples (its NID returns where no frame has any) into sectors of equal shares of them all,
+/// and group s leaves out sector s of every frame.
+GroupedTerms sector_groups(const std::vector<FrameTerms>& terms, int groups) {
   GroupedTerms out;
-  out.grouping = Grouping::kImageStrips;
-  const int n = static_cast<int>(terms.size());
-  const int strips = std::max(2, (groups + n - 1) / n);
-  for (size_t f = 0; f < terms.size(); ++f) {
-    const auto& points = terms[f].edge_points.empty() ? terms[f].nid_points : terms[f].edge_points;
-    std::vector<double> keys;
-    keys.reserve(points.size());
-    for (const auto& p : points) keys.push_back(strip_key(p));
-    const std::vector<double> bounds = strip_bounds(std::move(keys), strips);
-    if (bounds.empty()) continue;  // nothing to cut
-    for (int s = 0; s < strips; ++s) {
-      std::vector<FrameTerms> kept = terms;
-      kept[f] = without_strip(terms[f], bounds, s);
-      out.without_group.push_back(std::move(kept));
-    }
+  out.grouping = Grouping::kSectors;
+  const bool any_edges = std::any_of(terms.begin(), terms.end(),
+                                     [](const FrameTerms& t) { return !t.edge_points.empty(); });
+  std::vector<double> keys;
+  for (const auto& t : terms) {
+    for (const auto& p : any_edges ? t.edge_points : t.nid_points) keys.push_back(strip_key(p));
+  }
+  const std::vector<double> bounds = strip_bounds(std::move(keys), groups);
+  if (bounds.empty()) return out;  // nothing to cut
+  for (int s = 0; s < groups; ++s) {
+    std::vector<FrameTerms> kept;
+    kept.reserve(terms.size());
+    for (const auto& t : terms) kept.push_back(without_strip(t, bounds, s));
+    out.without_group.push_back(std::move(kept));
   }
   return out;
 }
@@ -104,16 +105,17 @@ void UncertaintyOptions::validate() const {
 }
 
 std::string grouping_name(Grouping grouping) {
-  return grouping == Grouping::kFrames ? "frames" : "image strips";
+  return grouping == Grouping::kFrames ? "frames" : "sectors";
 }
 
 GroupedTerms terms_without_each_group(const std::vector<FrameTerms>& terms,
                                       const UncertaintyOptions& options) {
   options.validate();
-  if (terms.size() >= static_cast<size_t>(options.min_frames_for_frame_groups)) {
+  if (options.grouping == Grouping::kFrames &&
+      terms.size() >= static_cast<size_t>(options.min_frames_for_frame_groups)) {
     return frame_groups(terms, options.groups);
   }
-  return strip_groups(terms, options.groups);
+  return sector_groups(terms, options.groups);
 }
 
 Vector6d gauss_newton_step(const NormalEquations& e, const std::array<bool, 6>& free) {
@@ -150,27 +152,46 @@ Matrix6d jackknife_covariance(const std::vector<Vector6d>& steps) {
   return cov * ((g - 1.0) / g);
 }
 
+namespace {
+
+/// The ranges of the samples that the floor stands on, with their weights: the edge samples,
+/// or the NID returns (weight 1) where there is no edge sample.
+std::vector<std::pair<double, double>> floor_samples(const std::vector<FrameTerms>& terms) {
+  std::vector<std::pair<double, double>> out;
+  for (const auto& t : terms) {
+    for (size_t i = 0; i < t.edge_points.size(); ++i) {
+      out.emplace_back(t.edge_points[i].norm(), t.edge_weights[i]);
+    }
+  }
+  if (!out.empty()) return out;
+  for (const auto& t : terms) {
+    for (const auto& p : t.nid_points) out.emplace_back(p.norm(), 1.0);
+  }
+  return out;
+}
+
+}  // namespace
+
 LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, double floor_px) {
   LocalisationFloor out;
   if (terms.empty()) return out;
-  std::vector<double> ranges;
   double fx = 0.0;
-  for (const auto& t : terms) {
-    fx += t.camera.fx() / static_cast<double>(terms.size());
-    for (const auto& p : t.edge_points) ranges.push_back(p.norm());
+  for (const auto& t : terms) fx += t.camera.fx() / static_cast<double>(terms.size());
+  std::vector<std::pair<double, double>> samples = floor_samples(terms);
+  double weight = 0.0, inverse_square = 0.0;
+  for (const auto& [range, w] : samples) {
+    if (range <= 0.0) continue;
+    weight += w;
+    inverse_square += w / (range * range);
   }
-  if (ranges.empty()) {
-    for (const auto& t : terms) {
-      for (const auto& p : t.nid_points) ranges.push_back(p.norm());
-    }
-  }
-  if (!ranges.empty()) {
-    auto mid = ranges.begin() + static_cast<std::ptrdiff_t>(ranges.size() / 2);
-    std::nth_element(ranges.begin(), mid, ranges.end());
-    out.range_m = *mid;
+  if (weight > 0.0) out.translation_range_m = 1.0 / std::sqrt(inverse_square / weight);
+  if (!samples.empty()) {
+    auto mid = samples.begin() + static_cast<std::ptrdiff_t>(samples.size() / 2);
+    std::nth_element(samples.begin(), mid, samples.end());
+    out.range_m = mid->first;
   }
   out.rotation_rad = floor_px / fx;
-  out.translation_m = floor_px * out.range_m / fx;
+  out.translation_m = floor_px * out.translation_range_m / fx;
   return out;
 }
 

@@ -3,13 +3,15 @@
 /// started at the calibration (docs/check.md).
 ///
 /// The deviation is E = T_refined * T_checked^-1: its translation per camera axis and its Euler
-/// angles (frames.md), with the refinement's 1-sigma per axis. The verdict:
-/// - `undetermined`: the frames do not determine the pose (refine/determinacy.h), or the
-///   1-sigma of some rotation axis exceeds `max_sigma_share` of `drift_r_deg` (of some
-///   translation axis, of `drift_t_cm`, where the translation was refined): the data cannot
-///   tell a drift of the threshold's size from none;
-/// - `drifted`: the rotation's geodesic angle exceeds `drift_r_deg`, or the translation's norm
-///   exceeds `drift_t_cm` (where refined);
+/// angles (frames.md), with the refinement's 1-sigma per axis. A part (rotation, translation)
+/// can tell a drift when the 1-sigma of each of its axes is at most `max_sigma_share` of its
+/// threshold (`drift_r_deg`, `drift_t_cm`); the translation counts only where it was refined.
+/// The verdict:
+/// - `drifted`: a part that can tell a drift exceeds its threshold (the rotation's geodesic
+///   angle, the translation's norm), whatever the other part could tell;
+/// - `undetermined`: the frames do not determine the pose (refine/determinacy.h), or, with no
+///   drift seen, a part cannot tell one: the data cannot tell a drift of the threshold's size
+///   from none;
 /// - `ok` otherwise, and where the refinement kept the start (nothing scored higher).
 /// The thresholds allow for the systematic distance between the refinement's optimum and a
 /// reference calibration: about 0.2 deg (geodesic) and 2-3 cm on real drives (KITTI-360, KITTI

@@ -5,29 +5,37 @@
 /// The Gauss-Newton covariance assumes independent residuals. Edge samples are not: the
 /// samples of one wall, one pole or one frame err together, so the covariance of tens of
 /// thousands of samples is far too small where a few structures decide the pose. The jackknife
-/// measures instead how far the estimate moves when one group of the data is left out:
-/// - groups are contiguous blocks of frames (`groups` of them) when there are at least
-///   `min_frames_for_frame_groups` frames, so that neighbouring frames, which see the same
-///   structures, fall into one group;
-/// - with fewer frames, each frame is cut into vertical strips of its image (equal shares of
-///   its edge samples, by azimuth in the camera frame), ceil(groups / frames) strips a frame.
-/// Each group's estimate is one Gauss-Newton step from the full solution on the problem
-/// without the group: d_g = -H_g^+ b_g, with H_g = J_g^T J_g and b_g = J_g^T r_g (J_g, r_g the
-/// Jacobian and residuals without the group, at the solution), over the free components. The
-/// jackknife covariance is (G - 1) / G * sum_g (d_g - mean d)(d_g - mean d)^T.
-/// A bias common to all frames is invisible to any resampling of them: the edge samples are
+/// measures instead how far the estimate moves when one group of the data is left out. The
+/// groups (UncertaintyOptions::grouping):
+/// - sectors (the default): the camera's view is cut into `groups` vertical sectors of equal
+///   shares of the edge samples (by azimuth in the camera frame), and each group is one sector
+///   of every frame. The frames of a drive see the same walls, poles and cars from a few metres
+///   apart, so leaving out frames leaves every structure in; leaving out a sector leaves out
+///   the structures in it, and measures how far the estimate depends on which structures
+///   decide it. On a real drive this is 2-5 times the spread over frames, on synthetic streets
+///   about the same (docs/experiments/refine_sigma.md);
+/// - frames: contiguous blocks of frames when there are at least `min_frames_for_frame_groups`
+///   frames (sectors below it).
+/// Each group's estimate is the finest stage re-solved without the group (or, with `resolve`
+/// off, one Gauss-Newton step from the full solution: d_g = -H_g^+ b_g, with H_g = J_g^T J_g and
+/// b_g = J_g^T r_g at the solution, over the free components). The jackknife covariance is
+/// (G - 1) / G * sum_g (d_g - mean d)(d_g - mean d)^T.
+/// A bias common to all the data is invisible to any resampling of it: the edge samples are
 /// the returns next to a depth step, not the step, and the image's edges are found to a
 /// fraction of a pixel. The 1-sigma therefore adds, in quadrature, a localisation floor of
-/// `floor_px` pixels: floor_px / fx about each axis, and floor_px * r / fx along each, r the
-/// median range of the edge samples. The reported 1-sigma of each axis is
+/// `floor_px` pixels: floor_px / fx about each axis, and floor_px * r_t / fx along each. A
+/// translation dt moves a sample at range r by fx * dt / r pixels, so the samples weigh in on
+/// the translation as 1 / r^2, and r_t is the range of that weighting, the RMS-inverse range
+/// 1 / sqrt(mean(1 / r^2)) of the edge samples (weighted as in the objective). The reported
+/// 1-sigma of each axis is
 ///   sqrt(jackknife^2 + floor^2)
 /// (the covariance's in place of the jackknife's where the jackknife could not run), and not
 /// known where the covariance is not (no more residuals than unknowns). With the translation
 /// held (below three frames) the rotation's sigma is conditional on it: an error dt of the held
-/// translation turns the rotation by up to about dt / r, which no resampling of the frames can
-/// see; `held_translation_rad_per_m` reports that rate. The covariance alone
-/// is no honest sigma: on synthetic drives it is 5-8 times the error for 16- and 32-beam
-/// scans and half of it for 64-beam ones (docs/experiments/refine_sigma.md).
+/// translation turns the rotation by up to about dt / r, r the median range of the samples,
+/// which no resampling of the frames can see; `held_translation_rad_per_m` reports that rate.
+/// The covariance alone is no honest sigma: on synthetic drives it is 5-8 times the error for
+/// 16- and 32-beam scans and half of it for 64-beam ones (docs/experiments/refine_sigma.md).
 #include <array>
 #include <cmath>
 #include <string>
@@ -42,36 +50,40 @@ namespace calibformer::refine {
 
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
+/// How the jackknife groups the data (see the file comment).
+enum class Grouping { kSectors, kFrames };
+std::string grouping_name(Grouping grouping);
+
 struct UncertaintyOptions {
   bool jackknife = true;  ///< false: the covariance alone
   /// Each group's estimate: a re-solve of the finest stage without the group (true), or one
   /// Gauss-Newton step from the full solution (false).
   bool resolve = true;
   int groups = 8;  ///< groups of the jackknife
-  /// From this many frames the groups are blocks of frames, below it strips of the images.
+  /// Sectors of the view across every frame, or blocks of frames: measured on four LiDARs'
+  /// synthetic drives and on the KITTI-360 halves, the sectors cover the real drive too.
+  Grouping grouping = Grouping::kSectors;
+  /// With Grouping::kFrames, from this many frames the groups are blocks of frames, below it
+  /// sectors.
   int min_frames_for_frame_groups = 4;
-  /// The localisation floor in pixels of the finest stage (see the file comment): measured on
-  /// 20 synthetic drives of four LiDARs, it brings the share of true errors within 2 sigma to
-  /// 90 % with the median sigma 1.2-1.6 times the median error.
+  /// The localisation floor in pixels of the finest stage (see the file comment): a quarter
+  /// pixel, with the sector jackknife, covers 92-98 % of the true errors on 80 synthetic drives
+  /// of four LiDARs, the median sigma 1.3-2.3 times the median error.
   double floor_px = 0.25;
   /// @throws ConfigError naming the field.
   void validate() const;
 };
 
-/// How the data was grouped: blocks of frames or strips of the images.
-enum class Grouping { kFrames, kImageStrips };
-std::string grouping_name(Grouping grouping);
-
 /// The terms of a stage less one group each (UncertaintyOptions), and how they were grouped.
 struct GroupedTerms {
-  Grouping grouping = Grouping::kFrames;
+  Grouping grouping = Grouping::kSectors;
   std::vector<std::vector<FrameTerms>> without_group;  ///< one entry per group
 };
 
 /// The estimates behind a refinement's 1-sigma, per camera axis (NaN where not known).
 struct Uncertainty {
   bool jackknife = false;  ///< the jackknife ran
-  Grouping grouping = Grouping::kFrames;
+  Grouping grouping = Grouping::kSectors;
   int groups = 0;
   Eigen::Vector3d covariance_translation_m = Eigen::Vector3d::Constant(NAN);
   Eigen::Vector3d covariance_rotation_rad = Eigen::Vector3d::Constant(NAN);
@@ -79,7 +91,8 @@ struct Uncertainty {
   Eigen::Vector3d jackknife_rotation_rad = Eigen::Vector3d::Constant(NAN);
   double floor_translation_m = 0.0;  ///< the localisation floor (UncertaintyOptions::floor_px)
   double floor_rotation_rad = 0.0;
-  double edge_range_m = 0.0;  ///< the median range of the edge samples behind it
+  double edge_range_m = 0.0;         ///< the median range of the edge samples behind it
+  double translation_range_m = 0.0;  ///< their RMS-inverse range, the translation floor's
   /// With the translation held: how far an error of the held translation turns the rotation,
   /// about 1 / edge_range_m [rad per m]. The sigma does not include it (the held translation's
   /// error is not known to the refinement); 0 when the translation was refined.
@@ -87,13 +100,14 @@ struct Uncertainty {
   double seconds = 0.0;
 };
 
-/// The localisation floor of a stage's terms: floor_px / fx and floor_px * r / fx, fx the
-/// frames' mean focal length and r the median range of their edge samples (of their NID
-/// returns where they have none).
+/// The localisation floor of a stage's terms: floor_px / fx and floor_px * r_t / fx, fx the
+/// frames' mean focal length and r_t the RMS-inverse range of their edge samples, weighted as
+/// in the objective (of their NID returns, unweighted, where they have none).
 struct LocalisationFloor {
   double rotation_rad = 0.0;
   double translation_m = 0.0;
-  double range_m = 0.0;
+  double range_m = 0.0;              ///< the median range of the samples
+  double translation_range_m = 0.0;  ///< r_t
 };
 LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, double floor_px);
 
