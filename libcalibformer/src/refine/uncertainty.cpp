@@ -12,7 +12,7 @@
 namespace calibformer::refine {
 namespace {
 
-/// A point's key for the image strips: its azimuth in the camera frame (x / z grows left to
+/// A point's key for the sectors of the view: its azimuth in the camera frame (x / z grows left to
 /// right across the image for points in front of the camera).
 double strip_key(const Eigen::Vector3d& p) { return std::atan2(p.x(), p.z()); }
 
@@ -46,6 +46,22 @@ FrameTerms without_strip(const FrameTerms& terms, const std::vector<double>& bou
     if (strip_of(strip_key(terms.nid_points[i]), bounds) == strip) continue;
     out.nid_points.push_back(terms.nid_points[i]);
     out.nid_intensity.push_back(terms.nid_intensity[i]);
+  }
+  return out;
+}
+
+/// The ranges of the samples that the floor stands on, with their weights: the edge samples,
+/// or the NID returns (weight 1) where there is no edge sample.
+std::vector<std::pair<double, double>> floor_samples(const std::vector<FrameTerms>& terms) {
+  std::vector<std::pair<double, double>> out;
+  for (const auto& t : terms) {
+    for (size_t i = 0; i < t.edge_points.size(); ++i) {
+      out.emplace_back(t.edge_points[i].norm(), t.edge_weights[i]);
+    }
+  }
+  if (!out.empty()) return out;
+  for (const auto& t : terms) {
+    for (const auto& p : t.nid_points) out.emplace_back(p.norm(), 1.0);
   }
   return out;
 }
@@ -151,26 +167,6 @@ Matrix6d jackknife_covariance(const std::vector<Vector6d>& steps) {
   for (const auto& s : steps) cov += (s - mean) * (s - mean).transpose();
   return cov * ((g - 1.0) / g);
 }
-
-namespace {
-
-/// The ranges of the samples that the floor stands on, with their weights: the edge samples,
-/// or the NID returns (weight 1) where there is no edge sample.
-std::vector<std::pair<double, double>> floor_samples(const std::vector<FrameTerms>& terms) {
-  std::vector<std::pair<double, double>> out;
-  for (const auto& t : terms) {
-    for (size_t i = 0; i < t.edge_points.size(); ++i) {
-      out.emplace_back(t.edge_points[i].norm(), t.edge_weights[i]);
-    }
-  }
-  if (!out.empty()) return out;
-  for (const auto& t : terms) {
-    for (const auto& p : t.nid_points) out.emplace_back(p.norm(), 1.0);
-  }
-  return out;
-}
-
-}  // namespace
 
 LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, double floor_px) {
   LocalisationFloor out;

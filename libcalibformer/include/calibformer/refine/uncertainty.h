@@ -67,8 +67,9 @@ struct UncertaintyOptions {
   /// sectors.
   int min_frames_for_frame_groups = 4;
   /// The localisation floor in pixels of the finest stage (see the file comment): a quarter
-  /// pixel, with the sector jackknife, covers 92-98 % of the true errors on 80 synthetic drives
-  /// of four LiDARs, the median sigma 1.3-2.3 times the median error.
+  /// pixel, with the sector jackknife, covers 93 % of the rotation's true errors and 97-99 % of
+  /// the translation's on 160 synthetic drives of four LiDARs, the median sigma 1.4-2.2 times
+  /// the median error.
   double floor_px = 0.25;
   /// @throws ConfigError naming the field.
   void validate() const;
