@@ -20,12 +20,20 @@ option(CALIBFORMER_WERROR "Treat warnings as errors" OFF)
 option(CALIBFORMER_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(CALIBFORMER_USE_NCCL "Data-parallel training on CUDA through NCCL (needs nccl.h)" OFF)
 option(CALIBFORMER_USE_CCACHE "Compile through ccache when it is installed" ON)
+option(CALIBFORMER_UNITY_BUILD
+       "Compile each target's sources in batches (a fresh build in half the time); OFF compiles each source alone, for a short edit-compile loop"
+       ON)
+set(CALIBFORMER_UNITY_BATCH_SIZE 8 CACHE STRING "Sources per batch of the unity build")
 option(CALIBFORMER_BUILD_FUZZERS
        "Build the libFuzzer targets (clang only; instruments all calibformer code)" OFF)
 set(CALIBFORMER_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with paper/ and realdata/ (read-only test data)")
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
+if(CALIBFORMER_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${CALIBFORMER_UNITY_BATCH_SIZE})
+endif()
 include(CalibformerWarnings)
 include(CalibformerCcache)
 include(CalibformerFuzzing)

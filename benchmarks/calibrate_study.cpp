@@ -20,6 +20,7 @@
 
 #include "calibformer/calibrate/calibrate.h"
 #include "calibformer/core/order_stats.h"
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/perturbation.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/kitti_calib.h"
@@ -30,7 +31,6 @@ using namespace calibformer;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using core::median;
-constexpr double kDegToRad = M_PI / 180.0;
 
 double since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();

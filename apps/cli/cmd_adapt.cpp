@@ -10,6 +10,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 #include "calibformer/model/weights.h"
 #include "calibformer/tensor/device.h"
 #include "calibformer/train/adapt.h"
@@ -24,7 +25,6 @@
 
 namespace calibformer::cli {
 namespace {
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 struct AdaptArgs {
   CommonOptions common;

@@ -9,6 +9,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 #include "calibformer/refine/check.h"
 
 #include "commands.h"
@@ -18,7 +19,6 @@
 namespace calibformer::cli {
 namespace {
 using nlohmann::ordered_json;
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 struct CheckArgs {
   CheckArgs() { refine.hops = "off"; }  // starting at a calibration, the seven starts suffice

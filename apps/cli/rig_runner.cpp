@@ -12,6 +12,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/json_rows.h"
@@ -23,7 +24,6 @@ namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 
 namespace {
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 /// The per-camera error block of a run with a known truth (--perturb-*), else null.
 ordered_json truth_json(const refine::RefineRun& run) {

@@ -14,13 +14,12 @@
 
 #include <opencv2/core.hpp>
 
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/refiner.h"
 
 namespace calibformer::study {
-
-constexpr double kDegToRad = M_PI / 180.0;
 
 /// A deviation range: per-axis bounds of the translation [cm] and the rotation [deg].
 struct Range {

@@ -7,12 +7,12 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/refine/update.h"
 
 namespace calibformer::calibrate {
 namespace {
-constexpr double kDeg = M_PI / 180.0;
 
 geometry::Pose truth() {
   return geometry::pose_from_rt(geometry::rotation_from_euler({-1.55, 0.02, -1.57}),
@@ -42,7 +42,8 @@ double error_score(const geometry::Pose& T) {
 }
 
 TEST(FusionTest, TwentyPercentOutliersFiveDegreesOffStayWithinOnePointTwoTimesTheCleanError) {
-  const Eigen::Vector3d sigma_m(0.02, 0.02, 0.02), sigma_rad(0.2 * kDeg, 0.2 * kDeg, 0.2 * kDeg);
+  const Eigen::Vector3d sigma_m(0.02, 0.02, 0.02),
+      sigma_rad(0.2 * kDegToRad, 0.2 * kDegToRad, 0.2 * kDegToRad);
   double clean_total = 0.0, dirty_total = 0.0, plain_total = 0.0;
   for (uint32_t trial = 0; trial < 20; ++trial) {
     auto frames = noisy(20, sigma_m, sigma_rad, trial);
@@ -52,7 +53,7 @@ TEST(FusionTest, TwentyPercentOutliersFiveDegreesOffStayWithinOnePointTwoTimesTh
     for (int i = 0; i < 4; ++i) {  // 4 of 20 frames: 5 deg off about a random axis
       const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
       refine::Vector6d xi;
-      xi << 0.0, 0.0, 0.0, 5.0 * kDeg * axis;
+      xi << 0.0, 0.0, 0.0, 5.0 * kDegToRad * axis;
       frames[static_cast<size_t>(5 * i)] =
           refine::apply_update(xi, frames[static_cast<size_t>(5 * i)]);
     }
@@ -69,7 +70,8 @@ TEST(FusionTest, TwentyPercentOutliersFiveDegreesOffStayWithinOnePointTwoTimesTh
 }
 
 TEST(FusionTest, RecoversAKnownSpreadPerAxis) {
-  const Eigen::Vector3d sigma_m(0.01, 0.03, 0.05), sigma_rad(0.1 * kDeg, 0.3 * kDeg, 0.5 * kDeg);
+  const Eigen::Vector3d sigma_m(0.01, 0.03, 0.05),
+      sigma_rad(0.1 * kDegToRad, 0.3 * kDegToRad, 0.5 * kDegToRad);
   const auto r = fuse_estimates(noisy(400, sigma_m, sigma_rad, 7));
   EXPECT_EQ(r.inliers,
             400 - static_cast<int64_t>(std::count(r.outlier.begin(), r.outlier.end(), 1)));

@@ -19,6 +19,7 @@
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 
 namespace calibformer {
 namespace {
@@ -28,7 +29,6 @@ using camera::LensModel;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
-constexpr double kDeg = M_PI / 180.0;
 /// Round trips reach the pixel to this; beyond 1000 px from the principal point (pinhole and
 /// radtan near 90 deg) it is relative, as double precision there is 1e-16 of the coordinate.
 constexpr double kPixelTol = 1e-9;
@@ -188,7 +188,7 @@ class CameraModelTest : public ::testing::TestWithParam<NamedCamera> {
   /// Up to where the samples go: pinhole and radtan stop at 89 deg, where pixels are still
   /// representable, the others at their limit.
   double sample_limit() const {
-    return cam().model() == LensModel::kPinhole ? 89 * kDeg : cam().max_angle_rad();
+    return cam().model() == LensModel::kPinhole ? 89 * kDegToRad : cam().max_angle_rad();
   }
 };
 
@@ -270,12 +270,13 @@ TEST_P(CameraModelTest, RejectsPointsOutsideTheFieldOfView) {
   EXPECT_FALSE(cam().in_field_of_view(Eigen::Vector3d(0, 0, -3)));
   const double limit = cam().max_angle_rad();
   for (int a = 0; a < 36; ++a) {
-    const double phi = a * 10 * kDeg;
+    const double phi = a * 10 * kDegToRad;
     EXPECT_TRUE(cam().in_field_of_view(4.0 * direction(limit * (1 - 1e-9), phi)));
     if (limit >= M_PI) continue;
     for (const double beyond : {limit + 1e-7, limit + 0.5 * (M_PI - limit)}) {
       const Eigen::Vector3d p = 4.0 * direction(beyond, phi);
-      EXPECT_FALSE(cam().project(p, &uv)) << beyond / kDeg << " deg, azimuth " << phi / kDeg;
+      EXPECT_FALSE(cam().project(p, &uv))
+          << beyond / kDegToRad << " deg, azimuth " << phi / kDegToRad;
       EXPECT_FALSE(cam().in_field_of_view(p));
       Eigen::Matrix<double, 2, 3> j;
       EXPECT_FALSE(cam().project(p, &uv, &j));
@@ -334,8 +335,8 @@ TEST_P(CameraModelTest, ImageAngleBoundsEveryPixelAndNothingBeyondItLandsInTheIm
       for (const double f : {1e-7, 0.3, 0.99}) {
         const double angle = bound + 1e-7 + f * (camera->max_angle_rad() - bound - 1e-7);
         Eigen::Vector2d uv;
-        EXPECT_FALSE(camera->project_to_image(3.0 * direction(angle, a * 5 * kDeg), &uv))
-            << angle / kDeg << " deg, azimuth " << a * 5;
+        EXPECT_FALSE(camera->project_to_image(3.0 * direction(angle, a * 5 * kDegToRad), &uv))
+            << angle / kDegToRad << " deg, azimuth " << a * 5;
       }
     }
   }
@@ -435,7 +436,7 @@ TEST(CameraOpenCvTest, EquidistantMatchesFisheyeProjectPoints) {
     const Camera cam = Camera::make(base.model(), base.width(), base.height(), base.fx(), base.fy(),
                                     base.cx(), base.cy(), base.coeffs(), 0.4);
     // OpenCV's formula goes through x / z: defined in front of the camera only.
-    const double limit = std::min(cam.max_angle_rad(), 89.9 * kDeg);
+    const double limit = std::min(cam.max_angle_rad(), 89.9 * kDegToRad);
     const auto points = cv_points(directions_within(limit, 2000, 7));
     const cv::Matx33d k(cam.fx(), cam.skew(), cam.cx(), 0, cam.fy(), cam.cy(), 0, 0, 1);
     const std::vector<double>& c = cam.coeffs();

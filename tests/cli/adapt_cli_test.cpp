@@ -20,8 +20,9 @@
 #include "testutil/processes.h"
 #include "testutil/temp_files.h"
 
-namespace calibformer {
-namespace {
+// A namespace of its own, not an anonymous one: its helpers (Setup, setup, run) share their
+// names with another test file of this executable, and the unity build compiles them together.
+namespace calibformer::adapt_cli_test {
 namespace fs = std::filesystem;
 using nlohmann::ordered_json;
 using ::testing::HasSubstr;
@@ -221,5 +222,4 @@ TEST(AdaptCliTest, AConfigThatChangesTheNetworkIsRefused) {
   EXPECT_FALSE(fs::exists(out));
 }
 
-}  // namespace
-}  // namespace calibformer
+}  // namespace calibformer::adapt_cli_test

@@ -211,7 +211,7 @@ TEST(CameraCliTest, AFisheyeCalibrationOfAnotherImageSizeIsRefusedNamingBoth) {
              "cam0:\n  camera_model: pinhole\n  intrinsics: [152.8, 152.8, 239.5, 71.5]\n"
              "  distortion_model: equidistant\n  distortion_coeffs: [0.02, -0.005, 0.001, 0]\n"
              "  resolution: [480, 144]\n");
-  const fs::path seq = testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
+  const fs::path seq = testutil::kitti360_sequence();
   const fs::path out = testutil::temp_dir() / "never_size";
   const auto r =
       calibformer("refine --image " + (seq / "image_2" / "000000.png").string() + " --cloud " +

@@ -17,10 +17,6 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using Cases = std::vector<std::pair<std::string, std::string>>;  // arguments, message
 
-testutil::ProcessResult run(const std::string& args) {
-  return testutil::run_shell(testutil::calibformer_binary() + " " + args);
-}
-
 TEST(PerturbationsCliTest, BadRangesAndRowCountsExitTwoAndWriteNothing) {
   const fs::path out = testutil::temp_dir() / "never.csv";
   for (const auto& [args, message] :
@@ -30,12 +26,13 @@ TEST(PerturbationsCliTest, BadRangesAndRowCountsExitTwoAndWriteNothing) {
              {"--frames 100000000000", "--frames 100000000000: expected 1 to 1000000"},
              {"--frames 0", "--frames"},
              {"--frames 3 --seed -1", "--seed"}}) {
-    const auto r = run("perturbations " + args + " --out " + out.string());
+    const auto r = testutil::run_calibformer("perturbations " + args + " --out " + out.string());
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
     EXPECT_THAT(r.output, HasSubstr(message)) << args;
     EXPECT_FALSE(fs::exists(out)) << args;
   }
-  const auto ok = run("perturbations --frames 3 --max-t-cm 10 --max-r-deg 1 --out " + out.string());
+  const auto ok = testutil::run_calibformer(
+      "perturbations --frames 3 --max-t-cm 10 --max-r-deg 1 --out " + out.string());
   EXPECT_EQ(ok.exit_code, 0) << ok.output;
   EXPECT_TRUE(fs::exists(out));
 }
@@ -46,7 +43,7 @@ TEST(EvalCliTest, NegativeCountsExitTwoBeforeTheCheckpointIsRead) {
       "eval --checkpoint /nonexistent/model.pt --data /nonexistent --out " + out.string();
   for (const auto& [args, message] :
        Cases{{"--frames -1", "--frames"}, {"--overlays -2", "--overlays"}}) {
-    const auto r = run(common + " " + args);
+    const auto r = testutil::run_calibformer(common + " " + args);
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
     EXPECT_THAT(r.output, HasSubstr(message)) << args;
     EXPECT_THAT(r.output, ::testing::Not(HasSubstr("/nonexistent/model.pt"))) << args;

@@ -19,11 +19,9 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-testutil::ProcessResult cli(const std::string& args) {
+testutil::ProcessResult lidar_cli(const std::string& args) {
   return testutil::run_shell(testutil::calibformer_binary() + " " + args + " --threads 2");
 }
-
-fs::path kitti360() { return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00"; }
 
 nlohmann::json read_json(const fs::path& p) { return nlohmann::json::parse(std::ifstream(p)); }
 
@@ -31,8 +29,8 @@ nlohmann::json read_json(const fs::path& p) { return nlohmann::json::parse(std::
 fs::path synthetic_drive(const std::string& name, const std::string& lidar, int frames) {
   const fs::path root = testutil::temp_dir() / name;
   if (!fs::exists(root / "sequences" / "00" / "calib.txt")) {
-    const auto r = cli("synth --out " + root.string() + " --sequences 1 --frames " +
-                       std::to_string(frames) + " --seed 11 --lidar " + lidar + " --quiet");
+    const auto r = lidar_cli("synth --out " + root.string() + " --sequences 1 --frames " +
+                             std::to_string(frames) + " --seed 11 --lidar " + lidar + " --quiet");
     EXPECT_EQ(r.exit_code, 0) << r.output;
   }
   return root / "sequences" / "00";
@@ -44,30 +42,31 @@ TEST(LidarCliTest, APcdFolderGivesTheOdometryLayoutsResult) {
   const fs::path dir = testutil::temp_dir() / "generic";
   fs::create_directories(dir / "images");
   fs::create_directories(dir / "velodyne");
-  std::ifstream times_in(kitti360() / "times.txt");
+  std::ifstream times_in(testutil::kitti360_sequence() / "times.txt");
   std::string times, line;
   for (int i = 0; i < 4 && std::getline(times_in, line); ++i) times += line + "\n";
   for (const char* n : {"000000", "000001", "000002", "000003"}) {
-    fs::copy_file(kitti360() / "image_2" / (std::string(n) + ".png"),
+    fs::copy_file(testutil::kitti360_sequence() / "image_2" / (std::string(n) + ".png"),
                   dir / "images" / (std::string(n) + ".png"));
-    fs::copy_file(kitti360() / "velodyne" / (std::string(n) + ".bin"),
+    fs::copy_file(testutil::kitti360_sequence() / "velodyne" / (std::string(n) + ".bin"),
                   dir / "velodyne" / (std::string(n) + ".bin"));
   }
   std::ofstream(dir / "images" / "times.txt") << times;
   std::ofstream(dir / "velodyne" / "times.txt") << times;
-  auto r = cli("convert --scans " + (dir / "velodyne").string() +
-               " --to pcd --encoding "
-               "binary_compressed --out " +
-               (dir / "scans").string());
+  auto r = lidar_cli("convert --scans " + (dir / "velodyne").string() +
+                     " --to pcd --encoding "
+                     "binary_compressed --out " +
+                     (dir / "scans").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const std::string start = " --calib " + (kitti360() / "calib.txt").string() +
+  const std::string start = " --calib " + (testutil::kitti360_sequence() / "calib.txt").string() +
                             " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 2";
-  r = cli("refine --images " + (dir / "images").string() + " --scans " + (dir / "scans").string() +
-          " --frames 0:3" + start + " --out " + (dir / "out_generic").string());
+  r = lidar_cli("refine --images " + (dir / "images").string() + " --scans " +
+                (dir / "scans").string() + " --frames 0:3" + start + " --out " +
+                (dir / "out_generic").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("paired 3 frames by times.txt (largest gap 0.0 ms"));
-  r = cli("refine --sequence " + kitti360().string() + " --frames 0:3" + start + " --out " +
-          (dir / "out_odometry").string());
+  r = lidar_cli("refine --sequence " + testutil::kitti360_sequence().string() + " --frames 0:3" +
+                start + " --out " + (dir / "out_odometry").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto a = read_json(dir / "out_generic" / "result.json");
   const auto b = read_json(dir / "out_odometry" / "result.json");
@@ -78,10 +77,10 @@ TEST(LidarCliTest, APcdFolderGivesTheOdometryLayoutsResult) {
 TEST(LidarCliTest, ASmallVlp16DriveIsRefined) {
   const fs::path seq = synthetic_drive("vlp16", "vlp16", 6);
   const fs::path out = testutil::temp_dir() / "vlp16_refined";
-  const auto r = cli("refine --sequence " + seq.string() +
-                     " --perturb-t-cm 5 --perturb-r-deg 0.5 "
-                     "--seed 1 --deskew off --out " +
-                     out.string());
+  const auto r = lidar_cli("refine --sequence " + seq.string() +
+                           " --perturb-t-cm 5 --perturb-r-deg 0.5 "
+                           "--seed 1 --deskew off --out " +
+                           out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = read_json(out / "result.json");
   EXPECT_TRUE(j["determined"].get<bool>()) << j["determinacy"].dump();
@@ -92,7 +91,7 @@ TEST(LidarCliTest, ASmallVlp16DriveIsRefined) {
 TEST(LidarCliTest, CheckSaysOkAtTheTruthAndDriftedWhenMoved) {
   const fs::path seq = synthetic_drive("check_drive", "hdl64", 6);
   const fs::path ok = testutil::temp_dir() / "check_ok";
-  auto r = cli("check --sequence " + seq.string() + " --deskew off --out " + ok.string());
+  auto r = lidar_cli("check --sequence " + seq.string() + " --deskew off --out " + ok.string());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(read_json(ok / "check.json")["verdict"], "ok");
   EXPECT_TRUE(fs::exists(ok / "report.md"));
@@ -108,8 +107,8 @@ TEST(LidarCliTest, CheckSaysOkAtTheTruthAndDriftedWhenMoved) {
   for (int i = 0; i < 4; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2), m(i, 3)});
   std::ofstream(init) << nlohmann::json{{"T_cam_lidar", rows}}.dump();
   const fs::path drifted = testutil::temp_dir() / "check_drifted";
-  r = cli("check --sequence " + seq.string() + " --deskew off --init " + init.string() + " --out " +
-          drifted.string());
+  r = lidar_cli("check --sequence " + seq.string() + " --deskew off --init " + init.string() +
+                " --out " + drifted.string());
   EXPECT_EQ(r.exit_code, 3) << r.output;
   const auto j = read_json(drifted / "check.json");
   EXPECT_EQ(j["verdict"], "drifted");
@@ -119,12 +118,12 @@ TEST(LidarCliTest, CheckSaysOkAtTheTruthAndDriftedWhenMoved) {
 TEST(LidarCliTest, BadPointCloudsExitNonZeroAndWriteNothing) {
   const fs::path dir = testutil::temp_dir() / "bad_clouds";
   fs::create_directories(dir);
-  const fs::path image = kitti360() / "image_2" / "000000.png";
-  const std::string calib = " --calib " + (kitti360() / "calib.txt").string();
+  const fs::path image = testutil::kitti360_sequence() / "image_2" / "000000.png";
+  const std::string calib = " --calib " + (testutil::kitti360_sequence() / "calib.txt").string();
   std::ofstream(dir / "nox.pcd")
       << "FIELDS y z\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2\n";
-  auto r = cli("refine --image " + image.string() + " --cloud " + (dir / "nox.pcd").string() +
-               calib + " --out " + (dir / "out1").string());
+  auto r = lidar_cli("refine --image " + image.string() + " --cloud " + (dir / "nox.pcd").string() +
+                     calib + " --out " + (dir / "out1").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("nox.pcd: fields y z, expected x, y and z"));
   EXPECT_FALSE(fs::exists(dir / "out1"));
@@ -132,9 +131,10 @@ TEST(LidarCliTest, BadPointCloudsExitNonZeroAndWriteNothing) {
   fs::create_directories(dir / "i");
   fs::create_directories(dir / "s");
   fs::copy_file(image, dir / "i" / "1500000000.000.png");
-  fs::copy_file(kitti360() / "velodyne" / "000000.bin", dir / "s" / "1500000002.000.bin");
-  r = cli("refine --images " + (dir / "i").string() + " --scans " + (dir / "s").string() + calib +
-          " --out " + (dir / "out2").string());
+  fs::copy_file(testutil::kitti360_sequence() / "velodyne" / "000000.bin",
+                dir / "s" / "1500000002.000.bin");
+  r = lidar_cli("refine --images " + (dir / "i").string() + " --scans " + (dir / "s").string() +
+                calib + " --out " + (dir / "out2").string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("is 2000 ms away (more than --max-pair-gap-ms 50)"));
   EXPECT_FALSE(fs::exists(dir / "out2"));

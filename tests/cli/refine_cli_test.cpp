@@ -24,8 +24,6 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-fs::path kitti360() { return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00"; }
-
 testutil::ProcessResult refine(const std::string& args) {
   return testutil::run_shell(testutil::calibformer_binary() + " refine " + args);
 }
@@ -35,15 +33,15 @@ fs::path sequence_with_bad_frames() {
   const fs::path seq = testutil::temp_dir() / "bad_frames" / "sequences" / "00";
   fs::create_directories(seq / "image_2");
   fs::create_directories(seq / "velodyne");
-  fs::copy_file(kitti360() / "calib.txt", seq / "calib.txt");
+  fs::copy_file(testutil::kitti360_sequence() / "calib.txt", seq / "calib.txt");
   for (const char* n : {"000000", "000001", "000002"}) {
-    fs::copy_file(kitti360() / "image_2" / (std::string(n) + ".png"),
+    fs::copy_file(testutil::kitti360_sequence() / "image_2" / (std::string(n) + ".png"),
                   seq / "image_2" / (std::string(n) + ".png"));
-    fs::copy_file(kitti360() / "velodyne" / (std::string(n) + ".bin"),
+    fs::copy_file(testutil::kitti360_sequence() / "velodyne" / (std::string(n) + ".bin"),
                   seq / "velodyne" / (std::string(n) + ".bin"));
   }
-  const fs::path image = kitti360() / "image_2" / "000003.png";
-  const fs::path cloud = kitti360() / "velodyne" / "000003.bin";
+  const fs::path image = testutil::kitti360_sequence() / "image_2" / "000003.png";
+  const fs::path cloud = testutil::kitti360_sequence() / "velodyne" / "000003.bin";
   // 000003: truncated scan; 000004: no image; 000005: all-black image; 000006: no return in view;
   // 000007: a saturated (uniform white) image; 000008: an image of another camera's size.
   fs::copy_file(image, seq / "image_2" / "000003.png");
@@ -154,12 +152,13 @@ TEST(RefineCliTest, TheBoundFlagsLimitTheChange) {
   // One frame from 0.5 deg off with the rotation bounded to 0.05 deg per axis: the result turns
   // from the start by at most that about each axis, and says it ended on the bound.
   const fs::path out = testutil::temp_dir() / "refined_bounded";
-  const auto r = refine("--image " + (kitti360() / "image_2" / "000010.png").string() +
-                        " --cloud " + (kitti360() / "velodyne" / "000010.bin").string() +
-                        " --calib " + (kitti360() / "calib.txt").string() +
-                        " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 4 --objective edges"
-                        " --bound-t-cm 2 --bound-r-deg 0.05 --determinacy off --out " +
-                        out.string());
+  const auto r =
+      refine("--image " + (testutil::kitti360_sequence() / "image_2" / "000010.png").string() +
+             " --cloud " + (testutil::kitti360_sequence() / "velodyne" / "000010.bin").string() +
+             " --calib " + (testutil::kitti360_sequence() / "calib.txt").string() +
+             " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 4 --objective edges"
+             " --bound-t-cm 2 --bound-r-deg 0.05 --determinacy off --out " +
+             out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
   EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 2.0);
@@ -180,15 +179,17 @@ TEST(RefineCliTest, NoUsableFrameExitsOneAndWritesNothing) {
   const fs::path black = testutil::temp_dir() / "black.png";
   io::write_image_rgb(black, cv::Mat::zeros(376, 1408, CV_8UC3));
   const fs::path out = testutil::temp_dir() / "never";
-  const auto r = refine("--image " + black.string() + " --cloud " +
-                        (kitti360() / "velodyne" / "000000.bin").string() + " --calib " +
-                        (kitti360() / "calib.txt").string() + " --out " + out.string());
+  const auto r =
+      refine("--image " + black.string() + " --cloud " +
+             (testutil::kitti360_sequence() / "velodyne" / "000000.bin").string() + " --calib " +
+             (testutil::kitti360_sequence() / "calib.txt").string() + " --out " + out.string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr(black.string()));
   EXPECT_THAT(r.output, HasSubstr("no usable frame"));
   EXPECT_FALSE(fs::exists(out));
-  const auto missing = refine("--image /nonexistent/a.png --cloud /nonexistent/a.bin --calib " +
-                              (kitti360() / "calib.txt").string() + " --out " + out.string());
+  const auto missing =
+      refine("--image /nonexistent/a.png --cloud /nonexistent/a.bin --calib " +
+             (testutil::kitti360_sequence() / "calib.txt").string() + " --out " + out.string());
   EXPECT_EQ(missing.exit_code, 1) << missing.output;
   EXPECT_THAT(missing.output, HasSubstr("/nonexistent/a.png"));
   EXPECT_FALSE(fs::exists(out));
@@ -196,7 +197,7 @@ TEST(RefineCliTest, NoUsableFrameExitsOneAndWritesNothing) {
 
 TEST(RefineCliTest, ACalibrationOfAnotherCameraIsNamedNotTheScan) {
   // The principal point of P2 moved far outside the 1408 x 376 image.
-  std::ifstream in(kitti360() / "calib.txt");
+  std::ifstream in(testutil::kitti360_sequence() / "calib.txt");
   std::string text, line;
   while (std::getline(in, line)) {
     if (line.rfind("P2:", 0) == 0) {
@@ -211,9 +212,10 @@ TEST(RefineCliTest, ACalibrationOfAnotherCameraIsNamedNotTheScan) {
   }
   const fs::path calib = testutil::write_temp_file("other_camera.txt", text);
   const fs::path out = testutil::temp_dir() / "never_other_camera";
-  const auto r = refine("--image " + (kitti360() / "image_2" / "000000.png").string() +
-                        " --cloud " + (kitti360() / "velodyne" / "000000.bin").string() +
-                        " --calib " + calib.string() + " --out " + out.string());
+  const auto r =
+      refine("--image " + (testutil::kitti360_sequence() / "image_2" / "000000.png").string() +
+             " --cloud " + (testutil::kitti360_sequence() / "velodyne" / "000000.bin").string() +
+             " --calib " + calib.string() + " --out " + out.string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("000000.png: the calibration's principal point (1e+09, "));
   EXPECT_THAT(r.output, HasSubstr("lies outside the 1408x376 px image"));
@@ -222,7 +224,8 @@ TEST(RefineCliTest, ACalibrationOfAnotherCameraIsNamedNotTheScan) {
 
 TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
   const fs::path out = testutil::temp_dir() / "never2";
-  const std::string seq = "--sequence " + kitti360().string() + " --out " + out.string();
+  const std::string seq =
+      "--sequence " + testutil::kitti360_sequence().string() + " --out " + out.string();
   auto expect_exit_two = [&](const std::string& args, const std::string& message) {
     const auto r = refine(args);
     EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.output;
@@ -256,8 +259,9 @@ TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
       "nan.json", R"({"T_cam_lidar": [[1, 0, 0, NaN], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
   expect_exit_two(seq + " --init " + nan.string(), nan.string());
   expect_exit_two(seq + " --init /nonexistent/init.json", "/nonexistent/init.json");
-  expect_exit_two(seq + " --image " + (kitti360() / "image_2" / "000000.png").string(),
-                  "give one of --sequence DIR, --images DIR with --scans DIR, or --image IMG");
+  expect_exit_two(
+      seq + " --image " + (testutil::kitti360_sequence() / "image_2" / "000000.png").string(),
+      "give one of --sequence DIR, --images DIR with --scans DIR, or --image IMG");
   expect_exit_two("--sequence /nonexistent/seq --out " + out.string(),
                   "--sequence '/nonexistent/seq': no such folder");
   std::string deep = "{\"T_cam_lidar\": " + std::string(100000, '[') + std::string(100000, ']');
@@ -271,9 +275,11 @@ TEST(RefineCliTest, ForceNeverReplacesInputsOrAFolderThatIsNoOutput) {
   const fs::path seq = testutil::temp_dir() / "precious";
   fs::create_directories(seq / "image_2");
   fs::create_directories(seq / "velodyne");
-  fs::copy_file(kitti360() / "calib.txt", seq / "calib.txt");
-  fs::copy_file(kitti360() / "image_2" / "000000.png", seq / "image_2" / "000000.png");
-  fs::copy_file(kitti360() / "velodyne" / "000000.bin", seq / "velodyne" / "000000.bin");
+  fs::copy_file(testutil::kitti360_sequence() / "calib.txt", seq / "calib.txt");
+  fs::copy_file(testutil::kitti360_sequence() / "image_2" / "000000.png",
+                seq / "image_2" / "000000.png");
+  fs::copy_file(testutil::kitti360_sequence() / "velodyne" / "000000.bin",
+                seq / "velodyne" / "000000.bin");
   const std::string in = "--sequence " + seq.string() + " --force --out ";
   const std::vector<std::pair<std::string, std::string>> refused = {
       {seq.string(), "'" + seq.string() + "' is a folder without result.json"},
@@ -287,9 +293,10 @@ TEST(RefineCliTest, ForceNeverReplacesInputsOrAFolderThatIsNoOutput) {
     EXPECT_THAT(r.output, HasSubstr("--out " + message)) << out;
   }
   EXPECT_TRUE(fs::exists(seq / "image_2" / "000000.png"));
-  EXPECT_EQ(fs::file_size(seq / "calib.txt"), fs::file_size(kitti360() / "calib.txt"));
+  EXPECT_EQ(fs::file_size(seq / "calib.txt"),
+            fs::file_size(testutil::kitti360_sequence() / "calib.txt"));
   EXPECT_EQ(fs::file_size(seq / "velodyne" / "000000.bin"),
-            fs::file_size(kitti360() / "velodyne" / "000000.bin"));
+            fs::file_size(testutil::kitti360_sequence() / "velodyne" / "000000.bin"));
 }
 
 }  // namespace

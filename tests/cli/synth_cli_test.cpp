@@ -18,15 +18,15 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-testutil::ProcessResult cli(const std::string& args) {
+testutil::ProcessResult synth_cli(const std::string& args) {
   return testutil::run_shell(testutil::calibformer_binary() + " " + args + " --threads 2");
 }
 
 TEST(SynthCliTest, RandomisedSetListsEachRigAndDrawsAContactSheet) {
   const fs::path out = testutil::temp_dir() / "randomised";
   const fs::path sheet = testutil::temp_dir() / "sheet.png";
-  const auto r = cli("synth --randomise --sequences 2 --frames 1 --seed 4 --quiet --out " +
-                     out.string() + " --contact-sheet " + sheet.string());
+  const auto r = synth_cli("synth --randomise --sequences 2 --frames 1 --seed 4 --quiet --out " +
+                           out.string() + " --contact-sheet " + sheet.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto manifest = nlohmann::json::parse(std::ifstream(out / "synth.json"));
   ASSERT_TRUE(manifest.contains("randomise"));
@@ -48,8 +48,8 @@ TEST(SynthCliTest, RandomisedRigsRefuseAnExplicitMount) {
   const fs::path mount = testutil::temp_dir() / "mount.json";
   std::ofstream(mount) << R"({"T_cam_lidar": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})";
   const fs::path out = testutil::temp_dir() / "refused";
-  const auto r = cli("synth --randomise --sequences 1 --frames 1 --quiet --mount " +
-                     mount.string() + " --out " + out.string());
+  const auto r = synth_cli("synth --randomise --sequences 1 --frames 1 --quiet --mount " +
+                           mount.string() + " --out " + out.string());
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.output, HasSubstr("synth.randomise"));
   EXPECT_FALSE(fs::exists(out / "synth.json"));

@@ -13,6 +13,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/core/units.h"
 #include "calibformer/dataset/raw_drives.h"
 #include "calibformer/eval/evaluator.h"
 #include "calibformer/eval/figures.h"
@@ -25,14 +26,15 @@ namespace calibformer::eval {
 namespace {
 using ::testing::HasSubstr;
 using ::testing::Not;
-constexpr double kDeg = M_PI / 180.0;
 
 geometry::Pose residual(double roll_deg,
                         double pitch_deg,
                         double yaw_deg,
                         const Eigen::Vector3d& t) {
   return geometry::pose_from_rt(
-      geometry::rotation_from_euler({roll_deg * kDeg, pitch_deg * kDeg, yaw_deg * kDeg}), t);
+      geometry::rotation_from_euler(
+          {roll_deg * kDegToRad, pitch_deg * kDegToRad, yaw_deg * kDegToRad}),
+      t);
 }
 
 /// Three frames with residuals E = T_est * T_gt^-1 chosen by hand:
@@ -90,8 +92,8 @@ TEST(ReportTest, MetricsJsonMatchesHandComputedValues) {
   EXPECT_NEAR(j["rotation_deg"]["yaw"].get<double>(), 8.0 / 3, tol);
   EXPECT_NEAR(j["rotation_deg"]["mean"].get<double>(), 14.0 / 9, tol);
   // Geodesic angle of Rz(c) Rx(a): trace = cos c + cos c cos a + cos a.
-  const double ca = std::cos(6 * kDeg), cc = std::cos(8 * kDeg);
-  const double g = std::acos((cc + cc * ca + ca - 1) / 2) / kDeg;
+  const double ca = std::cos(6 * kDegToRad), cc = std::cos(8 * kDegToRad);
+  const double g = std::acos((cc + cc * ca + ca - 1) / 2) / kDegToRad;
   EXPECT_NEAR(j["rotation_deg"]["geodesic_mean"].get<double>(), g / 3, 1e-7);
   EXPECT_NEAR(j["rotation_deg"]["median"].get<double>(), 0.0, 1e-7);
   EXPECT_NEAR(j["rotation_deg"]["p95"].get<double>(), 0.9 * g, 1e-7);

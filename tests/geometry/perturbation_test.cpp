@@ -5,16 +5,15 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/units.h"
 
 namespace calibformer::geometry {
-namespace {
-constexpr double kDeg = M_PI / 180.0;
-}
+namespace {}
 
 TEST(PerturbationTest, EulerSamplerIsPerAxisUniformWithinBounds) {
   PerturbationRange range;
   range.max_translation_m = 0.25;
-  range.max_rotation_rad = 10 * kDeg;
+  range.max_rotation_rad = 10 * kDegToRad;
   const int n = 20000;
   Eigen::Vector3d sum_e = Eigen::Vector3d::Zero(), sum_e2 = Eigen::Vector3d::Zero();
   Eigen::Vector3d sum_t2 = Eigen::Vector3d::Zero();
@@ -47,7 +46,7 @@ TEST(PerturbationTest, KeyedAndReproducible) {
 TEST(PerturbationTest, AxisAngleSamplerBoundsAndIsotropy) {
   PerturbationRange range;
   range.kind = PerturbationKind::kAxisAngle;
-  range.max_rotation_rad = 5 * kDeg;
+  range.max_rotation_rad = 5 * kDegToRad;
   range.max_translation_m = 0.5;
   Eigen::Vector3d axis_sum = Eigen::Vector3d::Zero();
   double angle_sum = 0;

@@ -4,9 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include "calibformer/core/units.h"
+
 namespace calibformer::geometry {
 namespace {
-constexpr double kDeg = M_PI / 180.0;
 
 Pose kitti_like_gt() {
   // A LiDAR->camera mount: camera z forward = LiDAR x, plus a few degrees and centimetres.
@@ -21,7 +22,7 @@ TEST(PoseErrorTest, ResidualSideAndEulerOrderArePinned) {
   // translation in the camera frame. With T_gt^-1 * T_est the numbers would differ.
   const Pose gt = kitti_like_gt();
   const Pose delta =
-      pose_from_rt(rotation_from_euler({7 * kDeg, 0, -9 * kDeg}), {0.03, -0.02, 0.05});
+      pose_from_rt(rotation_from_euler({7 * kDegToRad, 0, -9 * kDegToRad}), {0.03, -0.02, 0.05});
   const PoseError err = pose_error(delta * gt, gt);
   EXPECT_NEAR(err.translation_cm.x(), 3.0, 1e-9);
   EXPECT_NEAR(err.translation_cm.y(), 2.0, 1e-9);
@@ -31,9 +32,9 @@ TEST(PoseErrorTest, ResidualSideAndEulerOrderArePinned) {
   EXPECT_NEAR(err.rotation_deg.z(), 9.0, 1e-9);
   EXPECT_NEAR(err.translation_l2_cm, std::sqrt(9.0 + 4.0 + 25.0), 1e-9);
   // Geodesic angle of Rz(-9) Rx(7), by hand: cos(theta) = (trace - 1) / 2.
-  const double cx = std::cos(7 * kDeg), cz = std::cos(9 * kDeg);
+  const double cx = std::cos(7 * kDegToRad), cz = std::cos(9 * kDegToRad);
   const double trace = cz + cz * cx + cx;
-  EXPECT_NEAR(err.geodesic_deg, std::acos((trace - 1) / 2) / kDeg, 1e-9);
+  EXPECT_NEAR(err.geodesic_deg, std::acos((trace - 1) / 2) / kDegToRad, 1e-9);
   // The other side gives other translations: the test would catch a swapped residual.
   const Pose wrong = gt.inverse() * (delta * gt);
   EXPECT_GT((wrong.translation().cwiseAbs() * 100 - err.translation_cm).norm(), 1.0);
@@ -41,8 +42,10 @@ TEST(PoseErrorTest, ResidualSideAndEulerOrderArePinned) {
 
 TEST(PoseErrorTest, PaperMeanIsMeanOfAxisMeans) {
   const Pose gt = kitti_like_gt();
-  const Pose d1 = pose_from_rt(rotation_from_euler({5 * kDeg, 6 * kDeg, -8 * kDeg}), {0.01, 0, 0});
-  const Pose d2 = pose_from_rt(rotation_from_euler({-1 * kDeg, 0, 2 * kDeg}), {0, -0.04, 0.02});
+  const Pose d1 = pose_from_rt(rotation_from_euler({5 * kDegToRad, 6 * kDegToRad, -8 * kDegToRad}),
+                               {0.01, 0, 0});
+  const Pose d2 =
+      pose_from_rt(rotation_from_euler({-1 * kDegToRad, 0, 2 * kDegToRad}), {0, -0.04, 0.02});
   const ErrorSummary s = summarize_errors({pose_error(d1 * gt, gt), pose_error(d2 * gt, gt)});
   EXPECT_EQ(s.frames, 2u);
   EXPECT_NEAR(s.translation_cm.x(), 0.5, 1e-9);

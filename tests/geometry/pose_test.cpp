@@ -5,20 +5,21 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "calibformer/core/units.h"
+
 #include "testutil/matchers.h"
 
 namespace calibformer::geometry {
 namespace {
-constexpr double kDeg = M_PI / 180.0;
 using testutil::IsNearQuaternion;
 }  // namespace
 
 TEST(PoseTest, EulerOrderIsRzRyRx) {
   // rx = 10 deg, rz = 5 deg: R(0,1) = -sin(rz) cos(rx) for Rz*Ry*Rx; -sin(rz) for Rx*Ry*Rz.
-  const Eigen::Matrix3d r = rotation_from_euler({10 * kDeg, 0.0, 5 * kDeg});
+  const Eigen::Matrix3d r = rotation_from_euler({10 * kDegToRad, 0.0, 5 * kDegToRad});
   EXPECT_NEAR(r(0, 1), -0.0858316511, 1e-9);
-  EXPECT_NEAR(r(2, 1), std::sin(10 * kDeg), 1e-12);
-  EXPECT_NEAR(r(1, 0), std::sin(5 * kDeg), 1e-12);
+  EXPECT_NEAR(r(2, 1), std::sin(10 * kDegToRad), 1e-12);
+  EXPECT_NEAR(r(1, 0), std::sin(5 * kDegToRad), 1e-12);
   const Eigen::Vector3d e(0.1, -0.2, 0.3);
   const Eigen::Matrix3d expected =
       Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) *
@@ -29,13 +30,15 @@ TEST(PoseTest, EulerOrderIsRzRyRx) {
 
 TEST(PoseTest, EulerRoundTripIncludingSmallAndLargeAngles) {
   for (const Eigen::Vector3d& e :
-       {Eigen::Vector3d(0.05 * kDeg, -0.03 * kDeg, 0.02 * kDeg), Eigen::Vector3d(-3.0, 1.2, 2.9),
-        Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, -1.5, -0.7)}) {
+       {Eigen::Vector3d(0.05 * kDegToRad, -0.03 * kDegToRad, 0.02 * kDegToRad),
+        Eigen::Vector3d(-3.0, 1.2, 2.9), Eigen::Vector3d(0, 0, 0),
+        Eigen::Vector3d(0.3, -1.5, -0.7)}) {
     EXPECT_LT((euler_from_rotation(rotation_from_euler(e)) - e).cwiseAbs().maxCoeff(), 1e-9) << e;
   }
   // A tiny residual must decompose as tiny angles, never as ~180 deg (the Eigen eulerAngles trap).
-  const Eigen::Vector3d tiny = euler_from_rotation(rotation_from_euler({0.0, 0.0, -0.05 * kDeg}));
-  EXPECT_NEAR(tiny.z(), -0.05 * kDeg, 1e-12);
+  const Eigen::Vector3d tiny =
+      euler_from_rotation(rotation_from_euler({0.0, 0.0, -0.05 * kDegToRad}));
+  EXPECT_NEAR(tiny.z(), -0.05 * kDegToRad, 1e-12);
   EXPECT_NEAR(tiny.x(), 0.0, 1e-12);
 }
 
@@ -93,13 +96,14 @@ TEST(PoseTest, OrthonormalizeFixesSmallErrors) {
 
 TEST(PoseTest, AveragePosesIsTheCentreOfSymmetricPairs) {
   // Pairs placed symmetrically about a centre pose (on the right, per axis) average to it.
-  const Pose centre = pose_from_rt(rotation_from_euler({4 * kDeg, -3 * kDeg, 2 * kDeg}),
-                                   Eigen::Vector3d(0.3, -0.1, 0.2));
+  const Pose centre =
+      pose_from_rt(rotation_from_euler({4 * kDegToRad, -3 * kDegToRad, 2 * kDegToRad}),
+                   Eigen::Vector3d(0.3, -0.1, 0.2));
   std::vector<Pose> poses;
   for (const Eigen::Vector3d axis :
        {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()}) {
     for (const double sign : {1.0, -1.0}) {
-      poses.push_back(centre * pose_from_rt(rotation_from_axis_angle(sign * 2 * kDeg * axis),
+      poses.push_back(centre * pose_from_rt(rotation_from_axis_angle(sign * 2 * kDegToRad * axis),
                                             sign * 0.05 * axis));
     }
   }
@@ -112,15 +116,15 @@ TEST(PoseTest, AveragePosesIsTheCentreOfSymmetricPairs) {
 TEST(PoseTest, AveragePosesHandlesTheQuaternionSignFlipNear180Degrees) {
   // 179 and 181 deg about z: their canonical quaternions (w >= 0) point in opposite directions,
   // so a plain mean of the quaternions would cancel; the rotations' mean is 180 deg about z.
-  const Pose a = pose_from_rt(rotation_from_axis_angle({0, 0, 179 * kDeg}), {1, 0, 0});
-  const Pose b = pose_from_rt(rotation_from_axis_angle({0, 0, -179 * kDeg}), {0, 1, 0});
+  const Pose a = pose_from_rt(rotation_from_axis_angle({0, 0, 179 * kDegToRad}), {1, 0, 0});
+  const Pose b = pose_from_rt(rotation_from_axis_angle({0, 0, -179 * kDegToRad}), {0, 1, 0});
   const Pose mean = average_poses({a, b});
   EXPECT_LT(geodesic_distance(mean.linear(), rotation_from_axis_angle({0, 0, M_PI})), 1e-9);
   EXPECT_LT((mean.translation() - Eigen::Vector3d(0.5, 0.5, 0)).norm(), 1e-15);
   // Unequal weights through repetition: two of a, one of b lie 2/3 of the way towards a.
   const Pose m2 = average_poses({a, a, b});
-  EXPECT_LT(geodesic_distance(m2.linear(), rotation_from_axis_angle({0, 0, 179.6667 * kDeg})),
-            0.002 * kDeg);
+  EXPECT_LT(geodesic_distance(m2.linear(), rotation_from_axis_angle({0, 0, 179.6667 * kDegToRad})),
+            0.002 * kDegToRad);
 }
 
 }  // namespace calibformer::geometry

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
 
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
@@ -28,29 +29,12 @@ using ::testing::HasSubstr;
 using testutil::IsNearPose;
 using testutil::thrown_message;
 
-fs::path fixture(const std::string& name) {
-  return testutil::source_dir() / "tests/fixtures/calib" / name;
-}
-
 fs::path kitti360_dir() { return testutil::realdata("kitti360_seq_3030-3049"); }
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const auto pos = text.find(from);
-  EXPECT_NE(pos, std::string::npos) << from;
-  return pos == std::string::npos ? text : text.replace(pos, from.size(), to);
-}
 
 /// KITTI text "KEY: v1 v2 ..." or "v1 v2 ..." (key "") lines, parsed without the library.
 std::map<std::string, std::vector<double>> kitti_keys(const fs::path& path) {
   std::map<std::string, std::vector<double>> keys;
-  std::istringstream in(read_text(path));
+  std::istringstream in(core::read_file(path));
   for (std::string line; std::getline(in, line);) {
     std::istringstream words(line);
     std::string key;
@@ -100,7 +84,7 @@ void expect_same(const CameraCalib& a, const CameraCalib& b) {
 }
 
 TEST(CameraCalibTest, RosCameraInfoManagerTestFile) {
-  const auto path = fixture("ros_camera_info_manager_test_calibration.yaml");
+  const auto path = testutil::calib_fixture("ros_camera_info_manager_test_calibration.yaml");
   const CameraCalib calib = io::read_ros_camera_info(path);
   EXPECT_EQ(calib.format, CameraCalibFormat::kRos);
   EXPECT_EQ(calib.name, "08144361026320a0");
@@ -117,7 +101,7 @@ TEST(CameraCalibTest, RosCameraInfoManagerTestFile) {
 
 TEST(CameraCalibTest, RosPlumbBobWithFourCoefficientsIsRefused) {
   // camera_calibration's fisheye calibrator wrote this reference file: plumb_bob, 4 numbers.
-  const auto path = fixture("ros_fisheye_calibration_ost.yaml");
+  const auto path = testutil::calib_fixture("ros_fisheye_calibration_ost.yaml");
   const auto message = thrown_message<FormatError>([&] { io::read_ros_camera_info(path); });
   EXPECT_THAT(message, AllOf(HasSubstr(path.string() + ":10:"),
                              HasSubstr("distortion_coefficients"), HasSubstr("plumb_bob takes 5"),
@@ -127,8 +111,10 @@ TEST(CameraCalibTest, RosPlumbBobWithFourCoefficientsIsRefused) {
 TEST(CameraCalibTest, RosUnknownDistortionModelNamesKeyValueAndKnownModels) {
   testutil::ScratchDir dir;
   const auto path = dir.write(
-      "info.yaml", replaced(read_text(fixture("ros_camera_info_manager_test_calibration.yaml")),
-                            "plumb_bob", "kannala_brandt"));
+      "info.yaml",
+      testutil::replaced(
+          core::read_file(testutil::calib_fixture("ros_camera_info_manager_test_calibration.yaml")),
+          "plumb_bob", "kannala_brandt"));
   const auto message = thrown_message<FormatError>([&] { io::read_camera_calib(path); });
   EXPECT_THAT(message, AllOf(HasSubstr(path.string() + ":8: distortion_model"),
                              HasSubstr("'kannala_brandt'"), HasSubstr("plumb_bob"),
@@ -137,25 +123,30 @@ TEST(CameraCalibTest, RosUnknownDistortionModelNamesKeyValueAndKnownModels) {
 
 TEST(CameraCalibTest, RosEquidistantAndRationalPolynomial) {
   testutil::ScratchDir dir;
-  const std::string text = read_text(fixture("ros_camera_info_manager_test_calibration.yaml"));
-  const auto fisheye =
-      dir.write("fisheye.yaml",
-                replaced(replaced(replaced(text, "plumb_bob", "equidistant"), "cols: 5", "cols: 4"),
+  const std::string text =
+      core::read_file(testutil::calib_fixture("ros_camera_info_manager_test_calibration.yaml"));
+  const auto fisheye = dir.write(
+      "fisheye.yaml",
+      testutil::replaced(testutil::replaced(testutil::replaced(text, "plumb_bob", "equidistant"),
+                                            "cols: 5", "cols: 4"),
                          "0.0287906, 0]", "0.0287906]"));
   EXPECT_EQ(io::read_ros_camera_info(fisheye).camera.model(), LensModel::kEquidistant);
-  const auto rational = dir.write(
-      "rational.yaml",
-      replaced(replaced(replaced(text, "plumb_bob", "rational_polynomial"), "cols: 5", "cols: 8"),
-               "0.0287906, 0]", "0.0287906, 0.5, 0.25, 0.125, 0.0625]"));
+  const auto rational =
+      dir.write("rational.yaml",
+                testutil::replaced(
+                    testutil::replaced(testutil::replaced(text, "plumb_bob", "rational_polynomial"),
+                                       "cols: 5", "cols: 8"),
+                    "0.0287906, 0]", "0.0287906, 0.5, 0.25, 0.125, 0.0625]"));
   EXPECT_EQ(io::read_ros_camera_info(rational).camera.coeffs().size(), 8u);
-  const auto mixed = dir.write("mixed.yaml", replaced(text, "plumb_bob", "rational_polynomial"));
+  const auto mixed =
+      dir.write("mixed.yaml", testutil::replaced(text, "plumb_bob", "rational_polynomial"));
   EXPECT_THAT(
       thrown_message<FormatError>([&] { io::read_ros_camera_info(mixed); }),
       AllOf(HasSubstr("distortion_coefficients"), HasSubstr("takes 8"), HasSubstr("found 5")));
 }
 
 TEST(CameraCalibTest, OpenCvTutorialYamlAndXml) {
-  const auto yml = io::read_camera_calib(fixture("opencv_out_camera_data.yml"));
+  const auto yml = io::read_camera_calib(testutil::calib_fixture("opencv_out_camera_data.yml"));
   EXPECT_EQ(yml.format, CameraCalibFormat::kOpenCv);
   EXPECT_EQ(yml.camera.model(), LensModel::kRadtan);
   EXPECT_EQ(yml.camera.width(), 640);
@@ -163,7 +154,7 @@ TEST(CameraCalibTest, OpenCvTutorialYamlAndXml) {
   EXPECT_EQ(yml.camera.coeffs(),
             (std::vector<double>{-4.1802327018241026e-001, 5.0715243805833121e-001, 0., 0.,
                                  -5.7843596847939704e-001}));
-  const auto xml = io::read_camera_calib(fixture("opencv_out_camera_data.xml"));
+  const auto xml = io::read_camera_calib(testutil::calib_fixture("opencv_out_camera_data.xml"));
   EXPECT_EQ(xml.format, CameraCalibFormat::kOpenCv);
   EXPECT_EQ(xml.camera.width(), 1288);
   EXPECT_EQ(xml.camera.height(), 964);
@@ -188,7 +179,7 @@ TEST(CameraCalibTest, MalformedYamlNamesFileAndLine) {
 }
 
 TEST(CameraCalibTest, KalibrWikiCamchain) {
-  const auto path = fixture("kalibr_wiki_camchain.yaml");
+  const auto path = testutil::calib_fixture("kalibr_wiki_camchain.yaml");
   const io::KalibrChain chain = io::read_kalibr_camchain(path);
   ASSERT_EQ(chain.cameras.size(), 2u);
   const auto& cam0 = chain.cameras[0].camera;
@@ -214,11 +205,12 @@ TEST(CameraCalibTest, KalibrWikiCamchain) {
 }
 
 TEST(CameraCalibTest, KalibrPinholeEquidistantAndDoubleSphere) {
-  const auto equi = io::read_camera_calib(fixture("kalibr_camchain_imucam_equidistant.yaml"));
+  const auto equi =
+      io::read_camera_calib(testutil::calib_fixture("kalibr_camchain_imucam_equidistant.yaml"));
   EXPECT_EQ(equi.format, CameraCalibFormat::kKalibr);
   EXPECT_EQ(equi.camera.model(), LensModel::kEquidistant);
   EXPECT_EQ(equi.camera.coeffs()[3], 0.05123810380038282);
-  const auto ds = io::read_kalibr_camchain(fixture("kalibr_ds_camchain.yaml"));
+  const auto ds = io::read_kalibr_camchain(testutil::calib_fixture("kalibr_ds_camchain.yaml"));
   ASSERT_EQ(ds.cameras.size(), 2u);
   EXPECT_EQ(ds.cameras[1].camera.model(), LensModel::kDoubleSphere);
   EXPECT_EQ(ds.cameras[1].camera.coeffs(),
@@ -229,15 +221,15 @@ TEST(CameraCalibTest, KalibrPinholeEquidistantAndDoubleSphere) {
 
 TEST(CameraCalibTest, KalibrRefusesEucmAndWrongCounts) {
   testutil::ScratchDir dir;
-  const std::string text = read_text(fixture("kalibr_ds_camchain.yaml"));
+  const std::string text = core::read_file(testutil::calib_fixture("kalibr_ds_camchain.yaml"));
   const auto eucm =
-      dir.write("eucm.yaml", replaced(text, "camera_model: ds", "camera_model: eucm"));
+      dir.write("eucm.yaml", testutil::replaced(text, "camera_model: ds", "camera_model: eucm"));
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_kalibr_camchain(eucm); }),
               AllOf(HasSubstr(eucm.string()), HasSubstr("cam0.camera_model"), HasSubstr("eucm"),
                     HasSubstr("not supported")));
-  const auto count =
-      dir.write("count.yaml",
-                replaced(read_text(fixture("kalibr_wiki_camchain.yaml")),
+  const auto count = dir.write(
+      "count.yaml",
+      testutil::replaced(core::read_file(testutil::calib_fixture("kalibr_wiki_camchain.yaml")),
                          "[461.629, 460.152, 362.680, 246.049]", "[461.629, 460.152, 362.680]"));
   EXPECT_THAT(thrown_message<FormatError>([&] { io::read_kalibr_camchain(count); }),
               AllOf(HasSubstr(count.string() + ":3: cam0.intrinsics"), HasSubstr("found 3"),
@@ -245,7 +237,7 @@ TEST(CameraCalibTest, KalibrRefusesEucmAndWrongCounts) {
 }
 
 TEST(CameraCalibTest, Kitti360FisheyeFile) {
-  const auto path = fixture("kitti360_image_02.yaml");
+  const auto path = testutil::calib_fixture("kitti360_image_02.yaml");
   const CameraCalib calib = io::read_camera_calib(path);
   EXPECT_EQ(calib.format, CameraCalibFormat::kKitti360Fisheye);
   EXPECT_EQ(calib.name, "image_02");
@@ -262,7 +254,7 @@ TEST(CameraCalibTest, Kitti360FisheyeFile) {
 }
 
 TEST(CameraCalibTest, CheckImageSizeNamesBothFilesAndSizes) {
-  const auto calib_file = fixture("kitti360_image_02.yaml");
+  const auto calib_file = testutil::calib_fixture("kitti360_image_02.yaml");
   const auto calib = io::read_kitti360_fisheye(calib_file);
   EXPECT_NO_THROW(io::check_image_size(calib, calib_file, 1400, 1400, "frame.png"));
   const fs::path image = "data_2d_raw/image_00/data_rect/0000000000.png";
@@ -337,8 +329,10 @@ TEST(CameraCalibTest, UnrecognisedAndMissingFiles) {
   const auto missing = dir / "missing.yaml";
   EXPECT_THAT(thrown_message<IoError>([&] { io::read_camera_calib(missing); }),
               HasSubstr(missing.string()));
-  EXPECT_THAT(thrown_message<ConfigError>(
-                  [&] { io::read_camera_calib(fixture("kitti360_image_02.yaml"), "image_03"); }),
+  EXPECT_THAT(thrown_message<ConfigError>([&] {
+                io::read_camera_calib(testutil::calib_fixture("kitti360_image_02.yaml"),
+                                      "image_03");
+              }),
               AllOf(HasSubstr("'image_02'"), HasSubstr("'image_03'")));
 }
 
@@ -377,7 +371,8 @@ TEST(CameraCalibTest, RoundTripsAreExact) {
 
 TEST(CameraCalibTest, KalibrChainRoundTripKeepsPairs) {
   testutil::ScratchDir dir;
-  io::KalibrChain chain = io::read_kalibr_camchain(fixture("kalibr_wiki_camchain.yaml"));
+  io::KalibrChain chain =
+      io::read_kalibr_camchain(testutil::calib_fixture("kalibr_wiki_camchain.yaml"));
   chain.cameras[1].T_cam_lidar = test_pose();
   const auto path = dir / "camchain.yaml";
   io::write_kalibr_camchain(path, chain);
@@ -414,8 +409,9 @@ TEST(CameraCalibTest, WritersRefuseWhatTheFormatCannotHold) {
 
 TEST(CameraCalibTest, NonRigidTransformIsRefused) {
   testutil::ScratchDir dir;
-  const std::string text = read_text(fixture("kalibr_wiki_camchain.yaml"));
-  const auto scaled = dir.write("scaled.yaml", replaced(text, "[ 0.99998854,", "[ 1.01,"));
+  const std::string text = core::read_file(testutil::calib_fixture("kalibr_wiki_camchain.yaml"));
+  const auto scaled =
+      dir.write("scaled.yaml", testutil::replaced(text, "[ 0.99998854,", "[ 1.01,"));
   EXPECT_THAT(
       thrown_message<FormatError>([&] { io::read_kalibr_camchain(scaled); }),
       AllOf(HasSubstr(scaled.string() + ":20: cam1.T_cn_cnm1"), HasSubstr("max |R R^T - I|")));

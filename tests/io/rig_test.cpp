@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/file_util.h"
 
 #include "io/thrown_message.h"
 #include "testutil/matchers.h"
@@ -24,23 +25,6 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 using testutil::IsNearPose;
 using testutil::thrown_message;
-
-fs::path fixture(const std::string& name) {
-  return testutil::source_dir() / "tests/fixtures/calib" / name;
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const auto pos = text.find(from);
-  EXPECT_NE(pos, std::string::npos) << from;
-  return pos == std::string::npos ? text : text.replace(pos, from.size(), to);
-}
 
 geometry::Pose pose(double yaw, double x) {
   return geometry::pose_from_rt(geometry::rotation_from_euler(Eigen::Vector3d(-1.55, 0.01, yaw)),
@@ -135,7 +119,7 @@ TEST(RigTest, RoundTripKeepsEveryField) {
   const auto path = dir / "drive/rig.yaml";
   io::write_rig(path, rig);
   expect_same_rig(io::read_rig(path), rig);
-  const std::string text = read_text(path);
+  const std::string text = core::read_file(path);
   EXPECT_THAT(text, HasSubstr("images: image_2"));       // below the rig's folder: relative
   EXPECT_THAT(text, HasSubstr("/data/elsewhere/rear"));  // elsewhere: absolute
   EXPECT_THAT(text, HasSubstr("elevation_offset_deg: 0.70473"));
@@ -143,7 +127,8 @@ TEST(RigTest, RoundTripKeepsEveryField) {
 
 TEST(RigTest, ReadsCalibFilesRelativeToTheRigFolder) {
   testutil::ScratchDir dir;
-  const std::string camchain = read_text(fixture("kalibr_wiki_camchain.yaml"));
+  const std::string camchain =
+      core::read_file(testutil::calib_fixture("kalibr_wiki_camchain.yaml"));
   dir.write("drive/calib/camchain.yaml",
             camchain +
                 "  T_cam_lidar: [[0, -1, 0, 0.1], [0, 0, -1, 0.2], [1, 0, 0, 0.3], "
@@ -170,7 +155,7 @@ TEST(RigTest, ReadsCalibFilesRelativeToTheRigFolder) {
   // Written back, the camera is inline: the file needs no calib file any more.
   const auto copy = dir / "copy/rig.yaml";
   io::write_rig(copy, rig);
-  EXPECT_THAT(read_text(copy), Not(HasSubstr("calib:")));
+  EXPECT_THAT(core::read_file(copy), Not(HasSubstr("calib:")));
   fs::remove(dir / "drive/calib/camchain.yaml");
   const io::Rig back = io::read_rig(copy);
   EXPECT_TRUE(back.cameras[1].calib.camera == left.calib.camera);
@@ -181,7 +166,9 @@ TEST(RigTest, ReadsCalibFilesRelativeToTheRigFolder) {
 TEST(RigTest, CameraWithoutExtrinsicIsRefused) {
   testutil::ScratchDir dir;
   const auto path = dir.write("rig.yaml", rig_text("    images: image_3\n    calib: calib.yaml\n"));
-  dir.write("calib.yaml", read_text(fixture("ros_camera_info_manager_test_calibration.yaml")));
+  dir.write(
+      "calib.yaml",
+      core::read_file(testutil::calib_fixture("ros_camera_info_manager_test_calibration.yaml")));
   EXPECT_THAT(
       thrown_message<FormatError>([&] { io::read_rig(path); }),
       AllOf(HasSubstr(path.string() + ":8: cameras[1] (left)"),
@@ -190,8 +177,8 @@ TEST(RigTest, CameraWithoutExtrinsicIsRefused) {
 
 TEST(RigTest, DuplicateNamesAndUnknownPairCameras) {
   testutil::ScratchDir dir;
-  const auto twice =
-      dir.write("twice.yaml", replaced(rig_text(kInlineLens), "name: left", "name: front"));
+  const auto twice = dir.write(
+      "twice.yaml", testutil::replaced(rig_text(kInlineLens), "name: left", "name: front"));
   EXPECT_THAT(
       thrown_message<FormatError>([&] { io::read_rig(twice); }),
       AllOf(HasSubstr(twice.string()), HasSubstr("cameras[1] (front)"), HasSubstr("used twice")));
@@ -245,7 +232,7 @@ TEST(RigTest, UnknownKeysAndMissingSectionsAreRefused) {
 
 TEST(RigTest, CalibFileAndInlineLensExcludeEachOther) {
   testutil::ScratchDir dir;
-  dir.write("camchain.yaml", read_text(fixture("kalibr_wiki_camchain.yaml")) +
+  dir.write("camchain.yaml", core::read_file(testutil::calib_fixture("kalibr_wiki_camchain.yaml")) +
                                  "  T_cam_lidar: " + kIdentityRows + "\n");
   const auto both_lens = dir.write(
       "both_lens.yaml", rig_text("    images: x\n    calib: camchain.yaml\n    model: pinhole\n"));

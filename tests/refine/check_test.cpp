@@ -6,12 +6,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose.h"
 
 namespace calibformer {
 namespace {
 using ::testing::HasSubstr;
-constexpr double kDeg = M_PI / 180.0;
 
 /// A determined refinement that moved the start by t [m] along x and r [rad] about y.
 refine::RefineResult moved_by(double t, double r, double sigma_deg = 0.03, double sigma_cm = 0.5) {
@@ -22,22 +22,22 @@ refine::RefineResult moved_by(double t, double r, double sigma_deg = 0.03, doubl
   res.T_refined.translation() = Eigen::Vector3d(t, 0, 0);
   res.score_before.value = 0.17;
   res.score_refined.value = 0.19;
-  res.sigma_rotation_rad = Eigen::Vector3d::Constant(sigma_deg * kDeg);
+  res.sigma_rotation_rad = Eigen::Vector3d::Constant(sigma_deg * kDegToRad);
   res.sigma_translation_m = Eigen::Vector3d::Constant(sigma_cm / 100.0);
   return res;
 }
 
 TEST(CheckTest, ASmallDeviationIsOk) {
-  const auto c = refine::assess_check(moved_by(0.02, 0.2 * kDeg), true, {});
+  const auto c = refine::assess_check(moved_by(0.02, 0.2 * kDegToRad), true, {});
   EXPECT_EQ(c.verdict, refine::Verdict::kOk) << c.reason;
   EXPECT_NEAR(c.deviation_t_m.x(), 0.02, 1e-12);
-  EXPECT_NEAR(c.deviation_r_rad.y(), 0.2 * kDeg, 1e-12);
+  EXPECT_NEAR(c.deviation_r_rad.y(), 0.2 * kDegToRad, 1e-12);
   EXPECT_NEAR(c.score_margin, 0.02, 1e-12);
   EXPECT_EQ(refine::exit_code(c.verdict), 0);
 }
 
 TEST(CheckTest, ARotationOrTranslationBeyondItsThresholdIsADrift) {
-  const auto r = refine::assess_check(moved_by(0.0, 0.5 * kDeg), true, {});
+  const auto r = refine::assess_check(moved_by(0.0, 0.5 * kDegToRad), true, {});
   EXPECT_EQ(r.verdict, refine::Verdict::kDrifted);
   EXPECT_THAT(r.reason, HasSubstr("0.5 deg from the calibration"));
   EXPECT_EQ(refine::exit_code(r.verdict), 3);
@@ -47,11 +47,11 @@ TEST(CheckTest, ARotationOrTranslationBeyondItsThresholdIsADrift) {
 }
 
 TEST(CheckTest, CoarseEvidenceOrAnUndeterminedPoseIsUndetermined) {
-  const auto coarse = refine::assess_check(moved_by(0.0, 0.5 * kDeg, 0.3), true, {});
+  const auto coarse = refine::assess_check(moved_by(0.0, 0.5 * kDegToRad, 0.3), true, {});
   EXPECT_EQ(coarse.verdict, refine::Verdict::kUndetermined);
   EXPECT_THAT(coarse.reason, HasSubstr("cannot tell a drift"));
   EXPECT_EQ(refine::exit_code(coarse.verdict), 4);
-  auto res = moved_by(0.0, 0.5 * kDeg);
+  auto res = moved_by(0.0, 0.5 * kDegToRad);
   res.determinacy.determined = false;
   res.determinacy.reason = "too few LiDAR edge samples";
   const auto und = refine::assess_check(res, true, {});
@@ -62,18 +62,18 @@ TEST(CheckTest, CoarseEvidenceOrAnUndeterminedPoseIsUndetermined) {
 TEST(CheckTest, APartThatCanTellADriftCallsItWhateverTheOtherCouldTell) {
   // The rotation, determined to 0.03 deg, moved 0.5 deg: a drift, though the translation's
   // sigma (3 cm) could not tell a 4 cm one.
-  const auto rotation = refine::assess_check(moved_by(0.0, 0.5 * kDeg, 0.03, 3.0), true, {});
+  const auto rotation = refine::assess_check(moved_by(0.0, 0.5 * kDegToRad, 0.03, 3.0), true, {});
   EXPECT_EQ(rotation.verdict, refine::Verdict::kDrifted) << rotation.reason;
   // The translation, determined to 0.5 cm, moved 10 cm: a drift, though the rotation's sigma
   // (0.3 deg) could not tell a 0.35 deg one.
   const auto translation = refine::assess_check(moved_by(0.1, 0.0, 0.3, 0.5), true, {});
   EXPECT_EQ(translation.verdict, refine::Verdict::kDrifted) << translation.reason;
   // No drift seen, and the translation too coarse to rule one out: undetermined, and why.
-  const auto unsure = refine::assess_check(moved_by(0.0, 0.1 * kDeg, 0.03, 3.0), true, {});
+  const auto unsure = refine::assess_check(moved_by(0.0, 0.1 * kDegToRad, 0.03, 3.0), true, {});
   EXPECT_EQ(unsure.verdict, refine::Verdict::kUndetermined);
   EXPECT_THAT(unsure.reason, HasSubstr("the translation's 1-sigma reaches 3"));
   // A coarse translation that was not refined (held) does not count.
-  const auto held = refine::assess_check(moved_by(0.0, 0.1 * kDeg, 0.03, 3.0), false, {});
+  const auto held = refine::assess_check(moved_by(0.0, 0.1 * kDegToRad, 0.03, 3.0), false, {});
   EXPECT_EQ(held.verdict, refine::Verdict::kOk) << held.reason;
 }
 
@@ -88,7 +88,7 @@ TEST(CheckTest, ARigIsAsBadAsItsWorstCamera) {
 }
 
 TEST(CheckTest, AKeptStartIsOk) {
-  auto res = moved_by(0.1, 1.0 * kDeg);
+  auto res = moved_by(0.1, 1.0 * kDegToRad);
   res.kept_start = true;
   const auto c = refine::assess_check(res, true, {});
   EXPECT_EQ(c.verdict, refine::Verdict::kOk);

@@ -6,10 +6,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "calibformer/core/units.h"
+
 namespace calibformer {
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
 
 /// A range image turned into a scan: `rings` beams 0.4 deg apart starting at +2 deg, azimuth
 /// steps of 0.2 deg over [-30, 30] deg, each ring stored in increasing azimuth (KITTI's order).
@@ -18,11 +18,11 @@ template <typename Range, typename Reflectance>
 refine::Scan make_range_scan(int rings, Range range, Reflectance reflectance) {
   std::vector<float> rows;
   for (int k = 0; k < rings; ++k) {
-    const double el = (2.0 - 0.4 * k) * kDeg;
+    const double el = (2.0 - 0.4 * k) * kDegToRad;
     for (int step = 0; step <= 300; ++step) {
       const double az_deg = -30.0 + 0.2 * step;
       const double r = range(k, az_deg);
-      const double az = az_deg * kDeg;
+      const double az = az_deg * kDegToRad;
       rows.insert(rows.end(), {static_cast<float>(r * std::cos(el) * std::cos(az)),
                                static_cast<float>(r * std::cos(el) * std::sin(az)),
                                static_cast<float>(r * std::sin(el)),
@@ -32,7 +32,7 @@ refine::Scan make_range_scan(int rings, Range range, Reflectance reflectance) {
   return refine::make_scan(rows.data(), static_cast<int64_t>(rows.size() / 4), 0.5);
 }
 
-double azimuth_deg(const Eigen::Vector3f& p) { return std::atan2(p.y(), p.x()) / kDeg; }
+double azimuth_deg(const Eigen::Vector3f& p) { return std::atan2(p.y(), p.x()) / kDegToRad; }
 
 TEST(LidarFeaturesTest, SplitsRingsWhereTheAzimuthStartsAgain) {
   const auto scan = make_range_scan(
@@ -72,7 +72,7 @@ TEST(LidarFeaturesTest, TheTopOfABoxGivesHorizontalEdges) {
   for (const auto& e : edges) {
     EXPECT_EQ(e.orientation, refine::EdgeOrientation::kHorizontal);
     EXPECT_NEAR(e.point.norm(), 6.0, 1e-3);
-    const double el = std::atan2(e.point.z(), std::hypot(e.point.x(), e.point.y())) / kDeg;
+    const double el = std::atan2(e.point.z(), std::hypot(e.point.x(), e.point.y())) / kDegToRad;
     EXPECT_NEAR(el, 2.0 - 0.4 * 2.5, 1e-3);  // between ring 2 and ring 3
     EXPECT_FALSE(e.near_is_first);           // the near return is the lower ring's: a top
   }
@@ -111,9 +111,9 @@ TEST(LidarFeaturesTest, RingsThatCrossNearTheSensorGiveNoEdgeOnTheRoad) {
   const double height_m[6] = {0.0, 0.0, -0.06, 0.06, 0.0, 0.0};
   std::vector<float> rows;
   for (int k = 0; k < 6; ++k) {
-    const double el = angle_deg[k] * kDeg;
+    const double el = angle_deg[k] * kDegToRad;
     for (int step = 0; step <= 300; ++step) {
-      const double az = (-30.0 + 0.2 * step) * kDeg;
+      const double az = (-30.0 + 0.2 * step) * kDegToRad;
       const Eigen::Vector3d dir(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
                                 std::sin(el));
       const Eigen::Vector3d source(0.0, 0.0, height_m[k]);
@@ -129,7 +129,7 @@ TEST(LidarFeaturesTest, RingsThatCrossNearTheSensorGiveNoEdgeOnTheRoad) {
     // Pairs across rings up to 1 deg apart, as on a dense sensor: the 1.2 deg pairs stay apart
     // (their range steps would otherwise mark the road as a grazing surface).
     refine::SensorGaps gaps = refine::sensor_gaps(scan, options);
-    gaps.across_rings_rad = 1.0 * kDeg;
+    gaps.across_rings_rad = 1.0 * kDegToRad;
     gaps.pairs_across_rings = true;
     int n = 0;
     for (const auto& e : refine::find_depth_edges(scan, options, gaps)) {

@@ -37,11 +37,6 @@ const Loaded& synthetic_drive() {
   return drive;
 }
 
-/// The real KITTI-360 sequence folder (20 frames).
-fs::path kitti360_sequence() {
-  return testutil::realdata("kitti360_seq_3030-3049") / "sequences" / "00";
-}
-
 /// A refinement of a drive and the errors of its start and result against the drive's
 /// calibration.
 struct Refined {
@@ -64,7 +59,8 @@ Refined refine_drive(const Loaded& drive,
 /// The first `count` real KITTI-360 frames, de-skewed, refined from the start that `refine
 /// --frames 0:count --perturb-t-cm 10 --perturb-r-deg 1 --seed 1` draws (7.9 cm, 0.72 deg).
 Refined refine_first_kitti360_frames(int count) {
-  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, count}, true);
+  const Loaded real =
+      testutil::prepare_sequence(testutil::kitti360_sequence(), std::pair{0, count}, true);
   if (real.prepared.frames.size() != static_cast<size_t>(count)) {
     ADD_FAILURE() << "prepared " << real.prepared.frames.size() << " frames, expected " << count;
     return {};
@@ -359,7 +355,7 @@ TEST(RefineIntegrationTest, TheKitti360SequenceEndsCloserToTheTruth) {
   // The 20 real frames, de-skewed, from 10 cm and 1 deg off (fixed directions): rotation and
   // translation end at least 2x closer. (Three frames, as the issue asks, do not:
   // docs/experiments/refine_ring_order.md.)
-  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::nullopt, true);
+  const Loaded real = testutil::prepare_sequence(testutil::kitti360_sequence(), std::nullopt, true);
   ASSERT_EQ(real.prepared.frames.size(), 20u);
   refine::Vector6d offset;
   offset << 0.06, -0.05, 0.06, 0.01, -0.01, 0.01;  // 9.8 cm, 1.0 deg
@@ -381,7 +377,8 @@ TEST(RefineIntegrationTest, ThreeKitti360FramesImproveTheRotationAndKeepOutOfThe
   // frames' optimum lies (3.5-5.1 cm from the dataset's calibration from every start measured:
   // docs/experiments/refine_rounds.md), so the issue's "2x closer" in translation is not
   // reached from a 5 cm start.
-  const Loaded real = testutil::prepare_sequence(kitti360_sequence(), std::pair{0, 20}, true, 3);
+  const Loaded real =
+      testutil::prepare_sequence(testutil::kitti360_sequence(), std::pair{0, 20}, true, 3);
   ASSERT_EQ(real.prepared.frames.size(), 3u);
   EXPECT_EQ(real.prepared.frames[1].name, "000006");
   refine::SolveOptions options;
@@ -438,7 +435,7 @@ void write_compensated_copy(const fs::path& sequence,
 }
 
 TEST(RefineIntegrationTest, AutoDeskewLeavesCompensatedScansAsStoredAndDeskewsRawOnes) {
-  const fs::path sequence = kitti360_sequence();
+  const fs::path sequence = testutil::kitti360_sequence();
   const fs::path copy = testutil::temp_dir() / "compensated_sequence";
   refine::Vector6d velocity = refine::Vector6d::Zero();
   velocity[0] = 10.3;                 // the ego speed ICP finds on this street [m/s]
@@ -471,7 +468,7 @@ TEST(RefineIntegrationTest, AutoDeskewLeavesCompensatedScansAsStoredAndDeskewsRa
 }
 
 TEST(RefineIntegrationTest, RealScansSplitIntoTheirSixtyFourRings) {
-  for (const auto& path : {kitti360_sequence() / "velodyne" / "000000.bin",
+  for (const auto& path : {testutil::kitti360_sequence() / "velodyne" / "000000.bin",
                            testutil::realdata("kitti_object_000001") / "000001.bin",
                            testutil::realdata("kitti_object_000004") / "000004.bin"}) {
     const auto rows = io::read_velodyne_bin(path);

@@ -8,14 +8,13 @@
 
 #include <gtest/gtest.h>
 
+#include "calibformer/core/units.h"
 #include "calibformer/refine/lidar_features.h"
 #include "calibformer/synth/lidar_sim.h"
 #include "calibformer/synth/synth_config.h"
 
 namespace calibformer {
 namespace {
-
-constexpr double kDeg = M_PI / 180.0;
 
 /// A scan of `sensor`'s beam layout inside a cylinder wall 15 m away with a pole 6 m away at
 /// azimuths [10, 12] deg: ring by ring from the top beam, each clockwise from behind (KITTI's
@@ -29,7 +28,7 @@ io::PointCloud sensor_scan(const std::string& sensor, int column_step = 4) {
     for (int64_t j = 0; j < cfg.columns; j += column_step) {
       const double az =
           M_PI - 2.0 * M_PI * (static_cast<double>(j) + 0.5) / static_cast<double>(cfg.columns);
-      const double az_deg = az / kDeg;
+      const double az_deg = az / kDegToRad;
       const double r = (az_deg > 10.0 && az_deg < 12.0 ? 6.0 : 15.0) / std::cos(el);
       cloud.rows.insert(cloud.rows.end(), {static_cast<float>(r * std::cos(el) * std::cos(az)),
                                            static_cast<float>(r * std::cos(el) * std::sin(az)),
@@ -125,7 +124,7 @@ TEST_P(SensorRingsTest, TheRingSpacingIsMeasured) {
   std::sort(steps.begin(), steps.end());
   const double median = steps[steps.size() / 2];
   const refine::Scan scan = refine::make_scan(sensor_scan(GetParam()), 0.5);
-  EXPECT_NEAR(refine::ring_spacing_rad(scan), median, 0.01 * kDeg);
+  EXPECT_NEAR(refine::ring_spacing_rad(scan), median, 0.01 * kDegToRad);
 }
 
 INSTANTIATE_TEST_SUITE_P(Sensors,
@@ -150,7 +149,7 @@ TEST(ScanTest, ASixteenBeamPoleGivesCoherentEdgesOnBothSides) {
   const refine::Scan scan = refine::make_scan(sensor_scan("vlp16", 1), 0.5);
   const refine::LidarFeatureOptions options;
   const refine::SensorGaps gaps = refine::sensor_gaps(scan, options);
-  EXPECT_NEAR(gaps.ring_spacing_rad, 2.0 * kDeg, 1e-3 * kDeg);
+  EXPECT_NEAR(gaps.ring_spacing_rad, 2.0 * kDegToRad, 1e-3 * kDegToRad);
   EXPECT_FALSE(gaps.pairs_across_rings);  // 2 deg apart: no pairs across rings
   const auto samples = refine::find_depth_edges(scan, options, gaps);
   ASSERT_EQ(samples.size(), 32u);  // the pole's two sides in each of 16 rings

@@ -12,6 +12,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
+#include "calibformer/core/units.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/velodyne_io.h"
@@ -25,7 +26,6 @@ namespace calibformer::synth {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kDeg = M_PI / 180.0;
 
 SynthConfig randomised(uint64_t seed) {
   SynthConfig cfg;
@@ -67,8 +67,8 @@ void expect_mount_within(const RandomiseConfig& r, const RigDraw& d) {
   const Eigen::Matrix3d R_lidar_cam = d.T_cam_lidar.linear().transpose();
   const Eigen::Vector3d axis = R_lidar_cam.col(2);
   const double heading = std::atan2(axis.y(), axis.x());
-  EXPECT_LE(from_nearest_heading(heading), r.view_jitter_rad + 1.0 * kDeg);
-  EXPECT_LE(std::fabs(std::asin(axis.z())), r.max_pitch_rad + 1.0 * kDeg);
+  EXPECT_LE(from_nearest_heading(heading), r.view_jitter_rad + 1.0 * kDegToRad);
+  EXPECT_LE(std::fabs(std::asin(axis.z())), r.max_pitch_rad + 1.0 * kDegToRad);
   const Eigen::Vector3d centre = -(R_lidar_cam * d.T_cam_lidar.translation());
   EXPECT_LE(centre.norm(), r.max_offset_m + 1e-9);
   EXPECT_LE(std::fabs(centre.x()), r.max_offset_m + 1e-9);

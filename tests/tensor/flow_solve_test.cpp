@@ -7,13 +7,13 @@
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/tensor/lidar_image.h"
 
 namespace calibformer::tensor {
 using namespace calibformer::geometry;  // NOLINT(google-build-using-namespace): the tests name both
 namespace {
-constexpr double kDeg = M_PI / 180.0;
 constexpr int64_t kStride = 8;
 
 /// A 256 x 128 network image (KITTI focal length scaled by 0.2).
@@ -36,7 +36,8 @@ Pose true_mount() {
 }
 
 Pose deviation(double rx_deg, double ry_deg, double rz_deg, const Eigen::Vector3d& t) {
-  return pose_from_rt(rotation_from_euler({rx_deg * kDeg, ry_deg * kDeg, rz_deg * kDeg}), t);
+  return pose_from_rt(
+      rotation_from_euler({rx_deg * kDegToRad, ry_deg * kDegToRad, rz_deg * kDegToRad}), t);
 }
 
 /// Points of a street-like scene in front of the camera: a ground plane 1.7 m down and boxes at

@@ -186,6 +186,10 @@ int free_tcp_port() {
   return ntohs(addr.sin_port);
 }
 
+ProcessResult run_calibformer(const std::string& args) {
+  return run_shell(calibformer_binary() + " " + args);
+}
+
 std::string help_line(const std::string& help, const std::string& flag) {
   const auto at = help.find("  " + flag + " ");
   if (at == std::string::npos) return "";

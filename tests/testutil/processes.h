@@ -24,6 +24,10 @@ std::vector<ProcessResult> run_processes(const std::vector<std::vector<std::stri
 /// and stderr together.
 ProcessResult run_shell(const std::string& command);
 
+/// Runs the calibformer command of this build folder (calibformer_binary()) with `args` through
+/// the shell.
+ProcessResult run_calibformer(const std::string& args);
+
 /// The line of `flag` in a command's --help text, "" when it has none.
 std::string help_line(const std::string& help, const std::string& flag);
 

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 namespace calibformer::testutil {
@@ -80,7 +81,19 @@ fs::path realdata(const std::string& name) {
   }
   return path;
 }
+fs::path kitti360_sequence() { return realdata("kitti360_seq_3030-3049") / "sequences" / "00"; }
+
 fs::path source_dir() { return fs::path(CALIBFORMER_SOURCE_DIR); }
+
+fs::path calib_fixture(const std::string& name) {
+  return source_dir() / "tests/fixtures/calib" / name;
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto pos = text.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  return pos == std::string::npos ? text : text.replace(pos, from.size(), to);
+}
 
 std::string calibformer_binary() {
   return (fs::path(CALIBFORMER_BUILD_DIR) / "bin" / "calibformer").string();

@@ -30,8 +30,15 @@ std::filesystem::path shared_dir();
 /// shared_dir() / "realdata" / name. A test that needs the shared data fails without it:
 /// @throws std::runtime_error naming the path and the setting CALIBFORMER_SHARED_DIR.
 std::filesystem::path realdata(const std::string& name);
+/// The real KITTI-360 drive in the KITTI odometry layout: realdata(...) / "sequences" / "00".
+std::filesystem::path kitti360_sequence();
 /// The repository root (for tests/fixtures and configs).
 std::filesystem::path source_dir();
+/// source_dir() / "tests/fixtures/calib" / name: the calibration files of the common tools.
+std::filesystem::path calib_fixture(const std::string& name);
+/// `text` with its first `from` replaced by `to`; a test failure (and `text` unchanged) when
+/// `from` is absent.
+std::string replaced(std::string text, const std::string& from, const std::string& to);
 /// The calibformer command of this build folder (bin/calibformer).
 std::string calibformer_binary();
 

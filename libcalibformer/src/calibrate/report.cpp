@@ -4,13 +4,13 @@
 
 #include <c10/util/StringUtil.h>
 
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/json_rows.h"
 
 namespace calibformer::calibrate {
 namespace {
 using nlohmann::ordered_json;
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 std::string fixed(double v, int digits) {
   char buf[64];

@@ -3,9 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calibformer/core/units.h"
+
 namespace calibformer::geometry {
 namespace {
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 /// Linear-interpolated percentile (numpy's default), p in [0, 100].
 double percentile(std::vector<double> v, double p) {

@@ -125,7 +125,7 @@ bool header_line(PcdHeader& h,
   return false;
 }
 
-PcdHeader parse_header(const std::string& file, const fs::path& path) {
+PcdHeader parse_pcd_header(const std::string& file, const fs::path& path) {
   PcdHeader h;
   int64_t width = -1, height = 1;
   size_t pos = 0;
@@ -267,7 +267,7 @@ PcdEncoding parse_pcd_encoding(const std::string& name) {
 
 PointCloud read_pcd(const fs::path& path) {
   const std::string file = detail::read_cloud_file(path);
-  const PcdHeader h = parse_header(file, path);
+  const PcdHeader h = parse_pcd_header(file, path);
   switch (h.encoding) {
     case PcdEncoding::kAscii:
       return read_ascii(file, h, path);

@@ -95,7 +95,7 @@ bool header_line(PlyHeader& h, const std::vector<std::string>& w, const std::str
   return false;
 }
 
-PlyHeader parse_header(const std::string& file, const fs::path& path) {
+PlyHeader parse_ply_header(const std::string& file, const fs::path& path) {
   if (file.compare(0, 4, "ply\n") != 0 && file.compare(0, 5, "ply\r\n") != 0) {
     throw FormatError(str(path.string(), ": does not start with 'ply', expected a PLY file"));
   }
@@ -228,7 +228,7 @@ PointCloud read_body(Reader& reader, const PlyHeader& h, const fs::path& path) {
 
 PointCloud read_ply(const fs::path& path) {
   const std::string file = detail::read_cloud_file(path);
-  const PlyHeader h = parse_header(file, path);
+  const PlyHeader h = parse_ply_header(file, path);
   if (h.binary) {
     BinaryReader reader(file, h.body, path);
     return read_body(reader, h, path);

@@ -5,11 +5,11 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose.h"
 
 namespace calibformer::refine {
 namespace {
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 /// Why the rotation's sigma is too coarse for its threshold; empty when it is fine.
 std::string coarse_rotation(const CheckResult& c, const CheckOptions& o) {

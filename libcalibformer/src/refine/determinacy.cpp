@@ -7,11 +7,11 @@
 #include "calibformer/core/keyed_rng.h"
 #include "calibformer/core/order_stats.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 
 namespace calibformer::refine {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr uint64_t kProbeTag = 0x50524F4245ULL;  // "PROBE"
 
 /// The far optimum that scores best (nullptr when none is far).

@@ -8,11 +8,10 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/order_stats.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 
 namespace calibformer::refine {
 namespace {
-
-constexpr double kDegToRad = M_PI / 180.0;
 
 struct EdgeSink {
   const Scan& scan;

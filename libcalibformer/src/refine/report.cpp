@@ -5,6 +5,7 @@
 
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 #include "calibformer/geometry/pose_error.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/json_rows.h"
@@ -16,8 +17,6 @@ namespace calibformer::refine {
 namespace fs = std::filesystem;
 namespace {
 using nlohmann::ordered_json;
-
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 ordered_json pose_keys(const geometry::Pose& T) {
   ordered_json j;

@@ -69,8 +69,12 @@ SplitChoice best_split(const int32_t* idx,
   return best;
 }
 
+}  // namespace
+
 /// Per-ray constants of the slab test: t = bound * inv - origin * inv, with the near bound
-/// chosen by the direction's sign (no min/max per axis).
+/// chosen by the direction's sign (no min/max per axis). Outside the anonymous namespace: the
+/// lambdas of the member template Bvh::traverse capture it, and a capture of internal linkage in
+/// a type of external linkage is what -Wsubobject-linkage warns of once sources are batched.
 struct RaySlabs {
   float inv[3];
   float o_inv[3];
@@ -87,8 +91,6 @@ struct RaySlabs {
     }
   }
 };
-
-}  // namespace
 
 Bvh::Bvh(std::vector<Primitive> primitives) : primitives_(std::move(primitives)) {
   const auto n = static_cast<uint32_t>(primitives_.size());

@@ -11,6 +11,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/sha256.h"
+#include "calibformer/core/units.h"
 #include "calibformer/io/json_rows.h"
 #include "calibformer/io/kitti_calib.h"
 #include "calibformer/io/rig.h"
@@ -19,7 +20,6 @@ namespace calibformer::train {
 namespace fs = std::filesystem;
 namespace {
 using nlohmann::ordered_json;
-constexpr double kRadToDeg = 180.0 / M_PI;
 /// Relative tolerance of K between a label and its drive: both come from the same calib.txt,
 /// written by refine in full double precision.
 constexpr double kCameraTolerance = 1e-9;
