@@ -82,34 +82,24 @@ fs::path sequence_with_bad_frames() {
   return seq;
 }
 
-TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
-  const fs::path seq = sequence_with_bad_frames();
-  const fs::path out = testutil::temp_dir() / "refined";
-  const auto r = refine("--sequence " + seq.string() +
-                        " --perturb-t-cm 5 --perturb-r-deg 0.5 "
-                        "--seed 2 --objective edges --lidar-elevation-offset-deg 0.3 --out " +
-                        out.string());
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_THAT(r.output, HasSubstr("000003.bin"));
-  EXPECT_THAT(r.output, HasSubstr("multiple of 16"));
-  EXPECT_THAT(r.output, HasSubstr("missing " + (seq / "image_2" / "000004.png").string()));
-  EXPECT_THAT(r.output, HasSubstr("all-black image"));
-  EXPECT_THAT(r.output, HasSubstr("000007.png: uniform image (every value within 255 to 255)"));
-  EXPECT_THAT(r.output, HasSubstr("frame 000008 skipped: image is 1241x376 px, the other frames' "
-                                  "1408x376 px: one calibration describes one camera"));
-  EXPECT_THAT(r.output, HasSubstr("0 LiDAR points in view"));
-  EXPECT_THAT(r.output, HasSubstr("000009.bin: all "));
-  EXPECT_THAT(r.output, HasSubstr("returns lie within a 0 m box, expected a LiDAR sweep"));
-  EXPECT_THAT(r.output, HasSubstr("000010.bin: point "));
-  EXPECT_THAT(r.output, HasSubstr("expected coordinates within +-1000 m (a scan in metres)"));
-  for (const char* f : {"calib.txt", "result.json", "report.md", "overlay_start.png",
-                        "overlay_result.png", "overlay_truth.png"}) {
-    EXPECT_TRUE(fs::exists(out / f)) << f;
-  }
-  // calib.txt reads back in the input's (odometry) format with the result's extrinsic.
-  const auto calib = io::read_kitti_calib(out / "calib.txt");
-  EXPECT_EQ(calib.format, io::CalibFormat::kOdometry);
-  const auto j = nlohmann::json::parse(std::ifstream(out / "result.json"));
+/// Every bad frame of sequence_with_bad_frames() is named in the command's output, with why.
+void expect_bad_frames_named(const std::string& output, const fs::path& seq) {
+  EXPECT_THAT(output, HasSubstr("000003.bin"));
+  EXPECT_THAT(output, HasSubstr("multiple of 16"));
+  EXPECT_THAT(output, HasSubstr("missing " + (seq / "image_2" / "000004.png").string()));
+  EXPECT_THAT(output, HasSubstr("all-black image"));
+  EXPECT_THAT(output, HasSubstr("000007.png: uniform image (every value within 255 to 255)"));
+  EXPECT_THAT(output, HasSubstr("frame 000008 skipped: image is 1241x376 px, the other frames' "
+                                "1408x376 px: one calibration describes one camera"));
+  EXPECT_THAT(output, HasSubstr("0 LiDAR points in view"));
+  EXPECT_THAT(output, HasSubstr("000009.bin: all "));
+  EXPECT_THAT(output, HasSubstr("returns lie within a 0 m box, expected a LiDAR sweep"));
+  EXPECT_THAT(output, HasSubstr("000010.bin: point "));
+  EXPECT_THAT(output, HasSubstr("expected coordinates within +-1000 m (a scan in metres)"));
+}
+
+/// result.json of the run below: every key, the trial's settings, and its de-skewing.
+void expect_result_json(const nlohmann::json& j) {
   for (const char* key :
        {"T_cam_lidar", "t_m", "q_wxyz", "euler_deg", "sigma_cm", "sigma_deg", "score_before",
         "score_after", "kept_start", "frames_used", "frames_rejected", "timings_s", "peak_rss_mb",
@@ -121,8 +111,6 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
   EXPECT_DOUBLE_EQ(j["perturbation"]["r_deg"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(j["bounds"]["t_cm"].get<double>(), 30.0);
   EXPECT_DOUBLE_EQ(j["bounds"]["r_deg"].get<double>(), 3.0);
-  const geometry::Pose T = io::read_pose_json(out / "result.json");  // valid as --init
-  EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_EQ(j["frames_used"].size(), 3u);
   EXPECT_EQ(j["frames_rejected"].size(), 8u);
   EXPECT_EQ(j["rounds"], 2);  // below 10 frames the search runs a second round
@@ -140,6 +128,27 @@ TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
     EXPECT_FALSE(m["already_compensated"].get<bool>()) << m.dump();
     EXPECT_TRUE(m["seam_step_m"].is_number()) << m.dump();
   }
+}
+
+TEST(RefineCliTest, WritesEveryOutputAndSkipsBadFramesNamingThem) {
+  const fs::path seq = sequence_with_bad_frames();
+  const fs::path out = testutil::temp_dir() / "refined";
+  const auto r = refine("--sequence " + seq.string() +
+                        " --perturb-t-cm 5 --perturb-r-deg 0.5 "
+                        "--seed 2 --objective edges --lidar-elevation-offset-deg 0.3 --out " +
+                        out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  expect_bad_frames_named(r.output, seq);
+  for (const char* f : {"calib.txt", "result.json", "report.md", "overlay_start.png",
+                        "overlay_result.png", "overlay_truth.png"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  // calib.txt reads back in the input's (odometry) format with the result's extrinsic.
+  const auto calib = io::read_kitti_calib(out / "calib.txt");
+  EXPECT_EQ(calib.format, io::CalibFormat::kOdometry);
+  expect_result_json(nlohmann::json::parse(std::ifstream(out / "result.json")));
+  const geometry::Pose T = io::read_pose_json(out / "result.json");  // valid as --init
+  EXPECT_TRUE(T.isApprox(calib.T_cam_lidar, 1e-9));
   EXPECT_THAT(core::read_file(out / "report.md"), HasSubstr("elevation was raised by 0.3 deg"));
   // The output folder is not replaced without --force.
   const auto again = refine("--sequence " + seq.string() + " --out " + out.string());
