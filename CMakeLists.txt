@@ -21,7 +21,7 @@ option(CALIBFORMER_SANITIZE "Build with address and undefined-behaviour sanitize
 option(CALIBFORMER_USE_NCCL "Data-parallel training on CUDA through NCCL (needs nccl.h)" OFF)
 option(CALIBFORMER_USE_CCACHE "Compile through ccache when it is installed" ON)
 option(CALIBFORMER_UNITY_BUILD
-       "Compile each target's sources in batches (a fresh build in half the time); OFF compiles each source alone, for a short edit-compile loop"
+       "Compile each target's sources in batches (a fresh build in 0.5-0.7 of the time); OFF compiles each source alone, for a short edit-compile loop"
        ON)
 set(CALIBFORMER_UNITY_BATCH_SIZE 8 CACHE STRING "Sources per batch of the unity build")
 option(CALIBFORMER_BUILD_FUZZERS

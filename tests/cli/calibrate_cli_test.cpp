@@ -23,11 +23,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-const std::string kBinary = testutil::calibformer_binary();
-
-testutil::ProcessResult run(const std::string& args) {
-  return testutil::run_shell(kBinary + " " + args);
-}
+testutil::ProcessResult run(const std::string& args) { return testutil::run_calibformer(args); }
 
 /// Two synthetic sequences (00 trains, 01 is held out) and a tiny checkpoint trained on 00.
 struct Setup {

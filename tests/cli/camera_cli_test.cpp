@@ -23,16 +23,12 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-testutil::ProcessResult calibformer(const std::string& args) {
-  return testutil::run_shell(testutil::calibformer_binary() + " " + args);
-}
-
 /// A small synthetic rig, written once per process: the front pinhole camera and a fisheye
 /// turned 60 deg to the right, 3 frames of 480 x 144 px.
 fs::path small_rig() {
   static const fs::path root = [] {
     const fs::path out = testutil::temp_dir() / "small_rig";
-    const auto r = calibformer(
+    const auto r = testutil::run_calibformer(
         "synth --sequences 1 --frames 3 --width 480 --height 144 --seed 4 "
         "--rig-camera right:equidistant:60 --quiet --threads 2 --out " +
         out.string());
@@ -84,10 +80,11 @@ void expect_joint_fit(const fs::path& out) {
 
 TEST(CameraCliTest, ARigRunCalibratesEveryCameraChecksTheirPairAndFitsThemJointly) {
   const fs::path out = testutil::temp_dir() / "rig_out";
-  const auto r = calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
-                             " --fit-pairs --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2"
-                             " --deskew off --threads 2 --out " +
-                             out.string());
+  const auto r =
+      testutil::run_calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
+                                " --fit-pairs --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2"
+                                " --deskew off --threads 2 --out " +
+                                out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* camera : {"front", "right"}) {
     EXPECT_TRUE(fs::exists(out / camera / "result.json")) << camera;
@@ -119,10 +116,11 @@ TEST(CameraCliTest, ARigRunCalibratesEveryCameraChecksTheirPairAndFitsThemJointl
 TEST(CameraCliTest, ARigRunsItsWidestViewFirstAndReportsInTheRigsOrder) {
   // One camera at a time (--threads 1): the fisheye, listed second, is refined first.
   const fs::path out = testutil::temp_dir() / "rig_order_out";
-  const auto r = calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
-                             " --objective edges --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2"
-                             " --deskew off --threads 1 --out " +
-                             out.string());
+  const auto r =
+      testutil::run_calibformer("refine --rig " + (small_rig() / "rig.yaml").string() +
+                                " --objective edges --perturb-t-cm 3 --perturb-r-deg 0.3 --seed 2"
+                                " --deskew off --threads 1 --out " +
+                                out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const size_t right = r.output.find("camera right done");
   const size_t front = r.output.find("camera front done");
@@ -141,16 +139,16 @@ TEST(CameraCliTest, FitPairsWithoutPairsOrWithoutARigIsRefused) {
   const fs::path file = small_rig() / "rig_no_pairs.yaml";
   io::write_rig(file, rig);
   const fs::path out = testutil::temp_dir() / "rig_fit_refused";
-  const auto r =
-      calibformer("refine --rig " + file.string() + " --fit-pairs --out " + out.string());
+  const auto r = testutil::run_calibformer("refine --rig " + file.string() + " --fit-pairs --out " +
+                                           out.string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("--fit-pairs"));
   EXPECT_THAT(r.output, HasSubstr("no pairs"));
   EXPECT_FALSE(fs::exists(out));
   // Without --rig there is no rig to fit.
   const fs::path seq = small_rig();
-  const auto single =
-      calibformer("refine --sequence " + seq.string() + " --fit-pairs --out " + out.string());
+  const auto single = testutil::run_calibformer("refine --sequence " + seq.string() +
+                                                " --fit-pairs --out " + out.string());
   EXPECT_EQ(single.exit_code, 2) << single.output;
   EXPECT_THAT(single.output, HasSubstr("--fit-pairs: only with --rig"));
   EXPECT_FALSE(fs::exists(out));
@@ -162,8 +160,8 @@ TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {
   // the verdicts, not the sigma's gate, are under test.
   const std::string thresholds = " --drift-t-cm 8 --drift-r-deg 0.7";
   const fs::path ok = testutil::temp_dir() / "rig_check_ok";
-  auto r = calibformer("check --rig " + (small_rig() / "rig.yaml").string() + thresholds +
-                       " --deskew off --threads 2 --out " + ok.string());
+  auto r = testutil::run_calibformer("check --rig " + (small_rig() / "rig.yaml").string() +
+                                     thresholds + " --deskew off --threads 2 --out " + ok.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   auto j = nlohmann::json::parse(core::read_file(ok / "check.json"));
   EXPECT_EQ(j["verdict"], "ok");
@@ -186,8 +184,8 @@ TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {
   const fs::path moved = small_rig() / "rig_moved.yaml";
   io::write_rig(moved, rig);
   const fs::path drifted = testutil::temp_dir() / "rig_check_drifted";
-  r = calibformer("check --rig " + moved.string() + thresholds +
-                  " --deskew off --threads 2 --out " + drifted.string());
+  r = testutil::run_calibformer("check --rig " + moved.string() + thresholds +
+                                " --deskew off --threads 2 --out " + drifted.string());
   EXPECT_EQ(r.exit_code, 3) << r.output;
   j = nlohmann::json::parse(core::read_file(drifted / "check.json"));
   EXPECT_EQ(j["verdict"], "drifted");
@@ -198,7 +196,8 @@ TEST(CameraCliTest, CheckOfARigGivesEachCameraAVerdictAndTheRigTheWorst) {
               HasSubstr("| [right](right/report.md) | drifted |"));
   // --init names one pose, a rig has one a camera: refused, nothing written.
   const fs::path refused = testutil::temp_dir() / "rig_check_init";
-  r = calibformer("check --rig " + moved.string() + " --init /dev/null --out " + refused.string());
+  r = testutil::run_calibformer("check --rig " + moved.string() + " --init /dev/null --out " +
+                                refused.string());
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("--init: not with --rig"));
   EXPECT_FALSE(fs::exists(refused));
@@ -213,10 +212,10 @@ TEST(CameraCliTest, AFisheyeCalibrationOfAnotherImageSizeIsRefusedNamingBoth) {
              "  resolution: [480, 144]\n");
   const fs::path seq = testutil::kitti360_sequence();
   const fs::path out = testutil::temp_dir() / "never_size";
-  const auto r =
-      calibformer("refine --image " + (seq / "image_2" / "000000.png").string() + " --cloud " +
-                  (seq / "velodyne" / "000000.bin").string() + " --calib " + calib.string() +
-                  " --init /dev/null --out " + out.string());
+  const auto r = testutil::run_calibformer(
+      "refine --image " + (seq / "image_2" / "000000.png").string() + " --cloud " +
+      (seq / "velodyne" / "000000.bin").string() + " --calib " + calib.string() +
+      " --init /dev/null --out " + out.string());
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.output, HasSubstr(calib.string()));
   EXPECT_THAT(r.output, HasSubstr("1408x376"));
@@ -263,7 +262,7 @@ TEST(CameraCliTest, BadCameraFilesAndRigsExitNonZeroNamingTheFileAndKey) {
     const std::string frames = c.rig ? "--rig " + file.string()
                                      : "--image " + image.string() + " --cloud " + cloud.string() +
                                            " --calib " + file.string();
-    const auto r = calibformer("refine " + frames + " --out " + out.string());
+    const auto r = testutil::run_calibformer("refine " + frames + " --out " + out.string());
     EXPECT_NE(r.exit_code, 0) << c.name;
     EXPECT_THAT(r.output, HasSubstr(file.string())) << c.name;
     for (const auto& e : c.expected) EXPECT_THAT(r.output, HasSubstr(e)) << c.name;

@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 testutil::ProcessResult lidar_cli(const std::string& args) {
-  return testutil::run_shell(testutil::calibformer_binary() + " " + args + " --threads 2");
+  return testutil::run_calibformer(args + " --threads 2");
 }
 
 nlohmann::json read_json(const fs::path& p) { return nlohmann::json::parse(std::ifstream(p)); }

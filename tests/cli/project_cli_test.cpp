@@ -20,7 +20,7 @@ struct Result {
 };
 
 Result run(const std::string& args) {
-  const auto r = testutil::run_shell(testutil::calibformer_binary() + " " + args);
+  const auto r = testutil::run_calibformer(args);
   return {r.exit_code, r.output};
 }
 

@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 testutil::ProcessResult synth_cli(const std::string& args) {
-  return testutil::run_shell(testutil::calibformer_binary() + " " + args + " --threads 2");
+  return testutil::run_calibformer(args + " --threads 2");
 }
 
 TEST(SynthCliTest, RandomisedSetListsEachRigAndDrawsAContactSheet) {

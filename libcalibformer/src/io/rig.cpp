@@ -9,6 +9,7 @@
 #include "calibformer/core/error.h"
 #include "calibformer/core/file_util.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 
 #include "calib_yaml_impl.h"
 #include "camera_calib_impl.h"
@@ -17,7 +18,6 @@ namespace calibformer::io {
 namespace fs = std::filesystem;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr const char* kLidarFormats[] = {"auto", "kitti", "nuscenes"};
 
 bool is_lidar_format(const std::string& format) {

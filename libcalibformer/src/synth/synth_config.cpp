@@ -4,6 +4,7 @@
 
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 
 namespace calibformer::synth {
 namespace {
@@ -102,14 +103,13 @@ namespace {
 
 /// `beams` evenly spaced from max_deg down to min_deg, as the two blocks of LidarConfig.
 LidarConfig uniform_lidar(int64_t beams, double max_deg, double min_deg, int64_t columns) {
-  constexpr double kDeg = M_PI / 180.0;
   LidarConfig c;
   c.beams = beams;
   c.columns = columns;
   const double step = (max_deg - min_deg) / static_cast<double>(beams - 1);
-  c.max_elevation_rad = max_deg * kDeg;
-  c.min_elevation_rad = min_deg * kDeg;
-  c.block_split_rad = (max_deg - step * static_cast<double>(beams / 2 - 1)) * kDeg;
+  c.max_elevation_rad = max_deg * kDegToRad;
+  c.min_elevation_rad = min_deg * kDegToRad;
+  c.block_split_rad = (max_deg - step * static_cast<double>(beams / 2 - 1)) * kDegToRad;
   return c;
 }
 
