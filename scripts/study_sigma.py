@@ -5,14 +5,19 @@ synthetic: every drive of each sensor's data (`synth --lidar S`, made here when 
   from +-T cm / +-R deg (FRAMES frames a trial: all, or single frames), `--deskew off`. Per
   camera axis it tallies the share of axis-trials whose true error lies within 2 sigma, and the
   ratio of the median sigma to the median absolute error, for each sigma that result.json
-  reports (the covariance, the jackknife, and their per-axis maximum, the default).
+  reports (the covariance, the jackknife, and the reported one), per sensor and for all the
+  sensors pooled.
 halves: a real drive's frames A:M and M:B refined alone from the same seeded start; per axis,
   whether the two results agree within 2 combined sigma, sqrt(s1^2 + s2^2).
 
   scripts/study_sigma.py BIN OUT synthetic [--sensors hdl64] [--drives 5] [--frames 20]
       [--per-drive 1] [--t-cm 25] [--r-deg 2.5] [--sigma jackknife]
+      [--translation-floors 0.2,0.15 [--run-floor-px 0.18]]
   scripts/study_sigma.py BIN OUT halves --sequence DIR [--split 0:10:20] [--trials 10]
-      [--t-cm 10] [--r-deg 1]
+      [--t-cm 10] [--r-deg 1] [--translation-floor-px X [--run-floor-px 0.18]]
+
+A run's results are kept in OUT and reused, so --translation-floors and --translation-floor-px
+compare other floors on the same runs.
 """
 import argparse
 import json
@@ -42,13 +47,24 @@ def signed_residual(result, truth):
     return [100 * E[i][3] for i in range(3)], [math.degrees(a) for a in (rx, ry, rz)]
 
 
-def sigmas(j):
-    """Each sigma result.json reports, per axis: cm then deg (None where not known)."""
+def sigmas(j, translation_floors=(), run_floor_px=0.18):
+    """Each sigma result.json reports, per axis: cm then deg (None where not known).
+
+    For each X of translation_floors also 'translation floor X px': the reported sigma with the
+    translation's floor taken at X pixels instead of the run's run_floor_px, from the same run
+    (the floor scales with its pixels; the rotation is the reported one)."""
     u = j['uncertainty']
     out = {'reported': (j['sigma_cm'], j['sigma_deg']),
            'covariance': (u['covariance_cm'], u['covariance_deg'])}
     if 'jackknife_cm' in u:
         out['jackknife'] = (u['jackknife_cm'], u['jackknife_deg'])
+    for px in translation_floors:
+        base = u.get('jackknife_cm', u['covariance_cm'])
+        floor = u['floor_cm'] * px / run_floor_px
+        t = {a: (None if j['sigma_cm'][a] is None else
+                 math.hypot(base[a] if base[a] is not None else u['covariance_cm'][a], floor))
+             for a in T_AXES}
+        out[f'translation floor {px:g} px'] = (t, j['sigma_deg'])
     return {k: [c[a] for a in T_AXES] + [d[a] for a in R_AXES] for k, (c, d) in out.items()}
 
 
@@ -78,7 +94,9 @@ def synthetic(a):
     print('| case | sigma | axes | axis-trials | within 2 sigma | median abs error | '
           'median sigma | sigma / error |')
     print('|---|---|---|---|---|---|---|---|')
-    for sensor in a.sensors.split(','):
+    sensors = a.sensors.split(',')
+    pooled = []
+    for sensor in sensors:
         data = synthetic_drives(a.bin, a.out, sensor, a.drives, 20, a.seed, a.threads)
         rows = []
         for d in range(a.drives):
@@ -97,8 +115,11 @@ def synthetic(a):
                 e = j['errors_after']  # |E| per camera axis against the drive's truth
                 errors = [e['translation_cm'][k] for k in T_AXES] + \
                          [e['rotation_deg'][k] for k in R_AXES]
-                rows.append((errors, sigmas(j)))
+                rows.append((errors, sigmas(j, a.translation_floors, a.run_floor_px)))
         tally(rows, f'{sensor}, {a.frames} frame{"s" if a.frames > 1 else ""}')
+        pooled += rows
+    if len(sensors) > 1:
+        tally(pooled, f'all {len(sensors)} sensors, {a.frames} frame{"s" if a.frames > 1 else ""}')
 
 
 def halves(a):
@@ -122,7 +143,10 @@ def halves(a):
             continue
         # The difference of the two results in the paper's convention, E = T_a * T_b^-1.
         t, r = signed_residual(res[0]['T_cam_lidar'], res[1]['T_cam_lidar'])
-        s0, s1 = sigmas(res[0])['reported'], sigmas(res[1])['reported']
+        kind = 'reported' if a.translation_floor_px is None else \
+            f'translation floor {a.translation_floor_px:g} px'
+        floors = [] if a.translation_floor_px is None else [a.translation_floor_px]
+        s0, s1 = (sigmas(j, floors, a.run_floor_px)[kind] for j in res)
         z = [abs(d) / math.hypot(x, y) for d, x, y in zip(t + r, s0, s1)]
         within = sum(1 for v in z if v <= 2.0)
         agree_counts.append(within)
@@ -148,7 +172,15 @@ def main():
     p.add_argument('--split', default='0:10:20')
     p.add_argument('--trials', type=int, default=10)
     p.add_argument('--threads', default=str(os.cpu_count()))
+    p.add_argument('--translation-floors', default='',
+                   help='synthetic: also tally the translation with these floors [px], e.g. 0.2,0.15')
+    p.add_argument('--translation-floor-px', type=float, default=None,
+                   help='halves: combine with the translation floor at this many pixels')
+    p.add_argument('--run-floor-px', type=float, default=0.18,
+                   help="the translation floor [px] the runs were made with (the refinement's "
+                        "default: UncertaintyOptions::translation_floor_px)")
     a = p.parse_args()
+    a.translation_floors = [float(x) for x in a.translation_floors.split(',') if x]
     os.makedirs(a.out, exist_ok=True)
     if a.mode == 'synthetic':
         a.t_cm, a.r_deg = a.t_cm or '25', a.r_deg or '2.5'

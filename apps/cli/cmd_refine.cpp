@@ -53,8 +53,9 @@ refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
 
 const char* const kSigmaHelp =
     "jackknife (default): each axis' 1-sigma from a jackknife over 8 sectors of the camera's "
-    "view, each left out of every frame and re-solved, with a localisation floor of a quarter "
-    "pixel; jackknife-frames: the same over blocks of frames; step: the sector jackknife by one "
+    "view, each left out of every frame and re-solved, with a localisation floor (a quarter "
+    "pixel for the rotation, 0.18 pixel for the translation); jackknife-frames: the same over "
+    "blocks of frames; step: the sector jackknife by one "
     "Gauss-Newton step a group; covariance: the solver's covariance with the floor "
     "(docs/refine.md \"Uncertainty\")";
 

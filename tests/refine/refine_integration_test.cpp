@@ -101,12 +101,13 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
     EXPECT_DOUBLE_EQ(r.sigma_rotation_rad[i], std::hypot(r.uncertainty.jackknife_rotation_rad[i],
                                                          r.uncertainty.floor_rotation_rad));
   }
-  // A quarter pixel at the synthetic camera's focal length, and at the edges' RMS-inverse
-  // range, below their median range.
+  // The floors' pixels at the synthetic camera's focal length, the translation's at the edges'
+  // RMS-inverse range, below their median range.
   const double fx = drive.prepared.frames.front().camera.fx();
-  EXPECT_DOUBLE_EQ(r.uncertainty.floor_rotation_rad, 0.25 / fx);
+  const refine::UncertaintyOptions defaults;
+  EXPECT_DOUBLE_EQ(r.uncertainty.floor_rotation_rad, defaults.rotation_floor_px / fx);
   EXPECT_DOUBLE_EQ(r.uncertainty.floor_translation_m,
-                   0.25 * r.uncertainty.translation_range_m / fx);
+                   defaults.translation_floor_px * r.uncertainty.translation_range_m / fx);
   EXPECT_GT(r.uncertainty.translation_range_m, 2.0);
   EXPECT_LT(r.uncertainty.translation_range_m, r.uncertainty.edge_range_m);
   EXPECT_LT(r.uncertainty.edge_range_m, 40.0);

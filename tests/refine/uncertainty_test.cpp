@@ -117,7 +117,7 @@ TEST(UncertaintyTest, TheGaussNewtonStepSolvesTheFreeComponentsAndHoldsTheOthers
   EXPECT_EQ(refine::gauss_newton_step(e, kAllFree)[0], 0.0);
 }
 
-TEST(UncertaintyTest, TheFloorIsAFractionOfAPixelAtTheRmsInverseRange) {
+TEST(UncertaintyTest, TheFloorsAreFractionsOfAPixelTheTranslationsAtTheRmsInverseRange) {
   std::vector<FrameTerms> terms(2, frame_terms(0));
   Eigen::Matrix3d K;
   K << 500, 0, 320, 0, 500, 240, 0, 0, 1;
@@ -128,19 +128,19 @@ TEST(UncertaintyTest, TheFloorIsAFractionOfAPixelAtTheRmsInverseRange) {
   }
   terms[1].edge_points.emplace_back(0.0, 6.0, 8.0);  // range 10
   terms[1].edge_weights.push_back(0.5);
-  const auto floor = refine::localisation_floor(terms, 0.25);
+  const auto floor = refine::localisation_floor(terms, 0.25, 0.1);
   EXPECT_DOUBLE_EQ(floor.range_m, 10.0);  // the median of 4, 8, 10, 30 (the upper one)
   // 1 / sqrt(mean(1 / r^2)), the sample of range 10 weighing half.
   const double inverse_square = (1.0 / 16 + 1.0 / 64 + 1.0 / 900 + 0.5 / 100) / 3.5;
   EXPECT_DOUBLE_EQ(floor.translation_range_m, 1.0 / std::sqrt(inverse_square));
-  EXPECT_LT(floor.translation_range_m, 7.0);  // the near samples decide a translation
-  EXPECT_DOUBLE_EQ(floor.rotation_rad, 0.25 / 500.0);
-  EXPECT_DOUBLE_EQ(floor.translation_m, 0.25 * floor.translation_range_m / 500.0);
+  EXPECT_LT(floor.translation_range_m, 7.0);           // the near samples decide a translation
+  EXPECT_DOUBLE_EQ(floor.rotation_rad, 0.25 / 500.0);  // each part its own pixels
+  EXPECT_DOUBLE_EQ(floor.translation_m, 0.1 * floor.translation_range_m / 500.0);
   // Without edge samples, the NID returns, each weighing 1.
   std::vector<FrameTerms> returns(1, frame_terms(0));
   returns[0].camera = terms[0].camera;
   for (const double r : {5.0, 10.0}) returns[0].nid_points.emplace_back(0.0, 0.0, r);
-  EXPECT_DOUBLE_EQ(refine::localisation_floor(returns, 0.25).translation_range_m,
+  EXPECT_DOUBLE_EQ(refine::localisation_floor(returns, 0.25, 0.25).translation_range_m,
                    1.0 / std::sqrt((1.0 / 25 + 1.0 / 100) / 2));
 }
 
@@ -166,6 +166,15 @@ TEST(UncertaintyTest, OptionsNameTheBadField) {
     ADD_FAILURE() << "expected a ConfigError";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("refine.uncertainty.groups = 2"), std::string::npos);
+  }
+  o = refine::UncertaintyOptions{};
+  o.translation_floor_px = -0.1;
+  try {
+    o.validate();
+    ADD_FAILURE() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("refine.uncertainty.translation_floor_px = -0.1"),
+              std::string::npos);
   }
 }
 

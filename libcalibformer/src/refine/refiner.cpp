@@ -476,7 +476,8 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames,
     u.jackknife_translation_m = jack.diagonal().head<3>().cwiseSqrt();
     u.jackknife_rotation_rad = jack.diagonal().tail<3>().cwiseSqrt();
   }
-  const LocalisationFloor floor = localisation_floor(terms, options.uncertainty.floor_px);
+  const LocalisationFloor floor = localisation_floor(terms, options.uncertainty.rotation_floor_px,
+                                                     options.uncertainty.translation_floor_px);
   u.floor_translation_m = floor.translation_m;
   u.floor_rotation_rad = floor.rotation_rad;
   u.edge_range_m = floor.range_m;

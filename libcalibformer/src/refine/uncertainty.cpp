@@ -111,8 +111,13 @@ void UncertaintyOptions::validate() const {
   if (groups < 3 || groups > 100) {
     throw ConfigError(str("refine.uncertainty.groups = ", groups, ", expected in [3, 100]"));
   }
-  if (!(floor_px >= 0.0 && floor_px <= 10.0)) {
-    throw ConfigError(str("refine.uncertainty.floor_px = ", floor_px, ", expected in [0, 10]"));
+  if (!(rotation_floor_px >= 0.0 && rotation_floor_px <= 10.0)) {
+    throw ConfigError(
+        str("refine.uncertainty.rotation_floor_px = ", rotation_floor_px, ", expected in [0, 10]"));
+  }
+  if (!(translation_floor_px >= 0.0 && translation_floor_px <= 10.0)) {
+    throw ConfigError(str("refine.uncertainty.translation_floor_px = ", translation_floor_px,
+                          ", expected in [0, 10]"));
   }
   if (min_frames_for_frame_groups < 3) {
     throw ConfigError(str("refine.uncertainty.min_frames_for_frame_groups = ",
@@ -168,7 +173,9 @@ Matrix6d jackknife_covariance(const std::vector<Vector6d>& steps) {
   return cov * ((g - 1.0) / g);
 }
 
-LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, double floor_px) {
+LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms,
+                                     double rotation_floor_px,
+                                     double translation_floor_px) {
   LocalisationFloor out;
   if (terms.empty()) return out;
   double fx = 0.0;
@@ -186,8 +193,8 @@ LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, doubl
     std::nth_element(samples.begin(), mid, samples.end());
     out.range_m = mid->first;
   }
-  out.rotation_rad = floor_px / fx;
-  out.translation_m = floor_px * out.translation_range_m / fx;
+  out.rotation_rad = rotation_floor_px / fx;
+  out.translation_m = translation_floor_px * out.translation_range_m / fx;
   return out;
 }
 

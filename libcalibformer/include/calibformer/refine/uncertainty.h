@@ -22,8 +22,8 @@
 /// (G - 1) / G * sum_g (d_g - mean d)(d_g - mean d)^T.
 /// A bias common to all the data is invisible to any resampling of it: the edge samples are
 /// the returns next to a depth step, not the step, and the image's edges are found to a
-/// fraction of a pixel. The 1-sigma therefore adds, in quadrature, a localisation floor of
-/// `floor_px` pixels: floor_px / fx about each axis, and floor_px * r_t / fx along each. A
+/// fraction of a pixel. The 1-sigma therefore adds, in quadrature, a localisation floor:
+/// rotation_floor_px / fx about each axis, and translation_floor_px * r_t / fx along each. A
 /// translation dt moves a sample at range r by fx * dt / r pixels, so the samples weigh in on
 /// the translation as 1 / r^2, and r_t is the range of that weighting, the RMS-inverse range
 /// 1 / sqrt(mean(1 / r^2)) of the edge samples (weighted as in the objective). The reported
@@ -66,11 +66,16 @@ struct UncertaintyOptions {
   /// With Grouping::kFrames, from this many frames the groups are blocks of frames, below it
   /// sectors.
   int min_frames_for_frame_groups = 4;
-  /// The localisation floor in pixels of the finest stage (see the file comment): a quarter
-  /// pixel, with the sector jackknife, covers 93 % of the rotation's true errors and 97-99 % of
-  /// the translation's on 160 synthetic drives of four LiDARs, the median sigma 1.4-2.2 times
-  /// the median error.
-  double floor_px = 0.25;
+  /// The localisation floors in pixels of the finest stage (see the file comment), measured
+  /// with the sector jackknife on 80 synthetic drives of four LiDARs and checked on 80 held-out
+  /// ones (docs/experiments/refine_sigma.md). The rotation's quarter pixel covers 93 % of its
+  /// true errors, the median sigma 1.4-1.6 times the median error. The translation's is
+  /// smaller, since a bias common to every edge sample is taken up by the rotation and hardly
+  /// by the translation: 0.18 px is the largest of the floors tried at which each LiDAR's median
+  /// sigma is at most twice its median error (95 % covered, 1.7 times the error; held out 98 %,
+  /// 1.7 times; a quarter pixel gave 2.1-2.2 times).
+  double rotation_floor_px = 0.25;
+  double translation_floor_px = 0.18;
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -90,7 +95,8 @@ struct Uncertainty {
   Eigen::Vector3d covariance_rotation_rad = Eigen::Vector3d::Constant(NAN);
   Eigen::Vector3d jackknife_translation_m = Eigen::Vector3d::Constant(NAN);
   Eigen::Vector3d jackknife_rotation_rad = Eigen::Vector3d::Constant(NAN);
-  double floor_translation_m = 0.0;  ///< the localisation floor (UncertaintyOptions::floor_px)
+  /// The localisation floors (UncertaintyOptions::rotation_floor_px, translation_floor_px).
+  double floor_translation_m = 0.0;
   double floor_rotation_rad = 0.0;
   double edge_range_m = 0.0;         ///< the median range of the edge samples behind it
   double translation_range_m = 0.0;  ///< their RMS-inverse range, the translation floor's
@@ -101,16 +107,19 @@ struct Uncertainty {
   double seconds = 0.0;
 };
 
-/// The localisation floor of a stage's terms: floor_px / fx and floor_px * r_t / fx, fx the
-/// frames' mean focal length and r_t the RMS-inverse range of their edge samples, weighted as
-/// in the objective (of their NID returns, unweighted, where they have none).
+/// The localisation floor of a stage's terms: rotation_floor_px / fx and
+/// translation_floor_px * r_t / fx, fx the frames' mean focal length and r_t the RMS-inverse
+/// range of their edge samples, weighted as in the objective (of their NID returns,
+/// unweighted, where they have none).
 struct LocalisationFloor {
   double rotation_rad = 0.0;
   double translation_m = 0.0;
   double range_m = 0.0;              ///< the median range of the samples
   double translation_range_m = 0.0;  ///< r_t
 };
-LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms, double floor_px);
+LocalisationFloor localisation_floor(const std::vector<FrameTerms>& terms,
+                                     double rotation_floor_px,
+                                     double translation_floor_px);
 
 /// The reported 1-sigma of one axis group (see the file comment): per axis
 /// sqrt(base^2 + floor^2), base the jackknife's sigma or, where it is NaN, the covariance's;
