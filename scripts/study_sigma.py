@@ -127,6 +127,9 @@ def halves(a):
     print('| trial | axis agreement (|a - b| / combined sigma) x y z roll pitch yaw | '
           'axes within 2 | ')
     print('|---|---|---|')
+    kind = 'reported' if a.translation_floor_px is None else \
+        f'translation floor {a.translation_floor_px:g} px'
+    floors = [] if a.translation_floor_px is None else [a.translation_floor_px]
     agree_counts = []
     for trial in range(a.trials):
         res = []
@@ -143,9 +146,6 @@ def halves(a):
             continue
         # The difference of the two results in the paper's convention, E = T_a * T_b^-1.
         t, r = signed_residual(res[0]['T_cam_lidar'], res[1]['T_cam_lidar'])
-        kind = 'reported' if a.translation_floor_px is None else \
-            f'translation floor {a.translation_floor_px:g} px'
-        floors = [] if a.translation_floor_px is None else [a.translation_floor_px]
         s0, s1 = (sigmas(j, floors, a.run_floor_px)[kind] for j in res)
         z = [abs(d) / math.hypot(x, y) for d, x, y in zip(t + r, s0, s1)]
         within = sum(1 for v in z if v <= 2.0)

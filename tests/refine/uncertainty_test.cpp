@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
@@ -159,23 +160,17 @@ TEST(UncertaintyTest, TooFewGroupsGiveNoCovariance) {
 }
 
 TEST(UncertaintyTest, OptionsNameTheBadField) {
+  using ::testing::HasSubstr;
+  using ::testing::ThrowsMessage;
   refine::UncertaintyOptions o;
   o.groups = 2;
-  try {
-    o.validate();
-    ADD_FAILURE() << "expected a ConfigError";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("refine.uncertainty.groups = 2"), std::string::npos);
-  }
+  EXPECT_THAT([&] { o.validate(); },
+              ThrowsMessage<ConfigError>(HasSubstr("refine.uncertainty.groups = 2")));
   o = refine::UncertaintyOptions{};
   o.translation_floor_px = -0.1;
-  try {
-    o.validate();
-    ADD_FAILURE() << "expected a ConfigError";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("refine.uncertainty.translation_floor_px = -0.1"),
-              std::string::npos);
-  }
+  EXPECT_THAT(
+      [&] { o.validate(); },
+      ThrowsMessage<ConfigError>(HasSubstr("refine.uncertainty.translation_floor_px = -0.1")));
 }
 
 /// A problem whose spread is known: the mean of G groups of n samples y = theta + a_g + e,

@@ -111,13 +111,11 @@ void UncertaintyOptions::validate() const {
   if (groups < 3 || groups > 100) {
     throw ConfigError(str("refine.uncertainty.groups = ", groups, ", expected in [3, 100]"));
   }
-  if (!(rotation_floor_px >= 0.0 && rotation_floor_px <= 10.0)) {
-    throw ConfigError(
-        str("refine.uncertainty.rotation_floor_px = ", rotation_floor_px, ", expected in [0, 10]"));
-  }
-  if (!(translation_floor_px >= 0.0 && translation_floor_px <= 10.0)) {
-    throw ConfigError(str("refine.uncertainty.translation_floor_px = ", translation_floor_px,
-                          ", expected in [0, 10]"));
+  for (const auto& [name, px] : {std::pair{"rotation_floor_px", rotation_floor_px},
+                                 std::pair{"translation_floor_px", translation_floor_px}}) {
+    if (!(px >= 0.0 && px <= 10.0)) {
+      throw ConfigError(str("refine.uncertainty.", name, " = ", px, ", expected in [0, 10]"));
+    }
   }
   if (min_frames_for_frame_groups < 3) {
     throw ConfigError(str("refine.uncertainty.min_frames_for_frame_groups = ",
