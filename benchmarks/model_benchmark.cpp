@@ -98,45 +98,96 @@ void bench_dcn(const torch::Device& device, int iters, double peak) {
       tb_conv * 1e3, tb_dcn * 1e3, tb_dcn / tb_conv);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+/// The command line (see the file comment).
+struct Args {
   std::string config_path = "configs/paper.yaml", device_name = "cpu", onednn = "auto";
   int threads = 0, iters = 5;
+};
+
+/// False after naming an unknown option on stderr.
+bool parse_args(int argc, char** argv, Args* a) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = argv[i], value = argv[i + 1];
     if (key == "--config")
-      config_path = value;
+      a->config_path = value;
     else if (key == "--threads")
-      threads = std::stoi(value);
+      a->threads = std::stoi(value);
     else if (key == "--iters")
-      iters = std::stoi(value);
+      a->iters = std::stoi(value);
     else if (key == "--device")
-      device_name = value;
+      a->device_name = value;
     else if (key == "--onednn")
-      onednn = value;
+      a->onednn = value;
     else {
       std::fprintf(stderr, "unknown option %s\n", key.c_str());
-      return 2;
+      return false;
     }
   }
-  core::tune_allocator();
-  const bool onednn_on = tensor::set_onednn(tensor::parse_onednn(onednn));
-  tensor::set_num_threads(threads > 0 ? std::optional<int>(threads) : std::nullopt);
-  if (device_name == "cuda" && !torch::cuda::is_available()) {
-    std::fprintf(stderr, "CUDA not available\n");
-    return 1;
-  }
-  const torch::Device device(device_name);
-  const auto cfg = config::load_config(config_path);
-  std::printf("device %s, %d threads, oneDNN %s, config %s (%lldx%lld)\n", device_name.c_str(),
-              torch::get_num_threads(), onednn_on ? "on" : "off", config_path.c_str(),
-              static_cast<long long>(cfg.input.net_width),
-              static_cast<long long>(cfg.input.net_height));
-  const double peak = sgemm_peak(device, iters);
-  std::printf("sgemm 1024^3 peak: %.1f GFLOP/s\n", peak);
-  bench_dcn(device, iters, peak);
+  return true;
+}
 
+/// Median milliseconds of each stage of the forward pass over `iters` runs after 2 warm-up
+/// runs, the stages in their order, and the whole pass's under "total".
+struct StageTimes {
+  std::vector<std::string> order;
+  std::map<std::string, double> ms;
+};
+
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+StageTimes time_stages(model::CalibNet& net,
+                       const torch::Tensor& cam,
+                       const torch::Tensor& lidar,
+                       int iters) {
+  std::map<std::string, std::vector<double>> stage_ms;
+  StageTimes out;
+  std::vector<double> total_ms;
+  for (int i = 0; i < iters + 2; ++i) {
+    StageClock clock;
+    const auto start = Clock::now();
+    net->forward_observed(cam, lidar, &clock);
+    if (i < 2) continue;  // warm-up
+    auto prev = start;
+    out.order.clear();
+    for (const auto& m : clock.marks) {
+      stage_ms[m.first].push_back(
+          std::chrono::duration<double, std::milli>(m.second - prev).count());
+      out.order.push_back(m.first);
+      prev = m.second;
+    }
+    total_ms.push_back(std::chrono::duration<double, std::milli>(prev - start).count());
+  }
+  for (const auto& [stage, ms] : stage_ms) out.ms[stage] = median_of(ms);
+  out.ms["total"] = median_of(total_ms);
+  return out;
+}
+
+void print_stages(const StageTimes& times,
+                  const std::map<std::string, int64_t>& flops,
+                  double peak) {
+  std::printf("%-12s %10s %10s %10s %8s\n", "stage", "ms", "GFLOP", "GFLOP/s", "% peak");
+  const auto line = [&](const std::string& stage, double ms, double gf) {
+    std::printf("%-12s %10.2f %10.3f %10.1f %7.0f%%\n", stage.c_str(), ms, gf, gf / ms * 1e3,
+                100.0 * gf / ms * 1e3 / peak);
+  };
+  double total_flops = 0;
+  for (const auto& stage : times.order) {
+    const auto it = flops.find(stage);
+    const double gf = it == flops.end() ? 0.0 : static_cast<double>(it->second) / 1e9;
+    total_flops += gf;
+    line(stage, times.ms.at(stage), gf);
+  }
+  line("total", times.ms.at("total"), total_flops);
+}
+
+/// The network's FLOPs per stage and its per-stage latency on random inputs.
+void bench_network(const config::CalibConfig& cfg,
+                   const torch::Device& device,
+                   int iters,
+                   double peak) {
   torch::manual_seed(0);
   model::CalibNet net(cfg.model);
   net->to(device);
@@ -151,38 +202,30 @@ int main(int argc, char** argv) {
     net(cam, lidar);
     flops = counter.by_stage();
   }
-  std::map<std::string, std::vector<double>> stage_ms;
-  std::vector<std::string> order;
-  std::vector<double> total_ms;
-  for (int i = 0; i < iters + 2; ++i) {
-    StageClock clock;
-    const auto start = Clock::now();
-    net->forward_observed(cam, lidar, &clock);
-    if (i < 2) continue;  // warm-up
-    auto prev = start;
-    order.clear();
-    for (const auto& m : clock.marks) {
-      stage_ms[m.first].push_back(
-          std::chrono::duration<double, std::milli>(m.second - prev).count());
-      order.push_back(m.first);
-      prev = m.second;
-    }
-    total_ms.push_back(std::chrono::duration<double, std::milli>(prev - start).count());
+  print_stages(time_stages(net, cam, lidar, iters), flops, peak);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  if (!parse_args(argc, argv, &a)) return 2;
+  core::tune_allocator();
+  const bool onednn_on = tensor::set_onednn(tensor::parse_onednn(a.onednn));
+  tensor::set_num_threads(a.threads > 0 ? std::optional<int>(a.threads) : std::nullopt);
+  if (a.device_name == "cuda" && !torch::cuda::is_available()) {
+    std::fprintf(stderr, "CUDA not available\n");
+    return 1;
   }
-  const auto median = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-  };
-  std::printf("%-12s %10s %10s %10s %8s\n", "stage", "ms", "GFLOP", "GFLOP/s", "% peak");
-  double total_flops = 0;
-  for (const auto& stage : order) {
-    const double ms = median(stage_ms[stage]), gf = static_cast<double>(flops[stage]) / 1e9;
-    total_flops += gf;
-    std::printf("%-12s %10.2f %10.3f %10.1f %7.0f%%\n", stage.c_str(), ms, gf, gf / ms * 1e3,
-                100.0 * gf / ms * 1e3 / peak);
-  }
-  const double ms = median(total_ms);
-  std::printf("%-12s %10.2f %10.3f %10.1f %7.0f%%\n", "total", ms, total_flops,
-              total_flops / ms * 1e3, 100.0 * total_flops / ms * 1e3 / peak);
+  const torch::Device device(a.device_name);
+  const auto cfg = config::load_config(a.config_path);
+  std::printf("device %s, %d threads, oneDNN %s, config %s (%lldx%lld)\n", a.device_name.c_str(),
+              torch::get_num_threads(), onednn_on ? "on" : "off", a.config_path.c_str(),
+              static_cast<long long>(cfg.input.net_width),
+              static_cast<long long>(cfg.input.net_height));
+  const double peak = sgemm_peak(device, a.iters);
+  std::printf("sgemm 1024^3 peak: %.1f GFLOP/s\n", peak);
+  bench_dcn(device, a.iters, peak);
+  bench_network(cfg, device, a.iters, peak);
   return 0;
 }

@@ -183,72 +183,79 @@ std::string deflate_raw(const std::string& data) {
   return out;
 }
 
+/// Little-endian bytes.
+struct LeBytes {
+  std::string s;
+  void u16(uint32_t v) {
+    s.push_back(static_cast<char>(v & 0xFF));
+    s.push_back(static_cast<char>((v >> 8) & 0xFF));
+  }
+  void u32(uint32_t v) {
+    u16(v & 0xFFFF);
+    u16(v >> 16);
+  }
+};
+
+/// What a ZIP entry's local header and its directory entry both hold.
+struct ZipFields {
+  uint32_t method = 0, crc = 0, packed = 0, unpacked = 0, name_size = 0;
+};
+
+/// From the method to the extra field's length: the same run in both headers.
+void put_fields(const ZipFields& f, LeBytes* b) {
+  b->u16(f.method);
+  b->u16(0);  // time
+  b->u16(0);  // date
+  b->u32(f.crc);
+  b->u32(f.packed);
+  b->u32(f.unpacked);
+  b->u16(f.name_size);
+  b->u16(0);  // extra field
+}
+
 /// A ZIP archive of the entries, stored, except those named in `deflated` (method 8), whose
 /// directory entry claims `unpacked_size` bytes when that is not 0.
 std::string make_zip(const std::vector<std::pair<std::string, std::string>>& entries,
                      const std::set<std::string>& deflated = {},
                      uint32_t unpacked_size = 0) {
-  std::string out, directory;
-  const auto u16 = [](std::string& s, uint32_t v) {
-    s.push_back(static_cast<char>(v & 0xFF));
-    s.push_back(static_cast<char>((v >> 8) & 0xFF));
-  };
-  const auto u32 = [&](std::string& s, uint32_t v) {
-    u16(s, v & 0xFFFF);
-    u16(s, v >> 16);
-  };
+  LeBytes out, directory;
   for (const auto& [name, data] : entries) {
-    const auto offset = static_cast<uint32_t>(out.size());
+    const auto offset = static_cast<uint32_t>(out.s.size());
     const bool deflate = deflated.count(name) > 0;
     const std::string bytes = deflate ? deflate_raw(data) : data;
-    const uint32_t method = deflate ? 8 : 0;
-    const auto packed = static_cast<uint32_t>(bytes.size());
-    const auto unpacked =
-        deflate && unpacked_size != 0 ? unpacked_size : static_cast<uint32_t>(data.size());
-    u32(out, 0x04034b50);
-    const auto crc = static_cast<uint32_t>(
+    ZipFields f;
+    f.method = deflate ? 8 : 0;
+    f.crc = static_cast<uint32_t>(
         crc32(0L, reinterpret_cast<const Bytef*>(data.data()), static_cast<uInt>(data.size())));
-    u16(out, 20);
-    u16(out, 0);
-    u16(out, method);
-    u16(out, 0);
-    u16(out, 0);
-    u32(out, crc);
-    u32(out, packed);
-    u32(out, unpacked);
-    u16(out, static_cast<uint32_t>(name.size()));
-    u16(out, 0);
-    out += name + bytes;
-    u32(directory, 0x02014b50);
-    u16(directory, 20);
-    u16(directory, 20);
-    u16(directory, 0);
-    u16(directory, method);
-    u16(directory, 0);
-    u16(directory, 0);
-    u32(directory, crc);
-    u32(directory, packed);
-    u32(directory, unpacked);
-    u16(directory, static_cast<uint32_t>(name.size()));
-    u16(directory, 0);
-    u16(directory, 0);
-    u16(directory, 0);
-    u16(directory, 0);
-    u32(directory, 0);
-    u32(directory, offset);
-    directory += name;
+    f.packed = static_cast<uint32_t>(bytes.size());
+    f.unpacked = deflate && unpacked_size != 0 ? unpacked_size : static_cast<uint32_t>(data.size());
+    f.name_size = static_cast<uint32_t>(name.size());
+    out.u32(0x04034b50);
+    out.u16(20);  // version needed
+    out.u16(0);   // flags
+    put_fields(f, &out);
+    out.s += name + bytes;
+    directory.u32(0x02014b50);
+    directory.u16(20);  // version made by
+    directory.u16(20);  // version needed
+    directory.u16(0);   // flags
+    put_fields(f, &directory);
+    for (int k = 0; k < 3; ++k) directory.u16(0);  // comment, disk, internal attributes
+    directory.u32(0);                              // external attributes
+    directory.u32(offset);
+    directory.s += name;
   }
-  const auto dir_offset = static_cast<uint32_t>(out.size());
-  out += directory;
-  u32(out, 0x06054b50);
-  u16(out, 0);
-  u16(out, 0);
-  u16(out, static_cast<uint32_t>(entries.size()));
-  u16(out, static_cast<uint32_t>(entries.size()));
-  u32(out, static_cast<uint32_t>(directory.size()));
-  u32(out, dir_offset);
-  u16(out, 0);
-  return out;
+  const auto dir_offset = static_cast<uint32_t>(out.s.size());
+  out.s += directory.s;
+  out.u32(0x06054b50);
+  out.u16(0);
+  out.u16(0);
+  out.u16(static_cast<uint32_t>(entries.size()));
+  out.u16(static_cast<uint32_t>(entries.size()));
+  out.u32(static_cast<uint32_t>(directory.s.size()));
+  out.u32(dir_offset);
+  out.u16(0);
+  return out.s;
 }
 
 TEST(ZipCheckTest, AWellFormedArchiveListsItsEntries) {
