@@ -2,9 +2,10 @@
 """Never quietly worse, on single frames (docs/experiments/determinacy.md).
 
 For each simulated sensor: DRIVES synthetic drives of FRAMES frames (`synth --lidar S`), every
-frame refined alone from +-T cm / +-R deg (seed = frame index), `--deskew off`. Counts the
-trials flagged `determined: false`, and among the others those whose result is worse than the
-start (rotation geodesic or translation norm larger).
+frame refined alone from +-T cm / +-R deg (seed = 1000 x drive + frame), `--deskew off`.
+Counts the trials flagged `determined: false`, and among the others those whose result is worse
+than the start (rotation geodesic or translation norm larger), and how often the rotation's
+1-sigma covers the error (docs/experiments/refine_held_sigma.md).
 
   scripts/study_determinacy.py BIN OUT [--sensors vlp16,hdl32,hdl64,os128] [--drives 5]
       [--frames 20] [--t-cm 5] [--r-deg 0.5] [--seed 100]
@@ -13,7 +14,9 @@ import argparse
 import json
 import os
 
-from studylib import run, synthetic_drives
+import glob
+
+from studylib import HELD_SIGMA_HEADER, held_sigma_line, run, synthetic_drives
 
 
 def error(e):
@@ -64,6 +67,11 @@ def main():
         print(f'| {sensor} | {trials} | {flagged / trials:.0%} | {worse_taken} of {taken} '
               f'({worse_taken / max(taken, 1):.1%}) | {worse_all / trials:.0%} | {med:.3f} |',
               flush=True)
+    print()
+    print(HELD_SIGMA_HEADER)
+    for sensor in a.sensors.split(','):
+        runs = glob.glob(os.path.join(a.out, sensor + '_*', 'result.json'))
+        print(held_sigma_line(sensor, sorted(runs)))
 
 
 if __name__ == '__main__':

@@ -217,7 +217,7 @@ void register_check(CLI::App& app) {
                   "off (default): the refinement's edge search from its seven starts alone; on: "
                   "also hops from its best result (docs/refine.md), for far drifts")
       ->capture_default_str();
-  cmd->add_option("--sigma", a->refine.sigma, kSigmaHelp);
+  add_sigma_options(cmd, &a->refine);
   cmd->add_option("--out", a->refine.out, "Output folder")->required();
   cmd->add_flag("--force", a->refine.force, "Replace an existing output folder");
   add_common_options(cmd, &a->refine.common);

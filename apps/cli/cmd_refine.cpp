@@ -37,6 +37,16 @@ void apply_sigma_option(const std::string& sigma, refine::UncertaintyOptions* o)
   if (sigma == "jackknife-frames") o->grouping = refine::Grouping::kFrames;
 }
 
+/// --held-translation-sigma-cm: the start translation's 1-sigma that a held translation's
+/// rotation sigma allows for.
+void apply_held_sigma_option(const std::optional<double>& cm, refine::UncertaintyOptions* o) {
+  if (!cm) return;
+  if (!(*cm >= 0.0 && *cm <= 100.0)) {
+    throw ConfigError(str("--held-translation-sigma-cm ", *cm, ": expected in [0, 100]"));
+  }
+  o->held_translation_sigma_m = *cm / 100.0;
+}
+
 refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   refine::SolveOptions o;
   o.objective = refine::parse_objective(a.objective);
@@ -44,6 +54,7 @@ refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   o.hops = parse_on_off("--hops", a.hops);
   o.determinacy.enabled = parse_on_off("--determinacy", a.determinacy);
   apply_sigma_option(a.sigma, &o.uncertainty);
+  apply_held_sigma_option(a.held_translation_sigma_cm, &o.uncertainty);
   o.threads = threads;
   o.validate();
   return o;
@@ -58,6 +69,16 @@ const char* const kSigmaHelp =
     "blocks of frames; step: the sector jackknife by one "
     "Gauss-Newton step a group; covariance: the solver's covariance with the floor "
     "(docs/refine.md \"Uncertainty\")";
+
+void add_sigma_options(CLI::App* cmd, RefineArgs* a) {
+  cmd->add_option("--sigma", a->sigma, kSigmaHelp);
+  cmd->add_option("--held-translation-sigma-cm", a->held_translation_sigma_cm,
+                  str("With the translation held (below 3 frames): the start translation's "
+                      "1-sigma per axis that the rotation's sigma allows for (default ",
+                      refine::UncertaintyOptions{}.held_translation_sigma_m * 100.0,
+                      ": a start measured by hand or from drawings; 0: the sigma conditional on "
+                      "the held translation; docs/refine.md \"Uncertainty\")"));
+}
 
 refine::RefineRun refine_request(const FrameRequest& request,
                                  const RefineArgs& a,
@@ -143,7 +164,7 @@ void register_refine(CLI::App& app) {
                   "on (default): keep the start, and say determined: false, where the frames do "
                   "not determine the pose (docs/refine.md \"Never quietly worse\"); off: always "
                   "take the optimiser's estimate when it scores higher");
-  cmd->add_option("--sigma", a->sigma, kSigmaHelp);
+  add_sigma_options(cmd, a.get());
   cmd->add_option("--hops", a->hops,
                   "on (default): search again from the best edge result moved 6 and 12 cm / "
                   "0.5 and 1 deg along and about each axis (docs/refine.md); off: the seven "

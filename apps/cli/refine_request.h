@@ -1,5 +1,6 @@
 #pragma once
 /// @file The flags of a refinement and one camera's run, shared by `refine` and `check`.
+#include <optional>
 #include <string>
 
 #include "calibformer/refine/report.h"
@@ -17,6 +18,8 @@ struct RefineArgs {
   std::string objective = "both", deskew = "auto", translation = "auto", hops = "on";
   std::string determinacy = "on";
   std::string sigma;  ///< --sigma; empty: UncertaintyOptions' default
+  /// --held-translation-sigma-cm; unset: UncertaintyOptions::held_translation_sigma_m
+  std::optional<double> held_translation_sigma_cm;
   BoundOptions bounds;
   bool force = false;
   bool fit_pairs = false;  ///< --fit-pairs (with --rig)
@@ -24,6 +27,9 @@ struct RefineArgs {
 
 /// The help of --sigma (refine, check).
 extern const char* const kSigmaHelp;
+
+/// Adds --sigma and --held-translation-sigma-cm (refine, check).
+void add_sigma_options(CLI::App* cmd, RefineArgs* a);
 
 /// Prepares and refines one camera's frames from `start`; with `progress` false no progress
 /// bars are drawn (the cameras of a rig run in parallel).

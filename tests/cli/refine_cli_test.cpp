@@ -184,6 +184,42 @@ TEST(RefineCliTest, TheBoundFlagsLimitTheChange) {
   EXPECT_GT(phi_deg.cwiseAbs().maxCoeff(), 0.04) << "the bound should have been reached";
 }
 
+TEST(RefineCliTest, AHeldTranslationsUncertaintyEntersTheRotationsSigma) {
+  // One frame: the translation is held, and the rotation's sigma allows for the start
+  // translation's 1-sigma, 3 cm by default, or as the flag says; 0 leaves that part out.
+  const std::string frame =
+      "--image " + (testutil::kitti360_sequence() / "image_2" / "000010.png").string() +
+      " --cloud " + (testutil::kitti360_sequence() / "velodyne" / "000010.bin").string() +
+      " --calib " + (testutil::kitti360_sequence() / "calib.txt").string() +
+      " --perturb-t-cm 5 --perturb-r-deg 0.5 --seed 4 --objective edges --hops off"
+      " --determinacy off";
+  auto run = [&](const std::string& name, const std::string& flag) {
+    const fs::path out = testutil::temp_dir() / name;
+    const auto r = refine(frame + flag + " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return std::pair{nlohmann::json::parse(std::ifstream(out / "result.json")),
+                     core::read_file(out / "report.md")};
+  };
+  const auto [held, held_report] = run("held_sigma_default", "");
+  const auto [wide, wide_report] = run("held_sigma_wide", " --held-translation-sigma-cm 10");
+  const auto [conditional, conditional_report] =
+      run("held_sigma_zero", " --held-translation-sigma-cm 0");
+  ASSERT_FALSE(held["kept_start"].get<bool>());
+  EXPECT_DOUBLE_EQ(held["uncertainty"]["held_translation_sigma_cm"].get<double>(), 3.0);
+  EXPECT_THAT(held_report, HasSubstr("allows for a start translation of 3 cm 1-sigma"));
+  EXPECT_FALSE(conditional["uncertainty"].contains("held_translation_sigma_cm"));
+  for (const char* axis : {"roll", "pitch", "yaw"}) {
+    const double with = held["sigma_deg"][axis].get<double>();
+    const double part = held["uncertainty"]["held_translation_deg"][axis].get<double>();
+    const double without = conditional["sigma_deg"][axis].get<double>();
+    EXPECT_NEAR(with, std::hypot(without, part), 1e-9) << axis;
+    EXPECT_NEAR(wide["uncertainty"]["held_translation_deg"][axis].get<double>(), part * 10 / 3,
+                1e-9)
+        << axis;
+  }
+  EXPECT_TRUE(held["sigma_cm"]["x"].is_null());  // the held translation has no sigma
+}
+
 TEST(RefineCliTest, NoUsableFrameExitsOneAndWritesNothing) {
   const fs::path black = testutil::temp_dir() / "black.png";
   io::write_image_rgb(black, cv::Mat::zeros(376, 1408, CV_8UC3));
@@ -253,6 +289,8 @@ TEST(RefineCliTest, BadFlagsAndInitExitTwoAndWriteNothing) {
   expect_exit_two(seq + " --lidar-elevation-offset-deg 12", "--lidar-elevation-offset-deg 12");
   expect_exit_two(seq + " --lidar-elevation-offset-deg -2.5", "expected a value within +-2 deg");
   expect_exit_two(seq + " --translation maybe", "--translation maybe: expected auto, on or off");
+  expect_exit_two(seq + " --held-translation-sigma-cm -1",
+                  "--held-translation-sigma-cm -1: expected in [0, 100]");
   expect_exit_two(seq + " --perturb-t-cm -1", "--perturb-t-cm -1: expected a value in [0, 1000]");
   expect_exit_two(seq + " --perturb-t-cm nan", "--perturb-t-cm nan");
   expect_exit_two(seq + " --perturb-t-cm 1e9", "--perturb-t-cm 1e+09");

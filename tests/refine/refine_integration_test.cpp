@@ -281,10 +281,26 @@ TEST(RefineIntegrationTest, NearSamplesCountingLessKeepAHeldTranslationOutOfTheR
   // One frame: the jackknife leaves out sectors of its image.
   EXPECT_EQ(weighted.uncertainty.grouping, refine::Grouping::kSectors);
   EXPECT_GE(weighted.uncertainty.groups, 3);
-  // Not in the sigma, but reported: how far the held translation's error turns the rotation.
-  EXPECT_DOUBLE_EQ(weighted.uncertainty.held_translation_rad_per_m,
-                   1.0 / weighted.uncertainty.edge_range_m);
+  // How far the held translation's error turns the rotation, and the part of the sigma from the
+  // start translation's 1-sigma: sqrt(jackknife^2 + floor^2 + held^2) per axis.
+  const refine::Uncertainty& u = weighted.uncertainty;
+  EXPECT_DOUBLE_EQ(u.held_translation_rad_per_m, 1.0 / u.edge_range_m);
   EXPECT_GT(plain.uncertainty.held_translation_rad_per_m, 0.0);
+  EXPECT_EQ(u.held_translation_sigma_m, refine::UncertaintyOptions{}.held_translation_sigma_m);
+  ASSERT_TRUE(u.held_translation_rotation_rad.allFinite()) << u.held_translation_rotation_rad;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(
+        weighted.sigma_rotation_rad[i],
+        std::sqrt(std::pow(u.jackknife_rotation_rad[i], 2) + std::pow(u.floor_rotation_rad, 2) +
+                  std::pow(u.held_translation_rotation_rad[i], 2)),
+        1e-12)
+        << "axis " << i;
+  }
+  // A lateral translation error turns the view about the other lateral axis by about dt / r.
+  const double about_lateral = u.held_translation_rotation_rad.head<2>().maxCoeff();
+  const double expected = u.held_translation_sigma_m * u.held_translation_rad_per_m;
+  EXPECT_GT(about_lateral, 0.3 * expected);
+  EXPECT_LT(about_lateral, 3.0 * expected);
 }
 
 TEST(RefineIntegrationTest, TheUpdateStaysWithinItsBounds) {

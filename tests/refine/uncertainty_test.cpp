@@ -154,6 +154,36 @@ TEST(UncertaintyTest, TheSigmaIsTheJackknifesWithTheFloorAndNeedsACovariance) {
   EXPECT_TRUE(std::isnan(s[2]));           // no covariance: too few residuals
 }
 
+TEST(UncertaintyTest, AHeldTranslationTurnsTheRotationByItsCouplingInTheNormalEquations) {
+  // Samples at ranges z_k, each moved by z_k * phi by a turn about camera x and by t by a
+  // translation along camera y: r_k = z_k * phi + t. With t held off by dt the optimum turns by
+  // -dt * sum(z) / sum(z^2), which is dt / z where every sample lies at one range z.
+  NormalEquations e;
+  for (const double z : {10.0, 10.0, 10.0}) {
+    Vector6d row = Vector6d::Zero();
+    row[1] = 1.0;  // translation along camera y
+    row[3] = z;    // rotation about camera x
+    e.H += row * row.transpose();
+  }
+  e.H(4, 4) = e.H(5, 5) = 1.0;  // the other turns: determined, not coupled
+  const Eigen::Vector3d held = refine::held_translation_sigma(e, 0.03);
+  EXPECT_NEAR(held[0], 0.03 / 10.0, 1e-15);
+  EXPECT_EQ(held[1], 0.0);
+  EXPECT_EQ(held[2], 0.0);
+  // At several ranges the weighting of the normal equations: sum(z) / sum(z^2).
+  NormalEquations spread;
+  for (const double z : {5.0, 20.0}) {
+    Vector6d row = Vector6d::Zero();
+    row[1] = 1.0;
+    row[3] = z;
+    spread.H += row * row.transpose();
+  }
+  EXPECT_NEAR(refine::held_translation_sigma(spread, 0.03)[0], 0.03 * 25.0 / 425.0, 1e-15);
+  // A turn the data leaves free, and no held uncertainty, move nothing.
+  EXPECT_TRUE(refine::held_translation_sigma(spread, 0.03).tail<2>().isZero());
+  EXPECT_TRUE(refine::held_translation_sigma(e, 0.0).isZero());
+}
+
 TEST(UncertaintyTest, TooFewGroupsGiveNoCovariance) {
   EXPECT_TRUE(
       refine::jackknife_covariance({Vector6d::Zero(), Vector6d::Ones()}).array().isNaN().all());
@@ -171,6 +201,11 @@ TEST(UncertaintyTest, OptionsNameTheBadField) {
   EXPECT_THAT(
       [&] { o.validate(); },
       ThrowsMessage<ConfigError>(HasSubstr("refine.uncertainty.translation_floor_px = -0.1")));
+  o = refine::UncertaintyOptions{};
+  o.held_translation_sigma_m = -0.01;
+  EXPECT_THAT(
+      [&] { o.validate(); },
+      ThrowsMessage<ConfigError>(HasSubstr("refine.uncertainty.held_translation_sigma_m = -0.01")));
 }
 
 /// A problem whose spread is known: the mean of G groups of n samples y = theta + a_g + e,

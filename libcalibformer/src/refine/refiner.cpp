@@ -448,8 +448,27 @@ Matrix6d jackknife_of(const std::vector<FrameTerms>& terms,
   return jackknife_covariance(steps);
 }
 
+/// With the translation held: the rotation's part from the start's translation uncertainty
+/// (uncertainty.h), recorded and added in quadrature to the rotation's sigma.
+void add_held_translation(const std::vector<FrameTerms>& terms,
+                          const Vector6d& update,
+                          const SolveOptions& options,
+                          RefineResult* result) {
+  const double sigma_t = options.uncertainty.held_translation_sigma_m;
+  if (!(sigma_t > 0.0)) return;
+  const Eigen::Vector3d held =
+      held_translation_sigma(normal_equations(terms, update, options), sigma_t);
+  result->uncertainty.held_translation_rotation_rad = held;
+  result->uncertainty.held_translation_sigma_m = sigma_t;
+  for (int i = 0; i < 3; ++i) {
+    double& sigma = result->sigma_rotation_rad[i];
+    sigma = std::isfinite(held[i]) ? std::hypot(sigma, held[i]) : NAN;
+  }
+}
+
 /// The 1-sigma of the result (uncertainty.h): the jackknife's with the localisation floor;
-/// not known for a kept start, nor for a held translation.
+/// not known for a kept start. With the translation held the translation's is not known, and the
+/// rotation's includes the part of the start's translation uncertainty (add_held_translation).
 void estimate_uncertainty(const std::vector<RefineFrame>& frames,
                           const geometry::Pose& T_start,
                           const Vector6d& update,
@@ -490,6 +509,7 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames,
       combined_sigma(u.covariance_translation_m, u.jackknife_translation_m, floor.translation_m);
   result->sigma_rotation_rad =
       combined_sigma(u.covariance_rotation_rad, u.jackknife_rotation_rad, floor.rotation_rad);
+  if (!options.estimate_translation) add_held_translation(terms, update, options, result);
   u.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 

@@ -71,14 +71,20 @@ std::string sigma_line(const RefineResult& r) {
   const auto sigma = [](double v, double scale, int digits) {
     return std::isfinite(v) ? fixed(v * scale, digits) : std::string("-");
   };
+  const Uncertainty& u = r.uncertainty;
+  const std::string per_cm = fixed(u.held_translation_rad_per_m * kRadToDeg / 100.0, 3);
   const std::string note =
       r.kept_start || !r.determinacy.determined ? " (not known for the kept start)"
-      : !r.sigma_translation_m.allFinite()
-          ? str(" (the translation was held, not estimated: each cm of its error turns the "
+      : r.sigma_translation_m.allFinite()       ? ""
+      : u.held_translation_sigma_m > 0.0
+          ? str(" (the translation was held, not estimated: the rotation's sigma allows for a "
+                "start translation of ",
+                fixed(u.held_translation_sigma_m * 100.0, 1),
+                " cm 1-sigma per axis, each cm of it turning the rotation by up to ", per_cm,
+                " deg)")
+          : str(" (the translation was held, not estimated: each cm of its error turns the "
                 "rotation by up to ",
-                fixed(r.uncertainty.held_translation_rad_per_m * kRadToDeg / 100.0, 3),
-                " deg more)")
-          : "";
+                per_cm, " deg more)");
   return str("1-sigma: ", sigma(r.sigma_translation_m.x(), 100, 2), " / ",
              sigma(r.sigma_translation_m.y(), 100, 2), " / ",
              sigma(r.sigma_translation_m.z(), 100, 2), " cm (x / y / z), ",
@@ -224,6 +230,10 @@ ordered_json uncertainty_json(const RefineResult& r) {
   j["translation_range_m"] = u.translation_range_m;
   if (u.held_translation_rad_per_m > 0.0) {
     j["held_translation_deg_per_cm"] = u.held_translation_rad_per_m * kRadToDeg / 100.0;
+  }
+  if (u.held_translation_sigma_m > 0.0) {
+    j["held_translation_sigma_cm"] = u.held_translation_sigma_m * 100.0;
+    j["held_translation_deg"] = axes_deg(u.held_translation_rotation_rad);
   }
   j["seconds"] = u.seconds;
   return j;

@@ -117,6 +117,10 @@ void UncertaintyOptions::validate() const {
       throw ConfigError(str("refine.uncertainty.", name, " = ", px, ", expected in [0, 10]"));
     }
   }
+  if (!(held_translation_sigma_m >= 0.0 && held_translation_sigma_m <= 1.0)) {
+    throw ConfigError(str("refine.uncertainty.held_translation_sigma_m = ",
+                          held_translation_sigma_m, ", expected in [0, 1] m"));
+  }
   if (min_frames_for_frame_groups < 3) {
     throw ConfigError(str("refine.uncertainty.min_frames_for_frame_groups = ",
                           min_frames_for_frame_groups, ", expected at least 3"));
@@ -159,6 +163,15 @@ Vector6d gauss_newton_step(const NormalEquations& e, const std::array<bool, 6>& 
   const Eigen::VectorXd d = cod.solve(-b);
   for (Eigen::Index r = 0; r < k; ++r) step[index[static_cast<size_t>(r)]] = d[r];
   return step;
+}
+
+Eigen::Vector3d held_translation_sigma(const NormalEquations& e, double translation_sigma_m) {
+  const Eigen::Matrix3d H_rr = e.H.bottomRightCorner<3, 3>();
+  const Eigen::Matrix3d H_rt = e.H.bottomLeftCorner<3, 3>();
+  Eigen::CompleteOrthogonalDecomposition<Eigen::Matrix3d> cod(H_rr);
+  cod.setThreshold(1e-9);
+  const Eigen::Matrix3d A = -cod.solve(H_rt);
+  return translation_sigma_m * (A * A.transpose()).diagonal().cwiseSqrt();
 }
 
 Matrix6d jackknife_covariance(const std::vector<Vector6d>& steps) {

@@ -31,9 +31,13 @@
 ///   sqrt(jackknife^2 + floor^2)
 /// (the covariance's in place of the jackknife's where the jackknife could not run), and not
 /// known where the covariance is not (no more residuals than unknowns). With the translation
-/// held (below three frames) the rotation's sigma is conditional on it: an error dt of the held
-/// translation turns the rotation by up to about dt / r, r the median range of the samples,
-/// which no resampling of the frames can see; `held_translation_rad_per_m` reports that rate.
+/// held (below three frames) an error dt of the held translation turns the rotation's optimum
+/// by A dt, which no resampling of the frames can see: A = -H_rr^+ H_rt from the normal
+/// equations at the solution (H_rr the rotation's block of H = J^T J, H_rt its coupling to the
+/// translation), about 1 / r in size, r the samples' range. The rotation's 1-sigma then adds, in
+/// quadrature, the part sqrt(diag(A A^T)) * held_translation_sigma_m that a start translation
+/// of that 1-sigma per axis gives it (UncertaintyOptions; 0: the sigma conditional on the held
+/// translation).
 /// The covariance alone is no honest sigma: on synthetic drives it is 5-8 times the error for
 /// 16- and 32-beam scans and half of it for 64-beam ones (docs/experiments/refine_sigma.md).
 #include <array>
@@ -76,6 +80,12 @@ struct UncertaintyOptions {
   /// 1.7 times; a quarter pixel gave 2.1-2.2 times).
   double rotation_floor_px = 0.25;
   double translation_floor_px = 0.18;
+  /// With the translation held: the 1-sigma per axis of the start's translation that the
+  /// rotation's sigma allows for [m] (see the file comment). 3 cm is a start measured by hand or
+  /// from drawings, within about +-5 cm per axis (a uniform +-5 cm has a 1-sigma of 2.9 cm).
+  /// Without it a single frame's rotation sigma covers the truth in only 50-66 % of axis-trials
+  /// (docs/experiments/refine_held_sigma.md).
+  double held_translation_sigma_m = 0.03;
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -101,9 +111,13 @@ struct Uncertainty {
   double edge_range_m = 0.0;         ///< the median range of the edge samples behind it
   double translation_range_m = 0.0;  ///< their RMS-inverse range, the translation floor's
   /// With the translation held: how far an error of the held translation turns the rotation,
-  /// about 1 / edge_range_m [rad per m]. The sigma does not include it (the held translation's
-  /// error is not known to the refinement); 0 when the translation was refined.
+  /// about 1 / edge_range_m [rad per m]; 0 when the translation was refined.
   double held_translation_rad_per_m = 0.0;
+  /// With the translation held: the rotation's 1-sigma per camera axis from the start's
+  /// translation uncertainty (UncertaintyOptions::held_translation_sigma_m), included in the
+  /// reported sigma; NaN when the translation was refined or the part is not known.
+  Eigen::Vector3d held_translation_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  double held_translation_sigma_m = 0.0;  ///< the start translation's 1-sigma it stands for
   double seconds = 0.0;
 };
 
@@ -141,6 +155,12 @@ struct NormalEquations {
 /// One Gauss-Newton step from a solution, -H^+ b over the free components (0 for the held
 /// ones): the estimate of the problem without one group, relative to the full solution.
 Vector6d gauss_newton_step(const NormalEquations& equations, const std::array<bool, 6>& free);
+
+/// The rotation's 1-sigma per axis that a held translation of `translation_sigma_m` per axis
+/// gives it, translation_sigma_m * sqrt(diag(A A^T)) with A = -H_rr^+ H_rt (see the file
+/// comment; a pseudo-inverse, so that a rotation axis the data leaves free moves nothing).
+Eigen::Vector3d held_translation_sigma(const NormalEquations& equations,
+                                       double translation_sigma_m);
 
 /// The jackknife covariance of the estimates without each group, (G - 1) / G *
 /// sum_g (d_g - mean d)(d_g - mean d)^T; NaN when fewer than 3 are given.
