@@ -21,7 +21,10 @@ namespace {
 using nlohmann::ordered_json;
 
 struct CheckArgs {
-  CheckArgs() { refine.hops = "off"; }  // starting at a calibration, the seven starts suffice
+  CheckArgs() {
+    refine.hops = "off";             // starting at a calibration, the seven starts suffice
+    refine.correction_test = false;  // a small deviation is the verdict `ok`, not undetermined
+  }
   RefineArgs refine;
   refine::CheckOptions check;
 };

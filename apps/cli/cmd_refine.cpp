@@ -55,6 +55,7 @@ refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
   o.determinacy.enabled = parse_on_off("--determinacy", a.determinacy);
   apply_sigma_option(a.sigma, &o.uncertainty);
   apply_held_sigma_option(a.held_translation_sigma_cm, &o.uncertainty);
+  if (!a.correction_test) o.determinacy.min_correction_sigma = 0.0;
   o.threads = threads;
   o.validate();
   return o;

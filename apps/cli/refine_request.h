@@ -23,6 +23,9 @@ struct RefineArgs {
   BoundOptions bounds;
   bool force = false;
   bool fit_pairs = false;  ///< --fit-pairs (with --rig)
+  /// A held translation's small rotation corrections are not taken
+  /// (DeterminacyOptions::min_correction_sigma); `check` judges the deviation itself.
+  bool correction_test = true;
 };
 
 /// The help of --sigma (refine, check).

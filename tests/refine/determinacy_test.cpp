@@ -134,11 +134,40 @@ TEST(DeterminacyTest, AFlatFeaturelessSceneIsNotDetermined) {
   EXPECT_FALSE(r.sigma_rotation_rad.allFinite());
 }
 
+TEST(DeterminacyTest, ACorrectionWithinTwoSigmaOfTheStartIsNotTaken) {
+  const refine::DeterminacyOptions options;  // at least 2 sigma
+  const Eigen::Vector3d sigma(0.002, 0.001, 0.004);
+  refine::Determinacy near;
+  refine::assess_significance(Eigen::Vector3d(0.002, 0.001, 0.0), sigma, options, &near);
+  EXPECT_NEAR(near.correction_sigma, std::sqrt(2.0), 1e-12);  // one sigma about x and about y
+  EXPECT_FALSE(near.determined);
+  EXPECT_THAT(near.reason, ::testing::HasSubstr("cannot tell it from the start"));
+  refine::Determinacy far;
+  refine::assess_significance(Eigen::Vector3d(0.0, 0.0, 0.01), sigma, options, &far);
+  EXPECT_DOUBLE_EQ(far.correction_sigma, 2.5);
+  EXPECT_TRUE(far.determined) << far.reason;
+  // An undetermined pose keeps its reason; an unknown sigma tests nothing.
+  refine::Determinacy flagged;
+  flagged.determined = false;
+  flagged.reason = "too few LiDAR edge samples";
+  refine::assess_significance(Eigen::Vector3d::Zero(), sigma, options, &flagged);
+  EXPECT_EQ(flagged.reason, "too few LiDAR edge samples");
+  refine::Determinacy unknown;
+  refine::assess_significance(Eigen::Vector3d::Zero(), Eigen::Vector3d::Constant(NAN), options,
+                              &unknown);
+  EXPECT_TRUE(unknown.determined);
+  EXPECT_TRUE(std::isnan(unknown.correction_sigma));
+}
+
 TEST(DeterminacyTest, OptionsNameTheField) {
   refine::DeterminacyOptions o;
   o.probes = 2;
   EXPECT_THAT([&] { o.validate(); },
               ::testing::ThrowsMessage<ConfigError>(::testing::HasSubstr("determinacy.probes")));
+  o = refine::DeterminacyOptions{};
+  o.min_correction_sigma = -1.0;
+  EXPECT_THAT([&] { o.validate(); }, ::testing::ThrowsMessage<ConfigError>(::testing::HasSubstr(
+                                         "determinacy.min_correction_sigma = -1")));
 }
 
 }  // namespace

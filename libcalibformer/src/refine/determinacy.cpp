@@ -46,6 +46,8 @@ void DeterminacyOptions::validate() const {
   check(rival_m > 0.0 && std::isfinite(rival_m), "rival_m", rival_m, "> 0");
   check(rival_deg > 0.0 && std::isfinite(rival_deg), "rival_deg", rival_deg, "> 0");
   check(rival_share >= 0.0 && rival_share <= 1.0, "rival_share", rival_share, "in [0, 1]");
+  check(std::isfinite(min_correction_sigma) && min_correction_sigma >= 0.0, "min_correction_sigma",
+        min_correction_sigma, ">= 0");
 }
 
 std::vector<double> probe_scores(const Vector6d& centre,
@@ -108,6 +110,20 @@ Determinacy assess_determinacy(const Vector6d& xi,
   }
   d.determined = d.reason.empty();
   return d;
+}
+
+void assess_significance(const Eigen::Vector3d& correction_rad,
+                         const Eigen::Vector3d& sigma_rad,
+                         const DeterminacyOptions& options,
+                         Determinacy* d) {
+  if (!d->determined || !sigma_rad.allFinite() || !(sigma_rad.minCoeff() > 0.0)) return;
+  d->correction_sigma = correction_rad.cwiseQuotient(sigma_rad).norm();
+  if (d->correction_sigma >= options.min_correction_sigma) return;
+  d->determined = false;
+  d->reason = str("the rotation's correction from the start, ", correction_rad.norm() * kRadToDeg,
+                  " deg, is ", d->correction_sigma, " of its 1-sigma (expected at least ",
+                  options.min_correction_sigma,
+                  "): with the translation held, the frames cannot tell it from the start");
 }
 
 }  // namespace calibformer::refine

@@ -544,6 +544,22 @@ void check_determinacy(const std::vector<RefineFrame>& frames,
   result->score_after = result->score_before;
 }
 
+/// With the translation held, a rotation correction within its 1-sigma's
+/// DeterminacyOptions::min_correction_sigma is not taken (determinacy.h, test 4): the start is
+/// the result, and the pose undetermined.
+void check_significance(const geometry::Pose& T_start,
+                        const Vector6d& update,
+                        const SolveOptions& options,
+                        RefineResult* result) {
+  if (options.estimate_translation || !options.determinacy.enabled || result->kept_start) return;
+  assess_significance(update.tail<3>(), result->sigma_rotation_rad, options.determinacy,
+                      &result->determinacy);
+  if (result->determinacy.determined) return;
+  result->T_cam_lidar = T_start;
+  result->score_after = result->score_before;
+  result->sigma_translation_m = result->sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+}
+
 /// A search's outcome (one edge search, one full-objective run, or a round's best): the update,
 /// its score, the stages that reached it and the covariance of its last stage.
 struct Candidate {
@@ -707,6 +723,7 @@ void take_candidate(const std::vector<RefineFrame>& frames,
   // A kept start or an undetermined pose has no uncertainty: its jackknife is not run.
   if (result->determinacy.determined) {
     estimate_uncertainty(frames, T_start, update, chosen.covariance, options, visibility, result);
+    check_significance(T_start, update, options, result);
   }
 }
 

@@ -203,6 +203,7 @@ ordered_json determinacy_json(const RefineResult& r) {
   j["relative_height"] = d.relative_height;
   j["probe_median"] = d.probe_median;
   j["probe_spread"] = d.probe_spread;
+  if (std::isfinite(d.correction_sigma)) j["correction_sigma"] = d.correction_sigma;
   if (std::isfinite(d.rival_score)) {
     j["rival"] = {{"score", d.rival_score},
                   {"distance_cm", d.rival_distance_m * 100.0},

@@ -19,10 +19,16 @@
 ///    `rival_share` of the result's height above the probes' median. Measured, it does not
 ///    separate good results from bad ones (well-determined drives have rivals within 5 % of
 ///    the height too), so `rival_share` is 0; the best rival is reported all the same.
+/// 4. Significance, where the translation is held (single frames): the rotation's correction
+///    from the start lies at least `min_correction_sigma` of its 1-sigma away (the Mahalanobis
+///    distance over the three axes, the sigma with the held translation's part, uncertainty.h).
+///    One frame's rotation is found to about 0.1-0.3 deg; a correction the sigma cannot tell
+///    from none is as likely to end worse than the start as better.
 /// The thresholds are measured in docs/experiments/determinacy.md: they keep every multi-frame
 /// result measured on real and synthetic drives, and flag the real single-frame failures of a
 /// 32-beam scan and the local maxima of far starts; they do not catch every single-frame
 /// degradation (see there).
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -44,6 +50,9 @@ struct DeterminacyOptions {
   double rival_deg = 0.5;            ///< ... or this far [deg]
   double rival_share = 0.0;          ///< a rival must score below the result by this share of
                                      ///< the result's height above the probes' median (0: off)
+  /// With the translation held: the smallest rotation correction, in its 1-sigma, that is taken
+  /// (0: any; docs/experiments/refine_held_sigma.md).
+  double min_correction_sigma = 2.0;
   /// @throws ConfigError naming the field.
   void validate() const;
 };
@@ -65,6 +74,8 @@ struct Determinacy {
   double rival_score = 0.0;   ///< best far optimum's score (NaN: none)
   double rival_distance_m = 0.0;
   double rival_distance_deg = 0.0;
+  /// With the translation held: the rotation's correction in its 1-sigma (NaN: not tested).
+  double correction_sigma = NAN;
   bool tested = false;  ///< the test ran (not disabled, not a kept start)
 };
 
@@ -84,5 +95,13 @@ Determinacy assess_determinacy(const Vector6d& xi,
                                const std::vector<double>& probes,
                                const std::vector<Optimum>& optima,
                                const DeterminacyOptions& options);
+
+/// Test 4 of the file comment on a determined result `d`: `correction_rad` the rotation's
+/// update from the start, `sigma_rad` its 1-sigma per axis. Records the distance; a correction
+/// closer than `min_correction_sigma` makes the pose undetermined, with the reason.
+void assess_significance(const Eigen::Vector3d& correction_rad,
+                         const Eigen::Vector3d& sigma_rad,
+                         const DeterminacyOptions& options,
+                         Determinacy* d);
 
 }  // namespace calibformer::refine
