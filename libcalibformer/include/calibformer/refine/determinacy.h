@@ -51,7 +51,7 @@ struct DeterminacyOptions {
   double rival_share = 0.0;          ///< a rival must score below the result by this share of
                                      ///< the result's height above the probes' median (0: off)
   /// With the translation held: the smallest rotation correction, in its 1-sigma, that is taken
-  /// (0: any; docs/experiments/refine_held_sigma.md).
+  /// (0: any; docs/experiments/determinacy.md "A correction within its sigma").
   double min_correction_sigma = 2.0;
   /// @throws ConfigError naming the field.
   void validate() const;

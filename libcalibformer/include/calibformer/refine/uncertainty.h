@@ -83,7 +83,7 @@ struct UncertaintyOptions {
   /// With the translation held: the 1-sigma per axis of the start's translation that the
   /// rotation's sigma allows for [m] (see the file comment). 3 cm is a start measured by hand or
   /// from drawings, within about +-5 cm per axis (a uniform +-5 cm has a 1-sigma of 2.9 cm).
-  /// Without it a single frame's rotation sigma covers the truth in only 50-66 % of axis-trials
+  /// Without it a single frame's rotation sigma covers the truth in only 36-66 % of axis-trials
   /// (docs/experiments/refine_held_sigma.md).
   double held_translation_sigma_m = 0.03;
   /// @throws ConfigError naming the field.
