@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <torch/cuda.h>
@@ -29,6 +30,11 @@ void sync(const torch::Tensor& t) {
   if (t.is_cuda()) t.sum().item<float>();  // blocks until the queued kernels are done
 }
 
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
 /// Median seconds of fn over iters runs after 2 warm-up runs.
 template <typename Fn>
 double time_median(int iters, Fn fn) {
@@ -39,8 +45,7 @@ double time_median(int iters, Fn fn) {
     fn();
     t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
   }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  return median_of(std::move(t));
 }
 
 double sgemm_peak(const torch::Device& device, int iters) {
@@ -132,11 +137,6 @@ struct StageTimes {
   std::vector<std::string> order;
   std::map<std::string, double> ms;
 };
-
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 StageTimes time_stages(model::CalibNet& net,
                        const torch::Tensor& cam,

@@ -11,10 +11,9 @@ than the start (rotation geodesic or translation norm larger), and how often the
       [--frames 20] [--t-cm 5] [--r-deg 0.5] [--seed 100]
 """
 import argparse
+import glob
 import json
 import os
-
-import glob
 
 from studylib import HELD_SIGMA_HEADER, held_sigma_line, run, synthetic_drives
 

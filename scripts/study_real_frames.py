@@ -61,6 +61,11 @@ def trials(real, sets):
         yield from makers[s]()
 
 
+def set_of(run_name):
+    """The set a trial belongs to: object, kitti360, raw or nuscenes."""
+    return run_name.split('_')[0]
+
+
 def rotation(e):
     return e['rotation_deg']['geodesic_mean']
 
@@ -69,7 +74,7 @@ def record(path):
     j = json.load(open(path))
     d = j['determinacy']
     return {
-        'run': os.path.basename(os.path.dirname(path)),
+        'path': path, 'run': os.path.basename(os.path.dirname(path)),
         'edges': d['edge_samples'], 'prominence': d['prominence'], 'height': d['relative_height'],
         'start': rotation(j['errors_before']),
         'estimate': rotation(j.get('errors_refined', j['errors_after'])),
@@ -85,11 +90,15 @@ def taken_by(r, rule):
     return r['edges'] >= edges and r['height'] >= height and r['prominence'] >= prominence
 
 
-def summary(records, rule, label):
+def by_set(records):
     groups = {}
     for r in records:
-        groups.setdefault(r['run'].split('_')[0], []).append(r)
-    for name, rs in sorted(groups.items()):
+        groups.setdefault(set_of(r['run']), []).append(r)
+    return sorted(groups.items())
+
+
+def summary(records, rule, label):
+    for name, rs in by_set(records):
         taken = [r for r in rs if taken_by(r, rule)]
         worse_all = sum(r['estimate'] > r['start'] for r in rs)
         worse_taken = sum(r['estimate'] > r['start'] for r in taken)
@@ -116,7 +125,7 @@ def main():
     if not a.retally:
         index = {}
         for name, args in trials(real, a.sets.split(',')):
-            i = index[name.split('_')[0]] = index.get(name.split('_')[0], 0) + 1
+            i = index[set_of(name)] = index.get(set_of(name), 0) + 1
             for k in range(1, a.seeds + 1):
                 seed = 100 * i + k
                 out = os.path.join(a.out, f'{name}_s{k}')
@@ -140,9 +149,8 @@ def main():
         summary(records, tuple(float(x) for x in text.split(':')), text)
     print()
     print(HELD_SIGMA_HEADER)
-    for name in sorted({r['run'].split('_')[0] for r in records}):
-        runs = glob.glob(os.path.join(a.out, name + '_*', 'result.json'))
-        print(held_sigma_line(name, sorted(runs)))
+    for name, rs in by_set(records):
+        print(held_sigma_line(name, [r['path'] for r in rs]))
 
 
 if __name__ == '__main__':

@@ -3,6 +3,7 @@
 #include "calibformer/refine/uncertainty.h"
 
 #include <cmath>
+#include <initializer_list>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -158,26 +159,24 @@ TEST(UncertaintyTest, AHeldTranslationTurnsTheRotationByItsCouplingInTheNormalEq
   // Samples at ranges z_k, each moved by z_k * phi by a turn about camera x and by t by a
   // translation along camera y: r_k = z_k * phi + t. With t held off by dt the optimum turns by
   // -dt * sum(z) / sum(z^2), which is dt / z where every sample lies at one range z.
-  NormalEquations e;
-  for (const double z : {10.0, 10.0, 10.0}) {
-    Vector6d row = Vector6d::Zero();
-    row[1] = 1.0;  // translation along camera y
-    row[3] = z;    // rotation about camera x
-    e.H += row * row.transpose();
-  }
+  const auto samples_at = [](std::initializer_list<double> ranges) {
+    NormalEquations e;
+    for (const double z : ranges) {
+      Vector6d row = Vector6d::Zero();
+      row[1] = 1.0;  // translation along camera y
+      row[3] = z;    // rotation about camera x
+      e.H += row * row.transpose();
+    }
+    return e;
+  };
+  NormalEquations e = samples_at({10.0, 10.0, 10.0});
   e.H(4, 4) = e.H(5, 5) = 1.0;  // the other turns: determined, not coupled
   const Eigen::Vector3d held = refine::held_translation_sigma(e, 0.03);
   EXPECT_NEAR(held[0], 0.03 / 10.0, 1e-15);
   EXPECT_EQ(held[1], 0.0);
   EXPECT_EQ(held[2], 0.0);
   // At several ranges the weighting of the normal equations: sum(z) / sum(z^2).
-  NormalEquations spread;
-  for (const double z : {5.0, 20.0}) {
-    Vector6d row = Vector6d::Zero();
-    row[1] = 1.0;
-    row[3] = z;
-    spread.H += row * row.transpose();
-  }
+  const NormalEquations spread = samples_at({5.0, 20.0});
   EXPECT_NEAR(refine::held_translation_sigma(spread, 0.03)[0], 0.03 * 25.0 / 425.0, 1e-15);
   // A turn the data leaves free, and no held uncertainty, move nothing.
   EXPECT_TRUE(refine::held_translation_sigma(spread, 0.03).tail<2>().isZero());

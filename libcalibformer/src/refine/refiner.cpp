@@ -513,6 +513,13 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames,
   u.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+/// An undetermined pose: the start is the result, with its score and no sigma.
+void keep_the_start(const geometry::Pose& T_start, RefineResult* result) {
+  result->T_cam_lidar = T_start;
+  result->score_after = result->score_before;
+  result->sigma_translation_m = result->sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+}
+
 /// Tests whether the frames determine the refined pose (determinacy.h); where they do not, the
 /// start is the result.
 void check_determinacy(const std::vector<RefineFrame>& frames,
@@ -539,9 +546,7 @@ void check_determinacy(const std::vector<RefineFrame>& frames,
                          probes, result->optima, o);
   result->determinacy_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (result->determinacy.determined) return;
-  result->T_cam_lidar = T_start;
-  result->score_after = result->score_before;
+  if (!result->determinacy.determined) keep_the_start(T_start, result);
 }
 
 /// With the translation held, a rotation correction within its 1-sigma's
@@ -554,10 +559,7 @@ void check_significance(const geometry::Pose& T_start,
   if (options.estimate_translation || !options.determinacy.enabled || result->kept_start) return;
   assess_significance(update.tail<3>(), result->sigma_rotation_rad, options.determinacy,
                       &result->determinacy);
-  if (result->determinacy.determined) return;
-  result->T_cam_lidar = T_start;
-  result->score_after = result->score_before;
-  result->sigma_translation_m = result->sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  if (!result->determinacy.determined) keep_the_start(T_start, result);
 }
 
 /// A search's outcome (one edge search, one full-objective run, or a round's best): the update,

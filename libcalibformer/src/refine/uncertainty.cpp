@@ -105,6 +105,15 @@ GroupedTerms sector_groups(const std::vector<FrameTerms>& terms, int groups) {
   return out;
 }
 
+/// H^+ rhs through a pseudo-inverse of the normal matrix H: a direction the data leaves free
+/// (a singular value below 1e-9 of the largest) moves nothing.
+template <typename Matrix, typename Rhs>
+Rhs pseudo_solve(const Matrix& H, const Rhs& rhs) {
+  Eigen::CompleteOrthogonalDecomposition<Matrix> cod(H);
+  cod.setThreshold(1e-9);
+  return cod.solve(rhs);
+}
+
 }  // namespace
 
 void UncertaintyOptions::validate() const {
@@ -157,10 +166,7 @@ Vector6d gauss_newton_step(const NormalEquations& e, const std::array<bool, 6>& 
       H(r, c) = e.H(index[static_cast<size_t>(r)], index[static_cast<size_t>(c)]);
     }
   }
-  // A pseudo-inverse: a direction the data leaves free moves nothing.
-  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(H);
-  cod.setThreshold(1e-9);
-  const Eigen::VectorXd d = cod.solve(-b);
+  const Eigen::VectorXd d = pseudo_solve(H, Eigen::VectorXd(-b));
   for (Eigen::Index r = 0; r < k; ++r) step[index[static_cast<size_t>(r)]] = d[r];
   return step;
 }
@@ -168,9 +174,7 @@ Vector6d gauss_newton_step(const NormalEquations& e, const std::array<bool, 6>& 
 Eigen::Vector3d held_translation_sigma(const NormalEquations& e, double translation_sigma_m) {
   const Eigen::Matrix3d H_rr = e.H.bottomRightCorner<3, 3>();
   const Eigen::Matrix3d H_rt = e.H.bottomLeftCorner<3, 3>();
-  Eigen::CompleteOrthogonalDecomposition<Eigen::Matrix3d> cod(H_rr);
-  cod.setThreshold(1e-9);
-  const Eigen::Matrix3d A = -cod.solve(H_rt);
+  const Eigen::Matrix3d A = -pseudo_solve(H_rr, H_rt);
   return translation_sigma_m * (A * A.transpose()).diagonal().cwiseSqrt();
 }
 
