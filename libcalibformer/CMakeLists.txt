@@ -81,6 +81,15 @@ calibformer_add_module(refine
     DEPS calibformer::io calibformer::geometry calibformer::core calibformer::viz Ceres::ceres
     PRIVATE_DEPS nlohmann_json::nlohmann_json Threads::Threads
     PCH <Eigen/Dense> <ceres/ceres.h>)
+# The objectives evaluate Ceres Jets: thousands of tiny Eigen operations on 6-vectors a sample.
+# GCC's default inlining budget leaves many of them as calls, which made a refinement 2.0-2.3
+# times slower (docs/experiments/refine_inlining.md). A larger budget for this module only costs
+# it a few seconds of compilation.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(calibformer_refine PRIVATE
+      --param=inline-unit-growth=400 --param=large-function-growth=1000
+      --param=max-inline-insns-auto=200)
+endif()
 
 if(CALIBFORMER_WITH_TORCH)
 # ---- torch modules: the network, its data and everything that runs it ----
