@@ -39,7 +39,7 @@ endif()
 # ---- the geometric core (torch-free) ----
 calibformer_add_test(core_tests SOURCES core/keyed_rng_test.cpp core/file_util_test.cpp
     core/progress_test.cpp core/order_stats_test.cpp core/temp_files_test.cpp
-    core/sha256_test.cpp
+    core/sha256_test.cpp core/parallel_test.cpp
     LIBS calibformer::core)
 calibformer_add_test(camera_tests SOURCES camera/camera_test.cpp
     LIBS calibformer::camera Ceres::ceres calibformer_opencv_calib)

@@ -226,6 +226,30 @@ TEST(RefineIntegrationTest, ASecondRoundIsKeptOnlyWhereItScoresHigher) {
   EXPECT_LT(geometry::pose_error(two.T_cam_lidar, T_gt).translation_l2_cm, 1.0);
 }
 
+TEST(RefineIntegrationTest, TheThreadCountChangesNothingButRounding) {
+  // Frames' terms and scores and the jackknife's groups run in parallel; each writes its own
+  // output and the sums run in frame order, so a score is the same on any thread count. Only
+  // Ceres' own sums over threads round differently.
+  const Loaded& drive = synthetic_drive();
+  const auto& frames = drive.prepared.frames;
+  const geometry::Pose T_start = deviation(5, 0.5, 3) * drive.calib.T_cam_lidar;
+  refine::SolveOptions one, three;
+  one.threads = 1;
+  three.threads = 3;
+  EXPECT_EQ(refine::alignment_score(frames, T_start, one, {}).value,
+            refine::alignment_score(frames, T_start, three, {}).value);
+  const auto a = refine::refine_extrinsic(frames, T_start, one, {});
+  const auto b = refine::refine_extrinsic(frames, T_start, three, {});
+  EXPECT_LT((a.T_cam_lidar.matrix() - b.T_cam_lidar.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(a.determinacy.determined, b.determinacy.determined);
+  EXPECT_EQ(a.uncertainty.groups, b.uncertainty.groups);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(a.sigma_translation_m[i], b.sigma_translation_m[i], 1e-9) << "axis " << i;
+    EXPECT_NEAR(a.sigma_rotation_rad[i], b.sigma_rotation_rad[i], 1e-9) << "axis " << i;
+  }
+  EXPECT_GT(a.uncertainty.groups, 1);
+}
+
 TEST(RefineIntegrationTest, WithTheTranslationHeldNearEdgeSamplesCountLess) {
   // The score with the translation held equals the score with every edge sample's weight
   // scaled by min(1, r / 20 m) by hand (r: its range in the camera frame), NID unchanged.

@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <thread>
 
 #include <ceres/manifold.h>
@@ -12,6 +13,7 @@
 
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/parallel.h"
 #include "calibformer/core/str.h"
 #include "calibformer/refine/covariance.h"
 #include "calibformer/refine/update.h"
@@ -104,6 +106,28 @@ bool edge_samples_in_view(const std::vector<RefineFrame>& frames,
            !build_terms(frame, frame.image.levels.front(), T, T, options, visibility, true, false)
                 .edge_points.empty();
   });
+}
+
+/// build_terms of every frame at `level` (each frame's last level where it has fewer), the
+/// frames in parallel on options.threads threads.
+std::vector<FrameTerms> frame_terms(const std::vector<RefineFrame>& frames,
+                                    size_t level,
+                                    const geometry::Pose& T_start,
+                                    const geometry::Pose& T_current,
+                                    const SolveOptions& options,
+                                    const VisibilityOptions& visibility,
+                                    bool with_edges,
+                                    bool with_nid,
+                                    size_t max_edge_samples = 0) {
+  std::vector<FrameTerms> terms(frames.size());
+  core::parallel_for(static_cast<int64_t>(frames.size()), options.threads, 1, [&](int64_t i) {
+    const RefineFrame& f = frames[static_cast<size_t>(i)];
+    const auto& levels = f.image.levels;
+    terms[static_cast<size_t>(i)] =
+        build_terms(f, levels[std::min(level, levels.size() - 1)], T_start, T_current, options,
+                    visibility, with_edges, with_nid, max_edge_samples);
+  });
+  return terms;
 }
 
 class ProgressCallback : public ceres::IterationCallback {
@@ -297,12 +321,19 @@ Score alignment_score(const std::vector<RefineFrame>& frames,
                       const VisibilityOptions& visibility) {
   Score score;
   if (frames.empty()) return score;
-  double edges = 0.0, nids = 0.0;
-  for (const auto& f : frames) {
+  // Each frame's terms in parallel; their sums in frame order, whatever the thread count.
+  std::vector<double> frame_edges(frames.size()), frame_nids(frames.size());
+  core::parallel_for(static_cast<int64_t>(frames.size()), options.threads, 1, [&](int64_t i) {
+    const RefineFrame& f = frames[static_cast<size_t>(i)];
     const FrameTerms terms =
         build_terms(f, f.image.levels.back(), T, T, options, visibility, true, true);
-    edges += edge_alignment(terms);
-    nids += nid(terms, options.tuning.nid_bins);
+    frame_edges[static_cast<size_t>(i)] = edge_alignment(terms);
+    frame_nids[static_cast<size_t>(i)] = nid(terms, options.tuning.nid_bins);
+  });
+  double edges = 0.0, nids = 0.0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    edges += frame_edges[i];
+    nids += frame_nids[i];
   }
   score.edge_alignment = edges / static_cast<double>(frames.size());
   score.nid = nids / static_cast<double>(frames.size());
@@ -340,12 +371,9 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
   const size_t levels = frames.front().image.levels.size();
   for (size_t s = std::min(first_stage, levels - 1); s < levels; ++s) {
     const geometry::Pose T_current = apply_update(Eigen::Map<const Vector6d>(xi), T_start);
-    std::vector<FrameTerms> terms;
-    terms.reserve(frames.size());
-    for (const auto& f : frames) {
-      terms.push_back(build_terms(f, f.image.levels[s], T_start, T_current, options, visibility,
-                                  uses_edges(objective), uses_nid(objective), max_edge_samples));
-    }
+    const std::vector<FrameTerms> terms =
+        frame_terms(frames, s, T_start, T_current, options, visibility, uses_edges(objective),
+                    uses_nid(objective), max_edge_samples);
     const bool last = s + 1 == levels;
     StageOutcome stage =
         solve_stage(terms, xi, options, static_cast<int>(s), with_covariance && last, progress);
@@ -427,20 +455,31 @@ Matrix6d jackknife_of(const std::vector<FrameTerms>& terms,
   const GroupedTerms grouped = terms_without_each_group(terms, options.uncertainty);
   std::array<bool, 6> free{};
   for (size_t i = 0; i < 6; ++i) free[i] = i >= 3 || options.estimate_translation;
-  std::vector<Vector6d> steps;
-  for (const auto& kept : grouped.without_group) {
+  // The groups in parallel, the threads shared among them; their steps in group order.
+  const auto groups = static_cast<int64_t>(grouped.without_group.size());
+  const int outer = static_cast<int>(std::clamp<int64_t>(groups, 1, options.threads));
+  SolveOptions group_options = options;
+  group_options.threads = std::max(1, options.threads / outer);
+  std::vector<std::optional<Vector6d>> step_of(grouped.without_group.size());
+  core::parallel_for(groups, outer, 1, [&](int64_t g) {
+    const auto& kept = grouped.without_group[static_cast<size_t>(g)];
     const bool any = std::any_of(kept.begin(), kept.end(), [](const FrameTerms& t) {
       return !t.edge_points.empty() || t.nid_points.size() >= 2;
     });
-    if (!any) continue;  // the group held every residual
-    if (options.uncertainty.resolve) {
-      Vector6d xi = update;
-      if (solve_stage(kept, xi.data(), options, stage, false, {}).report.usable) {
-        steps.push_back(xi - update);
-      }
-      continue;
+    if (!any) return;  // the group held every residual
+    if (!options.uncertainty.resolve) {
+      step_of[static_cast<size_t>(g)] =
+          gauss_newton_step(normal_equations(kept, update, group_options), free);
+      return;
     }
-    steps.push_back(gauss_newton_step(normal_equations(kept, update, options), free));
+    Vector6d xi = update;
+    if (solve_stage(kept, xi.data(), group_options, stage, false, {}).report.usable) {
+      step_of[static_cast<size_t>(g)] = xi - update;
+    }
+  });
+  std::vector<Vector6d> steps;
+  for (const auto& step : step_of) {
+    if (step) steps.push_back(*step);
   }
   u->jackknife = true;
   u->grouping = grouped.grouping;
@@ -483,12 +522,9 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames,
   u.covariance_rotation_rad = covariance.diagonal().tail<3>().cwiseSqrt();
   // The finest stage's terms at the result.
   const geometry::Pose T = apply_update(update, T_start);
-  std::vector<FrameTerms> terms;
-  terms.reserve(frames.size());
-  for (const auto& f : frames) {
-    terms.push_back(build_terms(f, f.image.levels.back(), T_start, T, options, visibility,
-                                uses_edges(options.objective), uses_nid(options.objective)));
-  }
+  const std::vector<FrameTerms> terms =
+      frame_terms(frames, frames.front().image.levels.size() - 1, T_start, T, options, visibility,
+                  uses_edges(options.objective), uses_nid(options.objective));
   if (options.uncertainty.jackknife) {
     const int stage = static_cast<int>(frames.front().image.levels.size()) - 1;
     const Matrix6d jack = jackknife_of(terms, update, options, stage, &u);

@@ -5,9 +5,9 @@
 #include <cmath>
 
 #include "calibformer/core/keyed_rng.h"
+#include "calibformer/core/parallel.h"
 
 #include "noise_impl.h"
-#include "parallel_impl.h"
 
 namespace calibformer::synth {
 namespace {
@@ -195,13 +195,13 @@ CameraImage render_camera(const SceneSnapshot& snapshot,
   const Eigen::Matrix3d K = camera.K();
   const PixelRays rays{&camera, K.inverse(), T_world_camera.linear().cast<float>(),
                        T_world_camera.translation().cast<float>(), static_cast<float>(K(0, 0))};
-  detail::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
+  core::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
     trace_row(snapshot, rays, v, colour, &img, colour ? radiance.data() : nullptr);
   });
   if (colour) {
     img.rgb.assign(3 * n, 0);
     const Lighting& L = snapshot.scene().lighting;
-    detail::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
+    core::parallel_for(cfg.height, threads, kRowChunk, [&](int64_t v) {
       develop_row(radiance, v, cfg, L, key, img.rgb.data() + 3 * v * cfg.width);
     });
   }

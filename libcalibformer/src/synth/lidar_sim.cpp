@@ -4,8 +4,7 @@
 #include <cmath>
 
 #include "calibformer/core/keyed_rng.h"
-
-#include "parallel_impl.h"
+#include "calibformer/core/parallel.h"
 
 namespace calibformer::synth {
 namespace {
@@ -112,7 +111,7 @@ LidarScan simulate_lidar(const SceneSnapshot& snapshot,
   const std::vector<double> elevations = lidar_elevations(cfg);
   std::vector<std::vector<float>> beams(static_cast<size_t>(cfg.beams));
   const Eigen::Isometry3f T = T_world_lidar.cast<float>();
-  detail::parallel_for(cfg.beams, threads, 1, [&](int64_t b) {
+  core::parallel_for(cfg.beams, threads, 1, [&](int64_t b) {
     auto& out = beams[static_cast<size_t>(b)];
     out.reserve(static_cast<size_t>(4 * cfg.columns));
     sweep_beam(snapshot, T, elevations[static_cast<size_t>(b)], b, cfg, key, &out);

@@ -99,7 +99,9 @@ struct SolveOptions {
   double bound_translation_m = 0.3;                ///< per-axis bound on rho [m]
   double bound_rotation_rad = 3.0 * M_PI / 180.0;  ///< per-axis bound on phi [rad]
   int max_iterations_per_stage = 15;
-  int threads = 1;  ///< Ceres evaluation threads
+  /// Threads of the Ceres evaluations, of the frames' terms and scores (frames in parallel) and
+  /// of the jackknife (its groups in parallel).
+  int threads = 1;
   /// false: the translation stays at the start's and only the rotation is refined (a single
   /// frame determines translation poorly: a few centimetres are a fraction of a pixel at 10 m).
   bool estimate_translation = true;

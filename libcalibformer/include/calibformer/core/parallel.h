@@ -6,13 +6,15 @@
 #include <cstdint>
 #include <exception>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <vector>
 
-namespace calibformer::synth::detail {
+namespace calibformer::core {
 
 /// Calls fn(i) for every i in [0, n) on `threads` threads (items handed out in chunks).
-/// The first exception thrown by fn is rethrown on the calling thread.
+/// The first exception thrown by fn is rethrown on the calling thread. Where no further thread
+/// can be started, the ones started and the calling thread do the work.
 template <typename Fn>
 void parallel_for(int64_t n, int threads, int64_t chunk, const Fn& fn) {
   chunk = std::max<int64_t>(1, chunk);
@@ -38,10 +40,16 @@ void parallel_for(int64_t n, int threads, int64_t chunk, const Fn& fn) {
     }
   };
   std::vector<std::thread> pool;
-  for (int64_t w = 1; w < workers; ++w) pool.emplace_back(work);
+  for (int64_t w = 1; w < workers; ++w) {
+    try {
+      pool.emplace_back(work);
+    } catch (const std::system_error&) {
+      break;
+    }
+  }
   work();
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
 }
 
-}  // namespace calibformer::synth::detail
+}  // namespace calibformer::core
