@@ -48,6 +48,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Ceres 2 REQUIRED)
+include(CalibformerBlas)  # after Ceres: its BLAS targets link OpenBLAS, not ATLAS
 
 add_subdirectory(libcalibformer)
 if(CALIBFORMER_BUILD_APPS)

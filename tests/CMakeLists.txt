@@ -86,6 +86,15 @@ if(CALIBFORMER_BUILD_APPS)
               cli/lidar_cli_test.cpp cli/synth_cli_test.cpp cli/help_defaults_cli_test.cpp
       LIBS calibformer::synth calibformer::refine nlohmann_json::nlohmann_json)
   add_dependencies(cli_geometry_tests calibformer)
+  # The command loads no ATLAS library (cmake/CalibformerBlas.cmake): ATLAS's sgemm_ would
+  # serve LibTorch's matrix products too.
+  add_test(NAME CommandLoadsNoAtlasBlas
+      COMMAND sh -c "ldd \"$1\" | grep -i atlas && exit 1; exit 0" sh $<TARGET_FILE:calibformer>)
+  if(CALIBFORMER_WITH_TORCH)
+    set_tests_properties(CommandLoadsNoAtlasBlas PROPERTIES LABELS unit_torch TIMEOUT 60)
+  else()
+    set_tests_properties(CommandLoadsNoAtlasBlas PROPERTIES LABELS unit TIMEOUT 60)
+  endif()
 endif()
 
 if(NOT CALIBFORMER_WITH_TORCH)
