@@ -7,14 +7,13 @@
 #include <exception>
 #include <map>
 #include <mutex>
-#include <system_error>
-#include <thread>
 
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
+#include "calibformer/core/parallel.h"
 #include "calibformer/core/str.h"
 #include "calibformer/io/image_io.h"
 #include "calibformer/io/kitti_sequence.h"
@@ -550,36 +549,15 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources,
   options.lidar.validate();
   CALIBFORMER_CHECK(options.threads >= 1, "prepare_frames: threads = ", options.threads);
   std::vector<FrameOutcome> outcomes(sources.size());
-  std::atomic<size_t> next{0};
   std::atomic<int64_t> done{0};
   std::mutex progress_mutex;
-  std::exception_ptr failure;
-  auto work = [&] {
-    try {
-      for (size_t i = next++; i < sources.size(); i = next++) {
-        outcomes[i] = prepare_frame(sources[i], camera, T_start, options);
-        const int64_t n = ++done;
-        const std::lock_guard<std::mutex> lock(progress_mutex);
-        if (progress) progress(n);
-      }
-    } catch (...) {
-      const std::lock_guard<std::mutex> lock(progress_mutex);
-      if (!failure) failure = std::current_exception();
-      next = sources.size();
-    }
-  };
-  std::vector<std::thread> workers;
-  const size_t n_workers = std::min<size_t>(static_cast<size_t>(options.threads), sources.size());
-  for (size_t w = 1; w < n_workers; ++w) {
-    try {
-      workers.emplace_back(work);
-    } catch (const std::system_error&) {
-      break;  // no further thread: the ones started, and this one, do the work
-    }
-  }
-  work();
-  for (auto& t : workers) t.join();
-  if (failure) std::rethrow_exception(failure);
+  core::parallel_for(static_cast<int64_t>(sources.size()), options.threads, 1, [&](int64_t i) {
+    outcomes[static_cast<size_t>(i)] =
+        prepare_frame(sources[static_cast<size_t>(i)], camera, T_start, options);
+    const int64_t n = ++done;
+    const std::lock_guard<std::mutex> lock(progress_mutex);
+    if (progress) progress(n);
+  });
   reject_other_image_sizes(&outcomes);
   PreparedFrames out;
   for (auto& o : outcomes) {

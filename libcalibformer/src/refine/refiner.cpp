@@ -321,7 +321,8 @@ Score alignment_score(const std::vector<RefineFrame>& frames,
                       const VisibilityOptions& visibility) {
   Score score;
   if (frames.empty()) return score;
-  // Each frame's terms in parallel; their sums in frame order, whatever the thread count.
+  // Each frame's terms in parallel, scored where they are built (holding every frame's terms
+  // at once, as frame_terms does, made the probes 1.7x slower); the sums in frame order.
   std::vector<double> frame_edges(frames.size()), frame_nids(frames.size());
   core::parallel_for(static_cast<int64_t>(frames.size()), options.threads, 1, [&](int64_t i) {
     const RefineFrame& f = frames[static_cast<size_t>(i)];
