@@ -239,6 +239,33 @@ TEST_P(CameraModelTest, JacobianMatchesCentralDifferences) {
   }
 }
 
+TEST_P(CameraModelTest, JetProjectionIsTheJacobianChainedOntoThePointsDerivatives) {
+  // A Jet of 6 (the refinement's) carries d uv / d p times p's derivatives, whether the model
+  // is differentiated on Jets or in closed form (has_closed_form).
+  using Jet = ceres::Jet<double, 6>;
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (const Eigen::Vector3d& dir : directions_within(0.98 * sample_limit(), 100, 5)) {
+    const Eigen::Vector3d p = 5.0 * dir;
+    Eigen::Matrix<double, 3, 6> dp;
+    for (int i = 0; i < dp.size(); ++i) dp(i) = u(rng);
+    Jet pj[3], uvj[2];
+    for (int r = 0; r < 3; ++r) {
+      pj[r] = Jet(p(r));
+      pj[r].v = dp.row(r).transpose();
+    }
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 3> j;
+    ASSERT_TRUE(cam().project(p, &uv, &j));
+    ASSERT_TRUE(cam().project(pj, uvj));
+    const Eigen::Matrix<double, 2, 6> expected = j * dp;
+    for (int r = 0; r < 2; ++r) {
+      EXPECT_LT(std::abs(uvj[r].a - uv(r)), pixel_tol(cam(), uv));
+      EXPECT_LT((uvj[r].v.transpose() - expected.row(r)).norm(), 1e-9 * (1 + expected.norm()));
+    }
+  }
+}
+
 TEST_P(CameraModelTest, UnprojectJetDerivativesMatchCentralDifferences) {
   using Jet = ceres::Jet<double, 2>;
   const double h = 1e-4;  // px

@@ -141,6 +141,30 @@ TEST(ObjectivesTest, NidGradientMatchesCentralDifferences) {
   expect_jacobian_matches(*cost, xi, 1e-6, 1e-3);
 }
 
+TEST(ObjectivesTest, GradientsThroughEveryLensModelMatchCentralDifferences) {
+  // A lens model is differentiated with respect to the point alone, and that Jacobian chained
+  // onto the update's derivatives (objectives_impl.h): both residuals, every model.
+  using camera::Camera;
+  using camera::LensModel;
+  const auto level = smooth_level();
+  const std::vector<Camera> lenses = {
+      Camera::make(LensModel::kRadtan, 160, 120, 100, 100, 80, 60, {-0.3, 0.1, 1e-3, -5e-4}),
+      Camera::make(LensModel::kRadtan, 160, 120, 100, 100, 80, 60,
+                   {0.5, 0.05, 5e-4, -3e-4, 0.001, 0.85, 0.15, 0.01}),
+      Camera::make(LensModel::kEquidistant, 160, 120, 70, 70, 80, 60, {0.02, -0.01, 0.002, 0}),
+      Camera::make(LensModel::kOmni, 160, 120, 180, 180, 80, 60, {0.9, -0.1, 0.02, 1e-3, 5e-4}),
+      Camera::make(LensModel::kDoubleSphere, 160, 120, 60, 60, 80, 60, {-0.2, 0.6}),
+  };
+  const double xi[6] = {0.01, -0.02, 0.03, 0.002, -0.001, 0.003};
+  for (const Camera& lens : lenses) {
+    SCOPED_TRACE(camera::to_string(lens.model()));
+    auto terms = random_terms(level, 400);
+    terms.camera = lens;
+    expect_jacobian_matches(*refine::make_edge_cost(terms, 0.7), xi, 1e-6, 1e-4);
+    expect_jacobian_matches(*refine::make_nid_cost(terms, 16, 1.0), xi, 1e-6, 1e-3);
+  }
+}
+
 TEST(ObjectivesTest, NidIsLowForDependentAndHighForIndependentValues) {
   const auto level = smooth_level();
   auto terms = random_terms(level, 2000);

@@ -338,11 +338,56 @@ bool Camera::project_to_image(const Eigen::Vector3d& p, Eigen::Vector2d* uv) con
   return project(p.data(), uv->data()) && in_image(uv->x(), uv->y());
 }
 
-bool Camera::project(const Eigen::Vector3d& p,
-                     Eigen::Vector2d* uv,
-                     Eigen::Matrix<double, 2, 3>* jacobian) const {
-  CALIBFORMER_CHECK(uv != nullptr, "Camera::project: uv is null");
-  if (jacobian == nullptr) return project(p.data(), uv->data());
+bool Camera::distort_radtan(const Eigen::Vector3d& p,
+                            Eigen::Vector2d* md,
+                            Eigen::Matrix<double, 2, 3>* dmd_dp) const {
+  if (!(p.z() > 0)) return false;
+  const double mx = p.x() / p.z(), my = p.y() / p.z();
+  if (!(mx * mx + my * my <= max_radius_ * max_radius_)) return false;
+  double radial = 0, slope = 0;
+  detail::radtan_radial_and_slope(k_, mx * mx + my * my, &radial, &slope);
+  detail::radtan_distort_with(k_, mx, my, radial, &md->x(), &md->y());
+  // d md / d p = (d md / d m) (d m / d p), d m / d p = [1 0 -mx; 0 1 -my] / z.
+  const auto d = detail::radtan_jacobian(k_, mx, my, radial, slope);
+  const double iz = 1.0 / p.z();
+  for (int i = 0; i < 2; ++i) {
+    const double a = d[2 * i] * iz, b = d[2 * i + 1] * iz;
+    dmd_dp->row(i) << a, b, -(a * mx + b * my);
+  }
+  return true;
+}
+
+bool Camera::distort_omni(const Eigen::Vector3d& p,
+                          Eigen::Vector2d* md,
+                          Eigen::Matrix<double, 2, 3>* dmd_dp) const {
+  const double x = p.x(), y = p.y(), z = p.z();
+  const double norm2 = x * x + y * y + z * z;
+  if (!(norm2 > 0)) return false;
+  const double norm = std::sqrt(norm2);
+  if (!(z > min_cos_ * norm)) return false;
+  const double den = z + xi_ * norm;
+  const double mx = x / den, my = y / den;
+  if (!(mx * mx + my * my <= max_radius_ * max_radius_)) return false;
+  double radial = 0, slope = 0;
+  detail::radtan_radial_and_slope(k_, mx * mx + my * my, &radial, &slope);
+  detail::radtan_distort_with(k_, mx, my, radial, &md->x(), &md->y());
+  // m = (x, y) / den with d den / d p = g = (0, 0, 1) + xi p / |p|: d m / d p = (e - m g) / den.
+  const double inv_den = 1.0 / den, xi_norm = xi_ / norm;
+  const Eigen::RowVector3d g(xi_norm * x, xi_norm * y, 1.0 + xi_norm * z);
+  Eigen::Matrix<double, 2, 3> dm_dp;
+  dm_dp.row(0) = (-mx * inv_den) * g;
+  dm_dp.row(1) = (-my * inv_den) * g;
+  dm_dp(0, 0) += inv_den;
+  dm_dp(1, 1) += inv_den;
+  const auto d = detail::radtan_jacobian(k_, mx, my, radial, slope);  // d md / d m
+  dmd_dp->row(0) = d[0] * dm_dp.row(0) + d[1] * dm_dp.row(1);
+  dmd_dp->row(1) = d[2] * dm_dp.row(0) + d[3] * dm_dp.row(1);
+  return true;
+}
+
+bool Camera::project_through_jets(const Eigen::Vector3d& p,
+                                  Eigen::Vector2d* uv,
+                                  Eigen::Matrix<double, 2, 3>* jacobian) const {
   using Jet = ceres::Jet<double, 3>;
   const std::array<Jet, 3> pj = {Jet(p.x(), 0), Jet(p.y(), 1), Jet(p.z(), 2)};
   std::array<Jet, 2> uvj;
@@ -351,6 +396,32 @@ bool Camera::project(const Eigen::Vector3d& p,
     (*uv)(r) = uvj[static_cast<size_t>(r)].a;
     jacobian->row(r) = uvj[static_cast<size_t>(r)].v.transpose();
   }
+  return true;
+}
+
+bool Camera::project(const Eigen::Vector3d& p,
+                     Eigen::Vector2d* uv,
+                     Eigen::Matrix<double, 2, 3>* jacobian) const {
+  CALIBFORMER_CHECK(uv != nullptr, "Camera::project: uv is null");
+  if (jacobian == nullptr) return project(p.data(), uv->data());
+  // radtan and omni in closed form (jacobian_in_closed_form), the others through Jets.
+  Eigen::Vector2d md;
+  Eigen::Matrix<double, 2, 3> dmd_dp;
+  bool ok = false;
+  switch (model_) {
+    case LensModel::kRadtan:
+      ok = distort_radtan(p, &md, &dmd_dp);
+      break;
+    case LensModel::kOmni:
+      ok = distort_omni(p, &md, &dmd_dp);
+      break;
+    default:
+      return project_through_jets(p, uv, jacobian);
+  }
+  if (!ok) return false;
+  *uv << fx_ * md.x() + skew_ * md.y() + cx_, fy_ * md.y() + cy_;
+  jacobian->row(0) = fx_ * dmd_dp.row(0) + skew_ * dmd_dp.row(1);
+  jacobian->row(1) = fy_ * dmd_dp.row(1);
   return true;
 }
 

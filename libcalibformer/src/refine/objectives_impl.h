@@ -1,6 +1,7 @@
 #pragma once
 // Templated residual functors of refine/objectives.h.
 #include <cmath>
+#include <type_traits>
 #include <vector>
 
 #include <ceres/cubic_interpolation.h>
@@ -23,6 +24,22 @@ double real_part(const ceres::Jet<T, N>& x) {
   return x.a;
 }
 
+/// A lens projection on a Jet through the camera's closed-form 2x3 Jacobian, chained onto p's
+/// derivatives (Camera::jacobian_in_closed_form); the values are the double projection's.
+template <int N>
+bool project_chained(const camera::Camera& camera,
+                     const Eigen::Matrix<ceres::Jet<double, N>, 3, 1>& p,
+                     ceres::Jet<double, N>* uv) {
+  Eigen::Vector2d value;
+  Eigen::Matrix<double, 2, 3> d;
+  if (!camera.project(Eigen::Vector3d(p.x().a, p.y().a, p.z().a), &value, &d)) return false;
+  for (int i = 0; i < 2; ++i) {
+    uv[i].a = value[i];
+    uv[i].v = d(i, 0) * p.x().v + d(i, 1) * p.y().v + d(i, 2) * p.z().v;
+  }
+  return true;
+}
+
 /// Projects a camera-frame point through the frame's lens model; false when it lies outside the
 /// model's field of view (for a pinhole: depth <= 1 mm) or its pixel outside the image. A pinhole
 /// projects with K's own arithmetic, (fx x + skew y) / z + cx.
@@ -38,9 +55,17 @@ bool project(const camera::Camera& camera,
     *u = (camera.fx() * p.x() + camera.skew() * p.y()) / p.z() + camera.cx();
     *v = camera.fy() * p.y() / p.z() + camera.cy();
   } else {
-    if (!(real_part(p.squaredNorm()) > 1e-6)) return false;
+    const double x = real_part(p.x()), y = real_part(p.y()), z = real_part(p.z());
+    if (!(x * x + y * y + z * z > 1e-6)) return false;
     T uv[2];
-    if (!camera.project(p.data(), uv)) return false;
+    bool ok = false;
+    if constexpr (std::is_same_v<T, double>) {
+      ok = camera.project(p.data(), uv);
+    } else {
+      ok = camera.jacobian_in_closed_form() ? project_chained(camera, p, uv)
+                                            : camera.project(p.data(), uv);
+    }
+    if (!ok) return false;
     *u = uv[0];
     *v = uv[1];
   }

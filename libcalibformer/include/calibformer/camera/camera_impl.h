@@ -40,6 +40,13 @@ double value_of(const J& jet) {
   return jet.a;
 }
 
+/// x^2 + y^2 of the values of x and y (for a test: no derivatives computed).
+template <typename T>
+double squared_norm_of(const T& x, const T& y) {
+  const double a = value_of(x), b = value_of(y);
+  return a * a + b * b;
+}
+
 /// f(x) to first order, from f's value and slope at x's value: for a Jet, value f with
 /// derivatives slope * x.v; for a double, f.
 template <typename T>
@@ -78,49 +85,74 @@ void first_order(const T& x,
   }
 }
 
+/// Whether radtan's rational terms k4..k6 are used. Without them (the common case) the radial
+/// factor's denominator is exactly 1, and the division, the costliest operation of a
+/// projection, is skipped: the same values.
+inline bool radtan_rational(const Coeffs& k) { return k[5] != 0 || k[6] != 0 || k[7] != 0; }
+
 /// radtan's radial factor (1 + k1 r2 + k2 r2^2 + k3 r2^3) / (1 + k4 r2 + k5 r2^2 + k6 r2^3), with
 /// k = (k1 k2 p1 p2 k3 k4 k5 k6); omni uses it with k3..k6 = 0.
 inline double radtan_radial(const Coeffs& k, double r2) {
   const double num = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
+  if (!radtan_rational(k)) return num;
   const double den = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]));
   return num / den;
 }
 
-/// radtan's distortion of normalised coordinates m (doubles) to distorted ones md.
-inline void radtan_distort(const Coeffs& k, double mx, double my, double* mdx, double* mdy) {
+/// radtan's distortion of m with the radial factor at m given.
+inline void radtan_distort_with(
+    const Coeffs& k, double mx, double my, double radial, double* mdx, double* mdy) {
   const double r2 = mx * mx + my * my;
-  const double radial = radtan_radial(k, r2);
   const double mxy = mx * my;
   *mdx = mx * radial + 2.0 * k[2] * mxy + k[3] * (r2 + 2 * mx * mx);
   *mdy = my * radial + k[2] * (r2 + 2 * my * my) + 2.0 * k[3] * mxy;
 }
 
+/// radtan's distortion of normalised coordinates m (doubles) to distorted ones md.
+inline void radtan_distort(const Coeffs& k, double mx, double my, double* mdx, double* mdy) {
+  radtan_distort_with(k, mx, my, radtan_radial(k, mx * mx + my * my), mdx, mdy);
+}
+
 /// The radial factor at r2 and its derivative with respect to r2.
 inline void radtan_radial_and_slope(const Coeffs& k, double r2, double* radial, double* slope) {
   const double num = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
-  const double den = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]));
   const double dnum = k[0] + r2 * (2 * k[1] + 3 * r2 * k[4]);
+  if (!radtan_rational(k)) {
+    *radial = num;
+    *slope = dnum;
+    return;
+  }
+  const double den = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]));
   const double dden = k[5] + r2 * (2 * k[6] + 3 * r2 * k[7]);
   *radial = num / den;
   *slope = (dnum * den - num * dden) / (den * den);
+}
+
+/// d md / d m of radtan_distort at m, row-major, from the radial factor and its slope at m.
+inline std::array<double, 4> radtan_jacobian(
+    const Coeffs& k, double mx, double my, double radial, double slope) {
+  const double cross = 2 * mx * my * slope + 2 * k[2] * mx + 2 * k[3] * my;
+  return {radial + 2 * mx * mx * slope + 2 * k[2] * my + 6 * k[3] * mx, cross, cross,
+          radial + 2 * my * my * slope + 6 * k[2] * my + 2 * k[3] * mx};
 }
 
 /// d md / d m of radtan_distort at m, row-major.
 inline std::array<double, 4> radtan_jacobian(const Coeffs& k, double mx, double my) {
   double radial = 0, slope = 0;
   radtan_radial_and_slope(k, mx * mx + my * my, &radial, &slope);
-  const double cross = 2 * mx * my * slope + 2 * k[2] * mx + 2 * k[3] * my;
-  return {radial + 2 * mx * mx * slope + 2 * k[2] * my + 6 * k[3] * mx, cross, cross,
-          radial + 2 * my * my * slope + 6 * k[2] * my + 2 * k[3] * mx};
+  return radtan_jacobian(k, mx, my, radial, slope);
 }
 
-/// radtan_distort for a double or a Jet (its derivatives through radtan_jacobian).
+/// radtan_distort for a double or a Jet (its derivatives through radtan_jacobian; the radial
+/// factor computed once for both).
 template <typename T>
 void radtan_distort(const Coeffs& k, const T& mx, const T& my, T* mdx, T* mdy) {
   const double x = value_of(mx), y = value_of(my);
+  double radial = 0, slope = 0;
+  radtan_radial_and_slope(k, x * x + y * y, &radial, &slope);
   double dx = 0, dy = 0;
-  radtan_distort(k, x, y, &dx, &dy);
-  first_order(mx, my, dx, dy, radtan_jacobian(k, x, y), mdx, mdy);
+  radtan_distort_with(k, x, y, radial, &dx, &dy);
+  first_order(mx, my, dx, dy, radtan_jacobian(k, x, y, radial, slope), mdx, mdy);
 }
 
 /// Solves f(x) = target for x in [lo, hi], where f increases and f(lo) <= target <= f(hi), by
@@ -241,7 +273,7 @@ template <typename T>
 bool project_radtan(const Coeffs& k, double max_radius, const T* p, T* mdx, T* mdy) {
   T mx(0), my(0);
   if (!project_pinhole(p, &mx, &my)) return false;
-  if (!(value_of(mx * mx + my * my) <= max_radius * max_radius)) return false;
+  if (!(squared_norm_of(mx, my) <= max_radius * max_radius)) return false;
   radtan_distort(k, mx, my, mdx, mdy);
   return true;
 }
@@ -280,7 +312,7 @@ bool project_omni(
   if (!(value_of(p[2]) > min_sz * value_of(norm))) return false;
   const T den = p[2] + T(xi) * norm;  // m = s_xy / (s_z + xi) with s = p / |p|
   const T mx = p[0] / den, my = p[1] / den;
-  if (!(value_of(mx * mx + my * my) <= max_radius * max_radius)) return false;
+  if (!(squared_norm_of(mx, my) <= max_radius * max_radius)) return false;
   radtan_distort(k, mx, my, mdx, mdy);
   return true;
 }
