@@ -47,17 +47,22 @@ void thin_edge_samples(size_t max, FrameTerms* terms) {
   terms->edge_orientation.resize(kept);
 }
 
-/// One frame's terms at one level: the returns visible at T_current, in the camera frame of
-/// T_start (the optimiser's points).
-FrameTerms build_terms(const RefineFrame& frame,
-                       const ImageLevel& level,
-                       const geometry::Pose& T_start,
-                       const geometry::Pose& T_current,
-                       const SolveOptions& options,
-                       const VisibilityOptions& visibility,
-                       bool with_edges,
-                       bool with_nid,
-                       size_t max_edge_samples = 0) {
+/// What build_terms and frame_terms take: the returns visible at T_current, in the camera frame
+/// of T_start (the optimiser's points), with edge samples and / or NID returns, at most
+/// max_edge_samples edge samples a frame (0: all).
+struct TermsQuery {
+  const geometry::Pose& T_start;
+  const geometry::Pose& T_current;
+  const SolveOptions& options;
+  const VisibilityOptions& visibility;
+  bool with_edges = true;
+  bool with_nid = true;
+  size_t max_edge_samples = 0;
+};
+
+/// One frame's terms at one level (TermsQuery).
+FrameTerms build_terms(const RefineFrame& frame, const ImageLevel& level, const TermsQuery& q) {
+  const auto& [T_start, T_current, options, visibility, with_edges, with_nid, max_edge_samples] = q;
   const DepthBuffer depth(
       frame.lidar.points, T_current, frame.camera, frame.image.width, frame.image.height,
       visibility.for_ring_spacing(frame.lidar.gaps.ring_spacing_rad * frame.camera.fx()));
@@ -103,7 +108,7 @@ bool edge_samples_in_view(const std::vector<RefineFrame>& frames,
                           const VisibilityOptions& visibility) {
   return std::any_of(frames.begin(), frames.end(), [&](const RefineFrame& frame) {
     return !frame.lidar.edges.empty() &&
-           !build_terms(frame, frame.image.levels.front(), T, T, options, visibility, true, false)
+           !build_terms(frame, frame.image.levels.front(), {T, T, options, visibility, true, false})
                 .edge_points.empty();
   });
 }
@@ -112,20 +117,12 @@ bool edge_samples_in_view(const std::vector<RefineFrame>& frames,
 /// frames in parallel on options.threads threads.
 std::vector<FrameTerms> frame_terms(const std::vector<RefineFrame>& frames,
                                     size_t level,
-                                    const geometry::Pose& T_start,
-                                    const geometry::Pose& T_current,
-                                    const SolveOptions& options,
-                                    const VisibilityOptions& visibility,
-                                    bool with_edges,
-                                    bool with_nid,
-                                    size_t max_edge_samples = 0) {
+                                    const TermsQuery& q) {
   std::vector<FrameTerms> terms(frames.size());
-  core::parallel_for(static_cast<int64_t>(frames.size()), options.threads, 1, [&](int64_t i) {
+  core::parallel_for(static_cast<int64_t>(frames.size()), q.options.threads, 1, [&](int64_t i) {
     const RefineFrame& f = frames[static_cast<size_t>(i)];
     const auto& levels = f.image.levels;
-    terms[static_cast<size_t>(i)] =
-        build_terms(f, levels[std::min(level, levels.size() - 1)], T_start, T_current, options,
-                    visibility, with_edges, with_nid, max_edge_samples);
+    terms[static_cast<size_t>(i)] = build_terms(f, levels[std::min(level, levels.size() - 1)], q);
   });
   return terms;
 }
@@ -327,7 +324,7 @@ Score alignment_score(const std::vector<RefineFrame>& frames,
   core::parallel_for(static_cast<int64_t>(frames.size()), options.threads, 1, [&](int64_t i) {
     const RefineFrame& f = frames[static_cast<size_t>(i)];
     const FrameTerms terms =
-        build_terms(f, f.image.levels.back(), T, T, options, visibility, true, true);
+        build_terms(f, f.image.levels.back(), {T, T, options, visibility, true, true});
     frame_edges[static_cast<size_t>(i)] = edge_alignment(terms);
     frame_nids[static_cast<size_t>(i)] = nid(terms, options.tuning.nid_bins);
   });
@@ -373,8 +370,9 @@ std::vector<StageReport> run_stages(const std::vector<RefineFrame>& frames,
   for (size_t s = std::min(first_stage, levels - 1); s < levels; ++s) {
     const geometry::Pose T_current = apply_update(Eigen::Map<const Vector6d>(xi), T_start);
     const std::vector<FrameTerms> terms =
-        frame_terms(frames, s, T_start, T_current, options, visibility, uses_edges(objective),
-                    uses_nid(objective), max_edge_samples);
+        frame_terms(frames, s,
+                    {T_start, T_current, options, visibility, uses_edges(objective),
+                     uses_nid(objective), max_edge_samples});
     const bool last = s + 1 == levels;
     StageOutcome stage =
         solve_stage(terms, xi, options, static_cast<int>(s), with_covariance && last, progress);
@@ -524,8 +522,9 @@ void estimate_uncertainty(const std::vector<RefineFrame>& frames,
   // The finest stage's terms at the result.
   const geometry::Pose T = apply_update(update, T_start);
   const std::vector<FrameTerms> terms =
-      frame_terms(frames, frames.front().image.levels.size() - 1, T_start, T, options, visibility,
-                  uses_edges(options.objective), uses_nid(options.objective));
+      frame_terms(frames, frames.front().image.levels.size() - 1,
+                  {T_start, T, options, visibility, uses_edges(options.objective),
+                   uses_nid(options.objective)});
   if (options.uncertainty.jackknife) {
     const int stage = static_cast<int>(frames.front().image.levels.size()) - 1;
     const Matrix6d jack = jackknife_of(terms, update, options, stage, &u);
