@@ -96,7 +96,10 @@ refine::RefineRun refine_request(const FrameRequest& request,
   const StartPose begin = prepare_run(request, start, a.gt, prepare, "refine", &run, progress);
   run.solve.estimate_translation =
       translation.value_or(run.prepared.frames.size() >= refine::kMinFramesForTranslation);
-  const int64_t stages = static_cast<int64_t>(prepare.image.edge_widths_px.size());
+  const int64_t stages =
+      run.prepared.frames.empty()
+          ? 0
+          : static_cast<int64_t>(run.prepared.frames.front().image.levels.size());
   std::optional<core::ProgressBar> bar;
   if (progress) bar.emplace("refine", stages * run.solve.max_iterations_per_stage, "it");
   run.result = refine::refine_extrinsic(

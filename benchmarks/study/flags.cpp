@@ -67,6 +67,13 @@ void add_image_flags(CLI::App* app, refine::ImageFeatureOptions* o) {
              by_default(widths))
       ->type_name("W1/W2/...");
   add_double_flag(
+      app, "--max-finest-width-deg", [o](double v) { o->max_finest_width_deg = v; },
+      "A lens whose finest stage spans more at the image centre gets one at half its width [deg]" +
+          by_default(d.max_finest_width_deg));
+  add_double_flag(
+      app, "--min-stage-width-px", [o](double v) { o->min_stage_width_px = v; },
+      "No further stage narrower than this [px]" + by_default(d.min_stage_width_px));
+  add_double_flag(
       app, "--grey-blur-ratio", [o](double v) { o->grey_blur_ratio = v; },
       "NID grey blur sigma over the field width" + by_default(d.grey_blur_ratio));
   add_double_flag(

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "calibformer/camera/camera.h"
 #include "calibformer/core/error.h"
 
 namespace calibformer {
@@ -101,18 +102,59 @@ TEST(ImageFeaturesTest, EachLevelIsMadeFromTheBaseMapsWithItsOwnWidth) {
   }
 }
 
+camera::Camera pinhole_camera(double f, int width, int height) {
+  Eigen::Matrix3d K;
+  K << f, 0, 0.5 * (width - 1), 0, f, 0.5 * (height - 1), 0, 0, 1;
+  return camera::Camera::pinhole(K, width, height);
+}
+
+TEST(ImageFeaturesTest, CentrePixelAngleIsTheAngleBetweenTheTwoRays) {
+  EXPECT_NEAR(refine::centre_pixel_angle_rad(pinhole_camera(721.5377, 1241, 376)),
+              std::atan(1.0 / 721.5377), 1e-12);
+  // An equidistant lens maps angle to radius linearly at its centre: f px per radian.
+  const auto fisheye = camera::Camera::make(camera::LensModel::kEquidistant, 1241, 376, 1241 / M_PI,
+                                            1241 / M_PI, 620, 187.5, {0, 0, 0, 0});
+  EXPECT_NEAR(refine::centre_pixel_angle_rad(fisheye), M_PI / 1241, 1e-9);
+}
+
+TEST(ImageFeaturesTest, StagesReachFinerWidthsOnlyWhereTheLensPixelsSpanWideAngles) {
+  const refine::ImageFeatureOptions options;
+  const std::vector<double> base = options.edge_widths_px;
+  // KITTI's pinhole (3 px: 0.24 deg) and KITTI-360's (0.31 deg) keep the stages.
+  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(721.5377, 1241, 376)), base);
+  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(552.554261, 1408, 376)), base);
+  // A 180-deg equidistant fisheye (3 px: 0.44 deg) gets one stage at half the finest width.
+  const auto fisheye = camera::Camera::make(camera::LensModel::kEquidistant, 1241, 376, 1241 / M_PI,
+                                            1241 / M_PI, 620, 187.5, {0.02, -0.005, 0.001, 0});
+  std::vector<double> finer = base;
+  finer.push_back(1.5);
+  EXPECT_EQ(refine::stage_widths_px(options, fisheye), finer);
+  // However wide the pixels, no stage is narrower than min_stage_width_px.
+  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(100, 640, 480)), finer);
+  refine::ImageFeatureOptions narrow = options;
+  narrow.min_stage_width_px = 0.5;
+  finer.push_back(0.75);
+  EXPECT_EQ(refine::stage_widths_px(narrow, pinhole_camera(100, 640, 480)), finer);
+}
+
 TEST(ImageFeaturesTest, RejectsBadOptions) {
+  using ::testing::HasSubstr;
+  using ::testing::ThrowsMessage;
   refine::ImageFeatureOptions options;
   options.edge_widths_px = {8, 0};
-  try {
-    options.validate();
-    FAIL() << "expected ConfigError";
-  } catch (const ConfigError& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("edge_widths_px[1] = 0"));
-  }
+  EXPECT_THAT([&] { options.validate(); },
+              ThrowsMessage<ConfigError>(HasSubstr("edge_widths_px[1] = 0")));
   options = {};
   options.edge_percentile = 1.0;
   EXPECT_THROW(options.validate(), ConfigError);
+  options = {};
+  options.max_finest_width_deg = 0.0;
+  EXPECT_THAT([&] { options.validate(); },
+              ThrowsMessage<ConfigError>(HasSubstr("max_finest_width_deg = 0")));
+  options = {};
+  options.min_stage_width_px = -1.0;
+  EXPECT_THAT([&] { options.validate(); },
+              ThrowsMessage<ConfigError>(HasSubstr("min_stage_width_px = -1")));
 }
 
 }  // namespace

@@ -121,6 +121,10 @@ TEST(RefineIntegrationTest, FisheyeDriveFromFiveCentimetresEndsUnderOneCentimetr
   ASSERT_EQ(drive.camera.model(), camera::LensModel::kEquidistant);
   ASSERT_EQ(drive.prepared.frames.size(), 8U);
   EXPECT_EQ(drive.prepared.frames.front().camera, drive.camera);
+  // Its pixels span twice a KITTI pinhole's angle: the frames get the fifth, 1.5 px stage.
+  const auto& levels = drive.prepared.frames.front().image.levels;
+  ASSERT_EQ(levels.size(), 5U);
+  EXPECT_EQ(levels.back().edge_width_px, 1.5);
   const auto [r, before, after] =
       refine_drive(drive, deviation(5, 0.5, 3) * drive.calib.T_cam_lidar);
   EXPECT_GT(before.translation_l2_cm, 2.0);

@@ -551,9 +551,11 @@ PreparedFrames prepare_frames(const std::vector<FrameSource>& sources,
   std::vector<FrameOutcome> outcomes(sources.size());
   std::atomic<int64_t> done{0};
   std::mutex progress_mutex;
+  PrepareOptions staged = options;  // the stages of this camera's lens
+  staged.image.edge_widths_px = stage_widths_px(options.image, camera);
   core::parallel_for(static_cast<int64_t>(sources.size()), options.threads, 1, [&](int64_t i) {
     outcomes[static_cast<size_t>(i)] =
-        prepare_frame(sources[static_cast<size_t>(i)], camera, T_start, options);
+        prepare_frame(sources[static_cast<size_t>(i)], camera, T_start, staged);
     const int64_t n = ++done;
     const std::lock_guard<std::mutex> lock(progress_mutex);
     if (progress) progress(n);

@@ -5,9 +5,11 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "calibformer/camera/camera.h"
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
 #include "calibformer/core/str.h"
+#include "calibformer/core/units.h"
 
 namespace calibformer::refine {
 namespace {
@@ -82,6 +84,34 @@ void ImageFeatureOptions::validate() const {
   if (!(edge_percentile > 0.0 && edge_percentile < 1.0)) {
     throw ConfigError(str("refine.edge_percentile = ", edge_percentile, ", expected in (0, 1)"));
   }
+  if (!(max_finest_width_deg > 0.0) || !std::isfinite(max_finest_width_deg) ||
+      !(min_stage_width_px > 0.0) || !std::isfinite(min_stage_width_px)) {
+    throw ConfigError(str("refine stages: max_finest_width_deg = ", max_finest_width_deg,
+                          ", min_stage_width_px = ", min_stage_width_px,
+                          ", expected finite values > 0"));
+  }
+}
+
+double centre_pixel_angle_rad(const camera::Camera& camera) {
+  Eigen::Vector3d centre, right;
+  if (!camera.unproject(Eigen::Vector2d(camera.cx(), camera.cy()), &centre) ||
+      !camera.unproject(Eigen::Vector2d(camera.cx() + 1.0, camera.cy()), &right)) {
+    return std::nan("");
+  }
+  return std::atan2(centre.cross(right).norm(), centre.dot(right));
+}
+
+std::vector<double> stage_widths_px(const ImageFeatureOptions& options,
+                                    const camera::Camera& camera) {
+  options.validate();
+  std::vector<double> widths = options.edge_widths_px;
+  const double pixel_deg = centre_pixel_angle_rad(camera) * kRadToDeg;
+  if (!std::isfinite(pixel_deg)) return widths;
+  while (widths.back() * pixel_deg > options.max_finest_width_deg &&
+         0.5 * widths.back() >= options.min_stage_width_px) {
+    widths.push_back(0.5 * widths.back());
+  }
+  return widths;
 }
 
 cv::Mat inverse_distance_transform(const cv::Mat& edge, double decay) {

@@ -11,15 +11,29 @@
 ///   F(p) = max_q E(q) * gamma^(|p - q|_1),  gamma = exp(-1 / w),
 /// lightly smoothed so that it has continuous derivatives, and the grey image blurred with
 /// sigma = w * grey_blur_ratio for the NID term. Pixel centres are at integer coordinates.
+///
+/// The stage widths are in pixels, as measured on KITTI's and KITTI-360's pinholes, whose finest
+/// stage spans 0.24 and 0.31 deg. A lens whose pixels span wider angles (a 180-deg fisheye:
+/// 0.44-0.55 deg for 3 px) gets further stages (stage_widths_px), so that its finest field still
+/// separates edges about as close in angle as those cameras' does
+/// (docs/experiments/refine_finest_stage.md).
 #include <vector>
 
 #include <opencv2/core.hpp>
+
+namespace calibformer::camera {
+class Camera;
+}
 
 namespace calibformer::refine {
 
 struct ImageFeatureOptions {
   std::vector<double> edge_widths_px = {24, 12, 6, 3};  ///< 1/e width of each stage's field [px]
-  double pre_blur_sigma_px = 1.0;                       ///< Gaussian blur before the gradient [px]
+  /// Largest angle the finest stage may span at the image centre before a lens gets a further
+  /// stage at half its width [deg] (stage_widths_px).
+  double max_finest_width_deg = 0.35;
+  double min_stage_width_px = 1.5;  ///< no further stage narrower than this [px]
+  double pre_blur_sigma_px = 1.0;   ///< Gaussian blur before the gradient [px]
   double edge_percentile = 0.98;    ///< gradient magnitude quantile mapped to edge strength 1
   double field_smoothing_px = 1.0;  ///< Gaussian sigma applied to each edge field [px]
   double grey_blur_ratio = 0.25;    ///< NID grey blur sigma = ratio * width (at least 0.5 px)
@@ -46,6 +60,16 @@ struct ImageFeatures {
   int height = 0;
   std::vector<ImageLevel> levels;  ///< one per edge width, coarse to fine
 };
+
+/// The angle between the rays of the principal point and of the pixel to its right [rad]; NaN
+/// where either pixel has no ray.
+double centre_pixel_angle_rad(const camera::Camera& camera);
+
+/// The stages for `camera`: options.edge_widths_px, followed by halves of the finest while the
+/// finest spans more than max_finest_width_deg at the image centre and the half is at least
+/// min_stage_width_px wide. A camera whose centre pixel has no ray keeps edge_widths_px.
+std::vector<double> stage_widths_px(const ImageFeatureOptions& options,
+                                    const camera::Camera& camera);
 
 /// The grey image and edge strength of an 8-bit RGB image (CV_8UC3).
 ImageBase compute_image_base(const cv::Mat& rgb, const ImageFeatureOptions& options);
