@@ -341,14 +341,10 @@ bool Camera::project_to_image(const Eigen::Vector3d& p, Eigen::Vector2d* uv) con
 bool Camera::distort_radtan(const Eigen::Vector3d& p,
                             Eigen::Vector2d* md,
                             Eigen::Matrix<double, 2, 3>* dmd_dp) const {
-  if (!(p.z() > 0)) return false;
-  const double mx = p.x() / p.z(), my = p.y() / p.z();
-  if (!(mx * mx + my * my <= max_radius_ * max_radius_)) return false;
-  double radial = 0, slope = 0;
-  detail::radtan_radial_and_slope(k_, mx * mx + my * my, &radial, &slope);
-  detail::radtan_distort_with(k_, mx, my, radial, &md->x(), &md->y());
+  double mx = 0, my = 0;
+  if (!detail::radtan_normalised(max_radius_, p.data(), &mx, &my)) return false;
+  const auto d = detail::radtan_distort_and_jacobian(k_, mx, my, &md->x(), &md->y());
   // d md / d p = (d md / d m) (d m / d p), d m / d p = [1 0 -mx; 0 1 -my] / z.
-  const auto d = detail::radtan_jacobian(k_, mx, my, radial, slope);
   const double iz = 1.0 / p.z();
   for (int i = 0; i < 2; ++i) {
     const double a = d[2 * i] * iz, b = d[2 * i + 1] * iz;
@@ -360,26 +356,19 @@ bool Camera::distort_radtan(const Eigen::Vector3d& p,
 bool Camera::distort_omni(const Eigen::Vector3d& p,
                           Eigen::Vector2d* md,
                           Eigen::Matrix<double, 2, 3>* dmd_dp) const {
-  const double x = p.x(), y = p.y(), z = p.z();
-  const double norm2 = x * x + y * y + z * z;
-  if (!(norm2 > 0)) return false;
-  const double norm = std::sqrt(norm2);
-  if (!(z > min_cos_ * norm)) return false;
-  const double den = z + xi_ * norm;
-  const double mx = x / den, my = y / den;
-  if (!(mx * mx + my * my <= max_radius_ * max_radius_)) return false;
-  double radial = 0, slope = 0;
-  detail::radtan_radial_and_slope(k_, mx * mx + my * my, &radial, &slope);
-  detail::radtan_distort_with(k_, mx, my, radial, &md->x(), &md->y());
+  double mx = 0, my = 0, norm = 0, den = 0;
+  if (!detail::omni_normalised(xi_, min_cos_, max_radius_, p.data(), &mx, &my, &norm, &den)) {
+    return false;
+  }
+  const auto d = detail::radtan_distort_and_jacobian(k_, mx, my, &md->x(), &md->y());
   // m = (x, y) / den with d den / d p = g = (0, 0, 1) + xi p / |p|: d m / d p = (e - m g) / den.
   const double inv_den = 1.0 / den, xi_norm = xi_ / norm;
-  const Eigen::RowVector3d g(xi_norm * x, xi_norm * y, 1.0 + xi_norm * z);
+  const Eigen::RowVector3d g(xi_norm * p.x(), xi_norm * p.y(), 1.0 + xi_norm * p.z());
   Eigen::Matrix<double, 2, 3> dm_dp;
   dm_dp.row(0) = (-mx * inv_den) * g;
   dm_dp.row(1) = (-my * inv_den) * g;
   dm_dp(0, 0) += inv_den;
   dm_dp(1, 1) += inv_den;
-  const auto d = detail::radtan_jacobian(k_, mx, my, radial, slope);  // d md / d m
   dmd_dp->row(0) = d[0] * dm_dp.row(0) + d[1] * dm_dp.row(1);
   dmd_dp->row(1) = d[2] * dm_dp.row(0) + d[3] * dm_dp.row(1);
   return true;

@@ -143,16 +143,23 @@ inline std::array<double, 4> radtan_jacobian(const Coeffs& k, double mx, double 
   return radtan_jacobian(k, mx, my, radial, slope);
 }
 
-/// radtan_distort for a double or a Jet (its derivatives through radtan_jacobian; the radial
-/// factor computed once for both).
+/// radtan_distort of m (doubles) and its d md / d m (radtan_jacobian), the radial factor
+/// computed once for both.
+inline std::array<double, 4> radtan_distort_and_jacobian(
+    const Coeffs& k, double mx, double my, double* mdx, double* mdy) {
+  double radial = 0, slope = 0;
+  radtan_radial_and_slope(k, mx * mx + my * my, &radial, &slope);
+  radtan_distort_with(k, mx, my, radial, mdx, mdy);
+  return radtan_jacobian(k, mx, my, radial, slope);
+}
+
+/// radtan_distort for a double or a Jet (its derivatives through radtan_jacobian).
 template <typename T>
 void radtan_distort(const Coeffs& k, const T& mx, const T& my, T* mdx, T* mdy) {
   const double x = value_of(mx), y = value_of(my);
-  double radial = 0, slope = 0;
-  radtan_radial_and_slope(k, x * x + y * y, &radial, &slope);
   double dx = 0, dy = 0;
-  radtan_distort_with(k, x, y, radial, &dx, &dy);
-  first_order(mx, my, dx, dy, radtan_jacobian(k, x, y, radial, slope), mdx, mdy);
+  const std::array<double, 4> d = radtan_distort_and_jacobian(k, x, y, &dx, &dy);
+  first_order(mx, my, dx, dy, d, mdx, mdy);
 }
 
 /// Solves f(x) = target for x in [lo, hi], where f increases and f(lo) <= target <= f(hi), by
@@ -269,11 +276,17 @@ bool project_pinhole(const T* p, T* mx, T* my) {
   return true;
 }
 
+/// radtan's normalised coordinates m = (x, y) / z; false behind the camera or beyond its
+/// field of view (|m| > max_radius).
+template <typename T>
+bool radtan_normalised(double max_radius, const T* p, T* mx, T* my) {
+  return project_pinhole(p, mx, my) && squared_norm_of(*mx, *my) <= max_radius * max_radius;
+}
+
 template <typename T>
 bool project_radtan(const Coeffs& k, double max_radius, const T* p, T* mdx, T* mdy) {
   T mx(0), my(0);
-  if (!project_pinhole(p, &mx, &my)) return false;
-  if (!(squared_norm_of(mx, my) <= max_radius * max_radius)) return false;
+  if (!radtan_normalised(max_radius, p, &mx, &my)) return false;
   radtan_distort(k, mx, my, mdx, mdy);
   return true;
 }
@@ -302,17 +315,28 @@ bool project_equidistant(const Coeffs& k, double max_angle, const T* p, T* mdx, 
   return true;
 }
 
+/// omni's normalised coordinates m = s_xy / (s_z + xi) with s = p / |p|, with |p| and the
+/// denominator den = z + xi |p| of m = (x, y) / den; false outside its field of view
+/// (s_z <= min_sz, or |m| > max_radius).
 template <typename T>
-bool project_omni(
-    const Coeffs& k, double xi, double min_sz, double max_radius, const T* p, T* mdx, T* mdy) {
+bool omni_normalised(
+    double xi, double min_sz, double max_radius, const T* p, T* mx, T* my, T* norm, T* den) {
   using std::sqrt;
   const T norm2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
   if (!(value_of(norm2) > 0)) return false;
-  const T norm = sqrt(norm2);
-  if (!(value_of(p[2]) > min_sz * value_of(norm))) return false;
-  const T den = p[2] + T(xi) * norm;  // m = s_xy / (s_z + xi) with s = p / |p|
-  const T mx = p[0] / den, my = p[1] / den;
-  if (!(squared_norm_of(mx, my) <= max_radius * max_radius)) return false;
+  *norm = sqrt(norm2);
+  if (!(value_of(p[2]) > min_sz * value_of(*norm))) return false;
+  *den = p[2] + T(xi) * *norm;
+  *mx = p[0] / *den;
+  *my = p[1] / *den;
+  return squared_norm_of(*mx, *my) <= max_radius * max_radius;
+}
+
+template <typename T>
+bool project_omni(
+    const Coeffs& k, double xi, double min_sz, double max_radius, const T* p, T* mdx, T* mdy) {
+  T mx(0), my(0), norm(0), den(0);
+  if (!omni_normalised(xi, min_sz, max_radius, p, &mx, &my, &norm, &den)) return false;
   radtan_distort(k, mx, my, mdx, mdy);
   return true;
 }
