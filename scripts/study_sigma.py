@@ -12,9 +12,9 @@ halves: a real drive's frames A:M and M:B refined alone from the same seeded sta
 
   scripts/study_sigma.py BIN OUT synthetic [--sensors hdl64] [--drives 5] [--frames 20]
       [--per-drive 1] [--t-cm 25] [--r-deg 2.5] [--sigma jackknife]
-      [--translation-floors 0.2,0.15 [--run-floor-px 0.18]]
+      [--translation-floors 0.2,0.15 [--run-floor-px 0.15]]
   scripts/study_sigma.py BIN OUT halves --sequence DIR [--split 0:10:20] [--trials 10]
-      [--t-cm 10] [--r-deg 1] [--translation-floor-px X [--run-floor-px 0.18]]
+      [--t-cm 10] [--r-deg 1] [--translation-floor-px X [--run-floor-px 0.15]]
 
 A run's results are kept in OUT and reused, so --translation-floors and --translation-floor-px
 compare other floors on the same runs.
@@ -47,7 +47,7 @@ def signed_residual(result, truth):
     return [100 * E[i][3] for i in range(3)], [math.degrees(a) for a in (rx, ry, rz)]
 
 
-def sigmas(j, translation_floors=(), run_floor_px=0.18):
+def sigmas(j, translation_floors=(), run_floor_px=0.15):
     """Each sigma result.json reports, per axis: cm then deg (None where not known).
 
     For each X of translation_floors also 'translation floor X px': the reported sigma with the
@@ -176,7 +176,7 @@ def main():
                    help='synthetic: also tally the translation with these floors [px], e.g. 0.2,0.15')
     p.add_argument('--translation-floor-px', type=float, default=None,
                    help='halves: combine with the translation floor at this many pixels')
-    p.add_argument('--run-floor-px', type=float, default=0.18,
+    p.add_argument('--run-floor-px', type=float, default=0.15,
                    help="the translation floor [px] the runs were made with (the refinement's "
                         "default: UncertaintyOptions::translation_floor_px)")
     a = p.parse_args()

@@ -104,8 +104,8 @@ std::vector<refine::FrameSource> frame_sources(const FrameOptions& a, FrameReque
 }
 }  // namespace
 
-/// Frames whose features fit the memory budget. A prepared frame keeps ~50 bytes a pixel (~62
-/// with a wide lens's fifth stage); 64 are counted, the rest for the temporaries of the frames
+/// Frames whose features fit the memory budget. A prepared frame keeps ~62 bytes a pixel with
+/// five edge stages (~50 with four); 64 are counted, the rest for the temporaries of the frames
 /// being prepared (docs/refine.md).
 int64_t frames_in_budget(const std::filesystem::path& first_image) {
   constexpr double kBudgetBytes = 3.5e9, kBytesPerPixel = 64.0;

@@ -120,15 +120,22 @@ TEST(ImageFeaturesTest, CentrePixelAngleIsTheAngleBetweenTheTwoRays) {
 TEST(ImageFeaturesTest, StagesReachFinerWidthsOnlyWhereTheLensPixelsSpanWideAngles) {
   const refine::ImageFeatureOptions options;
   const std::vector<double> base = options.edge_widths_px;
-  // KITTI's pinhole (3 px: 0.24 deg) and KITTI-360's (0.31 deg) keep the stages.
-  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(721.5377, 1241, 376)), base);
-  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(552.554261, 1408, 376)), base);
-  // A 180-deg equidistant fisheye (3 px: 0.44 deg) gets one stage at half the finest width.
-  const auto fisheye = camera::Camera::make(camera::LensModel::kEquidistant, 1241, 376, 1241 / M_PI,
-                                            1241 / M_PI, 620, 187.5, {0.02, -0.005, 0.001, 0});
+  // nuScenes' front camera (3 px: 0.14 deg) keeps the stages.
+  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(1266.417, 1600, 900)), base);
+  // KITTI's pinhole (0.24 deg), KITTI-360's (0.31 deg) and a 180-deg equidistant fisheye
+  // (0.44 deg) get one stage at half the finest width.
   std::vector<double> finer = base;
   finer.push_back(1.5);
+  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(721.5377, 1241, 376)), finer);
+  EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(552.554261, 1408, 376)), finer);
+  const auto fisheye = camera::Camera::make(camera::LensModel::kEquidistant, 1241, 376, 1241 / M_PI,
+                                            1241 / M_PI, 620, 187.5, {0.02, -0.005, 0.001, 0});
   EXPECT_EQ(refine::stage_widths_px(options, fisheye), finer);
+  // A wider limit keeps the pinholes' four stages.
+  refine::ImageFeatureOptions wide = options;
+  wide.max_finest_width_deg = 0.35;
+  EXPECT_EQ(refine::stage_widths_px(wide, pinhole_camera(552.554261, 1408, 376)), base);
+  EXPECT_EQ(refine::stage_widths_px(wide, fisheye), finer);
   // However wide the pixels, no stage is narrower than min_stage_width_px.
   EXPECT_EQ(refine::stage_widths_px(options, pinhole_camera(100, 640, 480)), finer);
   refine::ImageFeatureOptions narrow = options;

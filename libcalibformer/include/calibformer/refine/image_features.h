@@ -31,7 +31,7 @@ struct ImageFeatureOptions {
   std::vector<double> edge_widths_px = {24, 12, 6, 3};  ///< 1/e width of each stage's field [px]
   /// Largest angle the finest stage may span at the image centre before a lens gets a further
   /// stage at half its width [deg] (stage_widths_px).
-  double max_finest_width_deg = 0.35;
+  double max_finest_width_deg = 0.2;
   double min_stage_width_px = 1.5;  ///< no further stage narrower than this [px]
   double pre_blur_sigma_px = 1.0;   ///< Gaussian blur before the gradient [px]
   double edge_percentile = 0.98;    ///< gradient magnitude quantile mapped to edge strength 1

@@ -70,16 +70,16 @@ struct UncertaintyOptions {
   /// With Grouping::kFrames, from this many frames the groups are blocks of frames, below it
   /// sectors.
   int min_frames_for_frame_groups = 4;
-  /// The localisation floors in pixels of the finest stage (see the file comment), measured
-  /// with the sector jackknife on 80 synthetic drives of four LiDARs and checked on 80 held-out
-  /// ones (docs/experiments/refine_sigma.md). The rotation's quarter pixel covers 93 % of its
-  /// true errors, the median sigma 1.4-1.6 times the median error. The translation's is
-  /// smaller, since a bias common to every edge sample is taken up by the rotation and hardly
-  /// by the translation: 0.18 px is the largest of the floors tried at which each LiDAR's median
-  /// sigma is at most twice its median error (95 % covered, 1.7 times the error; held out 98 %,
-  /// 1.7 times; a quarter pixel gave 2.1-2.2 times).
+  /// The localisation floors in pixels (see the file comment), measured with the sector
+  /// jackknife on 80 synthetic drives of four LiDARs and checked on 80 held-out ones
+  /// (docs/experiments/refine_sigma.md, refine_finest_stage.md). The rotation's quarter pixel
+  /// covers 95-96 % of its true errors, the median sigma 1.6-1.8 times the median error. The
+  /// translation's is smaller, since a bias common to every edge sample is taken up by the
+  /// rotation and hardly by the translation: 0.15 px is the largest of the floors tried at which
+  /// each LiDAR's median sigma is at most twice its median error (97 % covered, 1.7 times the
+  /// error; held out 97 %, 1.4-1.8 times per LiDAR; 0.18 px gave up to 2.2 times).
   double rotation_floor_px = 0.25;
-  double translation_floor_px = 0.18;
+  double translation_floor_px = 0.15;
   /// With the translation held: the 1-sigma per axis of the start's translation that the
   /// rotation's sigma allows for [m] (see the file comment). 3 cm is a start measured by hand or
   /// from drawings, within about +-5 cm per axis (a uniform +-5 cm has a 1-sigma of 2.9 cm).
