@@ -63,16 +63,17 @@ refine::SolveOptions solve_options(const RefineArgs& a, int threads) {
 
 }  // namespace
 
-const char* const kSigmaHelp =
-    "jackknife (default): each axis' 1-sigma from a jackknife over 8 sectors of the camera's "
-    "view, each left out of every frame and re-solved, with a localisation floor (a quarter "
-    "pixel for the rotation, 0.18 pixel for the translation); jackknife-frames: the same over "
-    "blocks of frames; step: the sector jackknife by one "
-    "Gauss-Newton step a group; covariance: the solver's covariance with the floor "
-    "(docs/refine.md \"Uncertainty\")";
-
 void add_sigma_options(CLI::App* cmd, RefineArgs* a) {
-  cmd->add_option("--sigma", a->sigma, kSigmaHelp);
+  const refine::UncertaintyOptions defaults;
+  cmd->add_option(
+      "--sigma", a->sigma,
+      str("jackknife (default): each axis' 1-sigma from a jackknife over 8 sectors of the "
+          "camera's view, each left out of every frame and re-solved, with a localisation floor "
+          "(",
+          defaults.rotation_floor_px, " pixel for the rotation, ", defaults.translation_floor_px,
+          " pixel for the translation); jackknife-frames: the same over blocks of frames; step: "
+          "the sector jackknife by one Gauss-Newton step a group; covariance: the solver's "
+          "covariance with the floor (docs/refine.md \"Uncertainty\")"));
   cmd->add_option("--held-translation-sigma-cm", a->held_translation_sigma_cm,
                   str("With the translation held (below 3 frames): the start translation's "
                       "1-sigma per axis that the rotation's sigma allows for (default ",

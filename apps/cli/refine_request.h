@@ -28,9 +28,6 @@ struct RefineArgs {
   bool correction_test = true;
 };
 
-/// The help of --sigma (refine, check).
-extern const char* const kSigmaHelp;
-
 /// Adds --sigma and --held-translation-sigma-cm (refine, check).
 void add_sigma_options(CLI::App* cmd, RefineArgs* a);
 

@@ -82,7 +82,7 @@ TEST(RefineIntegrationTest, SyntheticDriveFromFiveCentimetresEndsUnderOneCentime
   EXPECT_TRUE(r.solve_failure.empty());
   // 8 frames are below kFewFrames: two rounds, each with 7 starts and 24 hops from the best
   // result (12 at each of two distances), then the full objective from 1 to 3 distinct
-  // candidates, over all four stages and over the finest two.
+  // candidates, over all the stages and over the finest two.
   EXPECT_EQ(r.rounds, 2);
   EXPECT_EQ(r.restarts, 2 * (7 + 24));
   EXPECT_GE(r.full_runs, 2 * 2);
