@@ -4,10 +4,13 @@
 #include <cmath>
 #include <random>
 
+#include <ceres/cubic_interpolation.h>
+#include <ceres/jet.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "calibformer/core/error.h"
+#include "calibformer/refine/bicubic_map.h"
 #include "calibformer/refine/update.h"
 
 namespace calibformer {
@@ -192,6 +195,42 @@ TEST(ObjectivesTest, EdgeAlignmentIsTheWeightedMeanField) {
   t.edge_weights = {1.0, 3.0, 5.0};
   t.edge_orientation = {0, 1, 0};
   EXPECT_NEAR(refine::edge_alignment(t), (0.25 * 1 + 0.75 * 3) / 4.0, 1e-6);
+}
+
+TEST(ObjectivesTest, BicubicMapIsCeresBicubicInterpolatorToTheBit) {
+  // Inside the map, on its border rows and columns and beyond them (clamped), on pixel centres
+  // and between them: the value, both derivatives and a Jet's parts equal Ceres' exactly.
+  const refine::ImageLevel level = smooth_level();
+  const cv::Mat& m = level.grey;
+  const ceres::Grid2D<float, 1> grid(m.ptr<float>(), 0, m.rows, 0, m.cols);
+  const ceres::BiCubicInterpolator<ceres::Grid2D<float, 1>> ceres_map(grid);
+  const refine::BicubicMap map(m);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> row(-3.0, m.rows + 2.0), col(-3.0, m.cols + 2.0);
+  int inside = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const double r = i < 100 ? std::floor(row(rng)) : row(rng);
+    const double c = i < 100 ? std::floor(col(rng)) : col(rng);
+    inside += r >= 1 && r < m.rows - 2 && c >= 1 && c < m.cols - 2;
+    double f = 0, dr = 0, dc = 0, f_ceres = 0, dr_ceres = 0, dc_ceres = 0;
+    map.evaluate(r, c, &f, &dr, &dc);
+    ceres_map.Evaluate(r, c, &f_ceres, &dr_ceres, &dc_ceres);
+    ASSERT_EQ(f, f_ceres) << r << ", " << c;
+    ASSERT_EQ(dr, dr_ceres) << r << ", " << c;
+    ASSERT_EQ(dc, dc_ceres) << r << ", " << c;
+    double value_only = -1;
+    map.Evaluate(r, c, &value_only);
+    ASSERT_EQ(value_only, f_ceres);
+    using Jet = ceres::Jet<double, 2>;
+    Jet fj, fj_ceres;
+    map.Evaluate(Jet(r, 0), Jet(c, 1), &fj);
+    ceres_map.Evaluate(Jet(r, 0), Jet(c, 1), &fj_ceres);
+    ASSERT_EQ(fj.a, fj_ceres.a);
+    ASSERT_EQ(fj.v[0], fj_ceres.v[0]);
+    ASSERT_EQ(fj.v[1], fj_ceres.v[1]);
+  }
+  EXPECT_GT(inside, 10000);
+  EXPECT_LT(inside, 19000);  // the clamped border is exercised too
 }
 
 TEST(ObjectivesTest, ParsesObjectiveNames) {

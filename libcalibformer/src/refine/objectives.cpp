@@ -47,10 +47,8 @@ std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms,
 }
 
 double edge_alignment(const FrameTerms& terms) {
-  const detail::Grid grids[2] = {detail::grid_of(terms.level->edge_field[0]),
-                                 detail::grid_of(terms.level->edge_field[1])};
-  const detail::Interpolator fields[2] = {detail::Interpolator(grids[0]),
-                                          detail::Interpolator(grids[1])};
+  const BicubicMap fields[2] = {BicubicMap(terms.level->edge_field[0]),
+                                BicubicMap(terms.level->edge_field[1])};
   double sum = 0.0, weight = 0.0;
   for (size_t i = 0; i < terms.edge_points.size(); ++i) {
     const Eigen::Vector3d& p = terms.edge_points[i];  // at the terms' own pose: xi = 0

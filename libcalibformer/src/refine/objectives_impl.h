@@ -4,19 +4,14 @@
 #include <type_traits>
 #include <vector>
 
-#include <ceres/cubic_interpolation.h>
 #include <ceres/jet.h>
 
+#include "calibformer/refine/bicubic_map.h"
 #include "calibformer/refine/objectives.h"
 
 #include "update_impl.h"
 
 namespace calibformer::refine::detail {
-
-using Grid = ceres::Grid2D<float, 1>;
-using Interpolator = ceres::BiCubicInterpolator<Grid>;
-
-inline Grid grid_of(const cv::Mat& m) { return Grid(m.ptr<float>(), 0, m.rows, 0, m.cols); }
 
 inline double real_part(double x) { return x; }
 template <typename T, int N>
@@ -93,8 +88,7 @@ class EdgeFunctor {
  public:
   EdgeFunctor(const FrameTerms& terms, double scale)
       : terms_(terms),
-        grids_{grid_of(terms.level->edge_field[0]), grid_of(terms.level->edge_field[1])},
-        fields_{Interpolator(grids_[0]), Interpolator(grids_[1])} {
+        fields_{BicubicMap(terms.level->edge_field[0]), BicubicMap(terms.level->edge_field[1])} {
     for (const double w : terms.edge_weights) sqrt_weights_.push_back(std::sqrt(scale * w));
   }
 
@@ -117,19 +111,14 @@ class EdgeFunctor {
 
  private:
   const FrameTerms& terms_;
-  Grid grids_[2];
-  Interpolator fields_[2];
+  BicubicMap fields_[2];
   std::vector<double> sqrt_weights_;
 };
 
 class NidFunctor {
  public:
   NidFunctor(const FrameTerms& terms, int bins, double scale)
-      : terms_(terms),
-        bins_(bins),
-        scale_(scale),
-        grid_(terms.level->grey.ptr<float>(), 0, terms.level->grey.rows, 0, terms.level->grey.cols),
-        grey_(grid_) {
+      : terms_(terms), bins_(bins), scale_(scale), grey_(terms.level->grey) {
     for (const float y : terms.nid_intensity) {
       double w[4];
       const int first = spline_weights(static_cast<double>(y) * bins - 0.5, w);
@@ -197,8 +186,7 @@ class NidFunctor {
   const FrameTerms& terms_;
   int bins_;
   double scale_;
-  Grid grid_;
-  Interpolator grey_;
+  BicubicMap grey_;
   std::vector<int> lidar_first_;
   std::vector<double> lidar_weights_;
 };
