@@ -1,6 +1,7 @@
 // The objectives' automatic derivatives against central differences, and their values.
 #include "calibformer/refine/objectives.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -165,6 +166,40 @@ TEST(ObjectivesTest, GradientsThroughEveryLensModelMatchCentralDifferences) {
     terms.camera = lens;
     expect_jacobian_matches(*refine::make_edge_cost(terms, 0.7), xi, 1e-6, 1e-4);
     expect_jacobian_matches(*refine::make_nid_cost(terms, 16, 1.0), xi, 1e-6, 1e-3);
+  }
+}
+
+TEST(ObjectivesTest, NidJacobianInClosedFormIsTheAutomaticOnesWithTheSameValue) {
+  // The closed-form gradient through the grey values against ceres::AutoDiffCostFunction of the
+  // same functor: the residual to the bit, the Jacobian to rounding; pinhole and a fisheye, at
+  // zero and away from it.
+  using camera::Camera;
+  using camera::LensModel;
+  const auto level = smooth_level();
+  const Camera fisheye =
+      Camera::make(LensModel::kEquidistant, 160, 120, 70, 70, 80, 60, {0.02, -0.01, 0.002, 0});
+  for (const bool wide : {false, true}) {
+    auto terms = random_terms(level, 400);
+    if (wide) terms.camera = fisheye;
+    const auto closed = refine::make_nid_cost(terms, 16, 0.8);
+    const auto automatic = refine::make_nid_cost_autodiff(terms, 16, 0.8);
+    for (const double s : {0.0, 1.0, -2.0, 0.37, -0.81, 1.6, 2.9, -3.3}) {
+      const double xi[6] = {0.01 * s, -0.02 * s, 0.03 * s, 0.002 * s, -0.001 * s, 0.003 * s};
+      const double* parameters[] = {xi};
+      double r_closed = 0, r_auto = 0, j_closed[6], j_auto[6];
+      double* jc[] = {j_closed};
+      double* ja[] = {j_auto};
+      ASSERT_TRUE(closed->Evaluate(parameters, &r_closed, jc));
+      ASSERT_TRUE(automatic->Evaluate(parameters, &r_auto, ja));
+      EXPECT_EQ(r_closed, r_auto);
+      double largest = 0;
+      for (const double d : j_auto) largest = std::max(largest, std::abs(d));
+      ASSERT_GT(largest, 1e-6);  // the gradient is not trivially zero
+      for (int k = 0; k < 6; ++k) EXPECT_NEAR(j_closed[k], j_auto[k], 1e-9 * largest) << k;
+      double r_value_only = -1;
+      ASSERT_TRUE(closed->Evaluate(parameters, &r_value_only, nullptr));
+      EXPECT_NEAR(r_value_only, r_auto, 1e-12);
+    }
   }
 }
 

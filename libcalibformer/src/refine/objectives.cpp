@@ -1,6 +1,9 @@
 #include "calibformer/refine/objectives.h"
 
+#include <cmath>
+
 #include <ceres/autodiff_cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include "calibformer/core/check.h"
 #include "calibformer/core/error.h"
@@ -36,12 +39,49 @@ std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, dou
       new detail::EdgeFunctor(terms, scale), static_cast<int>(terms.edge_points.size()));
 }
 
+namespace {
+
+/// The NID residual sqrt(scale NID + 1e-12) of one frame, its Jacobian from
+/// NidFunctor::nid_with_gradient; without a Jacobian, the functor on doubles (as
+/// ceres::AutoDiffCostFunction evaluates it).
+class NidCost final : public ceres::SizedCostFunction<1, 6> {
+ public:
+  NidCost(const FrameTerms& terms, int bins, double scale)
+      : functor_(terms, bins, scale), scale_(scale) {}
+
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
+    const double* xi = parameters[0];
+    if (jacobians == nullptr || jacobians[0] == nullptr) return functor_(xi, residuals);
+    double gradient[6];
+    const double value = functor_.nid_with_gradient(xi, gradient);
+    residuals[0] = std::sqrt(scale_ * value + 1e-12);
+    for (int k = 0; k < 6; ++k) jacobians[0][k] = scale_ * gradient[k] / (2.0 * residuals[0]);
+    return true;
+  }
+
+ private:
+  detail::NidFunctor functor_;
+  double scale_;
+};
+
+}  // namespace
+
 std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms,
                                                    int bins,
                                                    double scale) {
   CALIBFORMER_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
                     "make_nid_cost: a frame needs its level and one intensity per point");
   CALIBFORMER_CHECK(bins >= 2, "make_nid_cost: bins = ", bins, ", expected >= 2");
+  return std::make_unique<NidCost>(terms, bins, scale);
+}
+
+std::unique_ptr<ceres::CostFunction> make_nid_cost_autodiff(const FrameTerms& terms,
+                                                            int bins,
+                                                            double scale) {
+  CALIBFORMER_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
+                    "make_nid_cost_autodiff: a frame needs its level and one intensity per point");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::NidFunctor, 1, 6>>(
       new detail::NidFunctor(terms, bins, scale));
 }

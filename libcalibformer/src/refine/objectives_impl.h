@@ -1,5 +1,6 @@
 #pragma once
 // Templated residual functors of refine/objectives.h.
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 #include <vector>
@@ -173,7 +174,138 @@ class NidFunctor {
     return 2.0 - (h_grey + h_lidar) / h_joint;
   }
 
+  /// NID at xi, as nid_of<double> on Jets gives it (the same value to the bit), and its
+  /// gradient d NID / d xi (6 values). The derivative is taken through each return's grey
+  /// value in closed form: d NID / d g_i = sum over its bins of d NID / d (bin mass) times
+  /// d (its spline weight) / d g_i, chained onto d g_i / d xi, instead of carrying six
+  /// derivatives through every histogram bin (docs/experiments/refine_nid_gradient.md).
+  double nid_with_gradient(const double* xi, double* gradient) const {
+    std::fill(gradient, gradient + 6, 0.0);
+    Histograms h(static_cast<size_t>(bins_));
+    const std::vector<GreySample> seen = grey_samples(xi, &h);
+    if (h.count < 2.0) return 1.0;
+    const double h_joint = entropy_as_on_jets(h.joint, h.count);
+    const double h_grey = entropy_as_on_jets(h.grey, h.count);
+    double h_lidar = 0.0;
+    for (const double m : h.lidar) {
+      if (m > 0.0) h_lidar -= (m / h.count) * std::log(m / h.count);
+    }
+    // d NID / d H_joint and d NID / d H_grey, onto each bin's mass.
+    const double by_joint = (h_grey + h_lidar) / (h_joint * h_joint);
+    const double by_grey = -1.0 / h_joint;
+    std::vector<double> d_joint(h.joint.size()), d_grey(h.grey.size());
+    for (size_t k = 0; k < h.joint.size(); ++k) {
+      d_joint[k] = by_joint * entropy_slope(h.joint[k], h.count);
+    }
+    for (size_t k = 0; k < h.grey.size(); ++k) {
+      d_grey[k] = by_grey * entropy_slope(h.grey[k], h.count);
+    }
+    for (const GreySample& g : seen) {
+      const double d_nid_d_g = grey_slope(g, d_joint, d_grey);
+      for (int k = 0; k < 6; ++k) gradient[k] += d_nid_d_g * g.dg[k];
+    }
+    return 2.0 - (h_grey + h_lidar) * (1.0 / h_joint);  // a Jet's quotient, as nid_of's
+  }
+
  private:
+  /// The three histograms of nid_of on doubles, and how many returns fell inside the image.
+  struct Histograms {
+    explicit Histograms(size_t b) : joint(b * b, 0.0), grey(b, 0.0), lidar(b, 0.0) {}
+    std::vector<double> joint, grey, lidar;
+    double count = 0.0;
+  };
+
+  /// A return inside the image: its LiDAR index, its grey value's first bin, the slopes of its
+  /// four grey weights d w / d g, and d g / d xi.
+  struct GreySample {
+    size_t i = 0;
+    int first = 0;
+    double dw_dg[4] = {};
+    double dg[6] = {};
+  };
+
+  /// Projects every return at xi on Jets (as nid_of), adds it to the histograms in the same
+  /// order as nid_of, and returns those inside the image.
+  std::vector<GreySample> grey_samples(const double* xi, Histograms* h) const {
+    using Jet = ceres::Jet<double, 6>;
+    const int width = terms_.level->grey.cols, height = terms_.level->grey.rows;
+    const auto b = static_cast<size_t>(bins_);
+    Jet xj[6];
+    for (int k = 0; k < 6; ++k) xj[k] = Jet(xi[k], k);
+    const PointUpdate<Jet> update(xj);
+    std::vector<GreySample> seen;
+    seen.reserve(terms_.nid_points.size());
+    for (size_t i = 0; i < terms_.nid_points.size(); ++i) {
+      const Eigen::Matrix<Jet, 3, 1> p = update(terms_.nid_points[i]);
+      Jet u, v, g;
+      if (!project(terms_.camera, width, height, p, &u, &v)) continue;
+      grey_.Evaluate(v, u, &g);
+      GreySample s;
+      s.i = i;
+      for (int k = 0; k < 6; ++k) s.dg[k] = g.v[k];
+      // The weights on a Jet of the bin coordinate: nid_of's values to the bit, and their slopes.
+      using Jet1 = ceres::Jet<double, 1>;
+      Jet1 w1[4];
+      s.first = spline_weights(Jet1(g.a * double(bins_) - 0.5, 0), w1);
+      double wg[4];
+      for (int a = 0; a < 4; ++a) {
+        wg[a] = w1[a].a;
+        s.dw_dg[a] = w1[a].v[0] * double(bins_);
+      }
+      const double* wl = &lidar_weights_[4 * i];
+      for (int c = 0; c < 4; ++c) {
+        h->lidar[static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_))] += wl[c];
+      }
+      for (int a = 0; a < 4; ++a) {
+        const auto row = static_cast<size_t>(clamp_bin(s.first + a, bins_));
+        h->grey[row] += wg[a];
+        for (int c = 0; c < 4; ++c) {
+          const auto col = static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_));
+          h->joint[row * b + col] += wg[a] * wl[c];
+        }
+      }
+      h->count += 1.0;
+      seen.push_back(s);
+    }
+    return seen;
+  }
+
+  /// d NID / d g of one return: its four grey weights' slopes against the slopes of the bins
+  /// they add to.
+  double grey_slope(const GreySample& g,
+                    const std::vector<double>& d_joint,
+                    const std::vector<double>& d_grey) const {
+    const auto b = static_cast<size_t>(bins_);
+    const double* wl = &lidar_weights_[4 * g.i];
+    double slope = 0.0;
+    for (int a = 0; a < 4; ++a) {
+      const auto row = static_cast<size_t>(clamp_bin(g.first + a, bins_));
+      double by_mass = d_grey[row];
+      for (int c = 0; c < 4; ++c) {
+        const auto col = static_cast<size_t>(clamp_bin(lidar_first_[g.i] + c, bins_));
+        by_mass += wl[c] * d_joint[row * b + col];
+      }
+      slope += g.dw_dg[a] * by_mass;
+    }
+    return slope;
+  }
+
+  /// d H / d m of one bin's term -(m / n) log(m / n) of the entropy (0 where entropy skips it).
+  static double entropy_slope(double m, double count) {
+    return m > 1e-12 ? -(std::log(m / count) + 1.0) / count : 0.0;
+  }
+
+  /// entropy() as its Jet form computes the value: a Jet divided by a number is multiplied by
+  /// its inverse.
+  static double entropy_as_on_jets(const std::vector<double>& masses, double count) {
+    const double inverse = 1.0 / count;
+    double h = 0.0;
+    for (const double m : masses) {
+      if (m > 1e-12) h -= (m * inverse) * std::log(m * inverse);
+    }
+    return h;
+  }
+
   template <typename T>
   static T entropy(const std::vector<T>& masses, double count) {
     T h(0.0);

@@ -49,7 +49,13 @@ struct FrameTerms {
 std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale);
 
 /// The NID residual of one frame (1 residual, xi of size 6), `bins` histogram bins per axis.
+/// Its Jacobian is taken through each return's grey value in closed form.
 std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms, int bins, double scale);
+
+/// The same residual differentiated by ceres::AutoDiffCostFunction (for tests: the two agree).
+std::unique_ptr<ceres::CostFunction> make_nid_cost_autodiff(const FrameTerms& terms,
+                                                            int bins,
+                                                            double scale);
 
 /// sum_i w_i F(u_i, v_i) / sum_i w_i over the edge samples inside the image at xi = 0
 /// (0 when none is inside): 1 means every sample lies on the strongest image edges.
