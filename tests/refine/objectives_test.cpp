@@ -169,36 +169,60 @@ TEST(ObjectivesTest, GradientsThroughEveryLensModelMatchCentralDifferences) {
   }
 }
 
-TEST(ObjectivesTest, NidJacobianInClosedFormIsTheAutomaticOnesWithTheSameValue) {
-  // The closed-form gradient through the grey values against ceres::AutoDiffCostFunction of the
-  // same functor: the residual to the bit, the Jacobian to rounding; pinhole and a fisheye, at
-  // zero and away from it.
+/// The closed-form cost's residuals equal the automatic one's (to the bit where the compiler
+/// contracts no multiply-add), and its Jacobian agrees to rounding.
+void expect_closed_form_matches_automatic(const ceres::CostFunction& closed,
+                                          const ceres::CostFunction& automatic,
+                                          const double* xi) {
+  const int m = closed.num_residuals();
+  ASSERT_EQ(m, automatic.num_residuals());
+  std::vector<double> rc(static_cast<size_t>(m)), ra(rc.size()), jc(6 * rc.size()), ja(jc.size());
+  const double* parameters[] = {xi};
+  double* jcp[] = {jc.data()};
+  double* jap[] = {ja.data()};
+  ASSERT_TRUE(closed.Evaluate(parameters, rc.data(), jcp));
+  ASSERT_TRUE(automatic.Evaluate(parameters, ra.data(), jap));
+  double largest = 0;
+  for (const double d : ja) largest = std::max(largest, std::abs(d));
+  ASSERT_GT(largest, 1e-6);  // the Jacobian is not trivially zero
+  for (size_t i = 0; i < rc.size(); ++i) {
+#ifdef __FP_FAST_FMA
+    EXPECT_NEAR(rc[i], ra[i], 1e-14 * (1 + std::abs(ra[i]))) << i;
+#else
+    EXPECT_EQ(rc[i], ra[i]) << i;
+#endif
+  }
+  for (size_t k = 0; k < jc.size(); ++k) EXPECT_NEAR(jc[k], ja[k], 1e-9 * largest) << k;
+  std::vector<double> value_only(rc.size());
+  ASSERT_TRUE(closed.Evaluate(parameters, value_only.data(), nullptr));
+  for (size_t i = 0; i < rc.size(); ++i) EXPECT_NEAR(value_only[i], ra[i], 1e-12) << i;
+}
+
+TEST(ObjectivesTest, JacobiansInClosedFormAreTheAutomaticOnesWithTheSameValues) {
+  // Both residuals in closed form against ceres::AutoDiffCostFunction of the same functors,
+  // through every lens model, at zero and away from it.
   using camera::Camera;
   using camera::LensModel;
   const auto level = smooth_level();
-  const Camera fisheye =
-      Camera::make(LensModel::kEquidistant, 160, 120, 70, 70, 80, 60, {0.02, -0.01, 0.002, 0});
-  for (const bool wide : {false, true}) {
+  const std::vector<Camera> lenses = {
+      random_terms(level, 1).camera,
+      Camera::make(LensModel::kRadtan, 160, 120, 100, 100, 80, 60, {-0.3, 0.1, 1e-3, -5e-4}),
+      Camera::make(LensModel::kEquidistant, 160, 120, 70, 70, 80, 60, {0.02, -0.01, 0.002, 0}),
+      Camera::make(LensModel::kOmni, 160, 120, 180, 180, 80, 60, {0.9, -0.1, 0.02, 1e-3, 5e-4}),
+      Camera::make(LensModel::kDoubleSphere, 160, 120, 60, 60, 80, 60, {-0.2, 0.6}),
+  };
+  for (const Camera& lens : lenses) {
+    SCOPED_TRACE(camera::to_string(lens.model()));
     auto terms = random_terms(level, 400);
-    if (wide) terms.camera = fisheye;
-    const auto closed = refine::make_nid_cost(terms, 16, 0.8);
-    const auto automatic = refine::make_nid_cost_autodiff(terms, 16, 0.8);
+    terms.camera = lens;
+    const auto edges = refine::make_edge_cost(terms, 0.7);
+    const auto edges_auto = refine::make_edge_cost_autodiff(terms, 0.7);
+    const auto nid = refine::make_nid_cost(terms, 16, 0.8);
+    const auto nid_auto = refine::make_nid_cost_autodiff(terms, 16, 0.8);
     for (const double s : {0.0, 1.0, -2.0, 0.37, -0.81, 1.6, 2.9, -3.3}) {
       const double xi[6] = {0.01 * s, -0.02 * s, 0.03 * s, 0.002 * s, -0.001 * s, 0.003 * s};
-      const double* parameters[] = {xi};
-      double r_closed = 0, r_auto = 0, j_closed[6], j_auto[6];
-      double* jc[] = {j_closed};
-      double* ja[] = {j_auto};
-      ASSERT_TRUE(closed->Evaluate(parameters, &r_closed, jc));
-      ASSERT_TRUE(automatic->Evaluate(parameters, &r_auto, ja));
-      EXPECT_EQ(r_closed, r_auto);
-      double largest = 0;
-      for (const double d : j_auto) largest = std::max(largest, std::abs(d));
-      ASSERT_GT(largest, 1e-6);  // the gradient is not trivially zero
-      for (int k = 0; k < 6; ++k) EXPECT_NEAR(j_closed[k], j_auto[k], 1e-9 * largest) << k;
-      double r_value_only = -1;
-      ASSERT_TRUE(closed->Evaluate(parameters, &r_value_only, nullptr));
-      EXPECT_NEAR(r_value_only, r_auto, 1e-12);
+      expect_closed_form_matches_automatic(*edges, *edges_auto, xi);
+      expect_closed_form_matches_automatic(*nid, *nid_auto, xi);
     }
   }
 }

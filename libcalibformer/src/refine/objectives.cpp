@@ -32,9 +32,42 @@ std::string objective_name(Objective objective) {
   return "both";
 }
 
+namespace {
+
+/// The edge residuals of one frame, their Jacobian from EdgeFunctor::residuals_and_jacobian;
+/// without a Jacobian, the functor on doubles (as ceres::AutoDiffCostFunction evaluates it).
+class EdgeCost final : public ceres::CostFunction {
+ public:
+  EdgeCost(const FrameTerms& terms, double scale) : functor_(terms, scale) {
+    set_num_residuals(static_cast<int>(terms.edge_points.size()));
+    mutable_parameter_block_sizes()->push_back(6);
+  }
+
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
+    if (jacobians == nullptr || jacobians[0] == nullptr) return functor_(parameters[0], residuals);
+    functor_.residuals_and_jacobian(parameters[0], residuals, jacobians[0]);
+    return true;
+  }
+
+ private:
+  detail::EdgeFunctor functor_;
+};
+
+}  // namespace
+
 std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale) {
   CALIBFORMER_CHECK(terms.level != nullptr && !terms.edge_points.empty(),
                     "make_edge_cost: a frame needs its level and at least one edge sample");
+  return std::make_unique<EdgeCost>(terms, scale);
+}
+
+std::unique_ptr<ceres::CostFunction> make_edge_cost_autodiff(const FrameTerms& terms,
+                                                             double scale) {
+  CALIBFORMER_CHECK(
+      terms.level != nullptr && !terms.edge_points.empty(),
+      "make_edge_cost_autodiff: a frame needs its level and at least one edge sample");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::EdgeFunctor, ceres::DYNAMIC, 6>>(
       new detail::EdgeFunctor(terms, scale), static_cast<int>(terms.edge_points.size()));
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <ceres/jet.h>
+#include <ceres/rotation.h>
 
 #include "calibformer/refine/bicubic_map.h"
 #include "calibformer/refine/objectives.h"
@@ -85,6 +86,88 @@ int spline_weights(const T& b, T w[4]) {
 
 inline int clamp_bin(int k, int bins) { return k < 0 ? 0 : (k >= bins ? bins - 1 : k); }
 
+/// Points moved by exp(xi) and projected, with the derivatives d u / d xi and d v / d xi: the
+/// values of PointUpdate and project on Jets to the bit (the same operations on the values), the
+/// derivatives in closed form, d (u, v) / d p times d p / d xi = [I | (d R / d phi_k) q].
+class MovedProjection {
+ public:
+  MovedProjection(const camera::Camera& camera, int width, int height, const double* xi)
+      : camera_(camera), width_(width), height_(height), t_{xi[0], xi[1], xi[2]} {
+    // R on a Jet of the angles: the operations of PointUpdate<Jet<double, 6>> on the values.
+    using Jet3 = ceres::Jet<double, 3>;
+    const Jet3 phi[3] = {Jet3(xi[3], 0), Jet3(xi[4], 1), Jet3(xi[5], 2)};
+    Jet3 R[9];
+    ceres::AngleAxisToRotationMatrix(phi, ceres::RowMajorAdapter3x3(R));
+    for (int k = 0; k < 9; ++k) {
+      R_[k] = R[k].a;
+      for (int j = 0; j < 3; ++j) dR_[j][k] = R[k].v[j];
+    }
+  }
+
+  /// The pixel of q (camera frame of the terms' pose) and its derivatives; false where project()
+  /// on Jets is false.
+  bool operator()(
+      const Eigen::Vector3d& q, double* u, double* v, double du[6], double dv[6]) const {
+    const Eigen::Vector3d p(R_[0] * q.x() + R_[1] * q.y() + R_[2] * q.z() + t_[0],
+                            R_[3] * q.x() + R_[4] * q.y() + R_[5] * q.z() + t_[1],
+                            R_[6] * q.x() + R_[7] * q.y() + R_[8] * q.z() + t_[2]);
+    Eigen::Matrix<double, 2, 3> d;  // d (u, v) / d p
+    if (!pixel(p, u, v, &d)) return false;
+    for (int i = 0; i < 3; ++i) {
+      du[i] = d(0, i);
+      dv[i] = d(1, i);
+    }
+    for (int j = 0; j < 3; ++j) {  // d p / d phi_j = (d R / d phi_j) q
+      const double* dR = dR_[j];
+      const Eigen::Vector3d dp(dR[0] * q.x() + dR[1] * q.y() + dR[2] * q.z(),
+                               dR[3] * q.x() + dR[4] * q.y() + dR[5] * q.z(),
+                               dR[6] * q.x() + dR[7] * q.y() + dR[8] * q.z());
+      du[3 + j] = d.row(0).dot(dp);
+      dv[3 + j] = d.row(1).dot(dp);
+    }
+    const double ur = *u, vr = *v;
+    return ur >= -0.5 && ur < width_ - 0.5 && vr >= -0.5 && vr < height_ - 0.5;
+  }
+
+ private:
+  /// project()'s value of p on Jets, and d (u, v) / d p.
+  bool pixel(const Eigen::Vector3d& p, double* u, double* v, Eigen::Matrix<double, 2, 3>* d) const {
+    if (camera_.is_pinhole()) {
+      if (!(p.z() > 1e-3)) return false;
+      const double iz = 1.0 / p.z();  // a Jet's quotient: the numerator times 1 / z
+      const double nu = camera_.fx() * p.x() + camera_.skew() * p.y(), nv = camera_.fy() * p.y();
+      *u = nu * iz + camera_.cx();
+      *v = nv * iz + camera_.cy();
+      *d << camera_.fx() * iz, camera_.skew() * iz, -nu * iz * iz, 0.0, camera_.fy() * iz,
+          -nv * iz * iz;
+      return true;
+    }
+    if (!(p.squaredNorm() > 1e-6)) return false;
+    if (camera_.jacobian_in_closed_form()) {
+      Eigen::Vector2d uv;
+      if (!camera_.project(p, &uv, d)) return false;
+      *u = uv.x();
+      *v = uv.y();
+      return true;
+    }
+    using Jet3 = ceres::Jet<double, 3>;
+    const Jet3 pj[3] = {Jet3(p.x(), 0), Jet3(p.y(), 1), Jet3(p.z(), 2)};
+    Jet3 uv[2];
+    if (!camera_.project(pj, uv)) return false;
+    *u = uv[0].a;
+    *v = uv[1].a;
+    d->row(0) = uv[0].v.transpose();
+    d->row(1) = uv[1].v.transpose();
+    return true;
+  }
+
+  const camera::Camera& camera_;
+  int width_, height_;
+  double R_[9];      ///< row-major
+  double dR_[3][9];  ///< d R / d phi_j, row-major
+  double t_[3];
+};
+
 class EdgeFunctor {
  public:
   EdgeFunctor(const FrameTerms& terms, double scale)
@@ -108,6 +191,26 @@ class EdgeFunctor {
       }
     }
     return true;
+  }
+
+  /// The residuals at xi, as operator() on Jets gives them (the same values to the bit), and
+  /// their Jacobian (one row of 6 a residual) in closed form (MovedProjection).
+  void residuals_and_jacobian(const double* xi, double* residuals, double* jacobian) const {
+    const int width = terms_.level->grey.cols, height = terms_.level->grey.rows;
+    const MovedProjection moved(terms_.camera, width, height, xi);
+    for (size_t i = 0; i < terms_.edge_points.size(); ++i) {
+      double* row = jacobian + 6 * i;
+      double u = 0, v = 0, du[6], dv[6];
+      if (!moved(terms_.edge_points[i], &u, &v, du, dv)) {
+        residuals[i] = sqrt_weights_[i];
+        std::fill(row, row + 6, 0.0);
+        continue;
+      }
+      double f = 0, dfdv = 0, dfdu = 0;
+      fields_[terms_.edge_orientation[i]].evaluate(v, u, &f, &dfdv, &dfdu);
+      residuals[i] = sqrt_weights_[i] * (1.0 - f);
+      for (int k = 0; k < 6; ++k) row[k] = -sqrt_weights_[i] * (dfdv * dv[k] + dfdu * du[k]);
+    }
   }
 
  private:
@@ -174,11 +277,11 @@ class NidFunctor {
     return 2.0 - (h_grey + h_lidar) / h_joint;
   }
 
-  /// NID at xi, as nid_of<double> on Jets gives it (the same value to the bit), and its
-  /// gradient d NID / d xi (6 values). The derivative is taken through each return's grey
-  /// value in closed form: d NID / d g_i = sum over its bins of d NID / d (bin mass) times
-  /// d (its spline weight) / d g_i, chained onto d g_i / d xi, instead of carrying six
-  /// derivatives through every histogram bin (docs/experiments/refine_nid_gradient.md).
+  /// NID at xi, as nid_of on Jets gives it (the same value to the bit), and its gradient
+  /// d NID / d xi (6 values). The derivative is taken through each return's grey value in
+  /// closed form: d NID / d g_i = sum over its bins of d NID / d (bin mass) times d (its spline
+  /// weight) / d g_i, chained onto d g_i / d xi (MovedProjection), instead of carrying six
+  /// derivatives through every histogram bin (docs/experiments/refine_closed_form_jacobians.md).
   double nid_with_gradient(const double* xi, double* gradient) const {
     std::fill(gradient, gradient + 6, 0.0);
     Histograms h(static_cast<size_t>(bins_));
@@ -224,29 +327,26 @@ class NidFunctor {
     double dg[6] = {};
   };
 
-  /// Projects every return at xi on Jets (as nid_of), adds it to the histograms in the same
-  /// order as nid_of, and returns those inside the image.
+  /// Projects every return at xi (MovedProjection: nid_of's values on Jets), adds it to the
+  /// histograms in the same order as nid_of, and returns those inside the image.
   std::vector<GreySample> grey_samples(const double* xi, Histograms* h) const {
-    using Jet = ceres::Jet<double, 6>;
     const int width = terms_.level->grey.cols, height = terms_.level->grey.rows;
     const auto b = static_cast<size_t>(bins_);
-    Jet xj[6];
-    for (int k = 0; k < 6; ++k) xj[k] = Jet(xi[k], k);
-    const PointUpdate<Jet> update(xj);
+    const MovedProjection moved(terms_.camera, width, height, xi);
     std::vector<GreySample> seen;
     seen.reserve(terms_.nid_points.size());
     for (size_t i = 0; i < terms_.nid_points.size(); ++i) {
-      const Eigen::Matrix<Jet, 3, 1> p = update(terms_.nid_points[i]);
-      Jet u, v, g;
-      if (!project(terms_.camera, width, height, p, &u, &v)) continue;
-      grey_.Evaluate(v, u, &g);
+      double u = 0, v = 0, du[6], dv[6];
+      if (!moved(terms_.nid_points[i], &u, &v, du, dv)) continue;
+      double g = 0, dgdv = 0, dgdu = 0;
+      grey_.evaluate(v, u, &g, &dgdv, &dgdu);
       GreySample s;
       s.i = i;
-      for (int k = 0; k < 6; ++k) s.dg[k] = g.v[k];
+      for (int k = 0; k < 6; ++k) s.dg[k] = dgdv * dv[k] + dgdu * du[k];
       // The weights on a Jet of the bin coordinate: nid_of's values to the bit, and their slopes.
       using Jet1 = ceres::Jet<double, 1>;
       Jet1 w1[4];
-      s.first = spline_weights(Jet1(g.a * double(bins_) - 0.5, 0), w1);
+      s.first = spline_weights(Jet1(g * double(bins_) - 0.5, 0), w1);
       double wg[4];
       for (int a = 0; a < 4; ++a) {
         wg[a] = w1[a].a;

@@ -46,7 +46,11 @@ struct FrameTerms {
 };
 
 /// Edge-alignment residuals of one frame, one per edge sample (DYNAMIC residuals, xi of size 6).
+/// Its Jacobian is in closed form.
 std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale);
+
+/// The same residuals differentiated by ceres::AutoDiffCostFunction (for tests: the two agree).
+std::unique_ptr<ceres::CostFunction> make_edge_cost_autodiff(const FrameTerms& terms, double scale);
 
 /// The NID residual of one frame (1 residual, xi of size 6), `bins` histogram bins per axis.
 /// Its Jacobian is taken through each return's grey value in closed form.
