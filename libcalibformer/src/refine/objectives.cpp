@@ -55,19 +55,27 @@ class EdgeCost final : public ceres::CostFunction {
   detail::EdgeFunctor functor_;
 };
 
+void check_edge_terms(const FrameTerms& terms, const char* caller) {
+  CALIBFORMER_CHECK(terms.level != nullptr && !terms.edge_points.empty(), caller,
+                    ": a frame needs its level and at least one edge sample");
+}
+
+void check_nid_terms(const FrameTerms& terms, int bins, const char* caller) {
+  CALIBFORMER_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
+                    caller, ": a frame needs its level and one intensity per point");
+  CALIBFORMER_CHECK(bins >= 2, caller, ": bins = ", bins, ", expected >= 2");
+}
+
 }  // namespace
 
 std::unique_ptr<ceres::CostFunction> make_edge_cost(const FrameTerms& terms, double scale) {
-  CALIBFORMER_CHECK(terms.level != nullptr && !terms.edge_points.empty(),
-                    "make_edge_cost: a frame needs its level and at least one edge sample");
+  check_edge_terms(terms, "make_edge_cost");
   return std::make_unique<EdgeCost>(terms, scale);
 }
 
 std::unique_ptr<ceres::CostFunction> make_edge_cost_autodiff(const FrameTerms& terms,
                                                              double scale) {
-  CALIBFORMER_CHECK(
-      terms.level != nullptr && !terms.edge_points.empty(),
-      "make_edge_cost_autodiff: a frame needs its level and at least one edge sample");
+  check_edge_terms(terms, "make_edge_cost_autodiff");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::EdgeFunctor, ceres::DYNAMIC, 6>>(
       new detail::EdgeFunctor(terms, scale), static_cast<int>(terms.edge_points.size()));
 }
@@ -104,17 +112,14 @@ class NidCost final : public ceres::SizedCostFunction<1, 6> {
 std::unique_ptr<ceres::CostFunction> make_nid_cost(const FrameTerms& terms,
                                                    int bins,
                                                    double scale) {
-  CALIBFORMER_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
-                    "make_nid_cost: a frame needs its level and one intensity per point");
-  CALIBFORMER_CHECK(bins >= 2, "make_nid_cost: bins = ", bins, ", expected >= 2");
+  check_nid_terms(terms, bins, "make_nid_cost");
   return std::make_unique<NidCost>(terms, bins, scale);
 }
 
 std::unique_ptr<ceres::CostFunction> make_nid_cost_autodiff(const FrameTerms& terms,
                                                             int bins,
                                                             double scale) {
-  CALIBFORMER_CHECK(terms.level != nullptr && terms.nid_points.size() == terms.nid_intensity.size(),
-                    "make_nid_cost_autodiff: a frame needs its level and one intensity per point");
+  check_nid_terms(terms, bins, "make_nid_cost_autodiff");
   return std::make_unique<ceres::AutoDiffCostFunction<detail::NidFunctor, 1, 6>>(
       new detail::NidFunctor(terms, bins, scale));
 }

@@ -37,6 +37,11 @@ bool project_chained(const camera::Camera& camera,
   return true;
 }
 
+/// Whether pixel (u, v) lies in a width x height image (pixel centres at integers).
+inline bool in_image(double u, double v, int width, int height) {
+  return u >= -0.5 && u < width - 0.5 && v >= -0.5 && v < height - 0.5;
+}
+
 /// Projects a camera-frame point through the frame's lens model; false when it lies outside the
 /// model's field of view (for a pinhole: depth <= 1 mm) or its pixel outside the image. A pinhole
 /// projects with K's own arithmetic, (fx x + skew y) / z + cx.
@@ -66,8 +71,7 @@ bool project(const camera::Camera& camera,
     *u = uv[0];
     *v = uv[1];
   }
-  const double ur = real_part(*u), vr = real_part(*v);
-  return ur >= -0.5 && ur < width - 0.5 && vr >= -0.5 && vr < height - 0.5;
+  return in_image(real_part(*u), real_part(*v), width, height);
 }
 
 /// Cubic B-spline weights of the four bins around continuous bin coordinate b (bin k's centre
@@ -125,8 +129,7 @@ class MovedProjection {
       du[3 + j] = d.row(0).dot(dp);
       dv[3 + j] = d.row(1).dot(dp);
     }
-    const double ur = *u, vr = *v;
-    return ur >= -0.5 && ur < width_ - 0.5 && vr >= -0.5 && vr < height_ - 0.5;
+    return in_image(*u, *v, width_, height_);
   }
 
  private:
@@ -253,18 +256,7 @@ class NidFunctor {
       grey_.Evaluate(v, u, &g);
       T wg[4];
       const int first = spline_weights(T(g * double(bins_) - 0.5), wg);
-      const double* wl = &lidar_weights_[4 * i];
-      for (int c = 0; c < 4; ++c) {
-        lidar_marginal[static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_))] += wl[c];
-      }
-      for (int a = 0; a < 4; ++a) {
-        const auto row = static_cast<size_t>(clamp_bin(first + a, bins_));
-        grey_marginal[row] += wg[a];
-        for (int c = 0; c < 4; ++c) {
-          const auto col = static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_));
-          joint[row * b + col] += wg[a] * wl[c];
-        }
-      }
+      add_return(i, first, wg, &joint, &grey_marginal, &lidar_marginal);
       count += 1.0;
     }
     if (count < 2.0) return T(1.0);
@@ -331,7 +323,6 @@ class NidFunctor {
   /// histograms in the same order as nid_of, and returns those inside the image.
   std::vector<GreySample> grey_samples(const double* xi, Histograms* h) const {
     const int width = terms_.level->grey.cols, height = terms_.level->grey.rows;
-    const auto b = static_cast<size_t>(bins_);
     const MovedProjection moved(terms_.camera, width, height, xi);
     std::vector<GreySample> seen;
     seen.reserve(terms_.nid_points.size());
@@ -352,22 +343,35 @@ class NidFunctor {
         wg[a] = w1[a].a;
         s.dw_dg[a] = w1[a].v[0] * double(bins_);
       }
-      const double* wl = &lidar_weights_[4 * i];
-      for (int c = 0; c < 4; ++c) {
-        h->lidar[static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_))] += wl[c];
-      }
-      for (int a = 0; a < 4; ++a) {
-        const auto row = static_cast<size_t>(clamp_bin(s.first + a, bins_));
-        h->grey[row] += wg[a];
-        for (int c = 0; c < 4; ++c) {
-          const auto col = static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_));
-          h->joint[row * b + col] += wg[a] * wl[c];
-        }
-      }
+      add_return(i, s.first, wg, &h->joint, &h->grey, &h->lidar);
       h->count += 1.0;
       seen.push_back(s);
     }
     return seen;
+  }
+
+  /// Adds return i to the histograms: its LiDAR weights to the LiDAR marginal, its grey weights
+  /// wg (of the bins from `first`) to the grey marginal, and their products to the joint one.
+  template <typename T>
+  void add_return(size_t i,
+                  int first,
+                  const T wg[4],
+                  std::vector<T>* joint,
+                  std::vector<T>* grey,
+                  std::vector<double>* lidar) const {
+    const auto b = static_cast<size_t>(bins_);
+    const double* wl = &lidar_weights_[4 * i];
+    for (int c = 0; c < 4; ++c) {
+      (*lidar)[static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_))] += wl[c];
+    }
+    for (int a = 0; a < 4; ++a) {
+      const auto row = static_cast<size_t>(clamp_bin(first + a, bins_));
+      (*grey)[row] += wg[a];
+      for (int c = 0; c < 4; ++c) {
+        const auto col = static_cast<size_t>(clamp_bin(lidar_first_[i] + c, bins_));
+        (*joint)[row * b + col] += wg[a] * wl[c];
+      }
+    }
   }
 
   /// d NID / d g of one return: its four grey weights' slopes against the slopes of the bins
